@@ -1,0 +1,31 @@
+cmake_minimum_required(VERSION 3.20)
+project(stbvh LANGUAGES CXX)
+
+# Options ---------------------------------------------------------------------------------------
+option(STBVH_NATIVE_ARCH "Compile for this machine's CPU (AVX2 where present)" ON)
+option(STBVH_TESTS "Build the GoogleTest suite" ON)
+option(STBVH_BENCH "Build benchmarks (needs Embree 3 as the peer)" ON)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+if(STBVH_NATIVE_ARCH)
+  add_compile_options(-march=native)
+endif()
+
+# Dependencies (Debian packages; `make deps` installs them) -------------------------------------
+find_package(TBB REQUIRED)
+find_package(Python COMPONENTS Interpreter Development.Module NumPy REQUIRED)
+find_package(pybind11 CONFIG REQUIRED)
+find_package(OpenImageIO CONFIG REQUIRED)
+
+add_subdirectory(native)
+
+if(STBVH_TESTS)
+  enable_testing()
+  add_subdirectory(tests/native)
+endif()

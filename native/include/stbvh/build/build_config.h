@@ -1,0 +1,35 @@
+#pragma once
+/// \file Builder settings with the paper's defaults (Woop, Áfra, Benthin 2017, section 3).
+
+#include <cstdint>
+#include <string>
+
+namespace stbvh {
+
+/// Which acceleration structure to build.
+enum class BuildMethod { Stbvh, PerSegment, Brute };
+
+/// All constants of the STBVH builder. Defaults follow the paper and Embree's builder.
+struct BuildConfig {
+    BuildMethod method = BuildMethod::Stbvh;  ///< stbvh, per_segment or brute
+    int width = 8;                 ///< branching factor N: 4 or 8
+    float theta = 0.5f;            ///< try temporal splits only if the object split costs >= theta * leaf cost
+    float lambda = 1.25f;          ///< penalty on the temporal split cost
+    float traversal_cost = 1.0f;   ///< C_T
+    float intersection_cost = 1.0f;///< C_I (per primitive segment)
+    int min_leaf_size = 1;         ///< never split a set of this many primitives or fewer
+    int max_leaf_size = 16;        ///< never make a leaf of more (unless the depth limit forces it)
+    int max_bins = 32;             ///< object-split bins: min(max_bins, 4 + 0.05 * n)
+    int max_depth = 64;            ///< below this depth a set becomes a leaf
+    bool temporal_splits = true;   ///< allow temporal splits (off = linear-bounds BVH)
+    bool sequential_temporal = false;  ///< build the two halves of a temporal split one after the other
+    int parallel_threshold = 4096; ///< sets at least this large build their children as parallel tasks
+    int threads = 0;               ///< 0 = all hardware threads
+};
+
+/// Parse a method name ("stbvh", "per_segment", "brute"); throws std::invalid_argument otherwise.
+BuildMethod parse_build_method(const std::string& name);
+/// Name of a method.
+const char* build_method_name(BuildMethod m);
+
+}  // namespace stbvh

@@ -1,0 +1,33 @@
+#pragma once
+/// \file A ray with a shutter time, and the hit record intersectors fill.
+
+#include <cstdint>
+#include <limits>
+
+#include "stbvh/math/vec.h"
+
+namespace stbvh {
+
+/// A ray: origin, direction (not necessarily unit), valid distances [tnear, tfar], time in [0, 1].
+struct Ray {
+    Vec3f org, dir;
+    float tnear = 0.0f;
+    float tfar = std::numeric_limits<float>::infinity();
+    float time = 0.0f;
+};
+
+/// Sentinel id for "no hit".
+inline constexpr uint32_t kInvalidId = 0xFFFFFFFFu;
+
+/// The closest hit so far: distance t, barycentrics (u, v) or curve parameter u, ids.
+/// geom_id == kInvalidId means miss. `Ng` is the unnormalized geometric normal.
+struct Hit {
+    float t = std::numeric_limits<float>::infinity();
+    float u = 0.0f, v = 0.0f;
+    uint32_t geom_id = kInvalidId;
+    uint32_t prim_id = kInvalidId;
+    Vec3f Ng;
+    bool valid() const { return geom_id != kInvalidId; }
+};
+
+}  // namespace stbvh
