@@ -21,7 +21,14 @@ endif()
 find_package(TBB REQUIRED)
 find_package(Python COMPONENTS Interpreter Development.Module NumPy REQUIRED)
 find_package(pybind11 CONFIG REQUIRED)
-find_package(OpenImageIO CONFIG REQUIRED)
+# Debian's OpenImageIO CMake package names /usr/include/opencv4, which only exists with OpenCV installed:
+# link the library directly instead.
+find_path(OIIO_INCLUDE_DIR OpenImageIO/imageio.h REQUIRED)
+find_library(OIIO_LIBRARY OpenImageIO REQUIRED)
+find_library(OIIO_UTIL_LIBRARY OpenImageIO_Util REQUIRED)
+add_library(oiio INTERFACE)
+target_include_directories(oiio INTERFACE ${OIIO_INCLUDE_DIR})
+target_link_libraries(oiio INTERFACE ${OIIO_LIBRARY} ${OIIO_UTIL_LIBRARY})
 
 add_subdirectory(native)
 

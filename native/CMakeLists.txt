@@ -2,7 +2,7 @@
 file(GLOB_RECURSE STBVH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(stbvh_core STATIC ${STBVH_SOURCES})
 target_include_directories(stbvh_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(stbvh_core PUBLIC TBB::tbb OpenImageIO::OpenImageIO)
+target_link_libraries(stbvh_core PUBLIC TBB::tbb oiio)
 
 # The Python package: build/python/stbvh/{__init__.py, ..., _native*.so}
 set(STBVH_PY_DIR ${CMAKE_BINARY_DIR}/python/stbvh)

@@ -1,0 +1,68 @@
+#pragma once
+/// \file A set of build primitives over one time range, and the aggregate figures the MBSAH needs.
+
+#include <memory>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_reduce.h>
+
+#include "stbvh/build/prim_ref.h"
+
+namespace stbvh {
+
+/// Aggregates of a set: merged linear bounds, centre bounds, segment counts, finest motion.
+struct SetInfo {
+    LBBox3f lbounds;               ///< merged local linear bounds over the set's range
+    BBox3f centers;                ///< bounds of the primitives' centres at the centre time
+    size_t segments = 0;           ///< active primitive segments |X|_s
+    float min_segment_size = 2.0f; ///< smallest motion segment duration of any primitive
+    uint32_t max_segments = 0;     ///< most total segments of any primitive
+    uint32_t max_segments_geom = 0;///< geometry of that primitive (its steps align temporal splits)
+
+    void add(const PrimRef& p, float seg_size) {
+        lbounds.extend(p.lbounds);
+        centers.extend(p.center());
+        segments += p.active_segments;
+        min_segment_size = std::min(min_segment_size, seg_size);
+        if (p.total_segments > max_segments) max_segments = p.total_segments, max_segments_geom = p.geom_id;
+    }
+    void merge(const SetInfo& o) {
+        lbounds.extend(o.lbounds);
+        centers.extend(o.centers);
+        segments += o.segments;
+        min_segment_size = std::min(min_segment_size, o.min_segment_size);
+        if (o.max_segments > max_segments) max_segments = o.max_segments, max_segments_geom = o.max_segments_geom;
+    }
+};
+
+/// A slice [begin, end) of a shared primitive-reference array, valid over `range`.
+struct BuildSet {
+    std::shared_ptr<PrimRefVector> refs;
+    size_t begin = 0, end = 0;
+    TimeRange range;
+    SetInfo info;
+
+    size_t size() const { return end - begin; }
+    PrimRef* data() const { return refs->data() + begin; }
+    /// Time-weighted centre area SA'(X) * T(X) of the MBSAH.
+    float weighted_area() const { return info.lbounds.center_box().half_area() * range.size(); }
+};
+
+/// Duration of one motion segment of a primitive of `geom` (its whole range if static).
+inline float segment_duration(const MotionGeometry& g) {
+    return g.time_range.size() / float(std::max(g.segments(), 1u));
+}
+
+/// Compute the aggregates of a set (in parallel above `grain` primitives).
+inline SetInfo compute_set_info(const Scene& scene, const PrimRef* refs, size_t n, size_t grain = 8192) {
+    auto body = [&](const tbb::blocked_range<size_t>& r, SetInfo info) {
+        for (size_t i = r.begin(); i != r.end(); ++i)
+            info.add(refs[i], segment_duration(scene.geometries[refs[i].geom_id]));
+        return info;
+    };
+    if (n < grain) return body(tbb::blocked_range<size_t>(0, n), SetInfo{});
+    return tbb::parallel_reduce(tbb::blocked_range<size_t>(0, n, grain), SetInfo{}, body,
+                                [](SetInfo a, const SetInfo& b) { a.merge(b); return a; });
+}
+
+}  // namespace stbvh

@@ -1,0 +1,216 @@
+#pragma once
+/// \file The STBVH builder (paper, algorithm 1) producing N-wide nodes directly: a node starts with one
+/// child holding the whole set, and the child of largest area is split (object or temporal split, by
+/// the MBSAH) until N children exist. Children that used a temporal split, or whose range shrank, make
+/// the node spatial-temporal. Subtrees are built in parallel with TBB.
+
+#include <tbb/concurrent_vector.h>
+#include <tbb/task_group.h>
+
+#include <algorithm>
+
+#include "stbvh/build/build_config.h"
+#include "stbvh/build/object_split.h"
+#include "stbvh/build/temporal_split.h"
+#include "stbvh/bvh/bvh.h"
+
+namespace stbvh {
+
+/// Builds one Bvh<N> over all primitives of a scene for a time range.
+template <int N>
+class MbsahBuilder {
+   public:
+    MbsahBuilder(const Scene& scene, const BuildConfig& config, MemoryCounter& counter)
+        : scene_(scene), config_(config), counter_(counter) {}
+
+    /// Build over `range` (the whole shutter for the STBVH, one global segment for per_segment).
+    Bvh<N> build(TimeRange range) {
+        BuildSet root;
+        root.range = range;
+        root.refs = std::make_shared<PrimRefVector>(CountingAllocator<PrimRef>(&counter_));
+        root.refs->reserve(scene_.num_prims());
+        PrimRef p;
+        TimeRange alive(1.0f, 0.0f);
+        for (uint32_t g = 0; g < scene_.geometries.size(); ++g) {
+            const MotionGeometry& geom = scene_.geometries[g];
+            bool any = false;
+            for (uint32_t i = 0; i < geom.num_prims; ++i)
+                if (make_prim_ref(scene_, g, i, range, p)) root.refs->push_back(p), any = true;
+            if (any) alive = merge(alive, intersect(geom.time_range, range));
+        }
+        root.end = root.refs->size();
+        root.info = compute_set_info(scene_, root.data(), root.size());
+
+        Bvh<N> bvh;
+        bvh.root_range = alive;
+        if (root.size() == 0) return bvh;
+        bvh.root_bounds = root.info.lbounds.global(range);
+        const Split split = find_split(root, 0);
+        bvh.root = split.kind == Split::Leaf ? make_leaf(root) : build_node(std::move(root), split, 0);
+
+        bvh.spatial_nodes.assign(spatial_.begin(), spatial_.end());
+        bvh.temporal_nodes.assign(temporal_.begin(), temporal_.end());
+        bvh.prims.assign(prims_.begin(), prims_.end());
+        return bvh;
+    }
+
+   private:
+    /// How a set is to be handled.
+    struct Split {
+        enum Kind { Leaf, Object, Temporal, Median } kind = Leaf;
+        ObjectSplit object;
+        float time = 0.0f;
+    };
+    struct Child {
+        BuildSet set;
+        Split split;
+    };
+
+    /// The MBSAH decision of algorithm 1 (lines 2-10), with forced splits for oversized leaves.
+    Split find_split(const BuildSet& set, int depth) const {
+        Split s;
+        const size_t n = set.size();
+        if (n <= size_t(config_.min_leaf_size) || depth >= config_.max_depth) return s;
+        const float wa = set.weighted_area();
+        const float leaf_cost = config_.intersection_cost * float(set.info.segments) * wa;
+        const float base = config_.traversal_cost * wa;
+
+        float best = n <= size_t(config_.max_leaf_size) ? leaf_cost : std::numeric_limits<float>::infinity();
+        const ObjectSplit os = find_object_split(set, config_.max_bins);
+        const float object_cost =
+            os.valid() ? base + config_.intersection_cost * os.cost * set.range.size() : std::numeric_limits<float>::infinity();
+        if (object_cost < best) best = object_cost, s.kind = Split::Object, s.object = os;
+
+        if (config_.temporal_splits && !(object_cost < config_.theta * leaf_cost) &&
+            set.range.size() > 1.01f * set.info.min_segment_size) {
+            const TemporalSplit ts = find_temporal_split(scene_, set);
+            if (ts.valid()) {
+                const float temporal_cost = config_.lambda * (base + config_.intersection_cost * ts.cost);
+                if (temporal_cost < best) best = temporal_cost, s.kind = Split::Temporal, s.time = ts.time;
+            }
+        }
+        if (s.kind == Split::Leaf && n > size_t(config_.max_leaf_size)) s.kind = Split::Median;
+        return s;
+    }
+
+    /// Split a child into two (either side may be empty after a temporal split).
+    void perform(Child& c, BuildSet& a, BuildSet& b) {
+        BuildSet& set = c.set;
+        if (c.split.kind == Split::Temporal) {
+            perform_temporal_split(scene_, set, c.split.time, &counter_, a, b);
+            return;
+        }
+        PrimRef* begin = set.data();
+        PrimRef* end = begin + set.size();
+        PrimRef* mid;
+        if (c.split.kind == Split::Object) {
+            const ObjectSplit& os = c.split.object;
+            mid = std::partition(begin, end, [&](const PrimRef& p) { return os.bin_of(p) < os.pos; });
+        } else {  // median split of the list (all centres coincide, or too many for a leaf)
+            mid = begin + set.size() / 2;
+        }
+        const size_t nl = size_t(mid - begin);
+        a.refs = b.refs = set.refs;
+        a.range = b.range = set.range;
+        a.begin = set.begin, a.end = set.begin + nl;
+        b.begin = set.begin + nl, b.end = set.end;
+        a.info = compute_set_info(scene_, a.data(), a.size());
+        b.info = compute_set_info(scene_, b.data(), b.size());
+    }
+
+    NodeRef make_leaf(const BuildSet& set) {
+        const size_t n = set.size();
+        if (n == 0) return NodeRef::empty();
+        auto it = prims_.grow_by(n);
+        const size_t first = size_t(it - prims_.begin());
+        const PrimRef* refs = set.data();
+        for (size_t i = 0; i < n; ++i, ++it) *it = PrimEntry{refs[i].geom_id, refs[i].prim_id};
+        return NodeRef::leaf(first, n);
+    }
+
+    /// Build the node for a set that is to be split (algorithm 1, lines 14-25, N-wide).
+    NodeRef build_node(BuildSet&& set, const Split& split, int depth) {
+        const TimeRange range = set.range;
+        Child children[N];
+        int count = 1;
+        children[0] = {std::move(set), split};
+        bool temporal = false;
+        while (count < N) {
+            int pick = -1;
+            float best_area = -1.0f;
+            for (int i = 0; i < count; ++i) {
+                if (children[i].split.kind == Split::Leaf) continue;
+                const float area = children[i].set.info.lbounds.expected_half_area();
+                if (area > best_area) best_area = area, pick = i;
+            }
+            if (pick < 0) break;
+            BuildSet a, b;
+            perform(children[pick], a, b);
+            temporal |= children[pick].split.kind == Split::Temporal;
+            // Empty halves (dead time) are dropped; the other half takes the slot.
+            if (a.size() == 0) std::swap(a, b);
+            children[pick].set = std::move(a);
+            children[pick].split = find_split(children[pick].set, depth + 1);
+            if (b.size() != 0) {
+                children[count].set = std::move(b);
+                children[count].split = find_split(children[count].set, depth + 1);
+                ++count;
+            }
+        }
+        for (int i = 0; i < count; ++i) temporal |= !(children[i].set.range == range);
+
+        // Allocate the node before the children so parents precede children in memory.
+        NodeRef ref;
+        SpatialNode<N>* snode = nullptr;
+        TemporalNode<N>* tnode = nullptr;
+        if (temporal) {
+            auto it = temporal_.grow_by(1);
+            ref = NodeRef::temporal(size_t(it - temporal_.begin()));
+            tnode = &*it;
+            tnode->clear();
+        } else {
+            auto it = spatial_.grow_by(1);
+            ref = NodeRef::spatial(size_t(it - spatial_.begin()));
+            snode = &*it;
+            snode->clear();
+        }
+
+        // Child bounds come from the sets (tight: re-bounded after temporal splits, paper line 25).
+        LBBox3f globals[N];
+        TimeRange ranges[N];
+        size_t total = 0;
+        for (int i = 0; i < count; ++i) {
+            ranges[i] = children[i].set.range;
+            globals[i] = children[i].set.info.lbounds.global(ranges[i]);
+            total += children[i].set.size();
+        }
+        NodeRef refs[N];
+        auto build_child = [&](int i) {
+            Child& c = children[i];
+            refs[i] = c.split.kind == Split::Leaf ? make_leaf(c.set) : build_node(std::move(c.set), c.split, depth + 1);
+            c.set.refs.reset();  // release temporal-split arrays as soon as the subtree is done
+        };
+        const bool parallel = total >= size_t(config_.parallel_threshold) && !(temporal && config_.sequential_temporal);
+        if (parallel) {
+            tbb::task_group tg;
+            for (int i = 0; i < count; ++i) tg.run([&, i] { build_child(i); });
+            tg.wait();
+        } else {
+            for (int i = 0; i < count; ++i) build_child(i);
+        }
+        for (int i = 0; i < count; ++i) {
+            if (tnode) tnode->set(i, refs[i], globals[i], ranges[i]);
+            else snode->set(i, refs[i], globals[i]);
+        }
+        return ref;
+    }
+
+    const Scene& scene_;
+    const BuildConfig& config_;
+    MemoryCounter& counter_;
+    tbb::concurrent_vector<SpatialNode<N>> spatial_;
+    tbb::concurrent_vector<TemporalNode<N>> temporal_;
+    tbb::concurrent_vector<PrimEntry> prims_;
+};
+
+}  // namespace stbvh

@@ -1,0 +1,91 @@
+#pragma once
+/// \file Binned object split: bin primitive centres (at the centre time) along each axis, sweep the MBSAH
+/// over the bin boundaries. Counts are active segments; areas are those of the centre-time boxes.
+
+#include <array>
+
+#include "stbvh/build/build_set.h"
+
+namespace stbvh {
+
+/// A chosen object split: primitives with bin index < `pos` on `axis` go left.
+struct ObjectSplit {
+    float cost = std::numeric_limits<float>::infinity();  ///< sum over sides of SA' * |X|_s (times T by caller)
+    int axis = -1, pos = 0;
+    float offset = 0.0f, scale = 0.0f;  ///< bin(c) = clamp(int((c - offset) * scale), 0, bins - 1)
+    int bins = 0;
+    bool valid() const { return axis >= 0; }
+    int bin_of(const PrimRef& p) const {
+        const int b = int((p.center()[axis] - offset) * scale);
+        return std::min(std::max(b, 0), bins - 1);
+    }
+};
+
+/// Up to 32 bins per axis.
+inline constexpr int kMaxBins = 32;
+
+/// Per-axis bins: merged local linear bounds and segment counts.
+struct ObjectBins {
+    std::array<std::array<LBBox3f, kMaxBins>, 3> bounds;
+    std::array<std::array<size_t, kMaxBins>, 3> segments{};
+    void merge(const ObjectBins& o, int bins) {
+        for (int a = 0; a < 3; ++a)
+            for (int b = 0; b < bins; ++b) bounds[a][b].extend(o.bounds[a][b]), segments[a][b] += o.segments[a][b];
+    }
+};
+
+/// Best binned object split of a set, or an invalid split when all centres coincide.
+inline ObjectSplit find_object_split(const BuildSet& set, int max_bins, size_t grain = 8192) {
+    const size_t n = set.size();
+    const int bins = std::max(2, std::min(std::min(max_bins, kMaxBins), int(4 + 0.05f * float(n))));
+    const BBox3f& cb = set.info.centers;
+    const Vec3f extent = cb.size();
+    std::array<float, 3> scale{};
+    for (int a = 0; a < 3; ++a) scale[a] = extent[a] > 0.0f ? float(bins) * 0.99999f / extent[a] : 0.0f;
+
+    const PrimRef* refs = set.data();
+    auto body = [&](const tbb::blocked_range<size_t>& r, ObjectBins acc) {
+        for (size_t i = r.begin(); i != r.end(); ++i) {
+            const Vec3f c = refs[i].center();
+            for (int a = 0; a < 3; ++a) {
+                const int b = std::min(std::max(int((c[a] - cb.lower[a]) * scale[a]), 0), bins - 1);
+                acc.bounds[a][b].extend(refs[i].lbounds);
+                acc.segments[a][b] += refs[i].active_segments;
+            }
+        }
+        return acc;
+    };
+    ObjectBins all;
+    if (n < grain) all = body(tbb::blocked_range<size_t>(0, n), ObjectBins{});
+    else
+        all = tbb::parallel_reduce(tbb::blocked_range<size_t>(0, n, grain), ObjectBins{}, body,
+                                   [&](ObjectBins a, const ObjectBins& b) { a.merge(b, bins); return a; });
+
+    ObjectSplit best;
+    for (int a = 0; a < 3; ++a) {
+        if (scale[a] == 0.0f) continue;
+        // Right-to-left sweep of areas and counts, then the left-to-right cost sweep.
+        std::array<float, kMaxBins> right_cost{};
+        std::array<size_t, kMaxBins> right_count{};
+        LBBox3f acc;
+        size_t cnt = 0;
+        for (int b = bins - 1; b > 0; --b) {
+            acc.extend(all.bounds[a][b]);
+            cnt += all.segments[a][b];
+            right_cost[b] = acc.center_box().half_area() * float(cnt);
+            right_count[b] = cnt;
+        }
+        acc = LBBox3f();
+        cnt = 0;
+        for (int b = 1; b < bins; ++b) {
+            acc.extend(all.bounds[a][b - 1]);
+            cnt += all.segments[a][b - 1];
+            if (cnt == 0 || right_count[b] == 0) continue;
+            const float cost = acc.center_box().half_area() * float(cnt) + right_cost[b];
+            if (cost < best.cost) best = {cost, a, b, cb.lower[a], scale[a], bins};
+        }
+    }
+    return best;
+}
+
+}  // namespace stbvh

@@ -1,0 +1,41 @@
+#pragma once
+/// \file Build primitives (paper section 3.3): one per primitive and current time range.
+
+#include <cstdint>
+#include <vector>
+
+#include "stbvh/math/lbbox.h"
+#include "stbvh/motion/linear_bounds.h"
+#include "stbvh/motion/scene.h"
+#include "stbvh/util/memory.h"
+
+namespace stbvh {
+
+/// A build primitive: local linear bounds over the build range it belongs to, the number of its
+/// motion segments active in that range (the MBSAH count) and its total segment count.
+struct PrimRef {
+    LBBox3f lbounds;
+    uint32_t geom_id = 0, prim_id = 0;
+    uint32_t active_segments = 0, total_segments = 0;
+
+    /// Centre of the bounds at the centre of the range (what object splits bin).
+    Vec3f center() const { return lbounds.center_box().center(); }
+};
+
+/// Primitive references of one build, with their bytes counted.
+using PrimRefVector = std::vector<PrimRef, CountingAllocator<PrimRef>>;
+
+/// Build reference of `prim` of geometry `geom_id` over `range`; false if it is not alive there.
+inline bool make_prim_ref(const Scene& scene, uint32_t geom_id, uint32_t prim, TimeRange range, PrimRef& out) {
+    const MotionGeometry& g = scene.geometries[geom_id];
+    const uint32_t active = active_segment_count(g, range);
+    if (active == 0) return false;
+    out.lbounds = prim_linear_bounds(g, prim, range);
+    out.geom_id = geom_id;
+    out.prim_id = prim;
+    out.active_segments = active;
+    out.total_segments = std::max(g.segments(), 1u);
+    return true;
+}
+
+}  // namespace stbvh

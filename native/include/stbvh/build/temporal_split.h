@@ -1,0 +1,101 @@
+#pragma once
+/// \file Temporal split (paper section 3.3): split the set's time range at its centre, aligned to a time
+/// step of the primitive with the most segments; every primitive is re-bounded for each half.
+
+#include <cmath>
+
+#include "stbvh/build/build_set.h"
+
+namespace stbvh {
+
+/// A chosen temporal split at `time`.
+struct TemporalSplit {
+    float cost = std::numeric_limits<float>::infinity();  ///< sum over halves of SA' * |X|_s * T
+    float time = 0.0f;
+    bool valid() const { return std::isfinite(cost); }
+};
+
+/// The centre of the set's range rounded to a time step of the geometry with the most segments; NaN if
+/// that lands on (or outside) the range ends from both sides.
+inline float aligned_split_time(const Scene& scene, const BuildSet& set) {
+    const MotionGeometry& g = scene.geometries[set.info.max_segments_geom];
+    const TimeRange r = set.range;
+    if (g.steps < 2) return NAN;
+    const float tb = g.time_range.lower, dt = g.time_range.size(), segs = float(g.segments());
+    const float local = (r.center() - tb) / dt * segs;
+    for (float k : {std::round(local), std::floor(local), std::ceil(local)}) {
+        const float t = tb + k / segs * dt;
+        if (t > r.lower && t < r.upper) return t;
+    }
+    return NAN;
+}
+
+/// Aggregates of one half while evaluating a temporal split.
+struct HalfSums {
+    LBBox3f lbounds;
+    size_t segments = 0;
+};
+
+/// MBSAH cost of splitting the set's range at the aligned centre time.
+inline TemporalSplit find_temporal_split(const Scene& scene, const BuildSet& set, size_t grain = 4096) {
+    TemporalSplit split;
+    const float t = aligned_split_time(scene, set);
+    if (!std::isfinite(t)) return split;
+    const TimeRange left(set.range.lower, t), right(t, set.range.upper);
+    const PrimRef* refs = set.data();
+    using Pair = std::pair<HalfSums, HalfSums>;
+    auto body = [&](const tbb::blocked_range<size_t>& r, Pair acc) {
+        PrimRef p;
+        for (size_t i = r.begin(); i != r.end(); ++i) {
+            if (make_prim_ref(scene, refs[i].geom_id, refs[i].prim_id, left, p))
+                acc.first.lbounds.extend(p.lbounds), acc.first.segments += p.active_segments;
+            if (make_prim_ref(scene, refs[i].geom_id, refs[i].prim_id, right, p))
+                acc.second.lbounds.extend(p.lbounds), acc.second.segments += p.active_segments;
+        }
+        return acc;
+    };
+    const size_t n = set.size();
+    Pair sums = n < grain ? body(tbb::blocked_range<size_t>(0, n), Pair{})
+                          : tbb::parallel_reduce(tbb::blocked_range<size_t>(0, n, grain), Pair{}, body,
+                                                 [](Pair a, const Pair& b) {
+                                                     a.first.lbounds.extend(b.first.lbounds);
+                                                     a.first.segments += b.first.segments;
+                                                     a.second.lbounds.extend(b.second.lbounds);
+                                                     a.second.segments += b.second.segments;
+                                                     return a;
+                                                 });
+    auto side = [](const HalfSums& h, TimeRange r) {
+        return h.segments ? h.lbounds.center_box().half_area() * float(h.segments) * r.size() : 0.0f;
+    };
+    split.time = t;
+    split.cost = side(sums.first, left) + side(sums.second, right);
+    return split;
+}
+
+/// Perform a temporal split: the left half gets a new reference array, the right half is re-bounded in
+/// place (compacted). Primitives not alive in a half are dropped from it; a half may end up empty.
+inline void perform_temporal_split(const Scene& scene, BuildSet& set, float time, MemoryCounter* counter,
+                                   BuildSet& left, BuildSet& right) {
+    const TimeRange lr(set.range.lower, time), rr(time, set.range.upper);
+    auto lrefs = std::make_shared<PrimRefVector>(CountingAllocator<PrimRef>(counter));
+    lrefs->reserve(set.size());
+    PrimRef* refs = set.data();
+    PrimRef p;
+    for (size_t i = 0; i < set.size(); ++i)
+        if (make_prim_ref(scene, refs[i].geom_id, refs[i].prim_id, lr, p)) lrefs->push_back(p);
+    size_t kept = 0;
+    for (size_t i = 0; i < set.size(); ++i)
+        if (make_prim_ref(scene, refs[i].geom_id, refs[i].prim_id, rr, p)) refs[kept++] = p;
+    left.refs = std::move(lrefs);
+    left.begin = 0;
+    left.end = left.refs->size();
+    left.range = lr;
+    left.info = compute_set_info(scene, left.data(), left.size());
+    right.refs = set.refs;
+    right.begin = set.begin;
+    right.end = set.begin + kept;
+    right.range = rr;
+    right.info = compute_set_info(scene, right.data(), right.size());
+}
+
+}  // namespace stbvh

@@ -1,0 +1,178 @@
+#pragma once
+/// \file Ray / round-cone intersection for round linear hair segments.
+///
+/// A round cone is the convex hull of two spheres (pa, ra) and (pb, rb): equivalently the union of
+/// the spheres with centre lerp(pa, pb, s) and radius lerp(ra, rb, s), s in [0, 1]. Its surface is
+/// the exposed part of the two end spheres plus the cone that touches both tangentially. The cone
+/// equation and its clipping follow Embree's round linear curves (roundline_intersector.h) and
+/// Inigo Quilez's round-cone intersector; here both end spheres are part of the shape.
+///
+/// Closed form: because the shape is convex, a ray enters it at most once and leaves it at most
+/// once, so the entry is the smallest and the exit the largest of these candidate distances:
+///   - both roots of both end spheres (a sphere is inside the hull, so its roots never lie outside
+///     [entry, exit], and an exposed part holds the true entry or exit),
+///   - the roots of the cone quadric that lie between the two tangency planes (there the quadric
+///     is the hull's boundary; outside them it is not, and the apex never lies between them).
+/// No candidate needs a CSG "is this inside the other part" test.
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "stbvh/math/vec.h"
+
+namespace stbvh {
+
+/// Result of a ray / round-cone test.
+struct CurveHit {
+    float t;   ///< distance along the caller's (unnormalized) direction
+    float u;   ///< segment parameter in [0,1] along pa->pb (see intersect_round_cone)
+    Vec3f Ng;  ///< outward geometric normal, unnormalized (length ~ the local radius)
+};
+
+namespace detail {
+
+/// Running entry/exit of the ray through the convex shape, in the internal (unit-direction,
+/// shifted-origin) parametrisation, with the segment parameter of each.
+struct RoundConeSpan {
+    float t_in = std::numeric_limits<float>::infinity();
+    float t_out = -std::numeric_limits<float>::infinity();
+    float u_in = 0.0f, u_out = 0.0f;
+
+    void add(float t, float u) {
+        if (t < t_in) { t_in = t; u_in = u; }
+        if (t > t_out) { t_out = t; u_out = u; }
+    }
+};
+
+/// Both roots of a sphere of radius r, with the ray origin `o` relative to its centre and unit
+/// direction d. Uses the closest-approach form (h = r^2 - |perpendicular offset|^2), which keeps
+/// its precision for small spheres seen from afar (Haines et al., "Precision Improvements for
+/// Ray/Sphere Intersection", Ray Tracing Gems, 2019).
+inline void add_sphere_roots(Vec3f o, Vec3f d, float r, float u, RoundConeSpan& span) {
+    const float b = -dot(o, d);
+    const Vec3f perp = o + d * b;
+    const float h = r * r - dot(perp, perp);
+    if (!(h >= 0.0f)) return;
+    const float s = std::sqrt(h);
+    span.add(b - s, u);
+    span.add(b + s, u);
+}
+
+}  // namespace detail
+
+/// Closest intersection of the ray org + t*dir (dir not necessarily unit length) with the round cone
+/// (pa, ra) - (pb, rb), t in [tnear, tfar]; returns true and fills `hit` when found (`hit` is left
+/// untouched on a miss).
+///
+/// - `u` is the parameter s of the swept sphere (lerp(pa,pb,s), lerp(ra,rb,s)) whose surface holds
+///   the hit: 0 on the exposed cap of sphere a, 1 on the cap of sphere b, linear between the two
+///   tangency circles on the cone (the same convention as Embree's round linear curves). It is
+///   *not* the orthogonal projection onto the axis, which differs on a tapered cone.
+/// - `Ng` = hit point - lerp(pa, pb, u): outward, length ~ lerp(ra, rb, u).
+/// - Inside start: if the point at tnear is inside the shape (the entry lies before tnear), the
+///   exit point is returned when it lies in [tnear, tfar]. Thus a shadow or continuation ray leaving
+///   the surface outward with tnear = epsilon misses this segment, and one going inward (e.g.
+///   transmission through a fibre) reports the far side. The normal is outward in both cases.
+/// - Degenerate inputs: negative radii count as 0; a zero-length segment, or one sphere enclosing
+///   the other (|rb - ra| >= |pb - pa|, up to a relative 1e-6 margin), is the larger sphere alone;
+///   ra == rb is a capsule; a zero radius gives a cone apex; a zero or non-finite dir is a miss.
+///
+/// Precision: computed relative to pa with the origin first moved along the ray to its closest
+/// approach to the segment midpoint, and with a unit direction (t is scaled back at the end), so
+/// far-away origins only lose what the float inputs themselves lose (|org - pa| rounding).
+inline bool intersect_round_cone(Vec3f org, Vec3f dir, float tnear, float tfar, Vec3f pa, float ra, Vec3f pb,
+                                 float rb, CurveHit& hit) {
+    // --- Unit direction, origin relative to pa and moved next to the segment ---
+    const float dir_len2 = dot(dir, dir);
+    if (!(dir_len2 > 0.0f) || !(dir_len2 < std::numeric_limits<float>::infinity())) return false;
+    const float inv_dir_len = 1.0f / std::sqrt(dir_len2);
+    const Vec3f d = dir * inv_dir_len;
+    ra = std::max(ra, 0.0f);
+    rb = std::max(rb, 0.0f);
+    const Vec3f dP = pb - pa;
+    const float shift = dot(dP * 0.5f - (org - pa), d);  // unit-t of closest approach to the midpoint
+    const Vec3f O = (org - pa) + d * shift;               // internal origin; world unit-t = shift + t
+
+    detail::RoundConeSpan span;
+    const float L2 = dot(dP, dP);
+    const float dr = rb - ra;
+    // g_n = 1 - (dr/L)^2 = cos^2 of the cone's half-angle; <= 0 when one sphere holds the other.
+    const float g_n = L2 > 0.0f ? 1.0f - dr * dr / L2 : -1.0f;
+
+    if (!(g_n > 1e-6f)) {
+        // --- One sphere contains the other (or zero length): the larger sphere alone ---
+        if (ra >= rb) detail::add_sphere_roots(O, d, ra, 0.0f, span);
+        else detail::add_sphere_roots(O - dP, d, rb, 1.0f, span);
+    } else {
+        // --- End spheres ---
+        detail::add_sphere_roots(O, d, ra, 0.0f, span);
+        detail::add_sphere_roots(O - dP, d, rb, 1.0f, span);
+
+        // --- Cone body ---
+        // Unit axis a, slope delta = dr/L. A point at radial distance rho and axial coordinate z
+        // (from pa) is on the cone when g_n * rho^2 = (ra + delta*z)^2. Along the ray,
+        // rho^2(t) = |cO + t*cd|^2 and z(t) = z0 + t*dz, which gives A t^2 + 2B t + C = 0.
+        // Cross products (not rho^2 = |O|^2 - z^2) keep rays nearly parallel to the axis exact.
+        const float L = std::sqrt(L2);
+        const Vec3f a = dP * (1.0f / L);
+        const float delta = dr / L;
+        const Vec3f cd = cross(d, a);
+        const float dz = dot(d, a);
+        const float A = g_n * dot(cd, cd) - delta * delta * dz * dz;
+        // s = (z + ra*delta) / (L*g_n) is 0 / 1 on the tangency circles of sphere a / b.
+        const float s_scale = 1.0f / (L * g_n);
+        float t_base = 0.0f;  // the quadratic's origin along the ray
+        float B, C, D, s_org;
+        auto coefficients = [&](Vec3f Ob) {
+            const Vec3f cO = cross(Ob, a);
+            const float z0 = dot(Ob, a);
+            const float w0 = ra + delta * z0;  // (scaled) cone radius at the origin's axial coordinate
+            B = g_n * dot(cd, cO) - delta * dz * w0;
+            C = g_n * dot(cO, cO) - w0 * w0;
+            D = B * B - A * C;
+            s_org = (z0 + ra * delta) * s_scale;
+        };
+        coefficients(O);
+        // Nearly a double root (a silhouette, or a ray passing close to the apex of a sharp tip):
+        // the roots are then set by the small difference B^2 - AC of large numbers. Recompute the
+        // coefficients from the geometry about the parabola's vertex, where they are small.
+        if (D < 1e-2f * B * B && A != 0.0f) {
+            t_base = -B / A;
+            coefficients(O + d * t_base);
+        }
+        if (D >= 0.0f) {
+            const float s_dt = dz * s_scale;
+            const float q = -(B + std::copysign(std::sqrt(D), B));  // stable root pair q/A, C/q
+            if (q != 0.0f) {
+                const float t = C / q, s = s_org + t * s_dt;
+                if (s >= 0.0f && s <= 1.0f) span.add(t_base + t, s);
+            }
+            if (A != 0.0f) {
+                const float t = q / A, s = s_org + t * s_dt;
+                if (s >= 0.0f && s <= 1.0f) span.add(t_base + t, s);
+            }
+        }
+    }
+
+    // --- Closest of entry / exit in [tnear, tfar] ---
+    if (!(span.t_in <= span.t_out)) return false;
+    const float t_in = (shift + span.t_in) * inv_dir_len;
+    const float t_out = (shift + span.t_out) * inv_dir_len;
+    float t_int, u;
+    float t_w;
+    if (t_in >= tnear) {
+        t_int = span.t_in; u = span.u_in; t_w = t_in;
+    } else if (t_out >= tnear) {  // tnear lies inside the shape: report the exit
+        t_int = span.t_out; u = span.u_out; t_w = t_out;
+    } else {
+        return false;
+    }
+    if (!(t_w <= tfar)) return false;
+    hit.t = t_w;
+    hit.u = u;
+    hit.Ng = (O + d * t_int) - dP * u;
+    return true;
+}
+
+}  // namespace stbvh

@@ -1,0 +1,63 @@
+#pragma once
+/// \file Watertight ray/triangle intersection (Woop, Benthin, Wald: "Watertight Ray/Triangle
+/// Intersection", JCGT 2(1), 2013). Two-sided; edges are shared exactly between neighbours.
+
+#include <cmath>
+
+#include "stbvh/math/ray.h"
+
+namespace stbvh {
+
+/// Per-ray constants of the watertight test: the axis permutation and the shear.
+struct WatertightRay {
+    int kx, ky, kz;
+    float Sx, Sy, Sz;
+    Vec3f org;
+
+    explicit WatertightRay(const Ray& ray) : org(ray.org) {
+        kz = max_axis(abs(ray.dir));
+        kx = kz == 2 ? 0 : kz + 1;
+        ky = kx == 2 ? 0 : kx + 1;
+        if (ray.dir[kz] < 0.0f) std::swap(kx, ky);  // keep the winding
+        Sz = 1.0f / ray.dir[kz];
+        Sx = ray.dir[kx] * Sz;
+        Sy = ray.dir[ky] * Sz;
+    }
+};
+
+/// Result of the triangle test: distance and barycentrics of v1 and v2.
+struct TriangleHit {
+    float t, u, v;
+};
+
+/// Intersect triangle (a, b, c) with a ray whose distance must lie in [tnear, tfar].
+inline bool intersect_triangle(const WatertightRay& r, float tnear, float tfar, Vec3f a, Vec3f b, Vec3f c,
+                               TriangleHit& out) {
+    const Vec3f A = a - r.org, B = b - r.org, C = c - r.org;
+    const float Ax = A[r.kx] - r.Sx * A[r.kz], Ay = A[r.ky] - r.Sy * A[r.kz];
+    const float Bx = B[r.kx] - r.Sx * B[r.kz], By = B[r.ky] - r.Sy * B[r.kz];
+    const float Cx = C[r.kx] - r.Sx * C[r.kz], Cy = C[r.ky] - r.Sy * C[r.kz];
+    float U = Cx * By - Cy * Bx;
+    float V = Ax * Cy - Ay * Cx;
+    float W = Bx * Ay - By * Ax;
+    if (U == 0.0f || V == 0.0f || W == 0.0f) {  // on an edge: recompute in double to stay watertight
+        U = float(double(Cx) * double(By) - double(Cy) * double(Bx));
+        V = float(double(Ax) * double(Cy) - double(Ay) * double(Cx));
+        W = float(double(Bx) * double(Ay) - double(By) * double(Ax));
+    }
+    if ((U < 0.0f || V < 0.0f || W < 0.0f) && (U > 0.0f || V > 0.0f || W > 0.0f)) return false;
+    const float det = U + V + W;
+    if (det == 0.0f) return false;
+    const float Az = r.Sz * A[r.kz], Bz = r.Sz * B[r.kz], Cz = r.Sz * C[r.kz];
+    const float T = U * Az + V * Bz + W * Cz;
+    // t = T / det must lie in [tnear, tfar]; compare without dividing, sign-aware.
+    if (det > 0.0f ? (T < tnear * det || T > tfar * det) : (T > tnear * det || T < tfar * det)) return false;
+    const float inv = 1.0f / det;
+    out.t = T * inv;
+    if (!(out.t >= tnear && out.t <= tfar)) return false;
+    out.u = V * inv;
+    out.v = W * inv;
+    return true;
+}
+
+}  // namespace stbvh

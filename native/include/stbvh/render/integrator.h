@@ -1,0 +1,67 @@
+#pragma once
+/// \file The path tracer: Lambertian surfaces, next-event estimation with multiple importance
+/// sampling (power heuristic) for every light with an area (and the world, and emissive triangles),
+/// Russian roulette, and Cycles' bounce counting (`max_bounces` N = N indirect bounces, i.e. at most
+/// N + 1 diffuse interactions per path). Secondary rays keep their path's time.
+
+#include <cstdint>
+
+#include "stbvh/bvh/accel.h"
+#include "stbvh/render/camera.h"
+#include "stbvh/render/light_set.h"
+#include "stbvh/render/material.h"
+#include "stbvh/render/sampler.h"
+
+namespace stbvh::render {
+
+/// Settings of the integrator.
+struct IntegratorSettings {
+    int max_bounces = 4;          ///< indirect diffuse bounces (Cycles' min(max_bounces, diffuse_bounces))
+    float clamp_direct = 0.0f;    ///< Cycles `sample_clamp_direct` (0 = off)
+    float clamp_indirect = 0.0f;  ///< Cycles `sample_clamp_indirect` (0 = off; Cycles' own default is 10)
+    bool film_transparent = false;///< camera rays that miss give RGBA 0 instead of the world
+    int rr_min_bounce = 3;        ///< Russian roulette from this bounce on
+};
+
+/// What one camera sample returns.
+struct PathSample {
+    Vec3f L;                 ///< radiance
+    float alpha = 0.0f;      ///< 1 if the camera ray hit geometry (or film is not transparent)
+    bool hit = false;        ///< the camera ray hit geometry
+    Vec3f first_position;    ///< first hit position (when hit)
+    Vec3f first_normal;      ///< first hit shading normal, facing the camera ray (when hit)
+    Vec3f first_albedo;      ///< first hit diffuse albedo (when hit)
+    uint32_t rays = 0;       ///< rays traced (closest hit + shadow)
+};
+
+/// Surface data at a hit, with the geometry interpolated to the ray time.
+struct SurfaceHit {
+    Vec3f P;          ///< position
+    Vec3f Ng;         ///< unit geometric normal (as the primitive is oriented)
+    Vec3f N;          ///< unit normal facing the incoming ray
+    float area = 0;   ///< triangle area at the ray time (triangles)
+    bool triangle = true;
+    uint32_t material = 0;
+};
+
+/// Compute position and normals of a hit, interpolating the hit primitive's vertices to the ray time.
+SurfaceHit surface_at(const Scene& scene, const Ray& ray, const Hit& hit);
+
+/// The path tracer over an acceleration structure.
+class Integrator {
+   public:
+    Integrator(const Accel& accel, const MaterialTable& materials, const LightSet& lights,
+               const IntegratorSettings& settings)
+        : accel_(accel), materials_(materials), lights_(lights), settings_(settings) {}
+
+    /// Trace one path from a camera ray (unit direction, clip range in tnear/tfar).
+    PathSample trace(const Ray& camera_ray, const PixelSampler& sampler, uint32_t sample_index) const;
+
+   private:
+    const Accel& accel_;
+    const MaterialTable& materials_;
+    const LightSet& lights_;
+    IntegratorSettings settings_;
+};
+
+}  // namespace stbvh::render

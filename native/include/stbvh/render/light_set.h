@@ -1,0 +1,57 @@
+#pragma once
+/// \file The lights of a render and how next-event estimation picks one (Cycles 3.4, no light tree):
+/// analytic lights (the world counts as one) uniformly, emissive triangles in proportion to area ×
+/// emission, the two groups 50/50 when both exist.
+
+#include <vector>
+
+#include "stbvh/motion/scene.h"
+#include "stbvh/render/light.h"
+#include "stbvh/render/material.h"
+
+namespace stbvh::render {
+
+/// An emissive triangle: geometry and primitive id.
+struct EmissiveTriangle {
+    uint32_t geom_id, prim_id;
+};
+
+/// The analytic lights plus the emissive triangles of a scene, with picking probabilities.
+class LightSet {
+   public:
+    /// Collect lights and every emissive triangle of `scene` (material emission > 0).
+    LightSet(std::vector<Light> lights, const Scene& scene, const MaterialTable& materials);
+
+    /// Analytic lights (finalized).
+    const std::vector<Light>& lights() const { return lights_; }
+    /// Emissive triangles.
+    const std::vector<EmissiveTriangle>& emissive() const { return emissive_; }
+    /// True if there is nothing to sample.
+    bool empty() const { return lights_.empty() && emissive_.empty(); }
+    /// Probability of picking analytic light i.
+    float light_pick_pdf() const { return lights_.empty() ? 0.0f : p_analytic_ / float(lights_.size()); }
+    /// Probability of picking the triangle (geom, prim) (0 if it is not emissive).
+    float triangle_pick_pdf(uint32_t geom, uint32_t prim) const {
+        if (geom >= tri_pmf_.size() || tri_pmf_[geom].empty()) return 0.0f;
+        return (1.0f - p_analytic_) * tri_pmf_[geom][prim];
+    }
+
+    /// A pick: an analytic light index, or an emissive triangle index (`is_triangle`), with its pmf.
+    struct Pick {
+        bool is_triangle = false;
+        uint32_t index = 0;
+        float pmf = 0.0f;
+        float remapped_u = 0.0f;  ///< u rescaled to [0, 1) within the chosen entry (reusable)
+    };
+    /// Pick with a uniform number u.
+    Pick pick(float u) const;
+
+   private:
+    std::vector<Light> lights_;
+    std::vector<EmissiveTriangle> emissive_;
+    std::vector<float> tri_cdf_;                ///< normalized CDF over emissive_ (size + 1)
+    std::vector<std::vector<float>> tri_pmf_;   ///< per geometry, per prim pmf within the triangle group
+    float p_analytic_ = 1.0f;
+};
+
+}  // namespace stbvh::render

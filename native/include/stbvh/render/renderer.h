@@ -1,0 +1,74 @@
+#pragma once
+/// \file Progressive renderer: passes of a few samples per pixel over tiles in parallel (TBB, in a
+/// task arena of `threads`), accumulating into a film. Each pixel sums its samples in sample-index
+/// order, so the image for a seed does not depend on the thread count or the pass sizes.
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <vector>
+
+#include "stbvh/render/camera.h"
+#include "stbvh/render/film_filter.h"
+#include "stbvh/render/integrator.h"
+#include "stbvh/render/shutter.h"
+
+namespace stbvh::render {
+
+/// Everything that defines a render besides the acceleration structure.
+struct RenderSettings {
+    int samples = 16;                  ///< samples per pixel
+    uint32_t seed = 0;                 ///< sampler seed
+    int threads = 0;                   ///< 0 = all hardware threads
+    FilterType filter = FilterType::BlackmanHarris;
+    float filter_width = 1.5f;         ///< pixels (ignored by box, which is 1 wide as in Blender)
+    std::vector<float> shutter_curve;  ///< empty = uniform shutter
+    bool aovs = false;                 ///< also accumulate depth, normal, albedo
+    int tile_size = 16;                ///< pixels per tile side
+    IntegratorSettings integrator;
+};
+
+/// The film in resolved form: rows top-down.
+struct RenderImages {
+    int width = 0, height = 0;
+    std::vector<float> combined;  ///< [h][w][4] linear RGBA
+    std::vector<float> depth;     ///< [h][w] mean planar camera depth of hitting samples (inf where none)
+    std::vector<float> normal;    ///< [h][w][3] mean world-space normal of the first hits (facing the camera)
+    std::vector<float> albedo;    ///< [h][w][3] mean first-hit albedo (0 for misses)
+};
+
+/// A progressive render in progress.
+class Renderer {
+   public:
+    /// Validates settings (throws std::invalid_argument) and allocates the film.
+    Renderer(std::shared_ptr<const Accel> accel, Camera camera, MaterialTable materials, std::vector<Light> lights,
+             RenderSettings settings);
+    ~Renderer();
+
+    /// Render samples [samples_done, samples_done + count) of every pixel; returns the new total.
+    int render_pass(int count);
+    /// Samples per pixel accumulated so far.
+    int samples_done() const { return samples_done_; }
+    /// Target samples per pixel.
+    int samples_target() const { return settings_.samples; }
+    /// Resolve the film (mean of samples so far). `with_aovs` also fills the AOV images.
+    RenderImages resolve(bool with_aovs) const;
+    /// Rays traced so far (camera, bounce and shadow rays).
+    uint64_t rays_traced() const { return rays_.load(); }
+    /// Seconds spent in render passes.
+    double seconds() const { return seconds_; }
+    /// Render all remaining samples in passes; `progress(fraction)` after each pass may return
+    /// false to stop. For C++ callers (tools, tests).
+    void render_all(const std::function<bool(float)>& progress = {});
+
+   private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+    RenderSettings settings_;
+    int samples_done_ = 0;
+    std::atomic<uint64_t> rays_{0};
+    double seconds_ = 0.0;
+};
+
+}  // namespace stbvh::render

@@ -1,0 +1,140 @@
+#pragma once
+/// \file One test of a ray against all N children of a node at the ray's time: boxes are interpolated
+/// (lower + t * dlower) and slab-tested in one SIMD operation (AVX2 for N = 8, SSE for N = 4, scalar
+/// otherwise). Spatial-temporal nodes also mask children whose interval misses the ray time.
+
+#include <cfloat>
+#include <cmath>
+#include <cstdint>
+
+#if defined(__AVX2__) || defined(__SSE4_1__)
+#include <immintrin.h>
+#endif
+
+#include "stbvh/bvh/node.h"
+#include "stbvh/math/ray.h"
+
+namespace stbvh {
+
+/// Per-ray constants for node tests: reciprocal direction and near/far plane offsets into a node.
+template <int N>
+struct NodeRay {
+    float org[3], rdir[3], org_rdir[3];
+    int near_off[3], far_off[3];  ///< float offsets of the near/far lower-or-upper array of each axis
+    float tnear, tfar, time;
+
+    explicit NodeRay(const Ray& r) : tnear(r.tnear), tfar(r.tfar), time(r.time) {
+        for (int a = 0; a < 3; ++a) {
+            float d = r.dir[a];
+            if (std::fabs(d) < 1e-18f) d = std::copysign(1e-18f, d);  // no 0 * inf = NaN in the slabs
+            org[a] = r.org[a];
+            rdir[a] = 1.0f / d;
+            org_rdir[a] = org[a] * rdir[a];
+            const bool neg = rdir[a] < 0.0f;
+            near_off[a] = (2 * a + (neg ? 1 : 0)) * N;
+            far_off[a] = (2 * a + (neg ? 0 : 1)) * N;
+        }
+    }
+};
+
+/// Offset (in floats) of the deltas after the six bound arrays.
+template <int N>
+inline constexpr int kDeltaOffset = 6 * N;
+/// Far distances are scaled up by this (Ize 2013, "Robust BVH ray traversal": 1 + 2 gamma_3).
+inline constexpr float kRobustFar = 1.0f + 8.0f * FLT_EPSILON;
+
+/// Scalar reference for any N: returns the hit mask, writes entry distances.
+template <int N>
+inline uint32_t intersect_node_scalar(const SpatialNode<N>& node, const NodeRay<N>& r, float tfar, float* dist) {
+    const float* base = node.lower_x;
+    uint32_t mask = 0;
+    for (int i = 0; i < N; ++i) {
+        float tn = r.tnear, tf = tfar;
+        for (int a = 0; a < 3; ++a) {
+            const float nb = base[r.near_off[a] + i] + r.time * base[r.near_off[a] + kDeltaOffset<N> + i];
+            const float fb = base[r.far_off[a] + i] + r.time * base[r.far_off[a] + kDeltaOffset<N> + i];
+            tn = std::max(tn, (nb - r.org[a]) * r.rdir[a]);
+            tf = std::min(tf, (fb - r.org[a]) * r.rdir[a] * kRobustFar);
+        }
+        dist[i] = tn;
+        if (tn <= tf) mask |= 1u << i;
+    }
+    return mask;
+}
+
+#if defined(__AVX2__)
+inline uint32_t intersect_node_simd(const SpatialNode<8>& node, const NodeRay<8>& r, float tfar, float* dist) {
+    const float* base = node.lower_x;
+    const __m256 t = _mm256_set1_ps(r.time);
+    __m256 tn = _mm256_set1_ps(r.tnear), tf = _mm256_set1_ps(tfar);
+    for (int a = 0; a < 3; ++a) {
+        const __m256 nb = _mm256_fmadd_ps(t, _mm256_load_ps(base + r.near_off[a] + kDeltaOffset<8>),
+                                          _mm256_load_ps(base + r.near_off[a]));
+        const __m256 fb = _mm256_fmadd_ps(t, _mm256_load_ps(base + r.far_off[a] + kDeltaOffset<8>),
+                                          _mm256_load_ps(base + r.far_off[a]));
+        const __m256 o = _mm256_set1_ps(r.org[a]), rd = _mm256_set1_ps(r.rdir[a]);
+        tn = _mm256_max_ps(tn, _mm256_mul_ps(_mm256_sub_ps(nb, o), rd));
+        tf = _mm256_min_ps(tf, _mm256_mul_ps(_mm256_mul_ps(_mm256_sub_ps(fb, o), rd), _mm256_set1_ps(kRobustFar)));
+    }
+    _mm256_storeu_ps(dist, tn);
+    return uint32_t(_mm256_movemask_ps(_mm256_cmp_ps(tn, tf, _CMP_LE_OQ)));
+}
+inline uint32_t time_mask_simd(const TemporalNode<8>& node, float time) {
+    const __m256 t = _mm256_set1_ps(time);
+    const __m256 in = _mm256_and_ps(_mm256_cmp_ps(_mm256_load_ps(node.time_lower), t, _CMP_LE_OQ),
+                                    _mm256_cmp_ps(t, _mm256_load_ps(node.time_upper), _CMP_LT_OQ));
+    return uint32_t(_mm256_movemask_ps(in));
+}
+#endif
+
+#if defined(__SSE4_1__)
+inline uint32_t intersect_node_simd(const SpatialNode<4>& node, const NodeRay<4>& r, float tfar, float* dist) {
+    const float* base = node.lower_x;
+    const __m128 t = _mm_set1_ps(r.time);
+    __m128 tn = _mm_set1_ps(r.tnear), tf = _mm_set1_ps(tfar);
+    for (int a = 0; a < 3; ++a) {
+        const __m128 nb = _mm_add_ps(_mm_load_ps(base + r.near_off[a]),
+                                     _mm_mul_ps(t, _mm_load_ps(base + r.near_off[a] + kDeltaOffset<4>)));
+        const __m128 fb = _mm_add_ps(_mm_load_ps(base + r.far_off[a]),
+                                     _mm_mul_ps(t, _mm_load_ps(base + r.far_off[a] + kDeltaOffset<4>)));
+        const __m128 o = _mm_set1_ps(r.org[a]), rd = _mm_set1_ps(r.rdir[a]);
+        tn = _mm_max_ps(tn, _mm_mul_ps(_mm_sub_ps(nb, o), rd));
+        tf = _mm_min_ps(tf, _mm_mul_ps(_mm_mul_ps(_mm_sub_ps(fb, o), rd), _mm_set1_ps(kRobustFar)));
+    }
+    _mm_storeu_ps(dist, tn);
+    return uint32_t(_mm_movemask_ps(_mm_cmple_ps(tn, tf)));
+}
+inline uint32_t time_mask_simd(const TemporalNode<4>& node, float time) {
+    const __m128 t = _mm_set1_ps(time);
+    return uint32_t(_mm_movemask_ps(
+        _mm_and_ps(_mm_cmple_ps(_mm_load_ps(node.time_lower), t), _mm_cmplt_ps(t, _mm_load_ps(node.time_upper)))));
+}
+#endif
+
+/// Hit mask of all children of a node (SIMD where available); entry distances go to `dist`.
+template <int N>
+inline uint32_t intersect_node(const SpatialNode<N>& node, const NodeRay<N>& r, float tfar, float* dist) {
+#if defined(__AVX2__)
+    if constexpr (N == 8) return intersect_node_simd(node, r, tfar, dist);
+#endif
+#if defined(__SSE4_1__)
+    if constexpr (N == 4) return intersect_node_simd(node, r, tfar, dist);
+#endif
+    return intersect_node_scalar(node, r, tfar, dist);
+}
+
+/// Mask of the children of a spatial-temporal node whose interval [lower, upper) contains `time`.
+template <int N>
+inline uint32_t time_mask(const TemporalNode<N>& node, float time) {
+#if defined(__AVX2__)
+    if constexpr (N == 8) return time_mask_simd(node, time);
+#endif
+#if defined(__SSE4_1__)
+    if constexpr (N == 4) return time_mask_simd(node, time);
+#endif
+    uint32_t m = 0;
+    for (int i = 0; i < N; ++i) m |= uint32_t(node.time_lower[i] <= time && time < node.time_upper[i]) << i;
+    return m;
+}
+
+}  // namespace stbvh

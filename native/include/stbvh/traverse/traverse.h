@@ -1,0 +1,94 @@
+#pragma once
+/// \file Closest-hit and any-hit traversal of an N-wide STBVH, templated on the leaf intersector so the
+/// tree never knows what a primitive is. Children are visited near to far.
+
+#include <algorithm>
+
+#include "stbvh/bvh/bvh.h"
+#include "stbvh/traverse/node_intersector.h"
+
+namespace stbvh {
+
+/// Stack capacity: each level pushes at most N - 1 entries.
+template <int N>
+inline constexpr int kStackSize = 128 * N;
+
+/// Hit mask of a node of either kind; `dist` receives entry distances.
+template <int N>
+inline uint32_t intersect_inner(const Bvh<N>& bvh, NodeRef ref, const NodeRay<N>& nr, float tfar, float* dist) {
+    if (ref.kind() == NodeRef::Spatial) return intersect_node(bvh.spatial(ref), nr, tfar, dist);
+    const TemporalNode<N>& node = bvh.temporal(ref);
+    const uint32_t tm = time_mask(node, nr.time);
+    if (!tm) return 0;
+    return intersect_node<N>(node, nr, tfar, dist) & tm;
+}
+
+/// Closest hit. `leaf(first, count, tfar)` tests prims [first, first+count) of bvh.prims and returns the
+/// current closest distance (ray.tfar if none), which prunes the rest of the traversal.
+template <int N, class LeafFn>
+inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf) {
+    if (bvh.root.is_empty() || !bvh.root_range.contains_time(ray.time)) return;
+    const NodeRay<N> nr(ray);
+    float tfar = ray.tfar;
+    struct Entry { NodeRef ref; float dist; };
+    Entry stack[kStackSize<N>];
+    int sp = 0;
+    stack[sp++] = {bvh.root, ray.tnear};
+    alignas(32) float dist[N];
+    while (sp > 0) {
+        Entry e = stack[--sp];
+        if (e.dist > tfar) continue;
+        NodeRef ref = e.ref;
+        while (ref.is_inner()) {
+            uint32_t mask = intersect_inner(bvh, ref, nr, tfar, dist);
+            const NodeRef* children = ref.kind() == NodeRef::Spatial ? bvh.spatial(ref).child : bvh.temporal(ref).child;
+            if (!mask) { ref = NodeRef::empty(); break; }
+            int first = __builtin_ctz(mask);
+            mask &= mask - 1;
+            if (!mask) { ref = children[first]; continue; }
+            // Several hits: sort by distance, push all but the nearest (farthest first).
+            Entry hits[N];
+            int n = 0;
+            hits[n++] = {children[first], dist[first]};
+            while (mask) {
+                const int i = __builtin_ctz(mask);
+                mask &= mask - 1;
+                Entry h{children[i], dist[i]};
+                int j = n++;
+                while (j > 0 && hits[j - 1].dist > h.dist) { hits[j] = hits[j - 1]; --j; }
+                hits[j] = h;
+            }
+            for (int k = n - 1; k >= 1; --k) stack[sp++] = hits[k];
+            ref = hits[0].ref;
+        }
+        if (ref.is_leaf()) tfar = leaf(ref.leaf_first(), ref.leaf_count(), tfar);
+    }
+}
+
+/// Any hit: `leaf(first, count)` returns true as soon as a primitive is hit; traversal stops then.
+template <int N, class LeafFn>
+inline bool traverse_any(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf) {
+    if (bvh.root.is_empty() || !bvh.root_range.contains_time(ray.time)) return false;
+    const NodeRay<N> nr(ray);
+    NodeRef stack[kStackSize<N>];
+    int sp = 0;
+    stack[sp++] = bvh.root;
+    alignas(32) float dist[N];
+    while (sp > 0) {
+        NodeRef ref = stack[--sp];
+        if (ref.is_inner()) {
+            uint32_t mask = intersect_inner(bvh, ref, nr, ray.tfar, dist);
+            const NodeRef* children = ref.kind() == NodeRef::Spatial ? bvh.spatial(ref).child : bvh.temporal(ref).child;
+            while (mask) {
+                const int i = __builtin_ctz(mask);
+                mask &= mask - 1;
+                stack[sp++] = children[i];
+            }
+        } else if (ref.is_leaf()) {
+            if (leaf(ref.leaf_first(), ref.leaf_count())) return true;
+        }
+    }
+    return false;
+}
+
+}  // namespace stbvh

@@ -1,0 +1,394 @@
+// The pybind11 module stbvh._native: Scene (add_triangles, add_curves, build), Accel (stats, intersect,
+// occluded). Arguments are checked and converted first; the long C++ loops run with the GIL released.
+
+#include <pybind11/stl.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <cmath>
+#include <sstream>
+
+#include "bindings.h"
+#include "stbvh/build/build_accel.h"
+
+namespace py = pybind11;
+
+namespace stbvh::python {
+namespace {
+
+using FloatArray = py::array_t<float, py::array::c_style | py::array::forcecast>;
+using IndexArray = py::array_t<int64_t, py::array::c_style | py::array::forcecast>;
+
+[[noreturn]] void fail(const std::string& msg) { throw py::value_error(msg); }
+
+std::string shape_of(const py::array& a) {
+    std::ostringstream s;
+    s << "(";
+    for (py::ssize_t i = 0; i < a.ndim(); ++i) s << (i ? ", " : "") << a.shape(i);
+    s << (a.ndim() == 1 ? ",)" : ")");
+    return s.str();
+}
+
+/// Convert to float32, or fail naming the argument.
+FloatArray as_float(const py::object& o, const char* name) {
+    if (o.is_none()) fail(std::string(name) + " must be an array, got None");
+    try {
+        return FloatArray::ensure(o) ? FloatArray(o) : FloatArray(py::array(o));
+    } catch (const py::error_already_set&) {
+        fail(std::string(name) + " must be convertible to a float32 array");
+    }
+}
+
+IndexArray as_index(const py::object& o, const char* name) {
+    if (o.is_none()) fail(std::string(name) + " must be an array, got None");
+    py::array a = py::array::ensure(o);
+    if (!a) fail(std::string(name) + " must be an integer array");
+    if (a.dtype().kind() != 'i' && a.dtype().kind() != 'u')
+        fail(std::string(name) + " must have an integer dtype, got " + std::string(py::str(a.dtype())));
+    return IndexArray(a);
+}
+
+/// positions: [steps, V, 3] or [V, 3] (one step); finite.
+void read_positions(const py::object& obj, MotionGeometry& g) {
+    FloatArray p = as_float(obj, "positions");
+    if (p.ndim() == 2) p = p.reshape({py::ssize_t(1), p.shape(0), p.shape(1)});
+    if (p.ndim() != 3 || p.shape(2) != 3)
+        fail("positions must have shape [steps, vertices, 3] or [vertices, 3], got " + shape_of(p));
+    if (p.shape(0) < 1) fail("positions: steps must be >= 1, got 0");
+    if (p.shape(1) < 1) fail("positions: need at least one vertex, got 0");
+    if (p.shape(1) > 0xFFFFFFF0LL) fail("positions: too many vertices");
+    g.steps = uint32_t(p.shape(0));
+    g.num_vertices = uint32_t(p.shape(1));
+    const float* d = p.data();
+    const size_t n = size_t(g.steps) * g.num_vertices;
+    g.positions.resize(n);
+    for (size_t i = 0; i < n; ++i) {
+        const Vec3f v(d[3 * i], d[3 * i + 1], d[3 * i + 2]);
+        if (!is_finite(v)) {
+            std::ostringstream s;
+            s << "positions must be finite: positions[" << i / g.num_vertices << ", " << i % g.num_vertices << "] = ("
+              << v.x << ", " << v.y << ", " << v.z << ")";
+            fail(s.str());
+        }
+        g.positions[i] = v;
+    }
+}
+
+/// indices: [count, k] with every value in [0, vertices).
+void read_indices(const py::object& obj, const char* name, uint32_t k, MotionGeometry& g) {
+    IndexArray a = as_index(obj, name);
+    if (a.ndim() != 2 || a.shape(1) != k)
+        fail(std::string(name) + " must have shape [count, " + std::to_string(k) + "], got " + shape_of(a));
+    const int64_t* d = a.data();
+    const size_t n = size_t(a.shape(0)) * k;
+    g.num_prims = uint32_t(a.shape(0));
+    g.indices.resize(n);
+    for (size_t i = 0; i < n; ++i) {
+        if (d[i] < 0 || d[i] >= int64_t(g.num_vertices)) {
+            std::ostringstream s;
+            s << name << " must index vertices in [0, " << g.num_vertices << "): " << name << "[" << i / k << ", "
+              << i % k << "] = " << d[i];
+            fail(s.str());
+        }
+        g.indices[i] = uint32_t(d[i]);
+    }
+}
+
+void read_time_range(const py::object& obj, MotionGeometry& g) {
+    std::pair<double, double> r;
+    try {
+        r = obj.cast<std::pair<double, double>>();
+    } catch (const py::cast_error&) {
+        fail("time_range must be a pair (t_begin, t_end)");
+    }
+    if (!std::isfinite(r.first) || !std::isfinite(r.second) || r.first < 0.0 || r.second > 1.0 || !(r.first < r.second)) {
+        std::ostringstream s;
+        s << "time_range must satisfy 0 <= t_begin < t_end <= 1, got (" << r.first << ", " << r.second << ")";
+        fail(s.str());
+    }
+    g.time_range = TimeRange(float(r.first), float(r.second));
+}
+
+void read_materials(const py::object& obj, MotionGeometry& g) {
+    if (obj.is_none()) return;
+    IndexArray a = as_index(obj, "materials");
+    if (a.ndim() != 1 || a.shape(0) != py::ssize_t(g.num_prims))
+        fail("materials must have shape [" + std::to_string(g.num_prims) + "], got " + shape_of(a));
+    g.material_ids.resize(g.num_prims);
+    for (size_t i = 0; i < g.num_prims; ++i) {
+        if (a.data()[i] < 0 || a.data()[i] > 0x7FFFFFFF)
+            fail("materials must be >= 0: materials[" + std::to_string(i) + "] = " + std::to_string(a.data()[i]));
+        g.material_ids[i] = uint32_t(a.data()[i]);
+    }
+}
+
+/// radii: [V] (same at every step) or [steps, V]; finite and >= 0.
+void read_radii(const py::object& obj, MotionGeometry& g) {
+    FloatArray r = as_float(obj, "radii");
+    const size_t V = g.num_vertices, S = g.steps;
+    bool per_step;
+    if (r.ndim() == 1 && size_t(r.shape(0)) == V) per_step = false;
+    else if (r.ndim() == 2 && size_t(r.shape(0)) == S && size_t(r.shape(1)) == V) per_step = true;
+    else fail("radii must have shape [vertices] or [steps, vertices] = [" + std::to_string(V) + "] or [" +
+              std::to_string(S) + ", " + std::to_string(V) + "], got " + shape_of(r));
+    g.radii.resize(S * V);
+    for (size_t k = 0; k < S; ++k)
+        for (size_t v = 0; v < V; ++v) {
+            const float x = r.data()[per_step ? k * V + v : v];
+            if (!std::isfinite(x) || x < 0.0f)
+                fail("radii must be finite and >= 0: radii[" + std::to_string(per_step ? k * V + v : v) +
+                     "] = " + std::to_string(x));
+            g.radii[k * V + v] = x;
+        }
+}
+
+/// The Python-side scene: geometries are added here; building freezes a snapshot shared with the accel.
+class PyScene {
+   public:
+    uint32_t add(MotionGeometry&& g) {
+        g.finalize();
+        if (scene_.use_count() > 1) scene_ = std::make_shared<Scene>(*scene_);  // built accels keep their copy
+        scene_->geometries.push_back(std::move(g));
+        return uint32_t(scene_->geometries.size() - 1);
+    }
+    std::shared_ptr<Scene> scene_ = std::make_shared<Scene>();
+};
+
+BuildConfig read_config(const py::kwargs& kw, std::string method, int width, int threads) {
+    BuildConfig c;
+    try {
+        c.method = parse_build_method(method);
+    } catch (const std::invalid_argument& e) {
+        fail(e.what());
+    }
+    c.width = width;
+    c.threads = threads;
+    for (auto item : kw) {
+        const std::string key = py::str(item.first);
+        const py::handle v = item.second;
+        try {
+            if (key == "theta") c.theta = v.cast<float>();
+            else if (key == "lambda" || key == "lambda_") c.lambda = v.cast<float>();
+            else if (key == "traversal_cost") c.traversal_cost = v.cast<float>();
+            else if (key == "intersection_cost") c.intersection_cost = v.cast<float>();
+            else if (key == "min_leaf_size") c.min_leaf_size = v.cast<int>();
+            else if (key == "max_leaf_size") c.max_leaf_size = v.cast<int>();
+            else if (key == "max_bins") c.max_bins = v.cast<int>();
+            else if (key == "max_depth") c.max_depth = v.cast<int>();
+            else if (key == "temporal_splits") c.temporal_splits = v.cast<bool>();
+            else if (key == "sequential_temporal") c.sequential_temporal = v.cast<bool>();
+            else if (key == "parallel_threshold") c.parallel_threshold = v.cast<int>();
+            else fail("unknown build setting '" + key + "'");
+        } catch (const py::cast_error&) {
+            fail("build setting '" + key + "' has the wrong type");
+        }
+    }
+    if (threads < 0) fail("threads must be >= 0 (0 = all), got " + std::to_string(threads));
+    return c;
+}
+
+py::dict stats_dict(const Accel& a, const BuildConfig& c) {
+    const AccelStats& s = a.stats();
+    py::dict d;
+    d["method"] = build_method_name(c.method);
+    d["width"] = c.width;
+    d["bytes"] = s.bytes;
+    d["geometry_bytes"] = s.geometry_bytes;
+    d["nodes"] = s.nodes;
+    d["spatial_nodes"] = s.spatial_nodes;
+    d["temporal_nodes"] = s.temporal_nodes;
+    d["leaves"] = s.leaves;
+    d["leaf_refs"] = s.leaf_refs;
+    d["trees"] = s.trees;
+    d["sah_cost"] = s.sah_cost;
+    d["build_seconds"] = s.build_seconds;
+    d["peak_build_bytes"] = s.peak_build_bytes;
+    d["primitives"] = s.primitives;
+    d["segments"] = s.segments;
+    return d;
+}
+
+/// Checked ray batch.
+struct RayBatch {
+    std::vector<Ray> rays;
+};
+
+FloatArray per_ray_scalar(const py::object& o, const char* name, size_t n) {
+    FloatArray a = as_float(o, name);
+    if (a.ndim() == 0) {
+        FloatArray b{py::ssize_t(n)};
+        std::fill(b.mutable_data(), b.mutable_data() + n, *a.data());
+        return b;
+    }
+    if (a.ndim() != 1 || size_t(a.shape(0)) != n)
+        fail(std::string(name) + " must be a scalar or have shape [" + std::to_string(n) + "], got " + shape_of(a));
+    return a;
+}
+
+RayBatch read_rays(const py::object& origins, const py::object& directions, const py::object& times,
+                   const py::object& tnear, const py::object& tfar) {
+    FloatArray o = as_float(origins, "origins"), d = as_float(directions, "directions");
+    if (o.ndim() != 2 || o.shape(1) != 3) fail("origins must have shape [N, 3], got " + shape_of(o));
+    const size_t n = size_t(o.shape(0));
+    if (d.ndim() != 2 || d.shape(1) != 3 || size_t(d.shape(0)) != n)
+        fail("directions must have shape [" + std::to_string(n) + ", 3], got " + shape_of(d));
+    FloatArray t = per_ray_scalar(times, "times", n);
+    FloatArray tn = per_ray_scalar(tnear, "tnear", n), tf = per_ray_scalar(tfar, "tfar", n);
+    RayBatch b;
+    b.rays.resize(n);
+    for (size_t i = 0; i < n; ++i) {
+        Ray& r = b.rays[i];
+        r.org = Vec3f(o.data()[3 * i], o.data()[3 * i + 1], o.data()[3 * i + 2]);
+        r.dir = Vec3f(d.data()[3 * i], d.data()[3 * i + 1], d.data()[3 * i + 2]);
+        r.time = t.data()[i];
+        r.tnear = tn.data()[i];
+        r.tfar = tf.data()[i];
+        if (!is_finite(r.org)) fail("origins must be finite: origins[" + std::to_string(i) + "]");
+        if (!is_finite(r.dir) || dot(r.dir, r.dir) == 0.0f)
+            fail("directions must be finite and non-zero: directions[" + std::to_string(i) + "]");
+        if (!(r.time >= 0.0f && r.time <= 1.0f))
+            fail("times must lie in [0, 1]: times[" + std::to_string(i) + "] = " + std::to_string(r.time));
+        if (!(r.tnear >= 0.0f) || std::isnan(r.tfar) || r.tfar < r.tnear)
+            fail("need 0 <= tnear <= tfar: ray " + std::to_string(i));
+    }
+    return b;
+}
+
+template <class Fn>
+void for_each_ray(size_t n, int threads, Fn&& fn) {
+    auto loop = [&] {
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 256), [&](const tbb::blocked_range<size_t>& r) {
+            for (size_t i = r.begin(); i != r.end(); ++i) fn(i);
+        });
+    };
+    if (threads > 0) {
+        tbb::task_arena arena(threads);
+        arena.execute(loop);
+    } else {
+        loop();
+    }
+}
+
+}  // namespace
+
+void bind_accel(py::module_& m) {
+    py::class_<PyScene>(m, "Scene", "Geometry with per-geometry motion steps; build() makes an acceleration structure.")
+        .def(py::init<>())
+        .def(
+            "add_triangles",
+            [](PyScene& s, const py::object& positions, const py::object& triangles, const py::object& time_range,
+               const py::object& materials) {
+                MotionGeometry g;
+                g.type = GeometryType::Triangles;
+                read_positions(positions, g);
+                read_indices(triangles, "triangles", 3, g);
+                read_time_range(time_range, g);
+                read_materials(materials, g);
+                return s.add(std::move(g));
+            },
+            py::arg("positions"), py::arg("triangles"), py::arg("time_range") = py::make_tuple(0.0, 1.0),
+            py::arg("materials") = py::none(),
+            "Add a triangle mesh: positions float32 [steps, V, 3] equidistant over time_range, triangles int [count, 3],\n"
+            "materials int [count] (optional). Returns the geometry id.")
+        .def(
+            "add_curves",
+            [](PyScene& s, const py::object& positions, const py::object& segments, const py::object& radii,
+               const py::object& time_range, const py::object& materials) {
+                MotionGeometry g;
+                g.type = GeometryType::Curves;
+                read_positions(positions, g);
+                read_indices(segments, "segments", 2, g);
+                read_radii(radii, g);
+                read_time_range(time_range, g);
+                read_materials(materials, g);
+                return s.add(std::move(g));
+            },
+            py::arg("positions"), py::arg("segments"), py::arg("radii"),
+            py::arg("time_range") = py::make_tuple(0.0, 1.0), py::arg("materials") = py::none(),
+            "Add line-segment curves (round cones): positions [steps, V, 3], segments int [count, 2] (vertex pairs),\n"
+            "radii [V] or [steps, V]. Returns the geometry id.")
+        .def_property_readonly("num_geometries", [](const PyScene& s) { return s.scene_->geometries.size(); })
+        .def_property_readonly("num_primitives", [](const PyScene& s) { return s.scene_->num_prims(); })
+        .def(
+            "build",
+            [](PyScene& s, const std::string& method, int width, int threads, const py::kwargs& kw) {
+                const BuildConfig c = read_config(kw, method, width, threads);
+                std::shared_ptr<const Scene> scene = s.scene_;
+                std::unique_ptr<Accel> accel;
+                {
+                    py::gil_scoped_release release;
+                    try {
+                        accel = build_accel(scene, c);
+                    } catch (const std::invalid_argument& e) {
+                        py::gil_scoped_acquire acquire;
+                        fail(e.what());
+                    }
+                }
+                AccelHandle h{std::shared_ptr<const Accel>(std::move(accel)), threads};
+                py::object obj = py::cast(std::move(h));
+                obj.attr("stats") = stats_dict(*obj.cast<AccelHandle&>().accel, c);
+                return obj;
+            },
+            py::arg("method") = "stbvh", py::arg("width") = 8, py::arg("threads") = 0,
+            "Build an acceleration structure: method 'stbvh' | 'per_segment' | 'brute', width 4 | 8, threads (0 = all),\n"
+            "and BuildConfig fields as keywords (theta, lambda, traversal_cost, intersection_cost, min_leaf_size,\n"
+            "max_leaf_size, max_bins, max_depth, temporal_splits, sequential_temporal, parallel_threshold).");
+
+    py::class_<AccelHandle>(m, "Accel", py::dynamic_attr(), "A built acceleration structure; `stats` holds its figures.")
+        .def(
+            "intersect",
+            [](const AccelHandle& h, const py::object& origins, const py::object& directions, const py::object& times,
+               const py::object& tnear, const py::object& tfar, int threads) {
+                RayBatch b = read_rays(origins, directions, times, tnear, tfar);
+                const size_t n = b.rays.size();
+                py::array_t<float> t(n), u(n), v(n), ng({py::ssize_t(n), py::ssize_t(3)});
+                py::array_t<int32_t> gid(n), pid(n);
+                float *pt = t.mutable_data(), *pu = u.mutable_data(), *pv = v.mutable_data(), *png = ng.mutable_data();
+                int32_t *pg = gid.mutable_data(), *pp = pid.mutable_data();
+                {
+                    py::gil_scoped_release release;
+                    const Accel& a = *h.accel;
+                    for_each_ray(n, threads ? threads : h.threads, [&](size_t i) {
+                        Hit hit;
+                        const bool any = a.intersect(b.rays[i], hit);
+                        pt[i] = any ? hit.t : INFINITY;
+                        pu[i] = hit.u, pv[i] = hit.v;
+                        pg[i] = any ? int32_t(hit.geom_id) : -1;
+                        pp[i] = any ? int32_t(hit.prim_id) : -1;
+                        png[3 * i] = hit.Ng.x, png[3 * i + 1] = hit.Ng.y, png[3 * i + 2] = hit.Ng.z;
+                    });
+                }
+                py::dict d;
+                d["t"] = t, d["u"] = u, d["v"] = v, d["geom_id"] = gid, d["prim_id"] = pid, d["Ng"] = ng;
+                return d;
+            },
+            py::arg("origins"), py::arg("directions"), py::arg("times"), py::arg("tnear") = 0.0f,
+            py::arg("tfar") = INFINITY, py::arg("threads") = 0,
+            "Closest hits: origins/directions float32 [N, 3], times [N] in [0, 1]. Returns a dict of arrays t (inf = miss),\n"
+            "u, v, geom_id, prim_id (-1 = miss), Ng [N, 3] (unnormalized geometric normal).")
+        .def(
+            "occluded",
+            [](const AccelHandle& h, const py::object& origins, const py::object& directions, const py::object& times,
+               const py::object& tnear, const py::object& tfar, int threads) {
+                RayBatch b = read_rays(origins, directions, times, tnear, tfar);
+                const size_t n = b.rays.size();
+                py::array_t<bool> mask(n);
+                bool* pm = mask.mutable_data();
+                {
+                    py::gil_scoped_release release;
+                    const Accel& a = *h.accel;
+                    for_each_ray(n, threads ? threads : h.threads, [&](size_t i) { pm[i] = a.occluded(b.rays[i]); });
+                }
+                return mask;
+            },
+            py::arg("origins"), py::arg("directions"), py::arg("times"), py::arg("tnear") = 0.0f,
+            py::arg("tfar") = INFINITY, py::arg("threads") = 0, "Any-hit test per ray: bool [N].");
+}
+
+}  // namespace stbvh::python
+
+PYBIND11_MODULE(_native, m) {
+    m.doc() = "Native core of stbvh: spatial-temporal BVH build, traversal and rendering.";
+    stbvh::python::bind_accel(m);
+    stbvh::python::bind_render(m);
+}

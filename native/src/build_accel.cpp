@@ -1,0 +1,172 @@
+// The three acceleration structures behind one interface: STBVH, per-segment linear BVHs, brute force.
+
+#include "stbvh/build/build_accel.h"
+
+#include <tbb/task_arena.h>
+
+#include <chrono>
+#include <stdexcept>
+
+#include "stbvh/build/mbsah_builder.h"
+#include "stbvh/bvh/bvh_stats.h"
+#include "stbvh/geometry/prim_intersector.h"
+#include "stbvh/traverse/traverse.h"
+
+namespace stbvh {
+
+BuildMethod parse_build_method(const std::string& name) {
+    if (name == "stbvh") return BuildMethod::Stbvh;
+    if (name == "per_segment") return BuildMethod::PerSegment;
+    if (name == "brute") return BuildMethod::Brute;
+    throw std::invalid_argument("method must be 'stbvh', 'per_segment' or 'brute', got '" + name + "'");
+}
+
+const char* build_method_name(BuildMethod m) {
+    switch (m) {
+        case BuildMethod::Stbvh: return "stbvh";
+        case BuildMethod::PerSegment: return "per_segment";
+        case BuildMethod::Brute: return "brute";
+    }
+    return "?";
+}
+
+namespace {
+
+size_t scene_segments(const Scene& scene) {
+    size_t s = 0;
+    for (const auto& g : scene.geometries) s += size_t(g.num_prims) * std::max(g.segments(), 1u);
+    return s;
+}
+
+/// Leaf callbacks shared by every tree over a scene.
+struct LeafTests {
+    const Scene& scene;
+    const std::vector<PrimEntry>& prims;
+    float closest(uint64_t first, uint64_t count, const LeafRay& lr, Hit& hit, float tfar) const {
+        for (uint64_t i = 0; i < count; ++i) intersect_prim(scene, prims[first + i], lr, hit);
+        return std::min(tfar, hit.t);
+    }
+    bool any(uint64_t first, uint64_t count, const LeafRay& lr) const {
+        for (uint64_t i = 0; i < count; ++i)
+            if (occluded_prim(scene, prims[first + i], lr)) return true;
+        return false;
+    }
+};
+
+/// One or more N-wide trees; a ray uses tree floor(time * trees) (one tree for the STBVH).
+template <int N>
+class TreeAccel final : public Accel {
+   public:
+    TreeAccel(std::shared_ptr<const Scene> scene, const BuildConfig& config) : Accel(std::move(scene)) {
+        const auto start = std::chrono::steady_clock::now();
+        MemoryCounter counter;
+        BuildConfig cfg = config;
+        const Scene& s = *scene_;
+        const uint32_t trees = config.method == BuildMethod::PerSegment ? s.max_segments() : 1;
+        if (config.method == BuildMethod::PerSegment) cfg.temporal_splits = false;
+        double cost = 0.0, root_area = 0.0;
+        for (uint32_t k = 0; k < trees; ++k) {
+            const TimeRange range = trees == 1 ? TimeRange(0.0f, 1.0f)
+                                               : TimeRange(float(k) / float(trees), float(k + 1) / float(trees));
+            MbsahBuilder<N> builder(s, cfg, counter);
+            trees_.push_back(builder.build(range));
+            const TreeFigures f = tree_figures(s, trees_.back(), range);
+            stats_.spatial_nodes += f.spatial;
+            stats_.temporal_nodes += f.temporal;
+            stats_.leaves += f.leaves;
+            stats_.leaf_refs += f.leaf_refs;
+            cost += f.cost;
+            root_area += f.root_area;
+            stats_.bytes += trees_.back().bytes();
+        }
+        stats_.build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        stats_.trees = trees;
+        stats_.nodes = stats_.spatial_nodes + stats_.temporal_nodes;
+        stats_.sah_cost = root_area > 0.0 ? cost / root_area : 0.0;
+        stats_.peak_build_bytes = counter.peak() + stats_.bytes;
+        stats_.geometry_bytes = s.geometry_bytes();
+        stats_.primitives = s.num_prims();
+        stats_.segments = scene_segments(s);
+    }
+
+    bool intersect(const Ray& ray, Hit& hit) const override {
+        const Bvh<N>& bvh = tree_for(ray.time);
+        const LeafTests leaf{*scene_, bvh.prims};
+        const LeafRay lr(ray);
+        hit = Hit{};
+        traverse_closest(bvh, ray, [&](uint64_t first, uint64_t count, float tfar) {
+            return leaf.closest(first, count, lr, hit, tfar);
+        });
+        return hit.valid();
+    }
+
+    bool occluded(const Ray& ray) const override {
+        const Bvh<N>& bvh = tree_for(ray.time);
+        const LeafTests leaf{*scene_, bvh.prims};
+        const LeafRay lr(ray);
+        return traverse_any(bvh, ray, [&](uint64_t first, uint64_t count) { return leaf.any(first, count, lr); });
+    }
+
+    /// The trees (one for the STBVH); for tests and statistics.
+    const std::vector<Bvh<N>>& trees() const { return trees_; }
+
+   private:
+    const Bvh<N>& tree_for(float time) const {
+        if (trees_.size() == 1) return trees_[0];
+        const size_t k = size_t(std::max(0.0f, time) * float(trees_.size()));
+        return trees_[std::min(k, trees_.size() - 1)];
+    }
+    std::vector<Bvh<N>> trees_;
+};
+
+/// Every primitive tested: the reference in tests.
+class BruteAccel final : public Accel {
+   public:
+    explicit BruteAccel(std::shared_ptr<const Scene> scene) : Accel(std::move(scene)) {
+        stats_.geometry_bytes = scene_->geometry_bytes();
+        stats_.primitives = scene_->num_prims();
+        stats_.segments = scene_segments(*scene_);
+    }
+    bool intersect(const Ray& ray, Hit& hit) const override {
+        const LeafRay lr(ray);
+        hit = Hit{};
+        for (uint32_t g = 0; g < scene_->geometries.size(); ++g)
+            for (uint32_t p = 0; p < scene_->geometries[g].num_prims; ++p) intersect_prim(*scene_, {g, p}, lr, hit);
+        return hit.valid();
+    }
+    bool occluded(const Ray& ray) const override {
+        const LeafRay lr(ray);
+        for (uint32_t g = 0; g < scene_->geometries.size(); ++g)
+            for (uint32_t p = 0; p < scene_->geometries[g].num_prims; ++p)
+                if (occluded_prim(*scene_, {g, p}, lr)) return true;
+        return false;
+    }
+};
+
+}  // namespace
+
+std::unique_ptr<Accel> build_accel(std::shared_ptr<const Scene> scene, const BuildConfig& config) {
+    if (!scene) throw std::invalid_argument("scene is null");
+    if (config.width != 4 && config.width != 8)
+        throw std::invalid_argument("width must be 4 or 8, got " + std::to_string(config.width));
+    if (!(config.theta >= 0.0f) || !(config.lambda > 0.0f))
+        throw std::invalid_argument("theta must be >= 0 and lambda > 0");
+    if (config.min_leaf_size < 1 || config.max_leaf_size < config.min_leaf_size ||
+        size_t(config.max_leaf_size) > NodeRef::kMaxLeafCount)
+        throw std::invalid_argument("need 1 <= min_leaf_size <= max_leaf_size <= 4194303");
+    if (config.max_bins < 2 || config.max_bins > kMaxBins) throw std::invalid_argument("max_bins must be in [2, 32]");
+    if (config.max_depth < 1 || config.max_depth > 120) throw std::invalid_argument("max_depth must be in [1, 120]");
+    if (config.method == BuildMethod::Brute) return std::make_unique<BruteAccel>(std::move(scene));
+
+    auto build = [&]() -> std::unique_ptr<Accel> {
+        if (config.width == 4) return std::make_unique<TreeAccel<4>>(scene, config);
+        return std::make_unique<TreeAccel<8>>(scene, config);
+    };
+    if (config.threads > 0) {
+        tbb::task_arena arena(config.threads);
+        return arena.execute(build);
+    }
+    return build();
+}
+
+}  // namespace stbvh

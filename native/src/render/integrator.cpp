@@ -1,0 +1,230 @@
+// The path tracer: NEE + MIS over lights, emissive triangles and the world; Cycles bounce counting.
+#include "stbvh/render/integrator.h"
+
+#include <cmath>
+
+namespace stbvh::render {
+
+namespace {
+
+constexpr float kPi = float(M_PI);
+constexpr float kInvPi = float(M_1_PI);
+
+/// Power heuristic weight of strategy a against b (pdfs in the same measure).
+inline float mis_power(float a, float b) {
+    const float a2 = a * a, b2 = b * b;
+    return a2 + b2 > 0.0f ? a2 / (a2 + b2) : 0.0f;
+}
+
+/// Offset distance for spawning rays from a surface point.
+inline float ray_epsilon(Vec3f p) { return 2e-5f * (1.0f + reduce_max(abs(p))); }
+
+/// Cosine-weighted direction around unit n.
+inline Vec3f sample_cosine(Vec3f n, Sample2 u) {
+    float dx, dy;
+    concentric_disk(u, dx, dy);
+    const float dz = std::sqrt(std::max(0.0f, 1.0f - dx * dx - dy * dy));
+    Vec3f t, b;
+    make_basis(n, t, b);
+    return normalize(t * dx + b * dy + n * dz);
+}
+
+}  // namespace
+
+SurfaceHit surface_at(const Scene& scene, const Ray& ray, const Hit& hit) {
+    SurfaceHit s;
+    const MotionGeometry& g = scene.geometries[hit.geom_id];
+    s.material = g.material_ids.empty() ? 0u : g.material_ids[hit.prim_id];
+    const SegmentLookup seg = g.segment_at(ray.time);
+    const Vec3f P0 = ray.org + ray.dir * hit.t;
+    if (g.type == GeometryType::Triangles) {
+        s.triangle = true;
+        const Vec3f p0 = g.position_at(seg, g.vertex(hit.prim_id, 0));
+        const Vec3f p1 = g.position_at(seg, g.vertex(hit.prim_id, 1));
+        const Vec3f p2 = g.position_at(seg, g.vertex(hit.prim_id, 2));
+        const Vec3f n = cross(p1 - p0, p2 - p0);
+        const float len = length(n);
+        s.area = 0.5f * len;
+        if (len > 0.0f && std::isfinite(len)) {
+            s.Ng = n / len;
+            s.P = P0 - s.Ng * dot(P0 - p0, s.Ng);  // back onto the plane: error ~ ulps of the vertices
+        } else {
+            s.Ng = -ray.dir;
+            s.P = P0;
+        }
+    } else {
+        s.triangle = false;
+        const Vec3f p0 = g.position_at(seg, g.vertex(hit.prim_id, 0));
+        const Vec3f p1 = g.position_at(seg, g.vertex(hit.prim_id, 1));
+        const Vec3f d = p1 - p0;
+        const float dd = dot(d, d);
+        const float f = dd > 0.0f ? std::clamp(dot(P0 - p0, d) / dd, 0.0f, 1.0f) : 0.0f;
+        const Vec3f r = P0 - (p0 + d * f);
+        const float rl = length(r);
+        s.Ng = rl > 0.0f ? r / rl : -ray.dir;
+        s.P = P0;
+    }
+    s.N = dot(s.Ng, ray.dir) < 0.0f ? s.Ng : -s.Ng;
+    return s;
+}
+
+PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler, uint32_t si) const {
+    PathSample out;
+    const Scene& scene = accel_.scene();
+    const std::vector<Light>& lights = lights_.lights();
+    const float p_light = lights_.light_pick_pdf();
+    const int max_bounces = settings_.max_bounces;
+
+    // Cycles' film_clamp_light: the RGB sum of a contribution is limited to 3 × the clamp value;
+    // `bounce` 0 = direct light of the first surface (or seen by the camera).
+    auto add = [&](Vec3f c, int bounce) {
+        const float limit = bounce > 0 ? settings_.clamp_indirect : settings_.clamp_direct;
+        if (limit > 0.0f) {
+            const float sum = std::fabs(c.x) + std::fabs(c.y) + std::fabs(c.z);
+            if (sum > 3.0f * limit) c *= 3.0f * limit / sum;
+        }
+        if (std::isfinite(c.x) && std::isfinite(c.y) && std::isfinite(c.z)) out.L += c;
+    };
+
+    Ray ray = camera_ray;
+    Vec3f beta(1.0f);
+    float prev_pdf = 0.0f;  // solid-angle pdf of the BSDF sample that produced `ray`
+    out.alpha = settings_.film_transparent ? 0.0f : 1.0f;
+
+    for (int bounce = 0;; ++bounce) {  // bounce = scattering events before this vertex
+        const bool camera = bounce == 0;
+        Hit hit;
+        const bool found = accel_.intersect(ray, hit);
+        ++out.rays;
+        const float tmax = found ? hit.t : ray.tfar;
+
+        // ---- Finite lights crossed before the surface (lights do not block rays) ----
+        for (const Light& l : lights) {
+            if (camera && !l.visible_camera) continue;
+            LightHit lh;
+            if (!intersect_light(l, ray, ray.tnear, tmax, lh)) continue;
+            const float w = camera ? 1.0f : mis_power(prev_pdf, p_light * lh.pdf);
+            add(beta * lh.Le * w, bounce - 1);
+        }
+
+        // ---- Escaped: world and sun disks ----
+        if (!found) {
+            for (const Light& l : lights) {
+                if (camera) {
+                    if (l.type == LightType::World && settings_.film_transparent) continue;
+                    if (l.type == LightType::Sun && !l.visible_camera) continue;
+                }
+                LightHit lh;
+                if (!eval_distant_light(l, ray.dir, lh)) continue;
+                const float w = camera ? 1.0f : mis_power(prev_pdf, p_light * lh.pdf);
+                add(beta * lh.Le * w, bounce - 1);
+            }
+            break;
+        }
+
+        // ---- Surface ----
+        const SurfaceHit sh = surface_at(scene, ray, hit);
+        const Material& m = materials_.get(sh.material);
+        if (camera) {
+            out.hit = true;
+            out.alpha = 1.0f;
+            out.first_position = sh.P;
+            out.first_normal = sh.N;
+            out.first_albedo = m.base_color;
+        }
+        if (m.emissive()) {
+            float w = 1.0f;
+            if (!camera && sh.triangle) {
+                const float p_tri = lights_.triangle_pick_pdf(hit.geom_id, hit.prim_id);
+                const float cos_l = std::fabs(dot(sh.Ng, ray.dir));
+                if (p_tri > 0.0f && cos_l > 0.0f && sh.area > 0.0f)
+                    w = mis_power(prev_pdf, p_tri * hit.t * hit.t / (sh.area * cos_l));
+            }
+            add(beta * m.emission * w, bounce - 1);
+        }
+        if (bounce > max_bounces) break;
+
+        const uint32_t dim = dims::kBounceBase + dims::kPerBounce * uint32_t(bounce);
+        const Sample2 u_pick = sampler.get2(si, dim);
+        if (bounce >= settings_.rr_min_bounce) {
+            const float q = std::min(1.0f, reduce_max(beta));
+            if (!(u_pick.y < q)) break;
+            beta = beta / q;
+        }
+        const Vec3f albedo = m.base_color;
+        if (!(reduce_max(albedo) > 0.0f)) break;
+        const Vec3f P = sh.P + sh.N * ray_epsilon(sh.P);
+
+        // ---- Next-event estimation ----
+        if (!lights_.empty()) {
+            const LightSet::Pick pk = lights_.pick(u_pick.x);
+            const Sample2 u_l = sampler.get2(si, dim + 1);
+            LightSample ls;
+            bool ok = false;
+            if (!pk.is_triangle) {
+                ok = sample_light(lights[pk.index], P, u_l, ls);
+            } else {
+                const EmissiveTriangle& et = lights_.emissive()[pk.index];
+                const MotionGeometry& g = scene.geometries[et.geom_id];
+                if (g.alive(ray.time)) {
+                    const SegmentLookup seg = g.segment_at(ray.time);
+                    const Vec3f a = g.position_at(seg, g.vertex(et.prim_id, 0));
+                    const Vec3f b = g.position_at(seg, g.vertex(et.prim_id, 1));
+                    const Vec3f c = g.position_at(seg, g.vertex(et.prim_id, 2));
+                    const Vec3f n = cross(b - a, c - a);
+                    const float len = length(n);
+                    const float su = std::sqrt(u_l.x);
+                    const float b0 = 1.0f - su, b1 = u_l.y * su;
+                    const Vec3f q = a * b0 + b * b1 + c * (1.0f - b0 - b1);
+                    const Vec3f d = q - P;
+                    const float dist = length(d);
+                    if (len > 0.0f && dist > 0.0f) {
+                        ls.wi = d / dist;
+                        ls.dist = dist;
+                        const float cos_l = std::fabs(dot(n, ls.wi)) / len;
+                        const uint32_t mid = g.material_ids.empty() ? 0u : g.material_ids[et.prim_id];
+                        ls.Li = materials_.get(mid).emission;
+                        ls.pdf = dist * dist / (0.5f * len * cos_l);
+                        ls.delta = false;
+                        ok = cos_l > 0.0f && std::isfinite(ls.pdf);
+                    }
+                }
+            }
+            if (ok && pk.pmf > 0.0f && ls.pdf > 0.0f) {
+                const float cos_r = dot(sh.N, ls.wi);
+                if (cos_r > 0.0f && reduce_max(ls.Li) > 0.0f) {
+                    Ray shadow;
+                    shadow.org = P;
+                    shadow.dir = ls.wi;
+                    shadow.tnear = 0.0f;
+                    shadow.tfar = std::isfinite(ls.dist) ? ls.dist * (1.0f - 1e-4f) - ray_epsilon(P)
+                                                         : std::numeric_limits<float>::infinity();
+                    shadow.time = ray.time;
+                    ++out.rays;
+                    if (shadow.tfar > 0.0f && !accel_.occluded(shadow)) {
+                        const float pdf_l = pk.pmf * ls.pdf;
+                        const float w = ls.delta ? 1.0f : mis_power(pdf_l, cos_r * kInvPi);
+                        add(beta * albedo * ls.Li * (kInvPi * cos_r * w / pdf_l), bounce);
+                    }
+                }
+            }
+        }
+
+        // ---- Scatter (Lambert, cosine-weighted: throughput × albedo) ----
+        const Vec3f wi = sample_cosine(sh.N, sampler.get2(si, dim + 2));
+        const float cos_o = dot(wi, sh.N);
+        if (!(cos_o > 0.0f)) break;
+        prev_pdf = cos_o * kInvPi;
+        beta *= albedo;
+        ray = Ray{};
+        ray.org = P;
+        ray.dir = wi;
+        ray.tnear = 0.0f;
+        ray.tfar = std::numeric_limits<float>::infinity();
+        ray.time = camera_ray.time;
+    }
+    (void)kPi;
+    return out;
+}
+
+}  // namespace stbvh::render

@@ -1,0 +1,73 @@
+// Light picking for next-event estimation: analytic lights uniformly, emissive triangles by power.
+#include "stbvh/render/light_set.h"
+
+#include <algorithm>
+
+namespace stbvh::render {
+
+LightSet::LightSet(std::vector<Light> lights, const Scene& scene, const MaterialTable& materials)
+    : lights_(std::move(lights)) {
+    for (Light& l : lights_) l.finalize();
+    // Emissive triangles: weight = area (at the geometry's middle step) × mean emission.
+    std::vector<float> weights;
+    tri_pmf_.resize(scene.geometries.size());
+    for (uint32_t g = 0; g < scene.geometries.size(); ++g) {
+        const MotionGeometry& geom = scene.geometries[g];
+        if (geom.type != GeometryType::Triangles) continue;
+        const uint32_t k = geom.steps / 2;
+        for (uint32_t p = 0; p < geom.num_prims; ++p) {
+            const uint32_t mid = geom.material_ids.empty() ? 0u : geom.material_ids[p];
+            const Material& m = materials.get(mid);
+            if (!m.emissive()) continue;
+            const Vec3f a = geom.position(k, geom.vertex(p, 0)), b = geom.position(k, geom.vertex(p, 1)),
+                        c = geom.position(k, geom.vertex(p, 2));
+            const float area = 0.5f * length(cross(b - a, c - a));
+            const float w = area * (m.emission.x + m.emission.y + m.emission.z);
+            if (!(w > 0.0f) || !std::isfinite(w)) continue;
+            if (tri_pmf_[g].empty()) tri_pmf_[g].assign(geom.num_prims, 0.0f);
+            emissive_.push_back({g, p});
+            weights.push_back(w);
+        }
+    }
+    if (!emissive_.empty()) {
+        double total = 0.0;
+        for (float w : weights) total += w;
+        tri_cdf_.resize(emissive_.size() + 1);
+        double acc = 0.0;
+        tri_cdf_[0] = 0.0f;
+        for (size_t i = 0; i < emissive_.size(); ++i) {
+            acc += weights[i];
+            tri_cdf_[i + 1] = float(acc / total);
+            tri_pmf_[emissive_[i].geom_id][emissive_[i].prim_id] = float(weights[i] / total);
+        }
+        tri_cdf_.back() = 1.0f;
+    }
+    if (lights_.empty()) p_analytic_ = 0.0f;
+    else if (emissive_.empty()) p_analytic_ = 1.0f;
+    else p_analytic_ = 0.5f;
+}
+
+LightSet::Pick LightSet::pick(float u) const {
+    Pick p;
+    if (empty()) return p;
+    if (u < p_analytic_) {
+        const float s = u / p_analytic_ * float(lights_.size());
+        p.index = std::min(uint32_t(s), uint32_t(lights_.size() - 1));
+        p.remapped_u = std::min(s - float(p.index), 0.99999994f);
+        p.pmf = light_pick_pdf();
+        return p;
+    }
+    const float v = std::min((u - p_analytic_) / (1.0f - p_analytic_), 0.99999994f);
+    auto it = std::upper_bound(tri_cdf_.begin(), tri_cdf_.end(), v);
+    size_t i = size_t(std::max<ptrdiff_t>(1, it - tri_cdf_.begin())) - 1;
+    i = std::min(i, emissive_.size() - 1);
+    // Skip zero-width entries (cannot be chosen).
+    p.is_triangle = true;
+    p.index = uint32_t(i);
+    const float w = tri_cdf_[i + 1] - tri_cdf_[i];
+    p.remapped_u = w > 0.0f ? std::clamp((v - tri_cdf_[i]) / w, 0.0f, 0.99999994f) : 0.0f;
+    p.pmf = triangle_pick_pdf(emissive_[i].geom_id, emissive_[i].prim_id);
+    return p;
+}
+
+}  // namespace stbvh::render
