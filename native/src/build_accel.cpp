@@ -111,10 +111,14 @@ class TreeAccel final : public Accel {
     const std::vector<Bvh<N>>& trees() const { return trees_; }
 
    private:
+    /// Tree k covers [k/K, (k+1)/K]; compare against the same float boundaries the build used.
     const Bvh<N>& tree_for(float time) const {
-        if (trees_.size() == 1) return trees_[0];
-        const size_t k = size_t(std::max(0.0f, time) * float(trees_.size()));
-        return trees_[std::min(k, trees_.size() - 1)];
+        const size_t K = trees_.size();
+        if (K == 1) return trees_[0];
+        size_t k = std::min(size_t(std::max(0.0f, time) * float(K)), K - 1);
+        if (k > 0 && time < float(k) / float(K)) --k;
+        if (k + 1 < K && time >= float(k + 1) / float(K)) ++k;
+        return trees_[k];
     }
     std::vector<Bvh<N>> trees_;
 };

@@ -30,12 +30,27 @@ inline uint32_t active_segment_count(const MotionGeometry& geom, TimeRange range
     return b - a;
 }
 
+/// Widen both boxes by a few ulps of the largest magnitude on each axis: vertices interpolated to a ray
+/// time, and the interpolated line itself, are computed in float.
+inline LBBox3f round_outward(LBBox3f lb) {
+    BBox3f& b0 = lb.bounds0;
+    BBox3f& b1 = lb.bounds1;
+    for (int a = 0; a < 3; ++a) {
+        const float m = std::max({std::fabs(b0.lower[a]), std::fabs(b0.upper[a]), std::fabs(b1.lower[a]),
+                                  std::fabs(b1.upper[a])});
+        const float e = 8.0f * FLT_EPSILON * m + FLT_MIN;
+        b0.lower[a] -= e; b1.lower[a] -= e;
+        b0.upper[a] += e; b1.upper[a] += e;
+    }
+    return lb;
+}
+
 /// Local linear bounds of primitive `prim` over `range`: bounds at both ends, shifted outward by the
 /// largest violation at the time steps inside the range (paper, figure 4), then rounded outward.
 /// Outside its own time range the geometry is treated as frozen at its first or last step, so the
 /// result is valid (conservative) over the whole `range` wherever the primitive is alive.
 inline LBBox3f prim_linear_bounds(const MotionGeometry& geom, uint32_t prim, TimeRange range) {
-    if (geom.steps == 1) return LBBox3f(geom.prim_bounds_at_step(prim, 0));
+    if (geom.steps == 1) return round_outward(LBBox3f(geom.prim_bounds_at_step(prim, 0)));
     const float r0 = range.lower, r1 = range.upper;
     const float l0 = geom.local_time(r0), l1 = geom.local_time(r1);
     BBox3f b0 = geom.prim_bounds_at_local(prim, l0);
@@ -56,16 +71,7 @@ inline LBBox3f prim_linear_bounds(const MotionGeometry& geom, uint32_t prim, Tim
         b0 = BBox3f(b0.lower + lo_shift, b0.upper + hi_shift);
         b1 = BBox3f(b1.lower + lo_shift, b1.upper + hi_shift);
     }
-    // Round outward by a few ulps of the largest magnitude on each axis: the vertices interpolated to a
-    // ray time, and the shifted line itself, are computed in float.
-    for (int a = 0; a < 3; ++a) {
-        const float m = std::max({std::fabs(b0.lower[a]), std::fabs(b0.upper[a]), std::fabs(b1.lower[a]),
-                                  std::fabs(b1.upper[a])});
-        const float e = 8.0f * FLT_EPSILON * m + FLT_MIN;
-        b0.lower[a] -= e; b1.lower[a] -= e;
-        b0.upper[a] += e; b1.upper[a] += e;
-    }
-    return {b0, b1};
+    return round_outward({b0, b1});
 }
 
 }  // namespace stbvh

@@ -1,0 +1,135 @@
+// The STBVH (widths 4 and 8) and the per-segment baseline give the same hit as brute force, bit for bit
+// (t, u, v, geometry and primitive id), on random rays at random times, times 0 and 1, geometry step
+// times and the tree's own temporal-split times; for mixed step counts and partial lifetimes.
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "random_scene.h"
+#include "stbvh/build/build_accel.h"
+#include "tree_walk.h"
+
+namespace stbvh {
+namespace {
+
+void expect_same_hit(const Hit& a, const Hit& b, size_t i, const Ray& r) {
+    ASSERT_EQ(a.geom_id, b.geom_id) << "ray " << i << " time " << r.time << " t " << a.t << " vs " << b.t;
+    ASSERT_EQ(a.prim_id, b.prim_id) << "ray " << i << " time " << r.time;
+    if (!a.valid()) return;
+    ASSERT_EQ(a.t, b.t) << "ray " << i;
+    ASSERT_EQ(a.u, b.u) << "ray " << i;
+    ASSERT_EQ(a.v, b.v) << "ray " << i;
+}
+
+/// Rays aimed at primitives at the given times (e.g. the tree's temporal-split times).
+std::vector<Ray> rays_at_times(const Scene& scene, const std::vector<float>& times, uint32_t seed, size_t per_time) {
+    std::mt19937 rng(seed);
+    std::vector<Ray> rays;
+    const BBox3f sb = test::scene_bounds(scene);
+    for (float t : times) {
+        for (size_t k = 0; k < per_time; ++k) {
+            const uint32_t g = test::detail::uniform_int(rng, 0, uint32_t(scene.geometries.size() - 1));
+            const MotionGeometry& geom = scene.geometries[g];
+            const uint32_t p = test::detail::uniform_int(rng, 0, geom.num_prims - 1);
+            const Vec3f target = test::random_point_on_prim(rng, geom, p, t);
+            Ray r;
+            r.org = sb.center() + test::detail::random_unit(rng) * (length(sb.size()) + 1.0f);
+            r.dir = target - r.org;
+            r.time = t;
+            rays.push_back(r);
+        }
+    }
+    return rays;
+}
+
+template <int N>
+void compare_tree(uint32_t seed, bool curves) {
+    test::RandomSceneOptions opt;
+    opt.curves = curves;
+    auto scene = std::make_shared<Scene>(test::make_random_scene(seed, opt));
+    BuildConfig cfg;
+    cfg.width = N;
+    cfg.parallel_threshold = 64;
+    const Bvh<N> bvh = test::build_tree<N>(*scene, cfg);
+    auto brute = build_accel(scene, BuildConfig{BuildMethod::Brute});
+
+    std::vector<Ray> rays = test::make_random_rays(*scene, seed + 100, 6000);
+    const std::vector<float> split_times = test::temporal_split_times(bvh);
+    ASSERT_FALSE(split_times.empty());
+    std::vector<Ray> at_splits = rays_at_times(*scene, split_times, seed + 200, 20);
+    rays.insert(rays.end(), at_splits.begin(), at_splits.end());
+    size_t hits = 0;
+    for (size_t i = 0; i < rays.size(); ++i) {
+        Hit a, b;
+        test::tree_intersect(*scene, bvh, rays[i], a);
+        brute->intersect(rays[i], b);
+        expect_same_hit(a, b, i, rays[i]);
+        if (::testing::Test::HasFatalFailure()) return;
+        hits += a.valid();
+    }
+    EXPECT_GT(hits, rays.size() / 4) << "the rays should hit often";
+}
+
+TEST(BvhVsBrute, Width8MixedSteps) { compare_tree<8>(11, false); }
+TEST(BvhVsBrute, Width4MixedSteps) { compare_tree<4>(12, false); }
+TEST(BvhVsBrute, Width8Curves) { compare_tree<8>(13, true); }
+TEST(BvhVsBrute, Width4Curves) { compare_tree<4>(14, true); }
+
+/// Through the public entry point: every method and width, intersect and occluded.
+TEST(BvhVsBrute, AllMethodsThroughBuildAccel) {
+    test::RandomSceneOptions opt;
+    opt.curves = true;
+    auto scene = std::make_shared<Scene>(test::make_random_scene(21, opt));
+    auto brute = build_accel(scene, BuildConfig{BuildMethod::Brute});
+    const std::vector<Ray> rays = test::make_random_rays(*scene, 22, 4000);
+    for (BuildMethod m : {BuildMethod::Stbvh, BuildMethod::PerSegment}) {
+        for (int w : {4, 8}) {
+            BuildConfig cfg;
+            cfg.method = m;
+            cfg.width = w;
+            auto accel = build_accel(scene, cfg);
+            EXPECT_GT(accel->stats().nodes, 0u);
+            EXPECT_GT(accel->stats().sah_cost, 0.0);
+            for (size_t i = 0; i < rays.size(); ++i) {
+                Hit a, b;
+                accel->intersect(rays[i], a);
+                brute->intersect(rays[i], b);
+                expect_same_hit(a, b, i, rays[i]);
+                ASSERT_EQ(accel->occluded(rays[i]), b.valid()) << build_method_name(m) << " ray " << i;
+                if (::testing::Test::HasFatalFailure()) return;
+            }
+        }
+    }
+}
+
+TEST(BvhVsBrute, SequentialTemporalHalvesGiveTheSameTree) {
+    auto scene = std::make_shared<Scene>(test::make_random_scene(31));
+    BuildConfig a, b;
+    a.parallel_threshold = 64;
+    b.parallel_threshold = 64;
+    b.sequential_temporal = true;
+    auto pa = build_accel(scene, a), pb = build_accel(scene, b);
+    EXPECT_EQ(pa->stats().nodes, pb->stats().nodes);
+    EXPECT_EQ(pa->stats().bytes, pb->stats().bytes);
+    EXPECT_DOUBLE_EQ(pa->stats().sah_cost, pb->stats().sah_cost);
+}
+
+TEST(BvhVsBrute, StaticOnlyAndSingleStepCountsBuild) {
+    test::RandomSceneOptions opt;
+    opt.step_counts = {1};
+    auto scene = std::make_shared<Scene>(test::make_random_scene(41, opt));
+    auto accel = build_accel(scene, BuildConfig{});
+    EXPECT_EQ(accel->stats().temporal_nodes, 0u) << "static geometry never needs temporal splits";
+    auto brute = build_accel(scene, BuildConfig{BuildMethod::Brute});
+    for (const Ray& r : test::make_random_rays(*scene, 42, 2000)) {
+        Hit a, b;
+        accel->intersect(r, a);
+        brute->intersect(r, b);
+        ASSERT_EQ(a.prim_id, b.prim_id);
+        ASSERT_EQ(a.t, b.t);
+    }
+}
+
+}  // namespace
+}  // namespace stbvh

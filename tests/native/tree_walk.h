@@ -1,0 +1,42 @@
+#pragma once
+/// \file Test helpers: build a Bvh<N> directly and query it the way the accel does.
+
+#include "stbvh/build/mbsah_builder.h"
+#include "stbvh/geometry/prim_intersector.h"
+#include "stbvh/traverse/traverse.h"
+
+namespace stbvh::test {
+
+/// Build a Bvh over [0, 1] with `config`.
+template <int N>
+Bvh<N> build_tree(const Scene& scene, const BuildConfig& config) {
+    MemoryCounter counter;
+    MbsahBuilder<N> builder(scene, config, counter);
+    return builder.build({0.0f, 1.0f});
+}
+
+/// Closest hit through the tree.
+template <int N>
+bool tree_intersect(const Scene& scene, const Bvh<N>& bvh, const Ray& ray, Hit& hit) {
+    const LeafRay lr(ray);
+    hit = Hit{};
+    traverse_closest(bvh, ray, [&](uint64_t first, uint64_t count, float tfar) {
+        for (uint64_t i = 0; i < count; ++i) intersect_prim(scene, bvh.prims[first + i], lr, hit);
+        return std::min(tfar, hit.t);
+    });
+    return hit.valid();
+}
+
+/// Every time-interval boundary stored in the tree's spatial-temporal nodes (temporal split times).
+template <int N>
+std::vector<float> temporal_split_times(const Bvh<N>& bvh) {
+    std::vector<float> times;
+    for (const auto& n : bvh.temporal_nodes)
+        for (int i = 0; i < N; ++i)
+            if (!n.child[i].is_empty()) times.push_back(n.time_lower[i]), times.push_back(std::min(n.time_upper[i], 1.0f));
+    std::sort(times.begin(), times.end());
+    times.erase(std::unique(times.begin(), times.end()), times.end());
+    return times;
+}
+
+}  // namespace stbvh::test
