@@ -13,6 +13,8 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# No silent a*b+c contraction: the BVH and brute force must compute bit-identical hits wherever inlined.
+add_compile_options(-ffp-contract=off)
 if(STBVH_NATIVE_ARCH)
   add_compile_options(-march=native)
 endif()

@@ -172,6 +172,7 @@ BuildConfig read_config(const py::kwargs& kw, std::string method, int width, int
             else if (key == "traversal_cost") c.traversal_cost = v.cast<float>();
             else if (key == "intersection_cost") c.intersection_cost = v.cast<float>();
             else if (key == "min_leaf_size") c.min_leaf_size = v.cast<int>();
+            else if (key == "sah_block_size") c.sah_block_size = v.cast<int>();
             else if (key == "max_leaf_size") c.max_leaf_size = v.cast<int>();
             else if (key == "max_bins") c.max_bins = v.cast<int>();
             else if (key == "max_depth") c.max_depth = v.cast<int>();

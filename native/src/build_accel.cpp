@@ -158,6 +158,7 @@ std::unique_ptr<Accel> build_accel(std::shared_ptr<const Scene> scene, const Bui
     if (config.min_leaf_size < 1 || config.max_leaf_size < config.min_leaf_size ||
         size_t(config.max_leaf_size) > NodeRef::kMaxLeafCount)
         throw std::invalid_argument("need 1 <= min_leaf_size <= max_leaf_size <= 4194303");
+    if (config.sah_block_size < 1 || config.sah_block_size > 64) throw std::invalid_argument("sah_block_size must be in [1, 64]");
     if (config.max_bins < 2 || config.max_bins > kMaxBins) throw std::invalid_argument("max_bins must be in [2, 32]");
     if (config.max_depth < 1 || config.max_depth > 120) throw std::invalid_argument("max_depth must be in [1, 120]");
     if (config.method == BuildMethod::Brute) return std::make_unique<BruteAccel>(std::move(scene));

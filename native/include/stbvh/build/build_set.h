@@ -48,6 +48,9 @@ struct BuildSet {
     float weighted_area() const { return info.lbounds.center_box().half_area() * range.size(); }
 };
 
+/// SAH count of `segments` primitive segments intersected in blocks of `block` (ceil(segments / block)).
+inline float sah_blocks(size_t segments, int block) { return float((segments + size_t(block) - 1) / size_t(block)); }
+
 /// Duration of one motion segment of a primitive of `geom` (its whole range if static).
 inline float segment_duration(const MotionGeometry& g) {
     return g.time_range.size() / float(std::max(g.segments(), 1u));

@@ -72,18 +72,18 @@ class MbsahBuilder {
         const size_t n = set.size();
         if (n <= size_t(config_.min_leaf_size) || depth >= config_.max_depth) return s;
         const float wa = set.weighted_area();
-        const float leaf_cost = config_.intersection_cost * float(set.info.segments) * wa;
+        const float leaf_cost = config_.intersection_cost * sah_blocks(set.info.segments, config_.sah_block_size) * wa;
         const float base = config_.traversal_cost * wa;
 
         float best = n <= size_t(config_.max_leaf_size) ? leaf_cost : std::numeric_limits<float>::infinity();
-        const ObjectSplit os = find_object_split(set, config_.max_bins);
+        const ObjectSplit os = find_object_split(set, config_.max_bins, config_.sah_block_size);
         const float object_cost =
             os.valid() ? base + config_.intersection_cost * os.cost * set.range.size() : std::numeric_limits<float>::infinity();
         if (object_cost < best) best = object_cost, s.kind = Split::Object, s.object = os;
 
         if (config_.temporal_splits && !(object_cost < config_.theta * leaf_cost) &&
             set.range.size() > 1.01f * set.info.min_segment_size) {
-            const TemporalSplit ts = find_temporal_split(scene_, set);
+            const TemporalSplit ts = find_temporal_split(scene_, set, config_.sah_block_size);
             if (ts.valid()) {
                 const float temporal_cost = config_.lambda * (base + config_.intersection_cost * ts.cost);
                 if (temporal_cost < best) best = temporal_cost, s.kind = Split::Temporal, s.time = ts.time;

@@ -35,7 +35,7 @@ struct ObjectBins {
 };
 
 /// Best binned object split of a set, or an invalid split when all centres coincide.
-inline ObjectSplit find_object_split(const BuildSet& set, int max_bins, size_t grain = 8192) {
+inline ObjectSplit find_object_split(const BuildSet& set, int max_bins, int block = 1, size_t grain = 8192) {
     const size_t n = set.size();
     const int bins = std::max(2, std::min(std::min(max_bins, kMaxBins), int(4 + 0.05f * float(n))));
     const BBox3f& cb = set.info.centers;
@@ -72,7 +72,7 @@ inline ObjectSplit find_object_split(const BuildSet& set, int max_bins, size_t g
         for (int b = bins - 1; b > 0; --b) {
             acc.extend(all.bounds[a][b]);
             cnt += all.segments[a][b];
-            right_cost[b] = acc.center_box().half_area() * float(cnt);
+            right_cost[b] = acc.center_box().half_area() * sah_blocks(cnt, block);
             right_count[b] = cnt;
         }
         acc = LBBox3f();
@@ -81,7 +81,7 @@ inline ObjectSplit find_object_split(const BuildSet& set, int max_bins, size_t g
             acc.extend(all.bounds[a][b - 1]);
             cnt += all.segments[a][b - 1];
             if (cnt == 0 || right_count[b] == 0) continue;
-            const float cost = acc.center_box().half_area() * float(cnt) + right_cost[b];
+            const float cost = acc.center_box().half_area() * sah_blocks(cnt, block) + right_cost[b];
             if (cost < best.cost) best = {cost, a, b, cb.lower[a], scale[a], bins};
         }
     }

@@ -37,7 +37,7 @@ struct HalfSums {
 };
 
 /// MBSAH cost of splitting the set's range at the aligned centre time.
-inline TemporalSplit find_temporal_split(const Scene& scene, const BuildSet& set, size_t grain = 4096) {
+inline TemporalSplit find_temporal_split(const Scene& scene, const BuildSet& set, int block = 1, size_t grain = 4096) {
     TemporalSplit split;
     const float t = aligned_split_time(scene, set);
     if (!std::isfinite(t)) return split;
@@ -64,8 +64,8 @@ inline TemporalSplit find_temporal_split(const Scene& scene, const BuildSet& set
                                                      a.second.segments += b.second.segments;
                                                      return a;
                                                  });
-    auto side = [](const HalfSums& h, TimeRange r) {
-        return h.segments ? h.lbounds.center_box().half_area() * float(h.segments) * r.size() : 0.0f;
+    auto side = [block](const HalfSums& h, TimeRange r) {
+        return h.segments ? h.lbounds.center_box().half_area() * sah_blocks(h.segments, block) * r.size() : 0.0f;
     };
     split.time = t;
     split.cost = side(sums.first, left) + side(sums.second, right);

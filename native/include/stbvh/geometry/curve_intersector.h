@@ -33,15 +33,14 @@ struct CurveHit {
 namespace detail {
 
 /// Running entry/exit of the ray through the convex shape, in the internal (unit-direction,
-/// shifted-origin) parametrisation, with the segment parameter of each.
+/// shifted-origin) parametrisation.
 struct RoundConeSpan {
     float t_in = std::numeric_limits<float>::infinity();
     float t_out = -std::numeric_limits<float>::infinity();
-    float u_in = 0.0f, u_out = 0.0f;
 
-    void add(float t, float u) {
-        if (t < t_in) { t_in = t; u_in = u; }
-        if (t > t_out) { t_out = t; u_out = u; }
+    void add(float t) {
+        t_in = std::min(t_in, t);
+        t_out = std::max(t_out, t);
     }
 };
 
@@ -49,14 +48,14 @@ struct RoundConeSpan {
 /// direction d. Uses the closest-approach form (h = r^2 - |perpendicular offset|^2), which keeps
 /// its precision for small spheres seen from afar (Haines et al., "Precision Improvements for
 /// Ray/Sphere Intersection", Ray Tracing Gems, 2019).
-inline void add_sphere_roots(Vec3f o, Vec3f d, float r, float u, RoundConeSpan& span) {
+inline void add_sphere_roots(Vec3f o, Vec3f d, float r, RoundConeSpan& span) {
     const float b = -dot(o, d);
     const Vec3f perp = o + d * b;
     const float h = r * r - dot(perp, perp);
     if (!(h >= 0.0f)) return;
     const float s = std::sqrt(h);
-    span.add(b - s, u);
-    span.add(b + s, u);
+    span.add(b - s);
+    span.add(b + s);
 }
 
 }  // namespace detail
@@ -80,7 +79,10 @@ inline void add_sphere_roots(Vec3f o, Vec3f d, float r, float u, RoundConeSpan& 
 ///
 /// Precision: computed relative to pa with the origin first moved along the ray to its closest
 /// approach to the segment midpoint, and with a unit direction (t is scaled back at the end), so
-/// far-away origins only lose what the float inputs themselves lose (|org - pa| rounding).
+/// far-away origins only lose what the float inputs themselves lose (|org - pa| rounding). Near
+/// double roots of the cone (silhouettes, rays through a sharp tip) are re-solved about the
+/// parabola's vertex. What remains is the input rounding, which at grazing incidence moves the
+/// hit along the ray by (rounding / cos incidence), as for any float intersector.
 inline bool intersect_round_cone(Vec3f org, Vec3f dir, float tnear, float tfar, Vec3f pa, float ra, Vec3f pb,
                                  float rb, CurveHit& hit) {
     // --- Unit direction, origin relative to pa and moved next to the segment ---
@@ -94,34 +96,44 @@ inline bool intersect_round_cone(Vec3f org, Vec3f dir, float tnear, float tfar, 
     const float shift = dot(dP * 0.5f - (org - pa), d);  // unit-t of closest approach to the midpoint
     const Vec3f O = (org - pa) + d * shift;               // internal origin; world unit-t = shift + t
 
-    detail::RoundConeSpan span;
+    // --- Early out: the ray line passes outside the bounding sphere of the segment ---
+    // (L/2 + rmax)^2 <= 2 (L^2/4 + rmax^2), so no square root is needed; the slack covers rounding.
     const float L2 = dot(dP, dP);
+    const float r_max = std::max(ra, rb);
+    const Vec3f off_mid = O - dP * 0.5f;
+    if (dot(off_mid, off_mid) > (0.5f * L2 + 2.0f * r_max * r_max) * 1.001f) return false;
+
+    detail::RoundConeSpan span;
     const float dr = rb - ra;
     // g_n = 1 - (dr/L)^2 = cos^2 of the cone's half-angle; <= 0 when one sphere holds the other.
     const float g_n = L2 > 0.0f ? 1.0f - dr * dr / L2 : -1.0f;
+    const bool single_sphere = !(g_n > 1e-6f);
+    // Unit axis a, slope delta = dr/L, and the map from the axial coordinate z (from pa) of a cone
+    // point to its sphere parameter: s = (z + ra*delta) * s_scale, 0 / 1 on the two tangency circles.
+    Vec3f a;
+    float delta = 0.0f, s_scale = 0.0f;
 
-    if (!(g_n > 1e-6f)) {
+    if (single_sphere) {
         // --- One sphere contains the other (or zero length): the larger sphere alone ---
-        if (ra >= rb) detail::add_sphere_roots(O, d, ra, 0.0f, span);
-        else detail::add_sphere_roots(O - dP, d, rb, 1.0f, span);
+        if (ra >= rb) detail::add_sphere_roots(O, d, ra, span);
+        else detail::add_sphere_roots(O - dP, d, rb, span);
     } else {
         // --- End spheres ---
-        detail::add_sphere_roots(O, d, ra, 0.0f, span);
-        detail::add_sphere_roots(O - dP, d, rb, 1.0f, span);
+        detail::add_sphere_roots(O, d, ra, span);
+        detail::add_sphere_roots(O - dP, d, rb, span);
 
         // --- Cone body ---
-        // Unit axis a, slope delta = dr/L. A point at radial distance rho and axial coordinate z
-        // (from pa) is on the cone when g_n * rho^2 = (ra + delta*z)^2. Along the ray,
-        // rho^2(t) = |cO + t*cd|^2 and z(t) = z0 + t*dz, which gives A t^2 + 2B t + C = 0.
-        // Cross products (not rho^2 = |O|^2 - z^2) keep rays nearly parallel to the axis exact.
+        // A point at radial distance rho and axial coordinate z is on the cone when
+        // g_n * rho^2 = (ra + delta*z)^2. Along the ray rho^2(t) = |cO + t*cd|^2 and
+        // z(t) = z0 + t*dz, which gives A t^2 + 2B t + C = 0. Cross products (rather than
+        // rho^2 = |O|^2 - z^2) keep rays nearly parallel to the axis accurate.
         const float L = std::sqrt(L2);
-        const Vec3f a = dP * (1.0f / L);
-        const float delta = dr / L;
+        a = dP * (1.0f / L);
+        delta = dr / L;
+        s_scale = 1.0f / (L * g_n);
         const Vec3f cd = cross(d, a);
         const float dz = dot(d, a);
         const float A = g_n * dot(cd, cd) - delta * delta * dz * dz;
-        // s = (z + ra*delta) / (L*g_n) is 0 / 1 on the tangency circles of sphere a / b.
-        const float s_scale = 1.0f / (L * g_n);
         float t_base = 0.0f;  // the quadratic's origin along the ray
         float B, C, D, s_org;
         auto coefficients = [&](Vec3f Ob) {
@@ -144,34 +156,41 @@ inline bool intersect_round_cone(Vec3f org, Vec3f dir, float tnear, float tfar, 
         if (D >= 0.0f) {
             const float s_dt = dz * s_scale;
             const float q = -(B + std::copysign(std::sqrt(D), B));  // stable root pair q/A, C/q
+            // A == 0 (ray parallel to a generator line) leaves the single root C/q; q == 0 only
+            // with B == D == 0, a double root at t_base that q/A gives.
             if (q != 0.0f) {
                 const float t = C / q, s = s_org + t * s_dt;
-                if (s >= 0.0f && s <= 1.0f) span.add(t_base + t, s);
+                if (s >= 0.0f && s <= 1.0f) span.add(t_base + t);
             }
             if (A != 0.0f) {
                 const float t = q / A, s = s_org + t * s_dt;
-                if (s >= 0.0f && s <= 1.0f) span.add(t_base + t, s);
+                if (s >= 0.0f && s <= 1.0f) span.add(t_base + t);
             }
         }
     }
 
     // --- Closest of entry / exit in [tnear, tfar] ---
     if (!(span.t_in <= span.t_out)) return false;
-    const float t_in = (shift + span.t_in) * inv_dir_len;
-    const float t_out = (shift + span.t_out) * inv_dir_len;
-    float t_int, u;
-    float t_w;
-    if (t_in >= tnear) {
-        t_int = span.t_in; u = span.u_in; t_w = t_in;
-    } else if (t_out >= tnear) {  // tnear lies inside the shape: report the exit
-        t_int = span.t_out; u = span.u_out; t_w = t_out;
-    } else {
-        return false;
+    float t_int = span.t_in;
+    float t_w = (shift + span.t_in) * inv_dir_len;
+    if (!(t_w >= tnear)) {  // tnear lies inside the shape (or past it): the exit
+        t_int = span.t_out;
+        t_w = (shift + span.t_out) * inv_dir_len;
+        if (!(t_w >= tnear)) return false;
     }
     if (!(t_w <= tfar)) return false;
+
+    // --- u and normal from the hit point ---
+    // u comes from the point rather than from the part that was hit: on the caps it clamps to 0 / 1
+    // and across the cap/cone seams (where the parts are tangent and either may win by a rounding
+    // error) it stays continuous.
+    const Vec3f p = O + d * t_int;  // relative to pa
+    float u;
+    if (single_sphere) u = ra >= rb ? 0.0f : 1.0f;
+    else u = std::min(std::max((dot(p, a) + ra * delta) * s_scale, 0.0f), 1.0f);
     hit.t = t_w;
     hit.u = u;
-    hit.Ng = (O + d * t_int) - dP * u;
+    hit.Ng = p - dP * u;
     return true;
 }
 

@@ -13,6 +13,16 @@ namespace stbvh {
 template <int N>
 inline constexpr int kStackSize = 128 * N;
 
+/// Ask for all cache lines of an inner node ahead of its test (traversal is bound by node fetches).
+template <int N>
+inline void prefetch_node(const Bvh<N>& bvh, NodeRef ref) {
+    if (!ref.is_inner()) return;
+    const char* p = ref.kind() == NodeRef::Spatial ? reinterpret_cast<const char*>(&bvh.spatial(ref))
+                                                   : reinterpret_cast<const char*>(&bvh.temporal(ref));
+    constexpr size_t bytes = sizeof(TemporalNode<N>);
+    for (size_t off = 0; off < bytes; off += 64) __builtin_prefetch(p + off, 0, 3);
+}
+
 /// Hit mask of a node of either kind; `dist` receives entry distances.
 template <int N>
 inline uint32_t intersect_inner(const Bvh<N>& bvh, NodeRef ref, const NodeRay<N>& nr, float tfar, float* dist) {
@@ -45,15 +55,17 @@ inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf) {
             if (!mask) { ref = NodeRef::empty(); break; }
             int first = __builtin_ctz(mask);
             mask &= mask - 1;
-            if (!mask) { ref = children[first]; continue; }
+            if (!mask) { ref = children[first]; prefetch_node(bvh, ref); continue; }
             // Several hits: sort by distance, push all but the nearest (farthest first).
             Entry hits[N];
             int n = 0;
             hits[n++] = {children[first], dist[first]};
+            prefetch_node(bvh, hits[0].ref);
             while (mask) {
                 const int i = __builtin_ctz(mask);
                 mask &= mask - 1;
                 Entry h{children[i], dist[i]};
+                prefetch_node(bvh, h.ref);
                 int j = n++;
                 while (j > 0 && hits[j - 1].dist > h.dist) { hits[j] = hits[j - 1]; --j; }
                 hits[j] = h;
