@@ -1,0 +1,59 @@
+"""STBVH: a Blender render engine with multi-segment motion blur.
+
+Every object's motion is sampled at its own number of steps (transform and
+deformation, the camera too), handed to a native spatial-temporal BVH
+(Woop, Áfra, Benthin, HPG 2017) and path traced. This module holds only the
+add-on info, registration and a thin RenderEngine that forwards to engine.py.
+"""
+
+bl_info = {
+    "name": "STBVH Render",
+    "author": "STBVH project",
+    "version": (0, 1, 0),
+    "blender": (3, 4, 0),
+    "location": "Render Properties > Render Engine > STBVH",
+    "description": "Path tracer with multi-segment motion blur on a spatial-temporal BVH",
+    "category": "Render",
+}
+
+if "bpy" in locals():
+    import importlib
+    for _m in ("properties", "export", "motion", "engine", "ui", "operators"):
+        if _m in locals():
+            importlib.reload(locals()[_m])
+
+import bpy  # noqa: E402
+
+from . import properties, ui, operators  # noqa: E402
+
+
+class STBVHRenderEngine(bpy.types.RenderEngine):
+    """Final renders (F12 and -E STBVH); the viewport stays with EEVEE."""
+
+    bl_idname = "STBVH"
+    bl_label = "STBVH"
+    bl_use_preview = False
+    bl_use_postprocess = True
+    bl_use_eevee_viewport = True
+
+    def render(self, depsgraph):
+        from . import engine
+        engine.render(self, depsgraph)
+
+    def update_render_passes(self, scene=None, renderlayer=None):
+        from . import engine
+        engine.update_render_passes(self, scene, renderlayer)
+
+
+def register():
+    properties.register()
+    bpy.utils.register_class(STBVHRenderEngine)
+    ui.register()
+    operators.register()
+
+
+def unregister():
+    operators.unregister()
+    ui.unregister()
+    bpy.utils.unregister_class(STBVHRenderEngine)
+    properties.unregister()

@@ -1,0 +1,395 @@
+"""The render: sample motion, build the STBVH, path trace, write the result.
+
+The only module of the add-on that imports ``stbvh``. Blender swallows
+exceptions raised inside ``RenderEngine.render()``, so every error is
+reported through ``RenderEngine.report`` and also recorded in :data:`LAST`
+(tests assert on it).
+"""
+
+import importlib
+import time
+import traceback
+
+import bpy
+import numpy as np
+
+from . import export, motion
+
+#: The last render's outcome: error (str or None), reports [(level, msg)],
+#: steps {object: n}, stats dict, status ("finished", "cancelled", "error").
+LAST = {}
+
+
+def _reset_last():
+    LAST.clear()
+    LAST.update({"error": None, "reports": [], "steps": {}, "stats": {}, "status": None,
+                 "times": [], "frames": [], "camera_steps": None, "size": None})
+
+
+_reset_last()
+
+
+#: Test seam: a callable returning True makes the render behave as if Esc was pressed.
+TEST_BREAK = None
+
+
+def _test_break(engine):
+    if TEST_BREAK is not None and TEST_BREAK():
+        return True
+    return bool(engine.test_break())
+
+
+class RenderError(Exception):
+    """A problem with the scene, reported to the artist (not a bug)."""
+
+
+def import_stbvh():
+    """The native module: the build's ``stbvh`` on sys.path, else the copy bundled in the add-on."""
+    try:
+        import stbvh  # noqa: F401
+        return stbvh
+    except ImportError:
+        pass
+    try:
+        from . import stbvh as bundled
+        return bundled
+    except ImportError as e:
+        raise RenderError("The STBVH native module is not installed (%s). Build the project "
+                          "(make build) or install the add-on zip." % e) from e
+
+
+def _report(engine, level, message):
+    LAST["reports"].append((level, message))
+    if engine is not None:
+        try:
+            engine.report({level}, message)
+        except Exception:  # noqa: BLE001 - reporting must never fail a render
+            print("STBVH %s: %s" % (level, message))
+    else:
+        print("STBVH %s: %s" % (level, message))
+
+
+def _stats(engine, phase, info=""):
+    LAST["stats"]["phase"] = phase
+    if engine is not None:
+        engine.update_stats(phase, info)
+
+
+# ---------------------------------------------------------------------------
+# Export of one frame (shared by the render and the dump operator)
+# ---------------------------------------------------------------------------
+
+def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
+                 is_cancelled=None, stats=None):
+    """Sample and export the current frame of ``depsgraph``: an :class:`export.ExportedScene`.
+
+    frame_set(frame, subframe) re-evaluates the depsgraph (RenderEngine.frame_set
+    inside render()); the frame is restored before returning. Returns None when
+    cancelled. Raises RenderError for scenes that cannot be rendered.
+    """
+    report = report or (lambda level, msg: print("STBVH %s: %s" % (level, msg)))
+    scene = depsgraph.scene
+    cam_ob = scene.camera
+    if cam_ob is None:
+        raise RenderError("Scene '%s' has no active camera" % scene.name)
+    if cam_ob.type != "CAMERA":
+        raise RenderError("Active camera '%s' is not a camera object" % cam_ob.name)
+    shutter = motion.shutter_from_scene(scene, depsgraph.view_layer)
+    ex = export.ExportedScene()
+    mats = export.MaterialTable(bpy.data.materials)
+
+    def on_centre(dg):
+        sc = dg.scene
+        cam_eval = cam_ob.original.evaluated_get(dg)
+        ex.camera = export.camera_params(sc, cam_eval)
+        if ex.camera["blender_type"] not in ("PERSP", "ORTHO"):
+            report("WARNING", "Camera type %s is rendered as perspective" % ex.camera["blender_type"])
+        ex.lights = export.lights(dg)
+        ex.world = export.world_color(sc.world)
+        ex.camera_centre_matrix = motion.camera_matrix(cam_eval, camera_model_matrix)
+        return None
+
+    if stats:
+        stats("Sampling motion", "")
+    t0 = time.perf_counter()
+
+    def pixel_size(point):
+        # Auto tolerances in pixels: the camera is known after the centre pass
+        return export.pixel_size_fn(ex.camera, ex.camera_centre_matrix)(point)
+
+    res = motion.sample_scene(depsgraph, frame_set, shutter, camera_object=cam_ob,
+                              on_centre=on_centre, camera_model_matrix=camera_model_matrix,
+                              is_cancelled=is_cancelled, pixel_size=pixel_size)
+    if res.cancelled:
+        return None
+    for w in res.warnings:
+        report("WARNING", w)
+    ex.settings["sampling_seconds"] = time.perf_counter() - t0
+    ex.settings["shutter"] = {"frame": shutter.frame, "shutter": shutter.shutter,
+                              "position": shutter.position, "enabled": shutter.enabled}
+    ex.sample_times = list(res.times)
+    ex.frames = list(res.frames)
+
+    for tr in res.tracks:
+        mesh = tr.mesh
+        if len(mesh.triangles) == 0:
+            report("INFO", "%s: no %s, skipped" % (
+                tr.name, "triangles" if mesh.kind == "triangles" else "curve segments"))
+            continue
+        pos = tr.bake()
+        finite = np.isfinite(pos).all(axis=2)
+        if not finite.all():
+            s, v = np.argwhere(~finite)[0]
+            report("WARNING", "%s: vertex %d is not finite at step %d (NaN or infinity, e.g. "
+                              "from a modifier); object skipped" % (tr.name, v, s))
+            continue
+        ex.geometries.append({
+            "name": tr.name, "type": mesh.kind, "radii": tr.world_radii(),
+            "positions": pos, "triangles": mesh.triangles,
+            "materials": mats.triangle_materials(mesh), "steps": pos.shape[0],
+            "time_range": (0.0, 1.0), "mode": tr.plan.mode, "auto_error": tr.auto_error,
+            "dense": tr.plan.sample_count,
+        })
+        ex.steps[tr.name] = pos.shape[0]
+    ex.materials = mats.params
+    cam = res.camera
+    ex.camera["matrices"] = np.stack(cam.matrices).astype(np.float64)
+    ex.camera["times"] = np.asarray(cam.times, dtype=np.float64)
+    ex.camera_steps = cam.chosen_steps
+    return ex
+
+
+def steps_summary(ex, limit=8):
+    """The stats line: steps per object and vertex memory versus one fixed count for all."""
+    if not ex.geometries:
+        return "no geometry"
+    items = sorted(ex.steps.items(), key=lambda kv: -kv[1])
+    parts = ["%s %d" % kv for kv in items[:limit]]
+    if len(items) > limit:
+        parts.append("+%d more" % (len(items) - limit))
+    fixed = max(ex.steps.values())
+    used = sum(g["positions"].nbytes for g in ex.geometries)
+    full = sum(g["positions"].shape[1] * 12 * fixed for g in ex.geometries)
+    return "Steps: %s | vertices %.2f MB (fixed %d steps: %.2f MB, saved %.2f MB)" % (
+        ", ".join(parts), used / 2**20, fixed, full / 2**20, (full - used) / 2**20)
+
+
+# ---------------------------------------------------------------------------
+# The render
+# ---------------------------------------------------------------------------
+
+def _settings(scene, view_layer=None):
+    s = scene.stbvh
+    out = {"samples": int(s.samples), "max_bounces": int(s.max_bounces), "seed": int(s.seed),
+           "threads": int(s.threads)}
+    out.update(export.film_settings(scene))
+    if view_layer is not None:
+        out["aovs"] = bool(view_layer.use_pass_z or view_layer.use_pass_normal)
+    return out
+
+
+def build_accel(stbvh, ex, method="stbvh", width=8, threads=0):
+    sc = stbvh.Scene()
+    for g in ex.geometries:
+        if g.get("type") == "curves":
+            sc.add_curves(g["positions"], g["triangles"], g["radii"], time_range=g["time_range"],
+                          materials=g["materials"])
+        else:
+            sc.add_triangles(g["positions"], g["triangles"], time_range=g["time_range"],
+                             materials=g["materials"])
+    return sc.build(method=method, width=width, threads=threads)
+
+
+def _write_passes(result, images):
+    """Write bottom-up float32 images {pass name: [h, w, channels]} into the result.
+
+    Combined alone: one ``passes.foreach_set("rect", flat)`` (the fast path of 3.4);
+    with more passes, each pass's own ``rect.foreach_set`` (shape [w*h, channels]).
+    """
+    passes = result.layers[0].passes
+    if len(passes) == 1 and "Combined" in images:
+        flat = np.ascontiguousarray(images["Combined"], dtype=np.float32).reshape(-1)
+        try:
+            passes.foreach_set("rect", flat)
+            return
+        except Exception:  # noqa: BLE001 - other layouts (4.x): per-pass fallback below
+            pass
+    for p in passes:
+        img = images.get(p.name)
+        if img is None:
+            continue
+        arr = np.ascontiguousarray(img, dtype=np.float32).reshape(-1, p.channels)
+        p.rect.foreach_set(arr)
+
+
+def _pass_images(out, crop):
+    """The renderer's output (array, or dict with AOVs) as cropped bottom-up pass images."""
+    if isinstance(out, dict):
+        images = {"Combined": crop(np.asarray(out["combined"], np.float32))}
+        if out.get("depth") is not None:
+            d = np.asarray(out["depth"], np.float32)
+            d = np.where(np.isfinite(d), d, 1e10).astype(np.float32)  # Cycles' miss depth
+            images["Depth"] = crop(d[..., None])
+        if out.get("normal") is not None:
+            images["Normal"] = crop(np.asarray(out["normal"], np.float32))
+        return images
+    return {"Combined": crop(np.asarray(out, np.float32))}
+
+
+def render(engine, depsgraph):
+    """RenderEngine.render(): never raises; errors are reported and recorded in LAST."""
+    _reset_last()
+    try:
+        _render(engine, depsgraph)
+        if LAST["status"] is None:
+            LAST["status"] = "finished"
+    except RenderError as e:
+        LAST["error"] = str(e)
+        LAST["status"] = "error"
+        _report(engine, "ERROR", str(e))
+    except Exception as e:  # noqa: BLE001 - a bug must not kill Blender
+        LAST["error"] = "%s: %s" % (type(e).__name__, e)
+        LAST["status"] = "error"
+        LAST["traceback"] = traceback.format_exc()
+        traceback.print_exc()
+        _report(engine, "ERROR", "STBVH render failed: %s: %s" % (type(e).__name__, e))
+
+
+def _render(engine, depsgraph):
+    scene = depsgraph.scene
+    view_layer = depsgraph.view_layer
+    stbvh = import_stbvh()
+
+    def stats(phase, info=""):
+        _stats(engine, phase, info)
+
+    ex = export_frame(
+        depsgraph, engine.frame_set, report=lambda lv, m: _report(engine, lv, m),
+        camera_model_matrix=lambda ob: engine.camera_model_matrix(ob, use_spherical_stereo=False),
+        is_cancelled=lambda: _test_break(engine), stats=stats)
+    if ex is None:
+        LAST["status"] = "cancelled"
+        return
+    LAST["steps"] = dict(ex.steps)
+    LAST["camera_steps"] = ex.camera_steps
+    LAST["times"] = ex.sample_times
+    LAST["frames"] = ex.frames
+    summary = steps_summary(ex)
+    LAST["stats"]["steps_summary"] = summary
+    if _test_break(engine):
+        LAST["status"] = "cancelled"
+        return
+
+    # -- build ----------------------------------------------------------------
+    s = scene.stbvh
+    stats("Building BVH", summary)
+    accel = build_accel(stbvh, ex, method=s.bvh_method, width=int(s.bvh_width), threads=int(s.threads))
+    st = dict(accel.stats)
+    LAST["stats"]["accel"] = st
+    bvh_info = "BVH %.2f MB, %s nodes (%s temporal), built in %.2fs" % (
+        st.get("bytes", 0) / 2**20, st.get("nodes", "?"), st.get("temporal_nodes", "?"),
+        st.get("build_seconds", 0.0))
+    if _test_break(engine):
+        LAST["status"] = "cancelled"
+        return
+
+    # -- render ---------------------------------------------------------------
+    w, h = ex.camera["width"], ex.camera["height"]
+    rx, ry, rw, rh = export.render_region(scene)
+    LAST["size"] = (w, h)
+    LAST["region"] = (rx, ry, rw, rh)
+    ex.settings.update(_settings(scene, view_layer))
+    camera, materials, lights, settings = export.renderer_inputs(ex)
+    samples = settings["samples"]
+    last_draw = [0.0]
+    t_start = time.perf_counter()
+
+    def crop(img):
+        # renderer rows are top-down; Blender's rect is bottom-up
+        return img[::-1][ry:ry + rh, rx:rx + rw]
+
+    result = engine.begin_result(0, 0, rw, rh, layer=view_layer.name)
+
+    def progress(fraction, partial=None):
+        if _test_break(engine):
+            return False
+        engine.update_progress(float(fraction))
+        info = "Rendering %d%% of %d samples | %s | %s" % (
+            int(100 * fraction), samples, bvh_info, summary)
+        engine.update_stats("Rendering", info)
+        now = time.perf_counter()
+        if partial is not None and now - last_draw[0] > 0.5:
+            last_draw[0] = now
+            _write_passes(result, {"Combined": crop(np.asarray(partial, np.float32))})
+            engine.update_result(result)
+        return True
+
+    cancelled = False
+    try:
+        stats("Rendering", "%s | %s" % (bvh_info, summary))
+        render_full = getattr(getattr(stbvh, "rendering", None), "render_full", None)
+        if render_full is not None:
+            out = render_full(accel, camera, materials, lights, settings, progress=progress)
+            cancelled = bool(out.get("stats", {}).get("cancelled", False))
+            LAST["stats"]["render"] = dict(out.get("stats", {}))
+        else:
+            out = stbvh.render(accel, camera, materials, lights, settings, progress=progress)
+        cancelled = cancelled or _test_break(engine)
+        images = _pass_images(out, crop)
+        LAST["passes"] = sorted(images)
+        if rw * rh <= 4096:  # small renders keep their pass images for tests
+            LAST["pass_images"] = {k: v.copy() for k, v in images.items()}
+        if images["Combined"].shape != (rh, rw, 4):
+            raise RenderError("renderer returned an image of shape %s, expected %s" %
+                              (images["Combined"].shape, (rh, rw, 4)))
+        _write_passes(result, images)
+    except BaseException:
+        engine.end_result(result, cancel=True)
+        raise
+    engine.end_result(result, cancel=False)
+    LAST["stats"]["render_seconds"] = time.perf_counter() - t_start
+    if cancelled:
+        LAST["status"] = "cancelled"
+    stats("Finished" if not cancelled else "Cancelled", "%s | %s" % (bvh_info, summary))
+    if s.use_stats_steps:
+        _report(engine, "INFO", summary)
+
+
+def update_render_passes(engine, scene, view_layer):
+    """Declare the passes this engine writes: Combined, and Depth/Normal when the layer asks."""
+    engine.register_pass(scene, view_layer, "Combined", 4, "RGBA", "COLOR")
+    if view_layer.use_pass_z:
+        engine.register_pass(scene, view_layer, "Depth", 1, "Z", "VALUE")
+    if view_layer.use_pass_normal:
+        engine.register_pass(scene, view_layer, "Normal", 3, "XYZ", "VECTOR")
+
+
+# ---------------------------------------------------------------------------
+# Scene dump (outside render(): the scene's own frame_set, frame restored)
+# ---------------------------------------------------------------------------
+
+def scene_frame_setter(scene):
+    """frame_set for use outside render(): scene.frame_set (the frame is restored by the sampler)."""
+    def frame_set(frame, subframe=0.0):
+        scene.frame_set(int(frame), subframe=float(subframe))
+    return frame_set
+
+
+def dump_scene(scene, depsgraph, path, report=None):
+    """Export the current frame and write it in the renderer's dump format; returns a summary."""
+    ex = export_frame(depsgraph, scene_frame_setter(scene), report=report)
+    stbvh = import_stbvh()
+    try:
+        render_dump = importlib.import_module(stbvh.__name__ + ".render_dump")
+    except ImportError as e:
+        raise RenderError("This build of stbvh has no scene dump support (%s)" % e) from e
+    ex.settings.update(_settings(scene, depsgraph.view_layer))
+    camera, materials, lights, settings = export.renderer_inputs(ex)
+    geoms = [{"type": g["type"], "positions": g["positions"], "indices": g["triangles"],
+              "materials": g["materials"], "time_range": g["time_range"], "name": g["name"],
+              "radii": g["radii"]}
+             for g in ex.geometries]
+    s = scene.stbvh
+    render_dump.save_dump(path, geoms, camera, materials, lights, settings,
+                          build={"method": s.bvh_method, "width": int(s.bvh_width)})
+    return steps_summary(ex)

@@ -1,0 +1,479 @@
+"""Depsgraph -> numpy arrays: meshes, materials, world, lights, camera.
+
+Everything is read with ``foreach_get`` into numpy arrays (no per-vertex
+Python loops). The exported scene is first described in neutral terms
+(:class:`MeshArrays`, material/light/camera dicts in Blender's conventions);
+:func:`renderer_inputs` is the one small function that maps it to the dicts
+``stbvh.render`` takes (format: ``native/python/stbvh/rendering.py``).
+"""
+
+import math
+
+import numpy as np
+
+GREY = (0.8, 0.8, 0.8)
+
+
+# ---------------------------------------------------------------------------
+# Meshes
+# ---------------------------------------------------------------------------
+
+class MeshArrays:
+    """Object-space triangles of one evaluated mesh.
+
+    verts float32 [V,3]; triangles int32 [T,3]; material_index int32 [T]
+    (local slot index); slots: material names per slot (None = empty slot).
+
+    kind "curves": ``triangles`` holds the line segments [S,2] and ``radii``
+    the object-space radius per point [V].
+    """
+
+    def __init__(self, verts, triangles, material_index, slots, kind="triangles", radii=None):
+        self.verts = verts
+        self.triangles = triangles
+        self.material_index = material_index
+        self.slots = slots
+        self.kind = kind
+        self.radii = radii
+
+    def __repr__(self):
+        return "MeshArrays(%s, V=%d, P=%d, slots=%r)" % (self.kind, len(self.verts), len(self.triangles),
+                                                         self.slots)
+
+
+def _to_mesh(ob, depsgraph):
+    try:
+        return ob.to_mesh(preserve_all_data_layers=False, depsgraph=depsgraph)
+    except TypeError:  # older signature
+        return ob.to_mesh()
+
+
+def _slots(ob):
+    return [s.material.name_full if s.material is not None else None for s in ob.material_slots]
+
+
+def curves_arrays(ob):
+    """Hair curves (a ``CURVES`` object, Blender 3.3+) as line segments with per-point radius."""
+    data = ob.data
+    nv, nc = len(data.points), len(data.curves)
+    verts = np.empty(nv * 3, dtype=np.float32)
+    data.points.foreach_get("position", verts)
+    radii = np.full(nv, 0.005, dtype=np.float32)  # Cycles' radius without the attribute
+    if data.attributes.get("radius") is not None:
+        data.points.foreach_get("radius", radii)
+    offsets = np.empty(nc + 1, dtype=np.int32)
+    data.curve_offset_data.foreach_get("value", offsets)
+    last = np.zeros(nv, dtype=bool)
+    if nv:
+        last[np.clip(offsets[1:] - 1, 0, nv - 1)] = True
+    start = np.flatnonzero(~last[:-1]) if nv > 1 else np.zeros(0, np.int64)
+    segs = np.stack([start, start + 1], axis=1).astype(np.int32) if len(start) else np.zeros((0, 2), np.int32)
+    return MeshArrays(verts.reshape(nv, 3), segs, np.zeros(len(segs), np.int32), _slots(ob),
+                      kind="curves", radii=radii)
+
+
+def curves_vertices(ob):
+    nv = len(ob.data.points)
+    verts = np.empty(nv * 3, dtype=np.float32)
+    ob.data.points.foreach_get("position", verts)
+    return verts.reshape(nv, 3)
+
+
+def mesh_arrays(ob, depsgraph):
+    """MeshArrays of an evaluated object (None if it has no mesh)."""
+    if ob.type == "CURVES":
+        return curves_arrays(ob)
+    try:
+        me = _to_mesh(ob, depsgraph)
+    except RuntimeError:
+        return None
+    if me is None:
+        return None
+    try:
+        if hasattr(me, "calc_loop_triangles"):  # implicit in 4.x
+            me.calc_loop_triangles()
+        nv = len(me.vertices)
+        verts = np.empty(nv * 3, dtype=np.float32)
+        me.vertices.foreach_get("co", verts)
+        nt = len(me.loop_triangles)
+        tris = np.empty(nt * 3, dtype=np.int32)
+        me.loop_triangles.foreach_get("vertices", tris)
+        mat = np.empty(nt, dtype=np.int32)
+        me.loop_triangles.foreach_get("material_index", mat)
+    finally:
+        ob.to_mesh_clear()
+    return MeshArrays(verts.reshape(nv, 3), tris.reshape(nt, 3), mat, _slots(ob))
+
+
+def mesh_vertices(ob, depsgraph):
+    """Object-space vertices float32 [V,3] of an evaluated object."""
+    if ob.type == "CURVES":
+        return curves_vertices(ob)
+    try:
+        me = _to_mesh(ob, depsgraph)
+    except RuntimeError:
+        return None
+    if me is None:
+        return None
+    try:
+        nv = len(me.vertices)
+        verts = np.empty(nv * 3, dtype=np.float32)
+        me.vertices.foreach_get("co", verts)
+    finally:
+        ob.to_mesh_clear()
+    return verts.reshape(nv, 3)
+
+
+# ---------------------------------------------------------------------------
+# Materials and world
+# ---------------------------------------------------------------------------
+
+def _input(node, *names):
+    for n in names:
+        sock = node.inputs.get(n)
+        if sock is not None:
+            return sock
+    return None
+
+
+def _value(node, names, default):
+    sock = _input(node, *names)
+    if sock is None or not hasattr(sock, "default_value"):
+        return default
+    v = sock.default_value
+    try:
+        return tuple(float(x) for x in v)
+    except TypeError:
+        return float(v)
+
+
+def _output_node(tree, output_type):
+    outs = [n for n in tree.nodes if n.type == output_type]
+    for n in outs:
+        if getattr(n, "is_active_output", False) and getattr(n, "target", "ALL") in ("ALL", "CYCLES"):
+            return n
+    return outs[0] if outs else None
+
+
+def _linked_from(node, socket_name):
+    sock = node.inputs.get(socket_name) if node is not None else None
+    if sock is None or not sock.is_linked:
+        return None
+    link = sock.links[0]
+    src = link.from_node
+    # look through reroutes
+    while src is not None and src.type == "REROUTE" and src.inputs[0].is_linked:
+        src = src.inputs[0].links[0].from_node
+    return src
+
+
+def material_params(mat):
+    """Base colour, emission, roughness, metallic of a material (node default values).
+
+    The first shader feeding the active material output: Principled BSDF,
+    Diffuse BSDF or Emission; anything else (or no nodes) falls back to the
+    viewport colour; no material is grey.
+    """
+    out = {"name": mat.name_full if mat is not None else "<default>",
+           "base_color": GREY, "emission": (0.0, 0.0, 0.0), "roughness": 0.5, "metallic": 0.0,
+           "source": "default"}
+    if mat is None:
+        return out
+    out["base_color"] = tuple(float(c) for c in mat.diffuse_color[:3])
+    out["source"] = "viewport"
+    if not mat.use_nodes or mat.node_tree is None:
+        return out
+    shader = _linked_from(_output_node(mat.node_tree, "OUTPUT_MATERIAL"), "Surface")
+    if shader is None:
+        return out
+    if shader.type == "BSDF_PRINCIPLED":
+        out["base_color"] = _value(shader, ("Base Color",), GREY)[:3]
+        ecol = _value(shader, ("Emission Color", "Emission"), (0.0, 0.0, 0.0))[:3]
+        estr = _value(shader, ("Emission Strength",), 1.0)
+        out["emission"] = tuple(c * estr for c in ecol)
+        out["roughness"] = _value(shader, ("Roughness",), 0.5)
+        out["metallic"] = _value(shader, ("Metallic",), 0.0)
+        out["source"] = "principled"
+    elif shader.type == "BSDF_DIFFUSE":
+        out["base_color"] = _value(shader, ("Color",), GREY)[:3]
+        out["roughness"] = 1.0
+        out["source"] = "diffuse"
+    elif shader.type == "EMISSION":
+        col = _value(shader, ("Color",), (1.0, 1.0, 1.0))[:3]
+        s = _value(shader, ("Strength",), 1.0)
+        out["base_color"] = (0.0, 0.0, 0.0)
+        out["emission"] = tuple(c * s for c in col)
+        out["source"] = "emission"
+    return out
+
+
+def world_color(world):
+    """Background colour x strength of the world (black without a world)."""
+    if world is None:
+        return (0.0, 0.0, 0.0)
+    if world.use_nodes and world.node_tree is not None:
+        bg = _linked_from(_output_node(world.node_tree, "OUTPUT_WORLD"), "Surface")
+        if bg is not None and bg.type == "BACKGROUND":
+            col = _value(bg, ("Color",), (0.0, 0.0, 0.0))[:3]
+            s = _value(bg, ("Strength",), 1.0)
+            return tuple(c * s for c in col)
+        if bg is not None:
+            return (0.0, 0.0, 0.0)
+    return tuple(float(c) for c in world.color[:3])
+
+
+class MaterialTable:
+    """Global material list; maps per-object slots to global indices (0 = default grey)."""
+
+    def __init__(self, bpy_materials):
+        self._bpy = bpy_materials
+        self.params = [material_params(None)]
+        self.index = {}
+
+    def get(self, name):
+        if name is None:
+            return 0
+        i = self.index.get(name)
+        if i is None:
+            mat = self._bpy.get(name) if self._bpy is not None else None
+            i = len(self.params)
+            self.params.append(material_params(mat))
+            self.index[name] = i
+        return i
+
+    def triangle_materials(self, mesh):
+        """Global material index per triangle of a MeshArrays."""
+        if not mesh.slots:
+            return np.zeros(len(mesh.triangles), dtype=np.int32)
+        lut = np.array([self.get(n) for n in mesh.slots], dtype=np.int32)
+        idx = np.clip(mesh.material_index, 0, len(lut) - 1)
+        return lut[idx]
+
+
+# ---------------------------------------------------------------------------
+# Lights
+# ---------------------------------------------------------------------------
+
+def lights(depsgraph):
+    """Sun, point, spot and area lights at the current evaluation (Blender units)."""
+    out = []
+    for inst in depsgraph.object_instances:
+        ob = inst.object
+        if ob.type != "LIGHT":
+            continue
+        la = ob.data
+        m = np.array(inst.matrix_world, dtype=np.float64).reshape(4, 4)
+        rot = m[:3, :3]
+        direction = -rot[:, 2]
+        n = np.linalg.norm(direction)
+        d = {
+            "name": ob.original.name_full,
+            "type": la.type,
+            "color": tuple(float(c) for c in la.color),
+            "energy": float(la.energy),
+            "position": tuple(float(x) for x in m[:3, 3]),
+            "direction": tuple(float(x) for x in (direction / n if n > 0 else (0, 0, -1))),
+            "matrix": m,
+            "visible_camera": bool(getattr(ob, "visible_camera", False)),
+        }
+        if la.type == "SUN":
+            d["angle"] = float(la.angle)
+        elif la.type in ("POINT", "SPOT"):
+            d["radius"] = float(la.shadow_soft_size)
+            if la.type == "SPOT":
+                d["spot_size"] = float(la.spot_size)
+                d["spot_blend"] = float(la.spot_blend)
+        elif la.type == "AREA":
+            d["shape"] = la.shape
+            sx = float(la.size)
+            sy = float(la.size_y) if la.shape in ("RECTANGLE", "ELLIPSE") else sx
+            # world-space edge vectors of the light's quad
+            d["size"] = (sx, sy)
+            d["axis_u"] = tuple(float(x) for x in rot[:, 0] * sx)
+            d["axis_v"] = tuple(float(x) for x in rot[:, 1] * sy)
+            d["spread"] = min(math.pi, float(getattr(la, "spread", math.pi)))  # float32 pi > pi
+        out.append(d)
+    return out
+
+
+# ---------------------------------------------------------------------------
+# Camera
+# ---------------------------------------------------------------------------
+
+def resolution(scene):
+    """Full-frame render size in pixels after the resolution percentage."""
+    r = scene.render
+    pct = r.resolution_percentage / 100.0
+    return max(1, int(r.resolution_x * pct)), max(1, int(r.resolution_y * pct))
+
+
+def render_region(scene):
+    """(x, y, w, h) of the render region, bottom-left origin, in full-frame pixels."""
+    w, h = resolution(scene)
+    r = scene.render
+    if not r.use_border:
+        return 0, 0, w, h
+    x0 = int(round(r.border_min_x * w))
+    x1 = int(round(r.border_max_x * w))
+    y0 = int(round(r.border_min_y * h))
+    y1 = int(round(r.border_max_y * h))
+    x0, x1 = max(0, min(x0, w)), max(0, min(x1, w))
+    y0, y1 = max(0, min(y0, h)), max(0, min(y1, h))
+    if x1 <= x0 or y1 <= y0:
+        return 0, 0, w, h
+    return x0, y0, x1 - x0, y1 - y0
+
+
+def camera_params(scene, cam_ob):
+    """Camera intrinsics in Blender's conventions (BKE_camera_params_compute_viewplane).
+
+    ``window`` is the image plane at distance 1 in camera space (x right, y up,
+    looking down -Z) for PERSP, or in world units for ORTHO: (xmin, xmax,
+    ymin, ymax) with sensor fit, pixel aspect and shift applied.
+    """
+    r = scene.render
+    w, h = resolution(scene)
+    cam = cam_ob.data
+    aspx, aspy = float(r.pixel_aspect_x), float(r.pixel_aspect_y)
+    fit = cam.sensor_fit
+    if fit == "AUTO":
+        fit = "HORIZONTAL" if aspx * w >= aspy * h else "VERTICAL"
+        sensor = cam.sensor_width
+    else:
+        sensor = cam.sensor_width if fit == "HORIZONTAL" else cam.sensor_height
+    ycor = aspy / aspx
+    viewfac = w if fit == "HORIZONTAL" else ycor * h
+    ortho = cam.type == "ORTHO"
+    if ortho:
+        pixsize = cam.ortho_scale / viewfac
+    else:
+        pixsize = (sensor / cam.lens) / viewfac
+    dx = cam.shift_x * viewfac
+    dy = cam.shift_y * viewfac
+    xmin, xmax = (-0.5 * w + dx) * pixsize, (0.5 * w + dx) * pixsize
+    ymin, ymax = (-0.5 * ycor * h + dy) * pixsize, (0.5 * ycor * h + dy) * pixsize
+    if cam.type not in ("PERSP", "ORTHO"):
+        kind = "PERSP"  # panoramic cameras: rendered as perspective (reported by the engine)
+    else:
+        kind = cam.type
+    return {
+        "type": kind,
+        "blender_type": cam.type,
+        "width": w, "height": h,
+        "window": (xmin, xmax, ymin, ymax),
+        "lens": float(cam.lens), "sensor_fit": fit, "sensor": float(sensor),
+        "blender_sensor_fit": cam.sensor_fit,
+        "sensor_width": float(cam.sensor_width), "sensor_height": float(cam.sensor_height),
+        "pixel_aspect": (aspx, aspy),
+        "ortho_scale": float(cam.ortho_scale),
+        "shift": (float(cam.shift_x), float(cam.shift_y)),
+        "clip": (float(cam.clip_start), float(cam.clip_end)),
+        "fov_y": 2.0 * math.atan(0.5 * (ymax - ymin)) if not ortho else 0.0,
+        "fov_x": 2.0 * math.atan(0.5 * (xmax - xmin)) if not ortho else 0.0,
+    }
+
+
+def pixel_size_fn(cam, cam_matrix):
+    """World size of one pixel at a world point (for Auto tolerances in pixels)."""
+    xmin, xmax, _, _ = cam["window"]
+    per_unit = (xmax - xmin) / cam["width"]
+    inv = np.linalg.inv(cam_matrix)
+
+    def size(point):
+        if cam["type"] == "ORTHO":
+            return per_unit
+        p = inv[:3, :3] @ np.asarray(point, float) + inv[:3, 3]
+        return per_unit * max(1e-6, -p[2])
+    return size
+
+
+# ---------------------------------------------------------------------------
+# The neutral exported scene and its mapping to the renderer
+# ---------------------------------------------------------------------------
+
+class ExportedScene:
+    """Everything one frame needs, in numpy arrays and plain dicts."""
+
+    def __init__(self):
+        self.geometries = []   # dicts: name, positions [S,V,3] f32, triangles [T,3] i32, materials [T] i32, steps
+        self.materials = []    # material_params dicts, index = global material id
+        self.lights = []
+        self.world = (0.0, 0.0, 0.0)
+        self.camera = None     # camera_params dict + "matrices" [S,4,4] camera-to-world, "times"
+        self.settings = {}
+        self.steps = {}        # object name -> steps chosen
+        self.warnings = []
+
+
+def renderer_inputs(ex):
+    """(camera, materials, lights, settings) in the format of ``stbvh.render``.
+
+    The single place that knows the renderer's dict layout (the module
+    docstring of native/python/stbvh/rendering.py).
+    """
+    cam = ex.camera
+    camera = {
+        "type": "orthographic" if cam["type"] == "ORTHO" else "perspective",
+        "transforms": np.asarray(cam["matrices"], dtype=np.float32),
+        "lens_mm": cam["lens"],
+        "sensor_width": cam["sensor_width"],
+        "sensor_height": cam["sensor_height"],
+        "sensor_fit": cam["blender_sensor_fit"],
+        "shift_x": cam["shift"][0], "shift_y": cam["shift"][1],
+        "clip_start": cam["clip"][0], "clip_end": cam["clip"][1],
+        "ortho_scale": cam["ortho_scale"],
+        "width": int(cam["width"]), "height": int(cam["height"]),
+        "pixel_aspect_x": cam["pixel_aspect"][0], "pixel_aspect_y": cam["pixel_aspect"][1],
+    }
+    materials = {
+        "base_color": np.array([m["base_color"] for m in ex.materials], np.float32).reshape(-1, 3),
+        "emission": np.array([m["emission"] for m in ex.materials], np.float32).reshape(-1, 3),
+    }
+    lights = []
+    if any(c > 0.0 for c in ex.world):
+        lights.append({"type": "world", "color": [float(c) for c in ex.world], "strength": 1.0})
+    for la in ex.lights:
+        d = {"type": la["type"].lower(), "name": la["name"],
+             "color": [float(c) for c in la["color"]], "energy": la["energy"],
+             "matrix": np.asarray(la["matrix"], np.float64).tolist(),
+             "visible_camera": bool(la.get("visible_camera", False)) and la["type"] != "SUN"}
+        if la["type"] == "SUN":
+            d["angle"] = la["angle"]
+        elif la["type"] in ("POINT", "SPOT"):
+            d["radius"] = la["radius"]
+            if la["type"] == "SPOT":
+                d["spot_size"] = la["spot_size"]
+                d["spot_blend"] = la["spot_blend"]
+        elif la["type"] == "AREA":
+            d["shape"] = la["shape"]
+            d["size"], d["size_y"] = la["size"]
+            d["spread"] = la.get("spread", math.pi)
+        lights.append(d)
+    s = ex.settings
+    settings = {
+        "samples": int(s.get("samples", 16)), "seed": int(s.get("seed", 0)),
+        "threads": int(s.get("threads", 0)), "max_bounces": int(s.get("max_bounces", 4)),
+        "filter": s.get("filter", "blackman_harris"), "filter_width": float(s.get("filter_width", 1.5)),
+        "shutter_curve": s.get("shutter_curve"),
+        "film_transparent": bool(s.get("film_transparent", False)),
+        "aovs": bool(s.get("aovs", False)),
+        "pass_seconds": float(s.get("pass_seconds", 0.25)),
+    }
+    return camera, materials, lights, settings
+
+
+def film_settings(scene):
+    """Pixel filter, transparent film and the shutter curve (None when flat) of the scene."""
+    r = scene.render
+    out = {"filter_width": float(r.filter_size), "film_transparent": bool(r.film_transparent),
+           "shutter_curve": None}
+    try:
+        cm = r.motion_blur_shutter_curve
+        cm.initialize()
+        xs = np.linspace(0.0, 1.0, 33)
+        ys = np.array([cm.evaluate(cm.curves[0], float(x)) for x in xs])
+        if np.ptp(ys) > 1e-4 and ys.max() > 0:
+            out["shutter_curve"] = [float(y) for y in np.clip(ys, 0.0, None)]
+    except Exception:  # noqa: BLE001 - the curve is optional
+        pass
+    return out

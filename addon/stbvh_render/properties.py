@@ -1,0 +1,96 @@
+"""Scene, object and camera settings of the STBVH render engine.
+
+Scene settings live on ``scene.stbvh`` and per-object motion settings on
+``object.stbvh`` (the camera object uses the same group for its own steps).
+Shutter length and position are Blender's own motion-blur settings, read in
+``motion.shutter_from_scene``.
+"""
+
+import bpy
+from bpy.props import (BoolProperty, EnumProperty, FloatProperty, IntProperty,
+                       PointerProperty)
+
+STEPS_MODES = [
+    ("DEFAULT", "Scene Default", "Use the scene's default motion steps"),
+    ("FIXED", "Fixed", "A fixed number of equidistant motion steps over the shutter"),
+    ("AUTO", "Auto", "Sample densely, keep the fewest equidistant steps whose "
+                     "piecewise-linear path stays within the tolerance"),
+]
+
+TOLERANCE_UNITS = [
+    ("WORLD", "World", "Tolerance in scene units"),
+    ("PIXELS", "Pixels", "Tolerance in pixels at the object's distance from the camera"),
+]
+
+
+class STBVHSceneSettings(bpy.types.PropertyGroup):
+    """Render settings (Render properties → STBVH)."""
+
+    samples: IntProperty(name="Samples", description="Samples per pixel",
+                         default=16, min=1, soft_max=4096)
+    max_bounces: IntProperty(name="Max Bounces", description="Maximum number of indirect bounces",
+                             default=4, min=0, soft_max=32)
+    seed: IntProperty(name="Seed", description="Seed of the sample pattern", default=0, min=0)
+    threads: IntProperty(name="Threads", description="Render and build threads (0 = all cores)",
+                         default=0, min=0, soft_max=256)
+    bvh_width: EnumProperty(name="BVH Width", description="Children per BVH node",
+                            items=[("4", "4", "4-wide nodes (SSE)"), ("8", "8", "8-wide nodes (AVX2)")],
+                            default="8")
+    bvh_method: EnumProperty(
+        name="BVH Method", description="Acceleration structure (the alternatives are for comparisons)",
+        items=[("stbvh", "STBVH", "Spatial-temporal BVH with the motion-blur SAH"),
+               ("per_segment", "Per Segment", "One linear-bounds BVH per global time segment"),
+               ("brute", "Brute Force", "Test every primitive (reference only, slow)")],
+        default="stbvh")
+    default_steps: IntProperty(name="Default Steps",
+                               description="Motion steps of objects set to Scene Default "
+                                           "(1 = no motion blur for them)",
+                               default=3, min=1, soft_max=257)
+    override_steps: IntProperty(name="Override Steps",
+                                description="If above 0, every moving object and the camera use this "
+                                            "many steps (for comparisons, e.g. 2 = linear blur)",
+                                default=0, min=0, soft_max=257)
+    use_stats_steps: BoolProperty(name="Report Steps",
+                                  description="Report the chosen steps per object in the info line",
+                                  default=True)
+
+
+class STBVHObjectSettings(bpy.types.PropertyGroup):
+    """Per-object motion settings (Object properties → STBVH Motion)."""
+
+    use_motion_blur: BoolProperty(name="Motion Blur", description="Sample this object's motion",
+                                  default=True)
+    steps_mode: EnumProperty(name="Steps", items=STEPS_MODES, default="DEFAULT")
+    steps: IntProperty(name="Steps", description="Equidistant motion steps over the shutter "
+                                                 "(2 = linear, more for curved motion)",
+                       default=3, min=1, soft_max=257)
+    auto_tolerance: FloatProperty(name="Tolerance",
+                                  description="Largest allowed distance between the piecewise-linear "
+                                              "path and the true path at any dense sample",
+                                  default=0.01, min=1e-6, soft_max=10.0, precision=4)
+    auto_tolerance_unit: EnumProperty(name="Unit", items=TOLERANCE_UNITS, default="WORLD")
+    auto_max_steps: IntProperty(name="Dense Samples",
+                                description="Dense samples over the shutter that Auto checks against "
+                                            "(the upper bound of the chosen steps)",
+                                default=49, min=2, soft_max=257)
+    use_deform_blur: BoolProperty(name="Deformation Blur",
+                                  description="Sample the mesh itself at every step (armatures, "
+                                              "modifiers, shape keys), not only the transform",
+                                  default=True)
+
+
+classes = (STBVHSceneSettings, STBVHObjectSettings)
+
+
+def register():
+    for cls in classes:
+        bpy.utils.register_class(cls)
+    bpy.types.Scene.stbvh = PointerProperty(type=STBVHSceneSettings)
+    bpy.types.Object.stbvh = PointerProperty(type=STBVHObjectSettings)
+
+
+def unregister():
+    del bpy.types.Object.stbvh
+    del bpy.types.Scene.stbvh
+    for cls in reversed(classes):
+        bpy.utils.unregister_class(cls)

@@ -1,0 +1,12 @@
+"""Build the demo scene: blender -b --factory-startup --python blend_scenes/make_demo.py -- out.blend [--res-x W --res-y H --samples N]"""
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import scene_lib  # noqa: E402
+
+DEFAULTS = dict(scene_lib.DEFAULTS["demo"])
+out, opts = scene_lib.parse_args(DEFAULTS)
+scene_lib.register_addon()
+scene_lib.build_demo(res=(opts["res_x"], opts["res_y"]), samples=opts["samples"], frame=opts["frame"])
+scene_lib.save(out)

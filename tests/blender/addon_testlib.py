@@ -1,0 +1,150 @@
+"""Helpers of the add-on tests (run inside blender -b): register the add-on, build tiny scenes."""
+
+import math
+import os
+import sys
+
+import bpy
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+ADDON_DIR = os.path.join(ROOT, "addon")
+BLEND_SCENES = os.path.join(ROOT, "blend_scenes")
+for _p in (ADDON_DIR, BLEND_SCENES):
+    if _p not in sys.path:
+        sys.path.insert(0, _p)
+
+
+def ensure_addon():
+    import stbvh_render
+    if not hasattr(bpy.types.Scene, "stbvh"):
+        stbvh_render.register()
+    return stbvh_render
+
+
+def fresh_scene(res=(32, 24)):
+    """An empty scene with a camera, the STBVH engine and tiny resolution."""
+    ensure_addon()
+    bpy.ops.wm.read_homefile(use_empty=True)
+    scene = bpy.context.scene
+    for ob in list(bpy.data.objects):
+        bpy.data.objects.remove(ob, do_unlink=True)
+    scene.render.engine = "STBVH"
+    scene.render.resolution_x, scene.render.resolution_y = res
+    scene.render.resolution_percentage = 100
+    scene.render.use_motion_blur = True
+    scene.render.motion_blur_shutter = 0.5
+    set_position(scene, "CENTER")
+    scene.frame_start, scene.frame_end = 1, 100
+    return scene
+
+
+def set_position(scene, position):
+    if hasattr(scene.render, "motion_blur_position"):
+        scene.render.motion_blur_position = position
+    else:
+        scene.cycles.motion_blur_position = position
+
+
+def add_camera(scene, location=(0, -10, 0), look_at=(0, 0, 0), lens=35.0):
+    from mathutils import Vector
+    cam = bpy.data.cameras.new("Cam")
+    cam.lens = lens
+    ob = bpy.data.objects.new("Cam", cam)
+    scene.collection.objects.link(ob)
+    ob.location = location
+    ob.rotation_euler = (Vector(look_at) - Vector(location)).to_track_quat("-Z", "Y").to_euler()
+    scene.camera = ob
+    return ob
+
+
+def add_cube(scene, name="Cube", size=1.0, location=(0, 0, 0)):
+    import bmesh
+    bm = bmesh.new()
+    bmesh.ops.create_cube(bm, size=size)
+    me = bpy.data.meshes.new(name)
+    bm.to_mesh(me)
+    bm.free()
+    ob = bpy.data.objects.new(name, me)
+    scene.collection.objects.link(ob)
+    ob.location = location
+    return ob
+
+
+def add_grid(scene, name="Grid", x=10, y=10, size=1.0):
+    import bmesh
+    bm = bmesh.new()
+    bmesh.ops.create_grid(bm, x_segments=x, y_segments=y, size=size)
+    me = bpy.data.meshes.new(name)
+    bm.to_mesh(me)
+    bm.free()
+    ob = bpy.data.objects.new(name, me)
+    scene.collection.objects.link(ob)
+    return ob
+
+
+def key_linear(ob, path, keys, index=-1):
+    """Keyframes (frame, value) with LINEAR interpolation and extrapolation."""
+    for frame, value in keys:
+        if index < 0:
+            setattr(ob, path, value)
+        else:
+            getattr(ob, path)[index] = value
+        ob.keyframe_insert(path, index=index, frame=frame)
+    for fc in ob.animation_data.action.fcurves:
+        if fc.data_path == path:
+            fc.extrapolation = "LINEAR"
+            for k in fc.keyframe_points:
+                k.interpolation = "LINEAR"
+
+
+def fixed(ob, n):
+    ob.stbvh.steps_mode = "FIXED"
+    ob.stbvh.steps = n
+
+
+def auto(ob, tol, dense=49):
+    ob.stbvh.steps_mode = "AUTO"
+    ob.stbvh.auto_tolerance = tol
+    ob.stbvh.auto_max_steps = dense
+
+
+def sample(scene, **kw):
+    """Run the add-on's sampler outside render() (scene.frame_set re-evaluates)."""
+    from stbvh_render import engine, motion
+    dg = bpy.context.evaluated_depsgraph_get()
+    shutter = motion.shutter_from_scene(scene)
+    res = motion.sample_scene(dg, engine.scene_frame_setter(scene), shutter,
+                              camera_object=scene.camera, **kw)
+    return res, {t.name: t for t in res.tracks}
+
+
+def expected_frame(f, tau, shutter, position):
+    """The conventions note: frame = f + delta + (2 tau - 1) shutter / 2."""
+    delta = {"START": shutter / 2, "END": -shutter / 2}.get(position, 0.0)
+    return f + delta + (2 * tau - 1) * shutter / 2
+
+
+def rotz(a):
+    c, s = math.cos(a), math.sin(a)
+    return [[c, -s, 0], [s, c, 0], [0, 0, 1]]
+
+
+def hair_object(scene, count=10):
+    """Particle hair converted to a Curves object (the 3.3+ hair type)."""
+    import bmesh
+    bm = bmesh.new()
+    bmesh.ops.create_grid(bm, x_segments=1, y_segments=1, size=1.0)
+    me = bpy.data.meshes.new("Scalp")
+    bm.to_mesh(me)
+    bm.free()
+    scalp = bpy.data.objects.new("Scalp", me)
+    scene.collection.objects.link(scalp)
+    scalp.modifiers.new("hair", "PARTICLE_SYSTEM")
+    ps = scalp.particle_systems[0].settings
+    ps.type, ps.count, ps.hair_length, ps.hair_step = "HAIR", count, 0.5, 4
+    bpy.context.view_layer.objects.active = scalp
+    scalp.select_set(True)
+    assert bpy.ops.curves.convert_from_particle_system() == {"FINISHED"}
+    hair = [o for o in bpy.data.objects if o.type == "CURVES"][0]
+    bpy.data.objects.remove(scalp, do_unlink=True)
+    return hair
