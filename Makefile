@@ -19,6 +19,7 @@ deps:
 build: deps
 	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release -DPython_EXECUTABLE=$(PY) >/dev/null
 	cmake --build $(BUILD) -j $(JOBS)
+	$(PY) addon/install_module.py $(BUILD)
 
 test: build
 	$(MAKE) --no-print-directory test-native test-python test-blender
@@ -35,10 +36,13 @@ test-blender:
 	else echo "no blender tests"; fi
 
 demo: build
-	$(PY) -m stbvh.demo --out demo
+	$(PY) blend_scenes/render_demo.py --out demo
 
 bench: build
 	$(BUILD)/native/bench/bench_accel
+
+addon-zip: build
+	$(PY) addon/install_module.py $(BUILD) --zip stbvh_render.zip
 
 clean:
 	rm -rf $(BUILD)

@@ -66,16 +66,23 @@ class MbsahBuilder {
         Split split;
     };
 
-    /// The MBSAH decision of algorithm 1 (lines 2-10), with forced splits for oversized leaves.
-    Split find_split(const BuildSet& set, int depth) const {
+    /// True if a set may be split at all (more than min_leaf_size primitives, above the depth limit).
+    bool splittable(const BuildSet& set, int depth) const {
+        return set.size() > size_t(config_.min_leaf_size) && depth < config_.max_depth;
+    }
+
+    /// The MBSAH decision of algorithm 1 (lines 2-10), with forced splits for oversized leaves. With
+    /// `allow_leaf` false (filling a node's free slots) the cheapest split is returned even when a leaf
+    /// would be cheaper.
+    Split find_split(const BuildSet& set, int depth, bool allow_leaf = true) const {
         Split s;
         const size_t n = set.size();
-        if (n <= size_t(config_.min_leaf_size) || depth >= config_.max_depth) return s;
+        if (!splittable(set, depth)) return s;
         const float wa = set.weighted_area();
         const float leaf_cost = config_.intersection_cost * sah_blocks(set.info.segments, config_.sah_block_size) * wa;
         const float base = config_.traversal_cost * wa;
 
-        float best = n <= size_t(config_.max_leaf_size) ? leaf_cost : std::numeric_limits<float>::infinity();
+        float best = allow_leaf && n <= size_t(config_.max_leaf_size) ? leaf_cost : std::numeric_limits<float>::infinity();
         const ObjectSplit os = find_object_split(set, config_.max_bins, config_.sah_block_size);
         const float object_cost =
             os.valid() ? base + config_.intersection_cost * os.cost * set.range.size() : std::numeric_limits<float>::infinity();
@@ -89,7 +96,7 @@ class MbsahBuilder {
                 if (temporal_cost < best) best = temporal_cost, s.kind = Split::Temporal, s.time = ts.time;
             }
         }
-        if (s.kind == Split::Leaf && n > size_t(config_.max_leaf_size)) s.kind = Split::Median;
+        if (s.kind == Split::Leaf && (n > size_t(config_.max_leaf_size) || !allow_leaf)) s.kind = Split::Median;
         return s;
     }
 
@@ -128,7 +135,9 @@ class MbsahBuilder {
         return NodeRef::leaf(first, n);
     }
 
-    /// Build the node for a set that is to be split (algorithm 1, lines 14-25, N-wide).
+    /// Build the node for a set that is to be split (algorithm 1, lines 14-25, N-wide). Free slots are
+    /// filled as Embree does: the child of largest area is split even if it would be a cheap leaf, since
+    /// a slot of an existing node costs nothing; each child then decides leaf or node for itself.
     NodeRef build_node(BuildSet&& set, const Split& split, int depth) {
         const TimeRange range = set.range;
         Child children[N];
@@ -139,11 +148,13 @@ class MbsahBuilder {
             int pick = -1;
             float best_area = -1.0f;
             for (int i = 0; i < count; ++i) {
-                if (children[i].split.kind == Split::Leaf) continue;
+                if (!splittable(children[i].set, depth + 1)) continue;
                 const float area = children[i].set.info.lbounds.expected_half_area();
                 if (area > best_area) best_area = area, pick = i;
             }
             if (pick < 0) break;
+            if (children[pick].split.kind == Split::Leaf)
+                children[pick].split = find_split(children[pick].set, depth + 1, /*allow_leaf=*/false);
             BuildSet a, b;
             perform(children[pick], a, b);
             temporal |= children[pick].split.kind == Split::Temporal;
