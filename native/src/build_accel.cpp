@@ -9,7 +9,7 @@
 
 #include "stbvh/build/mbsah_builder.h"
 #include "stbvh/bvh/bvh_stats.h"
-#include "stbvh/geometry/prim_intersector.h"
+#include "stbvh/geometry/leaf_intersector.h"
 #include "stbvh/traverse/traverse.h"
 
 namespace stbvh {
@@ -37,21 +37,6 @@ size_t scene_segments(const Scene& scene) {
     for (const auto& g : scene.geometries) s += size_t(g.num_prims) * std::max(g.segments(), 1u);
     return s;
 }
-
-/// Leaf callbacks shared by every tree over a scene.
-struct LeafTests {
-    const Scene& scene;
-    const std::vector<PrimEntry>& prims;
-    float closest(uint64_t first, uint64_t count, const LeafRay& lr, Hit& hit, float tfar) const {
-        for (uint64_t i = 0; i < count; ++i) intersect_prim(scene, prims[first + i], lr, hit);
-        return std::min(tfar, hit.t);
-    }
-    bool any(uint64_t first, uint64_t count, const LeafRay& lr) const {
-        for (uint64_t i = 0; i < count; ++i)
-            if (occluded_prim(scene, prims[first + i], lr)) return true;
-        return false;
-    }
-};
 
 /// One or more N-wide trees; a ray uses tree floor(time * trees) (one tree for the STBVH).
 template <int N>
@@ -91,20 +76,16 @@ class TreeAccel final : public Accel {
 
     bool intersect(const Ray& ray, Hit& hit) const override {
         const Bvh<N>& bvh = tree_for(ray.time);
-        const LeafTests leaf{*scene_, bvh.prims};
-        const LeafRay lr(ray);
+        LeafIntersector leaf(*scene_, bvh.prims.data(), ray);
         hit = Hit{};
-        traverse_closest(bvh, ray, [&](uint64_t first, uint64_t count, float tfar) {
-            return leaf.closest(first, count, lr, hit, tfar);
-        });
+        traverse_closest(bvh, ray, [&](uint64_t first, uint64_t count, float) { return leaf.closest(first, count, hit); });
         return hit.valid();
     }
 
     bool occluded(const Ray& ray) const override {
         const Bvh<N>& bvh = tree_for(ray.time);
-        const LeafTests leaf{*scene_, bvh.prims};
-        const LeafRay lr(ray);
-        return traverse_any(bvh, ray, [&](uint64_t first, uint64_t count) { return leaf.any(first, count, lr); });
+        LeafIntersector leaf(*scene_, bvh.prims.data(), ray);
+        return traverse_any(bvh, ray, [&](uint64_t first, uint64_t count) { return leaf.any(first, count); });
     }
 
     /// The trees (one for the STBVH); for tests and statistics.

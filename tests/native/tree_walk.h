@@ -2,7 +2,7 @@
 /// \file Test helpers: build a Bvh<N> directly and query it the way the accel does.
 
 #include "stbvh/build/mbsah_builder.h"
-#include "stbvh/geometry/prim_intersector.h"
+#include "stbvh/geometry/leaf_intersector.h"
 #include "stbvh/traverse/traverse.h"
 
 namespace stbvh::test {
@@ -15,15 +15,12 @@ Bvh<N> build_tree(const Scene& scene, const BuildConfig& config) {
     return builder.build({0.0f, 1.0f});
 }
 
-/// Closest hit through the tree.
+/// Closest hit through the tree, with the leaf intersector the accel uses.
 template <int N>
 bool tree_intersect(const Scene& scene, const Bvh<N>& bvh, const Ray& ray, Hit& hit) {
-    const LeafRay lr(ray);
+    LeafIntersector leaf(scene, bvh.prims.data(), ray);
     hit = Hit{};
-    traverse_closest(bvh, ray, [&](uint64_t first, uint64_t count, float tfar) {
-        for (uint64_t i = 0; i < count; ++i) intersect_prim(scene, bvh.prims[first + i], lr, hit);
-        return std::min(tfar, hit.t);
-    });
+    traverse_closest(bvh, ray, [&](uint64_t first, uint64_t count, float) { return leaf.closest(first, count, hit); });
     return hit.valid();
 }
 

@@ -1,6 +1,7 @@
 // The path tracer: NEE + MIS over lights, emissive triangles and the world; Cycles bounce counting.
 #include "stbvh/render/integrator.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace stbvh::render {
@@ -16,8 +17,9 @@ inline float mis_power(float a, float b) {
     return a2 + b2 > 0.0f ? a2 / (a2 + b2) : 0.0f;
 }
 
-/// Offset distance for spawning rays from a surface point.
-inline float ray_epsilon(Vec3f p) { return 2e-5f * (1.0f + reduce_max(abs(p))); }
+/// Offset for spawning rays off a surface: intersection distances carry errors of a few ulps of the
+/// primitive's vertex coordinates (a 1000 m ground plane: ~1e-4), so scale with those and with |P|.
+inline float ray_epsilon(float magnitude) { return 1e-5f + 4e-6f * magnitude; }
 
 /// Cosine-weighted direction around unit n.
 inline Vec3f sample_cosine(Vec3f n, Sample2 u) {
@@ -31,7 +33,7 @@ inline Vec3f sample_cosine(Vec3f n, Sample2 u) {
 
 }  // namespace
 
-SurfaceHit surface_at(const Scene& scene, const Ray& ray, const Hit& hit) {
+SurfaceHit surface_at(const Scene& scene, const Ray& ray, const Hit& hit, const CornerNormals* normals) {
     SurfaceHit s;
     const MotionGeometry& g = scene.geometries[hit.geom_id];
     s.material = g.material_ids.empty() ? 0u : g.material_ids[hit.prim_id];
@@ -45,6 +47,8 @@ SurfaceHit surface_at(const Scene& scene, const Ray& ray, const Hit& hit) {
         const Vec3f n = cross(p1 - p0, p2 - p0);
         const float len = length(n);
         s.area = 0.5f * len;
+        s.offset = ray_epsilon(std::max({reduce_max(abs(p0)), reduce_max(abs(p1)), reduce_max(abs(p2)),
+                                         reduce_max(abs(P0))}));
         if (len > 0.0f && std::isfinite(len)) {
             s.Ng = n / len;
             s.P = P0 - s.Ng * dot(P0 - p0, s.Ng);  // back onto the plane: error ~ ulps of the vertices
@@ -52,6 +56,29 @@ SurfaceHit surface_at(const Scene& scene, const Ray& ray, const Hit& hit) {
             s.Ng = -ray.dir;
             s.P = P0;
         }
+        s.N = dot(s.Ng, ray.dir) < 0.0f ? s.Ng : -s.Ng;
+        s.Ns = s.N;
+        if (normals && normals->steps > 0 && len > 0.0f) {
+            // Barycentrics of P, then the corner normals at the ray time.
+            const Vec3f v0 = p1 - p0, v1 = p2 - p0, v2 = s.P - p0;
+            const float d00 = dot(v0, v0), d01 = dot(v0, v1), d11 = dot(v1, v1);
+            const float d20 = dot(v2, v0), d21 = dot(v2, v1);
+            const float den = d00 * d11 - d01 * d01;
+            if (den > 0.0f) {
+                float b1 = std::clamp((d11 * d20 - d01 * d21) / den, 0.0f, 1.0f);
+                float b2 = std::clamp((d00 * d21 - d01 * d20) / den, 0.0f, 1.0f - b1);
+                const size_t P = g.num_prims, base = size_t(hit.prim_id) * 3;
+                auto corner = [&](int c) {
+                    if (normals->steps == 1) return normals->normals[base + c];
+                    return lerp(normals->normals[size_t(seg.index) * P * 3 + base + c],
+                                normals->normals[size_t(seg.index + 1) * P * 3 + base + c], seg.fraction);
+                };
+                const Vec3f ns = corner(0) * (1.0f - b1 - b2) + corner(1) * b1 + corner(2) * b2;
+                const float nl = length(ns);
+                if (nl > 0.0f && std::isfinite(nl)) s.Ns = dot(s.Ng, ray.dir) < 0.0f ? ns / nl : -ns / nl;
+            }
+        }
+        return s;
     } else {
         s.triangle = false;
         const Vec3f p0 = g.position_at(seg, g.vertex(hit.prim_id, 0));
@@ -63,8 +90,10 @@ SurfaceHit surface_at(const Scene& scene, const Ray& ray, const Hit& hit) {
         const float rl = length(r);
         s.Ng = rl > 0.0f ? r / rl : -ray.dir;
         s.P = P0;
+        s.N = dot(s.Ng, ray.dir) < 0.0f ? s.Ng : -s.Ng;
+        s.Ns = s.N;
+        s.offset = ray_epsilon(std::max({reduce_max(abs(p0)), reduce_max(abs(p1)), reduce_max(abs(P0))}));
     }
-    s.N = dot(s.Ng, ray.dir) < 0.0f ? s.Ng : -s.Ng;
     return s;
 }
 
@@ -123,13 +152,15 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
         }
 
         // ---- Surface ----
-        const SurfaceHit sh = surface_at(scene, ray, hit);
+        const CornerNormals* cn =
+            normals_ && hit.geom_id < normals_->size() ? &(*normals_)[hit.geom_id] : nullptr;
+        const SurfaceHit sh = surface_at(scene, ray, hit, cn);
         const Material& m = materials_.get(sh.material);
         if (camera) {
             out.hit = true;
             out.alpha = 1.0f;
             out.first_position = sh.P;
-            out.first_normal = sh.N;
+            out.first_normal = sh.Ns;
             out.first_albedo = m.base_color;
         }
         if (m.emissive()) {
@@ -153,7 +184,7 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
         }
         const Vec3f albedo = m.base_color;
         if (!(reduce_max(albedo) > 0.0f)) break;
-        const Vec3f P = sh.P + sh.N * ray_epsilon(sh.P);
+        const Vec3f P = sh.P + sh.N * sh.offset;
 
         // ---- Next-event estimation ----
         if (!lights_.empty()) {
@@ -191,13 +222,14 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
                 }
             }
             if (ok && pk.pmf > 0.0f && ls.pdf > 0.0f) {
-                const float cos_r = dot(sh.N, ls.wi);
-                if (cos_r > 0.0f && reduce_max(ls.Li) > 0.0f) {
+                // Shading normal for the cosine; light from behind the geometric surface is blocked.
+                const float cos_r = dot(sh.Ns, ls.wi);
+                if (cos_r > 0.0f && dot(sh.N, ls.wi) > 0.0f && reduce_max(ls.Li) > 0.0f) {
                     Ray shadow;
                     shadow.org = P;
                     shadow.dir = ls.wi;
                     shadow.tnear = 0.0f;
-                    shadow.tfar = std::isfinite(ls.dist) ? ls.dist * (1.0f - 1e-4f) - ray_epsilon(P)
+                    shadow.tfar = std::isfinite(ls.dist) ? ls.dist * (1.0f - 1e-4f) - sh.offset
                                                          : std::numeric_limits<float>::infinity();
                     shadow.time = ray.time;
                     ++out.rays;
@@ -211,9 +243,9 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
         }
 
         // ---- Scatter (Lambert, cosine-weighted: throughput × albedo) ----
-        const Vec3f wi = sample_cosine(sh.N, sampler.get2(si, dim + 2));
-        const float cos_o = dot(wi, sh.N);
-        if (!(cos_o > 0.0f)) break;
+        const Vec3f wi = sample_cosine(sh.Ns, sampler.get2(si, dim + 2));
+        const float cos_o = dot(wi, sh.Ns);
+        if (!(cos_o > 0.0f) || !(dot(wi, sh.N) > 0.0f)) break;  // below the geometric surface: absorbed
         prev_pdf = cos_o * kInvPi;
         beta *= albedo;
         ray = Ray{};

@@ -5,6 +5,7 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -18,6 +19,7 @@ struct Renderer::Impl {
     Camera camera;
     MaterialTable materials;
     LightSet lights;
+    std::vector<CornerNormals> normals;
     Integrator integrator;
     PixelFilter filter;
     Shutter shutter;
@@ -27,14 +29,17 @@ struct Renderer::Impl {
     std::vector<float> depth;      // sums of planar depth of hitting samples
     std::vector<uint32_t> depth_n; // hitting samples
     std::vector<float> normal, albedo;
+    std::vector<int> tile_samples;  // samples per pixel done in each tile
+    int tiles_x = 1, tiles_y = 1;
 
     Impl(std::shared_ptr<const Accel> a, Camera cam, MaterialTable mats, std::vector<Light> ls,
-         const RenderSettings& s)
+         const RenderSettings& s, std::vector<CornerNormals> ns)
         : accel(std::move(a)),
           camera(std::move(cam)),
           materials(std::move(mats)),
           lights(std::move(ls), accel->scene(), materials),
-          integrator(*accel, materials, lights, s.integrator),
+          normals(std::move(ns)),
+          integrator(*accel, materials, lights, s.integrator, &normals),
           filter(s.filter, s.filter_width),
           shutter(s.shutter_curve),
           arena(s.threads > 0 ? s.threads : tbb::task_arena::automatic),
@@ -43,7 +48,7 @@ struct Renderer::Impl {
 };
 
 Renderer::Renderer(std::shared_ptr<const Accel> accel, Camera camera, MaterialTable materials,
-                   std::vector<Light> lights, RenderSettings settings)
+                   std::vector<Light> lights, RenderSettings settings, std::vector<CornerNormals> normals)
     : settings_(std::move(settings)) {
     if (!accel) throw std::invalid_argument("accel is null");
     if (settings_.samples < 1) throw std::invalid_argument("samples must be >= 1, got " + std::to_string(settings_.samples));
@@ -55,9 +60,28 @@ Renderer::Renderer(std::shared_ptr<const Accel> accel, Camera camera, MaterialTa
     if (settings_.tile_size < 1) throw std::invalid_argument("tile_size must be >= 1");
     const CameraParams& cp = camera.params();
     if (cp.width < 1 || cp.height < 1) throw std::invalid_argument("camera width and height must be >= 1");
-    impl_ = std::make_unique<Impl>(std::move(accel), std::move(camera), std::move(materials), std::move(lights), settings_);
+    const Scene& scene = accel->scene();
+    if (normals.size() > scene.geometries.size()) throw std::invalid_argument("normals: more entries than geometries");
+    for (size_t g = 0; g < normals.size(); ++g) {
+        const CornerNormals& cn = normals[g];
+        if (cn.steps == 0) continue;
+        const MotionGeometry& geom = scene.geometries[g];
+        if (geom.type != GeometryType::Triangles)
+            throw std::invalid_argument("normals[" + std::to_string(g) + "]: geometry is not a triangle mesh");
+        if (cn.steps != 1 && cn.steps != geom.steps)
+            throw std::invalid_argument("normals[" + std::to_string(g) + "]: steps must be 1 or the geometry's " +
+                                        std::to_string(geom.steps) + ", got " + std::to_string(cn.steps));
+        if (cn.normals.size() != size_t(cn.steps) * geom.num_prims * 3)
+            throw std::invalid_argument("normals[" + std::to_string(g) + "]: need [steps, " +
+                                        std::to_string(geom.num_prims) + ", 3, 3] values");
+    }
+    impl_ = std::make_unique<Impl>(std::move(accel), std::move(camera), std::move(materials), std::move(lights), settings_,
+                                   std::move(normals));
     const size_t n = size_t(impl_->width) * size_t(impl_->height);
     impl_->rgba.assign(n * 4, 0.0f);
+    impl_->tiles_x = (impl_->width + settings_.tile_size - 1) / settings_.tile_size;
+    impl_->tiles_y = (impl_->height + settings_.tile_size - 1) / settings_.tile_size;
+    impl_->tile_samples.assign(size_t(impl_->tiles_x) * impl_->tiles_y, 0);
     if (settings_.aovs) {
         impl_->depth.assign(n, 0.0f);
         impl_->depth_n.assign(n, 0u);
@@ -68,19 +92,28 @@ Renderer::Renderer(std::shared_ptr<const Accel> accel, Camera camera, MaterialTa
 
 Renderer::~Renderer() = default;
 
-int Renderer::render_pass(int count) {
-    const int s0 = samples_done_;
-    const int s1 = std::min(settings_.samples, s0 + std::max(count, 0));
-    if (s1 <= s0) return samples_done_;
+bool Renderer::render_pass(int count, double max_seconds) {
+    if (samples_done_ >= settings_.samples) return true;
+    if (round_end_ <= samples_done_) round_end_ = std::min(settings_.samples, samples_done_ + std::max(count, 1));
     const auto t0 = std::chrono::steady_clock::now();
+    const auto deadline = std::isfinite(max_seconds) && max_seconds < 1e6
+                              ? t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                         std::chrono::duration<double>(std::max(max_seconds, 0.0)))
+                              : std::chrono::steady_clock::time_point::max();
     Impl& im = *impl_;
     const int W = im.width, H = im.height, ts = settings_.tile_size;
-    const int tx = (W + ts - 1) / ts, ty = (H + ts - 1) / ts;
+    const int tx = im.tiles_x, ntiles = im.tiles_x * im.tiles_y;
+    const int s1 = round_end_;
     const bool aovs = settings_.aovs;
+    std::atomic<bool> started{false};
     im.arena.execute([&] {
-        tbb::parallel_for(tbb::blocked_range<int>(0, tx * ty, 1), [&](const tbb::blocked_range<int>& r) {
+        tbb::parallel_for(tbb::blocked_range<int>(0, ntiles, 1), [&](const tbb::blocked_range<int>& r) {
             uint64_t rays = 0;
             for (int tile = r.begin(); tile != r.end(); ++tile) {
+                const int s0 = im.tile_samples[tile];
+                if (s0 >= s1) continue;
+                // Out of time: leave the tile for the next call (but always make some progress).
+                if (started.exchange(true) && std::chrono::steady_clock::now() > deadline) continue;
                 const int x0 = (tile % tx) * ts, y0 = (tile / tx) * ts;
                 const int x1 = std::min(W, x0 + ts), y1 = std::min(H, y0 + ts);
                 for (int y = y0; y < y1; ++y) {      // y: row from the top
@@ -91,7 +124,14 @@ int Renderer::render_pass(int count) {
                         for (int s = s0; s < s1; ++s) {
                             const Sample2 uf = sampler.get2(uint32_t(s), dims::kFilter);
                             const Sample2 ut = sampler.get2(uint32_t(s), dims::kTime);
-                            const float time = im.shutter.time(ut.x);
+                            float time = im.shutter.time(ut.x);
+                            if (settings_.rolling_shutter) {
+                                // Cycles camera.h: the top row is early; y counts rows from the bottom.
+                                const float t_rs = 1.0f - float(H - 1 - y) / float(H);
+                                const float d = settings_.rolling_shutter_duration;
+                                time = d != 0.0f ? (time - 0.5f) * d + (t_rs - 0.5f) * (1.0f - d) + 0.5f : t_rs;
+                                time = std::clamp(time, 0.0f, 1.0f);
+                            }
                             // Raster y counts from the bottom edge (Cycles); row y from the top.
                             const float rx = float(x) + 0.5f + im.filter.sample(uf.x);
                             const float ry = float(H - 1 - y) + 0.5f + im.filter.sample(uf.y);
@@ -110,13 +150,22 @@ int Renderer::render_pass(int count) {
                         }
                     }
                 }
+                im.tile_samples[tile] = s1;
             }
             rays_.fetch_add(rays, std::memory_order_relaxed);
         });
     });
-    samples_done_ = s1;
+    samples_done_ = *std::min_element(im.tile_samples.begin(), im.tile_samples.end());
     seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    return samples_done_;
+    return samples_done_ >= s1;
+}
+
+int Renderer::concurrency() const { return impl_->arena.max_concurrency(); }
+
+double Renderer::progress() const {
+    double done = 0.0;
+    for (int t : impl_->tile_samples) done += t;
+    return done / (double(impl_->tile_samples.size()) * settings_.samples);
 }
 
 RenderImages Renderer::resolve(bool with_aovs) const {
@@ -126,13 +175,22 @@ RenderImages Renderer::resolve(bool with_aovs) const {
     out.height = im.height;
     const size_t n = size_t(im.width) * im.height;
     out.combined.resize(n * 4);
-    const float inv = samples_done_ > 0 ? 1.0f / float(samples_done_) : 0.0f;
-    for (size_t i = 0; i < n * 4; ++i) out.combined[i] = im.rgba[i] * inv;
+    const int ts = settings_.tile_size;
+    auto inv_samples = [&](size_t px) {
+        const int x = int(px % size_t(im.width)), y = int(px / size_t(im.width));
+        const int t = im.tile_samples[size_t(y / ts) * im.tiles_x + x / ts];
+        return t > 0 ? 1.0f / float(t) : 0.0f;
+    };
+    for (size_t i = 0; i < n; ++i) {
+        const float inv = inv_samples(i);
+        for (int c = 0; c < 4; ++c) out.combined[i * 4 + c] = im.rgba[i * 4 + c] * inv;
+    }
     if (with_aovs && settings_.aovs) {
         out.depth.resize(n);
         out.normal.resize(n * 3);
         out.albedo.resize(n * 3);
         for (size_t i = 0; i < n; ++i) {
+            const float inv = inv_samples(i);
             out.depth[i] = im.depth_n[i] ? im.depth[i] / float(im.depth_n[i]) : std::numeric_limits<float>::infinity();
             for (int c = 0; c < 3; ++c) {
                 out.normal[i * 3 + c] = im.normal[i * 3 + c] * inv;
@@ -150,8 +208,8 @@ void Renderer::render_all(const std::function<bool(float)>& progress) {
             const double per_sample = seconds_ / samples_done_;
             count = int(std::clamp(0.25 / per_sample, 1.0, 64.0));
         }
-        render_pass(count);
-        if (progress && !progress(float(samples_done_) / float(settings_.samples))) break;
+        render_pass(count, 0.25);
+        if (progress && !progress(float(this->progress()))) break;
     }
 }
 

@@ -17,7 +17,7 @@ struct BuildConfig {
     float lambda = 1.25f;          ///< penalty on the temporal split cost
     float traversal_cost = 1.0f;   ///< C_T
     float intersection_cost = 1.0f;///< C_I (per primitive segment)
-    int sah_block_size = 1;        ///< SAH counts segments in blocks of this many (Embree: 4 for its 4-wide leaves)
+    int sah_block_size = 4;        ///< SAH counts segments in blocks of this many: leaves test 4 triangles at once (as Embree)
     int min_leaf_size = 1;         ///< never split a set of this many primitives or fewer
     int max_leaf_size = 16;        ///< never make a leaf of more (unless the depth limit forces it)
     int max_bins = 32;             ///< object-split bins: min(max_bins, 4 + 0.05 * n)

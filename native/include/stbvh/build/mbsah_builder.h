@@ -13,6 +13,7 @@
 #include "stbvh/build/object_split.h"
 #include "stbvh/build/temporal_split.h"
 #include "stbvh/bvh/bvh.h"
+#include "stbvh/bvh/bvh_layout.h"
 
 namespace stbvh {
 
@@ -51,7 +52,8 @@ class MbsahBuilder {
         bvh.spatial_nodes.assign(spatial_.begin(), spatial_.end());
         bvh.temporal_nodes.assign(temporal_.begin(), temporal_.end());
         bvh.prims.assign(prims_.begin(), prims_.end());
-        return bvh;
+        spatial_.clear(), temporal_.clear(), prims_.clear();
+        return depth_first_layout(bvh);
     }
 
    private:
@@ -131,7 +133,12 @@ class MbsahBuilder {
         auto it = prims_.grow_by(n);
         const size_t first = size_t(it - prims_.begin());
         const PrimRef* refs = set.data();
-        for (size_t i = 0; i < n; ++i, ++it) *it = PrimEntry{refs[i].geom_id, refs[i].prim_id};
+        for (size_t i = 0; i < n; ++i, ++it) {
+            const MotionGeometry& g = scene_.geometries[refs[i].geom_id];
+            PrimEntry e{refs[i].geom_id, refs[i].prim_id};
+            for (uint32_t c = 0; c < g.verts_per_prim(); ++c) e.v[c] = g.vertex(refs[i].prim_id, c);
+            *it = e;
+        }
         return NodeRef::leaf(first, n);
     }
 

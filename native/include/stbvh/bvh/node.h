@@ -67,9 +67,11 @@ struct alignas(32) TemporalNode : SpatialNode<N> {
     }
 };
 
-/// One primitive of a leaf: which geometry, which primitive.
+/// One primitive of a leaf: which geometry, which primitive, and its vertex indices copied inline (as
+/// Embree's Triangle4i does) so a leaf test goes straight to the vertices (curves use v[0], v[1]).
 struct PrimEntry {
     uint32_t geom_id, prim_id;
+    uint32_t v[3] = {0, 0, 0};
 };
 
 }  // namespace stbvh

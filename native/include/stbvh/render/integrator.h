@@ -5,6 +5,7 @@
 /// N + 1 diffuse interactions per path). Secondary rays keep their path's time.
 
 #include <cstdint>
+#include <vector>
 
 #include "stbvh/bvh/accel.h"
 #include "stbvh/render/camera.h"
@@ -34,25 +35,37 @@ struct PathSample {
     uint32_t rays = 0;       ///< rays traced (closest hit + shadow)
 };
 
+/// Per-corner shading normals of a triangle geometry (Blender's split normals: smooth and flat
+/// faces alike), static or one set per time step of the geometry, interpolated like the positions.
+struct CornerNormals {
+    uint32_t steps = 0;          ///< 0 = none (flat shading), 1 = static, else the geometry's steps
+    std::vector<Vec3f> normals;  ///< [steps][prims][3]
+};
+
 /// Surface data at a hit, with the geometry interpolated to the ray time.
 struct SurfaceHit {
-    Vec3f P;          ///< position
+    Vec3f P;          ///< position (on the primitive's plane for triangles)
     Vec3f Ng;         ///< unit geometric normal (as the primitive is oriented)
-    Vec3f N;          ///< unit normal facing the incoming ray
+    Vec3f N;          ///< unit geometric normal facing the incoming ray
+    Vec3f Ns;         ///< unit shading normal on the side of N (= N without corner normals)
     float area = 0;   ///< triangle area at the ray time (triangles)
+    float offset = 0; ///< distance to move spawned rays off the surface (grows with the primitive's coordinates)
     bool triangle = true;
     uint32_t material = 0;
 };
 
-/// Compute position and normals of a hit, interpolating the hit primitive's vertices to the ray time.
-SurfaceHit surface_at(const Scene& scene, const Ray& ray, const Hit& hit);
+/// Compute position and normals of a hit, interpolating the hit primitive's vertices (and corner
+/// normals, if given for its geometry) to the ray time.
+SurfaceHit surface_at(const Scene& scene, const Ray& ray, const Hit& hit, const CornerNormals* normals = nullptr);
 
 /// The path tracer over an acceleration structure.
 class Integrator {
    public:
+    /// The references must outlive the integrator.
+    /// `normals` (optional, per geometry id; may be shorter than the geometry list) give shading normals.
     Integrator(const Accel& accel, const MaterialTable& materials, const LightSet& lights,
-               const IntegratorSettings& settings)
-        : accel_(accel), materials_(materials), lights_(lights), settings_(settings) {}
+               const IntegratorSettings& settings, const std::vector<CornerNormals>* normals = nullptr)
+        : accel_(accel), materials_(materials), lights_(lights), settings_(settings), normals_(normals) {}
 
     /// Trace one path from a camera ray (unit direction, clip range in tnear/tfar).
     PathSample trace(const Ray& camera_ray, const PixelSampler& sampler, uint32_t sample_index) const;
@@ -62,6 +75,7 @@ class Integrator {
     const MaterialTable& materials_;
     const LightSet& lights_;
     IntegratorSettings settings_;
+    const std::vector<CornerNormals>* normals_;
 };
 
 }  // namespace stbvh::render

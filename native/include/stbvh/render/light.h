@@ -5,6 +5,7 @@
 /// (power P, square/rectangle/disk/ellipse, one-sided along the light's -Z, radiance P / (4A)),
 /// and the uniform world background (radiance colour × strength).
 
+#include <algorithm>
 #include <cmath>
 
 #include "stbvh/math/ray.h"
@@ -36,7 +37,7 @@ struct Light {
     float spot_cos = -1.0f;   ///< cos(spot_size / 2)
     float spot_smooth = 0.0f; ///< (1 - spot_cos) * spot_blend
     float sun_tan = 0.0f;     ///< tan(angle / 2)
-    float spread_tan_a = 0.0f, spread_norm = 1.0f;
+    float spread_tan_a = 0.0f, spread_norm = 1.0f;  ///< spread: tan(a) and the normalization of the falloff
 
     /// Compute the derived fields.
     void finalize() {
@@ -122,6 +123,87 @@ inline void concentric_disk(Sample2 u, float& dx, float& dy) {
     dy = r * std::sin(th);
 }
 
+/// Part of a rectangle light that can reach p through its spread (Cycles 3.4
+/// `area_light_spread_clamp_area_light`): the light's rectangle intersected with the square of half
+/// size h·tan(spread/2) around p's projection (h = p's height over the light plane). Bounds are in
+/// fractions of axis_u / axis_v, within [-0.5, 0.5]. False if p is behind the light or the part is empty.
+inline bool spread_clamp_rect(const Light& l, Vec3f p, float& a0, float& a1, float& b0, float& b1) {
+    a0 = b0 = -0.5f;
+    a1 = b1 = 0.5f;
+    if (l.spread_tan_a == 0.0f) return true;
+    const Vec3f d = p - l.position;
+    const float h = dot(d, l.direction);
+    if (!(h > 0.0f)) return false;
+    const float lu = length(l.axis_u), lv = length(l.axis_v);
+    const float r = h / l.spread_tan_a;  // h·tan(spread/2): tan(a) = cot(spread/2)
+    const float pu = dot(d, l.axis_u) / (lu * lu), pv = dot(d, l.axis_v) / (lv * lv);
+    a0 = std::max(a0, pu - r / lu); a1 = std::min(a1, pu + r / lu);
+    b0 = std::max(b0, pv - r / lv); b1 = std::min(b1, pv + r / lv);
+    return a1 > a0 && b1 > b0;
+}
+
+/// A rectangle as seen from a point, for solid-angle sampling (Ureña, Fajardo, King, "An
+/// Area-Preserving Parametrization for Spherical Rectangles", EGSR 2013; Cycles' rect_light_sample).
+struct SphericalRect {
+    Vec3f o, x, y, z;                  ///< the point and the local frame (z points away from the rectangle)
+    double x0, x1, y0, y1, z0;         ///< rectangle bounds in that frame (z0 < 0)
+    double b0, b1, k, solid_angle;     ///< constants of the parametrization
+
+    /// Set up for point o and the rectangle corner + [0, lu]·ex + [0, lv]·ey (ex, ey unit, orthogonal).
+    bool init(Vec3f p, Vec3f corner, Vec3f ex, float lu, Vec3f ey, float lv) {
+        o = p; x = ex; y = ey; z = cross(ex, ey);
+        const Vec3f d = corner - p;
+        z0 = dot(d, z);
+        if (z0 > 0.0) { z = -z; z0 = -z0; }
+        x0 = dot(d, x); y0 = dot(d, y);
+        x1 = x0 + lu; y1 = y0 + lv;
+        if (!(z0 < 0.0)) return false;
+        const double diff[4] = {x0 - x1, y1 - y0, x1 - x0, y0 - y1};
+        const double base[4] = {y0, x1, y1, x0};
+        double nz[4];
+        for (int i = 0; i < 4; ++i) {
+            nz[i] = base[i] * diff[i];
+            nz[i] /= std::sqrt(z0 * z0 * diff[i] * diff[i] + nz[i] * nz[i]);
+        }
+        auto sacos = [](double v) { return std::acos(std::clamp(v, -1.0, 1.0)); };
+        const double g0 = sacos(-nz[0] * nz[1]), g1 = sacos(-nz[1] * nz[2]);
+        const double g2 = sacos(-nz[2] * nz[3]), g3 = sacos(-nz[3] * nz[0]);
+        b0 = nz[0]; b1 = nz[2];
+        k = 2.0 * M_PI - g2 - g3;
+        solid_angle = g0 + g1 - k;
+        return solid_angle > 0.0 && std::isfinite(solid_angle);
+    }
+    /// Point on the rectangle for uniform (u, v): uniformly distributed in solid angle.
+    Vec3f sample(Sample2 u) const {
+        const double au = double(u.x) * solid_angle + k;
+        const double fu = (std::cos(au) * b0 - b1) / std::sin(au);
+        double cu = std::copysign(1.0 / std::sqrt(fu * fu + b0 * b0), fu);
+        cu = std::clamp(cu, -1.0, 1.0);
+        double xu = -(cu * z0) / std::max(std::sqrt(1.0 - cu * cu), 1e-12);
+        xu = std::clamp(xu, x0, x1);
+        const double dd = std::sqrt(xu * xu + z0 * z0);
+        const double h0 = y0 / std::sqrt(dd * dd + y0 * y0), h1 = y1 / std::sqrt(dd * dd + y1 * y1);
+        const double hv = h0 + double(u.y) * (h1 - h0), hv2 = hv * hv;
+        const double yv = hv2 < 1.0 - 1e-12 ? std::clamp(hv * dd / std::sqrt(1.0 - hv2), y0, y1) : y1;
+        return o + x * float(xu) + y * float(yv) + z * float(z0);
+    }
+};
+
+/// Below this solid angle (sr) rectangles are sampled by area: the spherical parametrization
+/// loses precision for tiny or distant lights, where area sampling is as good.
+inline constexpr double kMinSphericalRect = 1e-4;
+
+/// Set up sampling of a rectangle light (after the spread clamp) from p: fills the clamp bounds,
+/// and `sr` when solid-angle sampling applies (returns 1), or 0 for area sampling, -1 for nothing.
+inline int rect_light_setup(const Light& l, Vec3f p, float& a0, float& a1, float& b0, float& b1, SphericalRect& sr) {
+    if (!spread_clamp_rect(l, p, a0, a1, b0, b1)) return -1;
+    const float lu = length(l.axis_u), lv = length(l.axis_v);
+    const Vec3f ex = l.axis_u / lu, ey = l.axis_v / lv;
+    const Vec3f corner = l.position + l.axis_u * a0 + l.axis_v * b0;
+    if (sr.init(p, corner, ex, lu * (a1 - a0), ey, lv * (b1 - b0)) && sr.solid_angle > kMinSphericalRect) return 1;
+    return 0;
+}
+
 /// Sample an analytic light from shading point p. Returns false when it gives nothing.
 inline bool sample_light(const Light& l, Vec3f p, Sample2 u, LightSample& s) {
     constexpr float pi = float(M_PI);
@@ -184,19 +266,36 @@ inline bool sample_light(const Light& l, Vec3f p, Sample2 u, LightSample& s) {
         }
         case LightType::AreaRect:
         case LightType::AreaEllipse: {
-            float a, b;
-            if (l.type == LightType::AreaRect) { a = u.x - 0.5f; b = u.y - 0.5f; }
-            else { concentric_disk(u, a, b); a *= 0.5f; b *= 0.5f; }
-            const Vec3f q = l.position + l.axis_u * a + l.axis_v * b;
+            float a, b, area = l.area;
+            Vec3f q;
+            double solid_angle = 0.0;
+            if (l.type == LightType::AreaRect) {
+                float a0, a1, b0, b1;
+                SphericalRect sr;
+                const int mode = rect_light_setup(l, p, a0, a1, b0, b1, sr);
+                if (mode < 0) return false;
+                if (mode == 1) {
+                    q = sr.sample(u);
+                    solid_angle = sr.solid_angle;
+                } else {
+                    a = a0 + u.x * (a1 - a0);
+                    b = b0 + u.y * (b1 - b0);
+                    area = l.area * (a1 - a0) * (b1 - b0);
+                    q = l.position + l.axis_u * a + l.axis_v * b;
+                }
+            } else {
+                concentric_disk(u, a, b); a *= 0.5f; b *= 0.5f;
+                q = l.position + l.axis_u * a + l.axis_v * b;
+            }
             const Vec3f d = q - p;
             const float dist = length(d);
-            if (!(dist > 0.0f) || !(l.area > 0.0f)) return false;
+            if (!(dist > 0.0f) || !(area > 0.0f)) return false;
             s.wi = d / dist;
             s.dist = dist;
             const float cos_l = dot(l.direction, -s.wi);
             if (!(cos_l > 0.0f)) return false;
             s.Li = l.radiance * l.spread_factor(cos_l);
-            s.pdf = dist * dist / (l.area * cos_l);
+            s.pdf = solid_angle > 0.0 ? float(1.0 / solid_angle) : dist * dist / (area * cos_l);
             s.delta = false;
             return true;
         }
@@ -218,9 +317,9 @@ inline bool sample_light(const Light& l, Vec3f p, Sample2 u, LightSample& s) {
 /// What a ray sees of a light it hits: emitted radiance, distance, and the solid-angle pdf with
 /// which `sample_light` would have produced that direction from the ray origin.
 struct LightHit {
-    float t = 0.0f;
-    Vec3f Le;
-    float pdf = 0.0f;
+    float t = 0.0f;    ///< ray distance (infinity for distant lights)
+    Vec3f Le;          ///< emitted radiance towards the ray origin
+    float pdf = 0.0f;  ///< solid-angle pdf of sample_light for this direction
 };
 
 /// Intersect a ray (unit direction) with a finite light (point/spot disk facing the origin, area
@@ -255,14 +354,22 @@ inline bool intersect_light(const Light& l, const Ray& ray, float tmin, float tm
         const Vec3f r = ray.org + ray.dir * t - l.position;
         const float a = dot(r, l.axis_u) / dot(l.axis_u, l.axis_u);
         const float b = dot(r, l.axis_v) / dot(l.axis_v, l.axis_v);
+        float area = l.area;
+        double solid_angle = 0.0;
         if (l.type == LightType::AreaRect) {
-            if (std::fabs(a) > 0.5f || std::fabs(b) > 0.5f) return false;
+            float a0, a1, b0, b1;
+            SphericalRect sr;
+            const int mode = rect_light_setup(l, ray.org, a0, a1, b0, b1, sr);
+            if (mode < 0) return false;
+            if (a < a0 || a > a1 || b < b0 || b > b1) return false;  // outside the spread: no light
+            if (mode == 1) solid_angle = sr.solid_angle;
+            area = l.area * (a1 - a0) * (b1 - b0);
         } else if (a * a + b * b > 0.25f) {
             return false;
         }
         h.t = t;
         h.Le = l.radiance * l.spread_factor(-denom);
-        h.pdf = t * t / (l.area * -denom);
+        h.pdf = solid_angle > 0.0 ? float(1.0 / solid_angle) : t * t / (area * -denom);
         return true;
     }
     return false;

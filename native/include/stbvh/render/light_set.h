@@ -38,9 +38,9 @@ class LightSet {
 
     /// A pick: an analytic light index, or an emissive triangle index (`is_triangle`), with its pmf.
     struct Pick {
-        bool is_triangle = false;
-        uint32_t index = 0;
-        float pmf = 0.0f;
+        bool is_triangle = false;  ///< an emissive triangle (index into emissive()) rather than a light
+        uint32_t index = 0;        ///< index into lights() or emissive()
+        float pmf = 0.0f;          ///< probability of this pick
         float remapped_u = 0.0f;  ///< u rescaled to [0, 1) within the chosen entry (reusable)
     };
     /// Pick with a uniform number u.

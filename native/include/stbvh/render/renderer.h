@@ -6,6 +6,7 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -24,6 +25,8 @@ struct RenderSettings {
     FilterType filter = FilterType::BlackmanHarris;
     float filter_width = 1.5f;         ///< pixels (ignored by box, which is 1 wide as in Blender)
     std::vector<float> shutter_curve;  ///< empty = uniform shutter
+    bool rolling_shutter = false;      ///< Cycles' TOP rolling shutter: rows read out top to bottom
+    float rolling_shutter_duration = 0.1f;  ///< 0 = pure rolling, 1 = no rolling effect (Cycles' blend)
     bool aovs = false;                 ///< also accumulate depth, normal, albedo
     int tile_size = 16;                ///< pixels per tile side
     IntegratorSettings integrator;
@@ -31,7 +34,7 @@ struct RenderSettings {
 
 /// The film in resolved form: rows top-down.
 struct RenderImages {
-    int width = 0, height = 0;
+    int width = 0, height = 0;    ///< pixels
     std::vector<float> combined;  ///< [h][w][4] linear RGBA
     std::vector<float> depth;     ///< [h][w] mean planar camera depth of hitting samples (inf where none)
     std::vector<float> normal;    ///< [h][w][3] mean world-space normal of the first hits (facing the camera)
@@ -42,20 +45,29 @@ struct RenderImages {
 class Renderer {
    public:
     /// Validates settings (throws std::invalid_argument) and allocates the film.
+    /// `normals`: optional corner shading normals per geometry id (validated by the caller).
     Renderer(std::shared_ptr<const Accel> accel, Camera camera, MaterialTable materials, std::vector<Light> lights,
-             RenderSettings settings);
+             RenderSettings settings, std::vector<CornerNormals> normals = {});
+    /// Frees the film.
     ~Renderer();
 
-    /// Render samples [samples_done, samples_done + count) of every pixel; returns the new total.
-    int render_pass(int count);
-    /// Samples per pixel accumulated so far.
+    /// Bring every tile to `samples_done() + count` samples per pixel (capped at the target), tile
+    /// by tile in parallel. Once `max_seconds` have passed, tiles not yet started are left for the
+    /// next call (at least one tile is always rendered), so a call returns promptly even when one
+    /// sample of the whole image takes long. Returns true when that sample count is complete.
+    bool render_pass(int count, double max_seconds = std::numeric_limits<double>::infinity());
+    /// Samples per pixel that every pixel has (the minimum over tiles).
     int samples_done() const { return samples_done_; }
+    /// Fraction of all pixel samples of the target done so far.
+    double progress() const;
     /// Target samples per pixel.
     int samples_target() const { return settings_.samples; }
     /// Resolve the film (mean of samples so far). `with_aovs` also fills the AOV images.
     RenderImages resolve(bool with_aovs) const;
     /// Rays traced so far (camera, bounce and shadow rays).
     uint64_t rays_traced() const { return rays_.load(); }
+    /// Threads the render uses (the task arena's concurrency).
+    int concurrency() const;
     /// Seconds spent in render passes.
     double seconds() const { return seconds_; }
     /// Render all remaining samples in passes; `progress(fraction)` after each pass may return
@@ -67,6 +79,7 @@ class Renderer {
     std::unique_ptr<Impl> impl_;
     RenderSettings settings_;
     int samples_done_ = 0;
+    int round_end_ = 0;  ///< sample count the current round of tiles is brought to
     std::atomic<uint64_t> rays_{0};
     double seconds_ = 0.0;
 };

@@ -63,7 +63,7 @@ inline float u32_to_unit_float(uint32_t x) { return float(x >> 8) * (1.0f / 1677
 
 /// A 2-D sample point.
 struct Sample2 {
-    float x, y;
+    float x, y;  ///< both in [0, 1)
 };
 
 /// The samples of one pixel: dimension pair `d` of sample `index` is a shuffled, Owen-scrambled

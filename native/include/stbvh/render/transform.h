@@ -11,7 +11,7 @@ namespace stbvh::render {
 
 /// A 3x4 affine transform, row-major: p' = M * (p, 1).
 struct Affine {
-    float m[3][4] = {{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}};
+    float m[3][4] = {{1, 0, 0, 0}, {0, 1, 0, 0}, {0, 0, 1, 0}};  ///< rows of [R | t]
 
     /// Transform a point.
     Vec3f point(Vec3f p) const {
@@ -30,7 +30,7 @@ struct Affine {
 
 /// A unit quaternion (w + xi + yj + zk).
 struct Quat {
-    float w = 1, x = 0, y = 0, z = 0;
+    float w = 1, x = 0, y = 0, z = 0;  ///< scalar part, vector part
 };
 
 /// Quaternion of an orthonormal, right-handed rotation matrix given by its columns.
@@ -83,9 +83,9 @@ inline Quat slerp(Quat a, Quat b, float t) {
 
 /// An affine transform split into translation, rotation and per-axis scale (no shear).
 struct DecomposedTransform {
-    Vec3f translation;
-    Quat rotation;
-    Vec3f scale{1.0f};
+    Vec3f translation;  ///< column 3
+    Quat rotation;      ///< unit quaternion
+    Vec3f scale{1.0f};  ///< per-axis scale (x negative for mirrored matrices)
 
     /// Decompose (Gram–Schmidt on the columns; a mirrored matrix gets a negative x scale).
     static DecomposedTransform from(const Affine& a) {

@@ -9,9 +9,15 @@
 
 namespace stbvh {
 
-/// Stack capacity: each level pushes at most N - 1 entries.
+/// Stack capacity: each level pushes at most N - 1 entries (the builder stops at depth 120).
 template <int N>
-inline constexpr int kStackSize = 128 * N;
+inline constexpr int kStackSize = 121 * (N - 1) + 1;
+
+/// A stack entry; plain data so the stack array is never initialized (it is 16 bytes x kStackSize).
+struct StackEntry {
+    uint64_t bits;
+    float dist;
+};
 
 /// Ask for all cache lines of an inner node ahead of its test (traversal is bound by node fetches).
 template <int N>
@@ -40,15 +46,14 @@ inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf) {
     if (bvh.root.is_empty() || !bvh.root_range.contains_time(ray.time)) return;
     const NodeRay<N> nr(ray);
     float tfar = ray.tfar;
-    struct Entry { NodeRef ref; float dist; };
-    Entry stack[kStackSize<N>];
+    StackEntry stack[kStackSize<N>];
     int sp = 0;
-    stack[sp++] = {bvh.root, ray.tnear};
+    stack[sp++] = {bvh.root.bits, ray.tnear};
     alignas(32) float dist[N];
     while (sp > 0) {
-        Entry e = stack[--sp];
+        const StackEntry e = stack[--sp];
         if (e.dist > tfar) continue;
-        NodeRef ref = e.ref;
+        NodeRef ref{e.bits};
         while (ref.is_inner()) {
             uint32_t mask = intersect_inner(bvh, ref, nr, tfar, dist);
             const NodeRef* children = ref.kind() == NodeRef::Spatial ? bvh.spatial(ref).child : bvh.temporal(ref).child;
@@ -57,21 +62,21 @@ inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf) {
             mask &= mask - 1;
             if (!mask) { ref = children[first]; prefetch_node(bvh, ref); continue; }
             // Several hits: sort by distance, push all but the nearest (farthest first).
-            Entry hits[N];
+            StackEntry hits[N];
             int n = 0;
-            hits[n++] = {children[first], dist[first]};
-            prefetch_node(bvh, hits[0].ref);
+            hits[n++] = {children[first].bits, dist[first]};
+            prefetch_node(bvh, children[first]);
             while (mask) {
                 const int i = __builtin_ctz(mask);
                 mask &= mask - 1;
-                Entry h{children[i], dist[i]};
-                prefetch_node(bvh, h.ref);
+                const StackEntry h{children[i].bits, dist[i]};
+                prefetch_node(bvh, children[i]);
                 int j = n++;
                 while (j > 0 && hits[j - 1].dist > h.dist) { hits[j] = hits[j - 1]; --j; }
                 hits[j] = h;
             }
             for (int k = n - 1; k >= 1; --k) stack[sp++] = hits[k];
-            ref = hits[0].ref;
+            ref = NodeRef{hits[0].bits};
         }
         if (ref.is_leaf()) tfar = leaf(ref.leaf_first(), ref.leaf_count(), tfar);
     }
@@ -82,19 +87,19 @@ template <int N, class LeafFn>
 inline bool traverse_any(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf) {
     if (bvh.root.is_empty() || !bvh.root_range.contains_time(ray.time)) return false;
     const NodeRay<N> nr(ray);
-    NodeRef stack[kStackSize<N>];
+    uint64_t stack[kStackSize<N>];
     int sp = 0;
-    stack[sp++] = bvh.root;
+    stack[sp++] = bvh.root.bits;
     alignas(32) float dist[N];
     while (sp > 0) {
-        NodeRef ref = stack[--sp];
+        const NodeRef ref{stack[--sp]};
         if (ref.is_inner()) {
             uint32_t mask = intersect_inner(bvh, ref, nr, ray.tfar, dist);
             const NodeRef* children = ref.kind() == NodeRef::Spatial ? bvh.spatial(ref).child : bvh.temporal(ref).child;
             while (mask) {
                 const int i = __builtin_ctz(mask);
                 mask &= mask - 1;
-                stack[sp++] = children[i];
+                stack[sp++] = children[i].bits;
             }
         } else if (ref.is_leaf()) {
             if (leaf(ref.leaf_first(), ref.leaf_count())) return true;

@@ -1,0 +1,83 @@
+#pragma once
+/// \file Leaf test over a list of primitive entries: triangles are interpolated to the ray time and tested four
+/// at a time (triangle4_intersector.h), curves one at a time. Same hits as testing each primitive with
+/// intersect_prim, bit for bit (brute force does that).
+
+#include "stbvh/geometry/prim_intersector.h"
+#include "stbvh/geometry/triangle4_intersector.h"
+
+namespace stbvh {
+
+/// Intersects the primitives of leaves for one ray.
+class LeafIntersector {
+   public:
+    LeafIntersector(const Scene& scene, const PrimEntry* prims, const Ray& ray) : scene_(scene), prims_(prims), lr_(ray) {}
+
+    /// Closest hit among prims [first, first + count) merged into `hit`; returns the new closest distance.
+    float closest(uint64_t first, uint64_t count, Hit& hit) {
+        int n = 0;
+        for (uint64_t i = 0; i < count; ++i) {
+            if (!gather(prims_[first + i], n, hit)) continue;
+            if (++n == 4) flush(n, hit), n = 0;
+        }
+        if (n) flush(n, hit);
+        return std::min(lr_.ray.tfar, hit.t);
+    }
+
+    /// True if any of prims [first, first + count) is hit.
+    bool any(uint64_t first, uint64_t count) {
+        Hit hit;
+        int n = 0;
+        for (uint64_t i = 0; i < count; ++i) {
+            if (!gather(prims_[first + i], n, hit)) {
+                if (hit.valid()) return true;  // a curve was hit
+                continue;
+            }
+            if (++n == 4) {
+                flush(n, hit), n = 0;
+                if (hit.valid()) return true;
+            }
+        }
+        if (n) flush(n, hit);
+        return hit.valid();
+    }
+
+   private:
+    /// Put a live triangle into lane `lane` (true); curves are tested right away against `hit`.
+    bool gather(PrimEntry e, int lane, Hit& hit) {
+        const MotionGeometry& g = scene_.geometries[e.geom_id];
+        if (!g.alive(lr_.ray.time)) return false;
+        if (g.type != GeometryType::Triangles) {
+            intersect_prim(scene_, e, lr_, hit);
+            return false;
+        }
+        if (e.geom_id != cached_geom_) cached_geom_ = e.geom_id, seg_ = g.segment_at(lr_.ray.time);
+        block_.set(lane, g.position_at(seg_, e.v[0]), g.position_at(seg_, e.v[1]), g.position_at(seg_, e.v[2]));
+        ids_[lane] = e;
+        return true;
+    }
+
+    void flush(int n, Hit& hit) {
+        alignas(16) float t[4], u[4], v[4];
+        const float tfar = std::min(lr_.ray.tfar, hit.t);
+        for (uint32_t m = intersect_triangle4(lr_.wt, lr_.ray.tnear, tfar, block_, n, t, u, v); m; m &= m - 1) {
+            const int i = __builtin_ctz(m);
+            if (!closer(t[i], ids_[i].geom_id, ids_[i].prim_id, hit)) continue;
+            hit.t = t[i], hit.u = u[i], hit.v = v[i];
+            hit.geom_id = ids_[i].geom_id, hit.prim_id = ids_[i].prim_id;
+            const Vec3f a = block_.corner(0, i), b = block_.corner(1, i), c = block_.corner(2, i);
+            hit.Ng = cross(b - a, c - a);
+        }
+    }
+
+   private:
+    const Scene& scene_;
+    const PrimEntry* prims_;
+    LeafRay lr_;
+    Triangle4 block_;
+    PrimEntry ids_[4];
+    uint32_t cached_geom_ = kInvalidId;
+    SegmentLookup seg_;
+};
+
+}  // namespace stbvh

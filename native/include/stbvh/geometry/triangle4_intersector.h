@@ -1,0 +1,83 @@
+#pragma once
+/// \file Four triangles against one ray in one SSE pass: the watertight test of triangle_intersector.h with the
+/// same floating-point operations in the same order per lane, so every lane's result is bit-identical to the
+/// scalar test (the project builds with -ffp-contract=off). Leaves gather their triangles, interpolated to
+/// the ray time, into this structure-of-arrays block.
+
+#include <immintrin.h>
+
+#include "stbvh/geometry/triangle_intersector.h"
+
+namespace stbvh {
+
+/// Up to four triangles in SoA layout: v[corner][axis][lane].
+struct alignas(16) Triangle4 {
+    float v[3][3][4];
+    /// Store triangle (a, b, c) in `lane`.
+    void set(int lane, Vec3f a, Vec3f b, Vec3f c) {
+        for (int k = 0; k < 3; ++k) v[0][k][lane] = a[k], v[1][k][lane] = b[k], v[2][k][lane] = c[k];
+    }
+    /// Corner `corner` of the triangle in `lane`.
+    Vec3f corner(int corner, int lane) const { return {v[corner][0][lane], v[corner][1][lane], v[corner][2][lane]}; }
+};
+
+/// Hits of the first `count` lanes within [tnear, tfar]: returns the lane mask, writes t, u, v per lane.
+inline uint32_t intersect_triangle4(const WatertightRay& r, float tnear, float tfar, const Triangle4& tri, int count,
+                                    float* t_out, float* u_out, float* v_out) {
+    const __m128 ox = _mm_set1_ps(r.org[r.kx]), oy = _mm_set1_ps(r.org[r.ky]), oz = _mm_set1_ps(r.org[r.kz]);
+    const __m128 sx = _mm_set1_ps(r.Sx), sy = _mm_set1_ps(r.Sy), sz = _mm_set1_ps(r.Sz);
+    __m128 X[3], Y[3], Z[3];
+    for (int c = 0; c < 3; ++c) {
+        const __m128 px = _mm_sub_ps(_mm_load_ps(tri.v[c][r.kx]), ox);
+        const __m128 py = _mm_sub_ps(_mm_load_ps(tri.v[c][r.ky]), oy);
+        const __m128 pz = _mm_sub_ps(_mm_load_ps(tri.v[c][r.kz]), oz);
+        X[c] = _mm_sub_ps(px, _mm_mul_ps(sx, pz));
+        Y[c] = _mm_sub_ps(py, _mm_mul_ps(sy, pz));
+        Z[c] = pz;
+    }
+    // U = Cx*By - Cy*Bx, V = Ax*Cy - Ay*Cx, W = Bx*Ay - By*Ax
+    alignas(16) float U[4], V[4], W[4], Zs[3][4];
+    _mm_store_ps(U, _mm_sub_ps(_mm_mul_ps(X[2], Y[1]), _mm_mul_ps(Y[2], X[1])));
+    _mm_store_ps(V, _mm_sub_ps(_mm_mul_ps(X[0], Y[2]), _mm_mul_ps(Y[0], X[2])));
+    _mm_store_ps(W, _mm_sub_ps(_mm_mul_ps(X[1], Y[0]), _mm_mul_ps(Y[1], X[0])));
+    alignas(16) float Xs[3][4], Ys[3][4];
+    bool edge = false;
+    for (int i = 0; i < count; ++i) edge |= U[i] == 0.0f || V[i] == 0.0f || W[i] == 0.0f;
+    if (edge) {  // on an edge: recompute those lanes in double, exactly as the scalar test does
+        for (int c = 0; c < 3; ++c) _mm_store_ps(Xs[c], X[c]), _mm_store_ps(Ys[c], Y[c]);
+        for (int i = 0; i < count; ++i) {
+            if (!(U[i] == 0.0f || V[i] == 0.0f || W[i] == 0.0f)) continue;
+            const double Ax = Xs[0][i], Ay = Ys[0][i], Bx = Xs[1][i], By = Ys[1][i], Cx = Xs[2][i], Cy = Ys[2][i];
+            U[i] = float(Cx * By - Cy * Bx);
+            V[i] = float(Ax * Cy - Ay * Cx);
+            W[i] = float(Bx * Ay - By * Ax);
+        }
+    }
+    const __m128 u = _mm_load_ps(U), v = _mm_load_ps(V), w = _mm_load_ps(W);
+    const __m128 zero = _mm_setzero_ps();
+    const __m128 any_neg = _mm_or_ps(_mm_or_ps(_mm_cmplt_ps(u, zero), _mm_cmplt_ps(v, zero)), _mm_cmplt_ps(w, zero));
+    const __m128 any_pos = _mm_or_ps(_mm_or_ps(_mm_cmpgt_ps(u, zero), _mm_cmpgt_ps(v, zero)), _mm_cmpgt_ps(w, zero));
+    uint32_t mask = uint32_t(~_mm_movemask_ps(_mm_and_ps(any_neg, any_pos))) & ((1u << count) - 1u);
+    if (!mask) return 0;
+    const __m128 det = _mm_add_ps(_mm_add_ps(u, v), w);
+    for (int c = 0; c < 3; ++c) _mm_store_ps(Zs[c], _mm_mul_ps(sz, Z[c]));
+    const __m128 T = _mm_add_ps(_mm_add_ps(_mm_mul_ps(u, _mm_load_ps(Zs[0])), _mm_mul_ps(v, _mm_load_ps(Zs[1]))),
+                                _mm_mul_ps(w, _mm_load_ps(Zs[2])));
+    const __m128 inv = _mm_div_ps(_mm_set1_ps(1.0f), det);
+    alignas(16) float dets[4], Ts[4];
+    _mm_store_ps(dets, det);
+    _mm_store_ps(Ts, T);
+    _mm_store_ps(t_out, _mm_mul_ps(T, inv));
+    _mm_store_ps(u_out, _mm_mul_ps(v, inv));
+    _mm_store_ps(v_out, _mm_mul_ps(w, inv));
+    for (uint32_t m = mask; m; m &= m - 1) {
+        const int i = __builtin_ctz(m);
+        const float d = dets[i], Tv = Ts[i];
+        const bool out = d == 0.0f || (d > 0.0f ? (Tv < tnear * d || Tv > tfar * d) : (Tv > tnear * d || Tv < tfar * d)) ||
+                         !(t_out[i] >= tnear && t_out[i] <= tfar);
+        if (out) mask &= ~(1u << i);
+    }
+    return mask;
+}
+
+}  // namespace stbvh
