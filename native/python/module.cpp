@@ -196,6 +196,7 @@ py::dict stats_dict(const Accel& a, const BuildConfig& c) {
     d["bytes"] = s.bytes;
     d["geometry_bytes"] = s.geometry_bytes;
     d["nodes"] = s.nodes;
+    d["static_nodes"] = s.static_nodes;
     d["spatial_nodes"] = s.spatial_nodes;
     d["temporal_nodes"] = s.temporal_nodes;
     d["leaves"] = s.leaves;

@@ -57,6 +57,7 @@ class TreeAccel final : public Accel {
             trees_.push_back(builder.build(range));
             const TreeFigures f = tree_figures(s, trees_.back(), range);
             stats_.spatial_nodes += f.spatial;
+            stats_.static_nodes += f.static_nodes;
             stats_.temporal_nodes += f.temporal;
             stats_.leaves += f.leaves;
             stats_.leaf_refs += f.leaf_refs;
@@ -66,7 +67,7 @@ class TreeAccel final : public Accel {
         }
         stats_.build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         stats_.trees = trees;
-        stats_.nodes = stats_.spatial_nodes + stats_.temporal_nodes;
+        stats_.nodes = stats_.static_nodes + stats_.spatial_nodes + stats_.temporal_nodes;
         stats_.sah_cost = root_area > 0.0 ? cost / root_area : 0.0;
         stats_.peak_build_bytes = counter.peak() + stats_.bytes;
         stats_.geometry_bytes = s.geometry_bytes();

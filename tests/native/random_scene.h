@@ -11,7 +11,8 @@
 /// random directions, at times that include exactly 0, exactly 1, the geometries' time steps
 /// (`t_begin + k * (t_end - t_begin) / segs`, so segment and lifetime boundaries) and uniform times.
 ///
-/// Everything is driven by one std::mt19937 seeded with the caller's seed, so a seed names a scene.
+/// Everything is driven by one std::mt19937 seeded with the caller's seed, so a seed names a scene (for a given
+/// standard library: the std distributions are implementation-defined; here libstdc++).
 
 #include <algorithm>
 #include <cmath>

@@ -41,26 +41,21 @@ class InvariantChecker {
 
    private:
     struct Slot {
-        const SpatialNode<N>* node;
+        NodeRef node;
         int child;
     };
 
     void walk(NodeRef ref, TimeRange range) {
         if (ref.is_leaf()) return check_leaf(ref, range);
         ASSERT_TRUE(ref.is_inner());
-        const bool temporal = ref.kind() == NodeRef::Temporal;
-        const SpatialNode<N>& node = temporal ? bvh_.temporal(ref) : bvh_.spatial(ref);
+        const StaticNode<N>& node = bvh_.inner(ref);
         for (int i = 0; i < N; ++i) {
             if (node.child[i].is_empty()) continue;
-            TimeRange r = range;
-            if (temporal) {
-                const auto& tn = bvh_.temporal(ref);
-                r = TimeRange(tn.time_lower[i], std::min(tn.time_upper[i], 1.0f));
-                ASSERT_GE(r.lower, range.lower) << "child time range must nest in its parent's";
-                ASSERT_LE(r.upper, range.upper) << "child time range must nest in its parent's";
-                ASSERT_LT(r.lower, r.upper);
-            }
-            path_.push_back({&node, i});
+            const TimeRange r = bvh_.child_range(ref, i, range);
+            ASSERT_GE(r.lower, range.lower) << "child time range must nest in its parent's";
+            ASSERT_LE(r.upper, range.upper) << "child time range must nest in its parent's";
+            ASSERT_LT(r.lower, r.upper);
+            path_.push_back({ref, i});
             walk(node.child[i], r);
             path_.pop_back();
             if (::testing::Test::HasFatalFailure()) return;
@@ -89,7 +84,7 @@ class InvariantChecker {
                     const Vec3f p = g.position_at(seg, v);
                     const float r = g.type == GeometryType::Curves ? g.radius_at(seg, v) : 0.0f;
                     for (const Slot& s : path_) {
-                        const BBox3f box = s.node->bounds_at(s.child, t);
+                        const BBox3f box = bvh_.child_bounds_at(s.node, s.child, t);
                         ASSERT_TRUE(box.contains(BBox3f(p - Vec3f(r), p + Vec3f(r))))
                             << "prim " << e.geom_id << "/" << e.prim_id << " (steps " << g.steps << ") at t " << t
                             << " outside an ancestor at depth " << (&s - path_.data()) << ": p = (" << p.x << ", "

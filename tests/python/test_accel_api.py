@@ -101,7 +101,8 @@ def test_stats_figures(scene):
         assert key in st
     assert st["primitives"] == 6 * 200
     assert st["segments"] == 200 * (1 + 1 + 2 + 16 + 32 + 8)
-    assert st["nodes"] == st["spatial_nodes"] + st["temporal_nodes"]
+    assert st["nodes"] == st["static_nodes"] + st["spatial_nodes"] + st["temporal_nodes"]
+    assert st["static_nodes"] > 0, "the static geometry gets nodes without deltas"
     assert st["temporal_nodes"] > 0, "curved motion with 33 steps should produce temporal splits"
     assert ps["temporal_nodes"] == 0 and ps["trees"] == 32
     assert st["bytes"] < ps["bytes"]

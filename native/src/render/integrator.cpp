@@ -176,7 +176,7 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
         if (bounce > max_bounces) break;
 
         const uint32_t dim = dims::kBounceBase + dims::kPerBounce * uint32_t(bounce);
-        const Sample2 u_pick = sampler.get2(si, dim);
+        const Sample2 u_pick = sampler.get2(si, dim);  // y: Russian roulette (x spare)
         if (bounce >= settings_.rr_min_bounce) {
             const float q = std::min(1.0f, reduce_max(beta));
             if (!(u_pick.y < q)) break;
@@ -188,8 +188,12 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
 
         // ---- Next-event estimation ----
         if (!lights_.empty()) {
-            const LightSet::Pick pk = lights_.pick(u_pick.x);
-            const Sample2 u_l = sampler.get2(si, dim + 1);
+            // As Cycles: one 2-D point picks the light with its first coordinate, which is then
+            // rescaled within the chosen light and reused for the point on it, so the points of each
+            // light stay stratified.
+            const Sample2 u_2 = sampler.get2(si, dim + 1);
+            const LightSet::Pick pk = lights_.pick(u_2.x);
+            const Sample2 u_l{pk.remapped_u, u_2.y};
             LightSample ls;
             bool ok = false;
             if (!pk.is_triangle) {

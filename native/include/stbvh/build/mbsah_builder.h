@@ -49,10 +49,11 @@ class MbsahBuilder {
         const Split split = find_split(root, 0);
         bvh.root = split.kind == Split::Leaf ? make_leaf(root) : build_node(std::move(root), split, 0);
 
+        bvh.static_nodes.assign(static_.begin(), static_.end());
         bvh.spatial_nodes.assign(spatial_.begin(), spatial_.end());
         bvh.temporal_nodes.assign(temporal_.begin(), temporal_.end());
         bvh.prims.assign(prims_.begin(), prims_.end());
-        spatial_.clear(), temporal_.clear(), prims_.clear();
+        static_.clear(), spatial_.clear(), temporal_.clear(), prims_.clear();
         return depth_first_layout(bvh);
     }
 
@@ -177,22 +178,6 @@ class MbsahBuilder {
         }
         for (int i = 0; i < count; ++i) temporal |= !(children[i].set.range == range);
 
-        // Allocate the node before the children so parents precede children in memory.
-        NodeRef ref;
-        SpatialNode<N>* snode = nullptr;
-        TemporalNode<N>* tnode = nullptr;
-        if (temporal) {
-            auto it = temporal_.grow_by(1);
-            ref = NodeRef::temporal(size_t(it - temporal_.begin()));
-            tnode = &*it;
-            tnode->clear();
-        } else {
-            auto it = spatial_.grow_by(1);
-            ref = NodeRef::spatial(size_t(it - spatial_.begin()));
-            snode = &*it;
-            snode->clear();
-        }
-
         // Child bounds come from the sets (tight: re-bounded after temporal splits, paper line 25).
         LBBox3f globals[N];
         TimeRange ranges[N];
@@ -201,6 +186,31 @@ class MbsahBuilder {
             ranges[i] = children[i].set.range;
             globals[i] = children[i].set.info.lbounds.global(ranges[i]);
             total += children[i].set.size();
+        }
+        // The node kind: spatial-temporal if a child covers less time; static if no child moves.
+        bool moving = false;
+        for (int i = 0; i < count; ++i) {
+            const LBBox3f& g = globals[i];
+            moving |= !(g.bounds0.lower.x == g.bounds1.lower.x && g.bounds0.lower.y == g.bounds1.lower.y &&
+                        g.bounds0.lower.z == g.bounds1.lower.z && g.bounds0.upper.x == g.bounds1.upper.x &&
+                        g.bounds0.upper.y == g.bounds1.upper.y && g.bounds0.upper.z == g.bounds1.upper.z);
+        }
+        NodeRef ref;
+        StaticNode<N>* qnode = nullptr;
+        SpatialNode<N>* snode = nullptr;
+        TemporalNode<N>* tnode = nullptr;
+        if (temporal) {
+            auto it = temporal_.grow_by(1);
+            ref = NodeRef::temporal(size_t(it - temporal_.begin()));
+            (tnode = &*it)->clear();
+        } else if (moving) {
+            auto it = spatial_.grow_by(1);
+            ref = NodeRef::spatial(size_t(it - spatial_.begin()));
+            (snode = &*it)->clear();
+        } else {
+            auto it = static_.grow_by(1);
+            ref = NodeRef::static_node(size_t(it - static_.begin()));
+            (qnode = &*it)->clear();
         }
         NodeRef refs[N];
         auto build_child = [&](int i) {
@@ -218,7 +228,8 @@ class MbsahBuilder {
         }
         for (int i = 0; i < count; ++i) {
             if (tnode) tnode->set(i, refs[i], globals[i], ranges[i]);
-            else snode->set(i, refs[i], globals[i]);
+            else if (snode) snode->set(i, refs[i], globals[i]);
+            else qnode->set(i, refs[i], globals[i].bounds0);
         }
         return ref;
     }
@@ -226,6 +237,7 @@ class MbsahBuilder {
     const Scene& scene_;
     const BuildConfig& config_;
     MemoryCounter& counter_;
+    tbb::concurrent_vector<StaticNode<N>> static_;
     tbb::concurrent_vector<SpatialNode<N>> spatial_;
     tbb::concurrent_vector<TemporalNode<N>> temporal_;
     tbb::concurrent_vector<PrimEntry> prims_;

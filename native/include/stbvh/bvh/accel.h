@@ -16,7 +16,8 @@ struct AccelStats {
     size_t bytes = 0;             ///< nodes + leaf primitive lists + index arrays
     size_t geometry_bytes = 0;    ///< shared vertex and index data of the scene
     size_t nodes = 0;             ///< inner nodes of all kinds
-    size_t spatial_nodes = 0;     ///< inner nodes without time intervals
+    size_t static_nodes = 0;      ///< inner nodes whose children do not move (boxes only)
+    size_t spatial_nodes = 0;     ///< inner nodes with linear bounds, without time intervals
     size_t temporal_nodes = 0;    ///< spatial-temporal inner nodes
     size_t leaves = 0;            ///< leaf nodes
     size_t leaf_refs = 0;         ///< primitive references in leaves (duplicates across time included)

@@ -1,5 +1,5 @@
 #pragma once
-/// \file The BVH container: plain arrays of nodes and leaf primitives plus the root.
+/// \file The BVH container: plain arrays of nodes (one per kind) and leaf primitives plus the root.
 
 #include <vector>
 
@@ -7,10 +7,11 @@
 
 namespace stbvh {
 
-/// An N-wide STBVH (or linear-bounds BVH): spatial nodes, spatial-temporal nodes, leaf primitive lists.
+/// An N-wide STBVH (or linear-bounds BVH): static, spatial and spatial-temporal nodes, leaf primitive lists.
 /// The root covers `root_range`; rays outside it miss without traversal.
 template <int N>
 struct Bvh {
+    std::vector<StaticNode<N>> static_nodes;
     std::vector<SpatialNode<N>> spatial_nodes;
     std::vector<TemporalNode<N>> temporal_nodes;
     std::vector<PrimEntry> prims;
@@ -20,12 +21,32 @@ struct Bvh {
 
     /// Bytes of nodes and leaf lists.
     size_t bytes() const {
-        return spatial_nodes.size() * sizeof(SpatialNode<N>) + temporal_nodes.size() * sizeof(TemporalNode<N>) +
-               prims.size() * sizeof(PrimEntry) + sizeof(*this);
+        return static_nodes.size() * sizeof(StaticNode<N>) + spatial_nodes.size() * sizeof(SpatialNode<N>) +
+               temporal_nodes.size() * sizeof(TemporalNode<N>) + prims.size() * sizeof(PrimEntry) + sizeof(*this);
     }
-    /// Node arrays by kind.
+    const StaticNode<N>& static_node(NodeRef r) const { return static_nodes[r.index()]; }
     const SpatialNode<N>& spatial(NodeRef r) const { return spatial_nodes[r.index()]; }
     const TemporalNode<N>& temporal(NodeRef r) const { return temporal_nodes[r.index()]; }
+    /// The shared prefix (child refs and t = 0 bounds) of an inner node of any kind.
+    const StaticNode<N>& inner(NodeRef r) const {
+        switch (r.kind()) {
+            case NodeRef::Spatial: return spatial(r);
+            case NodeRef::Temporal: return temporal(r);
+            default: return static_node(r);
+        }
+    }
+    /// Box of child i of inner node r at time t, evaluated as traversal does.
+    BBox3f child_bounds_at(NodeRef r, int i, float t) const {
+        switch (r.kind()) {
+            case NodeRef::Spatial: return spatial(r).bounds_at(i, t);
+            case NodeRef::Temporal: return temporal(r).bounds_at(i, t);
+            default: return static_node(r).bounds_at(i, t);
+        }
+    }
+    /// Time range of child i of inner node r whose own range is `range`.
+    TimeRange child_range(NodeRef r, int i, TimeRange range) const {
+        return r.kind() == NodeRef::Temporal ? temporal(r).child_range(i) : range;
+    }
 };
 
 }  // namespace stbvh

@@ -13,29 +13,28 @@ struct Relayout {
     const Bvh<N>& in;
     Bvh<N> out;
 
+    template <class Node>
+    NodeRef copy_inner(NodeRef, const Node& node, std::vector<Node>& dst, NodeRef (*make)(uint64_t)) {
+        const size_t index = dst.size();
+        dst.push_back(node);
+        for (int i = 0; i < N; ++i) {
+            const NodeRef c = copy(node.child[i]);
+            dst[index].child[i] = c;  // dst may have grown: index again
+        }
+        return make(index);
+    }
+
     NodeRef copy(NodeRef ref) {
         if (ref.is_leaf()) {
             const uint64_t first = out.prims.size();
             for (uint64_t i = 0; i < ref.leaf_count(); ++i) out.prims.push_back(in.prims[ref.leaf_first() + i]);
             return NodeRef::leaf(first, ref.leaf_count());
         }
-        if (ref.kind() == NodeRef::Spatial) {
-            const size_t index = out.spatial_nodes.size();
-            out.spatial_nodes.push_back(in.spatial(ref));
-            for (int i = 0; i < N; ++i) {
-                const NodeRef c = copy(in.spatial(ref).child[i]);
-                out.spatial_nodes[index].child[i] = c;
-            }
-            return NodeRef::spatial(index);
-        }
-        if (ref.kind() == NodeRef::Temporal) {
-            const size_t index = out.temporal_nodes.size();
-            out.temporal_nodes.push_back(in.temporal(ref));
-            for (int i = 0; i < N; ++i) {
-                const NodeRef c = copy(in.temporal(ref).child[i]);
-                out.temporal_nodes[index].child[i] = c;
-            }
-            return NodeRef::temporal(index);
+        switch (ref.kind()) {
+            case NodeRef::Spatial: return copy_inner(ref, in.spatial(ref), out.spatial_nodes, &NodeRef::spatial);
+            case NodeRef::Temporal: return copy_inner(ref, in.temporal(ref), out.temporal_nodes, &NodeRef::temporal);
+            case NodeRef::Static: return copy_inner(ref, in.static_node(ref), out.static_nodes, &NodeRef::static_node);
+            default: break;
         }
         return ref;  // empty
     }
@@ -46,6 +45,7 @@ struct Relayout {
 template <int N>
 Bvh<N> depth_first_layout(const Bvh<N>& bvh) {
     detail::Relayout<N> r{bvh, {}};
+    r.out.static_nodes.reserve(bvh.static_nodes.size());
     r.out.spatial_nodes.reserve(bvh.spatial_nodes.size());
     r.out.temporal_nodes.reserve(bvh.temporal_nodes.size());
     r.out.prims.reserve(bvh.prims.size());

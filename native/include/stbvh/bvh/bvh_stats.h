@@ -9,7 +9,7 @@ namespace stbvh {
 
 /// Node counts and the un-normalized MBSAH cost sum of one tree.
 struct TreeFigures {
-    size_t spatial = 0, temporal = 0, leaves = 0, leaf_refs = 0;
+    size_t spatial = 0, temporal = 0, static_nodes = 0, leaves = 0, leaf_refs = 0;
     double cost = 0.0;       ///< sum of SA'*T over inner nodes + SA'*T*segments over leaves
     double root_area = 0.0;  ///< SA'*T of the root (the normalization)
 };
@@ -32,14 +32,16 @@ void accumulate(const Scene& scene, const Bvh<N>& bvh, NodeRef ref, const BBox3f
     }
     if (!ref.is_inner()) return;
     f.cost += wa;
-    const bool temporal = ref.kind() == NodeRef::Temporal;
-    temporal ? ++f.temporal : ++f.spatial;
-    const SpatialNode<N>& node = temporal ? bvh.temporal(ref) : bvh.spatial(ref);
+    switch (ref.kind()) {
+        case NodeRef::Temporal: ++f.temporal; break;
+        case NodeRef::Static: ++f.static_nodes; break;
+        default: ++f.spatial;
+    }
+    const StaticNode<N>& node = bvh.inner(ref);
     for (int i = 0; i < N; ++i) {
         if (node.child[i].is_empty()) continue;
-        TimeRange r = range;
-        if (temporal) r = TimeRange(bvh.temporal(ref).time_lower[i], std::min(bvh.temporal(ref).time_upper[i], 1.0f));
-        accumulate(scene, bvh, node.child[i], node.bounds_at(i, r.center()), r, f);
+        const TimeRange r = bvh.child_range(ref, i, range);
+        accumulate(scene, bvh, node.child[i], bvh.child_bounds_at(ref, i, r.center()), r, f);
     }
 }
 }  // namespace detail

@@ -1,7 +1,10 @@
 #pragma once
-/// \file N-wide inner nodes in SoA layout. Child bounds are stored at global time 0 plus a delta, so
-/// a child's box at ray time t is lower + t * dlower (one multiply-add per plane). Spatial-temporal
-/// nodes add each child's half-open time interval [time_lower, time_upper).
+/// \file N-wide inner nodes in SoA layout, three kinds sharing one prefix (child refs, then the six bound
+/// planes per child) so one node test serves all:
+/// - static nodes: boxes only (every child is static over the node's time range);
+/// - spatial nodes: bounds at global time 0 plus a delta, so a child's box at ray time t is
+///   lower + t * dlower (one multiply-add per plane);
+/// - spatial-temporal nodes: spatial nodes plus each child's half-open time interval [time_lower, time_upper).
 
 #include <cfloat>
 
@@ -10,42 +13,62 @@
 
 namespace stbvh {
 
-/// Spatial node: linear bounds per child (all children cover the parent's time range).
+/// Plane arrays in bounds order: lower_x, upper_x, lower_y, upper_y, lower_z, upper_z.
+inline constexpr int kPlanes = 6;
+
+/// Static node: child refs and per-child boxes.
 template <int N>
-struct alignas(32) SpatialNode {
-    float lower_x[N], upper_x[N], lower_y[N], upper_y[N], lower_z[N], upper_z[N];
-    float dlower_x[N], dupper_x[N], dlower_y[N], dupper_y[N], dlower_z[N], dupper_z[N];
+struct alignas(32) StaticNode {
     NodeRef child[N];
+    float bounds[kPlanes][N];  ///< bounds[2 * axis][i] = lower, bounds[2 * axis + 1][i] = upper
 
     /// All children empty.
     void clear() {
         for (int i = 0; i < N; ++i) {
-            lower_x[i] = lower_y[i] = lower_z[i] = FLT_MAX;
-            upper_x[i] = upper_y[i] = upper_z[i] = -FLT_MAX;
-            dlower_x[i] = dupper_x[i] = dlower_y[i] = dupper_y[i] = dlower_z[i] = dupper_z[i] = 0.0f;
             child[i] = NodeRef::empty();
+            for (int a = 0; a < 3; ++a) bounds[2 * a][i] = FLT_MAX, bounds[2 * a + 1][i] = -FLT_MAX;
         }
     }
-    /// Store child i with global linear bounds (bounds at t = 0 and t = 1).
-    void set(int i, NodeRef ref, const LBBox3f& global) {
+    /// Store child i with its box.
+    void set(int i, NodeRef ref, const BBox3f& box) {
         child[i] = ref;
-        const BBox3f& a = global.bounds0;
-        const BBox3f& b = global.bounds1;
-        lower_x[i] = a.lower.x; lower_y[i] = a.lower.y; lower_z[i] = a.lower.z;
-        upper_x[i] = a.upper.x; upper_y[i] = a.upper.y; upper_z[i] = a.upper.z;
-        dlower_x[i] = b.lower.x - a.lower.x; dlower_y[i] = b.lower.y - a.lower.y; dlower_z[i] = b.lower.z - a.lower.z;
-        dupper_x[i] = b.upper.x - a.upper.x; dupper_y[i] = b.upper.y - a.upper.y; dupper_z[i] = b.upper.z - a.upper.z;
+        for (int a = 0; a < 3; ++a) bounds[2 * a][i] = box.lower[a], bounds[2 * a + 1][i] = box.upper[a];
     }
-    /// Box of child i at time t, evaluated exactly as traversal does.
-    BBox3f bounds_at(int i, float t) const {
-        return {{lower_x[i] + t * dlower_x[i], lower_y[i] + t * dlower_y[i], lower_z[i] + t * dlower_z[i]},
-                {upper_x[i] + t * dupper_x[i], upper_y[i] + t * dupper_y[i], upper_z[i] + t * dupper_z[i]}};
+    /// Box of child i (at any time).
+    BBox3f bounds_at(int i, float) const {
+        return {{bounds[0][i], bounds[2][i], bounds[4][i]}, {bounds[1][i], bounds[3][i], bounds[5][i]}};
     }
     /// Number of non-empty children.
     int num_children() const {
         int n = 0;
         for (int i = 0; i < N; ++i) n += !child[i].is_empty();
         return n;
+    }
+};
+
+/// Spatial node: linear bounds per child (all children cover the parent's time range).
+template <int N>
+struct alignas(32) SpatialNode : StaticNode<N> {
+    float deltas[kPlanes][N];  ///< per plane: value at t = 1 minus value at t = 0
+
+    void clear() {
+        StaticNode<N>::clear();
+        for (int p = 0; p < kPlanes; ++p)
+            for (int i = 0; i < N; ++i) deltas[p][i] = 0.0f;
+    }
+    /// Store child i with global linear bounds (bounds at t = 0 and t = 1).
+    void set(int i, NodeRef ref, const LBBox3f& global) {
+        StaticNode<N>::set(i, ref, global.bounds0);
+        for (int a = 0; a < 3; ++a) {
+            deltas[2 * a][i] = global.bounds1.lower[a] - global.bounds0.lower[a];
+            deltas[2 * a + 1][i] = global.bounds1.upper[a] - global.bounds0.upper[a];
+        }
+    }
+    /// Box of child i at time t, evaluated exactly as traversal does.
+    BBox3f bounds_at(int i, float t) const {
+        const auto& b = this->bounds;
+        return {{b[0][i] + t * deltas[0][i], b[2][i] + t * deltas[2][i], b[4][i] + t * deltas[4][i]},
+                {b[1][i] + t * deltas[1][i], b[3][i] + t * deltas[3][i], b[5][i] + t * deltas[5][i]}};
     }
 };
 
@@ -65,6 +88,8 @@ struct alignas(32) TemporalNode : SpatialNode<N> {
         time_lower[i] = range.lower;
         time_upper[i] = range.upper >= 1.0f ? 1.0f + 2.0f * FLT_EPSILON : range.upper;
     }
+    /// Time range of child i as built (the widened end of 1 read back as 1).
+    TimeRange child_range(int i) const { return {time_lower[i], std::min(time_upper[i], 1.0f)}; }
 };
 
 /// One primitive of a leaf: which geometry, which primitive, and its vertex indices copied inline (as

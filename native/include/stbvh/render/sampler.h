@@ -97,7 +97,7 @@ namespace dims {
 inline constexpr uint32_t kFilter = 0;      ///< pixel filter offset (x, y)
 inline constexpr uint32_t kTime = 1;        ///< shutter time (x), spare (y)
 inline constexpr uint32_t kBounceBase = 2;  ///< first pair of bounce 0
-inline constexpr uint32_t kPerBounce = 3;   ///< pairs per bounce: light pick + RR, light point, BSDF
+inline constexpr uint32_t kPerBounce = 3;   ///< pairs per bounce: RR, light pick + point, BSDF
 }  // namespace dims
 
 }  // namespace stbvh::render

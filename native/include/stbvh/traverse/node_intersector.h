@@ -4,6 +4,7 @@
 /// otherwise). Spatial-temporal nodes also mask children whose interval misses the ray time.
 
 #include <cfloat>
+#include <cstddef>
 #include <cmath>
 #include <cstdint>
 
@@ -39,20 +40,25 @@ struct NodeRay {
 
 /// Offset (in floats) of the deltas after the six bound arrays.
 template <int N>
-inline constexpr int kDeltaOffset = 6 * N;
+inline constexpr int kDeltaOffset = kPlanes * N;
+static_assert(offsetof(SpatialNode<8>, deltas) - offsetof(SpatialNode<8>, bounds) == kDeltaOffset<8> * sizeof(float));
+static_assert(offsetof(SpatialNode<4>, deltas) - offsetof(SpatialNode<4>, bounds) == kDeltaOffset<4> * sizeof(float));
 /// Far distances are scaled up by this (Ize 2013, "Robust BVH ray traversal": 1 + 2 gamma_3).
 inline constexpr float kRobustFar = 1.0f + 8.0f * FLT_EPSILON;
 
-/// Scalar reference for any N: returns the hit mask, writes entry distances.
-template <int N>
-inline uint32_t intersect_node_scalar(const SpatialNode<N>& node, const NodeRay<N>& r, float tfar, float* dist) {
-    const float* base = node.lower_x;
+/// Scalar reference for any N: `base` points at the node's bound planes; with `Moving` the deltas follow them.
+/// Returns the hit mask, writes entry distances.
+template <int N, bool Moving>
+inline uint32_t intersect_node_scalar(const float* base, const NodeRay<N>& r, float tfar, float* dist) {
     uint32_t mask = 0;
     for (int i = 0; i < N; ++i) {
         float tn = r.tnear, tf = tfar;
         for (int a = 0; a < 3; ++a) {
-            const float nb = base[r.near_off[a] + i] + r.time * base[r.near_off[a] + kDeltaOffset<N> + i];
-            const float fb = base[r.far_off[a] + i] + r.time * base[r.far_off[a] + kDeltaOffset<N> + i];
+            float nb = base[r.near_off[a] + i], fb = base[r.far_off[a] + i];
+            if constexpr (Moving) {
+                nb += r.time * base[r.near_off[a] + kDeltaOffset<N> + i];
+                fb += r.time * base[r.far_off[a] + kDeltaOffset<N> + i];
+            }
             tn = std::max(tn, (nb - r.org[a]) * r.rdir[a]);
             tf = std::min(tf, (fb - r.org[a]) * r.rdir[a] * kRobustFar);
         }
@@ -63,15 +69,16 @@ inline uint32_t intersect_node_scalar(const SpatialNode<N>& node, const NodeRay<
 }
 
 #if defined(__AVX2__)
-inline uint32_t intersect_node_simd(const SpatialNode<8>& node, const NodeRay<8>& r, float tfar, float* dist) {
-    const float* base = node.lower_x;
+template <bool Moving>
+inline uint32_t intersect_node_simd(const float* base, const NodeRay<8>& r, float tfar, float* dist) {
     const __m256 t = _mm256_set1_ps(r.time);
     __m256 tn = _mm256_set1_ps(r.tnear), tf = _mm256_set1_ps(tfar);
     for (int a = 0; a < 3; ++a) {
-        const __m256 nb = _mm256_fmadd_ps(t, _mm256_load_ps(base + r.near_off[a] + kDeltaOffset<8>),
-                                          _mm256_load_ps(base + r.near_off[a]));
-        const __m256 fb = _mm256_fmadd_ps(t, _mm256_load_ps(base + r.far_off[a] + kDeltaOffset<8>),
-                                          _mm256_load_ps(base + r.far_off[a]));
+        __m256 nb = _mm256_load_ps(base + r.near_off[a]), fb = _mm256_load_ps(base + r.far_off[a]);
+        if constexpr (Moving) {
+            nb = _mm256_fmadd_ps(t, _mm256_load_ps(base + r.near_off[a] + kDeltaOffset<8>), nb);
+            fb = _mm256_fmadd_ps(t, _mm256_load_ps(base + r.far_off[a] + kDeltaOffset<8>), fb);
+        }
         const __m256 o = _mm256_set1_ps(r.org[a]), rd = _mm256_set1_ps(r.rdir[a]);
         tn = _mm256_max_ps(tn, _mm256_mul_ps(_mm256_sub_ps(nb, o), rd));
         tf = _mm256_min_ps(tf, _mm256_mul_ps(_mm256_mul_ps(_mm256_sub_ps(fb, o), rd), _mm256_set1_ps(kRobustFar)));
@@ -88,15 +95,16 @@ inline uint32_t time_mask_simd(const TemporalNode<8>& node, float time) {
 #endif
 
 #if defined(__SSE4_1__)
-inline uint32_t intersect_node_simd(const SpatialNode<4>& node, const NodeRay<4>& r, float tfar, float* dist) {
-    const float* base = node.lower_x;
+template <bool Moving>
+inline uint32_t intersect_node_simd(const float* base, const NodeRay<4>& r, float tfar, float* dist) {
     const __m128 t = _mm_set1_ps(r.time);
     __m128 tn = _mm_set1_ps(r.tnear), tf = _mm_set1_ps(tfar);
     for (int a = 0; a < 3; ++a) {
-        const __m128 nb = _mm_add_ps(_mm_load_ps(base + r.near_off[a]),
-                                     _mm_mul_ps(t, _mm_load_ps(base + r.near_off[a] + kDeltaOffset<4>)));
-        const __m128 fb = _mm_add_ps(_mm_load_ps(base + r.far_off[a]),
-                                     _mm_mul_ps(t, _mm_load_ps(base + r.far_off[a] + kDeltaOffset<4>)));
+        __m128 nb = _mm_load_ps(base + r.near_off[a]), fb = _mm_load_ps(base + r.far_off[a]);
+        if constexpr (Moving) {
+            nb = _mm_add_ps(nb, _mm_mul_ps(t, _mm_load_ps(base + r.near_off[a] + kDeltaOffset<4>)));
+            fb = _mm_add_ps(fb, _mm_mul_ps(t, _mm_load_ps(base + r.far_off[a] + kDeltaOffset<4>)));
+        }
         const __m128 o = _mm_set1_ps(r.org[a]), rd = _mm_set1_ps(r.rdir[a]);
         tn = _mm_max_ps(tn, _mm_mul_ps(_mm_sub_ps(nb, o), rd));
         tf = _mm_min_ps(tf, _mm_mul_ps(_mm_mul_ps(_mm_sub_ps(fb, o), rd), _mm_set1_ps(kRobustFar)));
@@ -111,16 +119,18 @@ inline uint32_t time_mask_simd(const TemporalNode<4>& node, float time) {
 }
 #endif
 
-/// Hit mask of all children of a node (SIMD where available); entry distances go to `dist`.
-template <int N>
-inline uint32_t intersect_node(const SpatialNode<N>& node, const NodeRay<N>& r, float tfar, float* dist) {
+/// Hit mask of all children of a node (SIMD where available); entry distances go to `dist`. `Moving`
+/// selects linear bounds (spatial and spatial-temporal nodes) over plain boxes (static nodes).
+template <int N, bool Moving>
+inline uint32_t intersect_node(const StaticNode<N>& node, const NodeRay<N>& r, float tfar, float* dist) {
+    const float* base = &node.bounds[0][0];
 #if defined(__AVX2__)
-    if constexpr (N == 8) return intersect_node_simd(node, r, tfar, dist);
+    if constexpr (N == 8) return intersect_node_simd<Moving>(base, r, tfar, dist);
 #endif
 #if defined(__SSE4_1__)
-    if constexpr (N == 4) return intersect_node_simd(node, r, tfar, dist);
+    if constexpr (N == 4) return intersect_node_simd<Moving>(base, r, tfar, dist);
 #endif
-    return intersect_node_scalar(node, r, tfar, dist);
+    return intersect_node_scalar<N, Moving>(base, r, tfar, dist);
 }
 
 /// Mask of the children of a spatial-temporal node whose interval [lower, upper) contains `time`.

@@ -19,24 +19,31 @@ struct StackEntry {
     float dist;
 };
 
-/// Ask for all cache lines of an inner node ahead of its test (traversal is bound by node fetches).
+/// Ask for all cache lines of a child (node or leaf list) ahead of its test (traversal is bound by fetches).
 template <int N>
 inline void prefetch_node(const Bvh<N>& bvh, NodeRef ref) {
+    if (ref.is_leaf()) {  // the leaf's primitive entries
+        const char* p = reinterpret_cast<const char*>(&bvh.prims[ref.leaf_first()]);
+        for (size_t off = 0; off < ref.leaf_count() * sizeof(PrimEntry); off += 64) __builtin_prefetch(p + off, 0, 3);
+        return;
+    }
     if (!ref.is_inner()) return;
-    const char* p = ref.kind() == NodeRef::Spatial ? reinterpret_cast<const char*>(&bvh.spatial(ref))
-                                                   : reinterpret_cast<const char*>(&bvh.temporal(ref));
-    constexpr size_t bytes = sizeof(TemporalNode<N>);
+    const char* p = reinterpret_cast<const char*>(&bvh.inner(ref));
+    const size_t bytes = ref.kind() == NodeRef::Static ? sizeof(StaticNode<N>) : sizeof(TemporalNode<N>);
     for (size_t off = 0; off < bytes; off += 64) __builtin_prefetch(p + off, 0, 3);
 }
 
-/// Hit mask of a node of either kind; `dist` receives entry distances.
+/// Hit mask of an inner node of any kind (`node` is bvh.inner(ref)); `dist` receives entry distances.
 template <int N>
-inline uint32_t intersect_inner(const Bvh<N>& bvh, NodeRef ref, const NodeRay<N>& nr, float tfar, float* dist) {
-    if (ref.kind() == NodeRef::Spatial) return intersect_node(bvh.spatial(ref), nr, tfar, dist);
-    const TemporalNode<N>& node = bvh.temporal(ref);
-    const uint32_t tm = time_mask(node, nr.time);
-    if (!tm) return 0;
-    return intersect_node<N>(node, nr, tfar, dist) & tm;
+inline uint32_t intersect_inner(NodeRef ref, const StaticNode<N>& node, const NodeRay<N>& nr, float tfar, float* dist) {
+    switch (ref.kind()) {
+        case NodeRef::Spatial: return intersect_node<N, true>(node, nr, tfar, dist);
+        case NodeRef::Static: return intersect_node<N, false>(node, nr, tfar, dist);
+        default: {
+            const uint32_t tm = time_mask(static_cast<const TemporalNode<N>&>(node), nr.time);
+            return tm ? intersect_node<N, true>(node, nr, tfar, dist) & tm : 0u;
+        }
+    }
 }
 
 /// Closest hit. `leaf(first, count, tfar)` tests prims [first, first+count) of bvh.prims and returns the
@@ -55,8 +62,9 @@ inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf) {
         if (e.dist > tfar) continue;
         NodeRef ref{e.bits};
         while (ref.is_inner()) {
-            uint32_t mask = intersect_inner(bvh, ref, nr, tfar, dist);
-            const NodeRef* children = ref.kind() == NodeRef::Spatial ? bvh.spatial(ref).child : bvh.temporal(ref).child;
+            const StaticNode<N>& node = bvh.inner(ref);
+            uint32_t mask = intersect_inner(ref, node, nr, tfar, dist);
+            const NodeRef* children = node.child;
             if (!mask) { ref = NodeRef::empty(); break; }
             int first = __builtin_ctz(mask);
             mask &= mask - 1;
@@ -94,8 +102,9 @@ inline bool traverse_any(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf) {
     while (sp > 0) {
         const NodeRef ref{stack[--sp]};
         if (ref.is_inner()) {
-            uint32_t mask = intersect_inner(bvh, ref, nr, ray.tfar, dist);
-            const NodeRef* children = ref.kind() == NodeRef::Spatial ? bvh.spatial(ref).child : bvh.temporal(ref).child;
+            const StaticNode<N>& node = bvh.inner(ref);
+            uint32_t mask = intersect_inner(ref, node, nr, ray.tfar, dist);
+            const NodeRef* children = node.child;
             while (mask) {
                 const int i = __builtin_ctz(mask);
                 mask &= mask - 1;
