@@ -37,6 +37,8 @@ test-blender:
 
 demo: build
 	$(PY) blend_scenes/render_demo.py --out demo
+	mkdir -p docs && cp demo/compare.png docs/demo_compare.png
+	@echo "demo: demo/demo.png, demo/demo.exr (multi-step), demo/demo_2steps.png (2 steps), demo/compare.png"
 
 bench: build
 	$(BUILD)/native/bench/bench_accel

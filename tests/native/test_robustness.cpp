@@ -1,0 +1,139 @@
+// Numerical stability on hard cases: geometry far from the origin, huge motion with tiny primitives,
+// axis-aligned (flat) moving geometry hit by axis-parallel rays, degenerate triangles, very short
+// lifetimes. In every case the STBVH must agree with brute force bit for bit and must not lose hits.
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "random_scene.h"
+#include "stbvh/build/build_accel.h"
+
+namespace stbvh {
+namespace {
+
+/// Compare every method/width against brute force; returns how many rays hit.
+size_t expect_agreement(std::shared_ptr<Scene> scene, const std::vector<Ray>& rays, const char* what) {
+    auto brute = build_accel(scene, BuildConfig{BuildMethod::Brute});
+    size_t hits = 0;
+    for (BuildMethod m : {BuildMethod::Stbvh, BuildMethod::PerSegment}) {
+        for (int w : {4, 8}) {
+            BuildConfig cfg;
+            cfg.method = m;
+            cfg.width = w;
+            auto accel = build_accel(scene, cfg);
+            hits = 0;
+            for (size_t i = 0; i < rays.size(); ++i) {
+                Hit a, b;
+                accel->intersect(rays[i], a);
+                brute->intersect(rays[i], b);
+                EXPECT_EQ(a.geom_id, b.geom_id) << what << " " << build_method_name(m) << " w" << w << " ray " << i;
+                EXPECT_EQ(a.prim_id, b.prim_id) << what << " ray " << i;
+                EXPECT_EQ(a.t, b.t) << what << " ray " << i;
+                EXPECT_EQ(accel->occluded(rays[i]), b.valid()) << what << " occluded, ray " << i;
+                if (::testing::Test::HasFailure()) return hits;
+                hits += b.valid();
+            }
+        }
+    }
+    return hits;
+}
+
+/// Shift every vertex of a scene by `offset`.
+void translate(Scene& scene, Vec3f offset) {
+    for (auto& g : scene.geometries)
+        for (auto& p : g.positions) p = p + offset;
+}
+
+TEST(Robustness, FarFromTheOrigin) {
+    for (float far : {1.0e4f, 1.0e5f}) {
+        auto scene = std::make_shared<Scene>(test::make_random_scene(51));
+        translate(*scene, Vec3f(far, -0.5f * far, 0.25f * far));
+        const std::vector<Ray> rays = test::make_random_rays(*scene, 52, 3000);
+        const size_t hits = expect_agreement(scene, rays, "far");
+        EXPECT_GT(hits, rays.size() / 4) << "offset " << far;
+    }
+}
+
+TEST(Robustness, HugeMotionOfTinyTriangles) {
+    // 200 steps; every triangle (size 1e-3) travels along a spiral of radius 1e3 over the shutter.
+    auto scene = std::make_shared<Scene>();
+    MotionGeometry g;
+    g.steps = 200;
+    g.num_prims = 64;
+    g.num_vertices = 3 * g.num_prims;
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+    std::vector<Vec3f> base(g.num_vertices);
+    for (uint32_t p = 0; p < g.num_prims; ++p) {
+        const Vec3f c(u(rng) * 10, u(rng) * 10, u(rng) * 10);
+        for (int k = 0; k < 3; ++k) base[3 * p + k] = c + Vec3f(u(rng), u(rng), u(rng)) * 1e-3f;
+    }
+    for (uint32_t i = 0; i < g.num_vertices * 3; ++i) g.indices.push_back(i);
+    g.positions.resize(size_t(g.steps) * g.num_vertices);
+    for (uint32_t k = 0; k < g.steps; ++k) {
+        const float a = 6.2831853f * 3.0f * float(k) / float(g.steps - 1);
+        const Vec3f off(1e3f * std::cos(a), 1e3f * std::sin(a), 50.0f * float(k) / float(g.steps - 1));
+        for (uint32_t v = 0; v < g.num_vertices; ++v) g.positions[size_t(k) * g.num_vertices + v] = base[v] + off;
+    }
+    g.finalize();
+    scene->geometries.push_back(std::move(g));
+    const std::vector<Ray> rays = test::make_random_rays(*scene, 53, 4000);
+    const size_t hits = expect_agreement(scene, rays, "huge motion");
+    EXPECT_GT(hits, rays.size() / 4);
+}
+
+TEST(Robustness, FlatAxisAlignedMotionAndAxisParallelRays) {
+    // Quads in the plane z = 0 sliding along x (zero extent in z: Embree 3.2.1 missed such geometry).
+    auto scene = std::make_shared<Scene>();
+    MotionGeometry g;
+    g.steps = 5;
+    const int n = 8;
+    g.num_vertices = (n + 1) * (n + 1);
+    for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i) {
+            const uint32_t a = j * (n + 1) + i, b = a + 1, c = a + n + 2, d = a + n + 1;
+            g.indices.insert(g.indices.end(), {a, b, c, a, c, d});
+        }
+    g.num_prims = uint32_t(g.indices.size() / 3);
+    for (uint32_t k = 0; k < g.steps; ++k)
+        for (int j = 0; j <= n; ++j)
+            for (int i = 0; i <= n; ++i) g.positions.push_back(Vec3f(float(i) + 0.5f * float(k * k), float(j), 0.0f));
+    g.finalize();
+    scene->geometries.push_back(std::move(g));
+    std::vector<Ray> rays;
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    for (int i = 0; i < 3000; ++i) {
+        Ray r;
+        r.time = i % 10 == 0 ? 0.0f : (i % 10 == 1 ? 1.0f : (i % 10 == 2 ? 0.25f * float(i % 5) : u(rng)));
+        r.org = Vec3f(u(rng) * 16.0f, u(rng) * 8.0f, 3.0f);
+        r.dir = Vec3f(0.0f, 0.0f, -1.0f);  // exactly axis-parallel: two direction components are zero
+        if (i % 3 == 1) r.org.x = std::floor(r.org.x);  // on vertex columns and edges
+        rays.push_back(r);
+    }
+    const size_t hits = expect_agreement(scene, rays, "flat");
+    EXPECT_GT(hits, rays.size() / 4);
+}
+
+TEST(Robustness, DegenerateTrianglesAndShortLifetimes) {
+    test::RandomSceneOptions opt;
+    opt.geometries = 6;
+    auto scene = std::make_shared<Scene>(test::make_random_scene(61, opt));
+    // Collapse some triangles to lines and points, and give geometries very short lifetimes.
+    for (size_t gi = 0; gi < scene->geometries.size(); ++gi) {
+        MotionGeometry& g = scene->geometries[gi];
+        for (uint32_t p = 0; p < g.num_prims; p += 3) {
+            g.indices[3 * p + 1] = g.indices[3 * p];                    // a repeated vertex
+            if (p + 1 < g.num_prims) g.indices[3 * (p + 1) + 2] = g.indices[3 * (p + 1)];
+        }
+        if (gi % 2 == 0) g.time_range = TimeRange(0.5f, 0.5f + 1e-6f * float(gi + 1));
+        g.finalize();
+    }
+    std::vector<Ray> rays = test::make_random_rays(*scene, 62, 3000);
+    for (size_t i = 0; i < rays.size(); i += 4) rays[i].time = 0.5f;  // inside the short lifetimes
+    expect_agreement(scene, rays, "degenerate");
+}
+
+}  // namespace
+}  // namespace stbvh
