@@ -69,7 +69,10 @@ class TreeAccel final : public Accel {
         stats_.trees = trees;
         stats_.nodes = stats_.static_nodes + stats_.spatial_nodes + stats_.temporal_nodes;
         stats_.sah_cost = root_area > 0.0 ? cost / root_area : 0.0;
-        stats_.peak_build_bytes = counter.peak() + stats_.bytes;
+        // Peak: the primitive references at their largest plus the tree growing beside them, or the tree
+        // twice while it is copied into depth-first order (the references are gone by then).
+        const size_t largest_tree = largest_tree_bytes();
+        stats_.peak_build_bytes = std::max(counter.peak() + stats_.bytes, stats_.bytes + largest_tree);
         stats_.geometry_bytes = s.geometry_bytes();
         stats_.primitives = s.num_prims();
         stats_.segments = scene_segments(s);
@@ -93,6 +96,12 @@ class TreeAccel final : public Accel {
     const std::vector<Bvh<N>>& trees() const { return trees_; }
 
    private:
+    size_t largest_tree_bytes() const {
+        size_t m = 0;
+        for (const auto& t : trees_) m = std::max(m, t.bytes());
+        return m;
+    }
+
     /// Tree k covers [k/K, (k+1)/K]; compare against the same float boundaries the build used.
     const Bvh<N>& tree_for(float time) const {
         const size_t K = trees_.size();

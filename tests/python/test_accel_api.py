@@ -235,3 +235,16 @@ def test_bad_rays_raise_value_error(scene):
         a.intersect(o, dd, t)
     with pytest.raises(ValueError, match=r"times must be a scalar or have shape \[10\]"):
         a.intersect(o, d, t[:3])
+
+
+def test_temporal_splits_only_where_motion_needs_them():
+    """Linear (2-step) and static geometry never gets temporal splits; a spinning 33-step ring does."""
+    s = stbvh.Scene()
+    p, t = spinning_quads(2, n=300, turns=0.02, seed=1)
+    s.add_triangles(p, t)
+    p, t = spinning_quads(1, n=300, seed=2)
+    s.add_triangles(p + np.float32(5), t)
+    assert s.build().stats["temporal_nodes"] == 0
+    p, t = spinning_quads(33, n=300, turns=1.0, seed=3)
+    s.add_triangles(p + np.float32(-5), t)
+    assert s.build().stats["temporal_nodes"] > 0
