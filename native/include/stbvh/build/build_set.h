@@ -7,6 +7,7 @@
 #include <tbb/parallel_reduce.h>
 
 #include "stbvh/build/prim_ref.h"
+#include "stbvh/build/simd_lbbox.h"
 
 namespace stbvh {
 
@@ -19,13 +20,6 @@ struct SetInfo {
     uint32_t max_segments = 0;     ///< most total segments of any primitive
     uint32_t max_segments_geom = 0;///< geometry of that primitive (its steps align temporal splits)
 
-    void add(const PrimRef& p, float seg_size) {
-        lbounds.extend(p.lbounds);
-        centers.extend(p.center());
-        segments += p.active_segments;
-        min_segment_size = std::min(min_segment_size, seg_size);
-        if (p.total_segments > max_segments) max_segments = p.total_segments, max_segments_geom = p.geom_id;
-    }
     void merge(const SetInfo& o) {
         lbounds.extend(o.lbounds);
         centers.extend(o.centers);
@@ -59,8 +53,17 @@ inline float segment_duration(const MotionGeometry& g) {
 /// Compute the aggregates of a set (in parallel above `grain` primitives).
 inline SetInfo compute_set_info(const Scene& scene, const PrimRef* refs, size_t n, size_t grain = 8192) {
     auto body = [&](const tbb::blocked_range<size_t>& r, SetInfo info) {
-        for (size_t i = r.begin(); i != r.end(); ++i)
-            info.add(refs[i], segment_duration(scene.geometries[refs[i].geom_id]));
+        SimdLBBox lb;  // the bounds merge in SSE registers; the rest as SetInfo::add does it
+        lb.clear();
+        for (size_t i = r.begin(); i != r.end(); ++i) {
+            const PrimRef& p = refs[i];
+            lb.extend(p);
+            info.centers.extend(p.center());
+            info.segments += p.active_segments;
+            info.min_segment_size = std::min(info.min_segment_size, segment_duration(scene.geometries[p.geom_id]));
+            if (p.total_segments > info.max_segments) info.max_segments = p.total_segments, info.max_segments_geom = p.geom_id;
+        }
+        if (r.begin() != r.end()) info.lbounds.extend(lb.get());
         return info;
     };
     if (n < grain) return body(tbb::blocked_range<size_t>(0, n), SetInfo{});

@@ -2,9 +2,13 @@
 /// \file Binned object split: bin primitive centres (at the centre time) along each axis, sweep the MBSAH
 /// over the bin boundaries. Counts are active segments; areas are those of the centre-time boxes.
 
+#include <immintrin.h>
+
 #include <array>
+#include <cstddef>
 
 #include "stbvh/build/build_set.h"
+#include "stbvh/build/simd_lbbox.h"
 
 namespace stbvh {
 
@@ -24,10 +28,15 @@ struct ObjectSplit {
 /// Up to 32 bins per axis.
 inline constexpr int kMaxBins = 32;
 
-/// Per-axis bins: merged local linear bounds and segment counts.
+/// Per-axis bins: merged local linear bounds and segment counts. Only the first `bins` entries are used
+/// (and cleared): small sets use few bins, and clearing all 32 would dominate their cost.
 struct ObjectBins {
-    std::array<std::array<LBBox3f, kMaxBins>, 3> bounds;
-    std::array<std::array<size_t, kMaxBins>, 3> segments{};
+    SimdLBBox bounds[3][kMaxBins];
+    size_t segments[3][kMaxBins];
+    void clear(int bins) {
+        for (int a = 0; a < 3; ++a)
+            for (int b = 0; b < bins; ++b) bounds[a][b].clear(), segments[a][b] = 0;
+    }
     void merge(const ObjectBins& o, int bins) {
         for (int a = 0; a < 3; ++a)
             for (int b = 0; b < bins; ++b) bounds[a][b].extend(o.bounds[a][b]), segments[a][b] += o.segments[a][b];
@@ -44,22 +53,26 @@ inline ObjectSplit find_object_split(const BuildSet& set, int max_bins, int bloc
     for (int a = 0; a < 3; ++a) scale[a] = extent[a] > 0.0f ? float(bins) * 0.99999f / extent[a] : 0.0f;
 
     const PrimRef* refs = set.data();
-    auto body = [&](const tbb::blocked_range<size_t>& r, ObjectBins acc) {
-        for (size_t i = r.begin(); i != r.end(); ++i) {
+    auto accumulate = [&](ObjectBins& acc, size_t begin, size_t end) {
+        for (size_t i = begin; i != end; ++i) {
             const Vec3f c = refs[i].center();
             for (int a = 0; a < 3; ++a) {
                 const int b = std::min(std::max(int((c[a] - cb.lower[a]) * scale[a]), 0), bins - 1);
-                acc.bounds[a][b].extend(refs[i].lbounds);
+                acc.bounds[a][b].extend(refs[i]);
                 acc.segments[a][b] += refs[i].active_segments;
             }
         }
-        return acc;
     };
     ObjectBins all;
-    if (n < grain) all = body(tbb::blocked_range<size_t>(0, n), ObjectBins{});
-    else
-        all = tbb::parallel_reduce(tbb::blocked_range<size_t>(0, n, grain), ObjectBins{}, body,
-                                   [&](ObjectBins a, const ObjectBins& b) { a.merge(b, bins); return a; });
+    all.clear(bins);
+    if (n < grain) {
+        accumulate(all, 0, n);
+    } else {
+        all = tbb::parallel_reduce(
+            tbb::blocked_range<size_t>(0, n, grain), all,
+            [&](const tbb::blocked_range<size_t>& r, ObjectBins acc) { accumulate(acc, r.begin(), r.end()); return acc; },
+            [&](ObjectBins a, const ObjectBins& b) { a.merge(b, bins); return a; });
+    }
 
     ObjectSplit best;
     for (int a = 0; a < 3; ++a) {
@@ -67,21 +80,22 @@ inline ObjectSplit find_object_split(const BuildSet& set, int max_bins, int bloc
         // Right-to-left sweep of areas and counts, then the left-to-right cost sweep.
         std::array<float, kMaxBins> right_cost{};
         std::array<size_t, kMaxBins> right_count{};
-        LBBox3f acc;
+        SimdLBBox acc;
+        acc.clear();
         size_t cnt = 0;
         for (int b = bins - 1; b > 0; --b) {
             acc.extend(all.bounds[a][b]);
             cnt += all.segments[a][b];
-            right_cost[b] = acc.center_box().half_area() * sah_blocks(cnt, block);
+            right_cost[b] = acc.center_half_area() * sah_blocks(cnt, block);
             right_count[b] = cnt;
         }
-        acc = LBBox3f();
+        acc.clear();
         cnt = 0;
         for (int b = 1; b < bins; ++b) {
             acc.extend(all.bounds[a][b - 1]);
             cnt += all.segments[a][b - 1];
             if (cnt == 0 || right_count[b] == 0) continue;
-            const float cost = acc.center_box().half_area() * sah_blocks(cnt, block) + right_cost[b];
+            const float cost = acc.center_half_area() * sah_blocks(cnt, block) + right_cost[b];
             if (cost < best.cost) best = {cost, a, b, cb.lower[a], scale[a], bins};
         }
     }

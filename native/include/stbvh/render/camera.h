@@ -3,6 +3,8 @@
 /// pixel aspect and planar clipping (Cycles 3.4 `blender_camera_viewplane`), and camera motion as a
 /// transform per step over the shutter, interpolated decomposed (slerp rotations).
 
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
 #include <vector>
 
@@ -28,7 +30,42 @@ struct CameraParams {
     float ortho_scale = 6.0f;                    ///< frame size of the fitted side (orthographic)
     int width = 64, height = 64;                 ///< pixels
     float pixel_aspect_x = 1.0f, pixel_aspect_y = 1.0f;
+    // Depth of field (Cycles `blender_camera_sync`): off while aperture_size is 0.
+    float aperture_size = 0.0f;      ///< aperture radius in scene units: lens/(2 fstop) (ortho: 1/(2 fstop))
+    float focus_distance = 10.0f;    ///< distance of the plane in focus along the view axis
+    int aperture_blades = 0;         ///< 0 = round, else polygon corners (>= 3)
+    float aperture_rotation = 0.0f;  ///< polygon rotation in radians
+    float aperture_ratio = 1.0f;     ///< anamorphic ratio: the bokeh's x is divided by it
 };
+
+/// A point on the aperture (unit size) for uniform u: the disk, or a regular polygon with
+/// `blades` corners (Cycles `camera_sample_aperture` / `regular_polygon_sample`).
+inline void sample_aperture(int blades, float rotation, float inv_ratio, float ux, float uy, float& px, float& py) {
+    if (blades < 3) {
+        const float ox = 2.0f * ux - 1.0f, oy = 2.0f * uy - 1.0f;
+        if (ox == 0.0f && oy == 0.0f) { px = py = 0.0f; }
+        else if (std::fabs(ox) > std::fabs(oy)) {
+            const float th = float(M_PI / 4) * (oy / ox);
+            px = ox * std::cos(th); py = ox * std::sin(th);
+        } else {
+            const float th = float(M_PI / 2) - float(M_PI / 4) * (ox / oy);
+            px = oy * std::cos(th); py = oy * std::sin(th);
+        }
+    } else {
+        const int corner = std::min(int(ux * float(blades)), blades - 1);
+        float u = ux * float(blades) - float(corner);
+        u = std::sqrt(u);
+        const float v = uy * u;
+        u = 1.0f - u;
+        const float angle = float(M_PI) / float(blades);
+        const float x = (u + v) * std::cos(angle), y = (u - v) * std::sin(angle);
+        const float rot = rotation + float(corner) * 2.0f * angle;
+        const float cr = std::cos(rot), sr = std::sin(rot);
+        px = cr * x - sr * y;
+        py = sr * x + cr * y;
+    }
+    px *= inv_ratio;
+}
 
 /// A camera with motion: `steps` camera-to-world transforms (Blender convention: the camera looks
 /// down its local -Z with +Y up) equidistant over the shutter [0, 1]. Scale is dropped, as Cycles does.
@@ -76,24 +113,36 @@ class Camera {
     }
 
     /// World-space ray through a raster position at time t: unit direction, tnear/tfar at the
-    /// planar clip depths.
-    Ray generate_ray(float raster_x, float raster_y, float time) const {
+    /// planar clip depths. `lens` (uniform in [0, 1)^2) picks the point on the aperture when depth
+    /// of field is on: rays from it converge on the plane at focus_distance (Cycles camera.h).
+    Ray generate_ray(float raster_x, float raster_y, float time, float lens_u = 0.5f, float lens_v = 0.5f) const {
         const Affine m = transform_at(time);
         const Vec3f p = plane_point(raster_x, raster_y);
+        Vec3f org_c, dir_c;  // camera space (looking down -Z)
+        if (params_.type == CameraType::Perspective) {
+            org_c = Vec3f(0.0f);
+            dir_c = p;  // z = -1
+        } else {
+            org_c = Vec3f(p.x, p.y, 0.0f);
+            dir_c = Vec3f(0.0f, 0.0f, -1.0f);
+        }
+        if (params_.aperture_size > 0.0f) {
+            float ax, ay;
+            sample_aperture(params_.aperture_blades, params_.aperture_rotation, 1.0f / params_.aperture_ratio, lens_u,
+                            lens_v, ax, ay);
+            const Vec3f focus = org_c + dir_c * params_.focus_distance;  // dir_c.z = -1: depth focus_distance
+            org_c = org_c + Vec3f(ax * params_.aperture_size, ay * params_.aperture_size, 0.0f);
+            dir_c = focus - org_c;
+        }
         Ray r;
         r.time = time;
-        if (params_.type == CameraType::Perspective) {
-            const float len = length(p);
-            r.org = m.column(3);
-            r.dir = normalize(m.vector(p));
-            r.tnear = params_.clip_start * len;
-            r.tfar = params_.clip_end * len;
-        } else {
-            r.org = m.point(Vec3f(p.x, p.y, 0.0f));
-            r.dir = normalize(m.vector(Vec3f(0.0f, 0.0f, -1.0f)));
-            r.tnear = params_.clip_start;
-            r.tfar = params_.clip_end;
-        }
+        r.org = m.point(org_c);
+        const float len = length(dir_c);
+        r.dir = normalize(m.vector(dir_c));
+        // Planar clipping: depth = t * |dir_c.z| / |dir_c| along the unit direction.
+        const float depth_per_t = std::fabs(dir_c.z) / len;
+        r.tnear = params_.clip_start / depth_per_t;
+        r.tfar = params_.clip_end / depth_per_t;
         return r;
     }
 

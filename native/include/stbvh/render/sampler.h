@@ -96,7 +96,8 @@ class PixelSampler {
 namespace dims {
 inline constexpr uint32_t kFilter = 0;      ///< pixel filter offset (x, y)
 inline constexpr uint32_t kTime = 1;        ///< shutter time (x), spare (y)
-inline constexpr uint32_t kBounceBase = 2;  ///< first pair of bounce 0
+inline constexpr uint32_t kLens = 2;        ///< point on the aperture (depth of field)
+inline constexpr uint32_t kBounceBase = 3;  ///< first pair of bounce 0
 inline constexpr uint32_t kPerBounce = 3;   ///< pairs per bounce: RR, light pick + point, BSDF
 }  // namespace dims
 

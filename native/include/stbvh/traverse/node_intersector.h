@@ -41,8 +41,9 @@ struct NodeRay {
 /// Offset (in floats) of the deltas after the six bound arrays.
 template <int N>
 inline constexpr int kDeltaOffset = kPlanes * N;
-static_assert(offsetof(SpatialNode<8>, deltas) - offsetof(SpatialNode<8>, bounds) == kDeltaOffset<8> * sizeof(float));
-static_assert(offsetof(SpatialNode<4>, deltas) - offsetof(SpatialNode<4>, bounds) == kDeltaOffset<4> * sizeof(float));
+// The deltas of a spatial node follow the bounds of its StaticNode base directly.
+static_assert(offsetof(StaticNode<8>, bounds) + kDeltaOffset<8> * sizeof(float) == sizeof(StaticNode<8>));
+static_assert(offsetof(StaticNode<4>, bounds) + kDeltaOffset<4> * sizeof(float) == sizeof(StaticNode<4>));
 /// Far distances are scaled up by this (Ize 2013, "Robust BVH ray traversal": 1 + 2 gamma_3).
 inline constexpr float kRobustFar = 1.0f + 8.0f * FLT_EPSILON;
 
