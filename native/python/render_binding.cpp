@@ -1,6 +1,293 @@
-// Placeholder until the renderer lands (issue 3): the module must link.
+// Binding of the renderer: stbvh._native.render_native(...) and write_image(...). The Python wrapper
+// (stbvh/rendering.py) checks and converts the user dicts; this file converts the checked arrays,
+// runs progressive passes with the GIL released and calls progress(fraction, image) between passes.
+
+#include <pybind11/stl.h>
+
+#include <cmath>
+#include <string>
+
 #include "bindings.h"
+#include "stbvh/render/image_io.h"
+#include "stbvh/render/renderer.h"
+
+namespace py = pybind11;
 
 namespace stbvh::python {
-void bind_render(pybind11::module_&) {}
+namespace {
+
+using FloatArray = py::array_t<float, py::array::c_style | py::array::forcecast>;
+
+/// Floats per packed light row (layout documented in rendering.py, `_LIGHT_FIELDS`).
+constexpr int kLightRow = 22;
+
+[[noreturn]] void fail(const std::string& msg) { throw py::value_error(msg); }
+
+template <typename T>
+T get(const py::dict& d, const char* key) {
+    if (!d.contains(key)) fail(std::string("missing key '") + key + "'");
+    try {
+        return d[key].cast<T>();
+    } catch (const py::cast_error&) {
+        fail(std::string("bad value for '") + key + "'");
+    }
+}
+
+render::Camera read_camera(const py::dict& cam, const FloatArray& tf) {
+    if (tf.ndim() != 3 || tf.shape(1) != 4 || tf.shape(2) != 4 || tf.shape(0) < 1)
+        fail("camera transforms must have shape [steps, 4, 4]");
+    render::CameraParams p;
+    const std::string type = get<std::string>(cam, "type");
+    if (type == "perspective") p.type = render::CameraType::Perspective;
+    else if (type == "orthographic") p.type = render::CameraType::Orthographic;
+    else fail("camera type must be 'perspective' or 'orthographic', got '" + type + "'");
+    const std::string fit = get<std::string>(cam, "sensor_fit");
+    if (fit == "AUTO") p.sensor_fit = render::SensorFit::Auto;
+    else if (fit == "HORIZONTAL") p.sensor_fit = render::SensorFit::Horizontal;
+    else if (fit == "VERTICAL") p.sensor_fit = render::SensorFit::Vertical;
+    else fail("camera sensor_fit must be AUTO, HORIZONTAL or VERTICAL, got '" + fit + "'");
+    p.lens_mm = get<float>(cam, "lens_mm");
+    p.sensor_width = get<float>(cam, "sensor_width");
+    p.sensor_height = get<float>(cam, "sensor_height");
+    p.shift_x = get<float>(cam, "shift_x");
+    p.shift_y = get<float>(cam, "shift_y");
+    p.clip_start = get<float>(cam, "clip_start");
+    p.clip_end = get<float>(cam, "clip_end");
+    p.ortho_scale = get<float>(cam, "ortho_scale");
+    p.width = get<int>(cam, "width");
+    p.height = get<int>(cam, "height");
+    p.pixel_aspect_x = get<float>(cam, "pixel_aspect_x");
+    p.pixel_aspect_y = get<float>(cam, "pixel_aspect_y");
+    p.aperture_size = get<float>(cam, "aperture_size");
+    p.focus_distance = get<float>(cam, "focus_distance");
+    p.aperture_blades = get<int>(cam, "aperture_blades");
+    p.aperture_rotation = get<float>(cam, "aperture_rotation");
+    p.aperture_ratio = get<float>(cam, "aperture_ratio");
+    std::vector<render::Affine> steps(size_t(tf.shape(0)));
+    const float* d = tf.data();
+    for (size_t s = 0; s < steps.size(); ++s)
+        for (int r = 0; r < 3; ++r)
+            for (int c = 0; c < 4; ++c) steps[s].m[r][c] = d[s * 16 + r * 4 + c];
+    return render::Camera(p, steps);
+}
+
+render::MaterialTable read_materials(const FloatArray& base, const FloatArray& emission) {
+    if (base.ndim() != 2 || base.shape(1) != 3) fail("materials base_color must have shape [M, 3]");
+    if (emission.ndim() != 2 || emission.shape(1) != 3 || emission.shape(0) != base.shape(0))
+        fail("materials emission must have shape [M, 3] like base_color");
+    render::MaterialTable t;
+    t.materials.resize(size_t(base.shape(0)));
+    for (size_t i = 0; i < t.materials.size(); ++i) {
+        t.materials[i].base_color = {base.data()[i * 3], base.data()[i * 3 + 1], base.data()[i * 3 + 2]};
+        t.materials[i].emission = {emission.data()[i * 3], emission.data()[i * 3 + 1], emission.data()[i * 3 + 2]};
+    }
+    return t;
+}
+
+std::vector<render::Light> read_lights(const FloatArray& rows) {
+    if (rows.ndim() != 2 || rows.shape(1) != kLightRow)
+        fail("lights must be packed as [K, " + std::to_string(kLightRow) + "]");
+    std::vector<render::Light> out;
+    for (py::ssize_t i = 0; i < rows.shape(0); ++i) {
+        const float* r = rows.data() + i * kLightRow;
+        render::Light l;
+        const int type = int(r[0]);
+        if (type < 0 || type > 5) fail("lights[" + std::to_string(i) + "]: bad packed type");
+        l.type = render::LightType(type);
+        l.strength = {r[1], r[2], r[3]};
+        l.position = {r[4], r[5], r[6]};
+        l.direction = {r[7], r[8], r[9]};
+        l.axis_u = {r[10], r[11], r[12]};
+        l.axis_v = {r[13], r[14], r[15]};
+        l.radius = r[16];
+        l.spot_size = r[17];
+        l.spot_blend = r[18];
+        l.angle = r[19];
+        l.spread = r[20];
+        l.visible_camera = r[21] != 0.0f;
+        out.push_back(l);
+    }
+    return out;
+}
+
+std::vector<render::CornerNormals> read_normals(const py::object& obj, const Scene& scene) {
+    std::vector<render::CornerNormals> out;
+    if (obj.is_none()) return out;
+    if (!py::isinstance<py::dict>(obj)) fail("normals must be a dict {geometry id: float [P, 3, 3] or [steps, P, 3, 3]}");
+    for (auto item : obj.cast<py::dict>()) {
+        int64_t gid = -1;
+        try {
+            gid = item.first.cast<int64_t>();
+        } catch (const py::cast_error&) {
+            fail("normals keys must be geometry ids (int)");
+        }
+        const std::string name = "normals[" + std::to_string(gid) + "]";
+        if (gid < 0 || size_t(gid) >= scene.geometries.size())
+            fail(name + ": no such geometry (the scene has " + std::to_string(scene.geometries.size()) + ")");
+        const MotionGeometry& g = scene.geometries[size_t(gid)];
+        if (g.type != GeometryType::Triangles) fail(name + ": geometry is not a triangle mesh");
+        FloatArray a = FloatArray::ensure(item.second);
+        if (!a) fail(name + " must be a float array");
+        if (a.ndim() == 3) a = a.reshape({py::ssize_t(1), a.shape(0), a.shape(1), a.shape(2)});
+        if (a.ndim() != 4 || a.shape(1) != py::ssize_t(g.num_prims) || a.shape(2) != 3 || a.shape(3) != 3)
+            fail(name + " must have shape [" + std::to_string(g.num_prims) + ", 3, 3] or [steps, " +
+                 std::to_string(g.num_prims) + ", 3, 3]");
+        if (a.shape(0) != 1 && a.shape(0) != py::ssize_t(g.steps))
+            fail(name + ": steps must be 1 or the geometry's " + std::to_string(g.steps) + ", got " +
+                 std::to_string(a.shape(0)));
+        if (out.size() <= size_t(gid)) out.resize(size_t(gid) + 1);
+        render::CornerNormals& cn = out[size_t(gid)];
+        cn.steps = uint32_t(a.shape(0));
+        cn.normals.resize(size_t(a.size() / 3));
+        const float* d = a.data();
+        for (size_t i = 0; i < cn.normals.size(); ++i) {
+            if (!std::isfinite(d[3 * i]) || !std::isfinite(d[3 * i + 1]) || !std::isfinite(d[3 * i + 2]))
+                fail(name + " must be finite: element " + std::to_string(i / 3) + " corner " + std::to_string(i % 3));
+            cn.normals[i] = {d[3 * i], d[3 * i + 1], d[3 * i + 2]};
+        }
+    }
+    return out;
+}
+
+py::array_t<float> to_array(const std::vector<float>& v, int h, int w, int c) {
+    std::vector<py::ssize_t> shape{h, w};
+    if (c > 1) shape.push_back(c);
+    py::array_t<float> a(shape);
+    std::copy(v.begin(), v.end(), a.mutable_data());
+    return a;
+}
+
+py::dict render_native(const py::object& accel_obj, const py::dict& cam, const py::object& transforms,
+                       const py::object& base_color, const py::object& emission, const py::object& light_rows,
+                       const py::dict& settings, const py::object& shutter_curve, const py::object& progress,
+                       const py::object& normals_obj) {
+    AccelHandle* handle = nullptr;
+    try {
+        handle = &accel_obj.cast<AccelHandle&>();
+    } catch (const py::cast_error&) {
+        fail("accel must be an stbvh.Accel (from Scene.build)");
+    }
+    if (!handle->accel) fail("accel is empty");
+    render::Camera camera = read_camera(cam, FloatArray::ensure(transforms));
+    render::MaterialTable materials = read_materials(FloatArray::ensure(base_color), FloatArray::ensure(emission));
+    std::vector<render::Light> lights = read_lights(FloatArray::ensure(light_rows));
+    std::vector<render::CornerNormals> normals = read_normals(normals_obj, handle->accel->scene());
+
+    render::RenderSettings s;
+    s.samples = get<int>(settings, "samples");
+    s.seed = uint32_t(get<int64_t>(settings, "seed") & 0xFFFFFFFFLL);
+    s.threads = get<int>(settings, "threads");
+    if (s.threads == 0) s.threads = handle->threads;
+    s.filter = render::parse_filter_type(get<std::string>(settings, "filter"));
+    s.filter_width = get<float>(settings, "filter_width");
+    s.aovs = get<bool>(settings, "aovs");
+    s.integrator.max_bounces = get<int>(settings, "max_bounces");
+    s.integrator.clamp_direct = get<float>(settings, "clamp_direct");
+    s.integrator.clamp_indirect = get<float>(settings, "clamp_indirect");
+    s.integrator.film_transparent = get<bool>(settings, "film_transparent");
+    const double pass_seconds = get<double>(settings, "pass_seconds");
+    s.rolling_shutter = get<bool>(settings, "rolling_shutter");
+    s.rolling_shutter_duration = get<float>(settings, "rolling_shutter_duration");
+    if (!shutter_curve.is_none()) {
+        FloatArray c = FloatArray::ensure(shutter_curve);
+        s.shutter_curve.assign(c.data(), c.data() + c.size());
+    }
+
+    std::unique_ptr<render::Renderer> r;
+    try {
+        r = std::make_unique<render::Renderer>(handle->accel, std::move(camera), std::move(materials),
+                                               std::move(lights), s, std::move(normals));
+    } catch (const std::invalid_argument& e) {
+        fail(e.what());
+    }
+    const int W = get<int>(cam, "width"), H = get<int>(cam, "height");
+    bool cancelled = false;
+    while (r->samples_done() < s.samples) {
+        // Samples per round from the throughput so far; each call also stops after pass_seconds.
+        int count = 1;
+        const double done = r->progress() * s.samples;
+        if (done > 0.0 && r->seconds() > 0.0) count = int(std::clamp(pass_seconds * done / r->seconds(), 1.0, 1024.0));
+        {
+            py::gil_scoped_release release;
+            r->render_pass(count, pass_seconds);
+        }
+        if (PyErr_CheckSignals() != 0) throw py::error_already_set();  // Ctrl-C in scripts and the CLI
+        if (!progress.is_none()) {
+            const render::RenderImages img = r->resolve(false);
+            py::object ret = progress(float(r->progress()), to_array(img.combined, H, W, 4));
+            if (!ret.is_none() && !py::bool_(ret)) {
+                cancelled = r->progress() < 1.0;
+                break;
+            }
+        }
+    }
+    const render::RenderImages img = r->resolve(s.aovs);
+    py::dict out;
+    out["combined"] = to_array(img.combined, H, W, 4);
+    if (s.aovs) {
+        out["depth"] = to_array(img.depth, H, W, 1);
+        out["normal"] = to_array(img.normal, H, W, 3);
+        out["albedo"] = to_array(img.albedo, H, W, 3);
+    }
+    py::dict stats;
+    stats["samples"] = r->samples_done();
+    stats["seconds"] = r->seconds();
+    stats["rays"] = r->rays_traced();
+    stats["mrays_per_second"] = r->seconds() > 0 ? double(r->rays_traced()) / r->seconds() * 1e-6 : 0.0;
+    stats["cancelled"] = cancelled;
+    stats["threads"] = r->concurrency();
+    out["stats"] = stats;
+    return out;
+}
+
+void write_image_native(const std::string& path, const py::object& image) {
+    FloatArray a = FloatArray::ensure(image);
+    if (!a) fail("image must be a float array");
+    int c = 1;
+    if (a.ndim() == 3) c = int(a.shape(2));
+    else if (a.ndim() != 2) fail("image must have shape [height, width] or [height, width, channels]");
+    if (c < 1 || c > 4) fail("image must have 1 to 4 channels, got " + std::to_string(c));
+    if (a.shape(0) < 1 || a.shape(1) < 1) fail("image must not be empty");
+    const int h = int(a.shape(0)), w = int(a.shape(1));
+    try {
+        py::gil_scoped_release release;
+        render::write_image(path, a.data(), w, h, c);
+    } catch (const std::runtime_error& e) {
+        throw std::runtime_error(std::string(e.what()));
+    }
+}
+
+py::array_t<float> read_image_native(const std::string& path) {
+    int w = 0, h = 0, c = 0;
+    std::vector<float> px;
+    {
+        py::gil_scoped_release release;
+        try {
+            px = render::read_image(path, w, h, c);
+        } catch (const std::runtime_error& e) {
+            py::gil_scoped_acquire acquire;
+            throw py::value_error(e.what());
+        }
+    }
+    py::array_t<float> a({py::ssize_t(h), py::ssize_t(w), py::ssize_t(c)});
+    std::copy(px.begin(), px.end(), a.mutable_data());
+    return a;
+}
+
+}  // namespace
+
+void bind_render(py::module_& m) {
+    m.def("render_native", &render_native, py::arg("accel"), py::arg("camera"), py::arg("transforms"),
+          py::arg("base_color"), py::arg("emission"), py::arg("lights"), py::arg("settings"),
+          py::arg("shutter_curve") = py::none(), py::arg("progress") = py::none(), py::arg("normals") = py::none(),
+          "Progressive path-traced render (use stbvh.render, which checks its arguments). Returns a dict:\n"
+          "combined float32 [H, W, 4] (rows top-down), optional depth/normal/albedo, stats.");
+    m.def("write_image", &write_image_native, py::arg("path"), py::arg("image"),
+          "Write float32 [H, W, C] (rows top-down) with OpenImageIO: float formats (.exr) keep linear values,\n"
+          "8-bit formats (.png) get sRGB-encoded colour.");
+    m.def("read_image", &read_image_native, py::arg("path"),
+          "Read an image with OpenImageIO as float32 [H, W, C], rows top-down, values as stored (no colour\n"
+          "conversion: 8-bit files come back as encoded values / 255).");
+}
+
 }  // namespace stbvh::python

@@ -1,9 +1,559 @@
-"""Rendering entry points (issue 3 replaces this file)."""
+"""Path-traced rendering of an ``stbvh.Accel``: ``render`` and ``write_image``.
+
+The renderer follows Cycles 3.4's conventions (see ``shared/notes/cycles-conventions.md``) so that
+the same simple scene gives the same brightness as Cycles: light units, camera projection and
+sensor fit, Blackman-Harris filter importance sampling, shutter curve, bounce counting.
+
+    image = stbvh.render(accel, camera, materials, lights, settings, progress=None)
+    stbvh.write_image("out.exr", image)
+
+``image`` is float32 ``[height, width, 4]`` linear RGBA with rows **top-down** (row 0 is the top of
+the picture; Blender's render result is bottom-up, so the add-on flips it).
+
+All dictionaries below are plain dicts of numbers, strings and (numpy-convertible) arrays. Missing
+keys take the default shown. Unknown keys raise ``ValueError`` (they are usually typos). Bad values
+raise ``ValueError`` naming the argument, key and first bad element.
+
+camera
+------
+``{``
+  ``"type"``: ``"perspective"`` | ``"orthographic"`` (default perspective; ``"name"`` is allowed too),
+  ``"transforms"``: float ``[steps, 4, 4]`` (or ``[4, 4]``) camera-to-world matrices, Blender
+  convention (``camera.matrix_world``: camera looks down its local -Z, +Y up). Steps are
+  equidistant over the shutter [0, 1]; interpolated as translation + quaternion slerp (scale is
+  dropped, as Cycles does). Required.
+  ``"lens_mm"``: 50.0, ``"sensor_width"``: 36.0, ``"sensor_height"``: 24.0,
+  ``"sensor_fit"``: ``"AUTO"`` | ``"HORIZONTAL"`` | ``"VERTICAL"`` (default AUTO),
+  ``"shift_x"``: 0.0, ``"shift_y"``: 0.0 (units of the fitted frame side, as Blender),
+  ``"clip_start"``: 0.1, ``"clip_end"``: 100.0 (planar depths),
+  ``"ortho_scale"``: 6.0,
+  ``"width"``, ``"height"``: pixels (required; the final resolution, i.e. after the % scale),
+  ``"pixel_aspect_x"``: 1.0, ``"pixel_aspect_y"``: 1.0,
+  depth of field (Blender's ``camera.dof``; Cycles' aperture radius = lens / (2 fstop), in metres
+  with lens in mm / 1000; orthographic: 1 / (2 fstop)): ``"use_dof"``: False, ``"focus_distance"``:
+  10.0 (along the view axis; resolve a focus object to its distance first), ``"aperture_fstop"``: 2.8,
+  ``"aperture_blades"``: 0 (round; else >= 3), ``"aperture_rotation"``: 0.0 (radians),
+  ``"aperture_ratio"``: 1.0
+``}``
+
+materials
+---------
+``{"base_color": float [M, 3], "emission": float [M, 3]}``; ``emission`` is already colour ×
+strength (radiance, two-sided, Cycles' Emission shader). ``base_color`` is a Lambertian albedo
+(Cycles' Diffuse BSDF; use it for the Principled base colour too). Per-primitive material indices
+come from ``Scene.add_triangles(..., materials=int [count])`` (default 0). A primitive whose index
+is >= M gets the default material (albedo 0.8, no emission). ``materials`` may be ``None`` or
+``{}``: one default material. ``emission`` may be omitted (zeros).
+
+lights
+------
+A list of dicts (or ``None``). Energies use Blender's units and names:
+
+* ``{"type": "world", "color": [r, g, b], "strength": 1.0}``: uniform background radiance
+  colour × strength (seen by camera rays unless ``film_transparent``). At most one.
+* ``{"type": "sun", "color": [1, 1, 1], "energy": S (W/m², Blender's sun Strength),
+  "angle": radians (default 0.00918 = Blender's 0.526°), "matrix" | "direction", "visible_camera": False}``
+* ``{"type": "point", "color", "energy": P (W), "radius": shadow_soft_size (default 0.25, Blender's),
+  "matrix" | "position", "visible_camera": False}``
+* ``{"type": "spot", ... as point ..., "spot_size": radians (default 0.785398), "spot_blend": 0.15,
+  "matrix" | "position" + "direction"}``
+* ``{"type": "area", "shape": "SQUARE" | "RECTANGLE" | "DISK" | "ELLIPSE" (default SQUARE),
+  "size": 0.25, "size_y": 0.25 (RECTANGLE/ELLIPSE; Blender's defaults), "energy": P (W), "spread": radians (default pi),
+  "matrix" | "position" + "direction" (+ "axis_x"), "visible_camera": False}``
+
+``"matrix"`` is the light object's 4x4 ``matrix_world``: position = column 3, the light shines
+along its local -Z (``direction = -column 2``), and the area light's edges are ``column 0 × size`` and
+``column 1 × size_y`` (so object scale enlarges area lights, as in Cycles; it does not change point
+lights). Without a matrix: ``"position"`` [3], ``"direction"`` [3] (where the light shines to),
+and for area lights an optional ``"axis_x"`` [3] (local X, default any perpendicular). ``"color"``
+defaults to white; ``"energy"`` defaults to 10 W (sun: 1 W/m²), as ``bpy.data.lights.new`` makes them
+(``"strength"`` is accepted as an alias of ``"energy"``). Every light dict may carry a ``"name"``
+(informational). Radiometry (Cycles 3.4): point/spot radiance P/(4π·πr²) on a disk facing the
+shading point (irradiance P·cosθ/(4π(d²+r²))), spot × cos α × smoothstep (3.4 keeps the cosine), area
+one-sided radiance P/(4A), sun irradiance S.
+
+settings
+--------
+``{``
+  ``"samples"``: 16 (per pixel), ``"seed"``: 0, ``"threads"``: 0 (0 = the accel's default: all),
+  ``"max_bounces"``: 4 (Cycles' meaning: N indirect bounces = at most N + 1 diffuse interactions;
+  pass ``min(max_bounces, diffuse_bounces)`` of a Cycles scene; defaults 12 and 4 give 4),
+  ``"filter"``: ``"blackman_harris"`` | ``"box"`` | ``"gaussian"`` (default blackman_harris),
+  ``"filter_width"``: 1.5 (pixels; box is always 1 wide, as Blender forces it),
+  ``"shutter_curve"``: ``None`` or float ``[n >= 2]`` weights at equidistant times over [0, 1]
+  (linear between them; Blender's CurveMapping sampled), ``None`` = uniform,
+  ``"clamp_direct"``: 0.0, ``"clamp_indirect"``: 0.0 (Cycles' sample clamps; 0 = off. Note that
+  Cycles' own default for clamp_indirect is 10),
+  ``"film_transparent"``: False (True: the world is not seen by camera rays, alpha = coverage),
+  ``"aovs"``: False (True: ``render`` returns a dict, see below),
+  ``"rolling_shutter"``: False | True | ``"NONE"`` | ``"TOP"`` (Cycles' rolling shutter: rows are read
+  out top to bottom; ``time = (t - ½)·d + (t_rs - ½)(1 - d) + ½`` with ``t_rs = 1 - row_from_bottom / H``),
+  ``"rolling_shutter_duration"``: 0.1 (Cycles' ``rolling_shutter_duration`` d in [0, 1]),
+  ``"pass_seconds"``: 0.25 (target duration of one progressive pass; progress is called after each)
+``}``
+
+Return value
+------------
+``render`` returns the combined image float32 ``[H, W, 4]``. With ``settings["aovs"] = True`` it
+returns a dict ``{"combined": [H, W, 4], "depth": [H, W] (mean planar camera depth of the
+samples that hit, inf where none did), "normal": [H, W, 3] (mean world-space normal of first hits,
+facing the camera; 0 for misses), "albedo": [H, W, 3] (mean first-hit albedo), "stats": {...}}``.
+``render_full`` always returns that dict (AOV entries only when ``aovs``); ``stats`` has
+``samples`` (samples every pixel has), ``seconds``, ``rays``, ``mrays_per_second``, ``cancelled``, ``threads``
+(the concurrency used).
+
+normals (optional keyword of render / render_full)
+--------------------------------------------------
+Shading normals per triangle corner: ``{geometry id: float [P, 3, 3] or [steps, P, 3, 3]}`` (world
+space, per step like the positions, e.g. Blender's ``mesh.loop_triangles[i].split_normals``: smooth
+and flat faces alike). Interpolated to the ray time and over the triangle; the BSDF uses them, the
+geometric normal still decides which side a direction is on. Geometries without an entry are flat.
+
+progress
+--------
+``progress(fraction, image)`` is called after every pass with the GIL held (the passes themselves
+run with the GIL released). A pass brings tiles of 16x16 pixels to the next sample count and stops
+between tiles after ``pass_seconds``, so calls come about that often even when one sample of the
+whole image takes longer; ``fraction`` is the share of all pixel samples done and ``image`` the
+current mean (same layout as the result; tiles may differ by one round of samples). Returning
+``False`` (any false value except ``None``) stops the render; the partial image is returned
+(``stats["cancelled"]``). Exceptions raised by ``progress`` propagate; Ctrl-C interrupts.
+The image for a given seed does not depend on threads, pass sizes or timing.
+"""
+
+import math
+
+import numpy as np
+
+from . import _native
+
+__all__ = ["render", "render_full", "write_image", "read_image", "normalize_camera", "normalize_materials",
+           "normalize_lights", "normalize_settings", "pack_lights"]
+
+# Blender stores angles as float32: its pi is a little above math.pi.
+_PI_F32 = float(np.float32(math.pi)) * (1 + 1e-6)
+
+# Packed light row (must match kLightRow in render_binding.cpp).
+_LIGHT_FIELDS = 22
+_LIGHT_TYPES = {"point": 0, "spot": 1, "sun": 2, "area_rect": 3, "area_ellipse": 4, "world": 5}
+
+_CAMERA_DEFAULTS = {
+    "type": "perspective",
+    "lens_mm": 50.0,
+    "sensor_width": 36.0,
+    "sensor_height": 24.0,
+    "sensor_fit": "AUTO",
+    "shift_x": 0.0,
+    "shift_y": 0.0,
+    "clip_start": 0.1,
+    "clip_end": 100.0,
+    "ortho_scale": 6.0,
+    "pixel_aspect_x": 1.0,
+    "pixel_aspect_y": 1.0,
+    "use_dof": False,
+    "focus_distance": 10.0,
+    "aperture_fstop": 2.8,
+    "aperture_blades": 0,
+    "aperture_rotation": 0.0,
+    "aperture_ratio": 1.0,
+}
+
+_SETTINGS_DEFAULTS = {
+    "samples": 16,
+    "seed": 0,
+    "threads": 0,
+    "max_bounces": 4,
+    "filter": "blackman_harris",
+    "filter_width": 1.5,
+    "shutter_curve": None,
+    "clamp_direct": 0.0,
+    "clamp_indirect": 0.0,
+    "film_transparent": False,
+    "aovs": False,
+    "pass_seconds": 0.25,
+    "rolling_shutter": False,
+    "rolling_shutter_duration": 0.1,
+}
+
+_LIGHT_KEYS = {
+    "world": {"type", "color", "strength", "name"},
+    "sun": {"type", "color", "energy", "strength", "angle", "matrix", "direction", "visible_camera", "name"},
+    "point": {"type", "color", "energy", "radius", "matrix", "position", "visible_camera", "name"},
+    "spot": {"type", "color", "energy", "radius", "matrix", "position", "direction", "spot_size",
+             "spot_blend", "visible_camera", "name"},
+    "area": {"type", "color", "energy", "shape", "size", "size_y", "spread", "matrix", "position",
+             "direction", "axis_x", "visible_camera", "name"},
+}
 
 
-def render(accel, camera, materials, lights, settings, progress=None):
-    raise NotImplementedError("stbvh.render is not built yet")
+def _fail(msg):
+    raise ValueError(msg)
+
+
+def _number(value, name, minimum=None, maximum=None, integer=False, exclusive_min=False):
+    if isinstance(value, (bool, np.bool_)) and not integer:
+        value = float(value)
+    try:
+        arr = np.asarray(value)
+        if arr.ndim != 0:
+            _fail(f"{name} must be a number, got shape {arr.shape}")
+        v = int(arr) if integer else float(arr)
+        if integer and float(arr) != v:
+            _fail(f"{name} must be an integer, got {value!r}")
+    except (TypeError, ValueError) as e:
+        if isinstance(e, ValueError) and str(e).startswith(name):
+            raise
+        _fail(f"{name} must be a number, got {value!r}")
+    if not integer and not math.isfinite(v):
+        _fail(f"{name} must be finite, got {v}")
+    if minimum is not None and (v < minimum or (exclusive_min and v == minimum)):
+        _fail(f"{name} must be {'>' if exclusive_min else '>='} {minimum}, got {v}")
+    if maximum is not None and v > maximum:
+        _fail(f"{name} must be <= {maximum}, got {v}")
+    return v
+
+
+def _array(value, name, shape, dtype=np.float32):
+    """Convert to a finite float array and check the shape (None in `shape` = any size)."""
+    if value is None:
+        _fail(f"{name} is required")
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        _fail(f"{name} must be a numeric array")
+    if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
+        want = "[" + ", ".join("n" if s is None else str(s) for s in shape) + "]"
+        _fail(f"{name} must have shape {want}, got {arr.shape}")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        _fail(f"{name} must be finite: {name}{list(idx)} = {arr[idx]}")
+    return np.ascontiguousarray(arr, dtype=dtype)
+
+
+def _check_keys(d, allowed, name):
+    if not isinstance(d, dict):
+        _fail(f"{name} must be a dict, got {type(d).__name__}")
+    unknown = sorted(set(d) - set(allowed))
+    if unknown:
+        _fail(f"{name} has unknown key {unknown[0]!r} (allowed: {', '.join(sorted(allowed))})")
+
+
+def _bool(value, name):
+    if isinstance(value, (bool, np.bool_)) or value in (0, 1):
+        return bool(value)
+    _fail(f"{name} must be a bool, got {value!r}")
+
+
+def normalize_camera(camera):
+    """Check a camera dict, fill defaults; returns (params dict, transforms float32 [steps, 4, 4])."""
+    _check_keys(camera, set(_CAMERA_DEFAULTS) | {"transforms", "width", "height", "name"}, "camera")
+    c = dict(_CAMERA_DEFAULTS)
+    c.update({k: v for k, v in camera.items() if k not in ("transforms", "name")})
+    if c["type"] not in ("perspective", "orthographic"):
+        _fail(f"camera['type'] must be 'perspective' or 'orthographic', got {c['type']!r}")
+    fit = str(c["sensor_fit"]).upper()
+    if fit not in ("AUTO", "HORIZONTAL", "VERTICAL"):
+        _fail(f"camera['sensor_fit'] must be AUTO, HORIZONTAL or VERTICAL, got {c['sensor_fit']!r}")
+    c["sensor_fit"] = fit
+    for k in ("width", "height"):
+        if k not in camera:
+            _fail(f"camera['{k}'] is required")
+        c[k] = _number(camera[k], f"camera['{k}']", 1, 65536, integer=True)
+    for k in ("lens_mm", "sensor_width", "sensor_height", "ortho_scale", "pixel_aspect_x", "pixel_aspect_y"):
+        c[k] = _number(c[k], f"camera['{k}']", 0.0, exclusive_min=True)
+    for k in ("shift_x", "shift_y"):
+        c[k] = _number(c[k], f"camera['{k}']")
+    c["use_dof"] = _bool(c["use_dof"], "camera['use_dof']")
+    c["focus_distance"] = _number(c["focus_distance"], "camera['focus_distance']", 0.0, exclusive_min=True)
+    c["aperture_fstop"] = _number(c["aperture_fstop"], "camera['aperture_fstop']", 0.0, exclusive_min=True)
+    c["aperture_blades"] = _number(c["aperture_blades"], "camera['aperture_blades']", 0, 64, integer=True)
+    if c["aperture_blades"] in (1, 2):
+        _fail(f"camera['aperture_blades'] must be 0 (round) or >= 3, got {c['aperture_blades']}")
+    c["aperture_rotation"] = _number(c["aperture_rotation"], "camera['aperture_rotation']")
+    c["aperture_ratio"] = _number(c["aperture_ratio"], "camera['aperture_ratio']", 0.0, exclusive_min=True)
+    fstop = max(c["aperture_fstop"], 1e-5)
+    if not c["use_dof"]:
+        c["aperture_size"] = 0.0
+    elif c["type"] == "orthographic":
+        c["aperture_size"] = 1.0 / (2.0 * fstop)
+    else:
+        c["aperture_size"] = c["lens_mm"] * 1e-3 / (2.0 * fstop)
+    c["clip_start"] = _number(c["clip_start"], "camera['clip_start']", 0.0)
+    c["clip_end"] = _number(c["clip_end"], "camera['clip_end']", 0.0)
+    if not c["clip_end"] > c["clip_start"]:
+        _fail(f"camera['clip_end'] must be > clip_start, got {c['clip_end']} <= {c['clip_start']}")
+    if "transforms" not in camera:
+        _fail("camera['transforms'] is required (camera-to-world [steps, 4, 4])")
+    t = np.asarray(camera["transforms"], dtype=np.float64)
+    if t.ndim == 2:
+        t = t[None]
+    t = _array(t, "camera['transforms']", (None, 4, 4))
+    if t.shape[0] < 1:
+        _fail("camera['transforms'] needs at least one step")
+    for s in range(t.shape[0]):
+        lin = t[s, :3, :3].astype(np.float64)
+        if abs(np.linalg.det(lin)) < 1e-12:
+            _fail(f"camera['transforms'][{s}] is singular")
+    return c, t
+
+
+def normalize_materials(materials):
+    """Check a materials dict; returns (base_color float32 [M, 3], emission float32 [M, 3])."""
+    if materials is None or (isinstance(materials, dict) and not materials):
+        return np.full((1, 3), 0.8, np.float32), np.zeros((1, 3), np.float32)
+    _check_keys(materials, {"base_color", "emission", "names"}, "materials")
+    if "base_color" not in materials:
+        _fail("materials['base_color'] is required ([M, 3])")
+    base = _array(materials["base_color"], "materials['base_color']", (None, 3))
+    if base.shape[0] < 1:
+        _fail("materials['base_color'] needs at least one material")
+    if "emission" in materials and materials["emission"] is not None:
+        em = _array(materials["emission"], "materials['emission']", (base.shape[0], 3))
+    else:
+        em = np.zeros_like(base)
+    for arr, key in ((base, "base_color"), (em, "emission")):
+        neg = np.argwhere(arr < 0)
+        if len(neg):
+            i, j = neg[0]
+            _fail(f"materials['{key}'] must be >= 0: materials['{key}'][{i}][{j}] = {arr[i, j]}")
+    return base, em
+
+
+def _vec3(value, name):
+    return _array(value, name, (3,), np.float64)
+
+
+def _unit(value, name):
+    v = _vec3(value, name)
+    n = np.linalg.norm(v)
+    if not n > 0:
+        _fail(f"{name} must not be zero")
+    return v / n
+
+
+def normalize_lights(lights):
+    """Check a list of light dicts; returns a list of complete dicts (arrays as float64 numpy)."""
+    if lights is None:
+        return []
+    if isinstance(lights, dict):
+        _fail("lights must be a list of dicts, got a dict")
+    out = []
+    worlds = 0
+    for i, l in enumerate(lights):
+        name = f"lights[{i}]"
+        if not isinstance(l, dict):
+            _fail(f"{name} must be a dict, got {type(l).__name__}")
+        typ = l.get("type")
+        if typ not in _LIGHT_KEYS:
+            _fail(f"{name}['type'] must be one of {', '.join(sorted(_LIGHT_KEYS))}, got {typ!r}")
+        _check_keys(l, _LIGHT_KEYS[typ], name)
+        color = _vec3(l.get("color", (1.0, 1.0, 1.0)), f"{name}['color']")
+        if (color < 0).any():
+            _fail(f"{name}['color'] must be >= 0, got {color.tolist()}")
+        d = {"type": typ, "color": color}
+        m = None
+        if "matrix" in l:
+            m = _array(l["matrix"], f"{name}['matrix']", (4, 4), np.float64)
+        if typ == "world":
+            worlds += 1
+            if worlds > 1:
+                _fail(f"{name}: at most one world light")
+            d["strength"] = _number(l.get("strength", 1.0), f"{name}['strength']", 0.0)
+            out.append(d)
+            continue
+        if "energy" in l and "strength" in l:
+            _fail(f"{name}: give 'energy' or 'strength', not both")
+        d["energy"] = _number(l.get("energy", l.get("strength", 10.0 if typ != "sun" else 1.0)),
+                              f"{name}['energy']", 0.0)
+        d["visible_camera"] = _bool(l.get("visible_camera", False), f"{name}['visible_camera']")
+        # Placement.
+        if typ != "sun":
+            if m is not None:
+                if "position" in l:
+                    _fail(f"{name}: give 'matrix' or 'position', not both")
+                d["position"] = m[:3, 3].copy()
+            elif "position" in l:
+                d["position"] = _vec3(l["position"], f"{name}['position']")
+            else:
+                _fail(f"{name} needs 'matrix' or 'position'")
+        if typ in ("sun", "spot", "area"):
+            if m is not None:
+                if "direction" in l:
+                    _fail(f"{name}: give 'matrix' or 'direction', not both")
+                z = m[:3, 2]
+                if not np.linalg.norm(z) > 0:
+                    _fail(f"{name}['matrix'] has a zero Z axis")
+                d["direction"] = -z / np.linalg.norm(z)
+            elif "direction" in l:
+                d["direction"] = _unit(l["direction"], f"{name}['direction']")
+            else:
+                d["direction"] = np.array([0.0, 0.0, -1.0])
+        if typ == "sun":
+            d["angle"] = _number(l.get("angle", math.radians(0.526)), f"{name}['angle']", 0.0, math.pi)
+            if d["angle"] >= math.pi:
+                _fail(f"{name}['angle'] must be < pi")
+        if typ in ("point", "spot"):
+            d["radius"] = _number(l.get("radius", 0.25), f"{name}['radius']", 0.0)
+        if typ == "spot":
+            d["spot_size"] = min(math.pi, _number(l.get("spot_size", math.radians(45.0)), f"{name}['spot_size']",
+                                                  0.0, _PI_F32))
+            d["spot_blend"] = _number(l.get("spot_blend", 0.15), f"{name}['spot_blend']", 0.0, 1.0)
+        if typ == "area":
+            shape = str(l.get("shape", "SQUARE")).upper()
+            if shape not in ("SQUARE", "RECTANGLE", "DISK", "ELLIPSE"):
+                _fail(f"{name}['shape'] must be SQUARE, RECTANGLE, DISK or ELLIPSE, got {l.get('shape')!r}")
+            d["shape"] = shape
+            sx = _number(l.get("size", 0.25), f"{name}['size']", 0.0)
+            sy = _number(l.get("size_y", 0.25), f"{name}['size_y']", 0.0) if shape in ("RECTANGLE", "ELLIPSE") else sx
+            d["size"], d["size_y"] = sx, sy
+            d["spread"] = min(math.pi, _number(l.get("spread", math.pi), f"{name}['spread']", 0.0, _PI_F32))
+            if m is not None:
+                if "axis_x" in l:
+                    _fail(f"{name}: give 'matrix' or 'axis_x', not both")
+                ax, ay = m[:3, 0], m[:3, 1]
+            else:
+                n = d["direction"]
+                if "axis_x" in l:
+                    ax = _vec3(l["axis_x"], f"{name}['axis_x']")
+                    ax = ax - n * np.dot(ax, n)
+                    if not np.linalg.norm(ax) > 1e-12:
+                        _fail(f"{name}['axis_x'] must not be parallel to the direction")
+                    ax = ax / np.linalg.norm(ax)
+                else:
+                    helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+                    ax = helper - n * np.dot(helper, n)
+                    ax = ax / np.linalg.norm(ax)
+                # local Z = -direction; local Y = Z x X
+                ay = np.cross(-n, ax)
+            d["axis_u"] = np.asarray(ax, np.float64) * sx
+            d["axis_v"] = np.asarray(ay, np.float64) * sy
+        out.append(d)
+    return out
+
+
+def pack_lights(lights):
+    """Pack normalized light dicts into float32 [K, 22] rows for the native renderer."""
+    rows = np.zeros((len(lights), _LIGHT_FIELDS), np.float32)
+    for i, d in enumerate(lights):
+        r = rows[i]
+        typ = d["type"]
+        if typ == "area":
+            code = _LIGHT_TYPES["area_ellipse" if d["shape"] in ("DISK", "ELLIPSE") else "area_rect"]
+        else:
+            code = _LIGHT_TYPES[typ]
+        r[0] = code
+        r[1:4] = d["color"] * (d["strength"] if typ == "world" else d["energy"])
+        if "position" in d:
+            r[4:7] = d["position"]
+        if "direction" in d:
+            r[7:10] = d["direction"]
+        if typ == "area":
+            r[10:13] = d["axis_u"]
+            r[13:16] = d["axis_v"]
+            r[20] = d["spread"]
+        else:
+            r[20] = math.pi
+        r[16] = d.get("radius", 0.0)
+        r[17] = d.get("spot_size", math.pi)
+        r[18] = d.get("spot_blend", 0.0)
+        r[19] = d.get("angle", 0.0)
+        r[21] = 1.0 if d.get("visible_camera", False) else 0.0
+    return rows
+
+
+def normalize_settings(settings):
+    """Check a settings dict and fill defaults; returns a complete dict."""
+    if settings is None:
+        settings = {}
+    _check_keys(settings, _SETTINGS_DEFAULTS, "settings")
+    s = dict(_SETTINGS_DEFAULTS)
+    s.update(settings)
+    s["samples"] = _number(s["samples"], "settings['samples']", 1, 1 << 24, integer=True)
+    s["seed"] = _number(s["seed"], "settings['seed']", 0, (1 << 32) - 1, integer=True)
+    s["threads"] = _number(s["threads"], "settings['threads']", 0, 4096, integer=True)
+    s["max_bounces"] = _number(s["max_bounces"], "settings['max_bounces']", 0, 1024, integer=True)
+    if s["filter"] not in ("blackman_harris", "box", "gaussian"):
+        _fail(f"settings['filter'] must be 'blackman_harris', 'box' or 'gaussian', got {s['filter']!r}")
+    s["filter_width"] = _number(s["filter_width"], "settings['filter_width']", 0.0, 64.0, exclusive_min=True)
+    for k in ("clamp_direct", "clamp_indirect"):
+        s[k] = _number(s[k], f"settings['{k}']", 0.0)
+    s["pass_seconds"] = _number(s["pass_seconds"], "settings['pass_seconds']", 0.0, exclusive_min=True)
+    for k in ("film_transparent", "aovs"):
+        s[k] = _bool(s[k], f"settings['{k}']")
+    rs = s["rolling_shutter"]
+    if isinstance(rs, str):
+        if rs.upper() not in ("NONE", "TOP"):
+            _fail(f"settings['rolling_shutter'] must be NONE or TOP (or a bool), got {rs!r}")
+        s["rolling_shutter"] = rs.upper() == "TOP"
+    else:
+        s["rolling_shutter"] = _bool(rs, "settings['rolling_shutter']")
+    s["rolling_shutter_duration"] = _number(s["rolling_shutter_duration"], "settings['rolling_shutter_duration']",
+                                            0.0, 1.0)
+    if s["shutter_curve"] is not None:
+        c = _array(s["shutter_curve"], "settings['shutter_curve']", (None,))
+        if c.size < 2:
+            _fail(f"settings['shutter_curve'] needs at least 2 weights, got {c.size}")
+        neg = np.nonzero(c < 0)[0]
+        if neg.size:
+            _fail(f"settings['shutter_curve'] must be >= 0: shutter_curve[{neg[0]}] = {c[neg[0]]}")
+        if not c.sum() > 0:
+            _fail("settings['shutter_curve'] must not be all zero")
+        s["shutter_curve"] = c
+    return s
+
+
+def render_full(accel, camera, materials, lights, settings, progress=None, normals=None):
+    """Render and return the dict described in the module docstring (combined, AOVs, stats)."""
+    if not isinstance(accel, _native.Accel):
+        _fail(f"accel must be an stbvh.Accel (from Scene.build), got {type(accel).__name__}")
+    cam, transforms = normalize_camera(camera)
+    base, emission = normalize_materials(materials)
+    rows = pack_lights(normalize_lights(lights))
+    s = normalize_settings(settings)
+    if progress is not None and not callable(progress):
+        _fail("progress must be callable or None")
+    if normals is not None and not isinstance(normals, dict):
+        _fail("normals must be None or a dict {geometry id: float [P, 3, 3] or [steps, P, 3, 3]}")
+    native_settings = {k: v for k, v in s.items() if k != "shutter_curve"}
+    return _native.render_native(accel, cam, transforms, base, emission, rows, native_settings,
+                                 s["shutter_curve"], progress, normals)
+
+
+def render(accel, camera, materials, lights, settings, progress=None, normals=None):
+    """Path-trace an image: float32 [height, width, 4] linear RGBA, rows top-down.
+
+    With settings["aovs"] = True returns a dict {"combined", "depth", "normal", "albedo", "stats"}.
+    See the module docstring for the dict formats (and `normals`).
+    """
+    out = render_full(accel, camera, materials, lights, settings, progress, normals)
+    if "depth" in out:
+        return out
+    return out["combined"]
 
 
 def write_image(path, image):
-    raise NotImplementedError("stbvh.write_image is not built yet")
+    """Write float [H, W], [H, W, 1|3|4] (rows top-down) with OpenImageIO.
+
+    .exr (and .hdr/.tif/.pfm) keep linear float values; .png and other 8-bit formats get
+    sRGB-encoded 8-bit colour (un-premultiplied where 0 < alpha < 1) and linear alpha.
+    """
+    import os
+
+    path = os.fspath(path)
+    img = np.asarray(image)
+    if img.ndim not in (2, 3) or (img.ndim == 3 and img.shape[2] not in (1, 2, 3, 4)):
+        _fail(f"image must have shape [H, W] or [H, W, 1..4], got {img.shape}")
+    if img.shape[0] < 1 or img.shape[1] < 1:
+        _fail(f"image must not be empty, got {img.shape}")
+    if not np.issubdtype(img.dtype, np.number):
+        _fail(f"image must be numeric, got dtype {img.dtype}")
+    _native.write_image(path, np.ascontiguousarray(img, dtype=np.float32))
+
+
+def read_image(path):
+    """Read an image with OpenImageIO: float32 [H, W, C], rows top-down, values as stored (EXR linear;
+    8-bit files as encoded value / 255). Raises ValueError if it cannot be read."""
+    import os
+
+    return _native.read_image(os.fspath(path))

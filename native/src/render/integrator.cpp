@@ -8,7 +8,6 @@ namespace stbvh::render {
 
 namespace {
 
-constexpr float kPi = float(M_PI);
 constexpr float kInvPi = float(M_1_PI);
 
 /// Power heuristic weight of strategy a against b (pdfs in the same measure).
@@ -259,7 +258,6 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
         ray.tfar = std::numeric_limits<float>::infinity();
         ray.time = camera_ray.time;
     }
-    (void)kPi;
     return out;
 }
 

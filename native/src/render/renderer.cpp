@@ -105,6 +105,7 @@ bool Renderer::render_pass(int count, double max_seconds) {
     const int tx = im.tiles_x, ntiles = im.tiles_x * im.tiles_y;
     const int s1 = round_end_;
     const bool aovs = settings_.aovs;
+    const bool dof = im.camera.params().aperture_size > 0.0f;
     std::atomic<bool> started{false};
     im.arena.execute([&] {
         tbb::parallel_for(tbb::blocked_range<int>(0, ntiles, 1), [&](const tbb::blocked_range<int>& r) {
@@ -135,7 +136,9 @@ bool Renderer::render_pass(int count, double max_seconds) {
                             // Raster y counts from the bottom edge (Cycles); row y from the top.
                             const float rx = float(x) + 0.5f + im.filter.sample(uf.x);
                             const float ry = float(H - 1 - y) + 0.5f + im.filter.sample(uf.y);
-                            const Ray ray = im.camera.generate_ray(rx, ry, time);
+                            Sample2 ul{0.5f, 0.5f};
+                            if (dof) ul = sampler.get2(uint32_t(s), dims::kLens);
+                            const Ray ray = im.camera.generate_ray(rx, ry, time, ul.x, ul.y);
                             const PathSample ps = im.integrator.trace(ray, sampler, uint32_t(s));
                             rays += ps.rays;
                             acc[0] += ps.L.x; acc[1] += ps.L.y; acc[2] += ps.L.z; acc[3] += ps.alpha;
