@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "stbvh/bvh/node.h"
+#include "stbvh/util/huge_page_allocator.h"
 
 namespace stbvh {
 
@@ -11,10 +12,10 @@ namespace stbvh {
 /// The root covers `root_range`; rays outside it miss without traversal.
 template <int N>
 struct Bvh {
-    std::vector<StaticNode<N>> static_nodes;
-    std::vector<SpatialNode<N>> spatial_nodes;
-    std::vector<TemporalNode<N>> temporal_nodes;
-    std::vector<PrimEntry> prims;
+    HugeVector<StaticNode<N>> static_nodes;
+    HugeVector<SpatialNode<N>> spatial_nodes;
+    HugeVector<TemporalNode<N>> temporal_nodes;
+    HugeVector<PrimEntry> prims;
     NodeRef root = NodeRef::empty();
     LBBox3f root_bounds;          ///< global linear bounds of the root
     TimeRange root_range{0, 1};   ///< union of the geometries' time ranges

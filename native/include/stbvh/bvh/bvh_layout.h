@@ -14,7 +14,7 @@ struct Relayout {
     Bvh<N> out;
 
     template <class Node>
-    NodeRef copy_inner(NodeRef, const Node& node, std::vector<Node>& dst, NodeRef (*make)(uint64_t)) {
+    NodeRef copy_inner(NodeRef, const Node& node, HugeVector<Node>& dst, NodeRef (*make)(uint64_t)) {
         const size_t index = dst.size();
         dst.push_back(node);
         for (int i = 0; i < N; ++i) {

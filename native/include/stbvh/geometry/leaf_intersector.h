@@ -14,7 +14,7 @@ class LeafIntersector {
     LeafIntersector(const Scene& scene, const PrimEntry* prims, const Ray& ray) : scene_(scene), prims_(prims), lr_(ray) {}
 
     /// Closest hit among prims [first, first + count) merged into `hit`; returns the new closest distance.
-    float closest(uint64_t first, uint64_t count, Hit& hit) {
+    STBVH_INLINE float closest(uint64_t first, uint64_t count, Hit& hit) {
         int n = 0;
         for (uint64_t i = 0; i < count; ++i) {
             if (!gather(prims_[first + i], n, hit)) continue;
@@ -44,7 +44,7 @@ class LeafIntersector {
 
    private:
     /// Put a live triangle into lane `lane` (true); curves are tested right away against `hit`.
-    bool gather(PrimEntry e, int lane, Hit& hit) {
+    STBVH_INLINE bool gather(PrimEntry e, int lane, Hit& hit) {
         const MotionGeometry& g = scene_.geometries[e.geom_id];
         if (!g.alive(lr_.ray.time)) return false;
         if (g.type != GeometryType::Triangles) {
@@ -57,7 +57,7 @@ class LeafIntersector {
         return true;
     }
 
-    void flush(int n, Hit& hit) {
+    STBVH_INLINE void flush(int n, Hit& hit) {
         alignas(16) float t[4], u[4], v[4];
         const float tfar = std::min(lr_.ray.tfar, hit.t);
         for (uint32_t m = intersect_triangle4(lr_.wt, lr_.ray.tnear, tfar, block_, n, t, u, v); m; m &= m - 1) {

@@ -7,6 +7,7 @@
 #include <immintrin.h>
 
 #include "stbvh/geometry/triangle_intersector.h"
+#include "stbvh/util/inline.h"
 
 namespace stbvh {
 
@@ -22,7 +23,7 @@ struct alignas(16) Triangle4 {
 };
 
 /// Hits of the first `count` lanes within [tnear, tfar]: returns the lane mask, writes t, u, v per lane.
-inline uint32_t intersect_triangle4(const WatertightRay& r, float tnear, float tfar, const Triangle4& tri, int count,
+STBVH_INLINE uint32_t intersect_triangle4(const WatertightRay& r, float tnear, float tfar, const Triangle4& tri, int count,
                                     float* t_out, float* u_out, float* v_out) {
     const __m128 ox = _mm_set1_ps(r.org[r.kx]), oy = _mm_set1_ps(r.org[r.ky]), oz = _mm_set1_ps(r.org[r.kz]);
     const __m128 sx = _mm_set1_ps(r.Sx), sy = _mm_set1_ps(r.Sy), sz = _mm_set1_ps(r.Sz);

@@ -8,6 +8,8 @@
 
 #include "stbvh/math/bbox.h"
 #include "stbvh/math/interval.h"
+#include "stbvh/util/huge_page_allocator.h"
+#include "stbvh/util/inline.h"
 
 namespace stbvh {
 
@@ -29,7 +31,7 @@ struct MotionGeometry {
     uint32_t num_vertices = 0;         ///< vertices per step
     uint32_t num_prims = 0;            ///< triangles or curve segments
     TimeRange time_range{0.0f, 1.0f};  ///< where the geometry lives
-    std::vector<Vec3f> positions;      ///< [steps * num_vertices], step-major
+    HugeVector<Vec3f> positions;       ///< [steps * num_vertices], step-major (huge pages when large)
     std::vector<float> radii;          ///< curves only: [steps * num_vertices]
     std::vector<uint32_t> indices;     ///< 3 per triangle, 2 per curve segment
     std::vector<uint32_t> material_ids;///< per primitive material index (empty = all 0); the BVH ignores it
@@ -44,11 +46,11 @@ struct MotionGeometry {
         time_scale = steps > 1 ? float(segments()) / (time_range.upper - time_range.lower) : 0.0f;
     }
     /// True if the geometry exists at time t.
-    bool alive(float t) const { return time_range.contains_time(t); }
+    STBVH_INLINE bool alive(float t) const { return time_range.contains_time(t); }
 
     /// The segment rule of DESIGN.md: s = (t - t_begin) * segs / (t_end - t_begin),
     /// i = clamp(floor(s), 0, segs - 1), f = s - i. The one function BVH and brute force both use.
-    SegmentLookup segment_at(float t) const {
+    STBVH_INLINE SegmentLookup segment_at(float t) const {
         if (steps == 1) return {};
         const float s = (t - time_range.lower) * time_scale;
         const float fl = std::floor(s);
@@ -57,11 +59,11 @@ struct MotionGeometry {
         return {uint32_t(i), s - i};
     }
     /// Position of vertex v at time step k.
-    const Vec3f& position(uint32_t k, uint32_t v) const { return positions[size_t(k) * num_vertices + v]; }
+    STBVH_INLINE const Vec3f& position(uint32_t k, uint32_t v) const { return positions[size_t(k) * num_vertices + v]; }
     /// Radius of vertex v at time step k (curves).
     float radius(uint32_t k, uint32_t v) const { return radii[size_t(k) * num_vertices + v]; }
     /// Position of vertex v interpolated to a segment lookup.
-    Vec3f position_at(const SegmentLookup& s, uint32_t v) const {
+    STBVH_INLINE Vec3f position_at(const SegmentLookup& s, uint32_t v) const {
         if (steps == 1) return positions[v];
         return lerp(position(s.index, v), position(s.index + 1, v), s.fraction);
     }
