@@ -15,6 +15,7 @@ class LeafIntersector {
 
     /// Closest hit among prims [first, first + count) merged into `hit`; returns the new closest distance.
     STBVH_INLINE float closest(uint64_t first, uint64_t count, Hit& hit) {
+        prefetch_vertices(first, count);
         int n = 0;
         for (uint64_t i = 0; i < count; ++i) {
             if (!gather(prims_[first + i], n, hit)) continue;
@@ -26,6 +27,7 @@ class LeafIntersector {
 
     /// True if any of prims [first, first + count) is hit.
     bool any(uint64_t first, uint64_t count) {
+        prefetch_vertices(first, count);
         Hit hit;
         int n = 0;
         for (uint64_t i = 0; i < count; ++i) {
@@ -43,6 +45,20 @@ class LeafIntersector {
     }
 
    private:
+    /// Start the vertex loads of every triangle of the leaf at once (both steps of its segment).
+    STBVH_INLINE void prefetch_vertices(uint64_t first, uint64_t count) {
+        for (uint64_t i = 0; i < count; ++i) {
+            const PrimEntry& e = prims_[first + i];
+            const MotionGeometry& g = scene_.geometries[e.geom_id];
+            if (g.type != GeometryType::Triangles) continue;
+            if (e.geom_id != cached_geom_) cached_geom_ = e.geom_id, seg_ = g.segment_at(lr_.ray.time);
+            for (int c = 0; c < 3; ++c) {
+                __builtin_prefetch(&g.position(g.steps > 1 ? seg_.index : 0, e.v[c]));
+                if (g.steps > 1) __builtin_prefetch(&g.position(seg_.index + 1, e.v[c]));
+            }
+        }
+    }
+
     /// Put a live triangle into lane `lane` (true); curves are tested right away against `hit`.
     STBVH_INLINE bool gather(PrimEntry e, int lane, Hit& hit) {
         const MotionGeometry& g = scene_.geometries[e.geom_id];
