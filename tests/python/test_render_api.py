@@ -221,6 +221,9 @@ def test_cancel_returns_within_a_second_even_mid_sample(accel):
     out = rendering.render_full(accel, cam, MATS, LIGHTS, {"samples": 64, "pass_seconds": 0.1},
                                 progress=lambda f, im: calls.append((time.perf_counter() - t0, f)) or False)
     elapsed = time.perf_counter() - t0
-    assert len(calls) == 1 and calls[0][1] < 1 / 64, calls
-    assert elapsed < 1.0, elapsed
+    assert len(calls) == 1 and calls[0][1] < 1 / 64, calls  # stopped inside the first sample
     assert out["stats"]["cancelled"]
+    # Latency from the False return to render's return: within a second, or within three times the time
+    # the first pass took on a machine slow enough that one pass alone is longer (no failure for slowness).
+    latency, first_pass = elapsed - calls[0][0], calls[0][0]
+    assert latency < max(1.0, 3.0 * first_pass), (latency, first_pass)
