@@ -38,12 +38,6 @@ struct alignas(32) StaticNode {
     BBox3f bounds_at(int i, float) const {
         return {{bounds[0][i], bounds[2][i], bounds[4][i]}, {bounds[1][i], bounds[3][i], bounds[5][i]}};
     }
-    /// Number of non-empty children.
-    int num_children() const {
-        int n = 0;
-        for (int i = 0; i < N; ++i) n += !child[i].is_empty();
-        return n;
-    }
 };
 
 /// Spatial node: linear bounds per child (all children cover the parent's time range).

@@ -20,7 +20,7 @@ namespace stbvh {
 /// Per-ray constants for node tests: reciprocal direction and near/far plane offsets into a node.
 template <int N>
 struct NodeRay {
-    float org[3], rdir[3], org_rdir[3];
+    float org[3], rdir[3];
     int near_off[3], far_off[3];  ///< float offsets of the near/far lower-or-upper array of each axis
     float tnear, tfar, time;
 
@@ -30,7 +30,6 @@ struct NodeRay {
             if (std::fabs(d) < 1e-18f) d = std::copysign(1e-18f, d);  // no 0 * inf = NaN in the slabs
             org[a] = r.org[a];
             rdir[a] = 1.0f / d;
-            org_rdir[a] = org[a] * rdir[a];
             const bool neg = rdir[a] < 0.0f;
             near_off[a] = (2 * a + (neg ? 1 : 0)) * N;
             far_off[a] = (2 * a + (neg ? 0 : 1)) * N;
