@@ -44,7 +44,6 @@ class TreeAccel final : public Accel {
    public:
     TreeAccel(std::shared_ptr<const Scene> scene, const BuildConfig& config) : Accel(std::move(scene)) {
         const auto start = std::chrono::steady_clock::now();
-        MemoryCounter counter;
         BuildConfig cfg = config;
         const Scene& s = *scene_;
         const uint32_t trees = config.method == BuildMethod::PerSegment ? s.max_segments() : 1;
@@ -53,8 +52,14 @@ class TreeAccel final : public Accel {
         for (uint32_t k = 0; k < trees; ++k) {
             const TimeRange range = trees == 1 ? TimeRange(0.0f, 1.0f)
                                                : TimeRange(float(k) / float(trees), float(k + 1) / float(trees));
+            MemoryCounter counter;  // this tree's temporary references
             MbsahBuilder<N> builder(s, cfg, counter);
             trees_.push_back(builder.build(range));
+            // Peak while building tree k: the trees before it, plus either its references at their largest with
+            // the tree growing beside them, or the tree and its largest array while it moves to depth-first order.
+            const size_t tree = builder.tree_bytes();
+            stats_.peak_build_bytes = std::max(stats_.peak_build_bytes,
+                                               stats_.bytes + std::max(counter.peak() + tree, tree + builder.layout_extra_bytes()));
             const TreeFigures f = tree_figures(s, trees_.back(), range);
             stats_.spatial_nodes += f.spatial;
             stats_.static_nodes += f.static_nodes;
@@ -69,10 +74,6 @@ class TreeAccel final : public Accel {
         stats_.trees = trees;
         stats_.nodes = stats_.static_nodes + stats_.spatial_nodes + stats_.temporal_nodes;
         stats_.sah_cost = root_area > 0.0 ? cost / root_area : 0.0;
-        // Peak: the primitive references at their largest plus the tree growing beside them, or the tree
-        // twice while it is copied into depth-first order (the references are gone by then).
-        const size_t largest_tree = largest_tree_bytes();
-        stats_.peak_build_bytes = std::max(counter.peak() + stats_.bytes, stats_.bytes + largest_tree);
         stats_.geometry_bytes = s.geometry_bytes();
         stats_.primitives = s.num_prims();
         stats_.segments = scene_segments(s);
@@ -96,12 +97,6 @@ class TreeAccel final : public Accel {
     const std::vector<Bvh<N>>& trees() const { return trees_; }
 
    private:
-    size_t largest_tree_bytes() const {
-        size_t m = 0;
-        for (const auto& t : trees_) m = std::max(m, t.bytes());
-        return m;
-    }
-
     /// Tree k covers [k/K, (k+1)/K]; compare against the same float boundaries the build used.
     const Bvh<N>& tree_for(float time) const {
         const size_t K = trees_.size();

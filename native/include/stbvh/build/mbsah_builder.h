@@ -13,7 +13,7 @@
 #include "stbvh/build/object_split.h"
 #include "stbvh/build/temporal_split.h"
 #include "stbvh/bvh/bvh.h"
-#include "stbvh/bvh/bvh_layout.h"
+#include "stbvh/build/depth_first_layout.h"
 
 namespace stbvh {
 
@@ -49,13 +49,15 @@ class MbsahBuilder {
         const Split split = find_split(root, 0);
         bvh.root = split.kind == Split::Leaf ? make_leaf(root) : build_node(std::move(root), split, 0);
 
-        bvh.static_nodes.assign(static_.begin(), static_.end());
-        bvh.spatial_nodes.assign(spatial_.begin(), spatial_.end());
-        bvh.temporal_nodes.assign(temporal_.begin(), temporal_.end());
-        bvh.prims.assign(prims_.begin(), prims_.end());
-        static_.clear(), spatial_.clear(), temporal_.clear(), prims_.clear();
-        return depth_first_layout(bvh);
+        tree_bytes_ = arrays_.bytes();
+        bvh.root = depth_first_layout(arrays_, bvh.root, bvh, layout_extra_bytes_);
+        return bvh;
     }
+
+    /// Bytes of the built tree's arrays (what the build held at its end).
+    size_t tree_bytes() const { return tree_bytes_; }
+    /// Memory beyond one tree held while moving it into depth-first order (the largest single array).
+    size_t layout_extra_bytes() const { return layout_extra_bytes_; }
 
    private:
     /// How a set is to be handled.
@@ -131,8 +133,8 @@ class MbsahBuilder {
     NodeRef make_leaf(const BuildSet& set) {
         const size_t n = set.size();
         if (n == 0) return NodeRef::empty();
-        auto it = prims_.grow_by(n);
-        const size_t first = size_t(it - prims_.begin());
+        auto it = arrays_.prims.grow_by(n);
+        const size_t first = size_t(it - arrays_.prims.begin());
         const PrimRef* refs = set.data();
         for (size_t i = 0; i < n; ++i, ++it) {
             const MotionGeometry& g = scene_.geometries[refs[i].geom_id];
@@ -200,16 +202,16 @@ class MbsahBuilder {
         SpatialNode<N>* snode = nullptr;
         TemporalNode<N>* tnode = nullptr;
         if (temporal) {
-            auto it = temporal_.grow_by(1);
-            ref = NodeRef::temporal(size_t(it - temporal_.begin()));
+            auto it = arrays_.temporal_nodes.grow_by(1);
+            ref = NodeRef::temporal(size_t(it - arrays_.temporal_nodes.begin()));
             (tnode = &*it)->clear();
         } else if (moving) {
-            auto it = spatial_.grow_by(1);
-            ref = NodeRef::spatial(size_t(it - spatial_.begin()));
+            auto it = arrays_.spatial_nodes.grow_by(1);
+            ref = NodeRef::spatial(size_t(it - arrays_.spatial_nodes.begin()));
             (snode = &*it)->clear();
         } else {
-            auto it = static_.grow_by(1);
-            ref = NodeRef::static_node(size_t(it - static_.begin()));
+            auto it = arrays_.static_nodes.grow_by(1);
+            ref = NodeRef::static_node(size_t(it - arrays_.static_nodes.begin()));
             (qnode = &*it)->clear();
         }
         NodeRef refs[N];
@@ -237,10 +239,8 @@ class MbsahBuilder {
     const Scene& scene_;
     const BuildConfig& config_;
     MemoryCounter& counter_;
-    tbb::concurrent_vector<StaticNode<N>> static_;
-    tbb::concurrent_vector<SpatialNode<N>> spatial_;
-    tbb::concurrent_vector<TemporalNode<N>> temporal_;
-    tbb::concurrent_vector<PrimEntry> prims_;
+    BuildArrays<N> arrays_;  ///< nodes and leaf lists in allocation order, until depth_first_layout
+    size_t tree_bytes_ = 0, layout_extra_bytes_ = 0;
 };
 
 }  // namespace stbvh

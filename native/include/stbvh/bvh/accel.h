@@ -25,7 +25,7 @@ struct AccelStats {
     double sah_cost = 0.0;        ///< MBSAH cost of the final tree(s), C_T = C_I = 1, relative to the root
     double build_seconds = 0.0;   ///< wall time of the build
     size_t peak_build_bytes = 0;  ///< most memory held at once during the build: references + tree, or the tree
-                                  ///< while it is copied into depth-first order
+                                  ///< plus its largest array while it moves into depth-first order
     size_t primitives = 0;        ///< primitives in the scene
     size_t segments = 0;          ///< motion segments in the scene (a static primitive counts one)
 };
