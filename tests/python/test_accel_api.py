@@ -102,7 +102,6 @@ def test_stats_figures(scene):
     assert st["primitives"] == 6 * 200
     assert st["segments"] == 200 * (1 + 1 + 2 + 16 + 32 + 8)
     assert st["nodes"] == st["static_nodes"] + st["spatial_nodes"] + st["temporal_nodes"]
-    assert st["static_nodes"] > 0, "the static geometry gets nodes without deltas"
     assert st["temporal_nodes"] > 0, "curved motion with 33 steps should produce temporal splits"
     assert ps["temporal_nodes"] == 0 and ps["trees"] == 32
     assert st["bytes"] < ps["bytes"]
@@ -248,3 +247,14 @@ def test_temporal_splits_only_where_motion_needs_them():
     p, t = spinning_quads(33, n=300, turns=1.0, seed=3)
     s.add_triangles(p + np.float32(-5), t)
     assert s.build().stats["temporal_nodes"] > 0
+
+
+def test_static_geometry_gets_static_nodes():
+    """Subtrees that do not move are stored as static nodes (boxes only, no deltas)."""
+    s = stbvh.Scene()
+    p, t = spinning_quads(1, n=4000, seed=7)
+    s.add_triangles(p, t)
+    p, t = spinning_quads(9, n=500, turns=0.5, seed=8)
+    s.add_triangles(p + np.float32(6), t)
+    st = s.build().stats
+    assert st["static_nodes"] > 0 and st["spatial_nodes"] > 0

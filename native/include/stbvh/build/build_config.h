@@ -15,7 +15,7 @@ struct BuildConfig {
     int width = 8;                 ///< branching factor N: 4 or 8
     float theta = 0.5f;            ///< try temporal splits only if the object split costs >= theta * leaf cost
     float lambda = 1.25f;          ///< penalty on the temporal split cost
-    float traversal_cost = 1.0f;   ///< C_T
+    float traversal_cost = 1.5f;   ///< C_T of the build heuristic (1.5: same speed as 1, a quarter fewer bytes; see RESULTS.md)
     float intersection_cost = 1.0f;///< C_I (per primitive segment)
     int sah_block_size = 4;        ///< SAH counts segments in blocks of this many: leaves test 4 triangles at once (as Embree)
     int min_leaf_size = 1;         ///< never split a set of this many primitives or fewer
