@@ -69,7 +69,7 @@ int main(int argc, char** argv) {
         {"default (w8)", [](BuildConfig&) {}},
         {"w4", [](BuildConfig& c) { c.width = 4; }},
         {"traversal_cost 2", [](BuildConfig& c) { c.traversal_cost = 2.0f; }},
-        {"traversal_cost 1.5", [](BuildConfig& c) { c.traversal_cost = 1.5f; }},
+        {"traversal_cost 1 (paper)", [](BuildConfig& c) { c.traversal_cost = 1.0f; }},
         {"sah_block_size 8", [](BuildConfig& c) { c.sah_block_size = 8; }},
         {"sah_block_size 2", [](BuildConfig& c) { c.sah_block_size = 2; }},
         {"sah_block_size 1", [](BuildConfig& c) { c.sah_block_size = 1; }},
