@@ -9,7 +9,8 @@ namespace stbvh {
 /// Which acceleration structure to build.
 enum class BuildMethod { Stbvh, PerSegment, Brute };
 
-/// All constants of the STBVH builder. Defaults follow the paper and Embree's builder.
+/// All constants of the STBVH builder. Defaults follow the paper (theta, lambda) and Embree (C_I per block of
+/// 4, leaf sizes, bins), except C_T, chosen by measurement (native/bench/RESULTS.md).
 struct BuildConfig {
     BuildMethod method = BuildMethod::Stbvh;  ///< stbvh, per_segment or brute
     int width = 8;                 ///< branching factor N: 4 or 8
