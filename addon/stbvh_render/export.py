@@ -79,10 +79,8 @@ def curves_vertices(ob):
     return verts.reshape(nv, 3)
 
 
-def mesh_arrays(ob, depsgraph):
-    """MeshArrays of an evaluated object (None if it has no mesh)."""
-    if ob.type == "CURVES":
-        return curves_arrays(ob)
+def _with_mesh(ob, depsgraph, read):
+    """``read(mesh)`` on the evaluated mesh of ``ob`` (freed afterwards); None if it has no mesh."""
     try:
         me = _to_mesh(ob, depsgraph)
     except RuntimeError:
@@ -90,38 +88,41 @@ def mesh_arrays(ob, depsgraph):
     if me is None:
         return None
     try:
+        return read(me)
+    finally:
+        ob.to_mesh_clear()
+
+
+def _vertex_array(me):
+    nv = len(me.vertices)
+    verts = np.empty(nv * 3, dtype=np.float32)
+    me.vertices.foreach_get("co", verts)
+    return verts.reshape(nv, 3)
+
+
+def mesh_arrays(ob, depsgraph):
+    """MeshArrays of an evaluated object (None if it has no mesh)."""
+    if ob.type == "CURVES":
+        return curves_arrays(ob)
+
+    def read(me):
         if hasattr(me, "calc_loop_triangles"):  # implicit in 4.x
             me.calc_loop_triangles()
-        nv = len(me.vertices)
-        verts = np.empty(nv * 3, dtype=np.float32)
-        me.vertices.foreach_get("co", verts)
         nt = len(me.loop_triangles)
         tris = np.empty(nt * 3, dtype=np.int32)
         me.loop_triangles.foreach_get("vertices", tris)
         mat = np.empty(nt, dtype=np.int32)
         me.loop_triangles.foreach_get("material_index", mat)
-    finally:
-        ob.to_mesh_clear()
-    return MeshArrays(verts.reshape(nv, 3), tris.reshape(nt, 3), mat, _slots(ob))
+        return MeshArrays(_vertex_array(me), tris.reshape(nt, 3), mat, _slots(ob))
+
+    return _with_mesh(ob, depsgraph, read)
 
 
 def mesh_vertices(ob, depsgraph):
     """Object-space vertices float32 [V,3] of an evaluated object."""
     if ob.type == "CURVES":
         return curves_vertices(ob)
-    try:
-        me = _to_mesh(ob, depsgraph)
-    except RuntimeError:
-        return None
-    if me is None:
-        return None
-    try:
-        nv = len(me.vertices)
-        verts = np.empty(nv * 3, dtype=np.float32)
-        me.vertices.foreach_get("co", verts)
-    finally:
-        ob.to_mesh_clear()
-    return verts.reshape(nv, 3)
+    return _with_mesh(ob, depsgraph, _vertex_array)
 
 
 # ---------------------------------------------------------------------------
