@@ -5,7 +5,8 @@ PY := /usr/bin/python3
 export PYTHONPATH := $(CURDIR)/$(BUILD)/python:$(PYTHONPATH)
 
 DEBS := g++ cmake make libtbb-dev pybind11-dev libopenimageio-dev openimageio-tools libgtest-dev \
-        libbenchmark-dev python3-dev python3-numpy python3-pytest python3-matplotlib blender libembree-dev
+        libbenchmark-dev python3-dev python3-numpy python3-pytest python3-matplotlib blender libembree-dev \
+        xvfb xauth imagemagick
 
 .PHONY: deps build test test-native test-python test-blender demo bench addon-zip clean
 

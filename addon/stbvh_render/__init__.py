@@ -18,23 +18,28 @@ bl_info = {
 
 if "bpy" in locals():
     import importlib
-    for _m in ("properties", "export", "motion", "engine", "ui", "operators"):
+    for _m in ("properties", "export", "motion", "engine", "ui", "builtin_panels", "operators"):
         if _m in locals():
             importlib.reload(locals()[_m])
 
 import bpy  # noqa: E402
 
-from . import properties, ui, operators  # noqa: E402
+from . import builtin_panels, operators, properties, ui  # noqa: E402
 
 
 class STBVHRenderEngine(bpy.types.RenderEngine):
-    """Final renders (F12 and -E STBVH); the viewport stays with EEVEE."""
+    """Final renders (F12 and -E STBVH); the viewport stays with EEVEE.
+
+    No material preview renders (``bl_use_preview`` off); Blender's Shader Editor edits the
+    material, world and light node trees (``bl_use_shading_nodes_custom`` off).
+    """
 
     bl_idname = "STBVH"
     bl_label = "STBVH"
     bl_use_preview = False
     bl_use_postprocess = True
     bl_use_eevee_viewport = True
+    bl_use_shading_nodes_custom = False
 
     def render(self, depsgraph):
         from . import engine
@@ -49,11 +54,13 @@ def register():
     properties.register()
     bpy.utils.register_class(STBVHRenderEngine)
     ui.register()
+    builtin_panels.register()
     operators.register()
 
 
 def unregister():
     operators.unregister()
+    builtin_panels.unregister()
     ui.unregister()
     bpy.utils.unregister_class(STBVHRenderEngine)
     properties.unregister()

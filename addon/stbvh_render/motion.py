@@ -94,6 +94,20 @@ def shutter_from_scene(scene, view_layer=None):
     return Shutter(frame, scene.render.motion_blur_shutter, shutter_position(scene), enabled)
 
 
+def rolling_shutter_owner(scene):
+    """Where the rolling-shutter settings live: ``scene.cycles`` with the Cycles add-on, else ``scene.stbvh``."""
+    cycles = getattr(scene, "cycles", None)
+    if cycles is not None and hasattr(cycles, "rolling_shutter_type"):
+        return cycles
+    return scene.stbvh
+
+
+def rolling_shutter(scene):
+    """(type "NONE" | "TOP", duration) of the scene's rolling shutter."""
+    owner = rolling_shutter_owner(scene)
+    return str(owner.rolling_shutter_type), float(owner.rolling_shutter_duration)
+
+
 def split_frame(frame):
     """(integer frame, subframe in [0, 1)) as ``frame_set`` wants them."""
     base = math.floor(frame)

@@ -50,6 +50,16 @@ class STBVHSceneSettings(bpy.types.PropertyGroup):
                                 description="If above 0, every moving object and the camera use this "
                                             "many steps (for comparisons, e.g. 2 = linear blur)",
                                 default=0, min=0, soft_max=257)
+    rolling_shutter_type: EnumProperty(
+        name="Rolling Shutter", description="Rolling shutter effect (used when the Cycles add-on, whose "
+                                            "setting is shared, is not enabled)",
+        items=[("NONE", "None", "No rolling shutter"),
+               ("TOP", "Top-Bottom", "Rows are read out from the top to the bottom")],
+        default="NONE")
+    rolling_shutter_duration: FloatProperty(
+        name="Rolling Shutter Duration", description="Scanline shutter time relative to the frame's "
+                                                     "readout (0 = all rows at once, 1 = one scanline at a time)",
+        default=0.1, min=0.0, max=1.0)
     use_stats_steps: BoolProperty(name="Report Steps",
                                   description="Report the chosen steps per object in the info line",
                                   default=True)

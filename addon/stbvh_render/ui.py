@@ -1,4 +1,9 @@
-"""Panels of the STBVH engine: its own, never added to Cycles' shared COMPAT_ENGINES set."""
+"""The STBVH engine's own panels: its settings, and the panels Cycles draws itself (light, world and
+material surface, camera depth of field, passes, ray visibility), which Blender's built-in set lacks.
+
+Blender's built-in panels (Output, View Layer, Object, mesh data, ...) are enabled for STBVH by
+``builtin_panels``. Never added to Cycles' shared COMPAT_ENGINES set.
+"""
 
 import bpy
 
@@ -15,9 +20,40 @@ class STBVHPanel:
         return context.engine in cls.COMPAT_ENGINES
 
 
+def _poll(cls, context):
+    """STBVHPanel's poll from a subclass's own poll."""
+    return STBVHPanel.poll.__func__(cls, context)
+
+
+def panel_node_draw(layout, id_data, output_type, input_name):
+    """Draw the node tree behind `input_name` of the active output node, as Cycles' panel_node_draw.
+
+    Returns False (and offers the Use Nodes switch) when the datablock does not use nodes.
+    """
+    if not id_data.use_nodes:
+        layout.prop(id_data, "use_nodes", icon="NODETREE")
+        return False
+    ntree = id_data.node_tree
+    node = ntree.get_output_node("CYCLES")
+    if node is None:
+        layout.label(text="No output node")
+        return True
+    sock = node.inputs.get(input_name)
+    if sock is None:
+        layout.label(text="Incompatible output node")
+    else:
+        layout.template_node_view(ntree, node, sock)
+    return True
+
+
+# ---------------------------------------------------------------------------
+# Render tab
+# ---------------------------------------------------------------------------
+
 class STBVH_PT_render(STBVHPanel, bpy.types.Panel):
     bl_label = "STBVH"
     bl_context = "render"
+    bl_order = -10  # above Blender's built-in render panels (Simplify, Colour Management, ...)
 
     def draw(self, context):
         layout = self.layout
@@ -60,6 +96,297 @@ class STBVH_PT_motion_blur(STBVHPanel, bpy.types.Panel):
         col.label(text="Shutter: frames %.3f to %.3f" % (sh.frame_of(0.0), sh.frame_of(1.0)))
 
 
+class STBVH_PT_rolling_shutter(STBVHPanel, bpy.types.Panel):
+    bl_label = "Rolling Shutter"
+    bl_context = "render"
+    bl_parent_id = "STBVH_PT_motion_blur"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        owner = motion.rolling_shutter_owner(context.scene)
+        col = layout.column()
+        col.active = context.scene.render.use_motion_blur
+        col.prop(owner, "rolling_shutter_type", text="Type")
+        sub = col.column()
+        sub.active = owner.rolling_shutter_type != "NONE"
+        sub.prop(owner, "rolling_shutter_duration")
+
+
+class STBVH_PT_film(STBVHPanel, bpy.types.Panel):
+    bl_label = "Film"
+    bl_context = "render"
+    bl_parent_id = "STBVH_PT_render"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        rd = context.scene.render
+        col = layout.column()
+        col.prop(rd, "filter_size", text="Pixel Filter")
+        col.prop(rd, "film_transparent", text="Transparent")
+
+
+class STBVH_PT_dump(STBVHPanel, bpy.types.Panel):
+    bl_label = "Scene Dump"
+    bl_context = "render"
+    bl_parent_id = "STBVH_PT_render"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        self.layout.operator("stbvh.dump_scene", icon="EXPORT")
+
+
+# ---------------------------------------------------------------------------
+# View layer tab
+# ---------------------------------------------------------------------------
+
+class STBVH_VIEWLAYER_PT_passes(STBVHPanel, bpy.types.Panel):
+    bl_label = "Passes"
+    bl_context = "view_layer"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        vl = context.view_layer
+        col = layout.column(heading="Data")
+        col.prop(vl, "use_pass_combined")
+        col.prop(vl, "use_pass_z")
+        col.prop(vl, "use_pass_normal")
+
+
+# ---------------------------------------------------------------------------
+# World, material and light tabs
+# ---------------------------------------------------------------------------
+
+class STBVH_WORLD_PT_surface(STBVHPanel, bpy.types.Panel):
+    bl_label = "Surface"
+    bl_context = "world"
+
+    @classmethod
+    def poll(cls, context):
+        return context.world is not None and _poll(cls, context)
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        world = context.world
+        if not panel_node_draw(layout, world, "OUTPUT_WORLD", "Surface"):
+            layout.prop(world, "color")
+
+
+class STBVH_MATERIAL_PT_context(STBVHPanel, bpy.types.Panel):
+    """Material slots and the active material (Cycles' CYCLES_PT_context_material)."""
+
+    bl_label = ""
+    bl_context = "material"
+    bl_options = {"HIDE_HEADER"}
+
+    @classmethod
+    def poll(cls, context):
+        ob = context.active_object
+        if ob is not None and ob.type == "GPENCIL":
+            return False
+        return (context.material or context.object) and _poll(cls, context)
+
+    def draw(self, context):
+        layout = self.layout
+        mat = context.material
+        ob = context.object
+        slot = context.material_slot
+        if ob:
+            sortable = len(ob.material_slots) > 1
+            row = layout.row()
+            row.template_list("MATERIAL_UL_matslots", "", ob, "material_slots", ob,
+                              "active_material_index", rows=4 if sortable else 3)
+            col = row.column(align=True)
+            col.operator("object.material_slot_add", icon="ADD", text="")
+            col.operator("object.material_slot_remove", icon="REMOVE", text="")
+            col.separator()
+            col.menu("MATERIAL_MT_context_menu", icon="DOWNARROW_HLT", text="")
+            if sortable:
+                col.separator()
+                col.operator("object.material_slot_move", icon="TRIA_UP", text="").direction = "UP"
+                col.operator("object.material_slot_move", icon="TRIA_DOWN", text="").direction = "DOWN"
+            if ob.mode == "EDIT":
+                row = layout.row(align=True)
+                row.operator("object.material_slot_assign", text="Assign")
+                row.operator("object.material_slot_select", text="Select")
+                row.operator("object.material_slot_deselect", text="Deselect")
+            row = layout.row()
+            row.template_ID(ob, "active_material", new="material.new")
+            if slot:
+                icon = "MESH_DATA" if slot.link == "DATA" else "OBJECT_DATA"
+                row.prop(slot, "link", text="", icon=icon, icon_only=True)
+        elif mat:
+            layout.template_ID(context.space_data, "pin_id")
+
+
+class STBVH_MATERIAL_PT_surface(STBVHPanel, bpy.types.Panel):
+    bl_label = "Surface"
+    bl_context = "material"
+
+    @classmethod
+    def poll(cls, context):
+        mat = context.material
+        return mat is not None and not mat.grease_pencil and _poll(cls, context)
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        mat = context.material
+        if not panel_node_draw(layout, mat, "OUTPUT_MATERIAL", "Surface"):
+            layout.prop(mat, "diffuse_color")
+
+
+class STBVH_LIGHT_PT_light(STBVHPanel, bpy.types.Panel):
+    bl_label = "Light"
+    bl_context = "data"
+
+    @classmethod
+    def poll(cls, context):
+        return context.light is not None and _poll(cls, context)
+
+    def draw(self, context):
+        layout = self.layout
+        light = context.light
+        layout.row().prop(light, "type", expand=True)
+        layout.use_property_split = True
+        col = layout.column()
+        col.prop(light, "color")
+        col.prop(light, "energy")
+        col.separator()
+        if light.type in {"POINT", "SPOT"}:
+            col.prop(light, "shadow_soft_size", text="Radius")
+        elif light.type == "SUN":
+            col.prop(light, "angle")
+        elif light.type == "AREA":
+            col.prop(light, "shape", text="Shape")
+            sub = col.column(align=True)
+            if light.shape in {"SQUARE", "DISK"}:
+                sub.prop(light, "size")
+            else:
+                sub.prop(light, "size", text="Size X")
+                sub.prop(light, "size_y", text="Y")
+            cycles = getattr(light, "cycles", None)
+            if cycles is not None and hasattr(cycles, "is_portal"):
+                col.prop(cycles, "is_portal", text="Portal")
+
+
+class STBVH_LIGHT_PT_beam_shape(STBVHPanel, bpy.types.Panel):
+    bl_label = "Beam Shape"
+    bl_context = "data"
+    bl_parent_id = "STBVH_LIGHT_PT_light"
+
+    @classmethod
+    def poll(cls, context):
+        return context.light is not None and context.light.type in {"SPOT", "AREA"} and _poll(cls, context)
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        light = context.light
+        col = layout.column()
+        if light.type == "SPOT":
+            col.prop(light, "spot_size", text="Spot Size")
+            col.prop(light, "spot_blend", text="Blend", slider=True)
+            col.prop(light, "show_cone")
+        else:
+            col.prop(light, "spread", text="Spread")
+
+
+class STBVH_LIGHT_PT_nodes(STBVHPanel, bpy.types.Panel):
+    bl_label = "Nodes"
+    bl_context = "data"
+
+    @classmethod
+    def poll(cls, context):
+        return context.light is not None and _poll(cls, context)
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        panel_node_draw(layout, context.light, "OUTPUT_LIGHT", "Surface")
+
+
+# ---------------------------------------------------------------------------
+# Camera and object tabs
+# ---------------------------------------------------------------------------
+
+class STBVH_CAMERA_PT_dof(STBVHPanel, bpy.types.Panel):
+    bl_label = "Depth of Field"
+    bl_context = "data"
+
+    @classmethod
+    def poll(cls, context):
+        return context.camera is not None and _poll(cls, context)
+
+    def draw_header(self, context):
+        self.layout.prop(context.camera.dof, "use_dof", text="")
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        dof = context.camera.dof
+        layout.active = dof.use_dof
+        col = layout.column()
+        col.prop(dof, "focus_object", text="Focus Object")
+        if dof.focus_object and dof.focus_object.type == "ARMATURE":
+            col.prop_search(dof, "focus_subtarget", dof.focus_object.data, "bones", text="Focus Bone")
+        sub = col.row()
+        sub.active = dof.focus_object is None
+        sub.prop(dof, "focus_distance", text="Distance")
+
+
+class STBVH_CAMERA_PT_dof_aperture(STBVHPanel, bpy.types.Panel):
+    bl_label = "Aperture"
+    bl_context = "data"
+    bl_parent_id = "STBVH_CAMERA_PT_dof"
+
+    @classmethod
+    def poll(cls, context):
+        return context.camera is not None and _poll(cls, context)
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        dof = context.camera.dof
+        layout.active = dof.use_dof
+        col = layout.column()
+        col.prop(dof, "aperture_fstop")
+        col.prop(dof, "aperture_blades")
+        col.prop(dof, "aperture_rotation")
+        col.prop(dof, "aperture_ratio")
+
+
+class STBVH_OBJECT_PT_visibility(STBVHPanel, bpy.types.Panel):
+    bl_label = "Visibility"
+    bl_context = "object"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    @classmethod
+    def poll(cls, context):
+        return context.object is not None and _poll(cls, context)
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        ob = context.object
+        layout.prop(ob, "hide_select", text="Selectable", invert_checkbox=True, toggle=False)
+        col = layout.column(heading="Show In")
+        col.prop(ob, "hide_viewport", text="Viewports", invert_checkbox=True, toggle=False)
+        col.prop(ob, "hide_render", text="Renders", invert_checkbox=True, toggle=False)
+        if ob.instance_type != "NONE" or len(getattr(ob, "particle_systems", ())):
+            col = layout.column(heading="Instancer")
+            col.prop(ob, "show_instancer_for_render", text="Render")
+        if ob.type in motion.GEOMETRY_TYPES:
+            col = layout.column(heading="Ray Visibility")
+            col.prop(ob, "visible_camera", text="Camera")
+            col.prop(ob, "visible_shadow", text="Shadow")
+
+
 class STBVH_PT_object_motion(STBVHPanel, bpy.types.Panel):
     bl_label = "STBVH Motion Blur"
     bl_context = "object"
@@ -67,7 +394,7 @@ class STBVH_PT_object_motion(STBVHPanel, bpy.types.Panel):
     @classmethod
     def poll(cls, context):
         ob = context.object
-        return (STBVHPanel.poll.__func__(cls, context) and ob is not None
+        return (_poll(cls, context) and ob is not None
                 and ob.type in (motion.GEOMETRY_TYPES | {"CAMERA", "EMPTY"}))
 
     def draw_header(self, context):
@@ -93,17 +420,11 @@ class STBVH_PT_object_motion(STBVHPanel, bpy.types.Panel):
             col.prop(s, "use_deform_blur")
 
 
-class STBVH_PT_dump(STBVHPanel, bpy.types.Panel):
-    bl_label = "Scene Dump"
-    bl_context = "render"
-    bl_parent_id = "STBVH_PT_render"
-    bl_options = {"DEFAULT_CLOSED"}
-
-    def draw(self, context):
-        self.layout.operator("stbvh.dump_scene", icon="EXPORT")
-
-
-classes = (STBVH_PT_render, STBVH_PT_motion_blur, STBVH_PT_object_motion, STBVH_PT_dump)
+classes = (STBVH_PT_render, STBVH_PT_motion_blur, STBVH_PT_rolling_shutter, STBVH_PT_film, STBVH_PT_dump,
+           STBVH_VIEWLAYER_PT_passes, STBVH_WORLD_PT_surface, STBVH_MATERIAL_PT_context,
+           STBVH_MATERIAL_PT_surface, STBVH_LIGHT_PT_light, STBVH_LIGHT_PT_beam_shape, STBVH_LIGHT_PT_nodes,
+           STBVH_CAMERA_PT_dof, STBVH_CAMERA_PT_dof_aperture, STBVH_OBJECT_PT_visibility,
+           STBVH_PT_object_motion)
 
 
 def register():
