@@ -40,7 +40,5 @@ def register():
 
 
 def unregister():
-    for panel in bpy.types.Panel.__subclasses__():
-        engines = getattr(panel, "COMPAT_ENGINES", None)
-        if isinstance(engines, set):
-            engines.discard(ENGINE)
+    for panel in builtin_panels():
+        panel.COMPAT_ENGINES.discard(ENGINE)

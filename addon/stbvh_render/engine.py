@@ -80,7 +80,7 @@ def _stats(engine, phase, info=""):
 # ---------------------------------------------------------------------------
 
 def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
-                 is_cancelled=None, stats=None):
+                 is_cancelled=None, stats=None, progress=None):
     """Sample and export the current frame of ``depsgraph``: an :class:`export.ExportedScene`.
 
     frame_set(frame, subframe) re-evaluates the depsgraph (RenderEngine.frame_set
@@ -96,17 +96,19 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
         raise RenderError("Active camera '%s' is not a camera object" % cam_ob.name)
     shutter = motion.shutter_from_scene(scene, depsgraph.view_layer)
     ex = export.ExportedScene()
-    mats = export.MaterialTable(bpy.data.materials)
+    mats = export.MaterialTable()
 
     def on_centre(dg):
         sc = dg.scene
         cam_eval = cam_ob.original.evaluated_get(dg)
         ex.camera = export.camera_params(sc, cam_eval)
-        if ex.camera["blender_type"] not in ("PERSP", "ORTHO"):
-            report("WARNING", "Camera type %s is rendered as perspective" % ex.camera["blender_type"])
-        ex.lights = export.lights(dg)
-        ex.world = export.world_color(sc.world)
+        if ex.camera["type"] not in ("PERSP", "ORTHO"):
+            raise RenderError("Camera '%s' is panoramic; STBVH renders perspective and orthographic "
+                              "cameras only (Camera properties > Lens > Type)" % cam_ob.name)
         ex.camera_centre_matrix = motion.camera_matrix(cam_eval, camera_model_matrix)
+        ex.camera["dof"] = export.camera_dof(cam_eval, ex.camera_centre_matrix)
+        ex.lights = export.lights(dg, report)
+        ex.world = export.world_color(sc.world)
         return None
 
     if stats:
@@ -117,9 +119,16 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
         # Auto tolerances in pixels: the camera is known after the centre pass
         return export.pixel_size_fn(ex.camera, ex.camera_centre_matrix)(point)
 
+    def sampling_progress(fraction, info):
+        if progress is not None:
+            progress(fraction)
+        if stats:
+            stats("Sampling motion", info)
+
     res = motion.sample_scene(depsgraph, frame_set, shutter, camera_object=cam_ob,
                               on_centre=on_centre, camera_model_matrix=camera_model_matrix,
-                              is_cancelled=is_cancelled, pixel_size=pixel_size)
+                              is_cancelled=is_cancelled, pixel_size=pixel_size,
+                              progress=sampling_progress)
     if res.cancelled:
         return None
     for w in res.warnings:
@@ -127,6 +136,8 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
     ex.settings["sampling_seconds"] = time.perf_counter() - t0
     ex.settings["shutter"] = {"frame": shutter.frame, "shutter": shutter.shutter,
                               "position": shutter.position, "enabled": shutter.enabled}
+    if shutter.enabled:
+        ex.settings["rolling_shutter"], ex.settings["rolling_shutter_duration"] = motion.rolling_shutter(scene)
     ex.sample_times = list(res.times)
     ex.frames = list(res.frames)
 
@@ -143,9 +154,12 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
             report("WARNING", "%s: vertex %d is not finite at step %d (NaN or infinity, e.g. "
                               "from a modifier); object skipped" % (tr.name, v, s))
             continue
+        normals = tr.bake_normals() if mesh.kind == "triangles" else None
+        if normals is not None:
+            np.nan_to_num(normals, copy=False, nan=0.0, posinf=0.0, neginf=0.0)  # 0 = geometric normal
         ex.geometries.append({
             "name": tr.name, "type": mesh.kind, "radii": tr.world_radii(),
-            "positions": pos, "triangles": mesh.triangles,
+            "positions": pos, "triangles": mesh.triangles, "normals": normals,
             "materials": mats.triangle_materials(mesh), "steps": pos.shape[0],
             "time_range": (0.0, 1.0), "mode": tr.plan.mode, "auto_error": tr.auto_error,
             "dense": tr.plan.sample_count,
@@ -188,7 +202,9 @@ def _settings(scene, view_layer=None):
     return out
 
 
-def build_accel(stbvh, ex, method="stbvh", width=8, threads=0):
+def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None):
+    """The native scene of an ExportedScene, built; ``progress(fraction)`` returning False cancels
+    (raises ``stbvh.Cancelled``)."""
     sc = stbvh.Scene()
     for g in ex.geometries:
         if g.get("type") == "curves":
@@ -197,7 +213,12 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0):
         else:
             sc.add_triangles(g["positions"], g["triangles"], time_range=g["time_range"],
                              materials=g["materials"])
-    return sc.build(method=method, width=width, threads=threads)
+    return sc.build(method=method, width=width, threads=threads, progress=progress)
+
+
+def corner_normals(ex):
+    """The renderer's ``normals`` argument: {geometry id: world corner normals} of smooth meshes."""
+    return {gid: g["normals"] for gid, g in enumerate(ex.geometries) if g.get("normals") is not None}
 
 
 def _write_passes(result, images):
@@ -236,6 +257,17 @@ def _pass_images(out, crop):
     return {"Combined": crop(np.asarray(out, np.float32))}
 
 
+def _fail_frame(engine, message):
+    """Report a failed frame: the Info editor and console (report), and the render's own error
+    (error_set), which ``blender -b`` prints and the render window shows."""
+    _report(engine, "ERROR", message)
+    if engine is not None and hasattr(engine, "error_set"):
+        try:
+            engine.error_set(message)
+        except Exception:  # noqa: BLE001 - reporting must never fail a render
+            pass
+
+
 def render(engine, depsgraph):
     """RenderEngine.render(): never raises; errors are reported and recorded in LAST."""
     _reset_last()
@@ -246,13 +278,13 @@ def render(engine, depsgraph):
     except RenderError as e:
         LAST["error"] = str(e)
         LAST["status"] = "error"
-        _report(engine, "ERROR", str(e))
+        _fail_frame(engine, str(e))
     except Exception as e:  # noqa: BLE001 - a bug must not kill Blender
         LAST["error"] = "%s: %s" % (type(e).__name__, e)
         LAST["status"] = "error"
         LAST["traceback"] = traceback.format_exc()
         traceback.print_exc()
-        _report(engine, "ERROR", "STBVH render failed: %s: %s" % (type(e).__name__, e))
+        _fail_frame(engine, "STBVH render failed: %s: %s" % (type(e).__name__, e))
 
 
 def _render(engine, depsgraph):
@@ -266,7 +298,8 @@ def _render(engine, depsgraph):
     ex = export_frame(
         depsgraph, engine.frame_set, report=lambda lv, m: _report(engine, lv, m),
         camera_model_matrix=lambda ob: engine.camera_model_matrix(ob, use_spherical_stereo=False),
-        is_cancelled=lambda: _test_break(engine), stats=stats)
+        is_cancelled=lambda: _test_break(engine), stats=stats,
+        progress=lambda f: engine.update_progress(0.1 * float(f)))
     if ex is None:
         LAST["status"] = "cancelled"
         return
@@ -283,7 +316,19 @@ def _render(engine, depsgraph):
     # -- build ----------------------------------------------------------------
     s = scene.stbvh
     stats("Building BVH", summary)
-    accel = build_accel(stbvh, ex, method=s.bvh_method, width=int(s.bvh_width), threads=int(s.threads))
+
+    def build_progress(fraction):
+        engine.update_progress(0.1 + 0.1 * float(fraction))
+        engine.update_stats("Building BVH", "%d%% | %s" % (int(100 * fraction), summary))
+        return not _test_break(engine)
+
+    try:
+        accel = build_accel(stbvh, ex, method=s.bvh_method, width=int(s.bvh_width), threads=int(s.threads),
+                            progress=build_progress)
+    except stbvh.Cancelled:
+        LAST["status"] = "cancelled"
+        stats("Cancelled", summary)
+        return
     st = dict(accel.stats)
     LAST["stats"]["accel"] = st
     bvh_info = "BVH %.2f MB, %s nodes (%s temporal), built in %.2fs" % (
@@ -313,7 +358,7 @@ def _render(engine, depsgraph):
     def progress(fraction, partial=None):
         if _test_break(engine):
             return False
-        engine.update_progress(float(fraction))
+        engine.update_progress(0.2 + 0.8 * float(fraction))
         info = "Rendering %d%% of %d samples | %s | %s" % (
             int(100 * fraction), samples, bvh_info, summary)
         engine.update_stats("Rendering", info)
@@ -327,14 +372,10 @@ def _render(engine, depsgraph):
     cancelled = False
     try:
         stats("Rendering", "%s | %s" % (bvh_info, summary))
-        render_full = getattr(getattr(stbvh, "rendering", None), "render_full", None)
-        if render_full is not None:
-            out = render_full(accel, camera, materials, lights, settings, progress=progress)
-            cancelled = bool(out.get("stats", {}).get("cancelled", False))
-            LAST["stats"]["render"] = dict(out.get("stats", {}))
-        else:
-            out = stbvh.render(accel, camera, materials, lights, settings, progress=progress)
-        cancelled = cancelled or _test_break(engine)
+        out = stbvh.rendering.render_full(accel, camera, materials, lights, settings, progress=progress,
+                                          normals=corner_normals(ex))
+        cancelled = bool(out.get("stats", {}).get("cancelled", False)) or _test_break(engine)
+        LAST["stats"]["render"] = dict(out.get("stats", {}))
         images = _pass_images(out, crop)
         LAST["passes"] = sorted(images)
         if rw * rh <= 4096:  # small renders keep their pass images for tests

@@ -26,15 +26,21 @@ class MeshArrays:
 
     kind "curves": ``triangles`` holds the line segments [S,2] and ``radii``
     the object-space radius per point [V].
+
+    corner_normals float32 [T,3,3]: object-space shading normal per triangle
+    corner (smooth, flat, auto smooth and custom split normals alike), or
+    None when every face is flat (the renderer then uses the geometric normal).
     """
 
-    def __init__(self, verts, triangles, material_index, slots, kind="triangles", radii=None):
+    def __init__(self, verts, triangles, material_index, slots, kind="triangles", radii=None,
+                 corner_normals=None):
         self.verts = verts
         self.triangles = triangles
         self.material_index = material_index
         self.slots = slots
         self.kind = kind
         self.radii = radii
+        self.corner_normals = corner_normals
 
     def __repr__(self):
         return "MeshArrays(%s, V=%d, P=%d, slots=%r)" % (self.kind, len(self.verts), len(self.triangles),
@@ -49,7 +55,9 @@ def _to_mesh(ob, depsgraph):
 
 
 def _slots(ob):
-    return [s.material.name_full if s.material is not None else None for s in ob.material_slots]
+    """The material of each slot (None for an empty slot); the datablocks themselves, so that
+    materials of linked libraries ("Name [lib.blend]") are found."""
+    return [s.material for s in ob.material_slots]
 
 
 def curves_arrays(ob):
@@ -100,29 +108,76 @@ def _vertex_array(me):
     return verts.reshape(nv, 3)
 
 
+def _is_smooth(me):
+    """Whether any face of the mesh is smooth-shaded or it has custom split normals."""
+    if getattr(me, "has_custom_normals", False):
+        return True
+    n = len(me.polygons)
+    if n == 0:
+        return False
+    smooth = np.zeros(n, dtype=bool)
+    me.polygons.foreach_get("use_smooth", smooth)
+    return bool(smooth.any())
+
+
+def _corner_normals(me):
+    """Object-space split normals per triangle corner float32 [T,3,3], or None if every face is flat.
+
+    Blender 4.1+ has ``mesh.corner_normals``; 3.4 computes them with ``calc_normals_split``
+    (auto smooth and custom normals honoured) into ``loops[].normal``.
+    """
+    if not _is_smooth(me):
+        return None
+    nt, nl = len(me.loop_triangles), len(me.loops)
+    loops = np.empty(nt * 3, dtype=np.int32)
+    me.loop_triangles.foreach_get("loops", loops)
+    normals = np.empty(nl * 3, dtype=np.float32)
+    if hasattr(me, "corner_normals"):
+        me.corner_normals.foreach_get("vector", normals)
+    else:
+        me.calc_normals_split()
+        me.loops.foreach_get("normal", normals)
+    return normals.reshape(nl, 3)[loops].reshape(nt, 3, 3)
+
+
+def _triangulate(me):
+    if hasattr(me, "calc_loop_triangles"):  # implicit in 4.x
+        me.calc_loop_triangles()
+
+
 def mesh_arrays(ob, depsgraph):
     """MeshArrays of an evaluated object (None if it has no mesh)."""
     if ob.type == "CURVES":
         return curves_arrays(ob)
 
     def read(me):
-        if hasattr(me, "calc_loop_triangles"):  # implicit in 4.x
-            me.calc_loop_triangles()
+        _triangulate(me)
         nt = len(me.loop_triangles)
         tris = np.empty(nt * 3, dtype=np.int32)
         me.loop_triangles.foreach_get("vertices", tris)
         mat = np.empty(nt, dtype=np.int32)
         me.loop_triangles.foreach_get("material_index", mat)
-        return MeshArrays(_vertex_array(me), tris.reshape(nt, 3), mat, _slots(ob))
+        return MeshArrays(_vertex_array(me), tris.reshape(nt, 3), mat, _slots(ob),
+                          corner_normals=_corner_normals(me))
 
     return _with_mesh(ob, depsgraph, read)
 
 
-def mesh_vertices(ob, depsgraph):
-    """Object-space vertices float32 [V,3] of an evaluated object."""
+def mesh_step(ob, depsgraph, normals=False):
+    """(vertices float32 [V,3], corner normals [T,3,3] or None) of an evaluated object at one step.
+
+    Returns None if it has no mesh; normals only when asked for (smooth meshes).
+    """
     if ob.type == "CURVES":
-        return curves_vertices(ob)
-    return _with_mesh(ob, depsgraph, _vertex_array)
+        return curves_vertices(ob), None
+
+    def read(me):
+        if not normals:
+            return _vertex_array(me), None
+        _triangulate(me)
+        return _vertex_array(me), _corner_normals(me)
+
+    return _with_mesh(ob, depsgraph, read)
 
 
 # ---------------------------------------------------------------------------
@@ -224,29 +279,29 @@ def world_color(world):
 
 
 class MaterialTable:
-    """Global material list; maps per-object slots to global indices (0 = default grey)."""
+    """Global material list; maps per-object slots (material datablocks) to global indices (0 = default grey)."""
 
-    def __init__(self, bpy_materials):
-        self._bpy = bpy_materials
+    def __init__(self):
         self.params = [material_params(None)]
         self.index = {}
 
-    def get(self, name):
-        if name is None:
+    def get(self, mat):
+        """Global index of a material datablock (None = the default material)."""
+        if mat is None:
             return 0
-        i = self.index.get(name)
+        key = mat.name_full
+        i = self.index.get(key)
         if i is None:
-            mat = self._bpy.get(name) if self._bpy is not None else None
             i = len(self.params)
             self.params.append(material_params(mat))
-            self.index[name] = i
+            self.index[key] = i
         return i
 
     def triangle_materials(self, mesh):
         """Global material index per triangle of a MeshArrays."""
         if not mesh.slots:
             return np.zeros(len(mesh.triangles), dtype=np.int32)
-        lut = np.array([self.get(n) for n in mesh.slots], dtype=np.int32)
+        lut = np.array([self.get(m) for m in mesh.slots], dtype=np.int32)
         idx = np.clip(mesh.material_index, 0, len(lut) - 1)
         return lut[idx]
 
@@ -255,14 +310,49 @@ class MaterialTable:
 # Lights
 # ---------------------------------------------------------------------------
 
-def lights(depsgraph):
-    """Sun, point, spot and area lights at the current evaluation (Blender units)."""
+def _light_node_emission(la, report):
+    """Colour x strength of a light's node tree Emission (Cycles multiplies the light by it); (1,1,1)
+    without nodes. Linked inputs are reported and their default used."""
+    if not la.use_nodes or la.node_tree is None:
+        return (1.0, 1.0, 1.0)
+    shader = _linked_from(_output_node(la.node_tree, "OUTPUT_LIGHT"), "Surface")
+    if shader is None:
+        return (0.0, 0.0, 0.0)  # an output with nothing linked emits nothing, as in Cycles
+    if shader.type != "EMISSION":
+        report("WARNING", "Light '%s': node '%s' (%s) feeds the light output; only an Emission node is "
+                          "translated, the light renders with its own colour and power" %
+               (la.name_full, shader.name, shader.bl_idname))
+        return (1.0, 1.0, 1.0)
+    for name in ("Color", "Strength"):
+        sock = shader.inputs.get(name)
+        if sock is not None and sock.is_linked:
+            report("WARNING", "Light '%s': input '%s' of node '%s' is linked; its default value is used" %
+                   (la.name_full, name, shader.name))
+    col = _value(shader, ("Color",), (1.0, 1.0, 1.0))[:3]
+    strength = _value(shader, ("Strength",), 1.0)
+    return tuple(c * strength for c in col)
+
+
+def is_portal(la):
+    """Whether a light is a Cycles light portal (guides world sampling; it emits nothing)."""
+    cycles = getattr(la, "cycles", None)
+    return la.type == "AREA" and bool(getattr(cycles, "is_portal", False))
+
+
+def lights(depsgraph, report=None):
+    """Sun, point, spot and area lights at the current evaluation (Blender units); portals skipped."""
+    report = report or (lambda level, msg: print("STBVH %s: %s" % (level, msg)))
     out = []
     for inst in depsgraph.object_instances:
         ob = inst.object
         if ob.type != "LIGHT":
             continue
         la = ob.data
+        if is_portal(la):
+            report("INFO", "Light '%s' is a portal: skipped (portals only guide Cycles' world sampling)" %
+                   ob.original.name_full)
+            continue
+        tint = _light_node_emission(la, report)
         m = np.array(inst.matrix_world, dtype=np.float64).reshape(4, 4)
         rot = m[:3, :3]
         direction = -rot[:, 2]
@@ -270,7 +360,7 @@ def lights(depsgraph):
         d = {
             "name": ob.original.name_full,
             "type": la.type,
-            "color": tuple(float(c) for c in la.color),
+            "color": tuple(float(c) * t for c, t in zip(la.color, tint)),
             "energy": float(la.energy),
             "position": tuple(float(x) for x in m[:3, 3]),
             "direction": tuple(float(x) for x in (direction / n if n > 0 else (0, 0, -1))),
@@ -353,13 +443,8 @@ def camera_params(scene, cam_ob):
     dy = cam.shift_y * viewfac
     xmin, xmax = (-0.5 * w + dx) * pixsize, (0.5 * w + dx) * pixsize
     ymin, ymax = (-0.5 * ycor * h + dy) * pixsize, (0.5 * ycor * h + dy) * pixsize
-    if cam.type not in ("PERSP", "ORTHO"):
-        kind = "PERSP"  # panoramic cameras: rendered as perspective (reported by the engine)
-    else:
-        kind = cam.type
     return {
-        "type": kind,
-        "blender_type": cam.type,
+        "type": cam.type,
         "width": w, "height": h,
         "window": (xmin, xmax, ymin, ymax),
         "lens": float(cam.lens), "sensor_fit": fit, "sensor": float(sensor),
@@ -372,6 +457,28 @@ def camera_params(scene, cam_ob):
         "fov_y": 2.0 * math.atan(0.5 * (ymax - ymin)) if not ortho else 0.0,
         "fov_x": 2.0 * math.atan(0.5 * (xmax - xmin)) if not ortho else 0.0,
     }
+
+
+def camera_dof(cam_ob, cam_matrix):
+    """Depth of field of an evaluated camera object in the renderer's camera keys.
+
+    A focus object (or bone) gives the distance along the view axis, as Cycles'
+    ``blender_camera_focal_distance``: |dot(view axis, camera - focus point)|.
+    """
+    dof = cam_ob.data.dof
+    out = {"use_dof": bool(dof.use_dof), "focus_distance": float(dof.focus_distance),
+           "aperture_fstop": float(dof.aperture_fstop), "aperture_blades": int(dof.aperture_blades),
+           "aperture_rotation": float(dof.aperture_rotation), "aperture_ratio": float(dof.aperture_ratio)}
+    target = dof.focus_object
+    if target is not None:
+        m = np.array(target.matrix_world, dtype=np.float64).reshape(4, 4)
+        point = m[:3, 3]
+        bone = getattr(dof, "focus_subtarget", "")
+        if bone and target.type == "ARMATURE" and target.pose is not None and bone in target.pose.bones:
+            point = (m @ np.array(target.pose.bones[bone].matrix, dtype=np.float64).reshape(4, 4))[:3, 3]
+        view = cam_matrix[:3, 2] / max(np.linalg.norm(cam_matrix[:3, 2]), 1e-30)
+        out["focus_distance"] = float(abs(np.dot(view, cam_matrix[:3, 3] - point)))
+    return out
 
 
 def pixel_size_fn(cam, cam_matrix):
@@ -426,6 +533,7 @@ def renderer_inputs(ex):
         "width": int(cam["width"]), "height": int(cam["height"]),
         "pixel_aspect_x": cam["pixel_aspect"][0], "pixel_aspect_y": cam["pixel_aspect"][1],
     }
+    camera.update(cam.get("dof", {}))
     materials = {
         "base_color": np.array([m["base_color"] for m in ex.materials], np.float32).reshape(-1, 3),
         "emission": np.array([m["emission"] for m in ex.materials], np.float32).reshape(-1, 3),
@@ -459,6 +567,8 @@ def renderer_inputs(ex):
         "film_transparent": bool(s.get("film_transparent", False)),
         "aovs": bool(s.get("aovs", False)),
         "pass_seconds": float(s.get("pass_seconds", 0.25)),
+        "rolling_shutter": s.get("rolling_shutter", "NONE"),
+        "rolling_shutter_duration": float(s.get("rolling_shutter_duration", 0.1)),
     }
     return camera, materials, lights, settings
 

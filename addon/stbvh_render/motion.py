@@ -186,23 +186,31 @@ def auto_candidates(dense):
     return [n for n in range(2, dense + 1) if segs % (n - 1) == 0]
 
 
-def piecewise_error(dense, n, centre=None):
+def piecewise_error(dense, n, centre=None, chunk=65536):
     """Largest distance between the dense path and its n-step piecewise-linear fit.
 
     ``dense``: [D, P, 3] world positions at the D equidistant dense times.
-    n = 1 compares with ``centre`` [P, 3] (the shutter centre sample).
+    n = 1 compares with ``centre`` [P, 3] (the shutter centre sample). Points are
+    processed ``chunk`` at a time, so temporaries stay small next to ``dense``.
     """
-    D = dense.shape[0]
-    if n == 1:
-        c = centre if centre is not None else dense[D // 2]
-        return float(np.sqrt(((dense - c[None]) ** 2).sum(-1)).max())
-    stride = (D - 1) // (n - 1)
-    keys = dense[::stride]
-    j = np.arange(D)
-    seg = np.minimum(j // stride, n - 2)
-    f = ((j - seg * stride) / float(stride))[:, None, None]
-    interp = keys[seg] * (1.0 - f) + keys[seg + 1] * f
-    return float(np.sqrt(((interp - dense) ** 2).sum(-1)).max())
+    D, P = dense.shape[0], dense.shape[1]
+    worst = 0.0
+    for a in range(0, max(P, 1), chunk):
+        part = dense[:, a:a + chunk]
+        if part.shape[1] == 0:
+            break
+        if n == 1:
+            c = centre[a:a + chunk] if centre is not None else part[D // 2]
+            diff = part - c[None]
+        else:
+            stride = (D - 1) // (n - 1)
+            keys = part[::stride]
+            j = np.arange(D)
+            seg = np.minimum(j // stride, n - 2)
+            f = ((j - seg * stride) / float(stride)).astype(part.dtype)[:, None, None]
+            diff = keys[seg] * (1 - f) + keys[seg + 1] * f - part
+        worst = max(worst, float(np.sqrt((diff * diff).sum(-1)).max()))
+    return worst
 
 
 def choose_auto_steps(dense, tolerance, centre=None):
@@ -227,8 +235,18 @@ def choose_auto_steps(dense, tolerance, centre=None):
 # ---------------------------------------------------------------------------
 
 def _apply(matrix, points):
-    """World positions of object-space ``points`` [P,3] under a 4x4 ``matrix`` (float64)."""
-    return points.astype(np.float64) @ matrix[:3, :3].T + matrix[:3, 3]
+    """World positions of object-space ``points`` [P,3] under a 4x4 ``matrix``, in the points' precision
+    (float32 vertices stay float32: no float64 copies of vertex arrays)."""
+    dtype = points.dtype if points.dtype in (np.float32, np.float64) else np.float64
+    return points @ matrix[:3, :3].T.astype(dtype) + matrix[:3, 3].astype(dtype)
+
+
+def _apply_normals(matrix, normals):
+    """World-space unit normals of object-space ``normals`` [..., 3] (inverse transpose of ``matrix``)."""
+    inv = np.linalg.inv(matrix[:3, :3]).astype(np.float32)
+    n = normals @ inv  # row vectors: n_world^T = n^T M^-1
+    length = np.linalg.norm(n, axis=-1, keepdims=True)
+    return np.where(length > 0, n / np.where(length > 0, length, 1), n).astype(np.float32)
 
 
 def _box_corners(verts):
@@ -252,6 +270,7 @@ class Track:
         self.times = step_times(n)
         self.matrices = [None] * n
         self.verts = [None] * n           # object-space [V,3] float32 per step, None = centre mesh
+        self.normals = [None] * n         # object-space corner normals [T,3,3] per step, None = centre
         self.warnings = []
         self.topology_changed = False
         self.auto_error = None
@@ -260,20 +279,28 @@ class Track:
     def time_keys(self):
         return [time_key(t) for t in self.times]
 
-    def record(self, index, matrix, verts=None):
+    @property
+    def wants_normals(self):
+        """Whether deformed steps need their own corner normals (smooth meshes)."""
+        return self.mesh.corner_normals is not None
+
+    def record(self, index, matrix, verts=None, normals=None):
         self.matrices[index] = matrix
         if verts is not None:
             if self.topology_changed:
                 return
-            if verts.shape != self.mesh.verts.shape:
+            if verts.shape != self.mesh.verts.shape or (
+                    normals is not None and normals.shape != self.mesh.corner_normals.shape):
                 self.topology_changed = True
                 self.warnings.append(
                     "%s: topology changes during the shutter (%d vs %d vertices); "
                     "using the centre mesh moved by its transforms" %
                     (self.name, verts.shape[0], self.mesh.verts.shape[0]))
                 self.verts = [None] * len(self.verts)
+                self.normals = [None] * len(self.normals)
                 return
             self.verts[index] = verts
+            self.normals[index] = normals
 
     # -- finishing ----------------------------------------------------------
 
@@ -281,14 +308,17 @@ class Track:
         self.matrices = [m if m is not None else self.centre_matrix for m in self.matrices]
         if self.topology_changed or not self.deform:
             self.verts = [None] * len(self.matrices)
+            self.normals = [None] * len(self.matrices)
         elif all(v is None or np.array_equal(v, self.mesh.verts) for v in self.verts):
             # modifiers that do not move vertices (subdivision, ...): rigid motion only
             self.verts = [None] * len(self.matrices)
+            self.normals = [None] * len(self.matrices)
 
     def _subset(self, indices):
         self.times = self.times[indices]
         self.matrices = [self.matrices[i] for i in indices]
         self.verts = [self.verts[i] for i in indices]
+        self.normals = [self.normals[i] for i in indices]
 
     def _verts_at(self, i):
         v = self.verts[i]
@@ -340,6 +370,7 @@ class Track:
                 self.times = np.array([0.5])
                 self.matrices = [self.centre_matrix]
                 self.verts = [None]
+                self.normals = [None]
             else:
                 stride = (n - 1) // (steps - 1)
                 self._subset(list(range(0, n, stride)))
@@ -359,6 +390,15 @@ class Track:
     def bake(self):
         """World-space positions float32 [steps, V, 3]."""
         return np.stack([_apply(self.matrices[i], self._verts_at(i)).astype(np.float32)
+                         for i in range(len(self.matrices))])
+
+    def bake_normals(self):
+        """World-space corner normals float32 [steps, T, 3, 3] (the steps of :meth:`bake`), or None
+        for a flat-shaded mesh."""
+        if self.mesh.corner_normals is None:
+            return None
+        return np.stack([_apply_normals(self.matrices[i], self.normals[i] if self.normals[i] is not None
+                                        else self.mesh.corner_normals)
                          for i in range(len(self.matrices))])
 
     def __repr__(self):
@@ -459,8 +499,15 @@ class SampleResult:
         self.centre = None        # whatever on_centre returned
 
 
+def ray_visibility(ob):
+    """(visible to camera rays, visible to shadow rays, visible to any ray) of an evaluated object."""
+    flags = {k: bool(getattr(ob, k, True)) for k in
+             ("visible_camera", "visible_shadow", "visible_diffuse", "visible_glossy", "visible_transmission")}
+    return flags["visible_camera"], flags["visible_shadow"], any(flags.values())
+
+
 def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=None,
-                 camera_model_matrix=None, is_cancelled=None, pixel_size=None):
+                 camera_model_matrix=None, is_cancelled=None, pixel_size=None, progress=None):
     """Sample every geometry instance and the camera over the shutter.
 
     depsgraph: the (render) depsgraph; frame_set(frame:int, subframe:float)
@@ -468,12 +515,16 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
     frame_set in tests). ``on_centre(depsgraph)`` runs at the shutter centre
     (export lights, world, materials) and its result is kept as ``centre``.
     ``pixel_size(world_point)`` converts Auto tolerances given in pixels.
+    ``progress(fraction, info)`` is told how far sampling is (per object in the centre pass, per
+    time sample after it); ``is_cancelled()`` is asked between objects and between time samples.
     The original frame is restored before returning.
     """
     scene = depsgraph.scene
     res = SampleResult()
     restore = (scene.frame_current, scene.frame_subframe)
     mesh_cache = {}
+    report = progress or (lambda fraction, info: None)
+    cancelled = is_cancelled or (lambda: False)
     try:
         # -- centre: what exists, its topology, lights and materials ---------
         centre_frame = shutter.frame_of(0.5)
@@ -481,13 +532,28 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
         res.frames.append(centre_frame)
         tracks = {}
         hair_warned = set()
+        visibility_warned = set()
         for inst in depsgraph.object_instances:
             ob = inst.object
-            if ob.type not in GEOMETRY_TYPES:
-                continue
+            if ob.type not in GEOMETRY_TYPES or not inst.show_self:
+                continue  # show_self: hidden instancers and particle emitters
             key = instance_key(inst)
             if key in tracks:
                 continue
+            if cancelled():
+                res.cancelled = True
+                return res
+            camera_ray, shadow_ray, any_ray = ray_visibility(ob)
+            if not any_ray:
+                continue
+            if not (camera_ray and shadow_ray) and ob.original.name_full not in visibility_warned:
+                visibility_warned.add(ob.original.name_full)
+                res.warnings.append("%s: ray visibility (camera %s, shadow %s) is not honoured yet; the "
+                                    "object is rendered visible to every ray (turn all ray types off to "
+                                    "hide it)" % (ob.original.name_full, "on" if camera_ray else "off",
+                                                  "on" if shadow_ray else "off"))
+            if len(tracks) % 64 == 0:
+                report(0.0, "Sampling motion: centre, %d objects" % len(tracks))
             if ob.type == "MESH" and ob.name_full not in hair_warned and any(
                     p.settings.type == "HAIR" for p in getattr(ob, "particle_systems", ())):
                 hair_warned.add(ob.name_full)
@@ -532,14 +598,19 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
         res.times = sorted(owners)
 
         # -- one evaluation per time ----------------------------------------
-        for k in res.times:
-            if is_cancelled is not None and is_cancelled():
+        for n_done, k in enumerate(res.times):
+            if cancelled():
                 res.cancelled = True
                 return res
+            report(n_done / len(res.times), "Sampling motion: time %d of %d, %d objects" % (
+                n_done + 1, len(res.times), len(owners[k])))
             if k == time_key(0.5):
                 # the centre was evaluated first: reuse it
                 for tr, i in owners[k]:
-                    tr.record(i, tr.centre_matrix, tr.mesh.verts if tr.deform else None)
+                    if tr.deform:
+                        tr.record(i, tr.centre_matrix, tr.mesh.verts, tr.mesh.corner_normals)
+                    else:
+                        tr.record(i, tr.centre_matrix)
                 if k in cam_owned:
                     cam_track.matrices[cam_owned[k]] = cam_track.centre_matrix
                 continue
@@ -551,21 +622,21 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
             if wanted:
                 for inst in depsgraph.object_instances:
                     ob = inst.object
-                    if ob.type not in GEOMETRY_TYPES:
+                    if ob.type not in GEOMETRY_TYPES or not inst.show_self:
                         continue
                     key = instance_key(inst)
                     hit = wanted.get(key)
                     if hit is None:
                         continue
                     tr, i = hit
-                    verts = None
+                    step = (None, None)
                     if tr.deform and not tr.topology_changed:
                         ck = (ob.name_full, ob.data.as_pointer() if ob.data is not None else 0)
-                        verts = step_meshes.get(ck)
-                        if verts is None:
-                            verts = export.mesh_vertices(ob, depsgraph)
-                            step_meshes[ck] = verts
-                    tr.record(i, _matrix(inst.matrix_world), verts)
+                        step = step_meshes.get(ck)
+                        if step is None:
+                            step = export.mesh_step(ob, depsgraph, normals=tr.wants_normals) or (None, None)
+                            step_meshes[ck] = step
+                    tr.record(i, _matrix(inst.matrix_world), *step)
             if k in cam_owned:
                 cam_eval = cam_orig.evaluated_get(depsgraph)
                 cam_track.matrices[cam_owned[k]] = camera_matrix(cam_eval, camera_model_matrix)

@@ -5,6 +5,7 @@
 #include <pybind11/pybind11.h>
 
 #include <memory>
+#include <stdexcept>
 
 #include "stbvh/bvh/accel.h"
 
@@ -14,6 +15,11 @@ namespace stbvh::python {
 struct AccelHandle {
     std::shared_ptr<const Accel> accel;
     int threads = 0;  ///< default thread count for queries (0 = all)
+};
+
+/// Raised in Python as `stbvh.Cancelled` when a progress callback stopped a build.
+struct Cancelled : std::runtime_error {
+    using std::runtime_error::runtime_error;
 };
 
 /// Scene, build, Accel, intersect, occluded (module.cpp).

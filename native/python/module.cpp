@@ -10,6 +10,7 @@
 
 #include "bindings.h"
 #include "stbvh/build/build_accel.h"
+#include "watched_build.h"
 
 namespace py = pybind11;
 
@@ -274,6 +275,7 @@ void for_each_ray(size_t n, int threads, Fn&& fn) {
 }  // namespace
 
 void bind_accel(py::module_& m) {
+    py::register_exception<Cancelled>(m, "Cancelled");
     py::class_<PyScene>(m, "Scene", "Geometry with per-geometry motion steps; build() makes an acceleration structure.")
         .def(py::init<>())
         .def(
@@ -313,18 +315,19 @@ void bind_accel(py::module_& m) {
         .def_property_readonly("num_primitives", [](const PyScene& s) { return s.scene_->num_prims(); })
         .def(
             "build",
-            [](PyScene& s, const std::string& method, int width, int threads, const py::kwargs& kw) {
+            [](PyScene& s, const std::string& method, int width, int threads, const py::object& progress,
+               const py::kwargs& kw) {
                 const BuildConfig c = read_config(kw, method, width, threads);
+                if (!progress.is_none() && !PyCallable_Check(progress.ptr()))
+                    fail("progress must be callable or None");
                 std::shared_ptr<const Scene> scene = s.scene_;
                 std::unique_ptr<Accel> accel;
-                {
-                    py::gil_scoped_release release;
-                    try {
-                        accel = build_accel(scene, c);
-                    } catch (const std::invalid_argument& e) {
-                        py::gil_scoped_acquire acquire;
-                        fail(e.what());
-                    }
+                try {
+                    accel = build_watched(scene, c, progress);
+                } catch (const std::invalid_argument& e) {
+                    fail(e.what());
+                } catch (const BuildCancelled&) {
+                    throw Cancelled("build cancelled by the progress callback");
                 }
                 AccelHandle h{std::shared_ptr<const Accel>(std::move(accel)), threads};
                 py::object obj = py::cast(std::move(h));
@@ -332,7 +335,9 @@ void bind_accel(py::module_& m) {
                 return obj;
             },
             py::arg("method") = "stbvh", py::arg("width") = 8, py::arg("threads") = 0,
+            py::arg("progress") = py::none(),
             "Build an acceleration structure: method 'stbvh' | 'per_segment' | 'brute', width 4 | 8, threads (0 = all),\n"
+            "progress (None, or progress(fraction) called about every 50 ms; returning False raises stbvh.Cancelled),\n"
             "and BuildConfig fields as keywords (theta, lambda, traversal_cost, intersection_cost, min_leaf_size,\n"
             "max_leaf_size, max_bins, max_depth, temporal_splits, sequential_temporal, parallel_threshold).");
 

@@ -7,7 +7,7 @@
     hits = accel.intersect(origins, directions, times)
 """
 
-from ._native import Accel, Scene  # noqa: F401
+from ._native import Accel, Cancelled, Scene  # noqa: F401
 from .rendering import render, write_image  # noqa: F401
 
-__all__ = ["Scene", "Accel", "render", "write_image"]
+__all__ = ["Scene", "Accel", "Cancelled", "render", "write_image"]

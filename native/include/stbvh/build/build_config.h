@@ -4,6 +4,8 @@
 #include <cstdint>
 #include <string>
 
+#include "stbvh/build/build_progress.h"
+
 namespace stbvh {
 
 /// Which acceleration structure to build.
@@ -27,6 +29,7 @@ struct BuildConfig {
     bool sequential_temporal = false;  ///< build the two halves of a temporal split one after the other
     int parallel_threshold = 4096; ///< sets at least this large build their children as parallel tasks
     int threads = 0;               ///< 0 = all hardware threads
+    BuildProgress* progress = nullptr; ///< if set: counts leaf references and lets a watcher cancel the build
 };
 
 /// Parse a method name ("stbvh", "per_segment", "brute"); throws std::invalid_argument otherwise.

@@ -133,6 +133,7 @@ class MbsahBuilder {
     NodeRef make_leaf(const BuildSet& set) {
         const size_t n = set.size();
         if (n == 0) return NodeRef::empty();
+        if (config_.progress) config_.progress->prims_done.fetch_add(n, std::memory_order_relaxed);
         auto it = arrays_.prims.grow_by(n);
         const size_t first = size_t(it - arrays_.prims.begin());
         const PrimRef* refs = set.data();
@@ -149,6 +150,7 @@ class MbsahBuilder {
     /// filled as Embree does: the child of largest area is split even if it would be a cheap leaf, since
     /// a slot of an existing node costs nothing; each child then decides leaf or node for itself.
     NodeRef build_node(BuildSet&& set, const Split& split, int depth) {
+        if (config_.progress && config_.progress->cancel.load(std::memory_order_relaxed)) throw BuildCancelled();
         const TimeRange range = set.range;
         Child children[N];
         int count = 1;
