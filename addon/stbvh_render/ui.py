@@ -96,6 +96,26 @@ class STBVH_PT_motion_blur(STBVHPanel, bpy.types.Panel):
         col.label(text="Shutter: frames %.3f to %.3f" % (sh.frame_of(0.0), sh.frame_of(1.0)))
 
 
+class STBVH_PT_motion_blur_curve(STBVHPanel, bpy.types.Panel):
+    bl_label = "Shutter Curve"
+    bl_context = "render"
+    bl_parent_id = "STBVH_PT_motion_blur"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        layout = self.layout
+        rd = context.scene.render
+        layout.active = rd.use_motion_blur
+        layout.template_curve_mapping(rd, "motion_blur_shutter_curve")
+        row = layout.row(align=True)
+        row.operator("render.shutter_curve_preset", icon="SMOOTHCURVE", text="").shape = "SMOOTH"
+        row.operator("render.shutter_curve_preset", icon="SPHERECURVE", text="").shape = "ROUND"
+        row.operator("render.shutter_curve_preset", icon="ROOTCURVE", text="").shape = "ROOT"
+        row.operator("render.shutter_curve_preset", icon="SHARPCURVE", text="").shape = "SHARP"
+        row.operator("render.shutter_curve_preset", icon="LINCURVE", text="").shape = "LINE"
+        row.operator("render.shutter_curve_preset", icon="NOCURVE", text="").shape = "MAX"
+
+
 class STBVH_PT_rolling_shutter(STBVHPanel, bpy.types.Panel):
     bl_label = "Rolling Shutter"
     bl_context = "render"
@@ -420,7 +440,7 @@ class STBVH_PT_object_motion(STBVHPanel, bpy.types.Panel):
             col.prop(s, "use_deform_blur")
 
 
-classes = (STBVH_PT_render, STBVH_PT_motion_blur, STBVH_PT_rolling_shutter, STBVH_PT_film, STBVH_PT_dump,
+classes = (STBVH_PT_render, STBVH_PT_motion_blur, STBVH_PT_motion_blur_curve, STBVH_PT_rolling_shutter, STBVH_PT_film, STBVH_PT_dump,
            STBVH_VIEWLAYER_PT_passes, STBVH_WORLD_PT_surface, STBVH_MATERIAL_PT_context,
            STBVH_MATERIAL_PT_surface, STBVH_LIGHT_PT_light, STBVH_LIGHT_PT_beam_shape, STBVH_LIGHT_PT_nodes,
            STBVH_CAMERA_PT_dof, STBVH_CAMERA_PT_dof_aperture, STBVH_OBJECT_PT_visibility,
