@@ -1,0 +1,140 @@
+"""What the scene says reaches the renderer: portals, light nodes, linked-library materials, instancer
+and emitter visibility, ray visibility, rolling shutter (inside blender -b, export only)."""
+
+import bpy
+import numpy as np
+import pytest
+
+import addon_testlib as lib
+
+
+def export(scene, reports=None):
+    from stbvh_render import engine
+    out = [] if reports is None else reports
+    return engine.export_frame(bpy.context.evaluated_depsgraph_get(), engine.scene_frame_setter(scene),
+                               report=lambda level, msg: out.append((level, msg)))
+
+
+def scene_with_cube():
+    sc = lib.fresh_scene()
+    lib.add_camera(sc)
+    lib.add_cube(sc)
+    sc.frame_set(1)
+    return sc
+
+
+def add_light(scene, kind, name, energy=100.0):
+    la = bpy.data.lights.new(name, kind)
+    la.energy = energy
+    ob = bpy.data.objects.new(name, la)
+    scene.collection.objects.link(ob)
+    return la
+
+
+def test_portals_are_skipped_with_a_note():
+    sc = scene_with_cube()
+    add_light(sc, "AREA", "Portal").cycles.is_portal = True
+    add_light(sc, "AREA", "Panel")
+    reports = []
+    ex = export(sc, reports)
+    assert [la["name"] for la in ex.lights] == ["Panel"]
+    assert any("Portal" in msg and "portal" in msg for _, msg in reports), reports
+
+
+def test_light_node_emission_scales_the_light_and_links_are_reported():
+    sc = scene_with_cube()
+    la = add_light(sc, "POINT", "Lamp")
+    la.color = (1.0, 0.5, 0.25)
+    la.use_nodes = True
+    emission = la.node_tree.nodes["Emission"]
+    emission.inputs["Strength"].default_value = 2.0
+    emission.inputs["Color"].default_value = (0.5, 1.0, 1.0, 1.0)
+    ex = export(sc)
+    np.testing.assert_allclose(ex.lights[0]["color"], (1.0, 1.0, 0.5), rtol=1e-6)
+    noise = la.node_tree.nodes.new("ShaderNodeTexNoise")
+    la.node_tree.links.new(noise.outputs["Color"], emission.inputs["Color"])
+    reports = []
+    export(sc, reports)
+    assert any("linked" in msg and "Lamp" in msg for level, msg in reports if level == "WARNING"), reports
+
+
+def test_material_from_a_linked_library_is_found(tmp_path):
+    import scene_lib
+    sc = scene_with_cube()
+    lib_mat = scene_lib.material("LibRed", (0.9, 0.1, 0.05))
+    path = str(tmp_path / "library.blend")
+    bpy.data.libraries.write(path, {lib_mat})
+    bpy.data.materials.remove(lib_mat)
+    with bpy.data.libraries.load(path, link=True) as (src, dst):
+        dst.materials = ["LibRed"]
+    linked = dst.materials[0]
+    assert linked.library is not None and linked.name_full != linked.name
+    bpy.data.objects["Cube"].data.materials.append(linked)
+    ex = export(sc)
+    assert any(m["name"] == linked.name_full for m in ex.materials), [m["name"] for m in ex.materials]
+    red = next(m for m in ex.materials if m["name"] == linked.name_full)
+    np.testing.assert_allclose(red["base_color"], (0.9, 0.1, 0.05), rtol=1e-5)
+    assert set(ex.geometries[0]["materials"]) == {ex.materials.index(red)}
+
+
+def test_hidden_instancer_is_not_rendered():
+    """show_instancer_for_render (the render depsgraph's show_self), through a real render."""
+    from stbvh_render import engine
+    from test_addon_engine import needs_renderer, run_render  # noqa: F401
+    if not engine_ready():
+        pytest.skip("renderer not built")
+    sc = scene_with_cube()
+    sc.stbvh.samples = 1
+    cube = bpy.data.objects["Cube"]
+    cube.instance_type = "VERTS"
+    dot = lib.add_cube(sc, "Dot", size=0.1)
+    dot.parent = cube
+    cube.show_instancer_for_render = False
+    assert run_render() is None
+    assert list(engine.LAST["steps"]) == ["Cube/Dot"], engine.LAST["steps"]
+    assert engine.LAST["stats"]["accel"]["primitives"] == 8 * 12   # eight dots, no cube
+    cube.show_instancer_for_render = True
+    assert run_render() is None
+    assert "Cube" in engine.LAST["steps"]
+    assert engine.LAST["stats"]["accel"]["primitives"] == 9 * 12
+
+
+def engine_ready():
+    from test_addon_engine import renderer_ready
+    return renderer_ready()
+
+
+def test_ray_visibility_all_off_hides_and_partial_is_reported():
+    sc = scene_with_cube()
+    cube = bpy.data.objects["Cube"]
+    cube.visible_camera = False
+    reports = []
+    ex = export(sc, reports)
+    assert [g["name"] for g in ex.geometries] == ["Cube"]
+    assert any("ray visibility" in msg for _, msg in reports), reports
+    for key in ("visible_camera", "visible_shadow", "visible_diffuse", "visible_glossy", "visible_transmission"):
+        setattr(cube, key, False)
+    assert export(sc).geometries == []
+
+
+def test_rolling_shutter_from_cycles_settings_reaches_the_renderer():
+    from stbvh_render import engine, export as ex_mod, motion
+    sc = scene_with_cube()
+    assert motion.rolling_shutter_owner(sc) == sc.cycles  # the Cycles add-on is enabled here
+    sc.cycles.rolling_shutter_type = "TOP"
+    sc.cycles.rolling_shutter_duration = 0.25
+    ex = export(sc)
+    ex.settings.update(engine._settings(sc))
+    _, _, _, settings = ex_mod.renderer_inputs(ex)
+    assert settings["rolling_shutter"] == "TOP" and settings["rolling_shutter_duration"] == 0.25
+    sc.render.use_motion_blur = False  # no shutter, no rolling shutter
+    ex = export(sc)
+    assert "rolling_shutter" not in ex.settings
+    sc.cycles.rolling_shutter_type = "NONE"
+
+
+def test_rolling_shutter_without_cycles_uses_the_own_setting():
+    from types import SimpleNamespace
+    from stbvh_render import motion
+    own = SimpleNamespace(rolling_shutter_type="TOP", rolling_shutter_duration=0.4)
+    assert motion.rolling_shutter(SimpleNamespace(stbvh=own)) == ("TOP", 0.4)
