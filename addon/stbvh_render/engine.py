@@ -159,7 +159,7 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
             np.nan_to_num(normals, copy=False, nan=0.0, posinf=0.0, neginf=0.0)  # 0 = geometric normal
         ex.geometries.append({
             "name": tr.name, "type": mesh.kind, "radii": tr.world_radii(),
-            "positions": pos, "triangles": mesh.triangles, "normals": normals,
+            "positions": pos, "triangles": mesh.triangles, "normals": normals, "visibility": tr.visibility,
             "materials": mats.triangle_materials(mesh), "steps": pos.shape[0],
             "time_range": (0.0, 1.0), "mode": tr.plan.mode, "auto_error": tr.auto_error,
             "dense": tr.plan.sample_count,
@@ -209,10 +209,10 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None):
     for g in ex.geometries:
         if g.get("type") == "curves":
             sc.add_curves(g["positions"], g["triangles"], g["radii"], time_range=g["time_range"],
-                          materials=g["materials"])
+                          materials=g["materials"], visibility=g.get("visibility", stbvh.VISIBLE_ALL))
         else:
             sc.add_triangles(g["positions"], g["triangles"], time_range=g["time_range"],
-                             materials=g["materials"])
+                             materials=g["materials"], visibility=g.get("visibility", stbvh.VISIBLE_ALL))
     return sc.build(method=method, width=width, threads=threads, progress=progress)
 
 
@@ -428,7 +428,7 @@ def dump_scene(scene, depsgraph, path, report=None):
     camera, materials, lights, settings = export.renderer_inputs(ex)
     geoms = [{"type": g["type"], "positions": g["positions"], "indices": g["triangles"],
               "materials": g["materials"], "time_range": g["time_range"], "name": g["name"],
-              "radii": g["radii"]}
+              "radii": g["radii"], "normals": g.get("normals"), "visibility": g.get("visibility")}
              for g in ex.geometries]
     s = scene.stbvh
     render_dump.save_dump(path, geoms, camera, materials, lights, settings,

@@ -275,6 +275,7 @@ class Track:
         self.topology_changed = False
         self.auto_error = None
         self.chosen_steps = None
+        self.visibility = VISIBLE_CAMERA | VISIBLE_SHADOW | VISIBLE_INDIRECT  # ray kinds that see it
 
     def time_keys(self):
         return [time_key(t) for t in self.times]
@@ -499,11 +500,20 @@ class SampleResult:
         self.centre = None        # whatever on_centre returned
 
 
+#: Ray kinds of the renderer (stbvh.VISIBLE_CAMERA, _SHADOW, _INDIRECT) as bits of a visibility mask.
+VISIBLE_CAMERA, VISIBLE_SHADOW, VISIBLE_INDIRECT = 1, 2, 4
+
+
 def ray_visibility(ob):
-    """(visible to camera rays, visible to shadow rays, visible to any ray) of an evaluated object."""
-    flags = {k: bool(getattr(ob, k, True)) for k in
-             ("visible_camera", "visible_shadow", "visible_diffuse", "visible_glossy", "visible_transmission")}
-    return flags["visible_camera"], flags["visible_shadow"], any(flags.values())
+    """The renderer's visibility mask of an evaluated object from Blender's ray visibility (3.0+):
+    camera, shadow, and indirect (diffuse, glossy or transmission); 0 = seen by no ray."""
+    def flag(name):
+        return bool(getattr(ob, name, True))
+    mask = VISIBLE_CAMERA if flag("visible_camera") else 0
+    mask |= VISIBLE_SHADOW if flag("visible_shadow") else 0
+    if flag("visible_diffuse") or flag("visible_glossy") or flag("visible_transmission"):
+        mask |= VISIBLE_INDIRECT
+    return mask
 
 
 def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=None,
@@ -532,7 +542,6 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
         res.frames.append(centre_frame)
         tracks = {}
         hair_warned = set()
-        visibility_warned = set()
         for inst in depsgraph.object_instances:
             ob = inst.object
             if ob.type not in GEOMETRY_TYPES or not inst.show_self:
@@ -543,15 +552,9 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
             if cancelled():
                 res.cancelled = True
                 return res
-            camera_ray, shadow_ray, any_ray = ray_visibility(ob)
-            if not any_ray:
+            visibility = ray_visibility(ob)
+            if not visibility:
                 continue
-            if not (camera_ray and shadow_ray) and ob.original.name_full not in visibility_warned:
-                visibility_warned.add(ob.original.name_full)
-                res.warnings.append("%s: ray visibility (camera %s, shadow %s) is not honoured yet; the "
-                                    "object is rendered visible to every ray (turn all ray types off to "
-                                    "hide it)" % (ob.original.name_full, "on" if camera_ray else "off",
-                                                  "on" if shadow_ray else "off"))
             if len(tracks) % 64 == 0:
                 report(0.0, "Sampling motion: centre, %d objects" % len(tracks))
             if ob.type == "MESH" and ob.name_full not in hair_warned and any(
@@ -573,6 +576,7 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
                       and is_deforming(ob, scene))
             name = key[2] if not key[0] else "%s/%s" % (key[0], key[2])
             tracks[key] = Track(key, name, plan, mesh, _matrix(inst.matrix_world), deform)
+            tracks[key].visibility = visibility
         cam_track = None
         cam_orig = camera_object.original if camera_object is not None else None
         if cam_orig is not None:

@@ -155,6 +155,16 @@ class PyScene {
     std::shared_ptr<Scene> scene_ = std::make_shared<Scene>();
 };
 
+/// All ray kinds a geometry can be visible to (Python's VISIBLE_CAMERA | VISIBLE_SHADOW | VISIBLE_INDIRECT).
+constexpr int kVisibleAll = kCameraRay | kShadowRay | kIndirectRay;
+
+void read_visibility(int visibility, MotionGeometry& g) {
+    if (visibility < 0 || visibility > kVisibleAll)
+        fail("visibility must be a combination of VISIBLE_CAMERA (1), VISIBLE_SHADOW (2) and VISIBLE_INDIRECT (4), "
+             "got " + std::to_string(visibility));
+    g.visibility = uint32_t(visibility);
+}
+
 BuildConfig read_config(const py::kwargs& kw, std::string method, int width, int threads) {
     BuildConfig c;
     try {
@@ -276,28 +286,34 @@ void for_each_ray(size_t n, int threads, Fn&& fn) {
 
 void bind_accel(py::module_& m) {
     py::register_exception<Cancelled>(m, "Cancelled");
+    m.attr("VISIBLE_CAMERA") = int(kCameraRay);
+    m.attr("VISIBLE_SHADOW") = int(kShadowRay);
+    m.attr("VISIBLE_INDIRECT") = int(kIndirectRay);
+    m.attr("VISIBLE_ALL") = kVisibleAll;
     py::class_<PyScene>(m, "Scene", "Geometry with per-geometry motion steps; build() makes an acceleration structure.")
         .def(py::init<>())
         .def(
             "add_triangles",
             [](PyScene& s, const py::object& positions, const py::object& triangles, const py::object& time_range,
-               const py::object& materials) {
+               const py::object& materials, int visibility) {
                 MotionGeometry g;
                 g.type = GeometryType::Triangles;
                 read_positions(positions, g);
                 read_indices(triangles, "triangles", 3, g);
                 read_time_range(time_range, g);
                 read_materials(materials, g);
+                read_visibility(visibility, g);
                 return s.add(std::move(g));
             },
             py::arg("positions"), py::arg("triangles"), py::arg("time_range") = py::make_tuple(0.0, 1.0),
-            py::arg("materials") = py::none(),
+            py::arg("materials") = py::none(), py::arg("visibility") = kVisibleAll,
             "Add a triangle mesh: positions float32 [steps, V, 3] equidistant over time_range, triangles int [count, 3],\n"
-            "materials int [count] (optional). Returns the geometry id.")
+            "materials int [count] (optional), visibility: the ray kinds that see it (bits VISIBLE_CAMERA 1,\n"
+            "VISIBLE_SHADOW 2, VISIBLE_INDIRECT 4; default all). Returns the geometry id.")
         .def(
             "add_curves",
             [](PyScene& s, const py::object& positions, const py::object& segments, const py::object& radii,
-               const py::object& time_range, const py::object& materials) {
+               const py::object& time_range, const py::object& materials, int visibility) {
                 MotionGeometry g;
                 g.type = GeometryType::Curves;
                 read_positions(positions, g);
@@ -305,10 +321,12 @@ void bind_accel(py::module_& m) {
                 read_radii(radii, g);
                 read_time_range(time_range, g);
                 read_materials(materials, g);
+                read_visibility(visibility, g);
                 return s.add(std::move(g));
             },
             py::arg("positions"), py::arg("segments"), py::arg("radii"),
             py::arg("time_range") = py::make_tuple(0.0, 1.0), py::arg("materials") = py::none(),
+            py::arg("visibility") = kVisibleAll,
             "Add line-segment curves (round cones): positions [steps, V, 3], segments int [count, 2] (vertex pairs),\n"
             "radii [V] or [steps, V]. Returns the geometry id.")
         .def_property_readonly("num_geometries", [](const PyScene& s) { return s.scene_->geometries.size(); })

@@ -104,17 +104,18 @@ def engine_ready():
     return renderer_ready()
 
 
-def test_ray_visibility_all_off_hides_and_partial_is_reported():
+def test_ray_visibility_becomes_the_geometry_mask():
     sc = scene_with_cube()
     cube = bpy.data.objects["Cube"]
+    assert export(sc).geometries[0]["visibility"] == 7
     cube.visible_camera = False
-    reports = []
-    ex = export(sc, reports)
-    assert [g["name"] for g in ex.geometries] == ["Cube"]
-    assert any("ray visibility" in msg for _, msg in reports), reports
-    for key in ("visible_camera", "visible_shadow", "visible_diffuse", "visible_glossy", "visible_transmission"):
-        setattr(cube, key, False)
-    assert export(sc).geometries == []
+    assert export(sc).geometries[0]["visibility"] == 2 | 4
+    cube.visible_shadow = False
+    assert export(sc).geometries[0]["visibility"] == 4
+    cube.visible_diffuse = cube.visible_glossy = False
+    assert export(sc).geometries[0]["visibility"] == 4   # transmission still sees it
+    cube.visible_transmission = False
+    assert export(sc).geometries == []                   # seen by no ray: not exported
 
 
 def test_rolling_shutter_from_cycles_settings_reaches_the_renderer():

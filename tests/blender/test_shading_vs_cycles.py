@@ -260,3 +260,32 @@ def test_panoramic_camera_is_refused():
     from stbvh_render import engine
     assert engine.LAST["status"] == "error"
     assert "panoramic" in engine.LAST["error"], engine.LAST["error"]
+
+
+def visibility_scene():
+    """A floor under a sun; one box hidden from the camera (its shadow stays), one casting no shadow."""
+    sc = lib.fresh_scene(RES)
+    floor = lib.add_cube(sc, "Floor", size=1.0, location=(0, 0, -0.55))
+    floor.scale = (8, 8, 0.1)
+    ghost = lib.add_cube(sc, "Ghost", size=1.0, location=(-1.0, 0.0, 0.5))
+    ghost.visible_camera = False
+    unshadowed = lib.add_cube(sc, "NoShadow", size=1.0, location=(1.2, 0.3, 0.5))
+    unshadowed.visible_shadow = False
+    grey_everything(sc)
+    light_and_frame(sc, lens=35.0)
+    sc.render.use_motion_blur = False
+    sc.frame_set(1)
+    return sc
+
+
+@needs_renderer
+def test_ray_visibility_matches_cycles(tmp_path):
+    sc = visibility_scene()
+    err, noise, ours, ref = compare_with_cycles(sc, tmp_path, "ray_visibility")
+    assert err <= bound(noise), (err, noise)
+    # both flags change the image: all-visible differs from it by far more than the noise
+    for name in ("Ghost", "NoShadow"):
+        ob = bpy.data.objects[name]
+        ob.visible_camera = ob.visible_shadow = True
+    plain = _render(sc, "STBVH", str(tmp_path / "all_visible.exr"))
+    assert tile_rmse(plain, ref) > 3 * bound(noise), (tile_rmse(plain, ref), noise)

@@ -7,7 +7,9 @@
     hits = accel.intersect(origins, directions, times)
 """
 
-from ._native import Accel, Cancelled, Scene  # noqa: F401
+from ._native import (VISIBLE_ALL, VISIBLE_CAMERA, VISIBLE_INDIRECT, VISIBLE_SHADOW,  # noqa: F401
+                      Accel, Cancelled, Scene)
 from .rendering import render, write_image  # noqa: F401
 
-__all__ = ["Scene", "Accel", "Cancelled", "render", "write_image"]
+__all__ = ["Scene", "Accel", "Cancelled", "render", "write_image", "VISIBLE_ALL", "VISIBLE_CAMERA",
+           "VISIBLE_SHADOW", "VISIBLE_INDIRECT"]

@@ -19,6 +19,7 @@ for each geometry i in 0..G-1:
 ``geom{i}_materials``      int32 [P] material index per primitive (optional; default 0)
 ``geom{i}_radii``          float32 [V] or [steps, V] (curves only)
 ``geom{i}_normals``        float32 [P, 3, 3] or [steps, P, 3, 3] corner shading normals (optional, triangles)
+``geom{i}_visibility``     int: ray kinds that see it, stbvh.VISIBLE_* bits (optional; default all)
 ``geom{i}_name``           str (optional, informational)
 ``camera_json``            str: JSON of the camera dict of ``stbvh.rendering`` without "transforms"
 ``camera_transforms``      float32 [steps, 4, 4] camera-to-world
@@ -59,7 +60,8 @@ def save_dump(path, geometries, camera, materials, lights, settings, build=None)
 
     geometries: list of dicts {"type": "triangles"|"curves", "positions": [steps, V, 3] (or [V, 3]),
     "indices": [P, 3|2], "time_range": (t0, t1) (default (0, 1)), "materials": [P] (optional),
-    "radii": [V] | [steps, V] (curves), "normals": [P, 3, 3] | [steps, P, 3, 3] (optional), "name": str (optional)}.
+    "radii": [V] | [steps, V] (curves), "normals": [P, 3, 3] | [steps, P, 3, 3] (optional), "visibility": int
+    (optional), "name": str (optional)}.
     camera, materials, lights, settings: the dicts of ``stbvh.render``. build: Scene.build kwargs.
     """
     data = {"format": np.array(FORMAT), "geometry_count": np.array(len(geometries), np.int64)}
@@ -80,6 +82,8 @@ def save_dump(path, geometries, camera, materials, lights, settings, build=None)
             data[f"geom{i}_radii"] = np.asarray(g["radii"], np.float32)
         if g.get("normals") is not None:
             data[f"geom{i}_normals"] = np.asarray(g["normals"], np.float32)
+        if g.get("visibility") is not None:
+            data[f"geom{i}_visibility"] = np.array(int(g["visibility"]), np.int64)
         if g.get("name") is not None:
             data[f"geom{i}_name"] = np.array(str(g["name"]))
     cam = {k: v for k, v in camera.items() if k != "transforms"}
@@ -117,6 +121,8 @@ def load_dump(path):
                 g["radii"] = z[f"geom{i}_radii"]
             if f"geom{i}_normals" in z:
                 g["normals"] = z[f"geom{i}_normals"]
+            if f"geom{i}_visibility" in z:
+                g["visibility"] = int(z[f"geom{i}_visibility"])
             if f"geom{i}_name" in z:
                 g["name"] = str(z[f"geom{i}_name"])
             geoms.append(g)
@@ -137,10 +143,12 @@ def build_scene(dump, **build_overrides):
     scene = stbvh.Scene()
     for i, g in enumerate(dump["geometries"]):
         tr = tuple(g.get("time_range", (0.0, 1.0)))
+        vis = g.get("visibility", stbvh.VISIBLE_ALL)
         if g.get("type", "triangles") == "triangles":
-            scene.add_triangles(g["positions"], g["indices"], time_range=tr, materials=g.get("materials"))
+            scene.add_triangles(g["positions"], g["indices"], time_range=tr, materials=g.get("materials"), visibility=vis)
         else:
-            scene.add_curves(g["positions"], g["indices"], g["radii"], time_range=tr, materials=g.get("materials"))
+            scene.add_curves(g["positions"], g["indices"], g["radii"], time_range=tr, materials=g.get("materials"),
+                             visibility=vis)
     kw = dict(dump.get("build") or {})
     kw.update({k: v for k, v in build_overrides.items() if v is not None})
     return scene.build(**kw)

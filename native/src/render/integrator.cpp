@@ -121,6 +121,7 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
 
     for (int bounce = 0;; ++bounce) {  // bounce = scattering events before this vertex
         const bool camera = bounce == 0;
+        ray.mask = camera ? kCameraRay : kIndirectRay;
         Hit hit;
         const bool found = accel_.intersect(ray, hit);
         ++out.rays;
@@ -235,6 +236,7 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
                     shadow.tfar = std::isfinite(ls.dist) ? ls.dist * (1.0f - 1e-4f) - sh.offset
                                                          : std::numeric_limits<float>::infinity();
                     shadow.time = ray.time;
+                    shadow.mask = kShadowRay;
                     ++out.rays;
                     if (shadow.tfar > 0.0f && !accel_.occluded(shadow)) {
                         const float pdf_l = pk.pmf * ls.pdf;

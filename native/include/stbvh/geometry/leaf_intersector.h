@@ -62,7 +62,7 @@ class LeafIntersector {
     /// Put a live triangle into lane `lane` (true); curves are tested right away against `hit`.
     STBVH_INLINE bool gather(PrimEntry e, int lane, Hit& hit) {
         const MotionGeometry& g = scene_.geometries[e.geom_id];
-        if (!g.alive(lr_.ray.time)) return false;
+        if (!g.hittable(lr_.ray.time, lr_.ray.mask)) return false;
         if (g.type != GeometryType::Triangles) {
             intersect_prim(scene_, e, lr_, hit);
             return false;

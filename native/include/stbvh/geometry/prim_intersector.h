@@ -27,7 +27,7 @@ inline bool closer(float t, uint32_t geom_id, uint32_t prim_id, const Hit& hit) 
 inline bool intersect_prim(const Scene& scene, PrimEntry e, const LeafRay& lr, Hit& hit) {
     const MotionGeometry& g = scene.geometries[e.geom_id];
     const Ray& ray = lr.ray;
-    if (!g.alive(ray.time)) return false;
+    if (!g.hittable(ray.time, ray.mask)) return false;
     const SegmentLookup seg = g.segment_at(ray.time);
     const float tfar = std::min(ray.tfar, hit.t);
     if (g.type == GeometryType::Triangles) {

@@ -8,12 +8,22 @@
 
 namespace stbvh {
 
-/// A ray: origin, direction (not necessarily unit), valid distances [tnear, tfar], time in [0, 1].
+/// Kinds of rays, as bits of Ray::mask and MotionGeometry::visibility (Blender's per-object ray visibility).
+enum RayKind : uint32_t {
+    kCameraRay = 1u,    ///< primary rays from the camera
+    kShadowRay = 2u,    ///< rays toward a light sample
+    kIndirectRay = 4u,  ///< rays scattered by a surface (diffuse, glossy, transmission)
+    kAllRays = 0xFFFFFFFFu,
+};
+
+/// A ray: origin, direction (not necessarily unit), valid distances [tnear, tfar], time in [0, 1], and the
+/// kinds it counts as (a geometry is hit only if its visibility shares a bit with the mask).
 struct Ray {
     Vec3f org, dir;
     float tnear = 0.0f;
     float tfar = std::numeric_limits<float>::infinity();
     float time = 0.0f;
+    uint32_t mask = kAllRays;
 };
 
 /// Sentinel id for "no hit".

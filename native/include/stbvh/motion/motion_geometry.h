@@ -36,6 +36,7 @@ struct MotionGeometry {
     std::vector<uint32_t> indices;     ///< 3 per triangle, 2 per curve segment
     std::vector<uint32_t> material_ids;///< per primitive material index (empty = all 0); the BVH ignores it
     float time_scale = 0.0f;           ///< segments / (t_end - t_begin), cached by `finalize`
+    uint32_t visibility = 0xFFFFFFFFu; ///< the ray kinds that see it (RayKind bits of Ray::mask)
 
     /// Segments of the motion (steps - 1; 0 for static geometry).
     uint32_t segments() const { return steps - 1; }
@@ -47,6 +48,8 @@ struct MotionGeometry {
     }
     /// True if the geometry exists at time t.
     STBVH_INLINE bool alive(float t) const { return time_range.contains_time(t); }
+    /// True if a ray with `mask` at time `t` can hit it: alive then, and visible to that kind of ray.
+    STBVH_INLINE bool hittable(float t, uint32_t mask) const { return (visibility & mask) != 0 && alive(t); }
 
     /// The segment rule of DESIGN.md: s = (t - t_begin) * segs / (t_end - t_begin),
     /// i = clamp(floor(s), 0, segs - 1), f = s - i. The one function BVH and brute force both use.
