@@ -38,6 +38,9 @@ from . import export
 
 #: Sample times are compared after rounding to this many decimals.
 TIME_DECIMALS = 9
+#: Most bytes of object-space vertices that Auto's dense samples of deforming objects may hold at once;
+#: above it the dense sample counts are lowered (with a warning) so that sampling memory stays bounded.
+AUTO_DENSE_BUDGET = 2 << 30
 #: Object types whose geometry is exported as triangles.
 GEOMETRY_TYPES = {"MESH", "CURVE", "SURFACE", "META", "FONT", "CURVES"}
 
@@ -280,6 +283,15 @@ class Track:
     def time_keys(self):
         return [time_key(t) for t in self.times]
 
+    def resize(self, samples):
+        """Sample at `samples` equidistant times instead (before anything was recorded)."""
+        self.plan.steps_requested = getattr(self.plan, "steps_requested", self.plan.steps)
+        self.plan.steps = int(samples)
+        self.times = step_times(samples)
+        self.matrices = [None] * samples
+        self.verts = [None] * samples
+        self.normals = [None] * samples
+
     @property
     def wants_normals(self):
         """Whether deformed steps need their own corner normals (smooth meshes)."""
@@ -504,6 +516,27 @@ class SampleResult:
 VISIBLE_CAMERA, VISIBLE_SHADOW, VISIBLE_INDIRECT = 1, 2, 4
 
 
+def bound_auto_samples(tracks, budget):
+    """Lower the dense sample counts of deforming Auto tracks until their vertex samples fit `budget`
+    bytes (largest meshes first, each to the next count whose steps nest in the old grid); warnings."""
+    auto = [t for t in tracks if t.plan.mode == "AUTO" and t.deform and t.plan.sample_count > 2]
+
+    def held():
+        return sum(t.mesh.verts.nbytes * t.plan.sample_count for t in auto)
+    warnings = []
+    for tr in sorted(auto, key=lambda t: -t.mesh.verts.nbytes):
+        if held() <= budget:
+            break
+        dense = tr.plan.sample_count
+        while dense > 2 and held() > budget:
+            dense = (dense - 1) // 2 + 1  # halve the segments: the coarser grid is a subset
+            tr.resize(dense)
+        warnings.append("%s: Auto keeps %d dense samples instead of %d so that sampling fits %d MiB; "
+                        "the tolerance is checked on that grid" % (tr.name, dense, tr.plan.steps_requested,
+                                                                    budget >> 20))
+    return warnings
+
+
 def ray_visibility(ob):
     """The renderer's visibility mask of an evaluated object from Blender's ray visibility (3.0+):
     camera, shadow, and indirect (diffuse, glossy or transmission); 0 = seen by no ray."""
@@ -586,6 +619,8 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
                                     camera_matrix(cam_eval, camera_model_matrix))
         if on_centre is not None:
             res.centre = on_centre(depsgraph)
+
+        res.warnings.extend(bound_auto_samples(tracks.values(), AUTO_DENSE_BUDGET))
 
         # -- the union of all sample times ----------------------------------
         owners = {}

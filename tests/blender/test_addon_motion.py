@@ -337,3 +337,31 @@ def test_geometry_nodes_instances_move_with_their_instancer(scene):
             ang0 = math.atan2(p[1], p[0]) - a      # each instance: its corner angle + the rotation
             assert min(abs(math.remainder(ang0 - q, 2 * math.pi))
                        for q in (math.pi / 4, 3 * math.pi / 4, -math.pi / 4, -3 * math.pi / 4)) < 1e-4
+
+
+def test_auto_dense_samples_stay_within_the_memory_budget():
+    """Deforming Auto objects hold every dense sample while sampling: over the budget, the dense grid is
+    coarsened (largest mesh first) and the user is told."""
+    from stbvh_render import motion
+    sc = lib.fresh_scene()
+    lib.add_camera(sc)
+    big = lib.add_grid(sc, "Big", x=60, y=60)
+    small = lib.add_grid(sc, "Small", x=4, y=4)
+    for ob in (big, small):
+        ob.modifiers.new("wave", "WAVE")
+        lib.auto(ob, 1e-6, dense=33)
+    sc.frame_set(1)
+    dg = bpy.context.evaluated_depsgraph_get()
+    budget = big.data.vertices.__len__() * 12 * 10  # room for about 10 samples of the big mesh
+    old = motion.AUTO_DENSE_BUDGET
+    motion.AUTO_DENSE_BUDGET = budget
+    try:
+        res, tracks = lib.sample(sc)
+    finally:
+        motion.AUTO_DENSE_BUDGET = old
+    assert tracks["Big"].plan.steps == 9 and tracks["Small"].plan.steps == 33
+    assert any("Big" in w and "dense samples" in w for w in res.warnings), res.warnings
+    assert tracks["Big"].chosen_steps <= 9
+    held = sum(t.mesh.verts.nbytes * t.plan.steps for t in tracks.values())
+    assert held <= budget
+    del dg
