@@ -6,6 +6,7 @@
 
 #include <chrono>
 #include <stdexcept>
+#include <unordered_set>
 
 #include "stbvh/build/mbsah_builder.h"
 #include "stbvh/bvh/bvh_stats.h"
@@ -36,6 +37,20 @@ size_t scene_segments(const Scene& scene) {
     size_t s = 0;
     for (const auto& g : scene.geometries) s += size_t(g.num_prims) * std::max(g.segments(), 1u);
     return s;
+}
+
+/// Instance figures of a scene: every distinct prototype counted once.
+void add_instance_stats(const Scene& scene, AccelStats& st) {
+    std::unordered_set<const Accel*> seen;
+    for (const Instance& inst : scene.instances) {
+        st.transform_samples += inst.samples.size();
+        const Accel* p = inst.prototype.get();
+        if (!seen.insert(p).second) continue;
+        st.prototype_bytes += p->stats().bytes + p->stats().geometry_bytes + p->stats().prototype_bytes;
+    }
+    st.instances = scene.instances.size();
+    st.prototypes = seen.size();
+    st.instance_bytes = scene.instance_bytes();
 }
 
 /// One or more N-wide trees; a ray uses tree floor(time * trees) (one tree for the STBVH).
@@ -77,6 +92,7 @@ class TreeAccel final : public Accel {
         stats_.geometry_bytes = s.geometry_bytes();
         stats_.primitives = s.num_prims();
         stats_.segments = scene_segments(s);
+        add_instance_stats(s, stats_);
     }
 
     bool intersect(const Ray& ray, Hit& hit) const override {
@@ -116,6 +132,7 @@ class BruteAccel final : public Accel {
         stats_.geometry_bytes = scene_->geometry_bytes();
         stats_.primitives = scene_->num_prims();
         stats_.segments = scene_segments(*scene_);
+        add_instance_stats(*scene_, stats_);
     }
     bool intersect(const Ray& ray, Hit& hit) const override {
         const LeafRay lr(ray);

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "stbvh/math/lbbox.h"
+#include "stbvh/motion/instance_bounds.h"
 #include "stbvh/motion/linear_bounds.h"
 #include "stbvh/motion/scene.h"
 #include "stbvh/util/memory.h"
@@ -30,7 +31,8 @@ inline bool make_prim_ref(const Scene& scene, uint32_t geom_id, uint32_t prim, T
     const MotionGeometry& g = scene.geometries[geom_id];
     const uint32_t active = active_segment_count(g, range);
     if (active == 0) return false;
-    out.lbounds = prim_linear_bounds(g, prim, range);
+    out.lbounds = g.type == GeometryType::Instance ? instance_linear_bounds(g, scene.instances[g.instance_id], range)
+                                                   : prim_linear_bounds(g, prim, range);
     out.geom_id = geom_id;
     out.prim_id = prim;
     out.active_segments = active;

@@ -7,6 +7,7 @@
 
 #include "stbvh/math/ray.h"
 #include "stbvh/motion/scene.h"
+#include "stbvh/motion/scene_bounds.h"
 
 namespace stbvh {
 
@@ -28,6 +29,11 @@ struct AccelStats {
                                   ///< plus its largest array while it moves into depth-first order
     size_t primitives = 0;        ///< primitives in the scene
     size_t segments = 0;          ///< motion segments in the scene (a static primitive counts one)
+    size_t prototypes = 0;        ///< distinct prototypes the scene's instances use
+    size_t instances = 0;         ///< instance geometries
+    size_t transform_samples = 0; ///< transform samples over all instances
+    size_t instance_bytes = 0;    ///< instance data (transform samples, cached transforms), part of geometry_bytes
+    size_t prototype_bytes = 0;   ///< each distinct prototype once: its acceleration structure and geometry
 };
 
 /// An acceleration structure over a shared, immutable scene.
@@ -44,10 +50,13 @@ class Accel {
     const std::shared_ptr<const Scene>& scene_ptr() const { return scene_; }
     /// Figures from the build.
     const AccelStats& stats() const { return stats_; }
+    /// Box of the whole scene at every time (bounds an instance of this structure in its own space).
+    const BBox3f& bounds() const { return bounds_; }
 
    protected:
-    explicit Accel(std::shared_ptr<const Scene> scene) : scene_(std::move(scene)) {}
+    explicit Accel(std::shared_ptr<const Scene> scene) : scene_(std::move(scene)), bounds_(scene_bounds(*scene_)) {}
     std::shared_ptr<const Scene> scene_;
+    BBox3f bounds_;
     AccelStats stats_;
 };
 

@@ -31,7 +31,12 @@ class LeafIntersector {
         Hit hit;
         int n = 0;
         for (uint64_t i = 0; i < count; ++i) {
-            if (!gather(prims_[first + i], n, hit)) {
+            const PrimEntry e = prims_[first + i];
+            if (scene_.geometries[e.geom_id].type == GeometryType::Instance) {
+                if (occluded_prim(scene_, e, lr_)) return true;
+                continue;
+            }
+            if (!gather(e, n, hit)) {
                 if (hit.valid()) return true;  // a curve was hit
                 continue;
             }
@@ -59,7 +64,7 @@ class LeafIntersector {
         }
     }
 
-    /// Put a live triangle into lane `lane` (true); curves are tested right away against `hit`.
+    /// Put a live triangle into lane `lane` (true); curves and instances are tested right away against `hit`.
     STBVH_INLINE bool gather(PrimEntry e, int lane, Hit& hit) {
         const MotionGeometry& g = scene_.geometries[e.geom_id];
         if (!g.alive(lr_.ray.time)) return false;
@@ -80,7 +85,7 @@ class LeafIntersector {
             const int i = __builtin_ctz(m);
             if (!closer(t[i], ids_[i].geom_id, ids_[i].prim_id, hit)) continue;
             hit.t = t[i], hit.u = u[i], hit.v = v[i];
-            hit.geom_id = ids_[i].geom_id, hit.prim_id = ids_[i].prim_id;
+            hit.geom_id = ids_[i].geom_id, hit.prim_id = ids_[i].prim_id, hit.inst_id = kInvalidId;
             const Vec3f a = block_.corner(0, i), b = block_.corner(1, i), c = block_.corner(2, i);
             hit.Ng = cross(b - a, c - a);
         }

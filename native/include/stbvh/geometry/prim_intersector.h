@@ -3,6 +3,7 @@
 /// the segment rule, and runs the triangle or curve intersector. BVH and brute force both call this,
 /// so their hits are bit-identical.
 
+#include "stbvh/bvh/accel.h"
 #include "stbvh/bvh/node.h"
 #include "stbvh/geometry/curve_intersector.h"
 #include "stbvh/geometry/triangle_intersector.h"
@@ -17,16 +18,54 @@ struct LeafRay {
     explicit LeafRay(const Ray& r) : ray(r), wt(r) {}
 };
 
-/// Closer-hit order: smaller t, then smaller (geom_id, prim_id), so every traversal order picks the same hit.
-inline bool closer(float t, uint32_t geom_id, uint32_t prim_id, const Hit& hit) {
+/// Closer-hit order: smaller t, then smaller (inst_id, geom_id, prim_id), so every traversal order picks the
+/// same hit (a primitive outside any instance has inst_id = kInvalidId).
+inline bool closer(float t, uint32_t geom_id, uint32_t prim_id, const Hit& hit, uint32_t inst_id = kInvalidId) {
     if (t != hit.t) return t < hit.t;
+    if (inst_id != hit.inst_id) return inst_id < hit.inst_id;
     return geom_id != hit.geom_id ? geom_id < hit.geom_id : prim_id < hit.prim_id;
+}
+
+/// A ray in an instance's space at the ray's time (direction not normalized, so t is the same in both spaces),
+/// and the inverse transform that maps normals back (inverse transpose).
+struct InstanceRay {
+    Ray ray;
+    AffineTransform world_to_instance;
+};
+
+/// Transform `ray` into the space of instance geometry `g` at the ray time.
+inline InstanceRay instance_ray(const Scene& scene, const MotionGeometry& g, const Ray& ray) {
+    const Instance& inst = scene.instances[g.instance_id];
+    InstanceRay ir;
+    ir.world_to_instance = g.steps == 1 ? inst.static_inverse : inst.transform_at(g.segment_at(ray.time)).inverse();
+    ir.ray = ray;
+    ir.ray.org = ir.world_to_instance.point(ray.org);
+    ir.ray.dir = ir.world_to_instance.vector(ray.dir);
+    return ir;
+}
+
+/// Closest hit of an instance: the prototype traversed with the ray in instance space; the hit keeps the
+/// prototype's geom_id and prim_id, gets inst_id = the instance's geometry id and a world-space Ng.
+inline bool intersect_instance(const Scene& scene, PrimEntry e, const Ray& ray, Hit& hit) {
+    const MotionGeometry& g = scene.geometries[e.geom_id];
+    if (!g.alive(ray.time)) return false;
+    InstanceRay ir = instance_ray(scene, g, ray);
+    ir.ray.tfar = std::min(ray.tfar, hit.t);
+    if (!(ir.ray.tfar >= ir.ray.tnear) || !is_finite(ir.ray.dir)) return false;
+    Hit h;
+    if (!scene.instances[g.instance_id].prototype->intersect(ir.ray, h)) return false;
+    if (!closer(h.t, h.geom_id, h.prim_id, hit, e.geom_id)) return false;
+    h.inst_id = e.geom_id;
+    h.Ng = ir.world_to_instance.transposed_vector(h.Ng);
+    hit = h;
+    return true;
 }
 
 /// Test one primitive; if it is hit closer than `hit`, update `hit` and return true.
 inline bool intersect_prim(const Scene& scene, PrimEntry e, const LeafRay& lr, Hit& hit) {
     const MotionGeometry& g = scene.geometries[e.geom_id];
     const Ray& ray = lr.ray;
+    if (g.type == GeometryType::Instance) return intersect_instance(scene, e, ray, hit);
     if (!g.alive(ray.time)) return false;
     const SegmentLookup seg = g.segment_at(ray.time);
     const float tfar = std::min(ray.tfar, hit.t);
@@ -37,7 +76,7 @@ inline bool intersect_prim(const Scene& scene, PrimEntry e, const LeafRay& lr, H
         if (!intersect_triangle(lr.wt, ray.tnear, tfar, a, b, c, th)) return false;
         if (!closer(th.t, e.geom_id, e.prim_id, hit)) return false;
         hit.t = th.t; hit.u = th.u; hit.v = th.v;
-        hit.geom_id = e.geom_id; hit.prim_id = e.prim_id;
+        hit.geom_id = e.geom_id; hit.prim_id = e.prim_id; hit.inst_id = kInvalidId;
         hit.Ng = cross(b - a, c - a);
         return true;
     }
@@ -48,13 +87,19 @@ inline bool intersect_prim(const Scene& scene, PrimEntry e, const LeafRay& lr, H
         return false;
     if (!closer(ch.t, e.geom_id, e.prim_id, hit)) return false;
     hit.t = ch.t; hit.u = ch.u; hit.v = 0.0f;
-    hit.geom_id = e.geom_id; hit.prim_id = e.prim_id;
+    hit.geom_id = e.geom_id; hit.prim_id = e.prim_id; hit.inst_id = kInvalidId;
     hit.Ng = ch.Ng;
     return true;
 }
 
 /// True if the primitive is hit anywhere in [tnear, tfar].
 inline bool occluded_prim(const Scene& scene, PrimEntry e, const LeafRay& lr) {
+    const MotionGeometry& g = scene.geometries[e.geom_id];
+    if (g.type == GeometryType::Instance) {
+        if (!g.alive(lr.ray.time)) return false;
+        const InstanceRay ir = instance_ray(scene, g, lr.ray);
+        return is_finite(ir.ray.dir) && scene.instances[g.instance_id].prototype->occluded(ir.ray);
+    }
     Hit h;
     return intersect_prim(scene, e, lr, h);
 }

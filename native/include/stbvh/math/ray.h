@@ -20,12 +20,15 @@ struct Ray {
 inline constexpr uint32_t kInvalidId = 0xFFFFFFFFu;
 
 /// The closest hit so far: distance t, barycentrics (u, v) or curve parameter u, ids.
-/// geom_id == kInvalidId means miss. `Ng` is the unnormalized geometric normal.
+/// geom_id == kInvalidId means miss. `Ng` is the unnormalized geometric normal (in world space, also for
+/// instances). For a hit on an instance, `inst_id` is the top-level geometry id of the instance and
+/// geom_id / prim_id name the primitive inside its prototype; otherwise inst_id is kInvalidId.
 struct Hit {
     float t = std::numeric_limits<float>::infinity();
     float u = 0.0f, v = 0.0f;
     uint32_t geom_id = kInvalidId;
     uint32_t prim_id = kInvalidId;
+    uint32_t inst_id = kInvalidId;
     Vec3f Ng;
     bool valid() const { return geom_id != kInvalidId; }
 };

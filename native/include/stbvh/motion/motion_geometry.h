@@ -14,7 +14,8 @@
 namespace stbvh {
 
 /// Which primitive a geometry holds.
-enum class GeometryType : uint8_t { Triangles = 0, Curves = 1 };
+/// Instance: the geometry is one instance of a prototype (one primitive; transform samples as steps, see motion/instance.h).
+enum class GeometryType : uint8_t { Triangles = 0, Curves = 1, Instance = 2 };
 
 /// Where time t falls in a geometry's motion: segment index and fraction within it.
 struct SegmentLookup {
@@ -35,12 +36,17 @@ struct MotionGeometry {
     std::vector<float> radii;          ///< curves only: [steps * num_vertices]
     std::vector<uint32_t> indices;     ///< 3 per triangle, 2 per curve segment
     std::vector<uint32_t> material_ids;///< per primitive material index (empty = all 0); the BVH ignores it
+    std::vector<Vec3f> corner_normals; ///< triangles: shading normals [normal_steps][prims][3] (optional); the BVH ignores them
+    uint32_t normal_steps = 0;         ///< 0 (none), 1 or `steps`
+    uint32_t instance_id = 0xFFFFFFFFu;///< instances: index into Scene::instances (steps = its transform samples)
     float time_scale = 0.0f;           ///< segments / (t_end - t_begin), cached by `finalize`
 
     /// Segments of the motion (steps - 1; 0 for static geometry).
     uint32_t segments() const { return steps - 1; }
     /// Vertices per primitive (3 or 2).
-    uint32_t verts_per_prim() const { return type == GeometryType::Triangles ? 3u : 2u; }
+    uint32_t verts_per_prim() const {
+        return type == GeometryType::Triangles ? 3u : (type == GeometryType::Curves ? 2u : 0u);
+    }
     /// Compute cached values; call after filling the arrays.
     void finalize() {
         time_scale = steps > 1 ? float(segments()) / (time_range.upper - time_range.lower) : 0.0f;

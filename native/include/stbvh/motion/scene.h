@@ -4,14 +4,17 @@
 #include <memory>
 #include <vector>
 
+#include "stbvh/motion/instance.h"
 #include "stbvh/motion/motion_geometry.h"
 
 namespace stbvh {
 
 /// The geometries of a scene; a geometry's id is its index. Shared (read-only) by every
-/// acceleration structure built from it, so vertex data is stored once.
+/// acceleration structure built from it, so vertex data is stored once. Geometries of type Instance
+/// point into `instances` (one level: a prototype's own scene holds no instances).
 struct Scene {
     std::vector<MotionGeometry> geometries;
+    std::vector<Instance> instances;
 
     /// Total primitives over all geometries.
     size_t num_prims() const {
@@ -31,6 +34,12 @@ struct Scene {
         for (const auto& g : geometries)
             b += g.positions.size() * sizeof(Vec3f) + g.radii.size() * sizeof(float) +
                  g.indices.size() * sizeof(uint32_t);
+        return b + instance_bytes();
+    }
+    /// Bytes of the instances' own data (transform samples, cached transforms, bounds), prototypes excluded.
+    size_t instance_bytes() const {
+        size_t b = instances.size() * sizeof(Instance);
+        for (const auto& i : instances) b += i.samples.size() * sizeof(DecomposedTransform);
         return b;
     }
 };
