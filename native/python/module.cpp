@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "bindings.h"
+#include "stbvh/build/add_instance.h"
 #include "stbvh/build/build_accel.h"
 #include "watched_build.h"
 
@@ -143,6 +144,48 @@ void read_radii(const py::object& obj, MotionGeometry& g) {
         }
 }
 
+/// normals: shading normals per triangle corner, [P, 3, 3] or [steps, P, 3, 3]; finite.
+void read_corner_normals(const py::object& obj, MotionGeometry& g) {
+    if (obj.is_none()) return;
+    FloatArray a = as_float(obj, "normals");
+    if (a.ndim() == 3) a = a.reshape({py::ssize_t(1), a.shape(0), a.shape(1), a.shape(2)});
+    const std::string P = std::to_string(g.num_prims);
+    if (a.ndim() != 4 || a.shape(1) != py::ssize_t(g.num_prims) || a.shape(2) != 3 || a.shape(3) != 3)
+        fail("normals must have shape [" + P + ", 3, 3] or [steps, " + P + ", 3, 3], got " + shape_of(a));
+    if (a.shape(0) != 1 && a.shape(0) != py::ssize_t(g.steps))
+        fail("normals: steps must be 1 or the geometry's " + std::to_string(g.steps) + ", got " + std::to_string(a.shape(0)));
+    g.normal_steps = uint32_t(a.shape(0));
+    g.corner_normals.resize(size_t(a.size() / 3));
+    const float* d = a.data();
+    for (size_t i = 0; i < g.corner_normals.size(); ++i) {
+        const Vec3f n(d[3 * i], d[3 * i + 1], d[3 * i + 2]);
+        if (!is_finite(n)) fail("normals must be finite: element " + std::to_string(i / 3) + " corner " + std::to_string(i % 3));
+        g.corner_normals[i] = n;
+    }
+}
+
+/// transforms: instance-to-world [M, 4, 4] (last row 0 0 0 1), [M, 3, 4], or one [4, 4] / [3, 4]; finite.
+std::vector<AffineTransform> read_transforms(const py::object& obj) {
+    FloatArray a = as_float(obj, "transforms");
+    if (a.ndim() == 2) a = a.reshape({py::ssize_t(1), a.shape(0), a.shape(1)});
+    if (a.ndim() != 3 || (a.shape(1) != 4 && a.shape(1) != 3) || a.shape(2) != 4)
+        fail("transforms must have shape [M, 4, 4] or [M, 3, 4] (or one [4, 4]), got " + shape_of(a));
+    if (a.shape(0) < 1) fail("transforms: need at least one sample, got 0");
+    const size_t M = size_t(a.shape(0)), rows = size_t(a.shape(1));
+    std::vector<AffineTransform> out(M);
+    const float* d = a.data();
+    for (size_t k = 0; k < M; ++k) {
+        const float* m = d + k * rows * 4;
+        for (size_t i = 0; i < rows * 4; ++i)
+            if (!std::isfinite(m[i])) fail("transforms must be finite: transforms[" + std::to_string(k) + "]");
+        if (rows == 4 && (m[12] != 0.0f || m[13] != 0.0f || m[14] != 0.0f || m[15] != 1.0f))
+            fail("transforms must be affine (last row 0 0 0 1): transforms[" + std::to_string(k) + "]");
+        for (int r = 0; r < 3; ++r)
+            for (int c = 0; c < 4; ++c) out[k].m[r][c] = m[r * 4 + c];
+    }
+    return out;
+}
+
 /// The Python-side scene: geometries are added here; building freezes a snapshot shared with the accel.
 class PyScene {
    public:
@@ -151,6 +194,10 @@ class PyScene {
         if (scene_.use_count() > 1) scene_ = std::make_shared<Scene>(*scene_);  // built accels keep their copy
         scene_->geometries.push_back(std::move(g));
         return uint32_t(scene_->geometries.size() - 1);
+    }
+    uint32_t add_instance(std::shared_ptr<const Accel> prototype, const std::vector<AffineTransform>& xs, TimeRange range) {
+        if (scene_.use_count() > 1) scene_ = std::make_shared<Scene>(*scene_);
+        return stbvh::add_instance(*scene_, std::move(prototype), xs, range);
     }
     std::shared_ptr<Scene> scene_ = std::make_shared<Scene>();
 };
@@ -208,6 +255,12 @@ py::dict stats_dict(const Accel& a, const BuildConfig& c) {
     d["peak_build_bytes"] = s.peak_build_bytes;
     d["primitives"] = s.primitives;
     d["segments"] = s.segments;
+    d["prototypes"] = s.prototypes;
+    d["instances"] = s.instances;
+    d["transform_samples"] = s.transform_samples;
+    d["instance_bytes"] = s.instance_bytes;
+    d["prototype_bytes"] = s.prototype_bytes;
+    d["total_bytes"] = s.bytes + s.geometry_bytes + s.prototype_bytes;
     return d;
 }
 
@@ -281,19 +334,43 @@ void bind_accel(py::module_& m) {
         .def(
             "add_triangles",
             [](PyScene& s, const py::object& positions, const py::object& triangles, const py::object& time_range,
-               const py::object& materials) {
+               const py::object& materials, const py::object& normals) {
                 MotionGeometry g;
                 g.type = GeometryType::Triangles;
                 read_positions(positions, g);
                 read_indices(triangles, "triangles", 3, g);
                 read_time_range(time_range, g);
                 read_materials(materials, g);
+                read_corner_normals(normals, g);
                 return s.add(std::move(g));
             },
             py::arg("positions"), py::arg("triangles"), py::arg("time_range") = py::make_tuple(0.0, 1.0),
-            py::arg("materials") = py::none(),
+            py::arg("materials") = py::none(), py::arg("normals") = py::none(),
             "Add a triangle mesh: positions float32 [steps, V, 3] equidistant over time_range, triangles int [count, 3],\n"
-            "materials int [count] (optional). Returns the geometry id.")
+            "materials int [count] (optional), normals float [P, 3, 3] or [steps, P, 3, 3] (optional shading normals per\n"
+            "corner, used by render; what a prototype's instances are shaded with). Returns the geometry id.")
+        .def(
+            "add_instance",
+            [](PyScene& s, const py::object& prototype, const py::object& transforms, const py::object& time_range) {
+                AccelHandle* h = nullptr;
+                try {
+                    h = &prototype.cast<AccelHandle&>();
+                } catch (const py::cast_error&) {
+                    fail("prototype must be an stbvh.Accel (from Scene.build)");
+                }
+                const std::vector<AffineTransform> xs = read_transforms(transforms);
+                MotionGeometry range_only;
+                read_time_range(time_range, range_only);
+                try {
+                    return s.add_instance(h->accel, xs, range_only.time_range);
+                } catch (const std::invalid_argument& e) {
+                    fail(e.what());
+                }
+            },
+            py::arg("prototype"), py::arg("transforms"), py::arg("time_range") = py::make_tuple(0.0, 1.0),
+            "Add an instance of a built prototype (an Accel, shared by all its instances, holding no instances itself):\n"
+            "transforms float [M, 4, 4] instance-to-world samples equidistant over time_range (M >= 1), interpolated as\n"
+            "Cycles does (decomposed; slerped rotation). Returns the geometry id, which hits report as inst_id.")
         .def(
             "add_curves",
             [](PyScene& s, const py::object& positions, const py::object& segments, const py::object& radii,
@@ -349,9 +426,9 @@ void bind_accel(py::module_& m) {
                 RayBatch b = read_rays(origins, directions, times, tnear, tfar);
                 const size_t n = b.rays.size();
                 py::array_t<float> t(n), u(n), v(n), ng({py::ssize_t(n), py::ssize_t(3)});
-                py::array_t<int32_t> gid(n), pid(n);
+                py::array_t<int32_t> gid(n), pid(n), iid(n);
                 float *pt = t.mutable_data(), *pu = u.mutable_data(), *pv = v.mutable_data(), *png = ng.mutable_data();
-                int32_t *pg = gid.mutable_data(), *pp = pid.mutable_data();
+                int32_t *pg = gid.mutable_data(), *pp = pid.mutable_data(), *pi = iid.mutable_data();
                 {
                     py::gil_scoped_release release;
                     const Accel& a = *h.accel;
@@ -362,17 +439,19 @@ void bind_accel(py::module_& m) {
                         pu[i] = hit.u, pv[i] = hit.v;
                         pg[i] = any ? int32_t(hit.geom_id) : -1;
                         pp[i] = any ? int32_t(hit.prim_id) : -1;
+                        pi[i] = any && hit.inst_id != kInvalidId ? int32_t(hit.inst_id) : -1;
                         png[3 * i] = hit.Ng.x, png[3 * i + 1] = hit.Ng.y, png[3 * i + 2] = hit.Ng.z;
                     });
                 }
                 py::dict d;
-                d["t"] = t, d["u"] = u, d["v"] = v, d["geom_id"] = gid, d["prim_id"] = pid, d["Ng"] = ng;
+                d["t"] = t, d["u"] = u, d["v"] = v, d["geom_id"] = gid, d["prim_id"] = pid, d["inst_id"] = iid, d["Ng"] = ng;
                 return d;
             },
             py::arg("origins"), py::arg("directions"), py::arg("times"), py::arg("tnear") = 0.0f,
             py::arg("tfar") = INFINITY, py::arg("threads") = 0,
             "Closest hits: origins/directions float32 [N, 3], times [N] in [0, 1]. Returns a dict of arrays t (inf = miss),\n"
-            "u, v, geom_id, prim_id (-1 = miss), Ng [N, 3] (unnormalized geometric normal).")
+            "u, v, geom_id, prim_id (-1 = miss; inside the prototype for instance hits), inst_id (the instance's geometry id,\n"
+            "-1 = not an instance), Ng [N, 3] (unnormalized geometric normal, world space).")
         .def(
             "occluded",
             [](const AccelHandle& h, const py::object& origins, const py::object& directions, const py::object& times,

@@ -1,6 +1,8 @@
 // The path tracer: NEE + MIS over lights, emissive triangles and the world; Cycles bounce counting.
 #include "stbvh/render/integrator.h"
 
+#include "stbvh/geometry/prim_intersector.h"
+
 #include <algorithm>
 #include <cmath>
 
@@ -30,9 +32,38 @@ inline Vec3f sample_cosine(Vec3f n, Sample2 u) {
     return normalize(t * dx + b * dy + n * dz);
 }
 
+/// Unit vector of the inverse-transpose image of a unit normal (or `fallback` if it degenerates).
+Vec3f transform_normal(const AffineTransform& world_to_instance, Vec3f n, Vec3f fallback) {
+    const Vec3f w = world_to_instance.transposed_vector(n);
+    const float l = length(w);
+    return l > 0.0f && std::isfinite(l) ? w / l : fallback;
+}
+
 }  // namespace
 
+/// A hit on an instance: the surface of the prototype in instance space (its materials and corner normals),
+/// moved to world space with the instance's transform at the ray time (normals by the inverse transpose).
+SurfaceHit instance_surface_at(const Scene& scene, const Ray& ray, const Hit& hit) {
+    const MotionGeometry& ig = scene.geometries[hit.inst_id];
+    const Instance& inst = scene.instances[ig.instance_id];
+    const InstanceRay ir = instance_ray(scene, ig, ray);
+    Hit local = hit;
+    local.inst_id = kInvalidId;
+    SurfaceHit s = surface_at(inst.prototype->scene(), ir.ray, local, nullptr);
+    const AffineTransform to_world = inst.transform_at(ig.segment_at(ray.time));
+    s.P = to_world.point(s.P);
+    const float mirror = to_world.determinant() < 0.0f && s.triangle ? -1.0f : 1.0f;  // winding flips in a mirror
+    s.Ng = transform_normal(ir.world_to_instance, s.Ng, -ray.dir) * mirror;
+    s.N = dot(s.Ng, ray.dir) < 0.0f ? s.Ng : -s.Ng;
+    s.Ns = transform_normal(ir.world_to_instance, s.Ns, s.N);
+    if (dot(s.Ns, s.N) < 0.0f) s.Ns = -s.Ns;
+    s.area = 0.0f;  // instanced triangles are not in the light set
+    s.offset = std::max(s.offset * std::max(1.0f, inst.samples[0].scale_norm()), ray_epsilon(reduce_max(abs(s.P))));
+    return s;
+}
+
 SurfaceHit surface_at(const Scene& scene, const Ray& ray, const Hit& hit, const CornerNormals* normals) {
+    if (hit.inst_id != kInvalidId) return instance_surface_at(scene, ray, hit);
     SurfaceHit s;
     const MotionGeometry& g = scene.geometries[hit.geom_id];
     s.material = g.material_ids.empty() ? 0u : g.material_ids[hit.prim_id];
@@ -57,7 +88,10 @@ SurfaceHit surface_at(const Scene& scene, const Ray& ray, const Hit& hit, const 
         }
         s.N = dot(s.Ng, ray.dir) < 0.0f ? s.Ng : -s.Ng;
         s.Ns = s.N;
-        if (normals && normals->steps > 0 && len > 0.0f) {
+        // Corner normals: given with the render, else stored with the geometry (prototypes carry their own).
+        const uint32_t nsteps = normals && normals->steps > 0 ? normals->steps : g.normal_steps;
+        const Vec3f* ndata = normals && normals->steps > 0 ? normals->normals.data() : g.corner_normals.data();
+        if (nsteps > 0 && len > 0.0f) {
             // Barycentrics of P, then the corner normals at the ray time.
             const Vec3f v0 = p1 - p0, v1 = p2 - p0, v2 = s.P - p0;
             const float d00 = dot(v0, v0), d01 = dot(v0, v1), d11 = dot(v1, v1);
@@ -68,9 +102,9 @@ SurfaceHit surface_at(const Scene& scene, const Ray& ray, const Hit& hit, const 
                 float b2 = std::clamp((d00 * d21 - d01 * d20) / den, 0.0f, 1.0f - b1);
                 const size_t P = g.num_prims, base = size_t(hit.prim_id) * 3;
                 auto corner = [&](int c) {
-                    if (normals->steps == 1) return normals->normals[base + c];
-                    return lerp(normals->normals[size_t(seg.index) * P * 3 + base + c],
-                                normals->normals[size_t(seg.index + 1) * P * 3 + base + c], seg.fraction);
+                    if (nsteps == 1) return ndata[base + c];
+                    return lerp(ndata[size_t(seg.index) * P * 3 + base + c], ndata[size_t(seg.index + 1) * P * 3 + base + c],
+                                seg.fraction);
                 };
                 const Vec3f ns = corner(0) * (1.0f - b1 - b2) + corner(1) * b1 + corner(2) * b2;
                 const float nl = length(ns);
@@ -151,8 +185,8 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
         }
 
         // ---- Surface ----
-        const CornerNormals* cn =
-            normals_ && hit.geom_id < normals_->size() ? &(*normals_)[hit.geom_id] : nullptr;
+        const CornerNormals* cn = normals_ && hit.inst_id == kInvalidId && hit.geom_id < normals_->size()
+                                      ? &(*normals_)[hit.geom_id] : nullptr;
         const SurfaceHit sh = surface_at(scene, ray, hit, cn);
         const Material& m = materials_.get(sh.material);
         if (camera) {
@@ -164,7 +198,7 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
         }
         if (m.emissive()) {
             float w = 1.0f;
-            if (!camera && sh.triangle) {
+            if (!camera && sh.triangle && hit.inst_id == kInvalidId) {  // instanced emitters are not sampled as lights
                 const float p_tri = lights_.triangle_pick_pdf(hit.geom_id, hit.prim_id);
                 const float cos_l = std::fabs(dot(sh.Ng, ray.dir));
                 if (p_tri > 0.0f && cos_l > 0.0f && sh.area > 0.0f)

@@ -56,7 +56,10 @@ inline bool intersect_instance(const Scene& scene, PrimEntry e, const Ray& ray, 
     if (!scene.instances[g.instance_id].prototype->intersect(ir.ray, h)) return false;
     if (!closer(h.t, h.geom_id, h.prim_id, hit, e.geom_id)) return false;
     h.inst_id = e.geom_id;
-    h.Ng = ir.world_to_instance.transposed_vector(h.Ng);
+    // World Ng as the baked triangle's cross product would be: det(M) * M^-T * Ng (a mirror flips the winding);
+    // curve normals point outward either way.
+    const bool tri = scene.instances[g.instance_id].prototype->scene().geometries[h.geom_id].type == GeometryType::Triangles;
+    h.Ng = ir.world_to_instance.transposed_vector(h.Ng) * (tri ? 1.0f / ir.world_to_instance.determinant() : 1.0f);
     hit = h;
     return true;
 }

@@ -38,7 +38,7 @@ struct Scene {
     }
     /// Bytes of the instances' own data (transform samples, cached transforms, bounds), prototypes excluded.
     size_t instance_bytes() const {
-        size_t b = instances.size() * sizeof(Instance);
+        size_t b = instances.size() * (sizeof(Instance) + sizeof(MotionGeometry));  // + its top-level geometry record
         for (const auto& i : instances) b += i.samples.size() * sizeof(DecomposedTransform);
         return b;
     }
