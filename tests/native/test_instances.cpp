@@ -195,7 +195,11 @@ TEST(InstanceTraversal, MatchesBruteForceOverFlattenedInstances) {
     for (int i = 0; i < 24; ++i) {
         const TimeRange life = i % 4 == 3 ? TimeRange(0.25f, 0.75f) : TimeRange(0, 1);
         auto xs = spinning(rng, Ms[i % 4], i % 2 ? 3.0f : 0.8f);
-        for (auto& x : xs) for (int r = 0; r < 3; ++r) x.m[r][3] *= 2.0f;
+        for (auto& x : xs) {
+            for (int r = 0; r < 3; ++r) x.m[r][3] *= 2.0f;
+            if (i % 5 == 0)
+                for (int r = 0; r < 3; ++r) x.m[r][1] = -x.m[r][1];  // mirrored instance
+        }
         add_instance(*top, i % 3 ? p0 : p1, xs, life);
     }
     const std::shared_ptr<const Scene> topc = top;

@@ -107,7 +107,9 @@ normals (optional keyword of render / render_full)
 Shading normals per triangle corner: ``{geometry id: float [P, 3, 3] or [steps, P, 3, 3]}`` (world
 space, per step like the positions, e.g. Blender's ``mesh.loop_triangles[i].split_normals``: smooth
 and flat faces alike). Interpolated to the ray time and over the triangle; the BSDF uses them, the
-geometric normal still decides which side a direction is on. Geometries without an entry are flat.
+geometric normal still decides which side a direction is on. Geometries without an entry use the
+normals given to ``Scene.add_triangles(..., normals=)``, else are flat. Keys are top-level geometry ids;
+instances are shaded with their prototype's ``add_triangles`` normals, transformed to world space.
 
 progress
 --------
