@@ -1,15 +1,17 @@
 /// \file Acceleration-structure benchmark (a program that prints figures, not a timed test).
 ///
 /// For each scene of bench_scenes.h, side by side in one run: build time, bytes, MBSAH cost, node counts, peak
-/// build bytes, and single-thread / all-thread closest-hit throughput on the same incoherent rays, for
-/// stbvh (width 4 and 8), per_segment (width 8) and Embree 3 (rtcSetGeometryTimeStepCount, RTC_SCENE_FLAG_NONE,
-/// default build quality). Then the ratios issue 2 asks for: stbvh single-thread throughput / Embree's (target
-/// >= 0.7, mixed scene) and crowd bytes stbvh / per_segment (target <= 0.3).
+/// build bytes, and single-thread / all-thread closest-hit throughput on the same incoherent rays, plus camera
+/// rays, for stbvh (width 4 and 8), per_segment (width 8) and Embree 3 (rtcSetGeometryTimeStepCount,
+/// RTC_SCENE_FLAG_NONE, default build quality); then the ratios of issue 12 (against Embree and against
+/// per_segment) as medians over `--runs` repetitions of the interleaved tracing, and a summary table.
 ///
-/// Usage: bench_accel [--rays N (default 500000)] [--scene mixed300k|crowd|herd] [--all] [--repeat K] [--markdown]
+/// Usage: bench_accel [--rays N (default 500000)] [--scene NAME]... [--all] [--repeat K] [--runs R] [--markdown]
+///                    [--st-build (also one-thread builds of Embree and stbvh w8)] [--no-all-threads]
 ///                    [--gltf PATH (herd model; default ../shared/scenes/Horse.glb)]
 ///                    [--traversal-cost C_T (stbvh and per_segment builds; default BuildConfig's)]
-/// By default the two scenes of issue 2 run (mixed300k, crowd); `--all` adds the herd of a real glTF model.
+/// Scenes: static_tori, static_soup, mixed230k, sphere{1,3}turn_{outside,centre}, circle, mixed300k, crowd (by
+/// default) and herd (a real glTF model; with --all or --scene herd).
 /// Threads: stbvh and Embree trace through the same TBB parallel loop inside a tbb::task_arena of 1 thread
 /// (single) or of all hardware threads; builds use all threads.
 
@@ -126,46 +128,89 @@ void print_rows(const std::vector<Row>& rows, double num_rays, bool markdown) {
     }
 }
 
+/// Median of a list (the list is copied).
+double median(std::vector<double> v) {
+    if (v.empty()) return 0.0;
+    std::sort(v.begin(), v.end());
+    return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+/// Seconds per method for tracing `rays` with `threads`, interleaved by slices so background load falls on all
+/// methods alike; hits of each method go to `hits[m]` if not null.
+std::vector<double> trace_interleaved(const std::vector<IntersectFn>& fns, const std::vector<Ray>& rays, int threads, int repeat,
+                                      std::vector<std::vector<Hit>>* hits) {
+    const size_t M = fns.size();
+    std::vector<double> seconds(M, 0.0);
+    std::vector<Hit> scratch;
+    const std::vector<Ray> warm(rays.begin(), rays.begin() + std::min<size_t>(rays.size(), 10000));
+    for (size_t m = 0; m < M; ++m) trace(fns[m], warm, threads, 1, scratch);
+    const size_t slices = std::max<size_t>(1, std::min<size_t>(10, rays.size() / 1000));
+    for (size_t k = 0; k < slices; ++k) {
+        const size_t b = rays.size() * k / slices, e = rays.size() * (k + 1) / slices;
+        const std::vector<Ray> slice(rays.begin() + b, rays.begin() + e);
+        for (size_t m = 0; m < M; ++m) {
+            seconds[m] += trace(fns[m], slice, threads, repeat, scratch);
+            if (hits) std::copy(scratch.begin(), scratch.end(), (*hits)[m].begin() + b);
+        }
+    }
+    return seconds;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
     size_t num_rays = 500000;
     float traversal_cost = -1.0f;  // < 0: BuildConfig's default
-    int repeat = 1;
-    bool markdown = false;
-    std::string only;
+    int repeat = 1, runs = 1;
+    bool markdown = false, st_build = false, all_threads_runs = true;
+    std::vector<std::string> only;
     std::string gltf_path = "../shared/scenes/Horse.glb";
     bool all = false;
     for (int i = 1; i < argc; ++i) {
         if (!std::strcmp(argv[i], "--rays") && i + 1 < argc) num_rays = std::strtoull(argv[++i], nullptr, 10);
-        else if (!std::strcmp(argv[i], "--scene") && i + 1 < argc) only = argv[++i];
+        else if (!std::strcmp(argv[i], "--scene") && i + 1 < argc) only.push_back(argv[++i]);
         else if (!std::strcmp(argv[i], "--repeat") && i + 1 < argc) repeat = std::max(1, std::atoi(argv[++i]));
+        else if (!std::strcmp(argv[i], "--runs") && i + 1 < argc) runs = std::max(1, std::atoi(argv[++i]));
         else if (!std::strcmp(argv[i], "--markdown")) markdown = true;
         else if (!std::strcmp(argv[i], "--all")) all = true;
+        else if (!std::strcmp(argv[i], "--st-build")) st_build = true;
+        else if (!std::strcmp(argv[i], "--no-all-threads")) all_threads_runs = false;
         else if (!std::strcmp(argv[i], "--gltf") && i + 1 < argc) gltf_path = argv[++i];
         else if (!std::strcmp(argv[i], "--traversal-cost") && i + 1 < argc) traversal_cost = float(std::atof(argv[++i]));
         else {
-            std::fprintf(stderr, "usage: %s [--rays N] [--scene mixed300k|crowd|herd] [--all] [--gltf PATH] [--repeat K] [--markdown] "
-                         "[--traversal-cost C_T]\n", argv[0]);
+            std::fprintf(stderr, "usage: %s [--rays N] [--scene NAME]... [--all] [--gltf PATH] [--repeat K] [--runs R] [--markdown] "
+                         "[--st-build] [--no-all-threads] [--traversal-cost C_T]\n", argv[0]);
             return 2;
         }
     }
     const int all_threads = tbb::this_task_arena::max_concurrency();
-    std::printf("bench_accel: %s, %u hardware threads (TBB max concurrency %d), Embree %s, %zu rays per scene, best of %d\n",
-                cpu_model().c_str(), std::thread::hardware_concurrency(), all_threads, RTC_VERSION_STRING, num_rays, repeat);
+    std::printf("bench_accel: %s, %u hardware threads (TBB max concurrency %d), Embree %s, %zu rays per scene, best of %d, "
+                "median of %d runs\n",
+                cpu_model().c_str(), std::thread::hardware_concurrency(), all_threads, RTC_VERSION_STRING, num_rays, repeat, runs);
     std::printf("stbvh/per_segment BuildConfig: defaults%s\n",
                 traversal_cost >= 0.0f ? (" except traversal_cost = " + std::to_string(traversal_cost)).c_str() : "");
     std::printf("load average at start: %s", load_average().c_str());
-    std::printf("rays: incoherent (origin at a random point of a random primitive, uniform direction, uniform time), "
-                "closest hit\n\n");
+    std::printf("rays: incoherent (surface: origin at a random point of a random primitive; outside: from a sphere of 3 scene "
+                "radii aimed into the bounds; centre: from the bounds centre), uniform direction and time, closest hit; "
+                "camera: pinhole grid in scanline order from 2 scene radii\n\n");
 
-    double mixed_ratio4 = -1, mixed_ratio8 = -1, crowd_bytes_ratio = -1, crowd_bytes_ratio4 = -1;
     struct Maker { std::string name; std::function<bench::BenchScene()> make; bool by_default; };
-    const std::vector<Maker> makers = {{"mixed300k", [] { return bench::mixed_scene(); }, true},
-                                       {"crowd", [] { return bench::crowd_scene(); }, true},
-                                       {"herd", [&] { return bench::herd_scene(gltf_path); }, false}};
+    const std::vector<Maker> makers = {
+        {"static_tori", [] { return bench::static_tori_scene(); }, true},
+        {"static_soup", [] { return bench::static_soup_scene(); }, true},
+        {"mixed230k", [] { return bench::mixed230k_scene(); }, true},
+        {"sphere1turn_outside", [] { return bench::spinning_sphere_scene(1.0f, bench::RayOrigin::Outside); }, true},
+        {"sphere1turn_centre", [] { return bench::spinning_sphere_scene(1.0f, bench::RayOrigin::Centre); }, true},
+        {"sphere3turn_outside", [] { return bench::spinning_sphere_scene(3.0f, bench::RayOrigin::Outside); }, true},
+        {"sphere3turn_centre", [] { return bench::spinning_sphere_scene(3.0f, bench::RayOrigin::Centre); }, true},
+        {"circle", [] { return bench::circle_scene(); }, true},
+        {"mixed300k", [] { return bench::mixed_scene(); }, true},
+        {"crowd", [] { return bench::crowd_scene(); }, true},
+        {"herd", [&] { return bench::herd_scene(gltf_path); }, false}};
+    struct Summary { std::string scene; double w8_e_st, w8_e_mt, w8_e_cam, w4_e_st, w8_ps_st, w8_ps_cam, bytes_e, bytes_ps, build_e, build1_e, sah; };
+    std::vector<Summary> summary;
     for (const Maker& maker : makers) {
-        if (only.empty() ? !(maker.by_default || all) : maker.name != only) continue;
+        if (only.empty() ? !(maker.by_default || all) : std::find(only.begin(), only.end(), maker.name) == only.end()) continue;
         bench::BenchScene bs;
         try {
             bs = maker.make();
@@ -180,7 +225,9 @@ int main(int argc, char** argv) {
                     bs.name.c_str(), bs.description.c_str(), scene.geometries.size(), scene.num_prims(), segs,
                     scene.max_segments(), mb(scene.geometry_bytes()).c_str());
         std::fflush(stdout);
-        const std::vector<Ray> rays = bench::make_surface_rays(scene, 12345, num_rays);
+        const std::vector<Ray> rays = bs.origin == bench::RayOrigin::Surface ? bench::make_surface_rays(scene, 12345, num_rays)
+                                                                              : bench::make_volume_rays(scene, bs.origin, 12345, num_rays);
+        const std::vector<Ray> camera_rays = bench::make_camera_rays(scene, 777, num_rays / 2);
         const double n = double(rays.size());
 
         // Build everything first (all threads), then trace interleaved: the rays are cut into slices and every
@@ -189,6 +236,19 @@ int main(int argc, char** argv) {
         std::vector<Row> rows;
         std::vector<IntersectFn> fns;
         bench::EmbreePeer embree(bs.scene);
+        double embree_build1 = -1, stbvh_build1 = -1;
+        if (st_build) {  // one-thread builds of Embree and stbvh w8, for the build-time ratio only
+            bench::EmbreePeerOptions o;
+            o.device_config = "threads=1";
+            bench::EmbreePeer e1(bs.scene, o);
+            embree_build1 = e1.stats().build_seconds;
+            BuildConfig cfg;
+            cfg.threads = 1;
+            if (traversal_cost >= 0.0f) cfg.traversal_cost = traversal_cost;
+            stbvh_build1 = build_accel(bs.scene, cfg)->stats().build_seconds;
+            std::printf("   one-thread builds: embree3 %.3f s, stbvh w8 %.3f s (ratio %.3f)\n", embree_build1, stbvh_build1,
+                        stbvh_build1 / embree_build1);
+        }
         {
             Row r;
             r.method = "embree3";
@@ -230,24 +290,26 @@ int main(int argc, char** argv) {
         }
         const size_t M = rows.size();
         std::vector<std::vector<Hit>> all_hits(M, std::vector<Hit>(rays.size()));
-        const size_t slices = std::max<size_t>(1, std::min<size_t>(10, rays.size() / 1000));
-        std::vector<Hit> scratch;
-        for (int threads : {1, all_threads}) {
-            std::vector<double> seconds(M, 0.0);
-            for (size_t m = 0; m < M; ++m)  // warm-up
-                trace(fns[m], std::vector<Ray>(rays.begin(), rays.begin() + std::min<size_t>(rays.size(), 10000)), threads, 1,
-                      scratch);
-            for (size_t k = 0; k < slices; ++k) {
-                const size_t b = rays.size() * k / slices, e = rays.size() * (k + 1) / slices;
-                const std::vector<Ray> slice(rays.begin() + b, rays.begin() + e);
-                for (size_t m = 0; m < M; ++m) {
-                    seconds[m] += trace(fns[m], slice, threads, repeat, scratch);
-                    if (threads == 1) std::copy(scratch.begin(), scratch.end(), all_hits[m].begin() + b);
-                }
+        // Per run: Mrays/s of every method (one thread, all threads, camera rays one thread); the table shows medians.
+        std::vector<std::vector<double>> st(M), mt(M), cam(M);
+        std::vector<double> r_w8_e, r_w8_e_mt, r_w8_e_cam, r_w4_e, r_w8_ps, r_w8_ps_cam;
+        for (int run = 0; run < runs; ++run) {
+            const std::vector<double> s1 = trace_interleaved(fns, rays, 1, repeat, run == 0 ? &all_hits : nullptr);
+            const std::vector<double> sc = trace_interleaved(fns, camera_rays, 1, repeat, nullptr);
+            const std::vector<double> sm = all_threads > 1 && all_threads_runs ? trace_interleaved(fns, rays, all_threads, repeat, nullptr) : s1;
+            for (size_t m = 0; m < M; ++m) {
+                st[m].push_back(n / s1[m] / 1e6);
+                mt[m].push_back(n / sm[m] / 1e6);
+                cam[m].push_back(double(camera_rays.size()) / sc[m] / 1e6);
             }
-            for (size_t m = 0; m < M; ++m) (threads == 1 ? rows[m].st_mrays : rows[m].mt_mrays) = n / seconds[m] / 1e6;
-            if (all_threads == 1) { for (Row& r : rows) r.mt_mrays = r.st_mrays; break; }
+            r_w8_e.push_back(s1[0] / s1[2]);
+            r_w4_e.push_back(s1[0] / s1[1]);
+            r_w8_e_mt.push_back(sm[0] / sm[2]);
+            r_w8_e_cam.push_back(sc[0] / sc[2]);
+            r_w8_ps.push_back(s1[3] / s1[2]);
+            r_w8_ps_cam.push_back(sc[3] / sc[2]);
         }
+        for (size_t m = 0; m < M; ++m) rows[m].st_mrays = median(st[m]), rows[m].mt_mrays = median(mt[m]);
         for (size_t m = 0; m < M; ++m) {
             size_t same = 0;
             for (size_t i = 0; i < rays.size(); ++i) {
@@ -262,24 +324,30 @@ int main(int argc, char** argv) {
         const Row& w4 = rows[1];
         const Row& w8 = rows[2];
         const Row& ps = rows[3];
-        std::printf("\n   stbvh/embree single-thread throughput: w4 %.3f, w8 %.3f;  all threads: w4 %.3f, w8 %.3f\n",
-                    w4.st_mrays / e.st_mrays, w8.st_mrays / e.st_mrays, w4.mt_mrays / e.mt_mrays, w8.mt_mrays / e.mt_mrays);
-        std::printf("   bytes stbvh/per_segment: w4 %.3f, w8 %.3f;  stbvh w8/embree bytes %.3f\n\n",
-                    double(w4.bytes) / double(ps.bytes), double(w8.bytes) / double(ps.bytes), double(w8.bytes) / double(e.bytes));
-        if (bs.name == "mixed300k") { mixed_ratio4 = w4.st_mrays / e.st_mrays; mixed_ratio8 = w8.st_mrays / e.st_mrays; }
-        if (bs.name == "crowd") {
-            crowd_bytes_ratio = double(w8.bytes) / double(ps.bytes);
-            crowd_bytes_ratio4 = double(w4.bytes) / double(ps.bytes);
-        }
+        std::printf("\n   camera rays, one thread (Mrays/s, median): embree3 %.3f, stbvh w4 %.3f, stbvh w8 %.3f, per_segment %.3f\n",
+                    median(cam[0]), median(cam[1]), median(cam[2]), median(cam[3]));
+        std::printf("   stbvh/embree throughput (median of %d runs): one thread w4 %.3f, w8 %.3f (runs:", runs, median(r_w4_e), median(r_w8_e));
+        for (double r : r_w8_e) std::printf(" %.3f", r);
+        std::printf(");  all threads w8 %.3f;  camera w8 %.3f\n", median(r_w8_e_mt), median(r_w8_e_cam));
+        std::printf("   stbvh w8/per_segment throughput: one thread %.3f, camera %.3f\n", median(r_w8_ps), median(r_w8_ps_cam));
+        std::printf("   bytes stbvh/per_segment: w4 %.3f, w8 %.3f;  stbvh w8/embree bytes %.3f;  build stbvh w8/embree (all threads) %.3f\n\n",
+                    double(w4.bytes) / double(ps.bytes), double(w8.bytes) / double(ps.bytes), double(w8.bytes) / double(e.bytes),
+                    w8.build_s / e.build_s);
+        summary.push_back({bs.name, median(r_w8_e), median(r_w8_e_mt), median(r_w8_e_cam), median(r_w4_e), median(r_w8_ps),
+                           median(r_w8_ps_cam), double(w8.bytes) / double(e.bytes), double(w8.bytes) / double(ps.bytes),
+                           w8.build_s / e.build_s, st_build ? stbvh_build1 / embree_build1 : -1.0, w8.sah});
         std::fflush(stdout);
     }
     std::printf("load average at end: %s", load_average().c_str());
-    std::printf("== issue 2 targets\n");
-    if (mixed_ratio8 >= 0)
-        std::printf("   mixed300k single-thread stbvh/embree: w8 %.3f, w4 %.3f (target >= 0.7): %s\n", mixed_ratio8, mixed_ratio4,
-                    std::max(mixed_ratio8, mixed_ratio4) >= 0.7 ? "met" : "NOT met");
-    if (crowd_bytes_ratio >= 0)
-        std::printf("   crowd bytes stbvh/per_segment: w8 %.3f, w4 %.3f (target <= 0.3): %s\n", crowd_bytes_ratio,
-                    crowd_bytes_ratio4, crowd_bytes_ratio <= 0.3 ? "met" : "NOT met");
+    std::printf("\n== summary: stbvh w8 ratios (medians of %d runs)\n\n", runs);
+    std::printf("| scene | vs Embree 1 thread | all threads | camera | w4 vs Embree | vs per_segment 1 thread | camera | "
+                "bytes / Embree | bytes / per_segment | build / Embree (all threads) | build / Embree (1 thread) | MBSAH w8 |\n");
+    std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    for (const Summary& s : summary) {
+        char b1[32];
+        if (s.build1_e >= 0) std::snprintf(b1, sizeof b1, "%.2f", s.build1_e); else std::snprintf(b1, sizeof b1, "-");
+        std::printf("| %s | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.2f | %s | %.2f |\n", s.scene.c_str(), s.w8_e_st,
+                    s.w8_e_mt, s.w8_e_cam, s.w4_e_st, s.w8_ps_st, s.w8_ps_cam, s.bytes_e, s.bytes_ps, s.build_e, b1, s.sah);
+    }
     return 0;
 }

@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <iterator>
@@ -32,11 +33,19 @@
 
 namespace stbvh::bench {
 
+/// Where the incoherent rays of a scene start.
+enum class RayOrigin {
+    Surface,  ///< at a random point of a random primitive (rays from inside the scene)
+    Outside,  ///< on a sphere three scene radii around the scene, aimed at a random point of its bounds
+    Centre,   ///< at the centre of the scene's bounds, uniform directions
+};
+
 /// A named benchmark scene.
 struct BenchScene {
     std::string name;                    ///< short name for the table
     std::string description;             ///< one line: what is in it
     std::shared_ptr<const Scene> scene;  ///< the geometry
+    RayOrigin origin = RayOrigin::Surface;  ///< where its incoherent rays start
 };
 
 /// Object-space triangle mesh with a per-vertex direction used by deformation waves.
@@ -489,6 +498,175 @@ inline BenchScene herd_scene(const std::string& path, int count = 200, uint32_t 
     return {"herd", "glTF " + path.substr(path.find_last_of('/') + 1) + ": " + std::to_string(count) +
                         " galloping copies (morph targets) with 2-6 steps on arcs, 1 hero (4x) with 33 steps, static ground",
             scene};
+}
+
+/// A static mesh geometry (one step): `mesh` rotated by `angle` about `axis`, then moved to `offset`.
+inline MotionGeometry static_mesh(const MeshData& mesh, Vec3f offset, Vec3f axis, float angle) {
+    MotionGeometry g = moving_mesh(mesh, CurvedMotion{}, 1);
+    for (Vec3f& p : g.positions) p = test::rotate(p, axis, angle) + offset;
+    return g;
+}
+
+/// `n` small overlapping triangles with random corners within `size` of random centres in a cube of half size
+/// `half`: the "soup" where every box overlaps many others.
+inline MotionGeometry triangle_soup(uint32_t n, float half, float size, uint32_t seed) {
+    std::mt19937 rng(seed);
+    MotionGeometry g;
+    g.type = GeometryType::Triangles;
+    g.steps = 1;
+    g.num_vertices = 3 * n;
+    g.num_prims = n;
+    g.positions.resize(g.num_vertices);
+    g.indices.resize(g.num_vertices);
+    for (uint32_t i = 0; i < n; ++i) {
+        const Vec3f c(test::uniform(rng, -half, half), test::uniform(rng, -half, half), test::uniform(rng, -half, half));
+        for (uint32_t k = 0; k < 3; ++k) {
+            g.positions[3 * i + k] = c + test::random_unit(rng) * (size * test::uniform(rng, 0.3f, 1.0f));
+            g.indices[3 * i + k] = 3 * i + k;
+        }
+    }
+    g.finalize();
+    return g;
+}
+
+/// Static: 20 tori of 10,000 triangles each (200k), randomly placed and oriented, overlapping in places.
+inline BenchScene static_tori_scene(uint32_t seed = 4) {
+    std::mt19937 rng(seed);
+    auto scene = std::make_shared<Scene>();
+    const MeshData torus = make_torus(2.0f, 0.5f, 100, 50);  // 10,000 triangles
+    for (int i = 0; i < 20; ++i) {
+        const Vec3f c(test::uniform(rng, -8, 8), test::uniform(rng, -4, 4), test::uniform(rng, -8, 8));
+        scene->geometries.push_back(static_mesh(torus, c, test::random_unit(rng), test::uniform(rng, 0.0f, 6.28f)));
+    }
+    return {"static_tori", "static: 20 tori x 10k tris (200k), random placement and orientation", scene};
+}
+
+/// Static: 100k small overlapping triangles in a cube.
+inline BenchScene static_soup_scene(uint32_t seed = 5) {
+    auto scene = std::make_shared<Scene>();
+    scene->geometries.push_back(triangle_soup(100000, 5.0f, 0.25f, seed));
+    return {"static_soup", "static: 100k small overlapping triangles (size 0.25) in a cube of side 10", scene};
+}
+
+/// About 230k triangles: the static soup, a 33-step rotor (100k triangles, two turns) and 20 crowd walkers (2-6 steps).
+inline BenchScene mixed230k_scene(uint32_t seed = 6) {
+    std::mt19937 rng(seed);
+    auto scene = std::make_shared<Scene>();
+    scene->geometries.push_back(triangle_soup(100000, 5.0f, 0.25f, seed));
+    CurvedMotion rotor;
+    rotor.center = Vec3f(0.0f, 8.0f, 0.0f);
+    rotor.spin_axis = normalize(Vec3f(0.1f, 1.0f, 0.05f));
+    rotor.spin_turns = 2.0f;
+    // A flat blade-like ellipsoid: 2 * 250 * 200 = 100,000 triangles.
+    scene->geometries.push_back(moving_mesh(make_blob(1.0f, 250, 201, Vec3f(4.0f, 0.3f, 1.0f), 0.05f, 9), rotor, 33));
+    const MeshData body = make_blob(0.5f, 32, 25, Vec3f(0.8f, 1.8f, 0.6f), 0.12f, 77);  // 1,536 triangles
+    for (int w = 0; w < 20; ++w) {
+        CurvedMotion m;
+        const float pivot = test::uniform(rng, 3.0f, 10.0f), angle = test::uniform(rng, 0.15f, 0.6f);
+        m.center = Vec3f(float(w % 5) * 2.5f - 5.0f, -6.0f, float(w / 5) * 2.5f - 4.0f);
+        m.spin_axis = Vec3f(0, 1, 0);
+        m.spin_turns = angle / 6.2831853f * (w % 2 ? 1.0f : -1.0f);
+        m.orbit_e1 = Vec3f(1, 0, 0);
+        m.orbit_e2 = Vec3f(0, 0, w % 2 ? -1.0f : 1.0f);
+        m.orbit_radius = pivot;
+        m.orbit_turns = angle / 6.2831853f;
+        m.wave_dir = Vec3f(0, 1, 0);
+        m.wave_amp = 0.06f;
+        m.wave_freq = 4.0f;
+        m.wave_turns = 1.0f + float(w % 3);
+        scene->geometries.push_back(moving_mesh(body, m, 2 + uint32_t(w % 5)));
+    }
+    return {"mixed230k", "static soup 100k + 33-step rotor 100k tris (2 turns) + 20 walkers x 1.5k tris (2-6 steps)", scene};
+}
+
+/// A closed 20k-triangle sphere spinning `turns` times about a tilted axis through its centre, 17 steps.
+inline BenchScene spinning_sphere_scene(float turns, RayOrigin origin) {
+    auto scene = std::make_shared<Scene>();
+    CurvedMotion m;
+    m.spin_axis = normalize(Vec3f(0.2f, 1.0f, 0.1f));
+    m.spin_turns = turns;
+    scene->geometries.push_back(moving_mesh(make_blob(2.0f, 100, 101, Vec3f(1.0f), 0.0f, 1), m, 17));  // 20,000 tris
+    char name[64];
+    std::snprintf(name, sizeof name, "sphere%gturn_%s", double(turns), origin == RayOrigin::Centre ? "centre" : "outside");
+    return {name, std::string("closed 20k-tri sphere spinning ") + std::to_string(int(turns)) + " turn(s), 17 steps, rays from " +
+                      (origin == RayOrigin::Centre ? "its centre" : "outside"),
+            scene, origin};
+}
+
+/// The paper's section 3.2 case: 10,000 small triangles uniformly on a circle, rotating about it twice (33 steps).
+inline BenchScene circle_scene(uint32_t seed = 7) {
+    std::mt19937 rng(seed);
+    auto scene = std::make_shared<Scene>();
+    const uint32_t n = 10000, steps = 33;
+    MotionGeometry g;
+    g.type = GeometryType::Triangles;
+    g.steps = steps;
+    g.num_vertices = 3 * n;
+    g.num_prims = n;
+    g.indices.resize(3 * n);
+    g.positions.resize(size_t(steps) * g.num_vertices);
+    std::vector<Vec3f> local(3 * n);
+    for (uint32_t i = 0; i < n; ++i) {
+        const float a = 6.2831853f * float(i) / float(n);
+        const Vec3f c(5.0f * std::cos(a), test::uniform(rng, -0.1f, 0.1f), 5.0f * std::sin(a));
+        for (uint32_t k = 0; k < 3; ++k) local[3 * i + k] = c + test::random_unit(rng) * 0.05f, g.indices[3 * i + k] = 3 * i + k;
+    }
+    for (uint32_t k = 0; k < steps; ++k)
+        for (uint32_t v = 0; v < g.num_vertices; ++v)
+            g.positions[size_t(k) * g.num_vertices + v] = test::rotate(local[v], Vec3f(0, 1, 0), 2.0f * 6.2831853f * float(k) / float(steps - 1));
+    g.finalize();
+    scene->geometries.push_back(std::move(g));
+    return {"circle", "paper 3.2: 10k small triangles on a circle rotating about it twice, 33 steps, rays from outside", scene,
+            RayOrigin::Outside};
+}
+
+/// Rays from outside the scene (`Outside`) or from its centre (`Centre`), uniform random times.
+inline std::vector<Ray> make_volume_rays(const Scene& scene, RayOrigin origin, uint32_t seed, size_t n) {
+    std::mt19937 rng(seed);
+    const BBox3f b = test::scene_bounds(scene);
+    const Vec3f c = b.center();
+    const float radius = 0.5f * length(b.size());
+    std::vector<Ray> rays(n);
+    for (Ray& r : rays) {
+        r.time = test::uniform(rng, 0.0f, 1.0f);
+        if (origin == RayOrigin::Centre) {
+            r.org = c;
+            r.dir = test::random_unit(rng);
+        } else {
+            r.org = c + test::random_unit(rng) * (3.0f * radius);
+            const Vec3f target(test::uniform(rng, b.lower.x, b.upper.x), test::uniform(rng, b.lower.y, b.upper.y),
+                               test::uniform(rng, b.lower.z, b.upper.z));
+            r.dir = normalize(target - r.org);
+        }
+        r.tnear = 0.0f;
+    }
+    return rays;
+}
+
+/// Camera rays: a pinhole camera at two scene radii from the centre looking at it (40 degree field of view),
+/// `n` rays on a square grid in scanline order (coherent), random time per ray.
+inline std::vector<Ray> make_camera_rays(const Scene& scene, uint32_t seed, size_t n) {
+    std::mt19937 rng(seed);
+    const BBox3f b = test::scene_bounds(scene);
+    const Vec3f c = b.center();
+    const float radius = 0.5f * length(b.size());
+    const Vec3f eye = c + normalize(Vec3f(0.4f, 0.5f, 1.0f)) * (2.0f * radius);
+    const Vec3f fwd = normalize(c - eye), right = normalize(cross(fwd, Vec3f(0, 1, 0))), up = cross(right, fwd);
+    const size_t side = std::max<size_t>(1, size_t(std::sqrt(double(n))));
+    const float h = std::tan(20.0f * 3.14159265f / 180.0f);
+    std::vector<Ray> rays;
+    rays.reserve(side * side);
+    for (size_t y = 0; y < side; ++y)
+        for (size_t x = 0; x < side; ++x) {
+            Ray r;
+            const float sx = (2.0f * (float(x) + 0.5f) / float(side) - 1.0f) * h, sy = (1.0f - 2.0f * (float(y) + 0.5f) / float(side)) * h;
+            r.org = eye;
+            r.dir = normalize(fwd + right * sx + up * sy);
+            r.time = test::uniform(rng, 0.0f, 1.0f);
+            r.tnear = 0.0f;
+            rays.push_back(r);
+        }
+    return rays;
 }
 
 /// `n` incoherent rays: origin at a random point of a random primitive (uniform over primitives) at a uniform
