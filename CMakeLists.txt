@@ -2,7 +2,8 @@ cmake_minimum_required(VERSION 3.20)
 project(stbvh LANGUAGES CXX)
 
 # Options ---------------------------------------------------------------------------------------
-option(STBVH_NATIVE_ARCH "Compile for this machine's CPU (AVX2 where present)" ON)
+option(STBVH_NATIVE_ARCH "Compile the C++ tests, benchmarks and tools for this machine's CPU (-march=native)" OFF)
+option(STBVH_PORTABLE_KERNELS "x86-64: build the Python module twice (x86-64-v2 baseline, x86-64-v3 AVX2) and pick one at import" ON)
 option(STBVH_TESTS "Build the GoogleTest suite" ON)
 option(STBVH_BENCH "Build benchmarks (needs Embree 3 as the peer)" ON)
 
@@ -15,8 +16,35 @@ endif()
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 # No silent a*b+c contraction: the BVH and brute force must compute bit-identical hits wherever inlined.
 add_compile_options(-ffp-contract=off)
+# Instruction sets. Nothing may execute an instruction the CPU lacks (a render-farm machine need not have the
+# build machine's extensions), so no global -march=native: the Python module is built for a baseline
+# (x86-64-v2: SSE4.2) and for AVX2 (x86-64-v3), and stbvh/__init__.py imports the one the CPU supports.
+# The C++ tests, benchmarks and tools run on the build machine: they use the best of the two it supports
+# (or -march=native with STBVH_NATIVE_ARCH).
+set(STBVH_X86 OFF)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  set(STBVH_X86 ON)
+endif()
+set(STBVH_HOST_HAS_AVX2 OFF)
+if(STBVH_X86 AND EXISTS /proc/cpuinfo)
+  file(READ /proc/cpuinfo STBVH_CPUINFO)
+  if(STBVH_CPUINFO MATCHES " avx2" AND STBVH_CPUINFO MATCHES " fma" AND STBVH_CPUINFO MATCHES " bmi2")
+    set(STBVH_HOST_HAS_AVX2 ON)
+  endif()
+endif()
+if(STBVH_X86)
+  set(STBVH_ARCH_BASELINE -march=x86-64-v2)
+  set(STBVH_ARCH_AVX2 -march=x86-64-v3)
+else()
+  set(STBVH_ARCH_BASELINE "")
+  set(STBVH_ARCH_AVX2 "")
+endif()
 if(STBVH_NATIVE_ARCH)
-  add_compile_options(-march=native)
+  set(STBVH_ARCH_HOST -march=native)
+elseif(STBVH_HOST_HAS_AVX2)
+  set(STBVH_ARCH_HOST ${STBVH_ARCH_AVX2})
+else()
+  set(STBVH_ARCH_HOST ${STBVH_ARCH_BASELINE})
 endif()
 
 # Dependencies (Debian packages; `make deps` installs them) -------------------------------------

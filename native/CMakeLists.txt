@@ -1,22 +1,52 @@
-# The library: header-first core plus the .cpp side (builders, renderer, scene assembly).
+# The library: header-first core plus the .cpp side (builders, renderer, scene assembly), compiled once per
+# instruction set it is used with (see the top-level CMakeLists.txt).
 file(GLOB_RECURSE STBVH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-add_library(stbvh_core STATIC ${STBVH_SOURCES})
-target_include_directories(stbvh_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(stbvh_core PUBLIC TBB::tbb oiio)
+function(stbvh_add_core name)
+  add_library(${name} STATIC ${STBVH_SOURCES})
+  target_include_directories(${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_link_libraries(${name} PUBLIC TBB::tbb oiio)
+  target_compile_options(${name} PUBLIC ${ARGN})
+endfunction()
 
 # The Python package: build/python/stbvh/{__init__.py, ..., _native*.so}
 set(STBVH_PY_DIR ${CMAKE_BINARY_DIR}/python/stbvh)
 file(GLOB STBVH_BINDINGS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/*.cpp)
-pybind11_add_module(_native ${STBVH_BINDINGS})
-target_link_libraries(_native PRIVATE stbvh_core)
-set_target_properties(_native PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${STBVH_PY_DIR})
 file(GLOB STBVH_PY_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/stbvh/*.py)
 add_custom_target(stbvh_python ALL
   COMMAND ${CMAKE_COMMAND} -E make_directory ${STBVH_PY_DIR}
   COMMAND ${CMAKE_COMMAND} -E copy_if_different ${STBVH_PY_FILES} ${STBVH_PY_DIR}
   DEPENDS ${STBVH_PY_FILES}
   COMMENT "Copying the stbvh Python package into the build tree")
-add_dependencies(_native stbvh_python)
+# One extension module per instruction set: stbvh._native_<variant>, linked to the core built for it.
+function(stbvh_add_module variant core)
+  pybind11_add_module(_native_${variant} ${STBVH_BINDINGS})
+  target_compile_definitions(_native_${variant} PRIVATE STBVH_MODULE_NAME=_native_${variant})
+  target_link_libraries(_native_${variant} PRIVATE ${core})
+  set_target_properties(_native_${variant} PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${STBVH_PY_DIR})
+  add_dependencies(_native_${variant} stbvh_python)
+endfunction()
+# The CPU check that picks the variant, compiled for plain x86-64 so it runs anywhere (no pybind11, no C++ lib).
+Python_add_library(_cpu MODULE WITH_SOABI ${CMAKE_CURRENT_SOURCE_DIR}/python/cpu/cpu_features.cpp)
+set_target_properties(_cpu PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${STBVH_PY_DIR})
+add_dependencies(_cpu stbvh_python)
+
+if(STBVH_X86 AND STBVH_PORTABLE_KERNELS)
+  stbvh_add_core(stbvh_core_baseline ${STBVH_ARCH_BASELINE})
+  stbvh_add_core(stbvh_core_avx2 ${STBVH_ARCH_AVX2})
+  stbvh_add_module(baseline stbvh_core_baseline)
+  stbvh_add_module(avx2 stbvh_core_avx2)
+  # Tests, benchmarks and tools: the variant this machine runs (unless -march=native is asked for).
+  if(STBVH_NATIVE_ARCH)
+    stbvh_add_core(stbvh_core ${STBVH_ARCH_HOST})
+  elseif(STBVH_HOST_HAS_AVX2)
+    add_library(stbvh_core ALIAS stbvh_core_avx2)
+  else()
+    add_library(stbvh_core ALIAS stbvh_core_baseline)
+  endif()
+else()
+  stbvh_add_core(stbvh_core ${STBVH_ARCH_HOST})
+  stbvh_add_module(host stbvh_core)
+endif()
 
 # Command-line tools and benchmarks.
 add_subdirectory(tools)

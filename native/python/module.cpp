@@ -274,7 +274,7 @@ void for_each_ray(size_t n, int threads, Fn&& fn) {
 }  // namespace
 
 void bind_accel(py::module_& m) {
-    py::class_<PyScene>(m, "Scene", "Geometry with per-geometry motion steps; build() makes an acceleration structure.")
+    py::class_<PyScene>(m, "Scene", py::module_local(), "Geometry with per-geometry motion steps; build() makes an acceleration structure.")
         .def(py::init<>())
         .def(
             "add_triangles",
@@ -336,7 +336,7 @@ void bind_accel(py::module_& m) {
             "and BuildConfig fields as keywords (theta, lambda, traversal_cost, intersection_cost, min_leaf_size,\n"
             "max_leaf_size, max_bins, max_depth, temporal_splits, sequential_temporal, parallel_threshold).");
 
-    py::class_<AccelHandle>(m, "Accel", py::dynamic_attr(), "A built acceleration structure; `stats` holds its figures.")
+    py::class_<AccelHandle>(m, "Accel", py::module_local(), py::dynamic_attr(), "A built acceleration structure; `stats` holds its figures.")
         .def(
             "intersect",
             [](const AccelHandle& h, const py::object& origins, const py::object& directions, const py::object& times,
@@ -389,7 +389,12 @@ void bind_accel(py::module_& m) {
 
 }  // namespace stbvh::python
 
-PYBIND11_MODULE(_native, m) {
+#ifndef STBVH_MODULE_NAME
+#define STBVH_MODULE_NAME _native
+#endif
+
+// One module per instruction-set variant (_native_baseline, _native_avx2); stbvh/__init__.py picks one.
+PYBIND11_MODULE(STBVH_MODULE_NAME, m) {
     m.doc() = "Native core of stbvh: spatial-temporal BVH build, traversal and rendering.";
     stbvh::python::bind_accel(m);
     stbvh::python::bind_render(m);

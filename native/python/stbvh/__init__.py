@@ -5,9 +5,17 @@
     gid = scene.add_triangles(positions, triangles, time_range=(0.0, 1.0))
     accel = scene.build(method="stbvh", width=8)
     hits = accel.intersect(origins, directions, times)
+
+`stbvh.kernels` names the compiled variant in use ("avx2" or "baseline"; see _kernels.py).
 """
+import sys as _sys
 
-from ._native import Accel, Scene  # noqa: F401
-from .rendering import render, write_image  # noqa: F401
+from . import _kernels
 
-__all__ = ["Scene", "Accel", "render", "write_image"]
+_native, kernels = _kernels.load()
+_sys.modules[__name__ + "._native"] = _native
+
+from ._native import Accel, Scene  # noqa: E402,F401
+from .rendering import render, write_image  # noqa: E402,F401
+
+__all__ = ["Scene", "Accel", "render", "write_image", "kernels"]

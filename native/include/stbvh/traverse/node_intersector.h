@@ -1,6 +1,6 @@
 #pragma once
 /// \file One test of a ray against all N children of a node at the ray's time: boxes are interpolated
-/// (lower + t * dlower) and slab-tested in one SIMD operation (AVX2 for N = 8, SSE for N = 4, scalar
+/// (lower + t * dlower) and slab-tested in one SIMD operation (AVX2 for N = 8, SSE for N = 4 and for N = 8 without AVX2, scalar
 /// otherwise). Spatial-temporal nodes also mask children whose interval misses the ray time.
 
 #include <cfloat>
@@ -95,22 +95,27 @@ inline uint32_t time_mask_simd(const TemporalNode<8>& node, float time) {
 #endif
 
 #if defined(__SSE4_1__)
-template <bool Moving>
-inline uint32_t intersect_node_simd(const float* base, const NodeRay<4>& r, float tfar, float* dist) {
+/// SSE test for N = 4, and for N = 8 in two halves on CPUs without AVX2 (the baseline kernels).
+template <int N, bool Moving>
+inline uint32_t intersect_node_sse(const float* base, const NodeRay<N>& r, float tfar, float* dist) {
     const __m128 t = _mm_set1_ps(r.time);
-    __m128 tn = _mm_set1_ps(r.tnear), tf = _mm_set1_ps(tfar);
-    for (int a = 0; a < 3; ++a) {
-        __m128 nb = _mm_load_ps(base + r.near_off[a]), fb = _mm_load_ps(base + r.far_off[a]);
-        if constexpr (Moving) {
-            nb = _mm_add_ps(nb, _mm_mul_ps(t, _mm_load_ps(base + r.near_off[a] + kDeltaOffset<4>)));
-            fb = _mm_add_ps(fb, _mm_mul_ps(t, _mm_load_ps(base + r.far_off[a] + kDeltaOffset<4>)));
+    uint32_t mask = 0;
+    for (int h = 0; h < N; h += 4) {
+        __m128 tn = _mm_set1_ps(r.tnear), tf = _mm_set1_ps(tfar);
+        for (int a = 0; a < 3; ++a) {
+            __m128 nb = _mm_load_ps(base + r.near_off[a] + h), fb = _mm_load_ps(base + r.far_off[a] + h);
+            if constexpr (Moving) {
+                nb = _mm_add_ps(nb, _mm_mul_ps(t, _mm_load_ps(base + r.near_off[a] + kDeltaOffset<N> + h)));
+                fb = _mm_add_ps(fb, _mm_mul_ps(t, _mm_load_ps(base + r.far_off[a] + kDeltaOffset<N> + h)));
+            }
+            const __m128 o = _mm_set1_ps(r.org[a]), rd = _mm_set1_ps(r.rdir[a]);
+            tn = _mm_max_ps(tn, _mm_mul_ps(_mm_sub_ps(nb, o), rd));
+            tf = _mm_min_ps(tf, _mm_mul_ps(_mm_mul_ps(_mm_sub_ps(fb, o), rd), _mm_set1_ps(kRobustFar)));
         }
-        const __m128 o = _mm_set1_ps(r.org[a]), rd = _mm_set1_ps(r.rdir[a]);
-        tn = _mm_max_ps(tn, _mm_mul_ps(_mm_sub_ps(nb, o), rd));
-        tf = _mm_min_ps(tf, _mm_mul_ps(_mm_mul_ps(_mm_sub_ps(fb, o), rd), _mm_set1_ps(kRobustFar)));
+        _mm_storeu_ps(dist + h, tn);
+        mask |= uint32_t(_mm_movemask_ps(_mm_cmple_ps(tn, tf))) << h;
     }
-    _mm_storeu_ps(dist, tn);
-    return uint32_t(_mm_movemask_ps(_mm_cmple_ps(tn, tf)));
+    return mask;
 }
 inline uint32_t time_mask_simd(const TemporalNode<4>& node, float time) {
     const __m128 t = _mm_set1_ps(time);
@@ -128,7 +133,7 @@ inline uint32_t intersect_node(const StaticNode<N>& node, const NodeRay<N>& r, f
     if constexpr (N == 8) return intersect_node_simd<Moving>(base, r, tfar, dist);
 #endif
 #if defined(__SSE4_1__)
-    if constexpr (N == 4) return intersect_node_simd<Moving>(base, r, tfar, dist);
+    if constexpr (N % 4 == 0) return intersect_node_sse<N, Moving>(base, r, tfar, dist);
 #endif
     return intersect_node_scalar<N, Moving>(base, r, tfar, dist);
 }
