@@ -178,6 +178,8 @@ BuildConfig read_config(const py::kwargs& kw, std::string method, int width, int
             else if (key == "max_depth") c.max_depth = v.cast<int>();
             else if (key == "temporal_splits") c.temporal_splits = v.cast<bool>();
             else if (key == "sequential_temporal") c.sequential_temporal = v.cast<bool>();
+            else if (key == "kway_temporal") c.kway_temporal = v.cast<int>();
+            else if (key == "kway_theta") c.kway_theta = v.cast<float>();
             else if (key == "parallel_threshold") c.parallel_threshold = v.cast<int>();
             else fail("unknown build setting '" + key + "'");
         } catch (const py::cast_error&) {
@@ -334,7 +336,7 @@ void bind_accel(py::module_& m) {
             py::arg("method") = "stbvh", py::arg("width") = 8, py::arg("threads") = 0,
             "Build an acceleration structure: method 'stbvh' | 'per_segment' | 'brute', width 4 | 8, threads (0 = all),\n"
             "and BuildConfig fields as keywords (theta, lambda, traversal_cost, intersection_cost, min_leaf_size,\n"
-            "max_leaf_size, max_bins, max_depth, temporal_splits, sequential_temporal, parallel_threshold).");
+            "max_leaf_size, max_bins, max_depth, temporal_splits, kway_temporal, kway_theta, sequential_temporal, parallel_threshold).");
 
     py::class_<AccelHandle>(m, "Accel", py::module_local(), py::dynamic_attr(), "A built acceleration structure; `stats` holds its figures.")
         .def(

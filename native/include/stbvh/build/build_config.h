@@ -24,6 +24,11 @@ struct BuildConfig {
     int max_bins = 32;             ///< object-split bins: min(max_bins, 4 + 0.05 * n)
     int max_depth = 64;            ///< below this depth a set becomes a leaf
     bool temporal_splits = true;   ///< allow temporal splits (off = linear-bounds BVH)
+    int kway_temporal = 8;         ///< most intervals of the look-ahead k-way temporal split (kway_temporal_split.h;
+                                   ///< < 2 = off: the paper's binary temporal split only)
+    float kway_theta = 0.8f;       ///< ... tried only where the object split saves less than this share of the leaf cost
+                                   ///< (its halves are nearly as large as the set: sweeps cover the node) and the
+                                   ///< binary temporal split does not pay either
     bool sequential_temporal = false;  ///< build the two halves of a temporal split one after the other
     int parallel_threshold = 4096; ///< sets at least this large build their children as parallel tasks
     int threads = 0;               ///< 0 = all hardware threads

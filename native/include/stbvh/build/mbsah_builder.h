@@ -11,6 +11,7 @@
 
 #include "stbvh/build/build_config.h"
 #include "stbvh/build/object_split.h"
+#include "stbvh/build/kway_temporal_split.h"
 #include "stbvh/build/temporal_split.h"
 #include "stbvh/bvh/bvh.h"
 #include "stbvh/build/depth_first_layout.h"
@@ -62,9 +63,10 @@ class MbsahBuilder {
    private:
     /// How a set is to be handled.
     struct Split {
-        enum Kind { Leaf, Object, Temporal, Median } kind = Leaf;
+        enum Kind { Leaf, Object, Temporal, KWay, Median } kind = Leaf;
         ObjectSplit object;
         float time = 0.0f;
+        KWaySplit kway;
     };
     struct Child {
         BuildSet set;
@@ -100,6 +102,18 @@ class MbsahBuilder {
                 const float temporal_cost = config_.lambda * (base + config_.intersection_cost * ts.cost);
                 if (temporal_cost < best) best = temporal_cost, s.kind = Split::Temporal, s.time = ts.time;
             }
+            // Neither pays: look one level further, at k intervals (fast multi-turn motion).
+            if (s.kind != Split::Temporal && config_.kway_temporal >= 2 && n > size_t(config_.max_leaf_size) &&
+                !(object_cost < config_.kway_theta * leaf_cost)) {
+                const KWayCosts costs{config_.traversal_cost, config_.intersection_cost, config_.sah_block_size, config_.max_bins};
+                PrimRefVector scratch{CountingAllocator<PrimRef>(&counter_)};
+                scratch.reserve(n);
+                const KWaySplit ks = find_kway_temporal_split(scene_, set, std::min(config_.kway_temporal, N), costs, scratch);
+                // Against the object split seen just as far ahead (both sides' next level), not its one-level cost.
+                const float ahead = os.valid() ? base + object_lookahead_cost(scene_, set, os, costs, scratch) : best;
+                const float kway_cost = config_.lambda * (base + ks.cost);
+                if (ks.valid() && kway_cost < best && kway_cost < ahead) best = kway_cost, s.kind = Split::KWay, s.kway = ks;
+            }
         }
         if (s.kind == Split::Leaf && (n > size_t(config_.max_leaf_size) || !allow_leaf)) s.kind = Split::Median;
         return s;
@@ -128,6 +142,29 @@ class MbsahBuilder {
         b.begin = set.begin + nl, b.end = set.end;
         a.info = compute_set_info(scene_, a.data(), a.size());
         b.info = compute_set_info(scene_, b.data(), b.size());
+    }
+
+    /// Replace child `pick` by the intervals of its k-way split (as many as the node has room for: every
+    /// stride-th cut when there are more); empty intervals are dropped. Returns the new child count.
+    int perform_kway(Child* children, int pick, int count, int depth) {
+        const KWaySplit& ks = children[pick].split.kway;
+        const int room = N - count + 1, stride = (ks.count + room - 1) / room;
+        float times[kMaxKWay + 1];
+        int parts = 0;
+        times[0] = ks.times[0];
+        for (int i = stride; i < ks.count; i += stride) times[++parts] = ks.times[i];
+        times[++parts] = ks.times[ks.count];
+        BuildSet sets[kMaxKWay];
+        perform_kway_temporal_split(scene_, children[pick].set, times, parts, &counter_, sets);
+        bool placed = false;
+        for (int i = 0; i < parts; ++i) {
+            if (sets[i].size() == 0) continue;
+            Child& c = placed ? children[count++] : children[pick];
+            placed = true;
+            c.set = std::move(sets[i]);
+            c.split = find_split(c.set, depth + 1);
+        }
+        return count;
     }
 
     NodeRef make_leaf(const BuildSet& set) {
@@ -165,6 +202,11 @@ class MbsahBuilder {
             if (pick < 0) break;
             if (children[pick].split.kind == Split::Leaf)
                 children[pick].split = find_split(children[pick].set, depth + 1, /*allow_leaf=*/false);
+            if (children[pick].split.kind == Split::KWay) {
+                count = perform_kway(children, pick, count, depth);
+                temporal = true;
+                continue;
+            }
             BuildSet a, b;
             perform(children[pick], a, b);
             temporal |= children[pick].split.kind == Split::Temporal;
