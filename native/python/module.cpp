@@ -236,6 +236,8 @@ BuildConfig read_config(const py::kwargs& kw, std::string method, int width, int
             else if (key == "max_depth") c.max_depth = v.cast<int>();
             else if (key == "temporal_splits") c.temporal_splits = v.cast<bool>();
             else if (key == "sequential_temporal") c.sequential_temporal = v.cast<bool>();
+            else if (key == "kway_temporal") c.kway_temporal = v.cast<int>();
+            else if (key == "kway_theta") c.kway_theta = v.cast<float>();
             else if (key == "parallel_threshold") c.parallel_threshold = v.cast<int>();
             else fail("unknown build setting '" + key + "'");
         } catch (const py::cast_error&) {
@@ -338,12 +340,12 @@ void for_each_ray(size_t n, int threads, Fn&& fn) {
 }  // namespace
 
 void bind_accel(py::module_& m) {
-    py::register_exception<Cancelled>(m, "Cancelled");
+    py::register_local_exception<Cancelled>(m, "Cancelled");  // local: two kernel variants may be loaded
     m.attr("VISIBLE_CAMERA") = int(kCameraRay);
     m.attr("VISIBLE_SHADOW") = int(kShadowRay);
     m.attr("VISIBLE_INDIRECT") = int(kIndirectRay);
     m.attr("VISIBLE_ALL") = kVisibleAll;
-    py::class_<PyScene>(m, "Scene", "Geometry with per-geometry motion steps; build() makes an acceleration structure.")
+    py::class_<PyScene>(m, "Scene", py::module_local(), "Geometry with per-geometry motion steps; build() makes an acceleration structure.")
         .def(py::init<>())
         .def(
             "add_triangles",
@@ -434,9 +436,9 @@ void bind_accel(py::module_& m) {
             "Build an acceleration structure: method 'stbvh' | 'per_segment' | 'brute', width 4 | 8, threads (0 = all),\n"
             "progress (None, or progress(fraction) called about every 50 ms; returning False raises stbvh.Cancelled),\n"
             "and BuildConfig fields as keywords (theta, lambda, traversal_cost, intersection_cost, min_leaf_size,\n"
-            "max_leaf_size, max_bins, max_depth, temporal_splits, sequential_temporal, parallel_threshold).");
+            "max_leaf_size, max_bins, max_depth, temporal_splits, kway_temporal, kway_theta, sequential_temporal, parallel_threshold).");
 
-    py::class_<AccelHandle>(m, "Accel", py::dynamic_attr(), "A built acceleration structure; `stats` holds its figures.")
+    py::class_<AccelHandle>(m, "Accel", py::module_local(), py::dynamic_attr(), "A built acceleration structure; `stats` holds its figures.")
         .def(
             "intersect",
             [](const AccelHandle& h, const py::object& origins, const py::object& directions, const py::object& times,
@@ -491,7 +493,12 @@ void bind_accel(py::module_& m) {
 
 }  // namespace stbvh::python
 
-PYBIND11_MODULE(_native, m) {
+#ifndef STBVH_MODULE_NAME
+#define STBVH_MODULE_NAME _native
+#endif
+
+// One module per instruction-set variant (_native_baseline, _native_avx2); stbvh/__init__.py picks one.
+PYBIND11_MODULE(STBVH_MODULE_NAME, m) {
     m.doc() = "Native core of stbvh: spatial-temporal BVH build, traversal and rendering.";
     stbvh::python::bind_accel(m);
     stbvh::python::bind_render(m);

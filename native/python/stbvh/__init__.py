@@ -37,11 +37,19 @@ instances is rejected. Outside its time range an instance does not exist.
 still emit when hit). ``accel.stats`` adds ``prototypes``, ``instances``, ``transform_samples``,
 ``instance_bytes`` (in ``geometry_bytes``), ``prototype_bytes`` (each distinct prototype once: its tree
 and geometry) and ``total_bytes`` (top-level tree + geometry + prototypes).
+
+`stbvh.kernels` names the compiled variant in use ("avx2" or "baseline"; see _kernels.py).
 """
+import sys as _sys
 
-from ._native import (VISIBLE_ALL, VISIBLE_CAMERA, VISIBLE_INDIRECT, VISIBLE_SHADOW,  # noqa: F401
+from . import _kernels
+
+_native, kernels = _kernels.load()
+_sys.modules[__name__ + "._native"] = _native
+
+from ._native import (VISIBLE_ALL, VISIBLE_CAMERA, VISIBLE_INDIRECT, VISIBLE_SHADOW,  # noqa: E402,F401
                       Accel, Cancelled, Scene)
-from .rendering import render, write_image  # noqa: F401
+from .rendering import render, write_image  # noqa: E402,F401
 
-__all__ = ["Scene", "Accel", "Cancelled", "render", "write_image", "VISIBLE_ALL", "VISIBLE_CAMERA",
+__all__ = ["Scene", "Accel", "Cancelled", "render", "write_image", "kernels", "VISIBLE_ALL", "VISIBLE_CAMERA",
            "VISIBLE_SHADOW", "VISIBLE_INDIRECT"]
