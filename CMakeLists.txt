@@ -18,6 +18,8 @@ add_compile_options(-ffp-contract=off)
 if(STBVH_NATIVE_ARCH)
   add_compile_options(-march=native)
 endif()
+include(cmake/sanitizers.cmake)
+include(cmake/fuzzing.cmake)
 
 # Dependencies (Debian packages; `make deps` installs them) -------------------------------------
 find_package(TBB REQUIRED)
@@ -37,4 +39,8 @@ add_subdirectory(native)
 if(STBVH_TESTS)
   enable_testing()
   add_subdirectory(tests/native)
+endif()
+
+if(STBVH_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

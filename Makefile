@@ -6,9 +6,10 @@ export PYTHONPATH := $(CURDIR)/$(BUILD)/python:$(PYTHONPATH)
 
 DEBS := g++ cmake make libtbb-dev pybind11-dev libopenimageio-dev openimageio-tools libgtest-dev \
         libbenchmark-dev python3-dev python3-numpy python3-pytest python3-matplotlib blender libembree-dev \
-        xvfb xauth imagemagick
+        xvfb xauth imagemagick clang-14 libclang-rt-14-dev
 
-.PHONY: deps build test test-native test-python test-blender demo bench addon-zip clean
+.PHONY: deps build test test-native test-python test-blender demo bench addon-zip clean \
+        test-sanitize test-asan test-tsan build-asan build-tsan build-fuzz test-fuzz fuzz
 
 deps:
 	@missing=$$(for p in $(DEBS); do dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q 'install ok installed' || echo $$p; done); \
@@ -49,3 +50,53 @@ addon-zip: build
 
 clean:
 	rm -rf $(BUILD)
+
+# Sanitizers and fuzzing (issue 10; docs/robustness.md) -----------------------------------------------------------
+# test-asan: C++ tests and the Python suite under AddressSanitizer + UndefinedBehaviorSanitizer (the module needs
+# the ASan runtime preloaded into python3). test-tsan: the threaded C++ tests under ThreadSanitizer.
+# test-fuzz: every libFuzzer target for FUZZ_SECONDS from tests/fuzz/corpus, after replaying tests/fuzz/regressions.
+ASAN_BUILD ?= build-asan
+TSAN_BUILD ?= build-tsan
+FUZZ_BUILD ?= build-fuzz
+FUZZ_SECONDS ?= 60
+LONG_FUZZ_SECONDS ?= 600
+FUZZERS := fuzz_scene_rays
+SAN_CMAKE := -DCMAKE_BUILD_TYPE=Release -DPython_EXECUTABLE=$(PY) -DSTBVH_BENCH=OFF
+ASAN_ENV := ASAN_OPTIONS=detect_leaks=0:abort_on_error=0:halt_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+TSAN_ENV := TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$(CURDIR)/tests/sanitize/tsan.supp"
+
+build-asan: deps
+	cmake -S . -B $(ASAN_BUILD) $(SAN_CMAKE) -DSTBVH_SANITIZE=address >/dev/null
+	cmake --build $(ASAN_BUILD) -j $(JOBS)
+
+build-tsan: deps
+	cmake -S . -B $(TSAN_BUILD) $(SAN_CMAKE) -DSTBVH_SANITIZE=thread >/dev/null
+	cmake --build $(TSAN_BUILD) -j $(JOBS) --target stbvh_tests
+
+test-asan: build-asan
+	cd $(ASAN_BUILD) && $(ASAN_ENV) ctest --output-on-failure -j $(JOBS)
+	$(ASAN_ENV) LD_PRELOAD=$$(g++ -print-file-name=libasan.so) PYTHONPATH=$(CURDIR)/$(ASAN_BUILD)/python \
+	  $(PY) -m pytest -q -p no:cacheprovider tests/python
+
+test-tsan: build-tsan
+	$(TSAN_ENV) $(TSAN_BUILD)/tests/native/stbvh_tests --gtest_filter='Concurrency*'
+
+test-sanitize: test-asan test-tsan
+
+build-fuzz: deps
+	cmake -S . -B $(FUZZ_BUILD) $(SAN_CMAKE) -DSTBVH_FUZZ=ON -DSTBVH_TESTS=OFF -DCMAKE_CXX_COMPILER=clang++-14 >/dev/null
+	cmake --build $(FUZZ_BUILD) -j $(JOBS) --target $(FUZZERS)
+
+test-fuzz: build-fuzz
+	@for f in $(FUZZERS); do \
+	  name=$${f#fuzz_}; mkdir -p $(FUZZ_BUILD)/corpus/$$name; log=$(FUZZ_BUILD)/$$f.log; \
+	  echo "== $$f: regressions in tests/fuzz/regressions/$$name, then $(FUZZ_SECONDS) s from tests/fuzz/corpus/$$name"; \
+	  if ls tests/fuzz/regressions/$$name/* >/dev/null 2>&1; then \
+	    $(FUZZ_BUILD)/tests/fuzz/$$f tests/fuzz/regressions/$$name/* >$$log 2>&1 || { tail -40 $$log; exit 1; }; fi; \
+	  $(FUZZ_BUILD)/tests/fuzz/$$f -max_total_time=$(FUZZ_SECONDS) -print_final_stats=1 -artifact_prefix=$(FUZZ_BUILD)/ \
+	    $(FUZZ_BUILD)/corpus/$$name tests/fuzz/corpus/$$name >$$log 2>&1 || { tail -40 $$log; exit 1; }; \
+	  grep -E '^(#[0-9]+.*DONE|stat::number_of_executed_units|stat::peak_rss_mb)' $$log; \
+	done
+
+fuzz:
+	$(MAKE) --no-print-directory test-fuzz FUZZ_SECONDS=$(LONG_FUZZ_SECONDS)

@@ -11,6 +11,7 @@
 #include "stbvh/build/mbsah_builder.h"
 #include "stbvh/bvh/bvh_stats.h"
 #include "stbvh/geometry/leaf_intersector.h"
+#include "stbvh/motion/scene_check.h"
 #include "stbvh/traverse/traverse.h"
 
 namespace stbvh {
@@ -154,6 +155,7 @@ class BruteAccel final : public Accel {
 
 std::unique_ptr<Accel> build_accel(std::shared_ptr<const Scene> scene, const BuildConfig& config) {
     if (!scene) throw std::invalid_argument("scene is null");
+    check_scene(*scene);
     if (config.width != 4 && config.width != 8)
         throw std::invalid_argument("width must be 4 or 8, got " + std::to_string(config.width));
     if (!(config.theta >= 0.0f) || !(config.lambda > 0.0f))

@@ -74,8 +74,10 @@ STBVH_INLINE uint32_t intersect_triangle4(const WatertightRay& r, float tnear, f
     for (uint32_t m = mask; m; m &= m - 1) {
         const int i = __builtin_ctz(m);
         const float d = dets[i], Tv = Ts[i];
-        const bool out = d == 0.0f || (d > 0.0f ? (Tv < tnear * d || Tv > tfar * d) : (Tv > tnear * d || Tv < tfar * d)) ||
-                         !(t_out[i] >= tnear && t_out[i] <= tfar);
+        const bool out = d == 0.0f || (d > 0.0f ? (Tv < tnear * d || Tv > tfar * d * kTriangleFarSlack)
+                                                      : (Tv > tnear * d || Tv < tfar * d * kTriangleFarSlack)) ||
+                         !(t_out[i] >= tnear && t_out[i] <= tfar) ||
+                         !(t_out[i] <= FLT_MAX && std::fabs(u_out[i]) <= FLT_MAX && std::fabs(v_out[i]) <= FLT_MAX);
         if (out) mask &= ~(1u << i);
     }
     return mask;

@@ -2,6 +2,7 @@
 /// \file Watertight ray/triangle intersection (Woop, Benthin, Wald: "Watertight Ray/Triangle
 /// Intersection", JCGT 2(1), 2013). Two-sided; edges are shared exactly between neighbours.
 
+#include <cfloat>
 #include <cmath>
 
 #include "stbvh/math/ray.h"
@@ -30,6 +31,9 @@ struct TriangleHit {
     float t, u, v;
 };
 
+/// Relative slack of the division-free tfar pre-test (a few float roundings of T / det).
+inline constexpr float kTriangleFarSlack = 1.0f + 8.0f * FLT_EPSILON;
+
 /// Intersect triangle (a, b, c) with a ray whose distance must lie in [tnear, tfar].
 inline bool intersect_triangle(const WatertightRay& r, float tnear, float tfar, Vec3f a, Vec3f b, Vec3f c,
                                TriangleHit& out) {
@@ -50,14 +54,19 @@ inline bool intersect_triangle(const WatertightRay& r, float tnear, float tfar, 
     if (det == 0.0f) return false;
     const float Az = r.Sz * A[r.kz], Bz = r.Sz * B[r.kz], Cz = r.Sz * C[r.kz];
     const float T = U * Az + V * Bz + W * Cz;
-    // t = T / det must lie in [tnear, tfar]; compare without dividing, sign-aware.
-    if (det > 0.0f ? (T < tnear * det || T > tfar * det) : (T > tnear * det || T < tfar * det)) return false;
+    // t = T / det must lie in [tnear, tfar]; compare without dividing, sign-aware. The tfar side has slack: tfar is
+    // often the closest hit so far, and a tie (same rounded t) must reach the exact test below and the id
+    // tie-break, whichever primitive came first.
+    const float far_det = tfar * det * kTriangleFarSlack;
+    if (det > 0.0f ? (T < tnear * det || T > far_det) : (T > tnear * det || T < far_det)) return false;
     const float inv = 1.0f / det;
     out.t = T * inv;
     if (!(out.t >= tnear && out.t <= tfar)) return false;
     out.u = V * inv;
     out.v = W * inv;
-    return true;
+    // A determinant so small that 1 / det overflows (tiny triangles, ~1e-20), or products that overflow (huge
+    // coordinates), give t = inf or u, v = inf / NaN: no hit (triangle4 applies the same rule).
+    return out.t <= FLT_MAX && std::fabs(out.u) <= FLT_MAX && std::fabs(out.v) <= FLT_MAX;
 }
 
 }  // namespace stbvh

@@ -27,7 +27,10 @@ struct NodeRay {
     explicit NodeRay(const Ray& r) : tnear(r.tnear), tfar(r.tfar), time(r.time) {
         for (int a = 0; a < 3; ++a) {
             float d = r.dir[a];
-            if (std::fabs(d) < 1e-18f) d = std::copysign(1e-18f, d);  // no 0 * inf = NaN in the slabs
+            // Tiny components are clamped (as Embree does); an exact 0 keeps rdir = +-inf: a slab the ray runs
+            // inside gives -inf/+inf, and one whose face the origin lies on gives 0 * inf = NaN, which the min/max
+            // below ignore (NaN never tightens [tn, tf]), so a ray along a box face still enters the box.
+            if (d != 0.0f && std::fabs(d) < 1e-18f) d = std::copysign(1e-18f, d);
             org[a] = r.org[a];
             rdir[a] = 1.0f / d;
             const bool neg = rdir[a] < 0.0f;
@@ -59,7 +62,7 @@ inline uint32_t intersect_node_scalar(const float* base, const NodeRay<N>& r, fl
                 nb += r.time * base[r.near_off[a] + kDeltaOffset<N> + i];
                 fb += r.time * base[r.far_off[a] + kDeltaOffset<N> + i];
             }
-            tn = std::max(tn, (nb - r.org[a]) * r.rdir[a]);
+            tn = std::max(tn, (nb - r.org[a]) * r.rdir[a]);  // std::max/min return the first operand for a NaN second
             tf = std::min(tf, (fb - r.org[a]) * r.rdir[a] * kRobustFar);
         }
         dist[i] = tn;
@@ -80,8 +83,9 @@ inline uint32_t intersect_node_simd(const float* base, const NodeRay<8>& r, floa
             fb = _mm256_fmadd_ps(t, _mm256_load_ps(base + r.far_off[a] + kDeltaOffset<8>), fb);
         }
         const __m256 o = _mm256_set1_ps(r.org[a]), rd = _mm256_set1_ps(r.rdir[a]);
-        tn = _mm256_max_ps(tn, _mm256_mul_ps(_mm256_sub_ps(nb, o), rd));
-        tf = _mm256_min_ps(tf, _mm256_mul_ps(_mm256_mul_ps(_mm256_sub_ps(fb, o), rd), _mm256_set1_ps(kRobustFar)));
+        // Slab distance first: MAXPS/MINPS return the second operand when either is NaN (see NodeRay).
+        tn = _mm256_max_ps(_mm256_mul_ps(_mm256_sub_ps(nb, o), rd), tn);
+        tf = _mm256_min_ps(_mm256_mul_ps(_mm256_mul_ps(_mm256_sub_ps(fb, o), rd), _mm256_set1_ps(kRobustFar)), tf);
     }
     _mm256_storeu_ps(dist, tn);
     return uint32_t(_mm256_movemask_ps(_mm256_cmp_ps(tn, tf, _CMP_LE_OQ)));
@@ -106,8 +110,8 @@ inline uint32_t intersect_node_simd(const float* base, const NodeRay<4>& r, floa
             fb = _mm_add_ps(fb, _mm_mul_ps(t, _mm_load_ps(base + r.far_off[a] + kDeltaOffset<4>)));
         }
         const __m128 o = _mm_set1_ps(r.org[a]), rd = _mm_set1_ps(r.rdir[a]);
-        tn = _mm_max_ps(tn, _mm_mul_ps(_mm_sub_ps(nb, o), rd));
-        tf = _mm_min_ps(tf, _mm_mul_ps(_mm_mul_ps(_mm_sub_ps(fb, o), rd), _mm_set1_ps(kRobustFar)));
+        tn = _mm_max_ps(_mm_mul_ps(_mm_sub_ps(nb, o), rd), tn);  // slab distance first: NaN ignored (see NodeRay)
+        tf = _mm_min_ps(_mm_mul_ps(_mm_mul_ps(_mm_sub_ps(fb, o), rd), _mm_set1_ps(kRobustFar)), tf);
     }
     _mm_storeu_ps(dist, tn);
     return uint32_t(_mm_movemask_ps(_mm_cmple_ps(tn, tf)));

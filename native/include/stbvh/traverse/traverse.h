@@ -59,11 +59,14 @@ inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf) {
     alignas(32) float dist[N];
     while (sp > 0) {
         const StackEntry e = stack[--sp];
-        if (e.dist > tfar) continue;
+        // Boxes are tested against tfar rounded up: a hit at exactly tfar (tnear == tfar, or a tie with the
+        // closest hit so far) may lie on a box face whose computed entry distance rounds above it.
+        const float box_far = tfar * kRobustFar;
+        if (e.dist > box_far) continue;
         NodeRef ref{e.bits};
         while (ref.is_inner()) {
             const StaticNode<N>& node = bvh.inner(ref);
-            uint32_t mask = intersect_inner(ref, node, nr, tfar, dist);
+            uint32_t mask = intersect_inner(ref, node, nr, box_far, dist);
             const NodeRef* children = node.child;
             if (!mask) { ref = NodeRef::empty(); break; }
             int first = __builtin_ctz(mask);
@@ -103,7 +106,7 @@ inline bool traverse_any(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf) {
         const NodeRef ref{stack[--sp]};
         if (ref.is_inner()) {
             const StaticNode<N>& node = bvh.inner(ref);
-            uint32_t mask = intersect_inner(ref, node, nr, ray.tfar, dist);
+            uint32_t mask = intersect_inner(ref, node, nr, ray.tfar * kRobustFar, dist);  // see traverse_closest
             const NodeRef* children = node.child;
             while (mask) {
                 const int i = __builtin_ctz(mask);

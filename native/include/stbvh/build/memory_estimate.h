@@ -1,0 +1,26 @@
+#pragma once
+/// \file How many bytes a build will need, from the scene alone, before anything is allocated.
+
+#include <cstddef>
+
+#include "stbvh/build/build_config.h"
+#include "stbvh/motion/scene.h"
+
+namespace stbvh {
+
+/// Upper estimate of AccelStats::peak_build_bytes for `config` over `scene` (references, the tree and its
+/// depth-first copy; the scene's own vertex data is not included):
+///   references = sum over geometries of primitives * max(segments, 1) (every motion segment its own reference:
+///                the worst temporal duplication), or primitives * global segments for per_segment (every tree
+///                holds every primitive);
+///   bytes      = references * kEstimateBytesPerReference + kEstimateFixedBytes.
+/// The per-reference figure is the largest measured peak per primitive segment (110 bytes, static to 65 steps,
+/// widths 4 and 8) with a 45% margin; tests/python/test_memory_limit.py checks it stays above the measured peak.
+size_t estimate_build_bytes(const Scene& scene, const BuildConfig& config);
+
+/// Bytes per reference of estimate_build_bytes.
+inline constexpr size_t kEstimateBytesPerReference = 160;
+/// Bytes of estimate_build_bytes independent of the scene (node pools, the root's arrays).
+inline constexpr size_t kEstimateFixedBytes = 64 * 1024;
+
+}  // namespace stbvh
