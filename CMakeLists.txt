@@ -41,6 +41,6 @@ if(STBVH_TESTS)
   add_subdirectory(tests/native)
 endif()
 
-if(STBVH_FUZZ)
-  add_subdirectory(tests/fuzz)
+if(STBVH_FUZZ OR STBVH_TESTS)
+  add_subdirectory(tests/fuzz)  # libFuzzer targets, or their replays as ctests
 endif()

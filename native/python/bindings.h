@@ -6,7 +6,9 @@
 
 #include <memory>
 #include <stdexcept>
+#include <string>
 
+#include "stbvh/build/build_config.h"
 #include "stbvh/bvh/accel.h"
 
 namespace stbvh::python {
@@ -21,6 +23,16 @@ struct AccelHandle {
 struct Cancelled : std::runtime_error {
     using std::runtime_error::runtime_error;
 };
+/// Memory limits (memory_guard.cpp). The default limit of Scene.build is this fraction of physical memory.
+inline constexpr double kDefaultMemoryFraction = 0.5;
+/// Half of physical memory (0 if unknown = no limit).
+size_t default_memory_limit();
+/// The memory_limit keyword: None = default, 0 = no limit, else bytes; ValueError otherwise.
+size_t read_memory_limit(const pybind11::object& value);
+/// Raise MemoryError (estimate and limit in the message) if the build's estimated bytes exceed `limit`.
+void check_build_memory(const Scene& scene, const BuildConfig& config, size_t limit);
+/// Raise MemoryError naming `phase` (call with the GIL held, from a std::bad_alloc handler).
+[[noreturn]] void raise_out_of_memory(const std::string& phase);
 
 /// Scene, build, Accel, intersect, occluded (module.cpp).
 void bind_accel(pybind11::module_& m);

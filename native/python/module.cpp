@@ -12,6 +12,7 @@
 #include "stbvh/build/add_instance.h"
 #include "stbvh/build/build_accel.h"
 #include "watched_build.h"
+#include "stbvh/build/memory_estimate.h"
 
 namespace py = pybind11;
 
@@ -212,7 +213,7 @@ void read_visibility(int visibility, MotionGeometry& g) {
     g.visibility = uint32_t(visibility);
 }
 
-BuildConfig read_config(const py::kwargs& kw, std::string method, int width, int threads) {
+BuildConfig read_config(const py::dict& kw, std::string method, int width, int threads) {
     BuildConfig c;
     try {
         c.method = parse_build_method(method);
@@ -412,10 +413,13 @@ void bind_accel(py::module_& m) {
             "build",
             [](PyScene& s, const std::string& method, int width, int threads, const py::object& progress,
                const py::kwargs& kw) {
-                const BuildConfig c = read_config(kw, method, width, threads);
+                py::dict settings = py::reinterpret_steal<py::dict>(PyDict_Copy(kw.ptr()));
+                const size_t memory_limit = read_memory_limit(settings.attr("pop")("memory_limit", py::none()));
+                const BuildConfig c = read_config(settings, method, width, threads);
                 if (!progress.is_none() && !PyCallable_Check(progress.ptr()))
                     fail("progress must be callable or None");
                 std::shared_ptr<const Scene> scene = s.scene_;
+                check_build_memory(*scene, c, memory_limit);
                 std::unique_ptr<Accel> accel;
                 try {
                     accel = build_watched(scene, c, progress);
@@ -423,10 +427,13 @@ void bind_accel(py::module_& m) {
                     fail(e.what());
                 } catch (const BuildCancelled&) {
                     throw Cancelled("build cancelled by the progress callback");
+                } catch (const std::bad_alloc&) {
+                    raise_out_of_memory("Scene.build");
                 }
                 AccelHandle h{std::shared_ptr<const Accel>(std::move(accel)), threads};
                 py::object obj = py::cast(std::move(h));
                 obj.attr("stats") = stats_dict(*obj.cast<AccelHandle&>().accel, c);
+                obj.attr("stats")["estimated_build_bytes"] = estimate_build_bytes(*scene, c);
                 return obj;
             },
             py::arg("method") = "stbvh", py::arg("width") = 8, py::arg("threads") = 0,
@@ -434,7 +441,9 @@ void bind_accel(py::module_& m) {
             "Build an acceleration structure: method 'stbvh' | 'per_segment' | 'brute', width 4 | 8, threads (0 = all),\n"
             "progress (None, or progress(fraction) called about every 50 ms; returning False raises stbvh.Cancelled),\n"
             "and BuildConfig fields as keywords (theta, lambda, traversal_cost, intersection_cost, min_leaf_size,\n"
-            "max_leaf_size, max_bins, max_depth, temporal_splits, sequential_temporal, parallel_threshold).");
+            "max_leaf_size, max_bins, max_depth, temporal_splits, sequential_temporal, parallel_threshold).\n"
+            "memory_limit: bytes (0 = none; default half of physical memory): a scene whose estimated build bytes\n"
+            "exceed it is refused with MemoryError; running out of memory while building raises MemoryError too.");
 
     py::class_<AccelHandle>(m, "Accel", py::dynamic_attr(), "A built acceleration structure; `stats` holds its figures.")
         .def(

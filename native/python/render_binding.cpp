@@ -199,6 +199,8 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
                                                std::move(lights), s, std::move(normals));
     } catch (const std::invalid_argument& e) {
         fail(e.what());
+    } catch (const std::bad_alloc&) {
+        raise_out_of_memory("render setup (film and light tables)");
     }
     const int W = get<int>(cam, "width"), H = get<int>(cam, "height");
     bool cancelled = false;
@@ -207,10 +209,16 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
         int count = 1;
         const double done = r->progress() * s.samples;
         if (done > 0.0 && r->seconds() > 0.0) count = int(std::clamp(pass_seconds * done / r->seconds(), 1.0, 1024.0));
+        bool out_of_memory = false;
         {
             py::gil_scoped_release release;
-            r->render_pass(count, pass_seconds);
+            try {
+                r->render_pass(count, pass_seconds);
+            } catch (const std::bad_alloc&) {
+                out_of_memory = true;
+            }
         }
+        if (out_of_memory) raise_out_of_memory("render pass");
         if (PyErr_CheckSignals() != 0) throw py::error_already_set();  // Ctrl-C in scripts and the CLI
         if (!progress.is_none()) {
             const render::RenderImages img = r->resolve(false);

@@ -69,7 +69,7 @@ TEST(Robustness, HugeMotionOfTinyTriangles) {
         const Vec3f c(u(rng) * 10, u(rng) * 10, u(rng) * 10);
         for (int k = 0; k < 3; ++k) base[3 * p + k] = c + Vec3f(u(rng), u(rng), u(rng)) * 1e-3f;
     }
-    for (uint32_t i = 0; i < g.num_vertices * 3; ++i) g.indices.push_back(i);
+    for (uint32_t i = 0; i < g.num_prims * 3; ++i) g.indices.push_back(i);  // was num_vertices * 3: out of range (check_scene)
     g.positions.resize(size_t(g.steps) * g.num_vertices);
     for (uint32_t k = 0; k < g.steps; ++k) {
         const float a = 6.2831853f * 3.0f * float(k) / float(g.steps - 1);

@@ -1,0 +1,107 @@
+"""Memory limits: Scene.build refuses a scene whose estimated build bytes exceed memory_limit (MemoryError
+giving estimate and limit), the estimate stays above the measured peak, and a real std::bad_alloc during a
+build (address space capped with RLIMIT_AS in a child process) is a MemoryError after which the process
+lives and a smaller build works."""
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+import stbvh
+
+
+def _soup(n, steps=1, seed=0):
+    rng = np.random.default_rng(seed)
+    p = (rng.random((n * 3, 3)) * 10).astype(np.float32)
+    v = (rng.random((1, 3)) * 0.5).astype(np.float32)
+    pos = np.stack([p + k * v for k in range(steps)])
+    return pos, np.arange(n * 3).reshape(-1, 3)
+
+
+def test_over_the_limit_is_refused_with_estimate_and_limit():
+    s = stbvh.Scene()
+    s.add_triangles(*_soup(1000))
+    with pytest.raises(MemoryError) as e:
+        s.build(memory_limit=10_000)
+    msg = str(e.value)
+    assert "estimated" in msg and "memory limit" in msg and "10000 bytes" in msg, msg
+    est = int(msg.split("(")[1].split(" bytes")[0])
+    assert est > 10_000
+    accel = s.build(memory_limit=est)  # exactly the estimate is allowed
+    assert accel.stats["estimated_build_bytes"] == est
+
+
+@pytest.mark.parametrize("bad", [-1, 1.5, "1GB", True])
+def test_bad_memory_limit_values(bad):
+    s = stbvh.Scene()
+    s.add_triangles(*_soup(4))
+    with pytest.raises(ValueError, match="memory_limit"):
+        s.build(memory_limit=bad)
+
+
+def test_default_limit_and_no_limit_build_normally():
+    s = stbvh.Scene()
+    s.add_triangles(*_soup(200))
+    assert s.build().stats["primitives"] == 200
+    assert s.build(memory_limit=0).stats["primitives"] == 200
+
+
+SCENES = {
+    "static": [(5000, 1)],
+    "two_steps": [(5000, 2)],
+    "nine_steps": [(3000, 9)],
+    "65_steps": [(500, 65)],
+    "mixed_10000_steps_and_static": [(20, 10000), (5000, 1)],
+    "mixed_129_and_3": [(300, 129), (2000, 3)],
+}
+
+
+@pytest.mark.parametrize("name", sorted(SCENES))
+@pytest.mark.parametrize("method,width", [("stbvh", 8), ("stbvh", 4), ("per_segment", 8)])
+def test_estimate_is_above_the_measured_peak(name, method, width):
+    s = stbvh.Scene()
+    for i, (n, steps) in enumerate(SCENES[name]):
+        s.add_triangles(*_soup(n, steps, seed=i))
+    st = s.build(method=method, width=width).stats
+    assert st["peak_build_bytes"] > 0
+    assert st["estimated_build_bytes"] >= st["peak_build_bytes"], st
+    # and not absurdly pessimistic for purely moving or static scenes (the limit must not refuse sane scenes)
+    if len(SCENES[name]) == 1 and method == "stbvh":
+        assert st["estimated_build_bytes"] <= 8 * st["peak_build_bytes"], st
+
+
+_CHILD = textwrap.dedent("""
+    import resource, numpy as np, stbvh
+    rng = np.random.default_rng(0)
+    n = 1_500_000
+    pos = (rng.random((n * 3, 3)) * 10).astype(np.float32)
+    s = stbvh.Scene()
+    s.add_triangles(pos, np.arange(n * 3).reshape(-1, 3))
+    del pos
+    with open("/proc/self/status") as f:
+        vm = next(int(l.split()[1]) * 1024 for l in f if l.startswith("VmSize:"))
+    resource.setrlimit(resource.RLIMIT_AS, (vm + 64 * 2**20, resource.RLIM_INFINITY))
+    try:
+        s.build(memory_limit=0, threads=1)
+        print("BUILT")
+    except MemoryError as e:
+        print("MEMORYERROR", e)
+    small = stbvh.Scene()
+    small.add_triangles(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], np.float32), [[0, 1, 2]])
+    hit = small.build(threads=1).intersect([[0.2, 0.2, 1]], [[0, 0, -1]], [0.5])
+    print("SMALL", float(hit["t"][0]))
+""")
+
+
+@pytest.mark.skipif("libasan" in os.environ.get("LD_PRELOAD", ""), reason="ASan reserves terabytes of address space")
+def test_bad_alloc_during_build_is_memory_error_and_process_lives():
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+    r = subprocess.run([sys.executable, "-c", _CHILD], capture_output=True, text=True, timeout=300, env=env)
+    assert r.returncode == 0, r.stderr[-2000:]
+    out = r.stdout
+    assert "MEMORYERROR" in out and "Scene.build" in out, out + r.stderr[-2000:]
+    assert "SMALL 1.0" in out, out
