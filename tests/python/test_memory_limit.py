@@ -63,6 +63,8 @@ SCENES = {
 @pytest.mark.parametrize("name", sorted(SCENES))
 @pytest.mark.parametrize("method,width", [("stbvh", 8), ("stbvh", 4), ("per_segment", 8)])
 def test_estimate_is_above_the_measured_peak(name, method, width):
+    if method == "per_segment" and name == "mixed_10000_steps_and_static":
+        pytest.skip("9,999 trees of 5,020 primitives: minutes (the per-segment baseline's cost, not a test)")
     s = stbvh.Scene()
     for i, (n, steps) in enumerate(SCENES[name]):
         s.add_triangles(*_soup(n, steps, seed=i))

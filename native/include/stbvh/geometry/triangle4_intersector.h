@@ -74,8 +74,8 @@ STBVH_INLINE uint32_t intersect_triangle4(const WatertightRay& r, float tnear, f
     for (uint32_t m = mask; m; m &= m - 1) {
         const int i = __builtin_ctz(m);
         const float d = dets[i], Tv = Ts[i];
-        const bool out = d == 0.0f || (d > 0.0f ? (Tv < tnear * d || Tv > tfar * d * kTriangleFarSlack)
-                                                      : (Tv > tnear * d || Tv < tfar * d * kTriangleFarSlack)) ||
+        const bool out = d == 0.0f || (d > 0.0f ? (Tv < tnear * d * kTriangleNearSlack || Tv > tfar * d * kTriangleFarSlack)
+                                                      : (Tv > tnear * d * kTriangleNearSlack || Tv < tfar * d * kTriangleFarSlack)) ||
                          !(t_out[i] >= tnear && t_out[i] <= tfar) ||
                          !(t_out[i] <= FLT_MAX && std::fabs(u_out[i]) <= FLT_MAX && std::fabs(v_out[i]) <= FLT_MAX);
         if (out) mask &= ~(1u << i);

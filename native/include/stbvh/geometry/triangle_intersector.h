@@ -33,6 +33,8 @@ struct TriangleHit {
 
 /// Relative slack of the division-free tfar pre-test (a few float roundings of T / det).
 inline constexpr float kTriangleFarSlack = 1.0f + 8.0f * FLT_EPSILON;
+/// The same on the tnear side, so a hit at exactly t = tnear (e.g. tnear == tfar) reaches the exact test.
+inline constexpr float kTriangleNearSlack = 1.0f - 8.0f * FLT_EPSILON;
 
 /// Intersect triangle (a, b, c) with a ray whose distance must lie in [tnear, tfar].
 inline bool intersect_triangle(const WatertightRay& r, float tnear, float tfar, Vec3f a, Vec3f b, Vec3f c,
@@ -54,11 +56,11 @@ inline bool intersect_triangle(const WatertightRay& r, float tnear, float tfar, 
     if (det == 0.0f) return false;
     const float Az = r.Sz * A[r.kz], Bz = r.Sz * B[r.kz], Cz = r.Sz * C[r.kz];
     const float T = U * Az + V * Bz + W * Cz;
-    // t = T / det must lie in [tnear, tfar]; compare without dividing, sign-aware. The tfar side has slack: tfar is
-    // often the closest hit so far, and a tie (same rounded t) must reach the exact test below and the id
-    // tie-break, whichever primitive came first.
-    const float far_det = tfar * det * kTriangleFarSlack;
-    if (det > 0.0f ? (T < tnear * det || T > far_det) : (T > tnear * det || T < far_det)) return false;
+    // t = T / det must lie in [tnear, tfar]; compare without dividing, sign-aware, with slack: tfar is often the
+    // closest hit so far, and a tie (same rounded t) must reach the exact test below and the id tie-break,
+    // whichever primitive came first; a hit at exactly tnear must too.
+    const float near_det = tnear * det * kTriangleNearSlack, far_det = tfar * det * kTriangleFarSlack;
+    if (det > 0.0f ? (T < near_det || T > far_det) : (T > near_det || T < far_det)) return false;
     const float inv = 1.0f / det;
     out.t = T * inv;
     if (!(out.t >= tnear && out.t <= tfar)) return false;
