@@ -103,7 +103,10 @@ def save_dump(path, geometries, camera, materials, lights, settings, build=None)
 
 def load_dump(path):
     """Read a dump; returns dict {"geometries": [...], "camera", "materials", "lights", "settings", "build"}
-    in the same formats ``save_dump`` takes."""
+    in the same formats ``save_dump`` takes. A malformed file raises ValueError (``dump_check``)."""
+    from .dump_check import check_archive
+
+    check_archive(path)
     with np.load(path, allow_pickle=False) as z:
         fmt = str(z["format"]) if "format" in z else None
         if fmt != FORMAT:

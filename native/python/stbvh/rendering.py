@@ -79,7 +79,7 @@ settings
   ``"max_bounces"``: 4 (Cycles' meaning: N indirect bounces = at most N + 1 diffuse interactions;
   pass ``min(max_bounces, diffuse_bounces)`` of a Cycles scene; defaults 12 and 4 give 4),
   ``"filter"``: ``"blackman_harris"`` | ``"box"`` | ``"gaussian"`` (default blackman_harris),
-  ``"filter_width"``: 1.5 (pixels; box is always 1 wide, as Blender forces it),
+  ``"filter_width"``: 1.5 (pixels, 0.01 to 64; box is always 1 wide, as Blender forces it),
   ``"shutter_curve"``: ``None`` or float ``[n >= 2]`` weights at equidistant times over [0, 1]
   (linear between them; Blender's CurveMapping sampled), ``None`` = uniform,
   ``"clamp_direct"``: 0.0, ``"clamp_indirect"``: 0.0 (Cycles' sample clamps; 0 = off. Note that
@@ -202,12 +202,18 @@ def _number(value, name, minimum=None, maximum=None, integer=False, exclusive_mi
         v = int(arr) if integer else float(arr)
         if integer and float(arr) != v:
             _fail(f"{name} must be an integer, got {value!r}")
-    except (TypeError, ValueError) as e:
+    except (TypeError, ValueError, OverflowError) as e:  # OverflowError: int(inf)
         if isinstance(e, ValueError) and str(e).startswith(name):
             raise
         _fail(f"{name} must be a number, got {value!r}")
     if not integer and not math.isfinite(v):
         _fail(f"{name} must be finite, got {v}")
+    if not integer:  # the renderer computes in float32: check the value it will see
+        with np.errstate(over="ignore"):
+            v32 = float(np.float32(v))
+        if not math.isfinite(v32):
+            _fail(f"{name} must be finite as a 32-bit float (|x| < 3.4e38), got {v}")
+        v = v32
     if minimum is not None and (v < minimum or (exclusive_min and v == minimum)):
         _fail(f"{name} must be {'>' if exclusive_min else '>='} {minimum}, got {v}")
     if maximum is not None and v > maximum:
@@ -287,7 +293,10 @@ def normalize_camera(camera):
         _fail(f"camera['clip_end'] must be > clip_start, got {c['clip_end']} <= {c['clip_start']}")
     if "transforms" not in camera:
         _fail("camera['transforms'] is required (camera-to-world [steps, 4, 4])")
-    t = np.asarray(camera["transforms"], dtype=np.float64)
+    try:
+        t = np.asarray(camera["transforms"], dtype=np.float64)
+    except (TypeError, ValueError):
+        _fail("camera['transforms'] must be a numeric array [steps, 4, 4] or [4, 4]")
     if t.ndim == 2:
         t = t[None]
     t = _array(t, "camera['transforms']", (None, 4, 4))
@@ -347,7 +356,7 @@ def normalize_lights(lights):
         if not isinstance(l, dict):
             _fail(f"{name} must be a dict, got {type(l).__name__}")
         typ = l.get("type")
-        if typ not in _LIGHT_KEYS:
+        if not isinstance(typ, str) or typ not in _LIGHT_KEYS:  # a list is unhashable: TypeError otherwise
             _fail(f"{name}['type'] must be one of {', '.join(sorted(_LIGHT_KEYS))}, got {typ!r}")
         _check_keys(l, _LIGHT_KEYS[typ], name)
         color = _vec3(l.get("color", (1.0, 1.0, 1.0)), f"{name}['color']")
@@ -477,7 +486,7 @@ def normalize_settings(settings):
     s["max_bounces"] = _number(s["max_bounces"], "settings['max_bounces']", 0, 1024, integer=True)
     if s["filter"] not in ("blackman_harris", "box", "gaussian"):
         _fail(f"settings['filter'] must be 'blackman_harris', 'box' or 'gaussian', got {s['filter']!r}")
-    s["filter_width"] = _number(s["filter_width"], "settings['filter_width']", 0.0, 64.0, exclusive_min=True)
+    s["filter_width"] = _number(s["filter_width"], "settings['filter_width']", 0.01, 64.0)  # Blender's range
     for k in ("clamp_direct", "clamp_indirect"):
         s[k] = _number(s[k], f"settings['{k}']", 0.0)
     s["pass_seconds"] = _number(s["pass_seconds"], "settings['pass_seconds']", 0.0, exclusive_min=True)
