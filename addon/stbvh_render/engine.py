@@ -7,6 +7,7 @@ reported through ``RenderEngine.report`` and also recorded in :data:`LAST`
 """
 
 import importlib
+import os
 import time
 import traceback
 
@@ -202,9 +203,16 @@ def _settings(scene, view_layer=None):
     return out
 
 
-def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None):
+def memory_limit_bytes(percent):
+    """Scene.build's memory_limit for a share of physical memory (0 % = no limit)."""
+    if percent <= 0:
+        return 0
+    return int(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") * percent / 100)
+
+
+def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, memory_limit=None):
     """The native scene of an ExportedScene, built; ``progress(fraction)`` returning False cancels
-    (raises ``stbvh.Cancelled``)."""
+    (raises ``stbvh.Cancelled``); ``memory_limit`` as Scene.build's (None = its default)."""
     sc = stbvh.Scene()
     for g in ex.geometries:
         if g.get("type") == "curves":
@@ -213,7 +221,8 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None):
         else:
             sc.add_triangles(g["positions"], g["triangles"], time_range=g["time_range"],
                              materials=g["materials"], visibility=g.get("visibility", stbvh.VISIBLE_ALL))
-    return sc.build(method=method, width=width, threads=threads, progress=progress)
+    kw = {} if memory_limit is None else {"memory_limit": memory_limit}
+    return sc.build(method=method, width=width, threads=threads, progress=progress, **kw)
 
 
 def corner_normals(ex):
@@ -324,7 +333,8 @@ def _render(engine, depsgraph):
 
     try:
         accel = build_accel(stbvh, ex, method=s.bvh_method, width=int(s.bvh_width), threads=int(s.threads),
-                            progress=build_progress)
+                            progress=build_progress,
+                            memory_limit=memory_limit_bytes(int(getattr(s, "memory_limit", 50))))
     except stbvh.Cancelled:
         LAST["status"] = "cancelled"
         stats("Cancelled", summary)

@@ -67,6 +67,7 @@ class STBVH_PT_render(STBVHPanel, bpy.types.Panel):
         col.separator()
         col.prop(s, "bvh_method")
         col.prop(s, "bvh_width")
+        col.prop(s, "memory_limit")
 
 
 class STBVH_PT_motion_blur(STBVHPanel, bpy.types.Panel):
