@@ -24,7 +24,7 @@ build: deps
 	$(PY) addon/install_module.py $(BUILD)
 
 test: build
-	$(MAKE) --no-print-directory test-native test-python test-blender
+	$(MAKE) --no-print-directory test-native test-python test-blender test-fuzz
 
 test-native:
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
@@ -54,7 +54,9 @@ clean:
 # Sanitizers and fuzzing (issue 10; docs/robustness.md) -----------------------------------------------------------
 # test-asan: C++ tests and the Python suite under AddressSanitizer + UndefinedBehaviorSanitizer (the module needs
 # the ASan runtime preloaded into python3). test-tsan: the threaded C++ tests under ThreadSanitizer.
-# test-fuzz: every libFuzzer target for FUZZ_SECONDS from tests/fuzz/corpus, after replaying tests/fuzz/regressions.
+# test-fuzz (part of `test`): every libFuzzer target for FUZZ_SECONDS from tests/fuzz/corpus, after replaying
+# tests/fuzz/regressions; built with clang + ASan + UBSan, it is also `test`'s reduced sanitizer pass. `fuzz`: the
+# same for LONG_FUZZ_SECONDS per target, plus the Python fuzzers (dump loader, render dicts) for as long.
 ASAN_BUILD ?= build-asan
 TSAN_BUILD ?= build-tsan
 FUZZ_BUILD ?= build-fuzz
@@ -98,5 +100,7 @@ test-fuzz: build-fuzz
 	  grep -E '^(#[0-9]+.*DONE|stat::number_of_executed_units|stat::peak_rss_mb)' $$log; \
 	done
 
-fuzz:
+fuzz: build
 	$(MAKE) --no-print-directory test-fuzz FUZZ_SECONDS=$(LONG_FUZZ_SECONDS)
+	STBVH_FUZZ_SECONDS=$(LONG_FUZZ_SECONDS) $(PY) -m pytest -q -s tests/python/test_fuzz_dump.py \
+	  tests/python/test_fuzz_render_settings.py
