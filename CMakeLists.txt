@@ -46,6 +46,8 @@ elseif(STBVH_HOST_HAS_AVX2)
 else()
   set(STBVH_ARCH_HOST ${STBVH_ARCH_BASELINE})
 endif()
+include(cmake/sanitizers.cmake)
+include(cmake/fuzzing.cmake)
 
 # Dependencies (Debian packages; `make deps` installs them) -------------------------------------
 find_package(TBB REQUIRED)
@@ -65,4 +67,8 @@ add_subdirectory(native)
 if(STBVH_TESTS)
   enable_testing()
   add_subdirectory(tests/native)
+endif()
+
+if(STBVH_FUZZ OR STBVH_TESTS)
+  add_subdirectory(tests/fuzz)  # libFuzzer targets, or their replays as ctests
 endif()
