@@ -4,7 +4,7 @@ declared shape before reading its data).
 
 Every member must be a ``.npy`` without pickles whose declared bytes match the zip entry's size
 (zipfile stops and checks the CRC at that size, so it bounds what decompression produces), whose dtype
-kind is the one its key needs, and the sum of all declared bytes must stay under ``max_bytes``.
+kind is the one its key needs (keys the loader does not read may be any plain dtype), and the sum of all declared bytes must stay under ``max_bytes``.
 The required keys must be present for ``geometry_count`` geometries.
 """
 
@@ -17,7 +17,7 @@ _KINDS = {"format": "U", "geometry_count": "iu", "camera_json": "U", "camera_tra
           "materials_base_color": "f", "materials_emission": "f", "lights_json": "U", "settings_json": "U",
           "build_json": "U"}
 _GEOM_KINDS = {"type": "U", "positions": "f", "indices": "iu", "time_range": "f", "materials": "iu",
-               "radii": "f", "normals": "f", "name": "U"}
+               "radii": "f", "normals": "f", "visibility": "iu", "name": "U"}
 _REQUIRED = ("format", "geometry_count", "camera_json", "camera_transforms", "materials_base_color",
              "materials_emission", "lights_json", "settings_json")
 _GEOM_REQUIRED = ("type", "positions", "indices", "time_range")
@@ -64,9 +64,7 @@ def check_archive(path, max_bytes=DEFAULT_MAX_BYTES):
             if not info.filename.endswith(".npy"):
                 raise ValueError(f"{path}: unexpected member {info.filename!r} (a dump holds only .npy arrays)")
             key = info.filename[:-4]
-            kind = _kind_for(key)
-            if kind is None:
-                raise ValueError(f"{path}: unknown key {key!r}")
+            kind = _kind_for(key) or "biufcUS"  # keys load_dump does not read: any plain dtype, sizes still checked
             try:
                 shape, dtype, header_len = _header(zf, info, key)
             except (zipfile.BadZipFile, OSError, EOFError, RuntimeError, NotImplementedError) as e:
