@@ -8,8 +8,11 @@ DEBS := g++ cmake make libtbb-dev pybind11-dev libopenimageio-dev openimageio-to
         libbenchmark-dev python3-dev python3-numpy python3-pytest python3-matplotlib blender libembree-dev \
         xvfb xauth imagemagick clang-14 libclang-rt-14-dev
 
-.PHONY: deps build test test-native test-python test-blender demo bench addon-zip clean \
+.PHONY: deps build test test-native test-python test-blender demo bench quick addon-zip clean \
         test-sanitize test-asan test-tsan build-asan build-tsan build-fuzz test-fuzz fuzz
+
+# `./dev bench quick` runs the goals `bench` and `quick`: `quick` only selects the small report run.
+BENCH_MODE := $(if $(filter quick,$(MAKECMDGOALS)),quick,full)
 
 deps:
 	@missing=$$(for p in $(DEBS); do dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q 'install ok installed' || echo $$p; done); \
@@ -42,8 +45,14 @@ demo: build
 	mkdir -p docs && cp demo/compare.png docs/demo_compare.png
 	@echo "demo: demo/demo.png, demo/demo.exr (multi-step), demo/demo_2steps.png (2 steps), demo/compare.png"
 
+# full: the acceleration-structure tables, then the speed-against-error report (about an hour);
+# quick: the report only, with fewer samples, smaller frames and fewer points (about 5 minutes).
 bench: build
-	$(BUILD)/native/bench/bench_accel
+	@if [ "$(BENCH_MODE)" = full ]; then $(BUILD)/native/bench/bench_accel; fi
+	$(PY) native/bench/report/run_report.py --mode $(BENCH_MODE)
+
+quick:
+	@:
 
 addon-zip: build
 	$(PY) addon/install_module.py $(BUILD) --zip stbvh_render.zip

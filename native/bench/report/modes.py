@@ -1,0 +1,28 @@
+"""The two sizes of the report: ``quick`` (about 5 minutes on 2 cores) and ``full`` (about an hour)."""
+
+#: Per mode: frame size, samples of the compared renders, of the references, the reference's steps
+#: (and the Cycles motion_steps giving the same count, see cycles_steps_count) and the spp list of
+#: the convergence curve.
+MODES = {
+    "quick": {"res": (96, 72), "samples": 16, "ref_samples": 256, "ref_steps": 65,
+              "ref_cycles_steps": 6, "curve_samples": [4, 16, 64, 256]},
+    "full": {"res": (320, 240), "samples": 64, "ref_samples": 1024, "ref_steps": 129,
+             "ref_cycles_steps": 7, "curve_samples": [4, 16, 64, 256, 1024]},
+}
+
+#: The fixed step counts, Auto tolerances (world units) and Cycles motion_steps of the issue.
+FIXED_STEPS = [2, 3, 5, 9, 17, 33, 65]
+AUTO_TOLERANCES = [0.01, 0.003, 0.001]
+CYCLES_STEPS = [1, 2, 3, 4, 5]
+
+#: The scenes: (name, make script in blend_scenes/, frame).
+SCENES = [("demo", "make_demo.py", 12), ("rotor", "make_rotor.py", 5),
+          ("walker", "make_walker.py", 20), ("crowd", "make_crowd.py", 6)]
+
+#: The scene of the convergence curve and the crop grid.
+CURVE_SCENE = "rotor"
+
+
+def cycles_steps_count(k):
+    """Cycles' motion_steps k gives 2^k + 1 time samples (blender/object.cpp: (2 << (k - 1)) + 1)."""
+    return (2 << (k - 1)) + 1

@@ -1,0 +1,125 @@
+"""The report's markdown: machine, tables, answers and plot links."""
+import os
+
+
+def pct(x):
+    return "—" if x is None or x != x else "%.2f" % (100 * x)
+
+
+def kib(b):
+    return "—" if not b else "%.0f" % (b / 1024)
+
+
+def secs(x):
+    return "—" if x is None else "%.2f" % x
+
+
+def steps_text(r):
+    if r["method"] == "auto":
+        per = r.get("steps_per_object") or {}
+        moving = sorted({n for n in per.values() if n > 1})
+        return "Auto → %s" % ("/".join(map(str, moving)) or "1")
+    return str(r["steps"])
+
+
+def label(r):
+    n = r["name"]
+    if r["method"] == "auto":
+        return "Auto tol %s" % n.split("_", 1)[1]
+    if r["method"] == "cycles":
+        return "Cycles motion_steps %s" % n.split("_", 1)[1]
+    return "STBVH fixed"
+
+
+def equal_samples_table(rows):
+    out = ["| method | steps | spp | wall s | build s | render s | BVH KiB | RMSE frame % | RMSE blurred % "
+           "| motion err frame % | motion err blurred % |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        out.append("| %s | %s | %d | %s | %s | %s | %s | %s | %s | %s | %s |" % (
+            label(r), steps_text(r), r["samples"], secs(r["wall"]), secs(r["build"]), secs(r["render"]),
+            kib(r["bytes"]), pct(r["error"]["frame"]), pct(r["error"]["blur"]), pct(r["motion"]["frame"]),
+            pct(r["motion"]["blur"])))
+    return out
+
+
+def equal_time_table(rows, budget):
+    out = ["Budget: %.2f s wall per render (the median at equal samples)." % budget, "",
+           "| method | steps | spp | wall s | RMSE frame % | RMSE blurred % |", "|---|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        e = r.get("eqtime")
+        if e:
+            out.append("| %s | %s | %d | %s | %s | %s |" % (label(r), steps_text(r), e["samples"], secs(e["wall"]),
+                                                          pct(e["error"]["frame"]), pct(e["error"]["blur"])))
+    return out
+
+
+def write(path, run, plots):
+    m, mode = run["machine"], run["mode"]
+    rel = lambda p: os.path.relpath(p, os.path.dirname(path))  # noqa: E731
+    L = ["# Speed against error (%s run)" % run["mode_name"], "",
+         "Written by `%s` (native/bench/report/run_report.py). Do not edit by hand." % run["command"], "",
+         "- Machine: %s, %s cores; %s; %s" % (m["cpu"], m["cores"], m["compiler"], m["blender"]),
+         "- Date: %s; commit %s; load average at start %s" % (m["date"], m["commit"], " ".join(m["load"])),
+         "- **Timings were taken on a shared, loaded machine** (2 cores, up to 5 agents building and "
+         "testing at once): compare figures within one table, not across runs.",
+         "- Frames %dx%d; compared renders %d spp; references %d spp with %d steps (STBVH) and Cycles "
+         "motion_steps %d (%d steps); one render of each configuration (no repeats)." % (
+             mode["res"][0], mode["res"][1], mode["samples"], mode["ref_samples"], mode["ref_steps"],
+             mode["ref_cycles_steps"], run["ref_cycles_count"]),
+         "",
+         "## How the errors are measured", "",
+         "- Every render goes through the add-on in `blender -b` (`bpy.ops.render.render`), Cycles with the "
+         "conventions note's recipe (CPU, no denoise, no adaptive sampling, clamps 0). *wall s* is the whole "
+         "render call (motion sampling, export, BVH build, rendering); *build s*, *render s* and *BVH KiB* are "
+         "the add-on's `engine.LAST` figures (Cycles does not expose them to Python: —).",
+         "- *RMSE* is against the engine's own reference (STBVH against STBVH, Cycles against Cycles: their "
+         "shading differs slightly, Principled diffuse), as a percentage of the reference's mean; *frame* over "
+         "all pixels, *blurred* over the pixels where the reference differs from the same render without "
+         "motion blur (same samples and seed, so static pixels are identical) by more than 2% of the mean.",
+         "- *motion err* is against the reference's step count rendered at the same samples and seed: the "
+         "sample pattern is the same, so it is the motion error alone (equal samples). *RMSE* includes "
+         "the noise; the equal-time table renders every method again with the samples that fit the budget.",
+         "- Fixed steps set the add-on's Override Steps (every moving object); Auto sets every mesh to Auto "
+         "with the tolerance in world units and 65 dense samples; Cycles motion_steps k gives 2^k+1 steps.",
+         ""]
+    L += ["## Answers (%s run)" % run["mode_name"], "",
+          "| scene | blurred pixels | fixed steps for motion err ≤ 1% (blurred) | Cycles vs STBVH reference RMSE % |",
+          "|---|---:|---:|---:|"]
+    for s in run["scenes"]:
+        L.append("| %s | %d | %s | %s |" % (s["name"], s["mask_pixels"], s["steps_1pct"] or "> %d" % mode["ref_steps"],
+                                            pct(s["cycles_vs_stbvh"])))
+    L += ["", "Auto against the cheapest fixed count with no larger motion error (blurred pixels):", "",
+          "| scene | Auto | steps | motion err % | wall s | KiB | cheapest fixed | motion err % | wall s | KiB |",
+          "|---|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for s in run["scenes"]:
+        for a, f in s["auto_vs_fixed"]:
+            L.append("| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
+                s["name"], label(a), steps_text(a), pct(a["motion"]["blur"]), secs(a["wall"]), kib(a["bytes"]),
+                f["steps"] if f else "none", pct(f["motion"]["blur"]) if f else "—", secs(f["wall"]) if f else "—",
+                kib(f["bytes"]) if f else "—"))
+    c = run["curve"]
+    L += ["", "Convergence on the %s scene (blurred pixels, each against its own reference): time to "
+          "reach %.2f%% RMSE (the largest final error, so every method reaches it):" % (c["scene"], 100 * c["target"]), ""]
+    for meth, t in c["times"].items():
+        ratio = (c["times"]["cycles"] / t) if (t and c["times"].get("cycles")) else None
+        L.append("- %s: %s s%s" % (meth, secs(t), "" if ratio is None or meth == "cycles"
+                                   else " (Cycles takes %.2fx as long)" % ratio))
+    L += ["", "Settings: STBVH and per_segment at Auto tolerance %g; Cycles at motion_steps %d." % (
+        c["auto_tolerance"], c["cycles_k"]), "", "| method | spp | wall s | RMSE blurred % |", "|---|---:|---:|---:|"]
+    for meth, pts in c["points"].items():
+        for t, e, spp in pts:
+            L.append("| %s | %d | %s | %s |" % (meth, spp, secs(t), pct(e)))
+    L += ["", "## Plots", ""] + ["- %s: [%s](%s)" % (k, os.path.basename(p), rel(p)) for k, p in plots.items()]
+    L += ["", "The crop grid shows the rotor at 2, 5 and 17 fixed steps and Auto beside the reference (same "
+          "samples except the reference)."]
+    for s in run["scenes"]:
+        L += ["", "## Scene: %s" % s["name"], "", "### Equal samples", ""] + equal_samples_table(s["rows"])
+        L += ["", "### Equal time", ""] + equal_time_table(s["rows"], s["budget"])
+    L += ["", "## Not in this report", "",
+          "- The paper's Tables 2 and 3 on our scenes (issue 9 part 3): `bench_accel` is being extended with "
+          "the paper-like scenes in issue 12; the tables follow after that merge.",
+          "- Cycles' BVH bytes and build time (not exposed to Python in Blender 3.4).",
+          "- Repeats: each configuration is rendered once; timings are single measurements on a shared machine.",
+          "", "CesiumMan (walker scene) is © 2017 Cesium, CC-BY 4.0.", ""]
+    with open(path, "w") as f:
+        f.write("\n".join(L))

@@ -1,0 +1,147 @@
+#!/usr/bin/python3
+"""Speed against error: build the scenes, render every configuration through the add-on and Cycles in
+``blender -b``, and write the report with its tables and plots.
+
+    /usr/bin/python3 native/bench/report/run_report.py [--mode quick|full] [--work DIR] [--scenes a,b]
+
+Writes native/bench/report/REPORT_<mode>.md, plots_<mode>/*.png and results_<mode>.json (figures
+without images); the renders themselves go to --work (default build/bench_report_<mode>).
+"""
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(HERE)))
+sys.path.insert(0, HERE)
+
+import analysis  # noqa: E402
+import jobs  # noqa: E402
+import link_results  # noqa: E402
+import machine  # noqa: E402
+import metrics  # noqa: E402
+import plots  # noqa: E402
+import report_md  # noqa: E402
+from modes import CURVE_SCENE, MODES, SCENES, cycles_steps_count  # noqa: E402
+
+BLENDER = os.environ.get("BLENDER", "blender")
+
+
+def blender_env():
+    env = dict(os.environ)
+    build_py = os.path.join(ROOT, "build", "python")
+    if "STBVH_PYTHON_DIR" not in env and os.path.isdir(os.path.join(build_py, "stbvh")):
+        env["STBVH_PYTHON_DIR"] = build_py
+    return env
+
+
+def run(cmd):
+    p = subprocess.run(cmd, env=blender_env(), capture_output=True, text=True)
+    if p.returncode != 0 or "Traceback" in p.stderr:
+        sys.stdout.write(p.stdout[-3000:])
+        sys.stderr.write(p.stderr[-3000:])
+        raise SystemExit("failed: %s" % " ".join(cmd))
+    for line in p.stdout.splitlines():
+        if line.startswith("bench:"):
+            print("  " + line, flush=True)
+
+
+def make_scene(script, path, mode, frame):
+    run([BLENDER, "-b", "--factory-startup", "--python", os.path.join(ROOT, "blend_scenes", script), "--",
+         path, "--res-x", str(mode["res"][0]), "--res-y", str(mode["res"][1]),
+         "--samples", str(mode["samples"]), "--frame", str(frame)])
+
+
+def load(out_dir):
+    """Every render's figures and image in a scene's directory: ({name: figures}, {name: image})."""
+    results, images = {}, {}
+    for fn in sorted(os.listdir(out_dir)):
+        if fn.endswith(".npy"):
+            name = fn[:-4]
+            with open(os.path.join(out_dir, name + ".json")) as f:
+                results[name] = json.load(f)
+            images[name] = np.load(os.path.join(out_dir, fn))
+    with open(os.path.join(out_dir, "plan_done.json")) as f:
+        return results, images, json.load(f)
+
+
+def bench_scene(name, script, frame, mode, work, with_curve):
+    out = os.path.join(work, name)
+    if os.path.isdir(out):
+        shutil.rmtree(out)
+    os.makedirs(out)
+    blend = os.path.join(out, name + ".blend")
+    print("scene %s" % name, flush=True)
+    make_scene(script, blend, mode, frame)
+    plan = os.path.join(out, "plan.json")
+    with open(plan, "w") as f:
+        json.dump({"mode": mode, "curve": with_curve}, f)
+    run([BLENDER, "-b", blend, "--python", os.path.join(HERE, "render_configs.py"), "--", plan, out])
+    results, images, done = load(out)
+    rows, mask = analysis.scene_rows(results, images, jobs.compared_names())
+    s = {"name": name, "rows": rows, "budget": done["budget"], "mask_pixels": int(mask.sum()),
+         "steps_1pct": analysis.steps_for(rows), "auto_vs_fixed": analysis.auto_against_fixed(rows),
+         "cycles_vs_stbvh": metrics.relative_rmse(images["cycles_ref"], images["ref"])}
+    curve = None
+    if with_curve:
+        points, target, times = analysis.curve(results, images, mask, mode)
+        curve = {"scene": name, "points": points, "target": target, "times": times,
+                 "auto_tolerance": done["curve_auto_tolerance"], "cycles_k": done["curve_cycles_k"]}
+    return s, images, mask, curve
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--mode", choices=sorted(MODES), default="full")
+    ap.add_argument("--work")
+    ap.add_argument("--scenes", help="comma-separated subset of %s" % ",".join(s[0] for s in SCENES))
+    args = ap.parse_args()
+    mode = MODES[args.mode]
+    work = os.path.abspath(args.work or os.path.join(ROOT, "build", "bench_report_" + args.mode))
+    os.makedirs(work, exist_ok=True)
+    plot_dir = os.path.join(HERE, "plots_" + args.mode)
+    os.makedirs(plot_dir, exist_ok=True)
+    info = machine.describe(ROOT, BLENDER)
+    t0 = time.time()
+    wanted = set(args.scenes.split(",")) if args.scenes else None
+    scenes, curve = [], None
+    todo = [sc for sc in SCENES if not wanted or sc[0] in wanted]
+    curve_scene = CURVE_SCENE if any(sc[0] == CURVE_SCENE for sc in todo) else todo[0][0]
+    for name, script, frame in todo:
+        s, images, mask, c = bench_scene(name, script, frame, mode, work, name == curve_scene)
+        scenes.append(s)
+        if c:
+            curve, cimages, cmask = c, images, mask
+    auto_mid = "auto_%g" % curve["auto_tolerance"]
+    by_scene = {s["name"]: s["rows"] for s in scenes}
+    p = {"error against steps": plots.error_vs_steps(by_scene, os.path.join(plot_dir, "error_vs_steps.png")),
+         "error against render time": plots.error_vs_time(by_scene, os.path.join(plot_dir, "error_vs_time.png")),
+         "bytes against error": plots.bytes_vs_error(by_scene, os.path.join(plot_dir, "bytes_vs_error.png")),
+         "convergence (%s)" % curve_scene: plots.convergence(curve["points"], curve["target"],
+                                                            os.path.join(plot_dir, "convergence.png")),
+         "crop grid (%s)" % curve_scene: plots.crop_grid(
+             [cimages[n] for n in ("fixed_2", "fixed_5", "fixed_17", auto_mid, "ref")],
+             ["2 steps", "5 steps", "17 steps", "Auto %g" % curve["auto_tolerance"], "reference"], cmask,
+             os.path.join(plot_dir, "%s_crops.png" % curve_scene))}
+    command = "./dev bench quick" if args.mode == "quick" else "./dev bench"
+    run_info = {"mode_name": args.mode, "mode": mode, "machine": info, "scenes": scenes, "curve": curve,
+                "command": command, "ref_cycles_count": cycles_steps_count(mode["ref_cycles_steps"]),
+                "seconds": time.time() - t0}
+    report = os.path.join(HERE, "REPORT_%s.md" % args.mode)
+    report_md.write(report, run_info, p)
+    with open(os.path.join(HERE, "results_%s.json" % args.mode), "w") as f:
+        json.dump({k: v for k, v in run_info.items() if k != "scenes"} |
+                  {"scenes": [{k: v for k, v in s.items() if k != "auto_vs_fixed"} for s in scenes]},
+                  f, indent=1, default=str)
+    link_results.update(os.path.join(ROOT, "native", "bench", "RESULTS.md"))
+    print("wrote %s (%.0f s)" % (report, time.time() - t0))
+
+
+if __name__ == "__main__":
+    main()
