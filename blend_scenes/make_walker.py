@@ -3,7 +3,7 @@
     blender -b --factory-startup --python blend_scenes/make_walker.py -- out.blend [--res-x W --res-y H
         --samples N --frame F --model PATH]
 
-The model is imported with Blender's glTF importer (after the numpy alias shim its README asks for),
+The model ($STBVH_SCENES, else ../shared/scenes next to the checkout) is imported with Blender's glTF importer (after the numpy alias shim its README asks for),
 stands on a ground box, lit by a sun and the world; every mesh is set to Auto steps. The shutter is a
 whole frame (1.0) so that the limbs sweep a visible arc. CesiumMan is (c) 2017 Cesium, CC-BY 4.0.
 """
@@ -15,11 +15,11 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import scene_lib  # noqa: E402
+import shared_scenes  # noqa: E402
 import bpy  # noqa: E402
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DEFAULTS = {"res_x": 160, "res_y": 120, "samples": 8, "frame": 20,
-            "model": os.path.join(os.path.dirname(ROOT), "shared", "scenes", "CesiumMan.glb")}
+            "model": os.path.join(shared_scenes.scenes_dir(), "CesiumMan.glb")}
 
 
 def import_gltf(path):

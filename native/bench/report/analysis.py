@@ -25,7 +25,7 @@ def steps_label(rec):
 def scene_rows(results, images, names):
     """One row per compared method: cost, error against the engine's own reference (frame and blurred
     pixels) and the motion error alone (against the reference's steps at equal samples and seed)."""
-    mask = blur_mask(images["ref"], images["ref_nomb"])
+    mask = blur_mask(images["steps_ref"], images["nomb"])
     rows = []
     for n in names:
         rec = results[n]

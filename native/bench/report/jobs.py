@@ -13,13 +13,15 @@ def cycles(name, samples, k, **kw):
 def equal_samples_jobs(mode):
     """References, the no-blur render of the mask, and every method at the mode's samples.
 
-    ``steps_ref`` and ``cycles_steps_ref`` are the references' step counts at the compared samples
-    and the same seed: the difference to them is the motion error alone (the same sample pattern)."""
+    The references use another seed than everything else (so that their first samples are not the
+    compared renders' samples). ``steps_ref`` and ``cycles_steps_ref`` are the references' step
+    counts at the compared samples and seed: the difference to them is the motion error alone (the
+    same sample pattern); ``nomb`` is the same without motion blur (the blurred-pixel mask)."""
     s, r = mode["samples"], mode["ref_samples"]
-    jobs = [stbvh("ref", r, steps=mode["ref_steps"]),
-            stbvh("ref_nomb", r, motion_blur=False),
+    jobs = [stbvh("ref", r, steps=mode["ref_steps"], seed=1),
             stbvh("steps_ref", s, steps=mode["ref_steps"]),
-            cycles("cycles_ref", r, mode["ref_cycles_steps"]),
+            stbvh("nomb", s, motion_blur=False),
+            cycles("cycles_ref", r, mode["ref_cycles_steps"], seed=1),
             cycles("cycles_steps_ref", s, mode["ref_cycles_steps"])]
     jobs += [stbvh("fixed_%d" % n, s, steps=n) for n in FIXED_STEPS]
     jobs += [stbvh("auto_%g" % t, s, auto=t) for t in AUTO_TOLERANCES]
@@ -35,7 +37,7 @@ def compared_names():
 def equal_time_jobs(results, mode):
     """Each compared method again, with the samples that fit the scene's time budget (the median wall
     time at equal samples). STBVH's fixed cost is its wall time less its render seconds; Cycles' is
-    estimated from its two reference-step renders at different samples."""
+    estimated from its two reference-step renders at different samples (fixed + per sample x spp)."""
     s = mode["samples"]
     names = compared_names()
     budget = sorted(results[n]["wall_seconds"] for n in names)[len(names) // 2]
@@ -65,3 +67,10 @@ def curve_jobs(mode, auto_tolerance, cycles_k):
         jobs.append(stbvh("curve_per_segment_%d" % spp, spp, auto=auto_tolerance, method="per_segment"))
         jobs.append(cycles("curve_cycles_%d" % spp, spp, cycles_k))
     return jobs
+
+
+def crop_jobs(mode, auto_tolerance):
+    """The crop grid's renders: 2, 5 and 17 steps and Auto at the reference's samples (and seed)."""
+    r = mode["ref_samples"]
+    return ([stbvh("crop_fixed_%d" % n, r, steps=n, seed=1) for n in (2, 5, 17)] +
+            [stbvh("crop_auto", r, auto=auto_tolerance, seed=1)])

@@ -2,11 +2,11 @@
 import numpy as np
 
 
-def blur_mask(ref, ref_nomb, rel=0.02):
-    """Pixels where the reference differs from the same render without motion blur (same samples and
-    seed, so static pixels are identical) by more than ``rel`` of the reference's mean."""
-    d = np.abs(ref[..., :3] - ref_nomb[..., :3]).max(axis=-1)
-    return d > rel * float(ref[..., :3].mean())
+def blur_mask(blurred, still, rel=0.02):
+    """Pixels where a render differs from the same render without motion blur (same samples and
+    seed, so static pixels are identical) by more than ``rel`` of its mean."""
+    d = np.abs(blurred[..., :3] - still[..., :3]).max(axis=-1)
+    return d > rel * float(blurred[..., :3].mean())
 
 
 def relative_rmse(img, ref, mask=None):

@@ -5,9 +5,9 @@
 #: the convergence curve.
 MODES = {
     "quick": {"res": (96, 72), "samples": 16, "ref_samples": 256, "ref_steps": 65,
-              "ref_cycles_steps": 6, "curve_samples": [4, 16, 64, 256]},
+              "ref_cycles_steps": 6, "curve_samples": [4, 16, 64]},
     "full": {"res": (320, 240), "samples": 64, "ref_samples": 1024, "ref_steps": 129,
-             "ref_cycles_steps": 7, "curve_samples": [4, 16, 64, 256, 1024]},
+             "ref_cycles_steps": 7, "curve_samples": [4, 16, 64, 256]},
 }
 
 #: The fixed step counts, Auto tolerances (world units) and Cycles motion_steps of the issue.
@@ -15,9 +15,9 @@ FIXED_STEPS = [2, 3, 5, 9, 17, 33, 65]
 AUTO_TOLERANCES = [0.01, 0.003, 0.001]
 CYCLES_STEPS = [1, 2, 3, 4, 5]
 
-#: The scenes: (name, make script in blend_scenes/, frame).
-SCENES = [("demo", "make_demo.py", 12), ("rotor", "make_rotor.py", 5),
-          ("walker", "make_walker.py", 20), ("crowd", "make_crowd.py", 6)]
+#: The scenes: (name, make script in blend_scenes/, frame, the model it needs from ../shared/scenes).
+SCENES = [("demo", "make_demo.py", 12, None), ("rotor", "make_rotor.py", 5, None),
+          ("walker", "make_walker.py", 20, "CesiumMan.glb"), ("crowd", "make_crowd.py", 6, None)]
 
 #: The scene of the convergence curve and the crop grid.
 CURVE_SCENE = "rotor"

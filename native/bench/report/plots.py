@@ -21,13 +21,14 @@ def error_vs_steps(scenes, path):
     """Motion error over the blurred pixels (equal samples and seed) against fixed steps, per scene."""
     fig, ax = plt.subplots(figsize=(6, 4))
     for name, rows in scenes.items():
-        fx = [r for r in rows if r["method"] == "fixed" and r["motion"]["blur"] > 0]
+        fx = [r for r in rows if r["method"] == "fixed" and r["motion"]["blur"] > 1e-5]
         line, = ax.loglog([r["steps"] for r in fx], [100 * r["motion"]["blur"] for r in fx], "o-",
                           label="%s (STBVH)" % name)
-        cy = [r for r in rows if r["method"] == "cycles" and r["motion"]["blur"] > 0]
+        cy = [r for r in rows if r["method"] == "cycles" and r["motion"]["blur"] > 1e-5]
         ax.loglog([r["steps"] for r in cy], [100 * r["motion"]["blur"] for r in cy], "s--",
                   color=line.get_color(), alpha=0.6, label="%s (Cycles)" % name)
     ax.axhline(1.0, color="grey", lw=0.8, ls=":")
+    ax.set_ylim(bottom=1e-3)
     ax.set_xlabel("motion steps")
     ax.set_ylabel("motion RMSE, blurred pixels (% of mean)")
     ax.legend(fontsize=7)

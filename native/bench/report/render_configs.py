@@ -1,12 +1,12 @@
 """Inside ``blender -b scene.blend --python render_configs.py -- plan.json out_dir``: render every job
 of one scene through the add-on (or Cycles) and keep its image and figures, in one Blender process:
 the equal-samples jobs, then the equal-time jobs (their samples come from the first jobs' times),
-then, if the plan asks, the convergence jobs.
+then, if the plan asks, the convergence jobs and the crop grid's renders.
 
 A job is a dict: name, engine ("STBVH" or "CYCLES"), samples, motion_blur (bool), and the motion
 setting: ``steps`` (the add-on's Override Steps: every moving object and the camera), ``auto`` (every
 mesh object set to Auto with this tolerance in world units), or ``cycles_steps`` (every object's
-Cycles motion_steps); ``method`` is the add-on's BVH method (stbvh, per_segment).
+Cycles motion_steps); ``method`` is the add-on's BVH method (stbvh, per_segment); ``seed`` (0).
 Writes ``<name>.npy`` (float32 [H, W, 4], rows top-down) and ``<name>.json``: wall seconds of the
 whole render call and, for STBVH, the add-on's ``engine.LAST`` figures (steps per object, BVH bytes,
 build and render seconds).
@@ -21,6 +21,10 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(HERE)))
+for _p in (os.environ.get("STBVH_PYTHON_DIR"), os.path.join(ROOT, "build", "python")):
+    if _p and os.path.isdir(os.path.join(_p, "stbvh")):  # the build's module, as addon/register.py
+        sys.path.insert(0, _p)
+        break
 sys.path.insert(0, os.path.join(ROOT, "addon"))
 sys.path.insert(0, HERE)
 
@@ -54,7 +58,7 @@ def restore(scene, saved):
 def configure_stbvh(scene, job):
     s = scene.stbvh
     s.samples = job["samples"]
-    s.seed = 0
+    s.seed = job.get("seed", 0)
     s.threads = 0
     s.bvh_method = job.get("method", "stbvh")
     s.override_steps = 0
@@ -82,7 +86,7 @@ def configure_cycles(scene, job):
     c.diffuse_bounces = scene.stbvh.max_bounces
     c.pixel_filter_type = "BLACKMAN_HARRIS"
     c.filter_width = 1.5
-    c.seed = 0
+    c.seed = job.get("seed", 0)
     for ob in scene.objects:
         if hasattr(ob, "cycles"):
             ob.cycles.motion_steps = job.get("cycles_steps", 1)
@@ -154,7 +158,7 @@ def main():
     if plan.get("curve"):
         tol, k = curve_settings(results)
         summary.update(curve_auto_tolerance=tol, curve_cycles_k=k)
-        for j in jobs.curve_jobs(mode, tol, k):
+        for j in jobs.curve_jobs(mode, tol, k) + jobs.crop_jobs(mode, tol):
             render(scene, j, out_dir, saved)
     with open(os.path.join(out_dir, "plan_done.json"), "w") as f:
         json.dump(summary, f)

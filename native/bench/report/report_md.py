@@ -14,6 +14,10 @@ def secs(x):
     return "—" if x is None else "%.2f" % x
 
 
+def ms(x):
+    return "—" if x is None else "%.1f" % (1000 * x)
+
+
 def steps_text(r):
     if r["method"] == "auto":
         per = r.get("steps_per_object") or {}
@@ -32,11 +36,11 @@ def label(r):
 
 
 def equal_samples_table(rows):
-    out = ["| method | steps | spp | wall s | build s | render s | BVH KiB | RMSE frame % | RMSE blurred % "
+    out = ["| method | steps | spp | wall s | build ms | render s | BVH KiB | RMSE frame % | RMSE blurred % "
            "| motion err frame % | motion err blurred % |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         out.append("| %s | %s | %d | %s | %s | %s | %s | %s | %s | %s | %s |" % (
-            label(r), steps_text(r), r["samples"], secs(r["wall"]), secs(r["build"]), secs(r["render"]),
+            label(r), steps_text(r), r["samples"], secs(r["wall"]), ms(r["build"]), secs(r["render"]),
             kib(r["bytes"]), pct(r["error"]["frame"]), pct(r["error"]["blur"]), pct(r["motion"]["frame"]),
             pct(r["motion"]["blur"])))
     return out
@@ -70,17 +74,22 @@ def write(path, run, plots):
          "## How the errors are measured", "",
          "- Every render goes through the add-on in `blender -b` (`bpy.ops.render.render`), Cycles with the "
          "conventions note's recipe (CPU, no denoise, no adaptive sampling, clamps 0). *wall s* is the whole "
-         "render call (motion sampling, export, BVH build, rendering); *build s*, *render s* and *BVH KiB* are "
+         "render call (motion sampling, export, BVH build, rendering); *build ms*, *render s* and *BVH KiB* are "
          "the add-on's `engine.LAST` figures (Cycles does not expose them to Python: —).",
          "- *RMSE* is against the engine's own reference (STBVH against STBVH, Cycles against Cycles: their "
          "shading differs slightly, Principled diffuse), as a percentage of the reference's mean; *frame* over "
-         "all pixels, *blurred* over the pixels where the reference differs from the same render without "
-         "motion blur (same samples and seed, so static pixels are identical) by more than 2% of the mean.",
+         "all pixels, *blurred* over the pixels where the reference's steps at the compared samples differ from "
+         "the same render without motion blur (same samples and seed, so static pixels are identical) by "
+         "more than 2% of the mean. References use another seed than the compared renders; their own noise "
+         "is part of every RMSE (a floor of about the reference's noise).",
          "- *motion err* is against the reference's step count rendered at the same samples and seed: the "
          "sample pattern is the same, so it is the motion error alone (equal samples). *RMSE* includes "
          "the noise; the equal-time table renders every method again with the samples that fit the budget.",
          "- Fixed steps set the add-on's Override Steps (every moving object); Auto sets every mesh to Auto "
-         "with the tolerance in world units and 65 dense samples; Cycles motion_steps k gives 2^k+1 steps.",
+         "with the tolerance in world units and 65 dense samples; Cycles motion_steps k gives 2^k+1 steps. "
+         "Cycles interpolates an object's transform between its steps (decomposed, rotation as a "
+         "quaternion), so rigid motion needs few Cycles steps; STBVH interpolates the vertices linearly "
+         "between steps (the paper's model), which is what its steps buy.",
          ""]
     L += ["## Answers (%s run)" % run["mode_name"], "",
           "| scene | blurred pixels | fixed steps for motion err ≤ 1% (blurred) | Cycles vs STBVH reference RMSE % |",
@@ -110,12 +119,16 @@ def write(path, run, plots):
         for t, e, spp in pts:
             L.append("| %s | %d | %s | %s |" % (meth, spp, secs(t), pct(e)))
     L += ["", "## Plots", ""] + ["- %s: [%s](%s)" % (k, os.path.basename(p), rel(p)) for k, p in plots.items()]
-    L += ["", "The crop grid shows the rotor at 2, 5 and 17 fixed steps and Auto beside the reference (same "
-          "samples except the reference)."]
+    L += ["", "The crop grid shows the rotor at 2, 5 and 17 fixed steps and Auto (tolerance %g) beside the "
+          "reference, all at the reference's samples (%d)." % (c["auto_tolerance"], mode["ref_samples"]),
+          "", "Budget note: in the equal-time tables a method whose fixed cost (motion sampling, export, "
+          "build) exceeds the budget gets 1 sample; that is what it gives for that budget."]
     for s in run["scenes"]:
         L += ["", "## Scene: %s" % s["name"], "", "### Equal samples", ""] + equal_samples_table(s["rows"])
         L += ["", "### Equal time", ""] + equal_time_table(s["rows"], s["budget"])
-    L += ["", "## Not in this report", "",
+    L += ["", "## Not in this report", ""]
+    L += ["- Scene %s: skipped (set STBVH_SCENES to the glTF models' folder)." % s for s in run.get("skipped", [])]
+    L += [
           "- The paper's Tables 2 and 3 on our scenes (issue 9 part 3): `bench_accel` is being extended with "
           "the paper-like scenes in issue 12; the tables follow after that merge.",
           "- Cycles' BVH bytes and build time (not exposed to Python in Blender 3.4).",

@@ -20,6 +20,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(HERE)))
 sys.path.insert(0, HERE)
+sys.path.insert(0, os.path.join(ROOT, "blend_scenes"))
 
 import analysis  # noqa: E402
 import jobs  # noqa: E402
@@ -28,6 +29,7 @@ import machine  # noqa: E402
 import metrics  # noqa: E402
 import plots  # noqa: E402
 import report_md  # noqa: E402
+import shared_scenes  # noqa: E402
 from modes import CURVE_SCENE, MODES, SCENES, cycles_steps_count  # noqa: E402
 
 BLENDER = os.environ.get("BLENDER", "blender")
@@ -100,7 +102,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--mode", choices=sorted(MODES), default="full")
     ap.add_argument("--work")
-    ap.add_argument("--scenes", help="comma-separated subset of %s" % ",".join(s[0] for s in SCENES))
+    ap.add_argument("--scenes", help="comma-separated subset of %s (default all)" % ",".join(s[0] for s in SCENES))
     args = ap.parse_args()
     mode = MODES[args.mode]
     work = os.path.abspath(args.work or os.path.join(ROOT, "build", "bench_report_" + args.mode))
@@ -112,13 +114,17 @@ def main():
     wanted = set(args.scenes.split(",")) if args.scenes else None
     scenes, curve = [], None
     todo = [sc for sc in SCENES if not wanted or sc[0] in wanted]
+    skipped = ["%s (%s not in %s)" % (sc[0], sc[3], shared_scenes.scenes_dir())
+               for sc in todo if sc[3] and not shared_scenes.model_path(sc[3])]
+    todo = [sc for sc in todo if not sc[3] or shared_scenes.model_path(sc[3])]
+    for s in skipped:
+        print("skipping scene", s)
     curve_scene = CURVE_SCENE if any(sc[0] == CURVE_SCENE for sc in todo) else todo[0][0]
-    for name, script, frame in todo:
+    for name, script, frame, _ in todo:
         s, images, mask, c = bench_scene(name, script, frame, mode, work, name == curve_scene)
         scenes.append(s)
         if c:
             curve, cimages, cmask = c, images, mask
-    auto_mid = "auto_%g" % curve["auto_tolerance"]
     by_scene = {s["name"]: s["rows"] for s in scenes}
     p = {"error against steps": plots.error_vs_steps(by_scene, os.path.join(plot_dir, "error_vs_steps.png")),
          "error against render time": plots.error_vs_time(by_scene, os.path.join(plot_dir, "error_vs_time.png")),
@@ -126,11 +132,11 @@ def main():
          "convergence (%s)" % curve_scene: plots.convergence(curve["points"], curve["target"],
                                                             os.path.join(plot_dir, "convergence.png")),
          "crop grid (%s)" % curve_scene: plots.crop_grid(
-             [cimages[n] for n in ("fixed_2", "fixed_5", "fixed_17", auto_mid, "ref")],
+             [cimages[n] for n in ("crop_fixed_2", "crop_fixed_5", "crop_fixed_17", "crop_auto", "ref")],
              ["2 steps", "5 steps", "17 steps", "Auto %g" % curve["auto_tolerance"], "reference"], cmask,
              os.path.join(plot_dir, "%s_crops.png" % curve_scene))}
     command = "./dev bench quick" if args.mode == "quick" else "./dev bench"
-    run_info = {"mode_name": args.mode, "mode": mode, "machine": info, "scenes": scenes, "curve": curve,
+    run_info = {"mode_name": args.mode, "skipped": skipped, "mode": mode, "machine": info, "scenes": scenes, "curve": curve,
                 "command": command, "ref_cycles_count": cycles_steps_count(mode["ref_cycles_steps"]),
                 "seconds": time.time() - t0}
     report = os.path.join(HERE, "REPORT_%s.md" % args.mode)
