@@ -109,10 +109,12 @@ def write(path, run, plots):
     c = run["curve"]
     L += ["", "Convergence on the %s scene (blurred pixels, each against its own reference): time to "
           "reach %.2f%% RMSE (the largest final error, so every method reaches it):" % (c["scene"], 100 * c["target"]), ""]
+    tc = c["times"].get("cycles")
     for meth, t in c["times"].items():
-        ratio = (c["times"]["cycles"] / t) if (t and c["times"].get("cycles")) else None
-        L.append("- %s: %s s%s" % (meth, secs(t), "" if ratio is None or meth == "cycles"
-                                   else " (Cycles takes %.2fx as long)" % ratio))
+        ratio = "" if meth == "cycles" or not (t and tc) else " (%.2f× Cycles' time)" % (t / tc)
+        L.append("- %s: %s s%s" % (meth, secs(t), ratio))
+    L += ["", "stbvh and per_segment return the same hits, so their images are identical and only their "
+          "times differ; the error includes the reference's own noise."]
     L += ["", "Settings: STBVH and per_segment at Auto tolerance %g; Cycles at motion_steps %d." % (
         c["auto_tolerance"], c["cycles_k"]), "", "| method | spp | wall s | RMSE blurred % |", "|---|---:|---:|---:|"]
     for meth, pts in c["points"].items():
