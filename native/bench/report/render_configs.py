@@ -164,4 +164,5 @@ def main():
         json.dump(summary, f)
 
 
-main()
+if __name__ == "__main__":
+    main()
