@@ -8,7 +8,9 @@ kind is the one its key needs (keys the loader does not read may be any plain dt
 The required keys must be present for ``geometry_count`` geometries.
 """
 
+import json
 import zipfile
+import zlib
 
 import numpy as np
 
@@ -51,6 +53,14 @@ def _header(zf, info, key):
             raise ValueError(f"dump key {key!r}: not a valid .npy array ({e})") from None
 
 
+def _verify(zf, info):
+    """Decompress the member in 1 MiB chunks to its end, where zipfile checks the CRC (corruption found here,
+    not later inside numpy)."""
+    with zf.open(info) as f:
+        while f.read(1 << 20):
+            pass
+
+
 def check_archive(path, max_bytes=DEFAULT_MAX_BYTES):
     """Raise ValueError unless `path` is a well-formed dump (see the module docstring)."""
     try:
@@ -67,7 +77,8 @@ def check_archive(path, max_bytes=DEFAULT_MAX_BYTES):
             kind = _kind_for(key) or "biufcUS"  # keys load_dump does not read: any plain dtype, sizes still checked
             try:
                 shape, dtype, header_len = _header(zf, info, key)
-            except (zipfile.BadZipFile, OSError, EOFError, RuntimeError, NotImplementedError) as e:
+                _verify(zf, info)
+            except (zipfile.BadZipFile, zlib.error, OSError, EOFError, RuntimeError, NotImplementedError) as e:
                 raise ValueError(f"{path}: key {key!r} cannot be read: {e}") from None
             if dtype.hasobject or dtype.kind not in kind:
                 raise ValueError(f"{path}: key {key!r} must have dtype kind {' or '.join(kind)}, got {dtype}")
@@ -79,6 +90,8 @@ def check_archive(path, max_bytes=DEFAULT_MAX_BYTES):
             if total > max_bytes:
                 raise ValueError(f"{path}: arrays total more than {max_bytes} bytes (at key {key!r})")
             infos[key] = (shape, dtype)
+        if "format" not in infos:
+            raise ValueError(f"{path}: not an stbvh dump (missing key 'format')")
         for key in _REQUIRED:
             if key not in infos:
                 raise ValueError(f"{path}: missing key {key!r}")
@@ -86,7 +99,7 @@ def check_archive(path, max_bytes=DEFAULT_MAX_BYTES):
         if shape != ():
             raise ValueError(f"{path}: geometry_count must be a scalar, got shape {shape}")
         with zf.open("geometry_count.npy") as f:
-            count = int(np.lib.format.read_array(f, allow_pickle=False))
+            count = int(np.lib.format.read_array(f, allow_pickle=False))  # verified above: a few bytes
         if count < 0 or count > len(infos):
             raise ValueError(f"{path}: geometry_count = {count} does not match the archive ({len(infos)} keys)")
         for i in range(count):
@@ -96,3 +109,11 @@ def check_archive(path, max_bytes=DEFAULT_MAX_BYTES):
         for key, (shape, _) in infos.items():
             if _kind_for(key) == "U" and shape != ():
                 raise ValueError(f"{path}: key {key!r} must be a string scalar, got shape {shape}")
+
+
+def load_json(z, key, kind):
+    """The JSON text stored under `key` of an open dump, which must decode to `kind` (dict or list)."""
+    value = json.loads(str(z[key]))
+    if not isinstance(value, kind):
+        raise ValueError(f"dump key {key!r} must hold a JSON {kind.__name__}, got {type(value).__name__}")
+    return value

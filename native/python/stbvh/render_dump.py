@@ -104,7 +104,7 @@ def save_dump(path, geometries, camera, materials, lights, settings, build=None)
 def load_dump(path):
     """Read a dump; returns dict {"geometries": [...], "camera", "materials", "lights", "settings", "build"}
     in the same formats ``save_dump`` takes. A malformed file raises ValueError (``dump_check``)."""
-    from .dump_check import check_archive
+    from .dump_check import check_archive, load_json
 
     check_archive(path)
     with np.load(path, allow_pickle=False) as z:
@@ -129,12 +129,12 @@ def load_dump(path):
             if f"geom{i}_name" in z:
                 g["name"] = str(z[f"geom{i}_name"])
             geoms.append(g)
-        camera = json.loads(str(z["camera_json"]))
+        camera = load_json(z, "camera_json", dict)
         camera["transforms"] = z["camera_transforms"]
         materials = {"base_color": z["materials_base_color"], "emission": z["materials_emission"]}
-        lights = json.loads(str(z["lights_json"]))
-        settings = json.loads(str(z["settings_json"]))
-        build = json.loads(str(z["build_json"])) if "build_json" in z else {}
+        lights = load_json(z, "lights_json", list)
+        settings = load_json(z, "settings_json", dict)
+        build = load_json(z, "build_json", dict) if "build_json" in z else {}
     return {"geometries": geoms, "camera": camera, "materials": materials, "lights": lights,
             "settings": settings, "build": build}
 
@@ -154,7 +154,10 @@ def build_scene(dump, **build_overrides):
                              visibility=vis)
     kw = dict(dump.get("build") or {})
     kw.update({k: v for k, v in build_overrides.items() if v is not None})
-    return scene.build(**kw)
+    try:
+        return scene.build(**kw)
+    except TypeError as e:  # a wrong type in build_json (pybind11's argument check)
+        raise ValueError(f"build settings {kw!r} do not fit Scene.build: {str(e).splitlines()[0]}") from None
 
 
 def dump_normals(dump):
