@@ -142,11 +142,34 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
     ex.sample_times = list(res.times)
     ex.frames = list(res.frames)
 
+    prototype_of = {}  # id(MeshArrays) -> index in ex.prototypes: one prototype per source mesh
+    users = {}
+    for tr in res.tracks:
+        users[id(tr.mesh)] = users.get(id(tr.mesh), 0) + 1
     for tr in res.tracks:
         mesh = tr.mesh
         if len(mesh.triangles) == 0:
             report("INFO", "%s: no %s, skipped" % (
                 tr.name, "triangles" if mesh.kind == "triangles" else "curve segments"))
+            continue
+        # Moving rigid meshes follow their transforms' arcs; static ones are instanced only when shared.
+        if is_rigid_instance(tr) and (len(tr.matrices) > 1 or users[id(mesh)] > 1):
+            pid = prototype_of.get(id(mesh))
+            if pid is None:
+                pid = prototype_of[id(mesh)] = len(ex.prototypes)
+                normals = None
+                if mesh.corner_normals is not None:
+                    normals = np.nan_to_num(mesh.corner_normals.astype(np.float32), nan=0.0, posinf=0.0, neginf=0.0)
+                ex.prototypes.append({"name": tr.name, "positions": mesh.verts.astype(np.float32)[None],
+                                      "triangles": mesh.triangles, "normals": normals,
+                                      "materials": mats.triangle_materials(mesh)})
+            ex.geometries.append(InstanceGeometry(tr, {
+                "name": tr.name, "type": mesh.kind, "radii": None, "triangles": mesh.triangles,
+                "materials": ex.prototypes[pid]["materials"], "steps": len(tr.matrices),
+                "time_range": (0.0, 1.0), "mode": tr.plan.mode, "auto_error": tr.auto_error,
+                "dense": tr.plan.sample_count, "num_vertices": len(mesh.verts),
+                "instance": {"prototype": pid, "matrices": np.stack(tr.matrices).astype(np.float32)}}))
+            ex.steps[tr.name] = len(tr.matrices)
             continue
         pos = tr.bake()
         finite = np.isfinite(pos).all(axis=2)
@@ -163,7 +186,7 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
             "positions": pos, "triangles": mesh.triangles, "normals": normals, "visibility": tr.visibility,
             "materials": mats.triangle_materials(mesh), "steps": pos.shape[0],
             "time_range": (0.0, 1.0), "mode": tr.plan.mode, "auto_error": tr.auto_error,
-            "dense": tr.plan.sample_count,
+            "dense": tr.plan.sample_count, "num_vertices": pos.shape[1],
         })
         ex.steps[tr.name] = pos.shape[0]
     ex.materials = mats.params
@@ -172,6 +195,39 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
     ex.camera["times"] = np.asarray(cam.times, dtype=np.float64)
     ex.camera_steps = cam.chosen_steps
     return ex
+
+
+def is_rigid_instance(tr):
+    """Whether a track becomes an instance of its mesh's prototype with transform motion: a triangle mesh
+    whose object-space mesh is the same at every sampled time (no vertex steps) and whose matrices are all
+    invertible. Deforming meshes, curves and degenerate (zero-scale) transforms stay baked in world space."""
+    if tr.mesh.kind != "triangles" or any(v is not None for v in tr.verts):
+        return False
+    for m in tr.matrices:
+        lin = np.asarray(m, np.float64)[:3, :3]
+        if not np.isfinite(m).all() or not abs(np.linalg.det(lin)) > 1e-12 * max(1e-30, np.abs(lin).max()) ** 3:
+            return False
+    return True
+
+
+class InstanceGeometry(dict):
+    """An exported geometry that is an instance (``g["instance"]``: prototype index and [M, 4, 4] matrices).
+    Its world-space ``positions`` and ``normals``, which the native side does not need, are baked from the
+    track only when asked for (scene dumps, tests)."""
+
+    def __init__(self, track, fields):
+        super().__init__(fields)
+        self._track = track
+
+    def __missing__(self, key):
+        if key == "positions":
+            value = self._track.bake()
+        elif key == "normals":
+            value = self._track.bake_normals()
+        else:
+            raise KeyError(key)
+        self[key] = value
+        return value
 
 
 def steps_summary(ex, limit=8):
@@ -183,10 +239,16 @@ def steps_summary(ex, limit=8):
     if len(items) > limit:
         parts.append("+%d more" % (len(items) - limit))
     fixed = max(ex.steps.values())
-    used = sum(g["positions"].nbytes for g in ex.geometries)
-    full = sum(g["positions"].shape[1] * 12 * fixed for g in ex.geometries)
-    return "Steps: %s | vertices %.2f MB (fixed %d steps: %.2f MB, saved %.2f MB)" % (
+    baked = [g for g in ex.geometries if "instance" not in g]
+    used = sum(g["positions"].nbytes for g in baked) + sum(p["positions"].nbytes for p in ex.prototypes)
+    full = sum(g["num_vertices"] * 12 * fixed for g in ex.geometries)
+    line = "Steps: %s | vertices %.2f MB (fixed %d steps: %.2f MB, saved %.2f MB)" % (
         ", ".join(parts), used / 2**20, fixed, full / 2**20, (full - used) / 2**20)
+    instances = len(ex.geometries) - len(baked)
+    if instances:
+        samples = sum(g["steps"] for g in ex.geometries if "instance" in g)
+        line += " | %d prototypes, %d instances, %d transform samples" % (len(ex.prototypes), instances, samples)
+    return line
 
 
 # ---------------------------------------------------------------------------
@@ -214,8 +276,19 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, me
     """The native scene of an ExportedScene, built; ``progress(fraction)`` returning False cancels
     (raises ``stbvh.Cancelled``); ``memory_limit`` as Scene.build's (None = its default)."""
     sc = stbvh.Scene()
+    prototypes = [None] * len(ex.prototypes)  # each built once, on first use, shared by its instances
     for g in ex.geometries:
-        if g.get("type") == "curves":
+        inst = g.get("instance")
+        if inst is not None:
+            pid = inst["prototype"]
+            if prototypes[pid] is None:
+                p = ex.prototypes[pid]
+                ps = stbvh.Scene()
+                ps.add_triangles(p["positions"], p["triangles"], materials=p["materials"],
+                                 normals=None if p["normals"] is None else p["normals"][None])
+                prototypes[pid] = ps.build(method=method, width=width, threads=threads)
+            sc.add_instance(prototypes[pid], inst["matrices"], time_range=g["time_range"])
+        elif g.get("type") == "curves":
             sc.add_curves(g["positions"], g["triangles"], g["radii"], time_range=g["time_range"],
                           materials=g["materials"], visibility=g.get("visibility", stbvh.VISIBLE_ALL))
         else:
@@ -227,7 +300,8 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, me
 
 def corner_normals(ex):
     """The renderer's ``normals`` argument: {geometry id: world corner normals} of smooth meshes."""
-    return {gid: g["normals"] for gid, g in enumerate(ex.geometries) if g.get("normals") is not None}
+    return {gid: g["normals"] for gid, g in enumerate(ex.geometries)
+            if "instance" not in g and g.get("normals") is not None}  # instances: their prototype's own
 
 
 def _write_passes(result, images):
@@ -344,6 +418,10 @@ def _render(engine, depsgraph):
     bvh_info = "BVH %.2f MB, %s nodes (%s temporal), built in %.2fs" % (
         st.get("bytes", 0) / 2**20, st.get("nodes", "?"), st.get("temporal_nodes", "?"),
         st.get("build_seconds", 0.0))
+    if st.get("instances"):
+        bvh_info += " | %d prototypes %.2f MB, %d instances (%d transform samples) %.2f MB" % (
+            st["prototypes"], st["prototype_bytes"] / 2**20, st["instances"], st["transform_samples"],
+            st["instance_bytes"] / 2**20)
     if _test_break(engine):
         LAST["status"] = "cancelled"
         return

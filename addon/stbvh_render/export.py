@@ -504,6 +504,8 @@ class ExportedScene:
 
     def __init__(self):
         self.geometries = []   # dicts: name, positions [S,V,3] f32, triangles [T,3] i32, materials [T] i32, steps
+        #                        (rigid meshes: engine.InstanceGeometry with "instance": prototype, matrices)
+        self.prototypes = []   # object-space meshes shared by instances: positions [1,V,3], triangles, normals, materials
         self.materials = []    # material_params dicts, index = global material id
         self.lights = []
         self.world = (0.0, 0.0, 0.0)
