@@ -6,6 +6,7 @@ reported through ``RenderEngine.report`` and also recorded in :data:`LAST`
 (tests assert on it).
 """
 
+import hashlib
 import importlib
 import os
 import time
@@ -142,10 +143,12 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
     ex.sample_times = list(res.times)
     ex.frames = list(res.frames)
 
-    prototype_of = {}  # id(MeshArrays) -> index in ex.prototypes: one prototype per source mesh
+    prototype_of = {}  # mesh content key -> index in ex.prototypes: one prototype per distinct mesh
+    mesh_keys = {id(tr.mesh): mesh_key(tr.mesh, mats) for tr in res.tracks}
+    keys = {id(tr): (mesh_keys[id(tr.mesh)], tr.visibility) for tr in res.tracks}  # ray visibility too
     users = {}
     for tr in res.tracks:
-        users[id(tr.mesh)] = users.get(id(tr.mesh), 0) + 1
+        users[keys[id(tr)]] = users.get(keys[id(tr)], 0) + 1
     for tr in res.tracks:
         mesh = tr.mesh
         if len(mesh.triangles) == 0:
@@ -153,21 +156,22 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
                 tr.name, "triangles" if mesh.kind == "triangles" else "curve segments"))
             continue
         # Moving rigid meshes follow their transforms' arcs; static ones are instanced only when shared.
-        if is_rigid_instance(tr) and (len(tr.matrices) > 1 or users[id(mesh)] > 1):
-            pid = prototype_of.get(id(mesh))
+        key = keys[id(tr)]
+        if is_rigid_instance(tr) and (len(tr.matrices) > 1 or users[key] > 1):
+            pid = prototype_of.get(key)
             if pid is None:
-                pid = prototype_of[id(mesh)] = len(ex.prototypes)
+                pid = prototype_of[key] = len(ex.prototypes)
                 normals = None
                 if mesh.corner_normals is not None:
                     normals = np.nan_to_num(mesh.corner_normals.astype(np.float32), nan=0.0, posinf=0.0, neginf=0.0)
                 ex.prototypes.append({"name": tr.name, "positions": mesh.verts.astype(np.float32)[None],
                                       "triangles": mesh.triangles, "normals": normals,
-                                      "materials": mats.triangle_materials(mesh)})
+                                      "materials": mats.triangle_materials(mesh), "visibility": tr.visibility})
             ex.geometries.append(InstanceGeometry(tr, {
                 "name": tr.name, "type": mesh.kind, "radii": None, "triangles": mesh.triangles,
                 "materials": ex.prototypes[pid]["materials"], "steps": len(tr.matrices),
                 "time_range": (0.0, 1.0), "mode": tr.plan.mode, "auto_error": tr.auto_error,
-                "dense": tr.plan.sample_count, "num_vertices": len(mesh.verts),
+                "dense": tr.plan.sample_count, "num_vertices": len(mesh.verts), "visibility": tr.visibility,
                 "instance": {"prototype": pid, "matrices": np.stack(tr.matrices).astype(np.float32)}}))
             ex.steps[tr.name] = len(tr.matrices)
             continue
@@ -208,6 +212,20 @@ def is_rigid_instance(tr):
         if not np.isfinite(m).all() or not abs(np.linalg.det(lin)) > 1e-12 * max(1e-30, np.abs(lin).max()) ** 3:
             return False
     return True
+
+
+def mesh_key(mesh, mats):
+    """What makes two exported meshes one prototype: the same object-space vertices, triangles, corner
+    normals and materials (objects linked to one mesh, collection, particle and geometry-nodes instances).
+    The key is a 128-bit BLAKE2 digest of the arrays' shapes and bytes."""
+    if mesh.kind != "triangles":
+        return ("unique", id(mesh))
+    h = hashlib.blake2b(digest_size=16)
+    for a in (mesh.verts, mesh.triangles, mesh.corner_normals, mats.triangle_materials(mesh)):
+        a = np.zeros(0) if a is None else np.ascontiguousarray(a)
+        h.update(repr((a.dtype.str, a.shape)).encode())
+        h.update(a.tobytes())
+    return h.digest()
 
 
 class InstanceGeometry(dict):
@@ -276,7 +294,17 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, me
     """The native scene of an ExportedScene, built; ``progress(fraction)`` returning False cancels
     (raises ``stbvh.Cancelled``); ``memory_limit`` as Scene.build's (None = its default)."""
     sc = stbvh.Scene()
+    kw = {} if memory_limit is None else {"memory_limit": memory_limit}
     prototypes = [None] * len(ex.prototypes)  # each built once, on first use, shared by its instances
+    # Progress over all builds, weighted by primitives: the prototypes first, then the top level.
+    total = max(1, sum(len(p["triangles"]) for p in ex.prototypes) + len(ex.geometries))
+    done = [0]
+
+    def part(size):
+        if progress is None:
+            return None
+        return lambda f: progress(min(1.0, (done[0] + float(f) * size) / total))
+
     for g in ex.geometries:
         inst = g.get("instance")
         if inst is not None:
@@ -285,8 +313,11 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, me
                 p = ex.prototypes[pid]
                 ps = stbvh.Scene()
                 ps.add_triangles(p["positions"], p["triangles"], materials=p["materials"],
-                                 normals=None if p["normals"] is None else p["normals"][None])
-                prototypes[pid] = ps.build(method=method, width=width, threads=threads)
+                                 normals=None if p["normals"] is None else p["normals"][None],
+                                 visibility=p.get("visibility", stbvh.VISIBLE_ALL))
+                prototypes[pid] = ps.build(method=method, width=width, threads=threads,
+                                           progress=part(len(p["triangles"])), **kw)
+                done[0] += len(p["triangles"])
             sc.add_instance(prototypes[pid], inst["matrices"], time_range=g["time_range"])
         elif g.get("type") == "curves":
             sc.add_curves(g["positions"], g["triangles"], g["radii"], time_range=g["time_range"],
@@ -294,8 +325,7 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, me
         else:
             sc.add_triangles(g["positions"], g["triangles"], time_range=g["time_range"],
                              materials=g["materials"], visibility=g.get("visibility", stbvh.VISIBLE_ALL))
-    kw = {} if memory_limit is None else {"memory_limit": memory_limit}
-    return sc.build(method=method, width=width, threads=threads, progress=progress, **kw)
+    return sc.build(method=method, width=width, threads=threads, progress=part(total - done[0]), **kw)
 
 
 def corner_normals(ex):
@@ -514,10 +544,17 @@ def dump_scene(scene, depsgraph, path, report=None):
         raise RenderError("This build of stbvh has no scene dump support (%s)" % e) from e
     ex.settings.update(_settings(scene, depsgraph.view_layer))
     camera, materials, lights, settings = export.renderer_inputs(ex)
-    geoms = [{"type": g["type"], "positions": g["positions"], "indices": g["triangles"],
-              "materials": g["materials"], "time_range": g["time_range"], "name": g["name"],
-              "radii": g["radii"], "normals": g.get("normals"), "visibility": g.get("visibility")}
-             for g in ex.geometries]
+    geoms = []
+    for g in ex.geometries:
+        d = {"type": g["type"], "indices": g["triangles"], "materials": g["materials"],
+             "time_range": g["time_range"], "name": g["name"], "radii": g["radii"],
+             "visibility": g.get("visibility")}
+        if "instance" in g:  # object space plus the transform samples, as the render builds it
+            p = ex.prototypes[g["instance"]["prototype"]]
+            d.update(positions=p["positions"], normals=p["normals"], transforms=g["instance"]["matrices"])
+        else:
+            d.update(positions=g["positions"], normals=g.get("normals"))
+        geoms.append(d)
     s = scene.stbvh
     render_dump.save_dump(path, geoms, camera, materials, lights, settings,
                           build={"method": s.bvh_method, "width": int(s.bvh_width)})

@@ -92,11 +92,15 @@ def test_hidden_instancer_is_not_rendered():
     cube.show_instancer_for_render = False
     assert run_render() is None
     assert list(engine.LAST["steps"]) == ["Cube/Dot"], engine.LAST["steps"]
-    assert engine.LAST["stats"]["accel"]["primitives"] == 8 * 12   # eight dots, no cube
+    st = engine.LAST["stats"]["accel"]
+    # eight dots, no cube: the dots share one 12-triangle prototype, the top level holds only the 8 instances
+    assert (st["instances"], st["prototypes"], st["primitives"]) == (8, 1, 8), st
+    assert st["prototype_bytes"] > 0
     cube.show_instancer_for_render = True
     assert run_render() is None
     assert "Cube" in engine.LAST["steps"]
-    assert engine.LAST["stats"]["accel"]["primitives"] == 9 * 12
+    st = engine.LAST["stats"]["accel"]
+    assert (st["primitives"], st["instances"]) == (12 + 8, 8), st  # the cube baked, the eight dots instanced
 
 
 def engine_ready():

@@ -21,6 +21,8 @@ for each geometry i in 0..G-1:
 ``geom{i}_normals``        float32 [P, 3, 3] or [steps, P, 3, 3] corner shading normals (optional, triangles)
 ``geom{i}_visibility``     int: ray kinds that see it, stbvh.VISIBLE_* bits (optional; default all)
 ``geom{i}_name``           str (optional, informational)
+``geom{i}_transforms``     float32 [M, 4, 4] (optional): the geometry is an instance (``Scene.add_instance``) of
+                           its own triangles, whose ``positions`` [1, V, 3] and ``normals`` are then object space
 ``camera_json``            str: JSON of the camera dict of ``stbvh.rendering`` without "transforms"
 ``camera_transforms``      float32 [steps, 4, 4] camera-to-world
 ``materials_base_color``   float32 [M, 3]
@@ -86,6 +88,8 @@ def save_dump(path, geometries, camera, materials, lights, settings, build=None)
             data[f"geom{i}_visibility"] = np.array(int(g["visibility"]), np.int64)
         if g.get("name") is not None:
             data[f"geom{i}_name"] = np.array(str(g["name"]))
+        if g.get("transforms") is not None:
+            data[f"geom{i}_transforms"] = np.asarray(g["transforms"], np.float32)
     cam = {k: v for k, v in camera.items() if k != "transforms"}
     data["camera_json"] = np.array(json.dumps(_jsonable(cam)))
     t = np.asarray(camera["transforms"], np.float32)
@@ -128,6 +132,8 @@ def load_dump(path):
                 g["visibility"] = int(z[f"geom{i}_visibility"])
             if f"geom{i}_name" in z:
                 g["name"] = str(z[f"geom{i}_name"])
+            if f"geom{i}_transforms" in z:
+                g["transforms"] = z[f"geom{i}_transforms"]
             geoms.append(g)
         camera = load_json(z, "camera_json", dict)
         camera["transforms"] = z["camera_transforms"]
@@ -144,16 +150,25 @@ def build_scene(dump, **build_overrides):
     import stbvh
 
     scene = stbvh.Scene()
+    kw = dict(dump.get("build") or {})
+    kw.update({k: v for k, v in build_overrides.items() if v is not None})
     for i, g in enumerate(dump["geometries"]):
         tr = tuple(g.get("time_range", (0.0, 1.0)))
         vis = g.get("visibility", stbvh.VISIBLE_ALL)
-        if g.get("type", "triangles") == "triangles":
+        if g.get("transforms") is not None:  # an instance: its object-space mesh as its own prototype
+            proto = stbvh.Scene()
+            proto.add_triangles(g["positions"], g["indices"], materials=g.get("materials"), normals=g.get("normals"),
+                                visibility=vis)
+            scene.add_instance(_build(proto, kw), g["transforms"], time_range=tr)
+        elif g.get("type", "triangles") == "triangles":
             scene.add_triangles(g["positions"], g["indices"], time_range=tr, materials=g.get("materials"), visibility=vis)
         else:
             scene.add_curves(g["positions"], g["indices"], g["radii"], time_range=tr, materials=g.get("materials"),
                              visibility=vis)
-    kw = dict(dump.get("build") or {})
-    kw.update({k: v for k, v in build_overrides.items() if v is not None})
+    return _build(scene, kw)
+
+
+def _build(scene, kw):
     try:
         return scene.build(**kw)
     except TypeError as e:  # a wrong type in build_json (pybind11's argument check)
@@ -162,7 +177,8 @@ def build_scene(dump, **build_overrides):
 
 def dump_normals(dump):
     """The `normals` argument of stbvh.render for a loaded dump (None if no geometry has normals)."""
-    n = {i: g["normals"] for i, g in enumerate(dump["geometries"]) if g.get("normals") is not None}
+    n = {i: g["normals"] for i, g in enumerate(dump["geometries"])
+         if g.get("normals") is not None and g.get("transforms") is None}  # instances carry their own
     return n or None
 
 

@@ -1,0 +1,142 @@
+"""Spinning wheel and scene-sync figures of issue 11, through the add-on in Blender (printed, never asserted).
+
+    blender -b --factory-startup -noaudio --python native/bench/bench_wheel_blender.py -- [--spp N] [--objects N] [--only wheel|sync]
+
+1. The spinning wheel of tests/blender/test_instancing.py (six spokes, 150 degrees during the shutter) rendered
+   by STBVH with vertex baking at 2, 9 and 33 steps, transform motion at 3 samples (the default), Auto, and by
+   Cycles at its default (3 transform samples) and at motion_steps 4 (17): tile RMSE (4x4-pixel tile means)
+   and plain RMSE against an STBVH reference with 129 vertex steps at 4x the samples, the STBVH
+   acceleration-structure bytes (top-level tree + geometry + prototypes) and render wall time.
+2. Scene sync: N objects (default 8,000) linked to one mesh, half of them moving, 1 sample: wall time of the
+   whole render for STBVH (and its phases: motion sampling, export, build, render) and for Cycles.
+"""
+
+import math
+import os
+import sys
+import tempfile
+import time
+
+import bpy
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(HERE))
+sys.path.insert(0, os.path.join(ROOT, "tests", "blender"))
+sys.path.insert(0, os.path.join(ROOT, "build", "python"))
+
+import addon_testlib as lib  # noqa: E402
+import test_instancing as wheel  # noqa: E402
+import test_shading_vs_cycles as cmp  # noqa: E402
+from stbvh_render import engine  # noqa: E402
+
+args = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+SPP = int(args[args.index("--spp") + 1]) if "--spp" in args else 64
+OBJECTS = int(args[args.index("--objects") + 1]) if "--objects" in args else 8000
+TMP = tempfile.mkdtemp(prefix="stbvh_wheel_")
+
+
+def render(sc, eng, name, spp, seed=0):
+    cmp.SAMPLES = spp
+    t0 = time.perf_counter()
+    img = cmp._render(sc, eng, os.path.join(TMP, name + ".exr"), seed=seed)
+    wall = time.perf_counter() - t0
+    st = dict(engine.LAST.get("stats", {}).get("accel", {})) if eng == "STBVH" else {}
+    return img, wall, st
+
+
+def rmse(a, b):
+    return float(np.sqrt(((a[..., :3] - b[..., :3]) ** 2).mean()))
+
+
+def wheel_figures():
+    real = engine.is_rigid_instance
+    sc = wheel.wheel_scene()
+    ob = bpy.data.objects["Wheel"]
+    engine.is_rigid_instance = lambda tr: False
+    lib.fixed(ob, 129)
+    ref, _, _ = render(sc, "STBVH", "ref129", 4 * SPP)
+    rows = []
+    for n in (2, 9, 33):
+        lib.fixed(ob, n)
+        rows.append(("STBVH vertex baking, %d steps" % n,) + render(sc, "STBVH", "bake%d" % n, SPP))
+    engine.is_rigid_instance = real
+    ob.stbvh.steps_mode = "DEFAULT"
+    rows.append(("STBVH transform motion, 3 samples (default)",) + render(sc, "STBVH", "transform3", SPP))
+    lib.auto(ob, 0.5)
+    ob.stbvh.auto_tolerance_unit = "PIXELS"
+    rows.append(("STBVH Auto (0.5 px)",) + render(sc, "STBVH", "auto", SPP))
+    ob.stbvh.steps_mode = "DEFAULT"
+    rows.append(("Cycles default (3 transform samples)",) + render(sc, "CYCLES", "cycles1", SPP))
+    ob.cycles.motion_steps = 4
+    rows.append(("Cycles motion_steps 4 (17 samples)",) + render(sc, "CYCLES", "cycles4", SPP))
+    print("\n#### Spinning wheel, %dx%d, %d spp (reference: STBVH 129 vertex steps, %d spp)\n" % (
+        sc.render.resolution_x, sc.render.resolution_y, SPP, 4 * SPP))
+    print("| render | tile RMSE vs ref | RMSE vs ref | accel bytes (tree + geometry + prototypes) | wall s |")
+    print("|---|---:|---:|---:|---:|")
+    for name, img, wall, st in rows:
+        total = st.get("total_bytes", st.get("bytes", 0) + st.get("geometry_bytes", 0)) if st else None
+        print("| %s | %.5f | %.5f | %s | %.2f |" % (name, cmp.tile_rmse(img, ref), rmse(img, ref),
+                                                  "-" if total is None else "%d" % total, wall))
+
+
+def sync_figures(n):
+    sc = lib.fresh_scene(res=(64, 48))
+    cube = lib.add_cube(sc, "Shared", size=0.3)
+    me = cube.data
+    side = int(math.ceil(math.sqrt(n)))
+    for i in range(1, n):
+        ob = bpy.data.objects.new("Obj%05d" % i, me)
+        sc.collection.objects.link(ob)
+        ob.location = ((i % side) * 0.5 - side * 0.25, (i // side) * 0.5, 0.0)
+        if i % 2:
+            lib.key_linear(ob, "location", [(1, ob.location[0]), (11, ob.location[0] + 2.0)], index=0)
+    lib.add_camera(sc, location=(0, -side * 0.6, side * 0.4), look_at=(0, side * 0.25, 0), lens=35.0)
+    sun = bpy.data.lights.new("Sun", "SUN")
+    sc.collection.objects.link(bpy.data.objects.new("Sun", sun))
+    sc.frame_set(5)
+    sc.stbvh.samples = 1
+    sc.cycles.samples = 1
+    sc.cycles.use_denoising = False
+    sc.cycles.device = "CPU"
+    phases = {}
+
+    def timed(name, fn):
+        def wrapper(*a, **kw):
+            t0 = time.perf_counter()
+            try:
+                return fn(*a, **kw)
+            finally:
+                phases[name] = time.perf_counter() - t0
+        return wrapper
+
+    real_export, real_build = engine.export_frame, engine.build_accel
+    engine.export_frame = timed("export", real_export)
+    engine.build_accel = timed("build", real_build)
+    out = {}
+    for eng in ("STBVH", "CYCLES"):
+        sc.render.engine = eng
+        sc.render.filepath = os.path.join(TMP, "sync_" + eng)
+        t0 = time.perf_counter()
+        bpy.ops.render.render(write_still=False)
+        out[eng] = time.perf_counter() - t0
+    engine.export_frame, engine.build_accel = real_export, real_build
+    st = engine.LAST.get("stats", {})
+    print("\n#### Scene sync: %d objects sharing one mesh, half moving, 1 sample, %dx%d\n" % (
+        n, sc.render.resolution_x, sc.render.resolution_y))
+    print("| figure | seconds |\n|---|---:|")
+    print("| STBVH whole render (wall) | %.2f |" % out["STBVH"])
+    print("| Cycles whole render (wall) | %.2f |" % out["CYCLES"])
+    print("| STBVH / Cycles | %.2f |" % (out["STBVH"] / out["CYCLES"]))
+    print("| STBVH motion sampling + export (export_frame) | %.2f |" % phases.get("export", float("nan")))
+    print("| STBVH build (prototypes + top level, from Python) | %.3f |" % phases.get("build", float("nan")))
+    print("| STBVH build (native, top level) | %.3f |" % st.get("accel", {}).get("build_seconds", float("nan")))
+    print("| STBVH render (native) | %.3f |" % st.get("render_seconds", float("nan")))
+    print("| prototypes / instances | %s / %s |" % (st.get("accel", {}).get("prototypes"), st.get("accel", {}).get("instances")))
+
+
+ONLY = args[args.index("--only") + 1] if "--only" in args else ""
+if ONLY in ("", "wheel"):
+    wheel_figures()
+if ONLY in ("", "sync"):
+    sync_figures(OBJECTS)
