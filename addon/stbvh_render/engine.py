@@ -157,7 +157,9 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
             continue
         # Moving rigid meshes follow their transforms' arcs; static ones are instanced only when shared.
         key = keys[id(tr)]
-        if is_rigid_instance(tr) and (len(tr.matrices) > 1 or users[key] > 1):
+        # Emissive meshes stay baked: the light set samples top-level triangles only.
+        emissive = any(max(mats.params[m]["emission"]) > 0.0 for m in np.unique(mats.triangle_materials(mesh)))
+        if not emissive and is_rigid_instance(tr) and (len(tr.matrices) > 1 or users[key] > 1):
             pid = prototype_of.get(key)
             if pid is None:
                 pid = prototype_of[key] = len(ex.prototypes)

@@ -18,6 +18,15 @@ from test_addon_engine import needs_renderer
 from test_shading_vs_cycles import bound, compare_with_cycles, grey_everything, tile_rmse, _render
 
 
+def add_sun(sc, tilt_deg, turn_deg):
+    """A 3 W/m^2 sun tilted about x, then turned about z."""
+    sun = bpy.data.lights.new("Sun", "SUN")
+    sun.energy = 3.0
+    sob = bpy.data.objects.new("Sun", sun)
+    sc.collection.objects.link(sob)
+    sob.rotation_euler = (math.radians(tilt_deg), 0, math.radians(turn_deg))
+
+
 def wheel_scene(turn_per_frame=math.radians(300), floor=True):
     """Six spokes spinning about the view axis: 150 degrees during the 0.5-frame shutter."""
     import bmesh
@@ -42,11 +51,7 @@ def wheel_scene(turn_per_frame=math.radians(300), floor=True):
         plane.rotation_euler = (math.radians(90), 0, 0)
     grey_everything(sc)
     lib.add_camera(sc, location=(0, -7, 0), look_at=(0, 0, 0), lens=40.0)
-    sun = bpy.data.lights.new("Sun", "SUN")
-    sun.energy = 3.0
-    sob = bpy.data.objects.new("Sun", sun)
-    sc.collection.objects.link(sob)
-    sob.rotation_euler = (math.radians(80), 0, math.radians(20))
+    add_sun(sc, 80, 20)
     world = bpy.data.worlds.new("World")
     world.color = (0.2, 0.2, 0.2)
     world.use_nodes = False
@@ -108,11 +113,7 @@ def scatter_scene(n=24):
     lib.add_grid(sc, "Floor", 2, 2, size=8.0).location = (0, 0, -0.6)
     grey_everything(sc)
     lib.add_camera(sc, location=(0, -9, 6), look_at=(0, 0, 0), lens=35.0)
-    sun = bpy.data.lights.new("Sun", "SUN")
-    sun.energy = 3.0
-    sob = bpy.data.objects.new("Sun", sun)
-    sc.collection.objects.link(sob)
-    sob.rotation_euler = (math.radians(40), 0, math.radians(30))
+    add_sun(sc, 40, 30)
     return sc
 
 
