@@ -139,3 +139,44 @@ def test_collection_instances_render_as_the_baked_copies(tmp_path, monkeypatch):
     err = tile_rmse(ours, baked)
     print("scatter: instanced vs baked tile RMSE %.6f, seed-to-seed %.6f" % (err, noise))
     assert err < 0.25 * noise + 1e-4, (err, noise)  # the same sampling, the same surfaces up to float error
+
+
+def particle_scene(count=30):
+    """An emitter plane whose particles (all born at frame 1, static) instance one small cube object."""
+    sc = lib.fresh_scene(res=(64, 48))
+    cube = lib.add_cube(sc, "Pebble", size=0.3)
+    cube.location = (0, 0, -50)  # the source object itself is out of view
+    plane = lib.add_grid(sc, "Emitter", 4, 4, size=3.0)
+    mod = plane.modifiers.new("Particles", "PARTICLE_SYSTEM")
+    ps = mod.particle_system.settings
+    ps.count, ps.frame_start, ps.frame_end, ps.lifetime = count, 1, 1, 500
+    ps.physics_type = "NO"
+    ps.render_type, ps.instance_object = "OBJECT", cube
+    ps.particle_size = 1.0
+    ps.use_rotations, ps.rotation_mode, ps.rotation_factor_random = True, "GLOB_X", 1.0
+    grey_everything(sc)
+    lib.add_camera(sc, location=(0, -7, 5), look_at=(0, 0, 0), lens=35.0)
+    add_sun(sc, 40, 30)
+    sc.frame_set(2)
+    return sc
+
+
+def test_particle_instances_share_one_prototype():
+    ex = export(particle_scene())
+    inst = [g for g in ex.geometries if "instance" in g]
+    assert len(inst) >= 30, [g["name"] for g in ex.geometries]  # the particles (+ the source cube, same mesh)
+    assert len({g["instance"]["prototype"] for g in inst}) == 1 and len(ex.prototypes) == 1
+
+
+@needs_renderer
+def test_particle_instances_render_as_the_baked_copies(tmp_path, monkeypatch):
+    from stbvh_render import engine
+    sc = particle_scene()
+    ours = _render(sc, "STBVH", str(tmp_path / "particles_instanced.exr"), seed=0)
+    ours1 = _render(sc, "STBVH", str(tmp_path / "particles_instanced1.exr"), seed=1)
+    monkeypatch.setattr(engine, "is_rigid_instance", lambda tr: False)
+    baked = _render(sc, "STBVH", str(tmp_path / "particles_baked.exr"), seed=0)
+    noise, err = tile_rmse(ours, ours1), tile_rmse(ours, baked)
+    print("particles: instanced vs baked tile RMSE %.6f, seed-to-seed %.6f" % (err, noise))
+    assert ours[..., :3].std() > 0.01  # the pebbles are in view
+    assert err < 0.25 * noise + 1e-4, (err, noise)

@@ -237,3 +237,29 @@ def test_render_instanced_equals_baked_static_copies():
         flat.add_instance(pf, rot_z(0.5 * k, (3.0 * (k % 3) - 3.0, 3.0 * (k // 3) - 1.5, 0.0), scale=0.8 + 0.1 * k).astype(np.float32))
     c = render_scene(flat.build())
     assert np.sqrt(((c[..., :3] - b[..., :3]) ** 2).mean()) > 3 * np.sqrt((diff ** 2).mean())
+
+
+def test_scene_dump_round_trips_instances(tmp_path):
+    from stbvh import render_dump
+    P, T = box_mesh((2.0, 0, 0))
+    xs = np.stack([rot_z(0.0), rot_z(2.5, (0, 1, 0))]).astype(np.float32)
+    cam = np.eye(4)
+    cam[:3, 3] = (0, 0, 10)
+    path = str(tmp_path / "inst.npz")
+    render_dump.save_dump(path, [{"type": "triangles", "positions": P[None], "indices": T, "transforms": xs,
+                                  "time_range": (0.0, 1.0)}],
+                          {"transforms": cam, "width": 8, "height": 8}, None, None, {})
+    d = render_dump.load_dump(path)
+    assert d["geometries"][0]["transforms"].shape == (2, 4, 4)
+    accel = render_dump.build_scene(d)
+    direct = stbvh.Scene()
+    ps = stbvh.Scene()
+    ps.add_triangles(P[None], T)
+    direct.add_instance(ps.build(), xs)
+    org = np.tile(np.array([[1.0, 1.5, 5.0]], np.float32), (5, 1))
+    d_ = np.tile(np.array([[0, 0, -1]], np.float32), (5, 1))
+    times = np.linspace(0, 1, 5).astype(np.float32)
+    a, b = accel.intersect(org, d_, times), direct.build().intersect(org, d_, times)
+    assert accel.stats["instances"] == 1 and np.isfinite(a["t"]).any() and not np.isfinite(a["t"]).all()
+    np.testing.assert_array_equal(a["t"], b["t"])
+    np.testing.assert_array_equal(a["inst_id"], b["inst_id"])
