@@ -499,6 +499,16 @@ def is_deforming(ob, scene):
         return False
 
 
+def mesh_cache_key(ob, scene):
+    """Which evaluated objects give the same MeshArrays: objects without modifiers or shape keys that use
+    one mesh datablock and the same materials share it (one to_mesh for all of them, and one prototype);
+    anything else is keyed by the object itself."""
+    data = ob.data.as_pointer() if ob.data is not None else 0
+    if ob.type == "MESH" and not is_deforming(ob, scene):
+        return ("mesh", data, tuple(s.material.as_pointer() if s.material else 0 for s in ob.material_slots))
+    return (ob.name_full, data)
+
+
 class SampleResult:
     """What the sampler hands to the exporter/engine."""
 
@@ -597,7 +607,7 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
                                     "(Object > Convert > Curves)" % ob.original.name_full)
             parent_orig = inst.parent.original if (inst.is_instance and inst.parent is not None) else None
             plan = plan_for(ob.original, scene, shutter, parent_orig)
-            cache_key = (ob.name_full, ob.data.as_pointer() if ob.data is not None else 0)
+            cache_key = mesh_cache_key(ob, scene)
             mesh = mesh_cache.get(cache_key)
             if mesh is None:
                 mesh = export.mesh_arrays(ob, depsgraph)
