@@ -119,7 +119,9 @@ def render(scene, job, out_dir, saved):
             raise SystemExit("render %s: %s" % (job["name"], engine.LAST.get("error")))
         st = engine.LAST["stats"]
         acc = st.get("accel", {})
-        rec.update(steps=dict(engine.LAST["steps"]), bvh_bytes=acc.get("bytes"),
+        # both levels: the top tree, plus (instanced rigid objects) prototypes and the instances' transform data
+        bvh = acc.get("bytes", 0) + acc.get("prototype_bytes", 0) + acc.get("instance_bytes", 0)
+        rec.update(steps=dict(engine.LAST["steps"]), bvh_bytes=bvh,
                    build_seconds=acc.get("build_seconds"), render_seconds=st.get("render_seconds"))
     img = bpy.data.images.load(exr)
     w, h = img.size
