@@ -11,6 +11,7 @@
 ///                    [--gltf PATH (herd model; default ../shared/scenes/Horse.glb)]
 ///                    [--traversal-cost C_T (stbvh and per_segment builds; default BuildConfig's)]
 ///                    [--kway K (most intervals of the look-ahead k-way temporal split; 0 = off)]
+///                    [--no-inline (static triangles in primitive-entry leaves, not inline blocks)]
 /// Scenes: static_tori, static_soup, mixed230k, sphere{1,3}turn_{outside,centre}, circle, mixed300k, crowd (by
 /// default) and herd (a real glTF model; with --all or --scene herd).
 /// Threads: stbvh and Embree trace through the same TBB parallel loop inside a tbb::task_arena of 1 thread
@@ -163,7 +164,7 @@ int main(int argc, char** argv) {
     size_t num_rays = 500000;
     float traversal_cost = -1.0f;  // < 0: BuildConfig's default
     int repeat = 1, runs = 1, kway = -1;  // kway < 0: BuildConfig's default
-    bool markdown = false, st_build = false, all_threads_runs = true;
+    bool markdown = false, st_build = false, all_threads_runs = true, inline_static = true;
     std::vector<std::string> only;
     std::string gltf_path = "../shared/scenes/Horse.glb";
     bool all = false;
@@ -179,9 +180,10 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[i], "--gltf") && i + 1 < argc) gltf_path = argv[++i];
         else if (!std::strcmp(argv[i], "--traversal-cost") && i + 1 < argc) traversal_cost = float(std::atof(argv[++i]));
         else if (!std::strcmp(argv[i], "--kway") && i + 1 < argc) kway = std::atoi(argv[++i]);
+        else if (!std::strcmp(argv[i], "--no-inline")) inline_static = false;
         else {
             std::fprintf(stderr, "usage: %s [--rays N] [--scene NAME]... [--all] [--gltf PATH] [--repeat K] [--runs R] [--markdown] "
-                         "[--st-build] [--no-all-threads] [--traversal-cost C_T] [--kway K]\n", argv[0]);
+                         "[--st-build] [--no-all-threads] [--traversal-cost C_T] [--kway K] [--no-inline]\n", argv[0]);
             return 2;
         }
     }
@@ -248,6 +250,7 @@ int main(int argc, char** argv) {
             cfg.threads = 1;
             if (traversal_cost >= 0.0f) cfg.traversal_cost = traversal_cost;
             if (kway >= 0) cfg.kway_temporal = kway;
+            cfg.inline_static_triangles = inline_static;
             stbvh_build1 = build_accel(bs.scene, cfg)->stats().build_seconds;
             std::printf("   one-thread builds: embree3 %.3f s, stbvh w8 %.3f s (ratio %.3f)\n", embree_build1, stbvh_build1,
                         stbvh_build1 / embree_build1);
@@ -273,6 +276,7 @@ int main(int argc, char** argv) {
             cfg.width = c.width;
             if (traversal_cost >= 0.0f) cfg.traversal_cost = traversal_cost;
             if (kway >= 0) cfg.kway_temporal = kway;
+            cfg.inline_static_triangles = inline_static;
             accels.push_back(build_accel(bs.scene, cfg));
             const Accel* accel = accels.back().get();
             const AccelStats& s = accel->stats();

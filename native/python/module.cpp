@@ -239,6 +239,7 @@ BuildConfig read_config(const py::dict& kw, std::string method, int width, int t
             else if (key == "sequential_temporal") c.sequential_temporal = v.cast<bool>();
             else if (key == "kway_temporal") c.kway_temporal = v.cast<int>();
             else if (key == "kway_theta") c.kway_theta = v.cast<float>();
+            else if (key == "inline_static_triangles") c.inline_static_triangles = v.cast<bool>();
             else if (key == "parallel_threshold") c.parallel_threshold = v.cast<int>();
             else fail("unknown build setting '" + key + "'");
         } catch (const py::cast_error&) {
@@ -443,10 +444,10 @@ void bind_accel(py::module_& m) {
             "Build an acceleration structure: method 'stbvh' | 'per_segment' | 'brute', width 4 | 8, threads (0 = all),\n"
             "progress (None, or progress(fraction) called about every 50 ms; returning False raises stbvh.Cancelled),\n"
             "and BuildConfig fields as keywords (theta, lambda, traversal_cost, intersection_cost, min_leaf_size,\n"
-            "max_leaf_size, max_bins, max_depth, temporal_splits, kway_temporal, kway_theta, sequential_temporal,\n"
-            "parallel_threshold). memory_limit: bytes (0 = none; default half of physical memory): a scene whose\n"
-            "estimated build bytes exceed it is refused with MemoryError; running out of memory while building raises\n"
-            "MemoryError too.");
+            "max_leaf_size, max_bins, max_depth, temporal_splits, kway_temporal, kway_theta, inline_static_triangles,\n"
+            "sequential_temporal, parallel_threshold). memory_limit: bytes (0 = none; default half of physical memory): a\n"
+            "scene whose estimated build bytes exceed it is refused with MemoryError; running out of memory while building\n"
+            "raises MemoryError too.");
 
     py::class_<AccelHandle>(m, "Accel", py::module_local(), py::dynamic_attr(), "A built acceleration structure; `stats` holds its figures.")
         .def(

@@ -98,16 +98,16 @@ class TreeAccel final : public Accel {
 
     bool intersect(const Ray& ray, Hit& hit) const override {
         const Bvh<N>& bvh = tree_for(ray.time);
-        LeafIntersector leaf(*scene_, bvh.prims.data(), ray);
+        LeafIntersector leaf(*scene_, bvh.prims.data(), ray, bvh.triangle_blocks.data());
         hit = Hit{};
-        traverse_closest(bvh, ray, [&](uint64_t first, uint64_t count, float) { return leaf.closest(first, count, hit); });
+        traverse_closest(bvh, ray, [&](NodeRef ref, float) { return leaf.closest(ref, hit); });
         return hit.valid();
     }
 
     bool occluded(const Ray& ray) const override {
         const Bvh<N>& bvh = tree_for(ray.time);
-        LeafIntersector leaf(*scene_, bvh.prims.data(), ray);
-        return traverse_any(bvh, ray, [&](uint64_t first, uint64_t count) { return leaf.any(first, count); });
+        LeafIntersector leaf(*scene_, bvh.prims.data(), ray, bvh.triangle_blocks.data());
+        return traverse_any(bvh, ray, [&](NodeRef ref) { return leaf.any(ref); });
     }
 
     /// The trees (one for the STBVH); for tests and statistics.
@@ -163,6 +163,7 @@ std::unique_ptr<Accel> build_accel(std::shared_ptr<const Scene> scene, const Bui
     if (config.min_leaf_size < 1 || config.max_leaf_size < config.min_leaf_size ||
         size_t(config.max_leaf_size) > NodeRef::kMaxLeafCount)
         throw std::invalid_argument("need 1 <= min_leaf_size <= max_leaf_size <= 4194303");
+    if (config.leaf_count_limit < 1) throw std::invalid_argument("leaf_count_limit must be >= 1");
     if (config.sah_block_size < 1 || config.sah_block_size > 64) throw std::invalid_argument("sah_block_size must be in [1, 64]");
     if (config.max_bins < 2 || config.max_bins > kMaxBins) throw std::invalid_argument("max_bins must be in [2, 32]");
     if (config.max_depth < 1 || config.max_depth > 120) throw std::invalid_argument("max_depth must be in [1, 120]");

@@ -65,7 +65,7 @@ class InvariantChecker {
     void check_leaf(NodeRef ref, TimeRange range) {
         ++leaves;
         for (uint64_t k = 0; k < ref.leaf_count(); ++k) {
-            const PrimEntry e = bvh_.prims[ref.leaf_first() + k];
+            const PrimEntry e = bvh_.leaf_entry(ref, k);
             coverage_[{e.geom_id, e.prim_id}].push_back(range);
             const MotionGeometry& g = scene_.geometries[e.geom_id];
             const TimeRange live = intersect(range, g.time_range);

@@ -133,3 +133,90 @@ TEST(BvhVsBrute, StaticOnlyAndSingleStepCountsBuild) {
 
 }  // namespace
 }  // namespace stbvh
+
+namespace stbvh {
+namespace {
+
+/// Static triangles living over the whole shutter go into inline leaf blocks (NodeRef::LeafTriangles); the
+/// rest (moving, partial lifetimes, curves) stays in primitive-entry leaves. Hits and any-hit answers stay
+/// bit-identical to brute force for both leaf kinds, at widths 4 and 8.
+TEST(BvhVsBrute, InlineStaticTriangleLeaves) {
+    test::RandomSceneOptions opt;
+    opt.step_counts = {1, 1, 3, 1, 17};
+    opt.curves = true;
+    opt.partial_lifetimes = true;
+    auto scene = std::make_shared<Scene>(test::make_random_scene(51, opt));
+    auto brute = build_accel(scene, BuildConfig{BuildMethod::Brute});
+    const std::vector<Ray> rays = test::make_random_rays(*scene, 52, 5000);
+    for (int w : {4, 8}) {
+        BuildConfig cfg;
+        cfg.width = w;
+        cfg.parallel_threshold = 64;
+        size_t blocks = 0, entries = 0;
+        if (w == 8) {
+            const Bvh<8> bvh = test::build_tree<8>(*scene, cfg);
+            blocks = bvh.triangle_blocks.size(), entries = bvh.prims.size();
+        } else {
+            const Bvh<4> bvh = test::build_tree<4>(*scene, cfg);
+            blocks = bvh.triangle_blocks.size(), entries = bvh.prims.size();
+        }
+        EXPECT_GT(blocks, 0u) << "static triangles should be stored inline";
+        EXPECT_GT(entries, 0u) << "moving geometry and curves keep primitive entries";
+        auto accel = build_accel(scene, cfg);
+        size_t hits = 0;
+        for (size_t i = 0; i < rays.size(); ++i) {
+            Hit a, b;
+            accel->intersect(rays[i], a);
+            brute->intersect(rays[i], b);
+            expect_same_hit(a, b, i, rays[i]);
+            ASSERT_EQ(accel->occluded(rays[i]), b.valid()) << "ray " << i;
+            if (::testing::Test::HasFatalFailure()) return;
+            hits += a.valid();
+        }
+        EXPECT_GT(hits, rays.size() / 4);
+    }
+}
+
+}  // namespace
+}  // namespace stbvh
+
+namespace stbvh {
+namespace {
+
+/// Largest leaf count in a tree, and whether any leaf count exceeds `limit`.
+template <int N>
+uint64_t largest_leaf(const Bvh<N>& bvh, NodeRef ref) {
+    if (ref.is_leaf()) return ref.leaf_count();
+    if (!ref.is_inner()) return 0;
+    uint64_t m = 0;
+    for (const NodeRef c : bvh.inner(ref).child) m = std::max(m, largest_leaf(bvh, c));
+    return m;
+}
+
+/// Sets forced into a leaf at the depth limit with more primitives than a leaf reference counts become nodes
+/// over several leaves (Embree's createLargeLeaf); the count field never overflows and hits stay exact. The
+/// limit is lowered here (the real one is 2^22 - 1) so the test stays small.
+TEST(BvhVsBrute, LargeForcedLeavesSplitIntoSeveralLeaves) {
+    auto scene = std::make_shared<Scene>(test::make_random_scene(61));
+    BuildConfig cfg;
+    cfg.max_depth = 1;
+    cfg.leaf_count_limit = 5;
+    const Bvh<8> bvh = test::build_tree<8>(*scene, cfg);
+    EXPECT_LE(largest_leaf(bvh, bvh.root), 5u);
+    BuildConfig loose = cfg;
+    loose.leaf_count_limit = NodeRef::kMaxLeafCount;
+    const Bvh<8> big = test::build_tree<8>(*scene, loose);
+    EXPECT_GT(largest_leaf(big, big.root), 5u) << "the depth limit should force large leaves";
+    auto brute = build_accel(scene, BuildConfig{BuildMethod::Brute});
+    const std::vector<Ray> rays = test::make_random_rays(*scene, 62, 3000);
+    for (size_t i = 0; i < rays.size(); ++i) {
+        Hit a, b;
+        test::tree_intersect(*scene, bvh, rays[i], a);
+        brute->intersect(rays[i], b);
+        expect_same_hit(a, b, i, rays[i]);
+        if (::testing::Test::HasFatalFailure()) return;
+    }
+}
+
+}  // namespace
+}  // namespace stbvh

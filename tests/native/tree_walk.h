@@ -18,9 +18,9 @@ Bvh<N> build_tree(const Scene& scene, const BuildConfig& config) {
 /// Closest hit through the tree, with the leaf intersector the accel uses.
 template <int N>
 bool tree_intersect(const Scene& scene, const Bvh<N>& bvh, const Ray& ray, Hit& hit) {
-    LeafIntersector leaf(scene, bvh.prims.data(), ray);
+    LeafIntersector leaf(scene, bvh.prims.data(), ray, bvh.triangle_blocks.data());
     hit = Hit{};
-    traverse_closest(bvh, ray, [&](uint64_t first, uint64_t count, float) { return leaf.closest(first, count, hit); });
+    traverse_closest(bvh, ray, [&](NodeRef ref, float) { return leaf.closest(ref, hit); });
     return hit.valid();
 }
 

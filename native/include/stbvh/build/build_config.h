@@ -25,12 +25,15 @@ struct BuildConfig {
     int max_leaf_size = 16;        ///< never make a leaf of more (unless the depth limit forces it)
     int max_bins = 32;             ///< object-split bins: min(max_bins, 4 + 0.05 * n)
     int max_depth = 64;            ///< below this depth a set becomes a leaf
+    uint32_t leaf_count_limit = (1u << 22) - 1;  ///< most primitives one leaf reference counts (NodeRef's 22-bit
+                                   ///< field); a larger forced leaf becomes a node over several leaves. Lower only in tests
     bool temporal_splits = true;   ///< allow temporal splits (off = linear-bounds BVH)
     int kway_temporal = 8;         ///< most intervals of the look-ahead k-way temporal split (kway_temporal_split.h;
                                    ///< < 2 = off: the paper's binary temporal split only)
     float kway_theta = 0.8f;       ///< ... tried only where the object split saves less than this share of the leaf cost
                                    ///< (its halves are nearly as large as the set: sweeps cover the node) and the
                                    ///< binary temporal split does not pay either
+    bool inline_static_triangles = true;  ///< leaves of static triangles store their vertices inline (triangle4_block.h)
     bool sequential_temporal = false;  ///< build the two halves of a temporal split one after the other
     int parallel_threshold = 4096; ///< sets at least this large build their children as parallel tasks
     int threads = 0;               ///< 0 = all hardware threads

@@ -17,10 +17,12 @@ struct BuildArrays {
     tbb::concurrent_vector<SpatialNode<N>> spatial_nodes;
     tbb::concurrent_vector<TemporalNode<N>> temporal_nodes;
     tbb::concurrent_vector<PrimEntry> prims;
+    tbb::concurrent_vector<Triangle4Block> triangle_blocks;
 
     size_t bytes() const {
         return static_nodes.size() * sizeof(StaticNode<N>) + spatial_nodes.size() * sizeof(SpatialNode<N>) +
-               temporal_nodes.size() * sizeof(TemporalNode<N>) + prims.size() * sizeof(PrimEntry);
+               temporal_nodes.size() * sizeof(TemporalNode<N>) + prims.size() * sizeof(PrimEntry) +
+               triangle_blocks.size() * sizeof(Triangle4Block);
     }
 };
 
@@ -43,6 +45,12 @@ class DepthFirstLayout {
                 next_prim_ += ref.leaf_count();
                 return NodeRef::leaf(first, ref.leaf_count());
             }
+            case NodeRef::LeafTriangles: {
+                const uint64_t first = next_block_, blocks = (ref.leaf_count() + 3) / 4;
+                block_moves_.push_back({ref.leaf_first(), first, blocks});
+                next_block_ += blocks;
+                return NodeRef::leaf_triangles(first, ref.leaf_count());
+            }
             case NodeRef::Static: return number_inner(ref, in_.static_nodes, new_static_, next_static_, &NodeRef::static_node);
             case NodeRef::Spatial: return number_inner(ref, in_.spatial_nodes, new_spatial_, next_spatial_, &NodeRef::spatial);
             case NodeRef::Temporal:
@@ -62,6 +70,11 @@ class DepthFirstLayout {
             for (uint64_t i = 0; i < m.count; ++i) out.prims[m.to + i] = in_.prims[m.from + i];
         largest = std::max(largest, out.prims.size() * sizeof(PrimEntry));
         tbb::concurrent_vector<PrimEntry>().swap(in_.prims);
+        out.triangle_blocks.resize(next_block_);
+        for (const Move& m : block_moves_)
+            for (uint64_t i = 0; i < m.count; ++i) out.triangle_blocks[m.to + i] = in_.triangle_blocks[m.from + i];
+        largest = std::max(largest, out.triangle_blocks.size() * sizeof(Triangle4Block));
+        tbb::concurrent_vector<Triangle4Block>().swap(in_.triangle_blocks);
         return largest;
     }
 
@@ -92,8 +105,8 @@ class DepthFirstLayout {
     BuildArrays<N>& in_;
     std::vector<uint32_t> new_static_, new_spatial_, new_temporal_;
     size_t next_static_ = 0, next_spatial_ = 0, next_temporal_ = 0;
-    uint64_t next_prim_ = 0;
-    std::vector<Move> moves_;
+    uint64_t next_prim_ = 0, next_block_ = 0;
+    std::vector<Move> moves_, block_moves_;
 };
 }  // namespace detail
 

@@ -48,7 +48,7 @@ class MbsahBuilder {
         if (root.size() == 0) return bvh;
         bvh.root_bounds = root.info.lbounds.global(range);
         const Split split = find_split(root, 0);
-        bvh.root = split.kind == Split::Leaf ? make_leaf(root) : build_node(std::move(root), split, 0);
+        bvh.root = split.kind == Split::Leaf ? make_large_leaf(root) : build_node(std::move(root), split, 0);
 
         tree_bytes_ = arrays_.bytes();
         bvh.root = depth_first_layout(arrays_, bvh.root, bvh, layout_extra_bytes_);
@@ -167,10 +167,24 @@ class MbsahBuilder {
         return count;
     }
 
+    /// True if a leaf of these primitives can store them inline as static triangles: every one a triangle of a
+    /// one-step geometry that lives over the whole shutter and is visible to every ray kind (no lifetime or
+    /// visibility test, no segment lookup needed).
+    bool inline_static_triangles(const PrimRef* refs, size_t n) const {
+        for (size_t i = 0; i < n; ++i) {
+            const MotionGeometry& g = scene_.geometries[refs[i].geom_id];
+            if (g.type != GeometryType::Triangles || g.steps != 1 || g.time_range.lower != 0.0f || g.time_range.upper != 1.0f ||
+                g.visibility != 0xFFFFFFFFu)
+                return false;
+        }
+        return true;
+    }
+
     NodeRef make_leaf(const BuildSet& set) {
         const size_t n = set.size();
         if (n == 0) return NodeRef::empty();
         if (config_.progress) config_.progress->prims_done.fetch_add(n, std::memory_order_relaxed);
+        if (config_.inline_static_triangles && inline_static_triangles(set.data(), n)) return make_triangle_leaf(set.data(), n);
         auto it = arrays_.prims.grow_by(n);
         const size_t first = size_t(it - arrays_.prims.begin());
         const PrimRef* refs = set.data();
@@ -181,6 +195,60 @@ class MbsahBuilder {
             *it = e;
         }
         return NodeRef::leaf(first, n);
+    }
+
+    /// A leaf, or, if the set has more primitives than one leaf reference can count (a set forced into a leaf at
+    /// the depth limit), a node over N slices of it, each again a (large) leaf, as Embree's createLargeLeaf.
+    /// Every slice keeps the whole set's bounds (conservative; such sets are rare).
+    NodeRef make_large_leaf(const BuildSet& set) {
+        const size_t n = set.size(), limit = std::min<size_t>(config_.leaf_count_limit, NodeRef::kMaxLeafCount);
+        if (n <= limit) return make_leaf(set);
+        const LBBox3f global = set.info.lbounds.global(set.range);
+        bool moving = false;
+        for (int a = 0; a < 3; ++a)
+            moving |= global.bounds0.lower[a] != global.bounds1.lower[a] || global.bounds0.upper[a] != global.bounds1.upper[a];
+        NodeRef refs[N];
+        const size_t slice = (n + N - 1) / N;
+        for (int i = 0; i < N; ++i) {
+            BuildSet sub = set;
+            sub.begin = std::min(set.end, set.begin + size_t(i) * slice);
+            sub.end = std::min(set.end, sub.begin + slice);
+            refs[i] = make_large_leaf(sub);
+        }
+        if (moving) {
+            auto it = arrays_.spatial_nodes.grow_by(1);
+            it->clear();
+            for (int i = 0; i < N; ++i) if (!refs[i].is_empty()) it->set(i, refs[i], global);
+            return NodeRef::spatial(size_t(it - arrays_.spatial_nodes.begin()));
+        }
+        auto it = arrays_.static_nodes.grow_by(1);
+        it->clear();
+        for (int i = 0; i < N; ++i) if (!refs[i].is_empty()) it->set(i, refs[i], global.bounds0);
+        return NodeRef::static_node(size_t(it - arrays_.static_nodes.begin()));
+    }
+
+    /// A leaf of static triangles copied inline into blocks of four.
+    NodeRef make_triangle_leaf(const PrimRef* refs, size_t n) {
+        const size_t blocks = (n + 3) / 4;
+        auto it = arrays_.triangle_blocks.grow_by(blocks);
+        const size_t first = size_t(it - arrays_.triangle_blocks.begin());
+        for (size_t b = 0; b < blocks; ++b, ++it) {
+            Triangle4Block& block = *it;
+            block = Triangle4Block{};
+            for (int lane = 0; lane < 4; ++lane) {
+                const size_t i = 4 * b + size_t(lane);
+                if (i >= n) {
+                    block.geom_id[lane] = block.prim_id[lane] = kInvalidId;
+                    continue;
+                }
+                const MotionGeometry& g = scene_.geometries[refs[i].geom_id];
+                const uint32_t p = refs[i].prim_id;
+                block.tri.set(lane, g.position(0, g.vertex(p, 0)), g.position(0, g.vertex(p, 1)), g.position(0, g.vertex(p, 2)));
+                block.geom_id[lane] = refs[i].geom_id;
+                block.prim_id[lane] = p;
+            }
+        }
+        return NodeRef::leaf_triangles(first, n);
     }
 
     /// Build the node for a set that is to be split (algorithm 1, lines 14-25, N-wide). Free slots are
@@ -223,6 +291,9 @@ class MbsahBuilder {
             }
         }
         for (int i = 0; i < count; ++i) temporal |= !(children[i].set.range == range);
+        // A child the depth limit keeps from splitting is a leaf (else the node's own unsplit set would recurse).
+        for (int i = 0; i < count; ++i)
+            if (!splittable(children[i].set, depth + 1)) children[i].split.kind = Split::Leaf;
 
         // Child bounds come from the sets (tight: re-bounded after temporal splits, paper line 25).
         LBBox3f globals[N];
@@ -261,7 +332,7 @@ class MbsahBuilder {
         NodeRef refs[N];
         auto build_child = [&](int i) {
             Child& c = children[i];
-            refs[i] = c.split.kind == Split::Leaf ? make_leaf(c.set) : build_node(std::move(c.set), c.split, depth + 1);
+            refs[i] = c.split.kind == Split::Leaf ? make_large_leaf(c.set) : build_node(std::move(c.set), c.split, depth + 1);
             c.set.refs.reset();  // release temporal-split arrays as soon as the subtree is done
         };
         const bool parallel = total >= size_t(config_.parallel_threshold) && !(temporal && config_.sequential_temporal);

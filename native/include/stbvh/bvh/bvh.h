@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "stbvh/bvh/node.h"
+#include "stbvh/bvh/triangle4_block.h"
 #include "stbvh/util/huge_page_allocator.h"
 
 namespace stbvh {
@@ -16,6 +17,7 @@ struct Bvh {
     HugeVector<SpatialNode<N>> spatial_nodes;
     HugeVector<TemporalNode<N>> temporal_nodes;
     HugeVector<PrimEntry> prims;
+    HugeVector<Triangle4Block> triangle_blocks;  ///< leaves of static triangles (NodeRef::LeafTriangles)
     NodeRef root = NodeRef::empty();
     LBBox3f root_bounds;          ///< global linear bounds of the root
     TimeRange root_range{0, 1};   ///< union of the geometries' time ranges
@@ -23,7 +25,8 @@ struct Bvh {
     /// Bytes of nodes and leaf lists.
     size_t bytes() const {
         return static_nodes.size() * sizeof(StaticNode<N>) + spatial_nodes.size() * sizeof(SpatialNode<N>) +
-               temporal_nodes.size() * sizeof(TemporalNode<N>) + prims.size() * sizeof(PrimEntry) + sizeof(*this);
+               temporal_nodes.size() * sizeof(TemporalNode<N>) + prims.size() * sizeof(PrimEntry) +
+               triangle_blocks.size() * sizeof(Triangle4Block) + sizeof(*this);
     }
     const StaticNode<N>& static_node(NodeRef r) const { return static_nodes[r.index()]; }
     const SpatialNode<N>& spatial(NodeRef r) const { return spatial_nodes[r.index()]; }
@@ -43,6 +46,12 @@ struct Bvh {
             case NodeRef::Temporal: return temporal(r).bounds_at(i, t);
             default: return static_node(r).bounds_at(i, t);
         }
+    }
+    /// Geometry and primitive id of primitive k of leaf r (either leaf kind; vertex indices only for `Leaf`).
+    PrimEntry leaf_entry(NodeRef r, uint64_t k) const {
+        if (r.kind() == NodeRef::Leaf) return prims[r.leaf_first() + k];
+        const Triangle4Block& b = triangle_blocks[r.leaf_first() + k / 4];
+        return {b.geom_id[k % 4], b.prim_id[k % 4]};
     }
     /// Time range of child i of inner node r whose own range is `range`.
     TimeRange child_range(NodeRef r, int i, TimeRange range) const {

@@ -24,7 +24,7 @@ void accumulate(const Scene& scene, const Bvh<N>& bvh, NodeRef ref, const BBox3f
         f.leaf_refs += ref.leaf_count();
         size_t segs = 0;
         for (uint64_t i = 0; i < ref.leaf_count(); ++i) {
-            const PrimEntry e = bvh.prims[ref.leaf_first() + i];
+            const PrimEntry e = bvh.leaf_entry(ref, i);
             segs += active_segment_count(scene.geometries[e.geom_id], range);
         }
         f.cost += wa * double(segs);

@@ -1,8 +1,11 @@
 #pragma once
-/// \file Leaf test over a list of primitive entries: triangles are interpolated to the ray time and tested four
-/// at a time (triangle4_intersector.h), curves one at a time. Same hits as testing each primitive with
+/// \file Leaf test of either leaf kind. Primitive entries (any geometry): triangles are interpolated to the ray
+/// time and tested four at a time (triangle4_intersector.h), curves one at a time. Static-triangle blocks: the
+/// inline vertices are tested as they are, one block at a time. Same hits as testing each primitive with
 /// intersect_prim, bit for bit (brute force does that).
 
+#include "stbvh/bvh/node_ref.h"
+#include "stbvh/bvh/triangle4_block.h"
 #include "stbvh/geometry/prim_intersector.h"
 #include "stbvh/geometry/triangle4_intersector.h"
 
@@ -11,7 +14,32 @@ namespace stbvh {
 /// Intersects the primitives of leaves for one ray.
 class LeafIntersector {
    public:
-    LeafIntersector(const Scene& scene, const PrimEntry* prims, const Ray& ray) : scene_(scene), prims_(prims), lr_(ray) {}
+    /// `prims` and `blocks` are the tree's primitive-entry and static-triangle arrays.
+    LeafIntersector(const Scene& scene, const PrimEntry* prims, const Ray& ray, const Triangle4Block* blocks = nullptr)
+        : scene_(scene), prims_(prims), blocks_(blocks), lr_(ray) {}
+
+    /// Closest hit in leaf `ref` (either kind) merged into `hit`; returns the new closest distance.
+    STBVH_INLINE float closest(NodeRef ref, Hit& hit) {
+        if (ref.kind() != NodeRef::LeafTriangles) return closest(ref.leaf_first(), ref.leaf_count(), hit);
+        if (lr_.ray.mask == 0) return std::min(lr_.ray.tfar, hit.t);  // inline triangles are visible to every ray kind
+        const Triangle4Block* b = blocks_ + ref.leaf_first();
+        for (uint64_t k = 0, blocks = (ref.leaf_count() + 3) / 4; k < blocks; ++k)
+            flush(b[k].tri, b[k].geom_id, b[k].prim_id, b[k].count(), hit);
+        return std::min(lr_.ray.tfar, hit.t);
+    }
+
+    /// True if anything in leaf `ref` (either kind) is hit.
+    bool any(NodeRef ref) {
+        if (ref.kind() != NodeRef::LeafTriangles) return any(ref.leaf_first(), ref.leaf_count());
+        if (lr_.ray.mask == 0) return false;
+        const Triangle4Block* b = blocks_ + ref.leaf_first();
+        Hit hit;
+        for (uint64_t k = 0, blocks = (ref.leaf_count() + 3) / 4; k < blocks; ++k) {
+            flush(b[k].tri, b[k].geom_id, b[k].prim_id, b[k].count(), hit);
+            if (hit.valid()) return true;
+        }
+        return false;
+    }
 
     /// Closest hit among prims [first, first + count) merged into `hit`; returns the new closest distance.
     STBVH_INLINE float closest(uint64_t first, uint64_t count, Hit& hit) {
@@ -74,19 +102,22 @@ class LeafIntersector {
         }
         if (e.geom_id != cached_geom_) cached_geom_ = e.geom_id, seg_ = g.segment_at(lr_.ray.time);
         block_.set(lane, g.position_at(seg_, e.v[0]), g.position_at(seg_, e.v[1]), g.position_at(seg_, e.v[2]));
-        ids_[lane] = e;
+        geom_ids_[lane] = e.geom_id, prim_ids_[lane] = e.prim_id;
         return true;
     }
 
-    STBVH_INLINE void flush(int n, Hit& hit) {
+    STBVH_INLINE void flush(int n, Hit& hit) { flush(block_, geom_ids_, prim_ids_, n, hit); }
+
+    /// Test the first `n` lanes of `tri` (ids per lane) and merge the closest into `hit`.
+    STBVH_INLINE void flush(const Triangle4& tri, const uint32_t* geom_ids, const uint32_t* prim_ids, int n, Hit& hit) {
         alignas(16) float t[4], u[4], v[4];
         const float tfar = std::min(lr_.ray.tfar, hit.t);
-        for (uint32_t m = intersect_triangle4(lr_.wt, lr_.ray.tnear, tfar, block_, n, t, u, v); m; m &= m - 1) {
+        for (uint32_t m = intersect_triangle4(lr_.wt, lr_.ray.tnear, tfar, tri, n, t, u, v); m; m &= m - 1) {
             const int i = __builtin_ctz(m);
-            if (!closer(t[i], ids_[i].geom_id, ids_[i].prim_id, hit)) continue;
+            if (!closer(t[i], geom_ids[i], prim_ids[i], hit)) continue;
             hit.t = t[i], hit.u = u[i], hit.v = v[i];
-            hit.geom_id = ids_[i].geom_id, hit.prim_id = ids_[i].prim_id, hit.inst_id = kInvalidId;
-            const Vec3f a = block_.corner(0, i), b = block_.corner(1, i), c = block_.corner(2, i);
+            hit.geom_id = geom_ids[i], hit.prim_id = prim_ids[i], hit.inst_id = kInvalidId;
+            const Vec3f a = tri.corner(0, i), b = tri.corner(1, i), c = tri.corner(2, i);
             hit.Ng = cross(b - a, c - a);
         }
     }
@@ -94,9 +125,10 @@ class LeafIntersector {
    private:
     const Scene& scene_;
     const PrimEntry* prims_;
+    const Triangle4Block* blocks_;
     LeafRay lr_;
     Triangle4 block_;
-    PrimEntry ids_[4];
+    uint32_t geom_ids_[4], prim_ids_[4];
     uint32_t cached_geom_ = kInvalidId;
     SegmentLookup seg_;
 };

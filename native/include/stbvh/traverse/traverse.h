@@ -9,9 +9,10 @@
 
 namespace stbvh {
 
-/// Stack capacity: each level pushes at most N - 1 entries (the builder stops at depth 120).
+/// Stack capacity: each level pushes at most N - 1 entries (the builder stops at depth 120; a leaf forced there
+/// with more than 2^22 primitives becomes up to three more levels of nodes over leaves).
 template <int N>
-inline constexpr int kStackSize = 121 * (N - 1) + 1;
+inline constexpr int kStackSize = 124 * (N - 1) + 1;
 
 /// A stack entry; plain data so the stack array is never initialized (it is 16 bytes x kStackSize).
 struct StackEntry {
@@ -22,9 +23,15 @@ struct StackEntry {
 /// Ask for all cache lines of a child (node or leaf list) ahead of its test (traversal is bound by fetches).
 template <int N>
 inline void prefetch_node(const Bvh<N>& bvh, NodeRef ref) {
-    if (ref.is_leaf()) {  // the leaf's primitive entries
+    if (ref.kind() == NodeRef::Leaf) {  // the leaf's primitive entries
         const char* p = reinterpret_cast<const char*>(&bvh.prims[ref.leaf_first()]);
         for (size_t off = 0; off < ref.leaf_count() * sizeof(PrimEntry); off += 64) __builtin_prefetch(p + off, 0, 3);
+        return;
+    }
+    if (ref.kind() == NodeRef::LeafTriangles) {  // the leaf's triangle blocks
+        const char* p = reinterpret_cast<const char*>(&bvh.triangle_blocks[ref.leaf_first()]);
+        const size_t bytes = (ref.leaf_count() + 3) / 4 * sizeof(Triangle4Block);
+        for (size_t off = 0; off < bytes; off += 64) __builtin_prefetch(p + off, 0, 3);
         return;
     }
     if (!ref.is_inner()) return;
@@ -46,7 +53,7 @@ inline uint32_t intersect_inner(NodeRef ref, const StaticNode<N>& node, const No
     }
 }
 
-/// Closest hit. `leaf(first, count, tfar)` tests prims [first, first+count) of bvh.prims and returns the
+/// Closest hit. `leaf(ref, tfar)` tests the primitives of leaf `ref` (either leaf kind) and returns the
 /// current closest distance (ray.tfar if none), which prunes the rest of the traversal.
 template <int N, class LeafFn>
 inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf) {
@@ -89,11 +96,11 @@ inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf) {
             for (int k = n - 1; k >= 1; --k) stack[sp++] = hits[k];
             ref = NodeRef{hits[0].bits};
         }
-        if (ref.is_leaf()) tfar = leaf(ref.leaf_first(), ref.leaf_count(), tfar);
+        if (ref.is_leaf()) tfar = leaf(ref, tfar);
     }
 }
 
-/// Any hit: `leaf(first, count)` returns true as soon as a primitive is hit; traversal stops then.
+/// Any hit: `leaf(ref)` returns true as soon as a primitive is hit; traversal stops then.
 template <int N, class LeafFn>
 inline bool traverse_any(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf) {
     if (bvh.root.is_empty() || !bvh.root_range.contains_time(ray.time)) return false;
@@ -114,7 +121,7 @@ inline bool traverse_any(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf) {
                 stack[sp++] = children[i].bits;
             }
         } else if (ref.is_leaf()) {
-            if (leaf(ref.leaf_first(), ref.leaf_count())) return true;
+            if (leaf(ref)) return true;
         }
     }
     return false;
