@@ -31,7 +31,8 @@ PyMethodDef methods[] = {
      "Instruction-set level of this CPU: 'avx2' (x86-64-v3), 'baseline' (x86-64-v2), 'none' or 'unknown'."},
     {nullptr, nullptr, 0, nullptr}};
 
-PyModuleDef module = {PyModuleDef_HEAD_INIT, "_cpu", "CPU feature check of stbvh (picks the compiled kernels).", -1, methods};
+PyModuleDef module = {PyModuleDef_HEAD_INIT, "_cpu", "CPU feature check of stbvh (picks the compiled kernels).", -1, methods,
+                      nullptr, nullptr, nullptr, nullptr};
 
 }  // namespace
 
