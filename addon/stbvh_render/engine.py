@@ -15,7 +15,7 @@ import traceback
 import bpy
 import numpy as np
 
-from . import export, motion
+from . import export, material, motion
 
 #: The last render's outcome: error (str or None), reports [(level, msg)],
 #: steps {object: n}, stats dict, status ("finished", "cancelled", "error").
@@ -98,7 +98,7 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
         raise RenderError("Active camera '%s' is not a camera object" % cam_ob.name)
     shutter = motion.shutter_from_scene(scene, depsgraph.view_layer)
     ex = export.ExportedScene()
-    mats = export.MaterialTable()
+    mats = material.MaterialTable(report, write_exr=lambda path, px: import_stbvh().write_image(path, px))
 
     def on_centre(dg):
         sc = dg.scene
@@ -110,7 +110,7 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
         ex.camera_centre_matrix = motion.camera_matrix(cam_eval, camera_model_matrix)
         ex.camera["dof"] = export.camera_dof(cam_eval, ex.camera_centre_matrix)
         ex.lights = export.lights(dg, report)
-        ex.world = export.world_color(sc.world)
+        ex.world, ex.environment = material.world_light(sc.world, report, mats.images)
         return None
 
     if stats:
@@ -187,15 +187,25 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
         normals = tr.bake_normals() if mesh.kind == "triangles" else None
         if normals is not None:
             np.nan_to_num(normals, copy=False, nan=0.0, posinf=0.0, neginf=0.0)  # 0 = geometric normal
+        tri_materials = mats.triangle_materials(mesh)
+        uvs = None
+        if mesh.kind == "triangles" and mesh.corner_uvs:
+            name = mats.uv_map(mesh) or mesh.render_uv
+            if name not in mesh.corner_uvs:
+                report("WARNING", "%s: textures ask for UV map '%s', which the mesh does not have; '%s' is "
+                                  "used" % (tr.name, name, mesh.render_uv))
+                name = mesh.render_uv
+            uvs = mesh.corner_uvs[name]
         ex.geometries.append({
             "name": tr.name, "type": mesh.kind, "radii": tr.world_radii(),
             "positions": pos, "triangles": mesh.triangles, "normals": normals, "visibility": tr.visibility,
-            "materials": mats.triangle_materials(mesh), "steps": pos.shape[0],
+            "uvs": uvs, "materials": tri_materials, "steps": pos.shape[0],
             "time_range": (0.0, 1.0), "mode": tr.plan.mode, "auto_error": tr.auto_error,
             "dense": tr.plan.sample_count, "num_vertices": pos.shape[1],
         })
         ex.steps[tr.name] = pos.shape[0]
     ex.materials = mats.params
+    ex.textures = mats.textures
     cam = res.camera
     ex.camera["matrices"] = np.stack(cam.matrices).astype(np.float64)
     ex.camera["times"] = np.asarray(cam.times, dtype=np.float64)
@@ -279,6 +289,12 @@ def _settings(scene, view_layer=None):
     s = scene.stbvh
     out = {"samples": int(s.samples), "max_bounces": int(s.max_bounces), "seed": int(s.seed),
            "threads": int(s.threads)}
+    cy = getattr(scene, "cycles", None)  # Cycles' per-class bounce limits, when its add-on is enabled
+    for ours, theirs in (("diffuse_bounces", "diffuse_bounces"), ("glossy_bounces", "glossy_bounces"),
+                         ("transmission_bounces", "transmission_bounces"),
+                         ("transparent_bounces", "transparent_max_bounces")):
+        if cy is not None and hasattr(cy, theirs):
+            out[ours] = int(getattr(cy, theirs))
     out.update(export.film_settings(scene))
     if view_layer is not None:
         out["aovs"] = bool(view_layer.use_pass_z or view_layer.use_pass_normal)
@@ -328,6 +344,11 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, me
             sc.add_triangles(g["positions"], g["triangles"], time_range=g["time_range"],
                              materials=g["materials"], visibility=g.get("visibility", stbvh.VISIBLE_ALL))
     return sc.build(method=method, width=width, threads=threads, progress=part(total - done[0]), **kw)
+
+
+def corner_uvs(ex):
+    """The renderer's ``uvs`` argument: {geometry id: corner UVs} of meshes with a UV map."""
+    return {gid: g["uvs"] for gid, g in enumerate(ex.geometries) if g.get("uvs") is not None}
 
 
 def corner_normals(ex):
@@ -493,7 +514,7 @@ def _render(engine, depsgraph):
     try:
         stats("Rendering", "%s | %s" % (bvh_info, summary))
         out = stbvh.rendering.render_full(accel, camera, materials, lights, settings, progress=progress,
-                                          normals=corner_normals(ex))
+                                          normals=corner_normals(ex), uvs=corner_uvs(ex))
         cancelled = bool(out.get("stats", {}).get("cancelled", False)) or _test_break(engine)
         LAST["stats"]["render"] = dict(out.get("stats", {}))
         images = _pass_images(out, crop)
@@ -555,7 +576,7 @@ def dump_scene(scene, depsgraph, path, report=None):
             p = ex.prototypes[g["instance"]["prototype"]]
             d.update(positions=p["positions"], normals=p["normals"], transforms=g["instance"]["matrices"])
         else:
-            d.update(positions=g["positions"], normals=g.get("normals"))
+            d.update(positions=g["positions"], normals=g.get("normals"), uvs=g.get("uvs"))
         geoms.append(d)
     s = scene.stbvh
     render_dump.save_dump(path, geoms, camera, materials, lights, settings,

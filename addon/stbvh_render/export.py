@@ -30,10 +30,14 @@ class MeshArrays:
     corner_normals float32 [T,3,3]: object-space shading normal per triangle
     corner (smooth, flat, auto smooth and custom split normals alike), or
     None when every face is flat (the renderer then uses the geometric normal).
+
+    corner_uvs: {UV map name: float32 [T,3,2]} per triangle corner (static: read
+    once, topology does not change over the shutter); render_uv: the map marked
+    active for rendering.
     """
 
     def __init__(self, verts, triangles, material_index, slots, kind="triangles", radii=None,
-                 corner_normals=None):
+                 corner_normals=None, corner_uvs=None, render_uv=""):
         self.verts = verts
         self.triangles = triangles
         self.material_index = material_index
@@ -41,6 +45,8 @@ class MeshArrays:
         self.kind = kind
         self.radii = radii
         self.corner_normals = corner_normals
+        self.corner_uvs = corner_uvs or {}  # UV map name -> float32 [T,3,2] per triangle corner
+        self.render_uv = render_uv          # name of the active render UV map
 
     def __repr__(self):
         return "MeshArrays(%s, V=%d, P=%d, slots=%r)" % (self.kind, len(self.verts), len(self.triangles),
@@ -140,6 +146,23 @@ def _corner_normals(me):
     return normals.reshape(nl, 3)[loops].reshape(nt, 3, 3)
 
 
+def _corner_uvs(me):
+    """({UV map name: float32 [T,3,2] per triangle corner}, active render map name)."""
+    out, active = {}, ""
+    nt = len(me.loop_triangles)
+    if nt == 0 or not me.uv_layers:
+        return out, active
+    loops = np.empty(nt * 3, dtype=np.int32)
+    me.loop_triangles.foreach_get("loops", loops)
+    for layer in me.uv_layers:
+        uv = np.empty(len(me.loops) * 2, dtype=np.float32)
+        layer.data.foreach_get("uv", uv)
+        out[layer.name] = uv.reshape(-1, 2)[loops].reshape(nt, 3, 2)
+        if layer.active_render:
+            active = layer.name
+    return out, active or next(iter(out))
+
+
 def _triangulate(me):
     if hasattr(me, "calc_loop_triangles"):  # implicit in 4.x
         me.calc_loop_triangles()
@@ -157,8 +180,9 @@ def mesh_arrays(ob, depsgraph):
         me.loop_triangles.foreach_get("vertices", tris)
         mat = np.empty(nt, dtype=np.int32)
         me.loop_triangles.foreach_get("material_index", mat)
+        uvs, render_uv = _corner_uvs(me)
         return MeshArrays(_vertex_array(me), tris.reshape(nt, 3), mat, _slots(ob),
-                          corner_normals=_corner_normals(me))
+                          corner_normals=_corner_normals(me), corner_uvs=uvs, render_uv=render_uv)
 
     return _with_mesh(ob, depsgraph, read)
 
@@ -181,7 +205,7 @@ def mesh_step(ob, depsgraph, normals=False):
 
 
 # ---------------------------------------------------------------------------
-# Materials and world
+# Node helpers (light node trees; materials and the world are in material.py)
 # ---------------------------------------------------------------------------
 
 def _input(node, *names):
@@ -221,89 +245,6 @@ def _linked_from(node, socket_name):
     while src is not None and src.type == "REROUTE" and src.inputs[0].is_linked:
         src = src.inputs[0].links[0].from_node
     return src
-
-
-def material_params(mat):
-    """Base colour, emission, roughness, metallic of a material (node default values).
-
-    The first shader feeding the active material output: Principled BSDF,
-    Diffuse BSDF or Emission; anything else (or no nodes) falls back to the
-    viewport colour; no material is grey.
-    """
-    out = {"name": mat.name_full if mat is not None else "<default>",
-           "base_color": GREY, "emission": (0.0, 0.0, 0.0), "roughness": 0.5, "metallic": 0.0,
-           "source": "default"}
-    if mat is None:
-        return out
-    out["base_color"] = tuple(float(c) for c in mat.diffuse_color[:3])
-    out["source"] = "viewport"
-    if not mat.use_nodes or mat.node_tree is None:
-        return out
-    shader = _linked_from(_output_node(mat.node_tree, "OUTPUT_MATERIAL"), "Surface")
-    if shader is None:
-        return out
-    if shader.type == "BSDF_PRINCIPLED":
-        out["base_color"] = _value(shader, ("Base Color",), GREY)[:3]
-        ecol = _value(shader, ("Emission Color", "Emission"), (0.0, 0.0, 0.0))[:3]
-        estr = _value(shader, ("Emission Strength",), 1.0)
-        out["emission"] = tuple(c * estr for c in ecol)
-        out["roughness"] = _value(shader, ("Roughness",), 0.5)
-        out["metallic"] = _value(shader, ("Metallic",), 0.0)
-        out["source"] = "principled"
-    elif shader.type == "BSDF_DIFFUSE":
-        out["base_color"] = _value(shader, ("Color",), GREY)[:3]
-        out["roughness"] = 1.0
-        out["source"] = "diffuse"
-    elif shader.type == "EMISSION":
-        col = _value(shader, ("Color",), (1.0, 1.0, 1.0))[:3]
-        s = _value(shader, ("Strength",), 1.0)
-        out["base_color"] = (0.0, 0.0, 0.0)
-        out["emission"] = tuple(c * s for c in col)
-        out["source"] = "emission"
-    return out
-
-
-def world_color(world):
-    """Background colour x strength of the world (black without a world)."""
-    if world is None:
-        return (0.0, 0.0, 0.0)
-    if world.use_nodes and world.node_tree is not None:
-        bg = _linked_from(_output_node(world.node_tree, "OUTPUT_WORLD"), "Surface")
-        if bg is not None and bg.type == "BACKGROUND":
-            col = _value(bg, ("Color",), (0.0, 0.0, 0.0))[:3]
-            s = _value(bg, ("Strength",), 1.0)
-            return tuple(c * s for c in col)
-        if bg is not None:
-            return (0.0, 0.0, 0.0)
-    return tuple(float(c) for c in world.color[:3])
-
-
-class MaterialTable:
-    """Global material list; maps per-object slots (material datablocks) to global indices (0 = default grey)."""
-
-    def __init__(self):
-        self.params = [material_params(None)]
-        self.index = {}
-
-    def get(self, mat):
-        """Global index of a material datablock (None = the default material)."""
-        if mat is None:
-            return 0
-        key = mat.name_full
-        i = self.index.get(key)
-        if i is None:
-            i = len(self.params)
-            self.params.append(material_params(mat))
-            self.index[key] = i
-        return i
-
-    def triangle_materials(self, mesh):
-        """Global material index per triangle of a MeshArrays."""
-        if not mesh.slots:
-            return np.zeros(len(mesh.triangles), dtype=np.int32)
-        lut = np.array([self.get(m) for m in mesh.slots], dtype=np.int32)
-        idx = np.clip(mesh.material_index, 0, len(lut) - 1)
-        return lut[idx]
 
 
 # ---------------------------------------------------------------------------
@@ -506,13 +447,15 @@ class ExportedScene:
         self.geometries = []   # dicts: name, positions [S,V,3] f32, triangles [T,3] i32, materials [T] i32, steps
         #                        (rigid meshes: engine.InstanceGeometry with "instance": prototype, matrices)
         self.prototypes = []   # object-space meshes shared by instances: positions [1,V,3], triangles, normals, materials
-        self.materials = []    # material_params dicts, index = global material id
+        self.materials = []    # material.MaterialTable entries (name, closures, base_color, emission), index = global id
         self.lights = []
         self.world = (0.0, 0.0, 0.0)
         self.camera = None     # camera_params dict + "matrices" [S,4,4] camera-to-world, "times"
         self.settings = {}
         self.steps = {}        # object name -> steps chosen
         self.warnings = []
+        self.textures = []     # the renderer's texture dicts (material.ImageTable)
+        self.environment = None  # the world's environment dict (material.world_light)
 
 
 def renderer_inputs(ex):
@@ -539,10 +482,14 @@ def renderer_inputs(ex):
     materials = {
         "base_color": np.array([m["base_color"] for m in ex.materials], np.float32).reshape(-1, 3),
         "emission": np.array([m["emission"] for m in ex.materials], np.float32).reshape(-1, 3),
+        "closures": [m["closures"] for m in ex.materials],
+        "textures": list(getattr(ex, "textures", [])),
     }
     lights = []
+    env = getattr(ex, "environment", None)
     if any(c > 0.0 for c in ex.world):
-        lights.append({"type": "world", "color": [float(c) for c in ex.world], "strength": 1.0})
+        lights.append({"type": "world", "color": [float(c) for c in ex.world], "strength": 1.0,
+                       **({"environment": env} if env else {})})
     for la in ex.lights:
         d = {"type": la["type"].lower(), "name": la["name"],
              "color": [float(c) for c in la["color"]], "energy": la["energy"],
@@ -564,6 +511,8 @@ def renderer_inputs(ex):
     settings = {
         "samples": int(s.get("samples", 16)), "seed": int(s.get("seed", 0)),
         "threads": int(s.get("threads", 0)), "max_bounces": int(s.get("max_bounces", 4)),
+        **{k: int(s[k]) for k in ("diffuse_bounces", "glossy_bounces", "transmission_bounces",
+                                  "transparent_bounces") if k in s},
         "filter": s.get("filter", "blackman_harris"), "filter_width": float(s.get("filter_width", 1.5)),
         "shutter_curve": s.get("shutter_curve"),
         "film_transparent": bool(s.get("film_transparent", False)),

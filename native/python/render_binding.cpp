@@ -84,6 +84,106 @@ render::MaterialTable read_materials(const FloatArray& base, const FloatArray& e
     return t;
 }
 
+Vec3f vec3(const py::dict& d, const char* key) {
+    const std::vector<float> v = get<std::vector<float>>(d, key);
+    if (v.size() != 3) fail(std::string("closure '") + key + "' must have 3 values");
+    return {v[0], v[1], v[2]};
+}
+
+/// Closure lists (already checked and completed by rendering.normalize_materials): one list of
+/// dicts per material, replacing that material's two-colour form when not empty.
+void read_closures(const py::object& obj, render::MaterialTable& t) {
+    if (obj.is_none()) return;
+    const py::list mats = obj.cast<py::list>();
+    if (mats.size() != t.materials.size()) fail("materials closures: one list per material needed");
+    for (size_t i = 0; i < mats.size(); ++i) {
+        render::Material& m = t.materials[i];
+        for (const py::handle h : mats[i].cast<py::list>()) {
+            const py::dict d = h.cast<py::dict>();
+            render::ClosureDesc c;
+            const int kind = get<int>(d, "kind");
+            if (kind < 0 || kind > int(render::ClosureKind::Principled)) fail("closure kind out of range");
+            c.kind = render::ClosureKind(kind);
+            c.weight = vec3(d, "weight");
+            c.color = vec3(d, "color");
+            c.roughness = get<float>(d, "roughness");
+            c.ior = get<float>(d, "ior");
+            c.strength = get<float>(d, "strength");
+            c.metallic = get<float>(d, "metallic");
+            c.specular = get<float>(d, "specular");
+            c.specular_tint = get<float>(d, "specular_tint");
+            c.transmission = get<float>(d, "transmission");
+            c.transmission_roughness = get<float>(d, "transmission_roughness");
+            c.emission = vec3(d, "emission");
+            c.alpha = get<float>(d, "alpha");
+            c.sheen = get<float>(d, "sheen");
+            c.sheen_tint = get<float>(d, "sheen_tint");
+            c.clearcoat = get<float>(d, "clearcoat");
+            c.clearcoat_roughness = get<float>(d, "clearcoat_roughness");
+            c.subsurface = get<float>(d, "subsurface");
+            c.subsurface_color = vec3(d, "subsurface_color");
+            for (const auto& in : get<std::vector<std::vector<int>>>(d, "inputs")) {
+                if (in.size() != 3) fail("closure inputs must be [param, texture, channel]");
+                c.inputs.push_back({render::ClosureParam(in[0]), in[1], render::TextureChannel(in[2])});
+            }
+            for (const auto& f : get<std::vector<std::vector<int>>>(d, "factors")) {
+                if (f.size() != 3) fail("closure factors must be [texture, channel, invert]");
+                c.factors.push_back({f[0], render::TextureChannel(f[1]), f[2] != 0});
+            }
+            m.closures.push_back(c);
+        }
+        if (!m.closures.empty()) m.emission = render::closure_emission(m.closures);
+    }
+}
+
+/// Textures (checked by rendering.normalize_materials): dicts path, srgb, interpolation, extension.
+render::TextureSet read_textures(const py::object& obj) {
+    std::vector<render::TextureDesc> descs;
+    if (obj.is_none()) return {};
+    for (const py::handle h : obj.cast<py::list>()) {
+        const py::dict d = h.cast<py::dict>();
+        render::TextureDesc t;
+        t.path = get<std::string>(d, "path");
+        t.srgb = get<bool>(d, "srgb");
+        t.interpolation = render::TextureInterpolation(get<int>(d, "interpolation"));
+        t.extension = render::TextureExtension(get<int>(d, "extension"));
+        descs.push_back(t);
+    }
+    try {
+        return render::TextureSet(std::move(descs));
+    } catch (const std::invalid_argument& e) {
+        fail(std::string("materials ") + e.what());
+    }
+}
+
+/// Corner UVs {geometry id: float [P, 3, 2]}.
+std::vector<render::CornerUVs> read_uvs(const py::object& obj, const Scene& scene) {
+    std::vector<render::CornerUVs> out;
+    if (obj.is_none()) return out;
+    if (!py::isinstance<py::dict>(obj)) fail("uvs must be a dict {geometry id: float [P, 3, 2]}");
+    for (auto item : obj.cast<py::dict>()) {
+        int64_t gid = -1;
+        try {
+            gid = item.first.cast<int64_t>();
+        } catch (const py::cast_error&) {
+            fail("uvs keys must be geometry ids (int)");
+        }
+        const std::string name = "uvs[" + std::to_string(gid) + "]";
+        if (gid < 0 || size_t(gid) >= scene.geometries.size()) fail(name + ": no such geometry");
+        const MotionGeometry& g = scene.geometries[size_t(gid)];
+        if (g.type != GeometryType::Triangles) fail(name + ": geometry is not a triangle mesh");
+        FloatArray a = FloatArray::ensure(item.second);
+        if (!a || a.ndim() != 3 || a.shape(0) != py::ssize_t(g.num_prims) || a.shape(1) != 3 || a.shape(2) != 2)
+            fail(name + " must have shape [" + std::to_string(g.num_prims) + ", 3, 2]");
+        if (out.size() <= size_t(gid)) out.resize(size_t(gid) + 1);
+        const float* d = a.data();
+        for (py::ssize_t i = 0; i < a.size(); ++i)
+            if (!std::isfinite(d[i])) fail(name + " must be finite: element " + std::to_string(i / 6));
+        out[size_t(gid)].uv.assign(d, d + a.size());
+    }
+    return out;
+}
+
 std::vector<render::Light> read_lights(const FloatArray& rows) {
     if (rows.ndim() != 2 || rows.shape(1) != kLightRow)
         fail("lights must be packed as [K, " + std::to_string(kLightRow) + "]");
@@ -160,7 +260,8 @@ py::array_t<float> to_array(const std::vector<float>& v, int h, int w, int c) {
 py::dict render_native(const py::object& accel_obj, const py::dict& cam, const py::object& transforms,
                        const py::object& base_color, const py::object& emission, const py::object& light_rows,
                        const py::dict& settings, const py::object& shutter_curve, const py::object& progress,
-                       const py::object& normals_obj) {
+                       const py::object& normals_obj, const py::object& closures, const py::object& textures_obj,
+                       const py::object& uvs_obj, const py::object& env_obj) {
     AccelHandle* handle = nullptr;
     try {
         handle = &accel_obj.cast<AccelHandle&>();
@@ -170,8 +271,27 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
     if (!handle->accel) fail("accel is empty");
     render::Camera camera = read_camera(cam, FloatArray::ensure(transforms));
     render::MaterialTable materials = read_materials(FloatArray::ensure(base_color), FloatArray::ensure(emission));
+    read_closures(closures, materials);
     std::vector<render::Light> lights = read_lights(FloatArray::ensure(light_rows));
     std::vector<render::CornerNormals> normals = read_normals(normals_obj, handle->accel->scene());
+    render::TextureSet textures = read_textures(textures_obj);
+    std::vector<render::CornerUVs> uvs = read_uvs(uvs_obj, handle->accel->scene());
+    std::shared_ptr<const render::EnvironmentMap> environment;
+    if (!env_obj.is_none()) {
+        const py::dict d = env_obj.cast<py::dict>();
+        render::TextureDesc t;
+        t.path = get<std::string>(d, "path");
+        t.srgb = get<bool>(d, "srgb");
+        t.interpolation = render::TextureInterpolation(get<int>(d, "interpolation"));
+        t.extension = render::TextureExtension::Repeat;
+        const std::vector<float> R = get<std::vector<float>>(d, "rotation");
+        if (R.size() != 9) fail("environment rotation must be 3x3");
+        try {
+            environment = std::make_shared<render::EnvironmentMap>(t, R.data(), Vec3f(1.0f));
+        } catch (const std::invalid_argument& e) {
+            fail(std::string("lights: world ") + e.what());
+        }
+    }
 
     render::RenderSettings s;
     s.samples = get<int>(settings, "samples");
@@ -182,6 +302,10 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
     s.filter_width = get<float>(settings, "filter_width");
     s.aovs = get<bool>(settings, "aovs");
     s.integrator.max_bounces = get<int>(settings, "max_bounces");
+    s.integrator.diffuse_bounces = get<int>(settings, "diffuse_bounces");
+    s.integrator.glossy_bounces = get<int>(settings, "glossy_bounces");
+    s.integrator.transmission_bounces = get<int>(settings, "transmission_bounces");
+    s.integrator.transparent_bounces = get<int>(settings, "transparent_bounces");
     s.integrator.clamp_direct = get<float>(settings, "clamp_direct");
     s.integrator.clamp_indirect = get<float>(settings, "clamp_indirect");
     s.integrator.film_transparent = get<bool>(settings, "film_transparent");
@@ -196,7 +320,8 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
     std::unique_ptr<render::Renderer> r;
     try {
         r = std::make_unique<render::Renderer>(handle->accel, std::move(camera), std::move(materials),
-                                               std::move(lights), s, std::move(normals));
+                                               std::move(lights), s, std::move(normals), std::move(textures),
+                                               std::move(uvs), environment);
     } catch (const std::invalid_argument& e) {
         fail(e.what());
     } catch (const std::bad_alloc&) {
@@ -288,6 +413,8 @@ void bind_render(py::module_& m) {
     m.def("render_native", &render_native, py::arg("accel"), py::arg("camera"), py::arg("transforms"),
           py::arg("base_color"), py::arg("emission"), py::arg("lights"), py::arg("settings"),
           py::arg("shutter_curve") = py::none(), py::arg("progress") = py::none(), py::arg("normals") = py::none(),
+          py::arg("closures") = py::none(), py::arg("textures") = py::none(), py::arg("uvs") = py::none(),
+          py::arg("environment") = py::none(),
           "Progressive path-traced render (use stbvh.render, which checks its arguments). Returns a dict:\n"
           "combined float32 [H, W, 4] (rows top-down), optional depth/normal/albedo, stats.");
     m.def("write_image", &write_image_native, py::arg("path"), py::arg("image"),

@@ -207,9 +207,11 @@ def test_lights_seen_by_camera():
 
 
 def test_corner_normals_shade_like_the_tilted_normal():
-    # A flat plane whose corner normals all lean 60 degrees: under a sun from straight above the
-    # white Lambert plane reads S cos(60) / pi; the normal AOV is the leaning normal.
-    t = math.radians(60)
+    # A flat plane whose corner normals all lean 40 degrees: under a sun from straight above the
+    # white Lambert plane reads S cos(40) / pi; the normal AOV is the leaning normal. (Below 45
+    # degrees: beyond it the view's mirror direction would point under the plane and Cycles'
+    # ensure_valid_reflection, which the renderer follows, tilts the normal back.)
+    t = math.radians(40)
     n = np.array([0.0, math.sin(t), math.cos(t)], np.float32)
     s = stbvh.Scene()
     P = np.array([[-50, -50, 0], [50, -50, 0], [50, 50, 0], [-50, 50, 0]], np.float32)

@@ -20,12 +20,14 @@ for each geometry i in 0..G-1:
 ``geom{i}_radii``          float32 [V] or [steps, V] (curves only)
 ``geom{i}_normals``        float32 [P, 3, 3] or [steps, P, 3, 3] corner shading normals (optional, triangles)
 ``geom{i}_visibility``     int: ray kinds that see it, stbvh.VISIBLE_* bits (optional; default all)
+``geom{i}_uvs``            float32 [P, 3, 2] corner UVs (optional, triangles)
 ``geom{i}_name``           str (optional, informational)
 ``geom{i}_transforms``     float32 [M, 4, 4] (optional): the geometry is an instance (``Scene.add_instance``) of
                            its own triangles, whose ``positions`` [1, V, 3] and ``normals`` are then object space
 ``camera_json``            str: JSON of the camera dict of ``stbvh.rendering`` without "transforms"
 ``camera_transforms``      float32 [steps, 4, 4] camera-to-world
 ``materials_base_color``   float32 [M, 3]
+``materials_closures_json`` (optional) JSON of ``materials["closures"]``
 ``materials_emission``     float32 [M, 3]
 ``lights_json``            str: JSON list of light dicts (``stbvh.rendering`` formats; arrays as lists)
 ``settings_json``          str: JSON of the settings dict (``shutter_curve`` as a list or null)
@@ -63,6 +65,7 @@ def save_dump(path, geometries, camera, materials, lights, settings, build=None)
     geometries: list of dicts {"type": "triangles"|"curves", "positions": [steps, V, 3] (or [V, 3]),
     "indices": [P, 3|2], "time_range": (t0, t1) (default (0, 1)), "materials": [P] (optional),
     "radii": [V] | [steps, V] (curves), "normals": [P, 3, 3] | [steps, P, 3, 3] (optional), "visibility": int
+    (optional), "uvs": [P, 3, 2]
     (optional), "name": str (optional)}.
     camera, materials, lights, settings: the dicts of ``stbvh.render``. build: Scene.build kwargs.
     """
@@ -86,6 +89,8 @@ def save_dump(path, geometries, camera, materials, lights, settings, build=None)
             data[f"geom{i}_normals"] = np.asarray(g["normals"], np.float32)
         if g.get("visibility") is not None:
             data[f"geom{i}_visibility"] = np.array(int(g["visibility"]), np.int64)
+        if g.get("uvs") is not None:
+            data[f"geom{i}_uvs"] = np.asarray(g["uvs"], np.float32)
         if g.get("name") is not None:
             data[f"geom{i}_name"] = np.array(str(g["name"]))
         if g.get("transforms") is not None:
@@ -99,6 +104,8 @@ def save_dump(path, geometries, camera, materials, lights, settings, build=None)
     em = materials.get("emission")
     data["materials_base_color"] = base
     data["materials_emission"] = (np.zeros_like(base) if em is None else np.asarray(em, np.float32).reshape(-1, 3))
+    if materials.get("closures") is not None:
+        data["materials_closures_json"] = np.array(json.dumps(_jsonable(list(materials["closures"]))))
     data["lights_json"] = np.array(json.dumps(_jsonable(list(lights or []))))
     data["settings_json"] = np.array(json.dumps(_jsonable(dict(settings or {}))))
     data["build_json"] = np.array(json.dumps(_jsonable(dict(build or {}))))
@@ -130,6 +137,8 @@ def load_dump(path):
                 g["normals"] = z[f"geom{i}_normals"]
             if f"geom{i}_visibility" in z:
                 g["visibility"] = int(z[f"geom{i}_visibility"])
+            if f"geom{i}_uvs" in z:
+                g["uvs"] = z[f"geom{i}_uvs"]
             if f"geom{i}_name" in z:
                 g["name"] = str(z[f"geom{i}_name"])
             if f"geom{i}_transforms" in z:
@@ -138,6 +147,8 @@ def load_dump(path):
         camera = load_json(z, "camera_json", dict)
         camera["transforms"] = z["camera_transforms"]
         materials = {"base_color": z["materials_base_color"], "emission": z["materials_emission"]}
+        if "materials_closures_json" in z:
+            materials["closures"] = load_json(z, "materials_closures_json", list)
         lights = load_json(z, "lights_json", list)
         settings = load_json(z, "settings_json", dict)
         build = load_json(z, "build_json", dict) if "build_json" in z else {}
@@ -173,6 +184,12 @@ def _build(scene, kw):
         return scene.build(**kw)
     except TypeError as e:  # a wrong type in build_json (pybind11's argument check)
         raise ValueError(f"build settings {kw!r} do not fit Scene.build: {str(e).splitlines()[0]}") from None
+
+
+def dump_uvs(dump):
+    """The `uvs` argument of stbvh.render for a loaded dump (None if no geometry has UVs)."""
+    u = {i: g["uvs"] for i, g in enumerate(dump["geometries"]) if g.get("uvs") is not None}
+    return u or None
 
 
 def dump_normals(dump):
@@ -217,7 +234,8 @@ def main(argv=None):
             return True
 
         out = stbvh.rendering.render_full(accel, dump["camera"], dump["materials"], dump["lights"], settings,
-                                          progress=progress, normals=dump_normals(dump))
+                                          progress=progress, normals=dump_normals(dump),
+                                          uvs=dump_uvs(dump))
         stbvh.write_image(a.out, out["combined"])
         if settings.get("aovs"):
             base, _ = os.path.splitext(a.out)

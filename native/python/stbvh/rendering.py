@@ -45,12 +45,52 @@ come from ``Scene.add_triangles(..., materials=int [count])`` (default 0). A pri
 is >= M gets the default material (albedo 0.8, no emission). ``materials`` may be ``None`` or
 ``{}``: one default material. ``emission`` may be omitted (zeros).
 
+Closures (``"closures"``: a list with one entry per material; ``base_color`` may then be omitted):
+each entry is a list of closure dicts (Blender's shader nodes after Mix / Add Shader are folded
+into weights), or ``None`` / ``[]`` for the two-colour form above. Every closure has ``"type"``
+and ``"weight"`` (3 floats or one; default 1: the product of the Mix Shader factors above it,
+Add Shader adds closures with weight 1), optional ``"name"`` and ``"distribution"``
+(informational), and the inputs of its node (defaults shown; colours are 3 floats or one):
+
+* ``{"type": "diffuse", "color": 0.8, "roughness": 0}`` (Lambert; Oren-Nayar roughness is ignored)
+* ``{"type": "glossy", "color": 0.8, "roughness": 0.5}`` (GGX, single scattering)
+* ``{"type": "glass", "color": 1, "roughness": 0, "ior": 1.45}`` (GGX reflection × F(N·I) plus GGX
+  refraction × (1 - F), as Cycles 3.4's Glass BSDF), ``{"type": "refraction", ...same keys...}``
+* ``{"type": "transparent", "color": 1}``, ``{"type": "emission", "color": 1, "strength": 1}``
+* ``{"type": "principled", "base_color": 0.8, "metallic": 0, "specular": 0.5, "specular_tint": 0,
+  "roughness": 0.5, "ior": 1.45, "transmission": 0, "transmission_roughness": 0, "emission": 0,
+  "emission_strength": 1, "alpha": 1, "sheen": 0, "sheen_tint": 0.5, "clearcoat": 0,
+  "clearcoat_roughness": 0.03, "subsurface": 0, "subsurface_color": 0.8}``: Cycles 3.4's Principled
+  BSDF v1 (principled diffuse, GGX specular with the principled Fresnel, GGX glass for
+  transmission, GGX clearcoat, sheen, emission, Alpha as a mixed-in Transparent BSDF). Approximated:
+  Multiscatter GGX (single-scatter GGX is used; it is darker at high roughness, see
+  ``tests/native/test_bsdf.cpp``) and subsurface (its colour is blended into the diffuse colour).
+
+Image textures (``"textures"``: a list of ``{"path": str, "colorspace": "sRGB" | "Non-Color"
+(default sRGB; anything but sRGB reads values as stored), "interpolation": "Linear" | "Closest" |
+"Cubic" | "Smart", "extension": "REPEAT" | "EXTEND" | "CLIP" | "MIRROR"}``, read by OpenImageIO's
+TextureSystem with a 256 MB tile cache): a closure input ``color`` / ``base_color``, ``roughness``,
+``metallic``, ``specular``, ``alpha``, ``transmission`` or ``subsurface_color`` may be
+``{"texture": index, "channel": "color" | "alpha"}`` (a scalar input reads the colour's Rec. 709
+luminance, as Cycles converts colour to float), and ``"factors": [{"texture": index, "channel",
+"invert": bool}]`` multiplies the closure weight by the texture value f (or 1 - f): a Mix Shader
+factor. Textures are read at the UV of the ``uvs`` keyword of ``render`` (``{geometry id: float
+[P, 3, 2]}`` per triangle corner, Blender's UV convention, v up); geometries without UVs read
+(0, 0). sRGB is decoded after filtering; the finest MIP level is read (no ray differentials).
+
+The emission of closures also lights the scene (emissive triangles are sampled as lights).
+Transparent closures are seen through by camera and shadow rays (``transparent_bounces``).
+
 lights
 ------
 A list of dicts (or ``None``). Energies use Blender's units and names:
 
-* ``{"type": "world", "color": [r, g, b], "strength": 1.0}``: uniform background radiance
-  colour × strength (seen by camera rays unless ``film_transparent``). At most one.
+* ``{"type": "world", "color": [r, g, b], "strength": 1.0, "environment": None}``: background
+  radiance colour × strength (seen by camera rays unless ``film_transparent``). At most one.
+  ``"environment"``: ``{"path": equirectangular image, "colorspace": "Non-Color" (or "sRGB"),
+  "interpolation": "Linear", "rotation": 3x3 (a Mapping node's rotation, applied to world
+  directions before the lookup)}``: Cycles' Environment Texture (equirectangular); the radiance is
+  colour × strength × texture, importance sampled by luminance (MIS with the BSDFs).
 * ``{"type": "sun", "color": [1, 1, 1], "energy": S (W/m², Blender's sun Strength),
   "angle": radians (default 0.00918 = Blender's 0.526°), "matrix" | "direction", "visible_camera": False}``
 * ``{"type": "point", "color", "energy": P (W), "radius": shadow_soft_size (default 0.25, Blender's),
@@ -76,8 +116,10 @@ settings
 --------
 ``{``
   ``"samples"``: 16 (per pixel), ``"seed"``: 0, ``"threads"``: 0 (0 = the accel's default: all),
-  ``"max_bounces"``: 4 (Cycles' meaning: N indirect bounces = at most N + 1 diffuse interactions;
-  pass ``min(max_bounces, diffuse_bounces)`` of a Cycles scene; defaults 12 and 4 give 4),
+  ``"max_bounces"``: 4 (Cycles' meaning: N indirect bounces = at most N + 1 interactions),
+  ``"diffuse_bounces"``, ``"glossy_bounces"``, ``"transmission_bounces"``: no limit besides
+  max_bounces by default (Cycles' per-class limits, same counting), ``"transparent_bounces"``: 8
+  (surfaces a ray may pass through a Transparent closure; not counted as bounces),
   ``"filter"``: ``"blackman_harris"`` | ``"box"`` | ``"gaussian"`` (default blackman_harris),
   ``"filter_width"``: 1.5 (pixels, 0.01 to 64; box is always 1 wide, as Blender forces it),
   ``"shutter_curve"``: ``None`` or float ``[n >= 2]`` weights at equidistant times over [0, 1]
@@ -128,6 +170,7 @@ import math
 import numpy as np
 
 from . import _native
+from .closures import normalize_closures, normalize_textures
 
 __all__ = ["render", "render_full", "write_image", "read_image", "normalize_camera", "normalize_materials",
            "normalize_lights", "normalize_settings", "pack_lights"]
@@ -165,6 +208,10 @@ _SETTINGS_DEFAULTS = {
     "seed": 0,
     "threads": 0,
     "max_bounces": 4,
+    "diffuse_bounces": 1 << 20,
+    "glossy_bounces": 1 << 20,
+    "transmission_bounces": 1 << 20,
+    "transparent_bounces": 8,
     "filter": "blackman_harris",
     "filter_width": 1.5,
     "shutter_curve": None,
@@ -178,7 +225,7 @@ _SETTINGS_DEFAULTS = {
 }
 
 _LIGHT_KEYS = {
-    "world": {"type", "color", "strength", "name"},
+    "world": {"type", "color", "strength", "name", "environment"},
     "sun": {"type", "color", "energy", "strength", "angle", "matrix", "direction", "visible_camera", "name"},
     "point": {"type", "color", "energy", "radius", "matrix", "position", "visible_camera", "name"},
     "spot": {"type", "color", "energy", "radius", "matrix", "position", "direction", "spot_size",
@@ -310,10 +357,14 @@ def normalize_camera(camera):
 
 
 def normalize_materials(materials):
-    """Check a materials dict; returns (base_color float32 [M, 3], emission float32 [M, 3])."""
+    """Check a materials dict; returns (base_color float32 [M, 3], emission float32 [M, 3],
+    closures: None or one list of complete closure dicts per material, textures: list of dicts)."""
     if materials is None or (isinstance(materials, dict) and not materials):
-        return np.full((1, 3), 0.8, np.float32), np.zeros((1, 3), np.float32)
-    _check_keys(materials, {"base_color", "emission", "names"}, "materials")
+        return np.full((1, 3), 0.8, np.float32), np.zeros((1, 3), np.float32), None, []
+    _check_keys(materials, {"base_color", "emission", "names", "closures", "textures"}, "materials")
+    if "base_color" not in materials and materials.get("closures") is not None:
+        n = len(materials["closures"]) if isinstance(materials["closures"], (list, tuple)) else 0
+        materials = dict(materials, base_color=np.full((max(n, 1), 3), 0.8, np.float32))
     if "base_color" not in materials:
         _fail("materials['base_color'] is required ([M, 3])")
     base = _array(materials["base_color"], "materials['base_color']", (None, 3))
@@ -328,7 +379,8 @@ def normalize_materials(materials):
         if len(neg):
             i, j = neg[0]
             _fail(f"materials['{key}'] must be >= 0: materials['{key}'][{i}][{j}] = {arr[i, j]}")
-    return base, em
+    textures = normalize_textures(materials.get("textures"))
+    return base, em, normalize_closures(materials.get("closures"), base.shape[0], textures), textures
 
 
 def _vec3(value, name):
@@ -371,6 +423,8 @@ def normalize_lights(lights):
             if worlds > 1:
                 _fail(f"{name}: at most one world light")
             d["strength"] = _number(l.get("strength", 1.0), f"{name}['strength']", 0.0)
+            if l.get("environment") is not None:
+                d["environment"] = _environment(l["environment"], f"{name}['environment']")
             out.append(d)
             continue
         if "energy" in l and "strength" in l:
@@ -443,6 +497,22 @@ def normalize_lights(lights):
     return out
 
 
+def _environment(env, name):
+    """Check a world's environment dict: path, colorspace, interpolation, rotation (3x3 applied to
+    world directions before the lookup, default identity)."""
+    if isinstance(env, str):
+        env = {"path": env}
+    if not isinstance(env, dict) or not isinstance(env.get("path"), str):
+        _fail(f"{name} must be a dict with a 'path' (str)")
+    _check_keys(env, {"path", "colorspace", "interpolation", "rotation", "name"}, name)
+    t = normalize_textures([{k: v for k, v in env.items() if k in ("path", "colorspace", "interpolation")}])[0]
+    R = _array(env.get("rotation", np.eye(3)), f"{name}['rotation']", (3, 3), np.float64)
+    if not np.allclose(R @ R.T, np.eye(3), atol=1e-4):
+        _fail(f"{name}['rotation'] must be a rotation matrix")
+    return {"path": t["path"], "srgb": t["srgb"], "interpolation": t["interpolation"],
+            "rotation": [float(x) for x in R.ravel()]}
+
+
 def pack_lights(lights):
     """Pack normalized light dicts into float32 [K, 22] rows for the native renderer."""
     rows = np.zeros((len(lights), _LIGHT_FIELDS), np.float32)
@@ -484,6 +554,8 @@ def normalize_settings(settings):
     s["seed"] = _number(s["seed"], "settings['seed']", 0, (1 << 32) - 1, integer=True)
     s["threads"] = _number(s["threads"], "settings['threads']", 0, 4096, integer=True)
     s["max_bounces"] = _number(s["max_bounces"], "settings['max_bounces']", 0, 1024, integer=True)
+    for k in ("diffuse_bounces", "glossy_bounces", "transmission_bounces", "transparent_bounces"):
+        s[k] = _number(s[k], f"settings['{k}']", 0, 1 << 20, integer=True)
     if s["filter"] not in ("blackman_harris", "box", "gaussian"):
         _fail(f"settings['filter'] must be 'blackman_harris', 'box' or 'gaussian', got {s['filter']!r}")
     s["filter_width"] = _number(s["filter_width"], "settings['filter_width']", 0.01, 64.0)  # Blender's range
@@ -514,30 +586,34 @@ def normalize_settings(settings):
     return s
 
 
-def render_full(accel, camera, materials, lights, settings, progress=None, normals=None):
+def render_full(accel, camera, materials, lights, settings, progress=None, normals=None, uvs=None):
     """Render and return the dict described in the module docstring (combined, AOVs, stats)."""
     if not isinstance(accel, _native.Accel):
         _fail(f"accel must be an stbvh.Accel (from Scene.build), got {type(accel).__name__}")
     cam, transforms = normalize_camera(camera)
-    base, emission = normalize_materials(materials)
-    rows = pack_lights(normalize_lights(lights))
+    base, emission, closures, textures = normalize_materials(materials)
+    norm_lights = normalize_lights(lights)
+    rows = pack_lights(norm_lights)
+    environment = next((d["environment"] for d in norm_lights if d.get("environment") is not None), None)
     s = normalize_settings(settings)
     if progress is not None and not callable(progress):
         _fail("progress must be callable or None")
+    if uvs is not None and not isinstance(uvs, dict):
+        _fail("uvs must be None or a dict {geometry id: float [P, 3, 2]}")
     if normals is not None and not isinstance(normals, dict):
         _fail("normals must be None or a dict {geometry id: float [P, 3, 3] or [steps, P, 3, 3]}")
     native_settings = {k: v for k, v in s.items() if k != "shutter_curve"}
     return _native.render_native(accel, cam, transforms, base, emission, rows, native_settings,
-                                 s["shutter_curve"], progress, normals)
+                                 s["shutter_curve"], progress, normals, closures, textures or None, uvs, environment)
 
 
-def render(accel, camera, materials, lights, settings, progress=None, normals=None):
+def render(accel, camera, materials, lights, settings, progress=None, normals=None, uvs=None):
     """Path-trace an image: float32 [height, width, 4] linear RGBA, rows top-down.
 
     With settings["aovs"] = True returns a dict {"combined", "depth", "normal", "albedo", "stats"}.
     See the module docstring for the dict formats (and `normals`).
     """
-    out = render_full(accel, camera, materials, lights, settings, progress, normals)
+    out = render_full(accel, camera, materials, lights, settings, progress, normals, uvs)
     if "depth" in out:
         return out
     return out["combined"]

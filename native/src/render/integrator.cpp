@@ -6,11 +6,12 @@
 #include <algorithm>
 #include <cmath>
 
+#include "stbvh/render/shader.h"
+#include "stbvh/render/valid_reflection.h"
+
 namespace stbvh::render {
 
 namespace {
-
-constexpr float kInvPi = float(M_1_PI);
 
 /// Power heuristic weight of strategy a against b (pdfs in the same measure).
 inline float mis_power(float a, float b) {
@@ -21,16 +22,6 @@ inline float mis_power(float a, float b) {
 /// Offset for spawning rays off a surface: intersection distances carry errors of a few ulps of the
 /// primitive's vertex coordinates (a 1000 m ground plane: ~1e-4), so scale with those and with |P|.
 inline float ray_epsilon(float magnitude) { return 1e-5f + 4e-6f * magnitude; }
-
-/// Cosine-weighted direction around unit n.
-inline Vec3f sample_cosine(Vec3f n, Sample2 u) {
-    float dx, dy;
-    concentric_disk(u, dx, dy);
-    const float dz = std::sqrt(std::max(0.0f, 1.0f - dx * dx - dy * dy));
-    Vec3f t, b;
-    make_basis(n, t, b);
-    return normalize(t * dx + b * dy + n * dz);
-}
 
 /// Unit vector of the inverse-transpose image of a unit normal (or `fallback` if it degenerates).
 Vec3f transform_normal(const AffineTransform& world_to_instance, Vec3f n, Vec3f fallback) {
@@ -88,28 +79,31 @@ SurfaceHit surface_at(const Scene& scene, const Ray& ray, const Hit& hit, const 
         }
         s.N = dot(s.Ng, ray.dir) < 0.0f ? s.Ng : -s.Ng;
         s.Ns = s.N;
-        // Corner normals: given with the render, else stored with the geometry (prototypes carry their own).
-        const uint32_t nsteps = normals && normals->steps > 0 ? normals->steps : g.normal_steps;
-        const Vec3f* ndata = normals && normals->steps > 0 ? normals->normals.data() : g.corner_normals.data();
-        if (nsteps > 0 && len > 0.0f) {
-            // Barycentrics of P, then the corner normals at the ray time.
+        if (len > 0.0f) {
+            // Barycentrics of P (for UVs and corner normals).
             const Vec3f v0 = p1 - p0, v1 = p2 - p0, v2 = s.P - p0;
             const float d00 = dot(v0, v0), d01 = dot(v0, v1), d11 = dot(v1, v1);
             const float d20 = dot(v2, v0), d21 = dot(v2, v1);
             const float den = d00 * d11 - d01 * d01;
             if (den > 0.0f) {
-                float b1 = std::clamp((d11 * d20 - d01 * d21) / den, 0.0f, 1.0f);
-                float b2 = std::clamp((d00 * d21 - d01 * d20) / den, 0.0f, 1.0f - b1);
-                const size_t P = g.num_prims, base = size_t(hit.prim_id) * 3;
-                auto corner = [&](int c) {
-                    if (nsteps == 1) return ndata[base + c];
-                    return lerp(ndata[size_t(seg.index) * P * 3 + base + c], ndata[size_t(seg.index + 1) * P * 3 + base + c],
-                                seg.fraction);
-                };
-                const Vec3f ns = corner(0) * (1.0f - b1 - b2) + corner(1) * b1 + corner(2) * b2;
-                const float nl = length(ns);
-                if (nl > 0.0f && std::isfinite(nl)) s.Ns = dot(s.Ng, ray.dir) < 0.0f ? ns / nl : -ns / nl;
+                s.b1 = std::clamp((d11 * d20 - d01 * d21) / den, 0.0f, 1.0f);
+                s.b2 = std::clamp((d00 * d21 - d01 * d20) / den, 0.0f, 1.0f - s.b1);
             }
+        }
+        // Corner normals: given with the render, else stored with the geometry (prototypes carry their own).
+        const uint32_t nsteps = normals && normals->steps > 0 ? normals->steps : g.normal_steps;
+        const Vec3f* ndata = normals && normals->steps > 0 ? normals->normals.data() : g.corner_normals.data();
+        if (nsteps > 0 && len > 0.0f) {
+            const float b1 = s.b1, b2 = s.b2;
+            const size_t P = g.num_prims, base = size_t(hit.prim_id) * 3;
+            auto corner = [&](int c) {
+                if (nsteps == 1) return ndata[base + c];
+                return lerp(ndata[size_t(seg.index) * P * 3 + base + c], ndata[size_t(seg.index + 1) * P * 3 + base + c],
+                            seg.fraction);
+            };
+            const Vec3f ns = corner(0) * (1.0f - b1 - b2) + corner(1) * b1 + corner(2) * b2;
+            const float nl = length(ns);
+            if (nl > 0.0f && std::isfinite(nl)) s.Ns = dot(s.Ng, ray.dir) < 0.0f ? ns / nl : -ns / nl;
         }
         return s;
     } else {
@@ -130,17 +124,58 @@ SurfaceHit surface_at(const Scene& scene, const Ray& ray, const Hit& hit, const 
     return s;
 }
 
+ShadedPoint Integrator::shade_hit(const Hit& hit, const SurfaceHit& sh, float cos_no, bool backfacing) const {
+    const Material& m = materials_.get(sh.material);
+    if (!textures_ || !m.textured()) return shade(m, cos_no, backfacing);
+    float u = 0.0f, v = 0.0f;
+    if (uvs_ && hit.inst_id == kInvalidId && hit.geom_id < uvs_->size() && sh.triangle) {
+        const std::vector<float>& uv = (*uvs_)[hit.geom_id].uv;
+        const size_t base = size_t(hit.prim_id) * 6;
+        if (base + 6 <= uv.size()) {
+            const float b0 = 1.0f - sh.b1 - sh.b2;
+            u = uv[base] * b0 + uv[base + 2] * sh.b1 + uv[base + 4] * sh.b2;
+            v = uv[base + 1] * b0 + uv[base + 3] * sh.b1 + uv[base + 5] * sh.b2;
+        }
+    }
+    return shade(with_textures(m, *textures_, u, v), cos_no, backfacing);
+}
+
+Vec3f Integrator::shadow_transmittance(Ray shadow, float offset) const {
+    if (!any_transparent_) return accel_.occluded(shadow) ? Vec3f(0.0f) : Vec3f(1.0f);
+    // Cycles' transparent shadows: every surface on the segment multiplies by its transparency.
+    const Scene& scene = accel_.scene();
+    Vec3f T(1.0f);
+    for (int crossed = 0; crossed <= settings_.transparent_bounces; ++crossed) {
+        Hit hit;
+        if (!accel_.intersect(shadow, hit)) return T;
+        const CornerNormals* cn =
+            normals_ && hit.inst_id == kInvalidId && hit.geom_id < normals_->size() ? &(*normals_)[hit.geom_id] : nullptr;
+        const SurfaceHit sh = surface_at(scene, shadow, hit, cn);
+        const ShadedPoint sp = shade_hit(hit, sh, std::fabs(dot(sh.Ns, shadow.dir)), dot(sh.Ng, shadow.dir) > 0.0f);
+        Vec3f tr(0.0f);
+        for (int i = 0; i < sp.count; ++i)
+            if (sp.lobes[size_t(i)].type == LobeType::Transparent) tr += sp.lobes[size_t(i)].weight;
+        T *= tr;
+        if (!(reduce_max(T) > 0.0f)) return Vec3f(0.0f);
+        const float step = hit.t + std::max(sh.offset, offset);
+        shadow.org = shadow.org + shadow.dir * step;
+        shadow.tfar -= step;
+        if (!(shadow.tfar > 0.0f)) return T;
+    }
+    return Vec3f(0.0f);  // more surfaces than transparent bounces allowed: opaque, as Cycles
+}
+
 PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler, uint32_t si) const {
     PathSample out;
     const Scene& scene = accel_.scene();
     const std::vector<Light>& lights = lights_.lights();
     const float p_light = lights_.light_pick_pdf();
-    const int max_bounces = settings_.max_bounces;
+    const IntegratorSettings& st = settings_;
 
     // Cycles' film_clamp_light: the RGB sum of a contribution is limited to 3 × the clamp value;
     // `bounce` 0 = direct light of the first surface (or seen by the camera).
     auto add = [&](Vec3f c, int bounce) {
-        const float limit = bounce > 0 ? settings_.clamp_indirect : settings_.clamp_direct;
+        const float limit = bounce > 0 ? st.clamp_indirect : st.clamp_direct;
         if (limit > 0.0f) {
             const float sum = std::fabs(c.x) + std::fabs(c.y) + std::fabs(c.z);
             if (sum > 3.0f * limit) c *= 3.0f * limit / sum;
@@ -150,11 +185,15 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
 
     Ray ray = camera_ray;
     Vec3f beta(1.0f);
-    float prev_pdf = 0.0f;  // solid-angle pdf of the BSDF sample that produced `ray`
-    out.alpha = settings_.film_transparent ? 0.0f : 1.0f;
+    float prev_pdf = 0.0f;    // solid-angle mixture pdf of the BSDF sample that produced `ray`
+    bool prev_delta = false;  // `ray` came from a delta lobe: lights it reaches get MIS weight 1
+    bool camera = true;       // camera ray, or seen through transparent surfaces only
+    int bounce = 0;           // scattering events so far (transparent pass-throughs excluded)
+    int diffuse = 0, glossy = 0, transmission = 0, transparent = 0;
+    float camera_transparency = 0.0f;  // throughput of a camera path that escaped through transparent surfaces
+    auto mis_bsdf = [&](float light_pdf) { return camera || prev_delta ? 1.0f : mis_power(prev_pdf, light_pdf); };
 
-    for (int bounce = 0;; ++bounce) {  // bounce = scattering events before this vertex
-        const bool camera = bounce == 0;
+    for (uint32_t vertex = 0;; ++vertex) {  // vertex = surfaces reached so far (sampler dimensions)
         ray.mask = camera ? kCameraRay : kIndirectRay;
         Hit hit;
         const bool found = accel_.intersect(ray, hit);
@@ -166,72 +205,80 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
             if (camera && !l.visible_camera) continue;
             LightHit lh;
             if (!intersect_light(l, ray, ray.tnear, tmax, lh)) continue;
-            const float w = camera ? 1.0f : mis_power(prev_pdf, p_light * lh.pdf);
-            add(beta * lh.Le * w, bounce - 1);
+            add(beta * lh.Le * mis_bsdf(p_light * lh.pdf), bounce - 1);
         }
 
         // ---- Escaped: world and sun disks ----
         if (!found) {
+            if (camera) camera_transparency = std::clamp(average(beta), 0.0f, 1.0f);
             for (const Light& l : lights) {
                 if (camera) {
-                    if (l.type == LightType::World && settings_.film_transparent) continue;
+                    if (l.type == LightType::World && st.film_transparent) continue;
                     if (l.type == LightType::Sun && !l.visible_camera) continue;
                 }
                 LightHit lh;
                 if (!eval_distant_light(l, ray.dir, lh)) continue;
-                const float w = camera ? 1.0f : mis_power(prev_pdf, p_light * lh.pdf);
-                add(beta * lh.Le * w, bounce - 1);
+                add(beta * lh.Le * mis_bsdf(p_light * lh.pdf), bounce - 1);
             }
             break;
         }
 
-        // ---- Surface ----
-        const CornerNormals* cn = normals_ && hit.inst_id == kInvalidId && hit.geom_id < normals_->size()
-                                      ? &(*normals_)[hit.geom_id] : nullptr;
+        // ---- Surface: shading point and its lobes ----
+        const CornerNormals* cn =
+            normals_ && hit.inst_id == kInvalidId && hit.geom_id < normals_->size() ? &(*normals_)[hit.geom_id] : nullptr;
         const SurfaceHit sh = surface_at(scene, ray, hit, cn);
-        const Material& m = materials_.get(sh.material);
-        if (camera) {
+        const Vec3f wo_world = -ray.dir;
+        const ShadingFrame frame(sh.triangle ? ensure_valid_reflection(sh.N, wo_world, sh.Ns) : sh.Ns);
+        const Vec3f wo = frame.to_local(wo_world);
+        const ShadedPoint sp = shade_hit(hit, sh, std::max(wo.z, 0.0f), dot(sh.Ng, ray.dir) > 0.0f);
+        if (vertex == 0) {
             out.hit = true;
-            out.alpha = 1.0f;
             out.first_position = sh.P;
             out.first_normal = sh.Ns;
-            out.first_albedo = m.base_color;
+            out.first_albedo = sp.albedo;
         }
-        if (m.emissive()) {
+        if (reduce_max(sp.emission) > 0.0f) {
             float w = 1.0f;
-            if (!camera && sh.triangle && hit.inst_id == kInvalidId) {  // instanced emitters are not sampled as lights
+            if (!camera && !prev_delta && sh.triangle && hit.inst_id == kInvalidId) {  // instanced emitters are not lights
                 const float p_tri = lights_.triangle_pick_pdf(hit.geom_id, hit.prim_id);
                 const float cos_l = std::fabs(dot(sh.Ng, ray.dir));
                 if (p_tri > 0.0f && cos_l > 0.0f && sh.area > 0.0f)
                     w = mis_power(prev_pdf, p_tri * hit.t * hit.t / (sh.area * cos_l));
             }
-            add(beta * m.emission * w, bounce - 1);
+            add(beta * sp.emission * w, bounce - 1);
         }
-        if (bounce > max_bounces) break;
+        if (bounce > st.max_bounces || diffuse > st.diffuse_bounces || glossy > st.glossy_bounces ||
+            transmission > st.transmission_bounces || transparent > st.transparent_bounces) {
+            break;
+        }
 
-        const uint32_t dim = dims::kBounceBase + dims::kPerBounce * uint32_t(bounce);
-        const Sample2 u_pick = sampler.get2(si, dim);  // y: Russian roulette (x spare)
-        if (bounce >= settings_.rr_min_bounce) {
+        const uint32_t dim = dims::kBounceBase + dims::kPerBounce * vertex;
+        const Sample2 u_pick = sampler.get2(si, dim);  // x: lobe pick, y: Russian roulette
+        if (bounce >= st.rr_min_bounce) {
             const float q = std::min(1.0f, reduce_max(beta));
             if (!(u_pick.y < q)) break;
             beta = beta / q;
         }
-        const Vec3f albedo = m.base_color;
-        if (!(reduce_max(albedo) > 0.0f)) break;
-        const Vec3f P = sh.P + sh.N * sh.offset;
+        if (sp.count == 0) {
+            break;
+        }
+        const Vec3f P_above = sh.P + sh.N * sh.offset, P_below = sh.P - sh.N * sh.offset;
 
         // ---- Next-event estimation ----
         if (!lights_.empty()) {
             // As Cycles: one 2-D point picks the light with its first coordinate, which is then
             // rescaled within the chosen light and reused for the point on it, so the points of each
-            // light stay stratified.
+            // light stay stratified. Lights above the geometric surface are shaded through the
+            // reflection lobes, lights below it through the transmission lobes.
             const Sample2 u_2 = sampler.get2(si, dim + 1);
             const LightSet::Pick pk = lights_.pick(u_2.x);
             const Sample2 u_l{pk.remapped_u, u_2.y};
             LightSample ls;
             bool ok = false;
+            Vec3f P = P_above;
             if (!pk.is_triangle) {
                 ok = sample_light(lights[pk.index], P, u_l, ls);
+                if (ok && dot(sh.N, ls.wi) < 0.0f) ok = sample_light(lights[pk.index], P = P_below, u_l, ls);
             } else {
                 const EmissiveTriangle& et = lights_.emissive()[pk.index];
                 const MotionGeometry& g = scene.geometries[et.geom_id];
@@ -245,6 +292,7 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
                     const float su = std::sqrt(u_l.x);
                     const float b0 = 1.0f - su, b1 = u_l.y * su;
                     const Vec3f q = a * b0 + b * b1 + c * (1.0f - b0 - b1);
+                    if (dot(q - sh.P, sh.N) < 0.0f) P = P_below;
                     const Vec3f d = q - P;
                     const float dist = length(d);
                     if (len > 0.0f && dist > 0.0f) {
@@ -259,10 +307,12 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
                     }
                 }
             }
-            if (ok && pk.pmf > 0.0f && ls.pdf > 0.0f) {
-                // Shading normal for the cosine; light from behind the geometric surface is blocked.
-                const float cos_r = dot(sh.Ns, ls.wi);
-                if (cos_r > 0.0f && dot(sh.N, ls.wi) > 0.0f && reduce_max(ls.Li) > 0.0f) {
+            if (ok && pk.pmf > 0.0f && ls.pdf > 0.0f && reduce_max(ls.Li) > 0.0f) {
+                const bool below = dot(sh.N, ls.wi) < 0.0f;
+                const Vec3f wi = frame.to_local(ls.wi);
+                // Lobes on the geometric side of the light only (shading normals can disagree).
+                BsdfEval e = (below == (wi.z < 0.0f)) ? sp.eval(wo, wi) : BsdfEval{};
+                if (reduce_max(e.value) > 0.0f) {
                     Ray shadow;
                     shadow.org = P;
                     shadow.dir = ls.wi;
@@ -272,28 +322,50 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
                     shadow.time = ray.time;
                     shadow.mask = kShadowRay;
                     ++out.rays;
-                    if (shadow.tfar > 0.0f && !accel_.occluded(shadow)) {
-                        const float pdf_l = pk.pmf * ls.pdf;
-                        const float w = ls.delta ? 1.0f : mis_power(pdf_l, cos_r * kInvPi);
-                        add(beta * albedo * ls.Li * (kInvPi * cos_r * w / pdf_l), bounce);
+                    if (shadow.tfar > 0.0f) {
+                        const Vec3f T = shadow_transmittance(shadow, sh.offset);
+                        if (reduce_max(T) > 0.0f) {
+                            const float pdf_l = pk.pmf * ls.pdf;
+                            const float w = ls.delta ? 1.0f : mis_power(pdf_l, e.pdf);
+                            add(beta * T * e.value * ls.Li * (w / pdf_l), bounce);
+                        }
                     }
                 }
             }
         }
 
-        // ---- Scatter (Lambert, cosine-weighted: throughput × albedo) ----
-        const Vec3f wi = sample_cosine(sh.Ns, sampler.get2(si, dim + 2));
-        const float cos_o = dot(wi, sh.Ns);
-        if (!(cos_o > 0.0f) || !(dot(wi, sh.N) > 0.0f)) break;  // below the geometric surface: absorbed
-        prev_pdf = cos_o * kInvPi;
-        beta *= albedo;
-        ray = Ray{};
-        ray.org = P;
-        ray.dir = wi;
-        ray.tnear = 0.0f;
-        ray.tfar = std::numeric_limits<float>::infinity();
-        ray.time = camera_ray.time;
+        // ---- Scatter: pick a lobe, sample it ----
+        BsdfSample bs;
+        int picked = 0;
+        if (!sp.sample(wo, u_pick.x, sampler.get2(si, dim + 2), bs, picked)) break;
+        const Lobe& lobe = sp.lobes[size_t(picked)];
+        const Vec3f wi = frame.to_world(bs.wi);
+        const bool below = dot(wi, sh.N) < 0.0f;
+        if (below != bs.transmission) break;  // the shading normal sent it to the wrong side: absorbed
+        beta *= bs.weight;
+        if (!(reduce_max(beta) > 0.0f)) break;
+        const BounceClass cls = lobe.bounce_class();
+        Ray next{};
+        next.org = below ? P_below : P_above;
+        next.dir = normalize(wi);
+        next.tnear = 0.0f;
+        next.tfar = std::numeric_limits<float>::infinity();
+        next.time = camera_ray.time;
+        ray = next;
+        if (cls == BounceClass::Transparent) {  // straight on: not a bounce, MIS state kept
+            ++transparent;
+            continue;
+        }
+        camera = false;
+        prev_pdf = bs.pdf;
+        prev_delta = bs.delta;
+        ++bounce;
+        if (cls == BounceClass::Diffuse) ++diffuse;
+        else if (cls == BounceClass::Glossy) ++glossy;
+        else ++transmission;
     }
+    // Alpha as Cycles: 1 - the throughput with which the camera path escaped through transparent surfaces.
+    out.alpha = st.film_transparent ? 1.0f - camera_transparency : 1.0f;
     return out;
 }
 

@@ -20,6 +20,8 @@ struct Renderer::Impl {
     MaterialTable materials;
     LightSet lights;
     std::vector<CornerNormals> normals;
+    TextureSet textures;
+    std::vector<CornerUVs> uvs;
     Integrator integrator;
     PixelFilter filter;
     Shutter shutter;
@@ -33,13 +35,15 @@ struct Renderer::Impl {
     int tiles_x = 1, tiles_y = 1;
 
     Impl(std::shared_ptr<const Accel> a, Camera cam, MaterialTable mats, std::vector<Light> ls,
-         const RenderSettings& s, std::vector<CornerNormals> ns)
+         const RenderSettings& s, std::vector<CornerNormals> ns, TextureSet tex, std::vector<CornerUVs> uv)
         : accel(std::move(a)),
           camera(std::move(cam)),
           materials(std::move(mats)),
           lights(std::move(ls), accel->scene(), materials),
           normals(std::move(ns)),
-          integrator(*accel, materials, lights, s.integrator, &normals),
+          textures(std::move(tex)),
+          uvs(std::move(uv)),
+          integrator(*accel, materials, lights, s.integrator, &normals, &textures, &uvs),
           filter(s.filter, s.filter_width),
           shutter(s.shutter_curve),
           arena(s.threads > 0 ? s.threads : tbb::task_arena::automatic),
@@ -48,8 +52,11 @@ struct Renderer::Impl {
 };
 
 Renderer::Renderer(std::shared_ptr<const Accel> accel, Camera camera, MaterialTable materials,
-                   std::vector<Light> lights, RenderSettings settings, std::vector<CornerNormals> normals)
+                   std::vector<Light> lights, RenderSettings settings, std::vector<CornerNormals> normals,
+                   TextureSet textures, std::vector<CornerUVs> uvs, std::shared_ptr<const EnvironmentMap> environment)
     : settings_(std::move(settings)) {
+    for (Light& l : lights)
+        if (l.type == LightType::World) l.env = environment.get();
     if (!accel) throw std::invalid_argument("accel is null");
     if (settings_.samples < 1) throw std::invalid_argument("samples must be >= 1, got " + std::to_string(settings_.samples));
     if (settings_.integrator.max_bounces < 0)
@@ -75,8 +82,23 @@ Renderer::Renderer(std::shared_ptr<const Accel> accel, Camera camera, MaterialTa
             throw std::invalid_argument("normals[" + std::to_string(g) + "]: need [steps, " +
                                         std::to_string(geom.num_prims) + ", 3, 3] values");
     }
+    if (uvs.size() > scene.geometries.size()) throw std::invalid_argument("uvs: more entries than geometries");
+    for (size_t g = 0; g < uvs.size(); ++g)
+        if (!uvs[g].uv.empty() && uvs[g].uv.size() != size_t(scene.geometries[g].num_prims) * 6)
+            throw std::invalid_argument("uvs[" + std::to_string(g) + "]: need [" +
+                                        std::to_string(scene.geometries[g].num_prims) + ", 3, 2] values");
+    for (const Material& m : materials.materials)
+        for (const ClosureDesc& c : m.closures) {
+            for (const TextureInput& in : c.inputs)
+                if (in.texture < 0 || size_t(in.texture) >= textures.size())
+                    throw std::invalid_argument("closure texture index " + std::to_string(in.texture) + " out of range");
+            for (const WeightFactor& f : c.factors)
+                if (f.texture < 0 || size_t(f.texture) >= textures.size())
+                    throw std::invalid_argument("closure factor texture index " + std::to_string(f.texture) + " out of range");
+        }
+    environment_ = std::move(environment);
     impl_ = std::make_unique<Impl>(std::move(accel), std::move(camera), std::move(materials), std::move(lights), settings_,
-                                   std::move(normals));
+                                   std::move(normals), std::move(textures), std::move(uvs));
     const size_t n = size_t(impl_->width) * size_t(impl_->height);
     impl_->rgba.assign(n * 4, 0.0f);
     impl_->tiles_x = (impl_->width + settings_.tile_size - 1) / settings_.tile_size;

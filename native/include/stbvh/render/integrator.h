@@ -1,8 +1,10 @@
 #pragma once
-/// \file The path tracer: Lambertian surfaces, next-event estimation with multiple importance
-/// sampling (power heuristic) for every light with an area (and the world, and emissive triangles),
-/// Russian roulette, and Cycles' bounce counting (`max_bounces` N = N indirect bounces, i.e. at most
-/// N + 1 diffuse interactions per path). Secondary rays keep their path's time.
+/// \file The path tracer: materials as lobe mixtures (shader.h), next-event estimation with
+/// multiple importance sampling (power heuristic) for every light with an area (and the world, and
+/// emissive triangles) against the non-delta lobes, Russian roulette, and Cycles' bounce counting
+/// (`max_bounces` N = N indirect bounces, i.e. at most N + 1 interactions per path; the same per
+/// class: diffuse, glossy, transmission, and transparent pass-throughs, which do not count as
+/// bounces). Secondary rays keep their path's time.
 
 #include <cstdint>
 #include <vector>
@@ -12,12 +14,17 @@
 #include "stbvh/render/light_set.h"
 #include "stbvh/render/material.h"
 #include "stbvh/render/sampler.h"
+#include "stbvh/render/shader.h"
 
 namespace stbvh::render {
 
 /// Settings of the integrator.
 struct IntegratorSettings {
-    int max_bounces = 4;          ///< indirect diffuse bounces (Cycles' min(max_bounces, diffuse_bounces))
+    int max_bounces = 4;          ///< indirect bounces of any class (Cycles' max_bounces)
+    int diffuse_bounces = 1 << 20;      ///< Cycles' diffuse_bounces (default: only max_bounces limits)
+    int glossy_bounces = 1 << 20;       ///< Cycles' glossy_bounces
+    int transmission_bounces = 1 << 20; ///< Cycles' transmission_bounces
+    int transparent_bounces = 8;        ///< Cycles' transparent_max_bounces (pass-throughs, counted apart)
     float clamp_direct = 0.0f;    ///< Cycles `sample_clamp_direct` (0 = off)
     float clamp_indirect = 0.0f;  ///< Cycles `sample_clamp_indirect` (0 = off; Cycles' own default is 10)
     bool film_transparent = false;///< camera rays that miss give RGBA 0 instead of the world
@@ -42,6 +49,11 @@ struct CornerNormals {
     std::vector<Vec3f> normals;  ///< [steps][prims][3]
 };
 
+/// Per-corner UV coordinates of a triangle geometry (one UV map, static): [prims][3] (u, v).
+struct CornerUVs {
+    std::vector<float> uv;  ///< empty = no UVs (textures read at (0, 0))
+};
+
 /// Surface data at a hit, with the geometry interpolated to the ray time.
 struct SurfaceHit {
     Vec3f P;          ///< position (on the primitive's plane for triangles)
@@ -52,6 +64,7 @@ struct SurfaceHit {
     float offset = 0; ///< distance to move spawned rays off the surface (grows with the primitive's coordinates)
     bool triangle = true;
     uint32_t material = 0;
+    float b1 = 0, b2 = 0;  ///< barycentrics of P (triangles): P = (1 - b1 - b2)·p0 + b1·p1 + b2·p2
 };
 
 /// Compute position and normals of a hit, interpolating the hit primitive's vertices (and corner
@@ -63,19 +76,39 @@ class Integrator {
    public:
     /// The references must outlive the integrator.
     /// `normals` (optional, per geometry id; may be shorter than the geometry list) give shading normals.
+    /// `textures` and `uvs` (per geometry id) feed textured material parameters.
     Integrator(const Accel& accel, const MaterialTable& materials, const LightSet& lights,
-               const IntegratorSettings& settings, const std::vector<CornerNormals>* normals = nullptr)
-        : accel_(accel), materials_(materials), lights_(lights), settings_(settings), normals_(normals) {}
+               const IntegratorSettings& settings, const std::vector<CornerNormals>* normals = nullptr,
+               const TextureSet* textures = nullptr, const std::vector<CornerUVs>* uvs = nullptr)
+        : accel_(accel), materials_(materials), lights_(lights), settings_(settings), normals_(normals),
+          textures_(textures), uvs_(uvs) {
+        for (const Material& m : materials.materials)
+            for (const ClosureDesc& c : m.closures) {
+                bool alpha_tex = false;
+                for (const TextureInput& in : c.inputs) alpha_tex |= in.param == ClosureParam::Alpha;
+                any_transparent_ |= c.kind == ClosureKind::Transparent ||
+                                    (c.kind == ClosureKind::Principled && (c.alpha < 1.0f || alpha_tex));
+            }
+    }
 
     /// Trace one path from a camera ray (unit direction, clip range in tnear/tfar).
     PathSample trace(const Ray& camera_ray, const PixelSampler& sampler, uint32_t sample_index) const;
 
    private:
+    /// Transmittance of a shadow segment: 0 or 1 with opaque materials only, else the product of
+    /// the transparency of the surfaces it crosses (Cycles' transparent shadows).
+    Vec3f shadow_transmittance(Ray shadow, float offset) const;
+    /// The lobes of the surface at a hit (textured parameters read at its UV).
+    ShadedPoint shade_hit(const Hit& hit, const SurfaceHit& sh, float cos_no, bool backfacing) const;
+
     const Accel& accel_;
     const MaterialTable& materials_;
     const LightSet& lights_;
     IntegratorSettings settings_;
     const std::vector<CornerNormals>* normals_;
+    const TextureSet* textures_;
+    const std::vector<CornerUVs>* uvs_;
+    bool any_transparent_ = false;  ///< some material has a transparent closure (shadows must look at materials)
 };
 
 }  // namespace stbvh::render

@@ -5,6 +5,7 @@
 /// (power P, square/rectangle/disk/ellipse, one-sided along the light's -Z, radiance P / (4A)),
 /// and the uniform world background (radiance colour × strength).
 
+#include "stbvh/render/environment.h"
 #include <algorithm>
 #include <cmath>
 
@@ -30,6 +31,7 @@ struct Light {
     float angle = 0.0f;             ///< sun: angular diameter in radians
     float spread = float(M_PI);     ///< area: spread in radians
     bool visible_camera = false;    ///< seen directly by camera rays (Blender's default for new lights is off)
+    const EnvironmentMap* env = nullptr;  ///< world: an environment map (radiance = env × strength), owned by the renderer
 
     // Derived by finalize().
     Vec3f radiance;           ///< emitted radiance of the surface (before spot/spread factors)
@@ -300,6 +302,13 @@ inline bool sample_light(const Light& l, Vec3f p, Sample2 u, LightSample& s) {
             return true;
         }
         case LightType::World: {
+            if (l.env) {
+                s.wi = l.env->sample(u, s.pdf);
+                s.dist = std::numeric_limits<float>::infinity();
+                s.Li = l.env->radiance(s.wi) * l.radiance;
+                s.delta = false;
+                return s.pdf > 0.0f;
+            }
             const float z = 1.0f - 2.0f * u.x;
             const float r = std::sqrt(std::max(0.0f, 1.0f - z * z));
             const float phi = 2.0f * pi * u.y;
@@ -380,8 +389,8 @@ inline bool intersect_light(const Light& l, const Ray& ray, float tmin, float tm
 inline bool eval_distant_light(const Light& l, Vec3f dir, LightHit& h) {
     if (l.type == LightType::World) {
         h.t = std::numeric_limits<float>::infinity();
-        h.Le = l.radiance;
-        h.pdf = float(1.0 / (4.0 * M_PI));
+        h.Le = l.env ? l.env->radiance(dir) * l.radiance : l.radiance;
+        h.pdf = l.env ? l.env->pdf(dir) : float(1.0 / (4.0 * M_PI));
         return true;
     }
     if (l.type == LightType::Sun && l.sun_tan > 0.0f) {

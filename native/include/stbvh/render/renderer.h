@@ -46,8 +46,10 @@ class Renderer {
    public:
     /// Validates settings (throws std::invalid_argument) and allocates the film.
     /// `normals`: optional corner shading normals per geometry id (validated by the caller).
+    /// `textures` and `uvs` (per geometry id, [prims][3][2]) feed textured material parameters.
     Renderer(std::shared_ptr<const Accel> accel, Camera camera, MaterialTable materials, std::vector<Light> lights,
-             RenderSettings settings, std::vector<CornerNormals> normals = {});
+             RenderSettings settings, std::vector<CornerNormals> normals = {}, TextureSet textures = {},
+             std::vector<CornerUVs> uvs = {}, std::shared_ptr<const EnvironmentMap> environment = nullptr);
     /// Frees the film.
     ~Renderer();
 
@@ -76,6 +78,7 @@ class Renderer {
 
    private:
     struct Impl;
+    std::shared_ptr<const EnvironmentMap> environment_;  ///< world map the lights point to
     std::unique_ptr<Impl> impl_;
     RenderSettings settings_;
     int samples_done_ = 0;

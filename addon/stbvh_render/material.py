@@ -1,0 +1,462 @@
+"""Blender materials and worlds -> the renderer's closure lists (``stbvh.render`` materials format).
+
+Table-driven: ``SHADERS`` maps each supported shader node to a closure type and its sockets to the
+closure's keys; Mix Shader and Add Shader fold into closure weights. Anything the renderer does not
+take is reported (material, node, input) through ``report(level, message)`` and the socket's
+default value is used; a material is reported once per render. Kept apart from the mesh export
+(export.py), as Cycles' blender/ sync code keeps shaders apart from geometry.
+"""
+
+import os
+import tempfile
+
+GREY = (0.8, 0.8, 0.8)
+
+# Closure keys that an Image Texture may drive (per shading point in the renderer).
+TEXTURABLE = {"color", "base_color", "roughness", "metallic", "specular", "alpha", "transmission",
+              "subsurface_color"}
+
+_FILE_EXT = {"PNG": ".png", "JPEG": ".jpg", "OPEN_EXR": ".exr", "OPEN_EXR_MULTILAYER": ".exr", "TARGA": ".tga",
+             "TARGA_RAW": ".tga", "TIFF": ".tif", "HDR": ".hdr", "BMP": ".bmp", "WEBP": ".webp"}
+
+# node type -> (closure type, {socket name: closure key})
+SHADERS = {
+    "BSDF_DIFFUSE": ("diffuse", {"Color": "color", "Roughness": "roughness"}),
+    "BSDF_GLOSSY": ("glossy", {"Color": "color", "Roughness": "roughness"}),
+    "BSDF_GLASS": ("glass", {"Color": "color", "Roughness": "roughness", "IOR": "ior"}),
+    "BSDF_REFRACTION": ("refraction", {"Color": "color", "Roughness": "roughness", "IOR": "ior"}),
+    "BSDF_TRANSPARENT": ("transparent", {"Color": "color"}),
+    "EMISSION": ("emission", {"Color": "color", "Strength": "strength"}),
+    "BSDF_PRINCIPLED": ("principled", {
+        "Base Color": "base_color", "Metallic": "metallic", "Specular": "specular",
+        "Specular Tint": "specular_tint", "Roughness": "roughness", "IOR": "ior",
+        "Transmission": "transmission", "Transmission Roughness": "transmission_roughness",
+        "Emission": "emission", "Emission Strength": "emission_strength", "Alpha": "alpha",
+        "Sheen": "sheen", "Sheen Tint": "sheen_tint", "Clearcoat": "clearcoat",
+        "Clearcoat Roughness": "clearcoat_roughness", "Subsurface": "subsurface",
+        "Subsurface Color": "subsurface_color",
+    }),
+}
+
+# (node type, socket) -> (value that is exact, what the renderer does otherwise): approximations
+# that are reported when the input is not at that value.
+APPROXIMATED = {
+    ("BSDF_DIFFUSE", "Roughness"): (0.0, "Oren-Nayar roughness is rendered as Lambert (roughness 0)"),
+    ("BSDF_PRINCIPLED", "Subsurface"): (0.0, "random-walk subsurface scattering is approximated by "
+                                             "blending Subsurface Color into the diffuse colour"),
+    ("BSDF_PRINCIPLED", "Sheen"): (0.0, None),           # supported: Cycles 3.4's sheen lobe
+    ("BSDF_PRINCIPLED", "Clearcoat"): (0.0, None),       # supported: GGX clearcoat
+    ("BSDF_PRINCIPLED", "Anisotropic"): (0.0, "anisotropy is ignored (isotropic GGX)"),
+    ("BSDF_GLOSSY", "Anisotropy"): (0.0, "anisotropy is ignored (isotropic GGX)"),
+}
+
+# Inputs that are never used, whatever their value; reported only when linked.
+IGNORED_LINKED = {"Normal", "Clearcoat Normal", "Tangent", "Weight", "Subsurface Radius", "Subsurface IOR",
+                  "Subsurface Anisotropy", "Anisotropic Rotation"}
+
+# Distributions rendered as single-scatter GGX; others besides GGX/sharp are reported.
+_EXACT_DISTRIBUTIONS = {"GGX", "SHARP"}
+
+
+def _linked_node(sock):
+    """The node feeding a socket, through reroutes (None if unlinked or muted links only)."""
+    if sock is None or not sock.is_linked:
+        return None
+    link = sock.links[0]
+    if getattr(link, "is_muted", False):
+        return None
+    node = link.from_node
+    while node is not None and node.type == "REROUTE" and node.inputs[0].is_linked:
+        node = node.inputs[0].links[0].from_node
+    return node
+
+
+def _default(sock):
+    v = sock.default_value
+    try:
+        return tuple(float(x) for x in v)[:3]
+    except TypeError:
+        return float(v)
+
+
+def output_node(tree, output_type):
+    """The active output node of a tree for Cycles-like engines (ALL or CYCLES target)."""
+    outs = [n for n in tree.nodes if n.type == output_type]
+    for n in outs:
+        if getattr(n, "is_active_output", False) and getattr(n, "target", "ALL") in ("ALL", "CYCLES"):
+            return n
+    return outs[0] if outs else None
+
+
+class _Translator:
+    def __init__(self, name, report, images=None):
+        self.name, self.report = name, report
+        self.images = images  # ImageTable (None: textures are reported, not read)
+        self.closures = []
+        self.uv_maps = set()  # UV map names the material's textures ask for ('' = the default)
+
+    def warn(self, node, what):
+        self.report("WARNING", "Material '%s', node '%s': %s" % (self.name, node.name, what))
+
+    def value(self, node, sock):
+        """A socket's value; a linked input is reported and its default used."""
+        src = _linked_node(sock)
+        if src is not None:
+            self.warn(node, "input '%s' is linked to a %s node, which STBVH does not evaluate yet; "
+                            "its default value is used" % (sock.name, src.bl_idname))
+        return _default(sock)
+
+    def texture(self, node, sock):
+        """{"texture": index, "channel"} when `sock` is fed by an Image Texture node that can be
+        read, else None (reported by value())."""
+        src = _linked_node(sock)
+        if src is None or src.type != "TEX_IMAGE" or self.images is None:
+            return None
+        if src.image is None:
+            self.warn(node, "input '%s' is linked to Image Texture '%s' without an image; its default "
+                            "value is used" % (sock.name, src.name))
+            return False
+        if getattr(src, "projection", "FLAT") != "FLAT":
+            self.warn(src, "projection %s is rendered as Flat" % src.projection)
+        vec = _linked_node(src.inputs.get("Vector"))
+        if vec is not None:
+            if vec.type == "UVMAP":
+                self.uv_maps.add(vec.uv_map)
+            elif vec.type == "TEX_COORD" and src.inputs["Vector"].links[0].from_socket.name == "UV":
+                self.uv_maps.add("")
+            else:
+                self.warn(src, "input 'Vector' is linked to a %s node, which STBVH does not evaluate yet; "
+                               "the default UV map is used" % vec.bl_idname)
+                self.uv_maps.add("")
+        else:
+            self.uv_maps.add("")
+        index = self.images.add(src, lambda what: self.warn(src, what))
+        if index is None:
+            return False
+        channel = "alpha" if sock.links[0].from_socket.name == "Alpha" else "color"
+        return {"texture": index, "channel": channel}
+
+    def shader(self, sock, weight, factors=()):
+        node = _linked_node(sock)
+        if node is None or weight <= 0.0:
+            return
+        if node.type == "MIX_SHADER":
+            tex = self.texture(node, node.inputs["Fac"])
+            if tex:
+                self.shader(node.inputs[1], weight, factors + ({**tex, "invert": True},))
+                self.shader(node.inputs[2], weight, factors + ({**tex, "invert": False},))
+                return
+            fac = self.value(node, node.inputs["Fac"]) if tex is None else _default(node.inputs["Fac"])
+            fac = min(max(float(fac), 0.0), 1.0)
+            self.shader(node.inputs[1], weight * (1.0 - fac), factors)
+            self.shader(node.inputs[2], weight * fac, factors)
+        elif node.type == "ADD_SHADER":
+            self.shader(node.inputs[0], weight, factors)
+            self.shader(node.inputs[1], weight, factors)
+        elif node.type in SHADERS:
+            self.closure(node, weight, factors)
+        else:
+            colour = node.inputs.get("Color")
+            col = _default(colour) if colour is not None and hasattr(colour, "default_value") else GREY
+            self.warn(node, "%s is not supported; rendered as a Diffuse BSDF of its colour" % node.bl_idname)
+            self.closures.append({"type": "diffuse", "color": col, "weight": weight, "name": node.name,
+                                  "factors": list(factors)})
+
+    def closure(self, node, weight, factors=()):
+        typ, sockets = SHADERS[node.type]
+        c = {"type": typ, "weight": weight, "name": node.name}
+        if factors:
+            c["factors"] = list(factors)
+        for sock in node.inputs:
+            key = sockets.get(sock.name)
+            if key is None:
+                if sock.name in IGNORED_LINKED and _linked_node(sock) is not None:
+                    self.warn(node, "input '%s' is linked but not used by STBVH (default used)" % sock.name)
+                    continue
+                if (node.type, sock.name) in APPROXIMATED and hasattr(sock, "default_value"):
+                    self.check_approximation(node, sock, self.value(node, sock))
+                continue
+            if not hasattr(sock, "default_value"):
+                continue
+            if key in TEXTURABLE:
+                tex = self.texture(node, sock)
+                if tex:
+                    c[key] = tex
+                    continue
+                if tex is False:
+                    c[key] = _default(sock)
+                    continue
+            v = self.value(node, sock)
+            if (node.type, sock.name) in APPROXIMATED:
+                self.check_approximation(node, sock, v)
+            c[key] = v
+        dist = getattr(node, "distribution", None)
+        if dist is not None and dist not in _EXACT_DISTRIBUTIONS:
+            what = ("Multiscatter GGX is approximated by single-scatter GGX (darker at high roughness: "
+                    "about 0.3%% at roughness 0.2, 18-22%% at 0.6 for a white metal; tests/native/test_bsdf.cpp)" if dist.startswith("MULTI")
+                    else "the %s distribution is rendered as GGX" % dist)
+            self.warn(node, what)
+            c["distribution"] = dist
+        self.closures.append(c)
+
+    def check_approximation(self, node, sock, v):
+        exact, what = APPROXIMATED[(node.type, sock.name)]
+        if what is not None and isinstance(v, float) and abs(v - exact) > 1e-6:
+            self.warn(node, "input '%s' = %g: %s" % (sock.name, v, what))
+
+
+class ImageTable:
+    """The images a render reads, deduplicated, as the renderer's texture dicts. Packed images are
+    written to a temporary file once; generated images are read through ``image.pixels`` once and
+    written with ``write_exr(path, pixels [H, W, 4] top-down)``."""
+
+    def __init__(self, write_exr=None):
+        self.textures = []
+        self._index = {}
+        self._files = {}
+        self._write_exr = write_exr
+        self._tmp = None
+
+    def _tmpdir(self):
+        if self._tmp is None:
+            self._tmp = tempfile.mkdtemp(prefix="stbvh_images_")
+        return self._tmp
+
+    def _file(self, image, warn):
+        key = image.name_full
+        if key in self._files:
+            return self._files[key]
+        path = None
+        safe = "".join(ch if ch.isalnum() else "_" for ch in image.name)
+        if image.packed_file is not None:
+            path = os.path.join(self._tmpdir(), safe + _FILE_EXT.get(image.file_format, ".png"))
+            with open(path, "wb") as f:
+                f.write(bytes(image.packed_file.data))
+        elif image.source == "FILE":
+            import bpy
+            path = bpy.path.abspath(image.filepath, library=image.library)
+            if not os.path.isfile(path):
+                warn("image '%s' file '%s' does not exist; the input's default value is used" % (image.name, path))
+                path = None
+        elif image.source == "GENERATED" and self._write_exr is not None:
+            import numpy as np
+            w, h = image.size
+            px = np.empty(w * h * 4, np.float32)
+            image.pixels.foreach_get(px)
+            path = os.path.join(self._tmpdir(), safe + ".exr")
+            self._write_exr(path, px.reshape(h, w, 4)[::-1].copy())
+        else:
+            warn("image '%s' (source %s) cannot be read; the input's default value is used" % (image.name, image.source))
+        self._files[key] = path
+        return path
+
+    def add(self, node, warn):
+        """Texture index of an Image Texture node (None if its image cannot be read)."""
+        image = node.image
+        path = self._file(image, warn)
+        if path is None:
+            return None
+        cs = image.colorspace_settings.name
+        if image.source == "GENERATED" and not image.is_float:
+            cs = "sRGB"  # image.pixels of byte images are the stored (display-encoded) values
+        desc = {"path": path, "colorspace": "sRGB" if cs == "sRGB" else "Non-Color",
+                "interpolation": node.interpolation, "extension": getattr(node, "extension", "REPEAT"),
+                "name": image.name}
+        key = (desc["path"], desc["colorspace"], desc["interpolation"], desc["extension"])
+        if key not in self._index:
+            if cs not in ("sRGB", "Non-Color", "Linear", "Raw", "Linear Rec.709", "Filmic Log", "XYZ"):
+                warn("image '%s' colour space %s is read as linear" % (image.name, cs))
+            self._index[key] = len(self.textures)
+            self.textures.append({k: v for k, v in desc.items()})
+        return self._index[key]
+
+
+def translate(mat, report, images=None, uv_maps=None):
+    """Closure list of a material datablock (None = the default grey material). ``images``: an
+    ImageTable collecting the textures (None: linked textures are reported). ``uv_maps``: a set
+    that receives the UV map names its textures ask for ('' = the mesh's default)."""
+    if mat is None:
+        return [{"type": "diffuse", "color": GREY}]
+    name = mat.name_full
+    if not mat.use_nodes or mat.node_tree is None:
+        return [{"type": "diffuse", "color": tuple(float(c) for c in mat.diffuse_color[:3])}]
+    t = _Translator(name, report, images)
+    out = output_node(mat.node_tree, "OUTPUT_MATERIAL")
+    if out is None:
+        report("WARNING", "Material '%s' has no Material Output node; rendered black" % name)
+        return []
+    for extra in ("Volume", "Displacement"):
+        sock = out.inputs.get(extra)
+        if _linked_node(sock) is not None:
+            t.warn(out, "input '%s' is linked; STBVH renders surfaces only (ignored)" % extra)
+    t.shader(out.inputs["Surface"], 1.0)
+    if uv_maps is not None:
+        uv_maps.update(t.uv_maps)
+    return t.closures
+
+
+def summary(closures):
+    """(albedo-like base colour, constant emission) of a closure list, for dumps and the viewport."""
+    base, emit = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+    for c in closures:
+        w = c.get("weight", 1.0)
+        def val(key, default):
+            v = c.get(key, default)
+            return (0.5, 0.5, 0.5) if isinstance(v, dict) else v
+        if c["type"] == "emission":
+            col, s = c.get("color", (1.0, 1.0, 1.0)), c.get("strength", 1.0)
+            emit = [e + w * x * s for e, x in zip(emit, col)]
+        elif c["type"] == "principled":
+            col = val("base_color", GREY)
+            base = [b + w * x for b, x in zip(base, col)]
+            e, s = c.get("emission", (0.0, 0.0, 0.0)), c.get("emission_strength", 1.0)
+            alpha = val("alpha", 1.0)
+            emit = [a + w * (alpha[0] if isinstance(alpha, tuple) else alpha) * x * s for a, x in zip(emit, e)]
+        elif c["type"] != "transparent":
+            base = [b + w * x for b, x in zip(base, val("color", GREY))]
+    return tuple(base), tuple(emit)
+
+
+class MaterialTable:
+    """Global material list; maps per-object slots (material datablocks) to global indices (0 = the
+    default grey). Each material is translated (and reported) once."""
+
+    def __init__(self, report=None, write_exr=None):
+        self.report = report or (lambda level, msg: print("STBVH %s: %s" % (level, msg)))
+        self.images = ImageTable(write_exr)
+        self.params = [self._entry(None)]
+        self.index = {}
+
+    @property
+    def textures(self):
+        """The renderer's texture dicts (materials["textures"])."""
+        return self.images.textures
+
+    def _entry(self, mat):
+        uv_maps = set()
+        closures = translate(mat, self.report, self.images, uv_maps)
+        base, emit = summary(closures)
+        return {"name": mat.name_full if mat is not None else "<default>", "closures": closures,
+                "base_color": base, "emission": emit, "uv_maps": uv_maps}
+
+    def uv_map(self, mesh):
+        """The UV map name a mesh's materials read ('' = its active render map)."""
+        names = set()
+        for m in mesh.slots:
+            names |= self.params[self.get(m)]["uv_maps"]
+        named = sorted(n for n in names if n)
+        if len(named) > 1 or (named and "" in names):
+            self.report("WARNING", "Mesh with materials %s: textures ask for several UV maps %s; STBVH reads "
+                                   "one per mesh, '%s'" % ([m.name for m in mesh.slots if m], sorted(names), named[0]))
+        return named[0] if named else ""
+
+    def get(self, mat):
+        """Global index of a material datablock (None = the default material)."""
+        if mat is None:
+            return 0
+        key = mat.name_full
+        i = self.index.get(key)
+        if i is None:
+            i = len(self.params)
+            self.params.append(self._entry(mat))
+            self.index[key] = i
+        return i
+
+    def triangle_materials(self, mesh):
+        """Global material index per triangle of a MeshArrays."""
+        import numpy as np
+        if not mesh.slots:
+            return np.zeros(len(mesh.triangles), dtype=np.int32)
+        lut = np.array([self.get(m) for m in mesh.slots], dtype=np.int32)
+        idx = np.clip(mesh.material_index, 0, len(lut) - 1)
+        return lut[idx]
+
+
+def _mapping_rotation(node, warn):
+    """3x3 rotation (row-major lists) that a Mapping node applies to directions: Euler XYZ, as
+    Blender's Mapping (Point / Vector / Texture / Normal types; location and scale reported)."""
+    import math
+    if node.vector_type not in ("POINT", "VECTOR", "TEXTURE"):
+        warn("Mapping type %s is not supported; no rotation is used" % node.vector_type)
+        return None
+    sock = node.inputs.get("Rotation")
+    rx, ry, rz = (float(a) for a in sock.default_value) if sock is not None else (0.0, 0.0, 0.0)
+    if sock is not None and sock.is_linked:
+        warn("input 'Rotation' of the Mapping node is linked; its default value is used")
+    for name, neutral in (("Location", 0.0), ("Scale", 1.0)):
+        s = node.inputs.get(name)
+        if s is not None and node.vector_type == "POINT" and any(abs(v - neutral) > 1e-6 for v in s.default_value):
+            warn("Mapping %s is ignored for the world (directions only take its rotation)" % name)
+
+    def rot(axis, a):
+        c, s = math.cos(a), math.sin(a)
+        if axis == 0:
+            return [[1, 0, 0], [0, c, -s], [0, s, c]]
+        if axis == 1:
+            return [[c, 0, s], [0, 1, 0], [-s, 0, c]]
+        return [[c, -s, 0], [s, c, 0], [0, 0, 1]]
+
+    def mul(a, b):
+        return [[sum(a[i][k] * b[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
+    R = mul(rot(2, rz), mul(rot(1, ry), rot(0, rx)))  # Euler XYZ: X first
+    if node.vector_type == "TEXTURE":  # the inverse transform
+        R = [list(r) for r in zip(*R)]
+    return R
+
+
+def world_light(world, report=None, images=None):
+    """(colour × strength, environment dict or None) of the world's Background. An Environment
+    Texture (equirectangular, optionally through a Mapping node's rotation) into its Color becomes
+    the renderer's environment; everything else linked is reported and its default used."""
+    report = report or (lambda level, msg: print("STBVH %s: %s" % (level, msg)))
+    if world is None:
+        return (0.0, 0.0, 0.0), None
+    if not world.use_nodes or world.node_tree is None:
+        return tuple(float(c) for c in world.color[:3]), None
+    out = output_node(world.node_tree, "OUTPUT_WORLD")
+    bg = _linked_node(out.inputs.get("Surface")) if out is not None else None
+    if bg is None:
+        return (0.0, 0.0, 0.0), None
+
+    def warn(node, what):
+        report("WARNING", "World '%s', node '%s': %s" % (world.name, node.name, what))
+    if bg.type != "BACKGROUND":
+        warn(bg, "%s is not supported as a world shader; the world is black" % bg.bl_idname)
+        return (0.0, 0.0, 0.0), None
+    t = _Translator(world.name, report)
+    t.warn = warn
+    strength = t.value(bg, bg.inputs["Strength"])
+    src = _linked_node(bg.inputs["Color"])
+    if src is not None and src.type == "TEX_ENVIRONMENT" and images is not None and src.image is not None:
+        if src.projection != "EQUIRECTANGULAR":
+            warn(src, "projection %s is not supported; the world colour default is used" % src.projection)
+        else:
+            R = None
+            vec = _linked_node(src.inputs.get("Vector"))
+            if vec is not None and vec.type == "MAPPING":
+                R = _mapping_rotation(vec, lambda what: warn(vec, what))
+                if _linked_node(vec.inputs.get("Vector")) is not None and \
+                        _linked_node(vec.inputs["Vector"]).type != "TEX_COORD":
+                    warn(vec, "input 'Vector' is linked to a %s node; Generated coordinates are used"
+                         % _linked_node(vec.inputs["Vector"]).bl_idname)
+            elif vec is not None and vec.type != "TEX_COORD":
+                warn(src, "input 'Vector' is linked to a %s node, which STBVH does not evaluate; the view "
+                          "direction is used" % vec.bl_idname)
+            index = images.add(src, lambda what: warn(src, what))
+            if index is not None:
+                tex = images.textures[index]
+                env = {"path": tex["path"], "colorspace": tex["colorspace"], "interpolation": tex["interpolation"]}
+                if R is not None:
+                    env["rotation"] = R
+                return (strength, strength, strength), env
+    if src is not None and src.type == "TEX_SKY":
+        warn(src, "Sky Texture is not supported; the Background colour default is used")
+        col = _default(bg.inputs["Color"])
+    else:
+        col = t.value(bg, bg.inputs["Color"])
+    return tuple(c * strength for c in col[:3]), None
+
+
+def world_color(world, report=None):
+    """Background colour × strength of the world (black without a world); see world_light."""
+    return world_light(world, report)[0]

@@ -1,0 +1,43 @@
+#pragma once
+/// \file A material evaluated at a shading point: its lobes (at most kMaxLobes), emission and
+/// albedo, and the mixture of the lobes that the integrator samples and evaluates (Cycles'
+/// `shader_bsdf_sample_closure` / `_shader_bsdf_multi_eval`: a lobe is picked by its sample
+/// weight, and value and pdf are summed over all non-delta lobes for MIS).
+
+#include <array>
+
+#include "stbvh/render/lobe.h"
+#include "stbvh/render/material.h"
+#include "stbvh/render/texture.h"
+
+namespace stbvh::render {
+
+/// Lobes of one shading point.
+struct ShadedPoint {
+    static constexpr int kMaxLobes = 16;
+    std::array<Lobe, kMaxLobes> lobes;
+    int count = 0;
+    Vec3f emission;  ///< emitted radiance towards the viewer
+    Vec3f albedo;    ///< sum of the non-transparent closure weights (albedo AOV)
+    float sample_weight_sum = 0.0f;
+
+    /// Append a lobe (ignored when its weight is below Cycles' cutoff 1e-5 or when full).
+    void add(const Lobe& l);
+    /// Value (f·|cos θi|, weighted) and mixture pdf of the non-delta lobes. `transmission` selects
+    /// the lobes on wi's side (refraction below, the others above).
+    BsdfEval eval(Vec3f wo, Vec3f wi) const;
+    /// Pick a lobe by `u_pick` and sample it. On success s.weight is the full path weight
+    /// (mixture value / mixture pdf, or for a delta lobe its weight / pick probability), s.pdf the
+    /// mixture pdf (the lobe's for delta lobes) and `picked` the lobe index.
+    bool sample(Vec3f wo, float u_pick, Sample2 u, BsdfSample& s, int& picked) const;
+};
+
+/// Evaluate a material at a shading point. `cos_no` = cosine between the shading normal and the
+/// direction to the viewer; `backfacing` = the viewer is behind the geometric front side (glass
+/// and principled transmission then use 1 / IOR).
+ShadedPoint shade(const Material& m, float cos_no, bool backfacing);
+
+/// The material with its textured parameters and factors read at Blender UV (u, v).
+Material with_textures(const Material& m, const TextureSet& textures, float u, float v);
+
+}  // namespace stbvh::render

@@ -1,0 +1,56 @@
+#pragma once
+/// \file Image textures through OpenImageIO's shared TextureSystem (tile cache bounded in memory, MIP-maps
+/// made on demand, filtered lookups with the node's interpolation and extension). Lookups take
+/// Blender's UV convention (v up); sRGB images are decoded to linear after the filtered lookup.
+/// Without ray differentials every lookup reads the finest MIP level.
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "stbvh/math/vec.h"
+
+namespace stbvh::render {
+
+/// Interpolation of the Image Texture node.
+enum class TextureInterpolation : uint8_t { Closest, Linear, Cubic, Smart };
+/// Extension of the Image Texture node.
+enum class TextureExtension : uint8_t { Repeat, Extend, Clip, Mirror };
+
+/// One image as the node reads it.
+struct TextureDesc {
+    std::string path;
+    bool srgb = true;  ///< colour space sRGB (else Non-Color / linear: values as stored)
+    TextureInterpolation interpolation = TextureInterpolation::Linear;
+    TextureExtension extension = TextureExtension::Repeat;
+};
+
+/// A texture lookup: linear colour and alpha (1 for images without alpha).
+struct TexelValue {
+    Vec3f color;
+    float alpha = 1.0f;
+};
+
+/// The textures of a render, sharing one TextureSystem.
+class TextureSet {
+   public:
+    TextureSet();
+    /// Opens every image (throws std::invalid_argument naming the first that cannot be read).
+    explicit TextureSet(std::vector<TextureDesc> textures, float max_memory_mb = 256.0f);
+    ~TextureSet();
+    TextureSet(TextureSet&&) noexcept;
+    TextureSet& operator=(TextureSet&&) noexcept;
+
+    /// Number of textures.
+    size_t size() const { return descs_.size(); }
+    /// Filtered value of texture `index` at Blender UV (u, v); black for a bad index.
+    TexelValue lookup(int index, float u, float v) const;
+
+   private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+    std::vector<TextureDesc> descs_;
+    std::vector<int> channels_;
+};
+
+}  // namespace stbvh::render

@@ -1,0 +1,176 @@
+"""Checking and completing closure lists (the material format of ``stbvh.render``, documented in
+``rendering.py``): every closure dict becomes a complete dict of the renderer's fields."""
+
+import numpy as np
+
+# Must match ClosureKind in native/include/stbvh/render/material.h.
+KINDS = {"diffuse": 0, "glossy": 1, "glass": 2, "refraction": 3, "transparent": 4, "emission": 5, "principled": 6}
+
+# Accepted keys per closure type -> (renderer field, default). Colours are 3 floats.
+_COLOR = ("color", (0.8, 0.8, 0.8))
+PARAMS = {
+    "diffuse": {"color": _COLOR, "roughness": ("roughness", 0.0)},
+    "glossy": {"color": _COLOR, "roughness": ("roughness", 0.5)},
+    "glass": {"color": ("color", (1.0, 1.0, 1.0)), "roughness": ("roughness", 0.0), "ior": ("ior", 1.45)},
+    "refraction": {"color": ("color", (1.0, 1.0, 1.0)), "roughness": ("roughness", 0.0), "ior": ("ior", 1.45)},
+    "transparent": {"color": ("color", (1.0, 1.0, 1.0))},
+    "emission": {"color": ("color", (1.0, 1.0, 1.0)), "strength": ("strength", 1.0)},
+    "principled": {
+        "base_color": _COLOR, "metallic": ("metallic", 0.0), "specular": ("specular", 0.5),
+        "specular_tint": ("specular_tint", 0.0), "roughness": ("roughness", 0.5), "ior": ("ior", 1.45),
+        "transmission": ("transmission", 0.0), "transmission_roughness": ("transmission_roughness", 0.0),
+        "emission": ("emission", (0.0, 0.0, 0.0)), "emission_strength": ("strength", 1.0),
+        "alpha": ("alpha", 1.0), "sheen": ("sheen", 0.0), "sheen_tint": ("sheen_tint", 0.5),
+        "clearcoat": ("clearcoat", 0.0), "clearcoat_roughness": ("clearcoat_roughness", 0.03),
+        "subsurface": ("subsurface", 0.0), "subsurface_color": ("subsurface_color", (0.8, 0.8, 0.8)),
+    },
+}
+
+# Renderer fields and their neutral values (fields a closure type does not use).
+_FIELDS = {"weight": (1.0, 1.0, 1.0), "color": (0.8, 0.8, 0.8), "roughness": 0.5, "ior": 1.45, "strength": 1.0,
+           "metallic": 0.0, "specular": 0.5, "specular_tint": 0.0, "transmission": 0.0,
+           "transmission_roughness": 0.0, "emission": (0.0, 0.0, 0.0), "alpha": 1.0, "sheen": 0.0,
+           "sheen_tint": 0.5, "clearcoat": 0.0, "clearcoat_roughness": 0.03, "subsurface": 0.0,
+           "subsurface_color": (0.8, 0.8, 0.8)}
+
+
+# Renderer fields an image texture may drive -> ClosureParam (material.h).
+TEXTURE_PARAMS = {"color": 0, "roughness": 1, "metallic": 2, "specular": 3, "alpha": 4, "transmission": 5,
+                  "subsurface_color": 6}
+_CHANNELS = {"color": 0, "alpha": 1}
+_INTERPOLATION = {"closest": 0, "linear": 1, "cubic": 2, "smart": 3}
+_EXTENSION = {"repeat": 0, "extend": 1, "clip": 2, "mirror": 3}
+
+
+def _fail(msg):
+    raise ValueError(msg)
+
+
+def _rgb(value, name):
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.ndim == 0:
+        arr = np.repeat(arr, 3)
+    if arr.shape == (4,):  # Blender colours carry alpha
+        arr = arr[:3]
+    if arr.shape != (3,):
+        _fail(f"{name} must be 3 numbers (or one), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        _fail(f"{name} must be finite, got {arr.tolist()}")
+    if np.any(arr < 0):
+        _fail(f"{name} must be >= 0, got {arr.tolist()}")
+    return [float(x) for x in arr]
+
+
+def _scalar(value, name):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        _fail(f"{name} must be a number, got {value!r}")
+    if not np.isfinite(v):
+        _fail(f"{name} must be finite, got {v}")
+    return v
+
+
+def _texture_index(value, name, textures):
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 0 <= int(value) < len(textures):
+        _fail(f"{name}: texture index must be in [0, {len(textures)}) (materials['textures']), got {value!r}")
+    return int(value)
+
+
+def _channel(d, name):
+    ch = str(d.get("channel", "color")).lower()
+    if ch not in _CHANNELS:
+        _fail(f"{name}['channel'] must be 'color' or 'alpha', got {d.get('channel')!r}")
+    return _CHANNELS[ch]
+
+
+def normalize_textures(textures):
+    """Texture dicts -> complete dicts (path, srgb, interpolation, extension) for the renderer."""
+    if textures is None:
+        return []
+    if not isinstance(textures, (list, tuple)):
+        _fail("materials['textures'] must be a list of dicts")
+    out = []
+    for i, t in enumerate(textures):
+        name = f"materials['textures'][{i}]"
+        if isinstance(t, str):
+            t = {"path": t}
+        if not isinstance(t, dict) or not isinstance(t.get("path"), str):
+            _fail(f"{name} must be a dict with a 'path' (str)")
+        unknown = set(t) - {"path", "colorspace", "interpolation", "extension", "name"}
+        if unknown:
+            _fail(f"{name}: unknown keys {sorted(unknown)}")
+        cs = str(t.get("colorspace", "sRGB"))
+        interp = str(t.get("interpolation", "Linear")).lower()
+        ext = str(t.get("extension", "REPEAT")).lower()
+        if interp not in _INTERPOLATION:
+            _fail(f"{name}['interpolation'] must be Closest, Linear, Cubic or Smart, got {t.get('interpolation')!r}")
+        if ext not in _EXTENSION:
+            _fail(f"{name}['extension'] must be REPEAT, EXTEND, CLIP or MIRROR, got {t.get('extension')!r}")
+        out.append({"path": t["path"], "srgb": cs.lower() == "srgb", "interpolation": _INTERPOLATION[interp],
+                    "extension": _EXTENSION[ext]})
+    return out
+
+
+def normalize_closure(c, name, textures=()):
+    """One closure dict -> the complete dict the native renderer reads."""
+    if not isinstance(c, dict):
+        _fail(f"{name} must be a dict, got {type(c).__name__}")
+    typ = c.get("type")
+    if typ not in PARAMS:
+        _fail(f"{name}['type'] must be one of {sorted(PARAMS)}, got {typ!r}")
+    params = PARAMS[typ]
+    unknown = set(c) - set(params) - {"type", "weight", "name", "distribution", "factors"}
+    if unknown:
+        _fail(f"{name}: unknown keys {sorted(unknown)} for a {typ} closure (allowed: {sorted(params)})")
+    out = dict(_FIELDS)
+    out["kind"] = KINDS[typ]
+    out["weight"] = _rgb(c.get("weight", 1.0), f"{name}['weight']")
+    out["inputs"], out["factors"] = [], []
+    for j, f in enumerate(c.get("factors") or []):
+        fname = f"{name}['factors'][{j}]"
+        if not isinstance(f, dict) or "texture" not in f:
+            _fail(f"{fname} must be a dict {{'texture': index, 'channel': 'color' | 'alpha', 'invert': bool}}")
+        out["factors"].append([_texture_index(f["texture"], fname, textures), _channel(f, fname),
+                               int(bool(f.get("invert", False)))])
+    for key, (field, default) in params.items():
+        value = c.get(key, default)
+        if isinstance(value, dict):
+            if field not in TEXTURE_PARAMS or "texture" not in value:
+                _fail(f"{name}['{key}'] cannot be read from a texture" if field not in TEXTURE_PARAMS else
+                      f"{name}['{key}'] must be a value or {{'texture': index, 'channel': 'color' | 'alpha'}}")
+            out["inputs"].append([TEXTURE_PARAMS[field], _texture_index(value["texture"], f"{name}['{key}']", textures),
+                                  _channel(value, f"{name}['{key}']")])
+            continue
+        if isinstance(default, tuple):
+            out[field] = _rgb(value, f"{name}['{key}']")
+        else:
+            out[field] = _scalar(value, f"{name}['{key}']")
+            if field in ("roughness", "metallic", "transmission", "alpha", "specular_tint", "sheen_tint",
+                         "transmission_roughness", "clearcoat_roughness", "subsurface") and not 0 <= out[field] <= 1:
+                _fail(f"{name}['{key}'] must be in [0, 1], got {out[field]}")
+            if field in ("ior",) and not out[field] > 0:
+                _fail(f"{name}['{key}'] must be > 0, got {out[field]}")
+            if field in ("specular", "sheen", "clearcoat", "strength") and out[field] < 0:
+                _fail(f"{name}['{key}'] must be >= 0, got {out[field]}")
+    return out
+
+
+def normalize_closures(closures, count, textures=()):
+    """A list of `count` closure lists (None or [] = the two-colour form) -> complete dicts."""
+    if closures is None:
+        return None
+    if not isinstance(closures, (list, tuple)):
+        _fail("materials['closures'] must be a list with one list of closures per material")
+    if len(closures) != count:
+        _fail(f"materials['closures'] has {len(closures)} entries for {count} materials")
+    out = []
+    for i, lst in enumerate(closures):
+        if lst is None:
+            lst = []
+        if isinstance(lst, dict):
+            lst = [lst]
+        if not isinstance(lst, (list, tuple)):
+            _fail(f"materials['closures'][{i}] must be a list of closure dicts")
+        out.append([normalize_closure(c, f"materials['closures'][{i}][{j}]", textures) for j, c in enumerate(lst)])
+    return out

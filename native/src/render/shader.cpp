@@ -1,0 +1,162 @@
+// Materials -> lobes at a shading point, and the lobe mixture the integrator samples.
+#include "stbvh/render/shader.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "stbvh/render/principled.h"
+
+namespace stbvh::render {
+
+namespace {
+constexpr float kCutoff = 1e-5f;  // Cycles' CLOSURE_WEIGHT_CUTOFF
+inline float saturate(float x) { return std::clamp(x, 0.0f, 1.0f); }
+
+Lobe make_reflection(Vec3f weight, float roughness) {
+    Lobe l;
+    l.type = LobeType::Reflection;
+    l.weight = weight;
+    const float r = saturate(roughness);
+    l.reflection.alpha = r * r;
+    return l;
+}
+
+Lobe make_refraction(Vec3f weight, float roughness, float eta) {
+    Lobe l;
+    l.type = LobeType::Refraction;
+    l.weight = weight;
+    const float r = saturate(roughness);
+    l.refraction.alpha = r * r;
+    l.refraction.eta = eta;
+    return l;
+}
+}  // namespace
+
+Vec3f closure_emission(const std::vector<ClosureDesc>& closures) {
+    Vec3f e(0.0f);
+    for (const ClosureDesc& c : closures) {
+        if (c.kind == ClosureKind::Emission) e += c.weight * max(c.color, Vec3f(0.0f)) * c.strength;
+        if (c.kind == ClosureKind::Principled) e += c.weight * saturate(c.alpha) * max(c.emission, Vec3f(0.0f)) * c.strength;
+    }
+    return max(e, Vec3f(0.0f));
+}
+
+void ShadedPoint::add(const Lobe& l) {
+    Lobe x = l;
+    if (x.type != LobeType::Reflection || !x.reflection.principled) x.sample_weight = std::fabs(average(x.weight));
+    if (!(x.sample_weight >= kCutoff) || count >= kMaxLobes) return;
+    if (x.type != LobeType::Transparent) albedo += x.weight;
+    lobes[size_t(count++)] = x;
+    sample_weight_sum += x.sample_weight;
+}
+
+BsdfEval ShadedPoint::eval(Vec3f wo, Vec3f wi) const {
+    BsdfEval out;
+    if (!(sample_weight_sum > 0.0f)) return out;
+    for (int i = 0; i < count; ++i) {
+        const Lobe& l = lobes[size_t(i)];
+        if (l.delta()) continue;
+        const BsdfEval e = l.eval(wo, wi);
+        out.value += l.weight * e.value;
+        out.pdf += l.sample_weight * e.pdf;
+    }
+    out.pdf /= sample_weight_sum;
+    return out;
+}
+
+bool ShadedPoint::sample(Vec3f wo, float u_pick, Sample2 u, BsdfSample& s, int& picked) const {
+    if (count == 0 || !(sample_weight_sum > 0.0f)) return false;
+    // Pick a lobe by sample weight.
+    float target = u_pick * sample_weight_sum;
+    picked = count - 1;
+    for (int i = 0; i < count; ++i) {
+        if (target < lobes[size_t(i)].sample_weight) { picked = i; break; }
+        target -= lobes[size_t(i)].sample_weight;
+    }
+    const Lobe& l = lobes[size_t(picked)];
+    if (!l.sample(wo, u, s)) return false;
+    if (s.delta) {
+        s.weight = l.weight * s.weight * (sample_weight_sum / l.sample_weight);
+        return true;
+    }
+    const BsdfEval e = eval(wo, s.wi);
+    if (!(e.pdf > 0.0f)) return false;
+    s.weight = e.value / e.pdf;
+    s.pdf = e.pdf;
+    return true;
+}
+
+Material with_textures(const Material& m, const TextureSet& textures, float u, float v) {
+    Material out = m;
+    for (ClosureDesc& c : out.closures) {
+        for (const WeightFactor& f : c.factors) {
+            const TexelValue t = textures.lookup(f.texture, u, v);
+            const float x = saturate(f.channel == TextureChannel::Alpha ? t.alpha : rgb_luminance(t.color));
+            c.weight *= f.invert ? 1.0f - x : x;
+        }
+        for (const TextureInput& in : c.inputs) {
+            const TexelValue t = textures.lookup(in.texture, u, v);
+            const Vec3f col = in.channel == TextureChannel::Alpha ? Vec3f(t.alpha) : t.color;
+            const float x = in.channel == TextureChannel::Alpha ? t.alpha : rgb_luminance(t.color);
+            switch (in.param) {
+                case ClosureParam::Color: c.color = col; break;
+                case ClosureParam::SubsurfaceColor: c.subsurface_color = col; break;
+                case ClosureParam::Roughness: c.roughness = x; break;
+                case ClosureParam::Metallic: c.metallic = x; break;
+                case ClosureParam::Specular: c.specular = x; break;
+                case ClosureParam::Alpha: c.alpha = x; break;
+                case ClosureParam::Transmission: c.transmission = x; break;
+            }
+        }
+    }
+    return out;
+}
+
+ShadedPoint shade(const Material& m, float cos_no, bool backfacing) {
+    ShadedPoint sp;
+    if (m.closures.empty()) {  // the two-colour form
+        Lobe d;
+        d.weight = m.base_color;
+        if (reduce_max(m.base_color) > 0.0f) sp.add(d);
+        sp.emission = m.emission;
+        sp.albedo = m.base_color;
+        return sp;
+    }
+    for (const ClosureDesc& c : m.closures) {
+        const Vec3f col = max(c.color, Vec3f(0.0f));
+        switch (c.kind) {
+            case ClosureKind::Diffuse: {
+                Lobe d;
+                d.weight = c.weight * col;
+                sp.add(d);
+                break;
+            }
+            case ClosureKind::Glossy: sp.add(make_reflection(c.weight * col, c.roughness)); break;
+            case ClosureKind::Glass: {
+                const float ior = std::max(c.ior, 1e-5f);
+                const float eta = backfacing ? 1.0f / ior : ior;
+                const float F = fresnel_dielectric_cos(cos_no, eta);
+                sp.add(make_reflection(c.weight * col * F, c.roughness));
+                sp.add(make_refraction(c.weight * col * (1.0f - F), c.roughness, eta));
+                break;
+            }
+            case ClosureKind::Refraction: {
+                const float ior = std::max(c.ior, 1e-5f);
+                sp.add(make_refraction(c.weight * col, c.roughness, backfacing ? 1.0f / ior : ior));
+                break;
+            }
+            case ClosureKind::Transparent: {
+                Lobe t;
+                t.type = LobeType::Transparent;
+                t.weight = c.weight * col;
+                sp.add(t);
+                break;
+            }
+            case ClosureKind::Emission: sp.emission += c.weight * col * c.strength; break;
+            case ClosureKind::Principled: add_principled(c, cos_no, backfacing, sp); break;
+        }
+    }
+    return sp;
+}
+
+}  // namespace stbvh::render

@@ -1,0 +1,139 @@
+// Image textures: TextureSet lookups against known texels and against OpenImageIO's own
+// TextureSystem::texture() for the same coordinates and options.
+#include <gtest/gtest.h>
+
+#include <OpenImageIO/imageio.h>
+#include <OpenImageIO/texture.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "stbvh/render/texture.h"
+
+using namespace stbvh;
+using namespace stbvh::render;
+
+namespace {
+
+/// A W x H RGBA float EXR with texel (x, y) = (x / W, y / H, 0.25, alpha pattern), rows top-down.
+std::string write_test_image(const std::string& name, int W, int H, bool exr = true) {
+    const std::string path = ::testing::TempDir() + name + (exr ? ".exr" : ".png");
+    std::vector<float> px(size_t(W) * H * 4);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            float* p = &px[(size_t(y) * W + x) * 4];
+            p[0] = float(x) / W;
+            p[1] = float(y) / H;
+            p[2] = 0.25f;
+            p[3] = (x + y) % 2 ? 1.0f : 0.5f;
+        }
+    auto out = OIIO::ImageOutput::create(path);
+    OIIO::ImageSpec spec(W, H, 4, exr ? OIIO::TypeDesc::FLOAT : OIIO::TypeDesc::UINT8);
+    EXPECT_TRUE(out && out->open(path, spec));
+    out->write_image(OIIO::TypeDesc::FLOAT, px.data());
+    out->close();
+    return path;
+}
+
+float srgb_decode(float c) { return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f); }
+
+}  // namespace
+
+// Closest interpolation at texel centres returns the texels; Blender's v runs up from the bottom.
+TEST(Texture, ClosestReturnsTexelsWithBlenderUV) {
+    const int W = 8, H = 4;
+    TextureDesc d;
+    d.path = write_test_image("tex_closest", W, H);
+    d.srgb = false;
+    d.interpolation = TextureInterpolation::Closest;
+    const TextureSet ts({d});
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const float u = (x + 0.5f) / W, v = 1.0f - (y + 0.5f) / H;  // row y from the top
+            const TexelValue t = ts.lookup(0, u, v);
+            EXPECT_FLOAT_EQ(t.color.x, float(x) / W);
+            EXPECT_FLOAT_EQ(t.color.y, float(y) / H);
+            EXPECT_FLOAT_EQ(t.color.z, 0.25f);
+            EXPECT_FLOAT_EQ(t.alpha, (x + y) % 2 ? 1.0f : 0.5f);
+        }
+}
+
+// Linear interpolation halfway between texel centres averages them; Repeat wraps, Clip is black
+// and transparent outside [0, 1], Extend clamps.
+TEST(Texture, LinearAndExtensions) {
+    const int W = 8, H = 4;
+    TextureDesc d;
+    d.path = write_test_image("tex_linear", W, H);
+    d.srgb = false;
+    TextureDesc clip = d, extend = d;
+    clip.extension = TextureExtension::Clip;
+    extend.extension = TextureExtension::Extend;
+    const TextureSet ts({d, clip, extend});
+    const float v = 1.0f - 1.5f / H;
+    EXPECT_NEAR(ts.lookup(0, 3.0f / W, v).color.x, 2.5f / W, 1e-5f);  // between texels 2 and 3
+    EXPECT_NEAR(ts.lookup(0, 1.0f + 3.0f / W, v).color.x, 2.5f / W, 1e-5f);
+    EXPECT_NEAR(ts.lookup(1, 1.5f, v).alpha, 0.0f, 1e-6f);
+    EXPECT_NEAR(ts.lookup(1, 1.5f, v).color.x, 0.0f, 1e-6f);
+    EXPECT_NEAR(ts.lookup(2, 1.5f, v).color.x, float(W - 1) / W, 1e-5f);
+}
+
+// An 8-bit sRGB image is decoded to linear; Non-Color keeps the stored values.
+TEST(Texture, SrgbDecoding) {
+    TextureDesc d;
+    d.path = write_test_image("tex_srgb", 8, 4, false);
+    d.interpolation = TextureInterpolation::Closest;
+    TextureDesc raw = d;
+    raw.srgb = false;
+    const TextureSet ts({d, raw});
+    const float u = 5.5f / 8, v = 1.0f - 0.5f / 4;
+    const float stored = std::round(5.0f / 8 * 255.0f) / 255.0f;
+    EXPECT_NEAR(ts.lookup(1, u, v).color.x, stored, 1e-6f);
+    EXPECT_NEAR(ts.lookup(0, u, v).color.x, srgb_decode(stored), 1e-6f);
+}
+
+// Random coordinates and every interpolation: the same values as OIIO's texture() with the
+// options the node maps to (t = 1 - v).
+TEST(Texture, MatchesOiioTextureCall) {
+    TextureDesc d;
+    d.path = write_test_image("tex_oiio", 16, 8);
+    d.srgb = false;
+    std::vector<TextureDesc> descs;
+    const TextureInterpolation modes[] = {TextureInterpolation::Closest, TextureInterpolation::Linear,
+                                          TextureInterpolation::Cubic, TextureInterpolation::Smart};
+    const OIIO::TextureOpt::InterpMode oiio_modes[] = {OIIO::TextureOpt::InterpClosest, OIIO::TextureOpt::InterpBilinear,
+                                                       OIIO::TextureOpt::InterpBicubic, OIIO::TextureOpt::InterpSmartBicubic};
+    for (TextureInterpolation m : modes) {
+        descs.push_back(d);
+        descs.back().interpolation = m;
+    }
+    const TextureSet ts(descs);
+    OIIO::TextureSystem* ref = OIIO::TextureSystem::create(false);
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<float> U(-0.5f, 1.5f);
+    for (int i = 0; i < 4; ++i) {
+        OIIO::TextureOpt opt;
+        opt.swrap = opt.twrap = OIIO::TextureOpt::WrapPeriodic;
+        opt.interpmode = oiio_modes[i];
+        opt.fill = 1.0f;
+        for (int k = 0; k < 200; ++k) {
+            const float u = U(rng), v = U(rng);
+            float r[4];
+            ASSERT_TRUE(ref->texture(OIIO::ustring(d.path), opt, u, 1.0f - v, 0, 0, 0, 0, 4, r));
+            const TexelValue t = ts.lookup(i, u, v);
+            EXPECT_FLOAT_EQ(t.color.x, r[0]);
+            EXPECT_FLOAT_EQ(t.color.y, r[1]);
+            EXPECT_FLOAT_EQ(t.color.z, r[2]);
+            EXPECT_FLOAT_EQ(t.alpha, r[3]);
+        }
+    }
+    OIIO::TextureSystem::destroy(ref);
+}
+
+TEST(Texture, MissingFileIsAnError) {
+    TextureDesc d;
+    d.path = "/nonexistent/stbvh_missing.png";
+    EXPECT_THROW(TextureSet({d}), std::invalid_argument);
+}
