@@ -159,7 +159,9 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
         key = keys[id(tr)]
         # Emissive meshes stay baked: the light set samples top-level triangles only.
         emissive = any(max(mats.params[m]["emission"]) > 0.0 for m in np.unique(mats.triangle_materials(mesh)))
-        if not emissive and is_rigid_instance(tr) and (len(tr.matrices) > 1 or users[key] > 1):
+        # Textured meshes stay baked too: UVs are passed per top-level geometry only (issue 8).
+        textured = bool(mesh.corner_uvs) and any(mats.params[m]["uv_maps"] for m in np.unique(mats.triangle_materials(mesh)))
+        if not emissive and not textured and is_rigid_instance(tr) and (len(tr.matrices) > 1 or users[key] > 1):
             pid = prototype_of.get(key)
             if pid is None:
                 pid = prototype_of[key] = len(ex.prototypes)
