@@ -33,7 +33,7 @@ def many_moving_objects(count=60, steps=9):
 
 
 def big_scene(subdivisions=7):
-    """One static icosphere of 20 * 4^subdivisions triangles: a build that takes a while."""
+    """One deforming icosphere of 20 * 4^subdivisions triangles at 17 steps: a build that takes a while."""
     import bmesh
     sc = lib.fresh_scene((32, 24))
     lib.add_camera(sc, location=(0, -10, 0))
@@ -44,7 +44,7 @@ def big_scene(subdivisions=7):
     bm.free()
     ob = bpy.data.objects.new("Ball", me)
     sc.collection.objects.link(ob)
-    lib.key_linear(ob, "location", [(0, (0, 0, 0)), (2, (1, 0, 0))])
+    ob.modifiers.new("wave", "WAVE")  # deforming: vertex steps, one big build (rigid motion would be an instance)
     lib.fixed(ob, 17)
     sc.stbvh.threads = 1
     sc.frame_set(1)
