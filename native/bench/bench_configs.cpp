@@ -13,7 +13,7 @@
 
 #include "bench_scenes.h"
 #include "embree_peer.h"
-#include "stbvh/build/build_accel.h"
+#include "stbvh/builder/build_accel.h"
 
 using namespace stbvh;
 

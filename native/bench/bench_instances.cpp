@@ -19,8 +19,8 @@
 #include <string>
 
 #include "bench_scenes.h"
-#include "stbvh/build/add_instance.h"
-#include "stbvh/build/build_accel.h"
+#include "stbvh/builder/add_instance.h"
+#include "stbvh/builder/build_accel.h"
 
 using namespace stbvh;
 

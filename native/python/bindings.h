@@ -8,7 +8,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "stbvh/build/build_config.h"
+#include "stbvh/builder/build_config.h"
 #include "stbvh/bvh/accel.h"
 
 namespace stbvh::python {

@@ -7,7 +7,7 @@
 #include <string>
 
 #include "bindings.h"
-#include "stbvh/build/memory_estimate.h"
+#include "stbvh/builder/memory_estimate.h"
 
 namespace py = pybind11;
 

@@ -9,10 +9,10 @@
 #include <sstream>
 
 #include "bindings.h"
-#include "stbvh/build/add_instance.h"
-#include "stbvh/build/build_accel.h"
+#include "stbvh/builder/add_instance.h"
+#include "stbvh/builder/build_accel.h"
 #include "watched_build.h"
-#include "stbvh/build/memory_estimate.h"
+#include "stbvh/builder/memory_estimate.h"
 
 namespace py = pybind11;
 

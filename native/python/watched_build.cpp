@@ -6,7 +6,7 @@
 #include <chrono>
 #include <future>
 
-#include "stbvh/build/build_accel.h"
+#include "stbvh/builder/build_accel.h"
 
 namespace py = pybind11;
 

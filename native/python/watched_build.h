@@ -5,7 +5,7 @@
 
 #include <memory>
 
-#include "stbvh/build/build_config.h"
+#include "stbvh/builder/build_config.h"
 #include "stbvh/bvh/accel.h"
 
 namespace stbvh::python {

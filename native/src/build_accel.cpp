@@ -1,6 +1,6 @@
 // The three acceleration structures behind one interface: STBVH, per-segment linear BVHs, brute force.
 
-#include "stbvh/build/build_accel.h"
+#include "stbvh/builder/build_accel.h"
 
 #include <tbb/task_arena.h>
 
@@ -8,7 +8,7 @@
 #include <stdexcept>
 #include <unordered_set>
 
-#include "stbvh/build/mbsah_builder.h"
+#include "stbvh/builder/mbsah_builder.h"
 #include "stbvh/bvh/bvh_stats.h"
 #include "stbvh/geometry/leaf_intersector.h"
 #include "stbvh/motion/scene_check.h"

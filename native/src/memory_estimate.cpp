@@ -1,6 +1,6 @@
 // estimate_build_bytes: the memory-limit check of Scene.build compares this with the limit before building.
 
-#include "stbvh/build/memory_estimate.h"
+#include "stbvh/builder/memory_estimate.h"
 
 #include <algorithm>
 

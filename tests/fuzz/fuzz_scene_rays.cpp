@@ -21,7 +21,7 @@
 #include <stdexcept>
 #include <vector>
 
-#include "stbvh/build/build_accel.h"
+#include "stbvh/builder/build_accel.h"
 
 namespace {
 

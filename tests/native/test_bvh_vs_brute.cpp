@@ -7,7 +7,7 @@
 #include <random>
 
 #include "random_scene.h"
-#include "stbvh/build/build_accel.h"
+#include "stbvh/builder/build_accel.h"
 #include "tree_walk.h"
 
 namespace stbvh {

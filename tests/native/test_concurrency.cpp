@@ -7,7 +7,7 @@
 #include <thread>
 
 #include "random_scene.h"
-#include "stbvh/build/build_accel.h"
+#include "stbvh/builder/build_accel.h"
 #include "stbvh/render/renderer.h"
 
 namespace stbvh {

@@ -23,7 +23,7 @@
 
 #include "../../native/bench/embree_peer.h"
 #include "random_scene.h"
-#include "stbvh/build/build_accel.h"
+#include "stbvh/builder/build_accel.h"
 
 namespace {
 

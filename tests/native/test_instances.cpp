@@ -6,8 +6,8 @@
 #include <random>
 
 #include "random_scene.h"
-#include "stbvh/build/add_instance.h"
-#include "stbvh/build/build_accel.h"
+#include "stbvh/builder/add_instance.h"
+#include "stbvh/builder/build_accel.h"
 #include "stbvh/motion/instance_bounds.h"
 
 namespace stbvh {

@@ -1,7 +1,7 @@
 #pragma once
 /// \file Test helpers: build a Bvh<N> directly and query it the way the accel does.
 
-#include "stbvh/build/mbsah_builder.h"
+#include "stbvh/builder/mbsah_builder.h"
 #include "stbvh/geometry/leaf_intersector.h"
 #include "stbvh/traverse/traverse.h"
 

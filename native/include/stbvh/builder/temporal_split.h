@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-#include "stbvh/build/build_set.h"
+#include "stbvh/builder/build_set.h"
 
 namespace stbvh {
 

@@ -6,8 +6,8 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_reduce.h>
 
-#include "stbvh/build/prim_ref.h"
-#include "stbvh/build/simd_lbbox.h"
+#include "stbvh/builder/prim_ref.h"
+#include "stbvh/builder/simd_lbbox.h"
 
 namespace stbvh {
 

@@ -4,7 +4,7 @@
 #include <cstdint>
 #include <string>
 
-#include "stbvh/build/build_progress.h"
+#include "stbvh/builder/build_progress.h"
 
 namespace stbvh {
 

@@ -3,7 +3,7 @@
 
 #include <cstddef>
 
-#include "stbvh/build/build_config.h"
+#include "stbvh/builder/build_config.h"
 #include "stbvh/motion/scene.h"
 
 namespace stbvh {

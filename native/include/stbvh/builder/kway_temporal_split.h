@@ -8,8 +8,8 @@
 
 #include <cmath>
 
-#include "stbvh/build/object_split.h"
-#include "stbvh/build/temporal_split.h"
+#include "stbvh/builder/object_split.h"
+#include "stbvh/builder/temporal_split.h"
 
 namespace stbvh {
 

@@ -9,12 +9,12 @@
 
 #include <algorithm>
 
-#include "stbvh/build/build_config.h"
-#include "stbvh/build/object_split.h"
-#include "stbvh/build/kway_temporal_split.h"
-#include "stbvh/build/temporal_split.h"
+#include "stbvh/builder/build_config.h"
+#include "stbvh/builder/object_split.h"
+#include "stbvh/builder/kway_temporal_split.h"
+#include "stbvh/builder/temporal_split.h"
 #include "stbvh/bvh/bvh.h"
-#include "stbvh/build/depth_first_layout.h"
+#include "stbvh/builder/depth_first_layout.h"
 
 namespace stbvh {
 

@@ -6,7 +6,7 @@
 #include <cstddef>
 #include <limits>
 
-#include "stbvh/build/prim_ref.h"
+#include "stbvh/builder/prim_ref.h"
 
 namespace stbvh {
 

@@ -7,8 +7,8 @@
 #include <array>
 #include <cstddef>
 
-#include "stbvh/build/build_set.h"
-#include "stbvh/build/simd_lbbox.h"
+#include "stbvh/builder/build_set.h"
+#include "stbvh/builder/simd_lbbox.h"
 
 namespace stbvh {
 
