@@ -11,6 +11,8 @@ import math
 
 import numpy as np
 
+from . import material
+
 GREY = (0.8, 0.8, 0.8)
 
 
@@ -208,45 +210,6 @@ def mesh_step(ob, depsgraph, normals=False):
 # Node helpers (light node trees; materials and the world are in material.py)
 # ---------------------------------------------------------------------------
 
-def _input(node, *names):
-    for n in names:
-        sock = node.inputs.get(n)
-        if sock is not None:
-            return sock
-    return None
-
-
-def _value(node, names, default):
-    sock = _input(node, *names)
-    if sock is None or not hasattr(sock, "default_value"):
-        return default
-    v = sock.default_value
-    try:
-        return tuple(float(x) for x in v)
-    except TypeError:
-        return float(v)
-
-
-def _output_node(tree, output_type):
-    outs = [n for n in tree.nodes if n.type == output_type]
-    for n in outs:
-        if getattr(n, "is_active_output", False) and getattr(n, "target", "ALL") in ("ALL", "CYCLES"):
-            return n
-    return outs[0] if outs else None
-
-
-def _linked_from(node, socket_name):
-    sock = node.inputs.get(socket_name) if node is not None else None
-    if sock is None or not sock.is_linked:
-        return None
-    link = sock.links[0]
-    src = link.from_node
-    # look through reroutes
-    while src is not None and src.type == "REROUTE" and src.inputs[0].is_linked:
-        src = src.inputs[0].links[0].from_node
-    return src
-
-
 # ---------------------------------------------------------------------------
 # Lights
 # ---------------------------------------------------------------------------
@@ -256,7 +219,8 @@ def _light_node_emission(la, report):
     without nodes. Linked inputs are reported and their default used."""
     if not la.use_nodes or la.node_tree is None:
         return (1.0, 1.0, 1.0)
-    shader = _linked_from(_output_node(la.node_tree, "OUTPUT_LIGHT"), "Surface")
+    out = material.output_node(la.node_tree, "OUTPUT_LIGHT")
+    shader = material.linked_node(out.inputs.get("Surface")) if out is not None else None
     if shader is None:
         return (0.0, 0.0, 0.0)  # an output with nothing linked emits nothing, as in Cycles
     if shader.type != "EMISSION":
@@ -269,8 +233,8 @@ def _light_node_emission(la, report):
         if sock is not None and sock.is_linked:
             report("WARNING", "Light '%s': input '%s' of node '%s' is linked; its default value is used" %
                    (la.name_full, name, shader.name))
-    col = _value(shader, ("Color",), (1.0, 1.0, 1.0))[:3]
-    strength = _value(shader, ("Strength",), 1.0)
+    col = material.socket_value(shader.inputs["Color"])[:3]
+    strength = material.socket_value(shader.inputs["Strength"])
     return tuple(c * strength for c in col)
 
 

@@ -58,7 +58,7 @@ IGNORED_LINKED = {"Normal", "Clearcoat Normal", "Tangent", "Weight", "Subsurface
 _EXACT_DISTRIBUTIONS = {"GGX", "SHARP"}
 
 
-def _linked_node(sock):
+def linked_node(sock):
     """The node feeding a socket, through reroutes (None if unlinked or muted links only)."""
     if sock is None or not sock.is_linked:
         return None
@@ -71,7 +71,7 @@ def _linked_node(sock):
     return node
 
 
-def _default(sock):
+def socket_value(sock):
     v = sock.default_value
     try:
         return tuple(float(x) for x in v)[:3]
@@ -100,16 +100,16 @@ class _Translator:
 
     def value(self, node, sock):
         """A socket's value; a linked input is reported and its default used."""
-        src = _linked_node(sock)
+        src = linked_node(sock)
         if src is not None:
             self.warn(node, "input '%s' is linked to a %s node, which STBVH does not evaluate yet; "
                             "its default value is used" % (sock.name, src.bl_idname))
-        return _default(sock)
+        return socket_value(sock)
 
     def texture(self, node, sock):
         """{"texture": index, "channel"} when `sock` is fed by an Image Texture node that can be
         read, else None (reported by value())."""
-        src = _linked_node(sock)
+        src = linked_node(sock)
         if src is None or src.type != "TEX_IMAGE" or self.images is None:
             return None
         if src.image is None:
@@ -118,7 +118,7 @@ class _Translator:
             return False
         if getattr(src, "projection", "FLAT") != "FLAT":
             self.warn(src, "projection %s is rendered as Flat" % src.projection)
-        vec = _linked_node(src.inputs.get("Vector"))
+        vec = linked_node(src.inputs.get("Vector"))
         if vec is not None:
             if vec.type == "UVMAP":
                 self.uv_maps.add(vec.uv_map)
@@ -137,7 +137,7 @@ class _Translator:
         return {"texture": index, "channel": channel}
 
     def shader(self, sock, weight, factors=()):
-        node = _linked_node(sock)
+        node = linked_node(sock)
         if node is None or weight <= 0.0:
             return
         if node.type == "MIX_SHADER":
@@ -146,7 +146,7 @@ class _Translator:
                 self.shader(node.inputs[1], weight, factors + ({**tex, "invert": True},))
                 self.shader(node.inputs[2], weight, factors + ({**tex, "invert": False},))
                 return
-            fac = self.value(node, node.inputs["Fac"]) if tex is None else _default(node.inputs["Fac"])
+            fac = self.value(node, node.inputs["Fac"]) if tex is None else socket_value(node.inputs["Fac"])
             fac = min(max(float(fac), 0.0), 1.0)
             self.shader(node.inputs[1], weight * (1.0 - fac), factors)
             self.shader(node.inputs[2], weight * fac, factors)
@@ -157,7 +157,7 @@ class _Translator:
             self.closure(node, weight, factors)
         else:
             colour = node.inputs.get("Color")
-            col = _default(colour) if colour is not None and hasattr(colour, "default_value") else GREY
+            col = socket_value(colour) if colour is not None and hasattr(colour, "default_value") else GREY
             self.warn(node, "%s is not supported; rendered as a Diffuse BSDF of its colour" % node.bl_idname)
             self.closures.append({"type": "diffuse", "color": col, "weight": weight, "name": node.name,
                                   "factors": list(factors)})
@@ -170,7 +170,7 @@ class _Translator:
         for sock in node.inputs:
             key = sockets.get(sock.name)
             if key is None:
-                if sock.name in IGNORED_LINKED and _linked_node(sock) is not None:
+                if sock.name in IGNORED_LINKED and linked_node(sock) is not None:
                     self.warn(node, "input '%s' is linked but not used by STBVH (default used)" % sock.name)
                     continue
                 if (node.type, sock.name) in APPROXIMATED and hasattr(sock, "default_value"):
@@ -184,7 +184,7 @@ class _Translator:
                     c[key] = tex
                     continue
                 if tex is False:
-                    c[key] = _default(sock)
+                    c[key] = socket_value(sock)
                     continue
             v = self.value(node, sock)
             if (node.type, sock.name) in APPROXIMATED:
@@ -287,7 +287,7 @@ def translate(mat, report, images=None, uv_maps=None):
         return []
     for extra in ("Volume", "Displacement"):
         sock = out.inputs.get(extra)
-        if _linked_node(sock) is not None:
+        if linked_node(sock) is not None:
             t.warn(out, "input '%s' is linked; STBVH renders surfaces only (ignored)" % extra)
     t.shader(out.inputs["Surface"], 1.0)
     if uv_maps is not None:
@@ -414,7 +414,7 @@ def world_light(world, report=None, images=None):
     if not world.use_nodes or world.node_tree is None:
         return tuple(float(c) for c in world.color[:3]), None
     out = output_node(world.node_tree, "OUTPUT_WORLD")
-    bg = _linked_node(out.inputs.get("Surface")) if out is not None else None
+    bg = linked_node(out.inputs.get("Surface")) if out is not None else None
     if bg is None:
         return (0.0, 0.0, 0.0), None
 
@@ -426,19 +426,19 @@ def world_light(world, report=None, images=None):
     t = _Translator(world.name, report)
     t.warn = warn
     strength = t.value(bg, bg.inputs["Strength"])
-    src = _linked_node(bg.inputs["Color"])
+    src = linked_node(bg.inputs["Color"])
     if src is not None and src.type == "TEX_ENVIRONMENT" and images is not None and src.image is not None:
         if src.projection != "EQUIRECTANGULAR":
             warn(src, "projection %s is not supported; the world colour default is used" % src.projection)
         else:
             R = None
-            vec = _linked_node(src.inputs.get("Vector"))
+            vec = linked_node(src.inputs.get("Vector"))
             if vec is not None and vec.type == "MAPPING":
                 R = _mapping_rotation(vec, lambda what: warn(vec, what))
-                if _linked_node(vec.inputs.get("Vector")) is not None and \
-                        _linked_node(vec.inputs["Vector"]).type != "TEX_COORD":
+                if linked_node(vec.inputs.get("Vector")) is not None and \
+                        linked_node(vec.inputs["Vector"]).type != "TEX_COORD":
                     warn(vec, "input 'Vector' is linked to a %s node; Generated coordinates are used"
-                         % _linked_node(vec.inputs["Vector"]).bl_idname)
+                         % linked_node(vec.inputs["Vector"]).bl_idname)
             elif vec is not None and vec.type != "TEX_COORD":
                 warn(src, "input 'Vector' is linked to a %s node, which STBVH does not evaluate; the view "
                           "direction is used" % vec.bl_idname)
@@ -451,7 +451,7 @@ def world_light(world, report=None, images=None):
                 return (strength, strength, strength), env
     if src is not None and src.type == "TEX_SKY":
         warn(src, "Sky Texture is not supported; the Background colour default is used")
-        col = _default(bg.inputs["Color"])
+        col = socket_value(bg.inputs["Color"])
     else:
         col = t.value(bg, bg.inputs["Color"])
     return tuple(c * strength for c in col[:3]), None
