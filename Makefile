@@ -70,6 +70,10 @@ ASAN_BUILD ?= build-asan
 TSAN_BUILD ?= build-tsan
 FUZZ_BUILD ?= build-fuzz
 FUZZ_SECONDS ?= 60
+# ./dev test fuzzes a fixed sequence (seed 1, FUZZ_RUNS inputs) so that CI is reproducible; ./dev fuzz explores
+# with a random seed.
+FUZZ_SEED ?= 1
+FUZZ_RUNS ?= 30000
 LONG_FUZZ_SECONDS ?= 600
 FUZZERS := fuzz_scene_rays
 SAN_CMAKE := -DCMAKE_BUILD_TYPE=Release -DPython_EXECUTABLE=$(PY) -DSTBVH_BENCH=OFF
@@ -104,12 +108,12 @@ test-fuzz: build-fuzz
 	  echo "== $$f: regressions in tests/fuzz/regressions/$$name, then $(FUZZ_SECONDS) s from tests/fuzz/corpus/$$name"; \
 	  if ls tests/fuzz/regressions/$$name/* >/dev/null 2>&1; then \
 	    $(FUZZ_BUILD)/tests/fuzz/$$f tests/fuzz/regressions/$$name/* >$$log 2>&1 || { tail -40 $$log; exit 1; }; fi; \
-	  $(FUZZ_BUILD)/tests/fuzz/$$f -max_total_time=$(FUZZ_SECONDS) -print_final_stats=1 -artifact_prefix=$(FUZZ_BUILD)/ \
+	  $(FUZZ_BUILD)/tests/fuzz/$$f -seed=$(FUZZ_SEED) -runs=$(FUZZ_RUNS) -max_total_time=$(FUZZ_SECONDS) -print_final_stats=1 -artifact_prefix=$(FUZZ_BUILD)/ \
 	    $(FUZZ_BUILD)/corpus/$$name tests/fuzz/corpus/$$name >$$log 2>&1 || { tail -40 $$log; exit 1; }; \
 	  grep -E '^(#[0-9]+.*DONE|stat::number_of_executed_units|stat::peak_rss_mb)' $$log; \
 	done
 
 fuzz: build
-	$(MAKE) --no-print-directory test-fuzz FUZZ_SECONDS=$(LONG_FUZZ_SECONDS)
+	$(MAKE) --no-print-directory test-fuzz FUZZ_SECONDS=$(LONG_FUZZ_SECONDS) FUZZ_SEED=0 FUZZ_RUNS=-1
 	STBVH_FUZZ_SECONDS=$(LONG_FUZZ_SECONDS) $(PY) -m pytest -q -s tests/python/test_fuzz_dump.py \
 	  tests/python/test_fuzz_render_settings.py
