@@ -169,7 +169,6 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
     PathSample out;
     const Scene& scene = accel_.scene();
     const std::vector<Light>& lights = lights_.lights();
-    const float p_light = lights_.light_pick_pdf();
     const IntegratorSettings& st = settings_;
 
     // Cycles' film_clamp_light: the RGB sum of a contribution is limited to 3 × the clamp value;
@@ -191,7 +190,10 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
     int bounce = 0;           // scattering events so far (transparent pass-throughs excluded)
     int diffuse = 0, glossy = 0, transmission = 0, transparent = 0;
     float camera_transparency = 0.0f;  // throughput of a camera path that escaped through transparent surfaces
-    auto mis_bsdf = [&](float light_pdf) { return camera || prev_delta ? 1.0f : mis_power(prev_pdf, light_pdf); };
+    // A light NEE never samples (light_pdf 0) is found by BSDF sampling alone: weight 1.
+    auto mis_bsdf = [&](float light_pdf) {
+        return camera || prev_delta || !(light_pdf > 0.0f) ? 1.0f : mis_power(prev_pdf, light_pdf);
+    };
 
     for (uint32_t vertex = 0;; ++vertex) {  // vertex = surfaces reached so far (sampler dimensions)
         ray.mask = camera ? kCameraRay : kIndirectRay;
@@ -201,24 +203,26 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
         const float tmax = found ? hit.t : ray.tfar;
 
         // ---- Finite lights crossed before the surface (lights do not block rays) ----
-        for (const Light& l : lights) {
+        for (size_t i = 0; i < lights.size(); ++i) {
+            const Light& l = lights[i];
             if (camera && !l.visible_camera) continue;
             LightHit lh;
             if (!intersect_light(l, ray, ray.tnear, tmax, lh)) continue;
-            add(beta * lh.Le * mis_bsdf(p_light * lh.pdf), bounce - 1);
+            add(beta * lh.Le * mis_bsdf(lights_.light_pick_pdf(i) * lh.pdf), bounce - 1);
         }
 
         // ---- Escaped: world and sun disks ----
         if (!found) {
             if (camera) camera_transparency = std::clamp(average(beta), 0.0f, 1.0f);
-            for (const Light& l : lights) {
+            for (size_t i = 0; i < lights.size(); ++i) {
+                const Light& l = lights[i];
                 if (camera) {
                     if (l.type == LightType::World && st.film_transparent) continue;
                     if (l.type == LightType::Sun && !l.visible_camera) continue;
                 }
                 LightHit lh;
                 if (!eval_distant_light(l, ray.dir, lh)) continue;
-                add(beta * lh.Le * mis_bsdf(p_light * lh.pdf), bounce - 1);
+                add(beta * lh.Le * mis_bsdf(lights_.light_pick_pdf(i) * lh.pdf), bounce - 1);
             }
             break;
         }

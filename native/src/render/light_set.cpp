@@ -1,4 +1,4 @@
-// Light picking for next-event estimation: analytic lights uniformly, emissive triangles by power.
+// Light picking for next-event estimation: sampled analytic lights uniformly, emissive triangles by power.
 #include "stbvh/render/light_set.h"
 
 #include <algorithm>
@@ -7,7 +7,10 @@ namespace stbvh::render {
 
 LightSet::LightSet(std::vector<Light> lights, const Scene& scene, const MaterialTable& materials)
     : lights_(std::move(lights)) {
-    for (Light& l : lights_) l.finalize();
+    for (uint32_t i = 0; i < lights_.size(); ++i) {
+        lights_[i].finalize();
+        if (lights_[i].sampled_by_nee()) sampled_.push_back(i);
+    }
     // Emissive triangles: weight = area (at the geometry's middle step) × mean emission.
     std::vector<float> weights;
     tri_pmf_.resize(scene.geometries.size());
@@ -42,7 +45,7 @@ LightSet::LightSet(std::vector<Light> lights, const Scene& scene, const Material
         }
         tri_cdf_.back() = 1.0f;
     }
-    if (lights_.empty()) p_analytic_ = 0.0f;
+    if (sampled_.empty()) p_analytic_ = 0.0f;
     else if (emissive_.empty()) p_analytic_ = 1.0f;
     else p_analytic_ = 0.5f;
 }
@@ -51,10 +54,11 @@ LightSet::Pick LightSet::pick(float u) const {
     Pick p;
     if (empty()) return p;
     if (u < p_analytic_) {
-        const float s = u / p_analytic_ * float(lights_.size());
-        p.index = std::min(uint32_t(s), uint32_t(lights_.size() - 1));
-        p.remapped_u = std::min(s - float(p.index), 0.99999994f);
-        p.pmf = light_pick_pdf();
+        const float s = u / p_analytic_ * float(sampled_.size());
+        const uint32_t k = std::min(uint32_t(s), uint32_t(sampled_.size() - 1));
+        p.index = sampled_[k];
+        p.remapped_u = std::min(s - float(k), 0.99999994f);
+        p.pmf = light_pick_pdf(p.index);
         return p;
     }
     const float v = std::min((u - p_analytic_) / (1.0f - p_analytic_), 0.99999994f);

@@ -70,6 +70,10 @@ struct Light {
                 break;
         }
     }
+    /// True if next-event estimation samples this light. A constant world is not sampled, as Cycles 3.4
+    /// disables background MIS when the world does not vary over directions: BSDF-sampled rays alone
+    /// find it, and the light samples go to the lights that need them.
+    bool sampled_by_nee() const { return type != LightType::World || env != nullptr; }
     /// True for lights sampled as a delta (point/spot of radius 0, sun of angle 0).
     bool is_delta() const {
         return ((type == LightType::Point || type == LightType::Spot) && !(radius > 0.0f)) ||

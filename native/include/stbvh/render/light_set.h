@@ -1,7 +1,7 @@
 #pragma once
 /// \file The lights of a render and how next-event estimation picks one (Cycles 3.4, no light tree):
-/// analytic lights (the world counts as one) uniformly, emissive triangles in proportion to area ×
-/// emission, the two groups 50/50 when both exist.
+/// analytic lights (a world with an environment map counts as one; a constant world is not sampled)
+/// uniformly, emissive triangles in proportion to area × emission, the two groups 50/50 when both exist.
 
 #include <vector>
 
@@ -27,9 +27,11 @@ class LightSet {
     /// Emissive triangles.
     const std::vector<EmissiveTriangle>& emissive() const { return emissive_; }
     /// True if there is nothing to sample.
-    bool empty() const { return lights_.empty() && emissive_.empty(); }
-    /// Probability of picking analytic light i.
-    float light_pick_pdf() const { return lights_.empty() ? 0.0f : p_analytic_ / float(lights_.size()); }
+    bool empty() const { return sampled_.empty() && emissive_.empty(); }
+    /// Probability of picking analytic light i (0 for a light that is not sampled).
+    float light_pick_pdf(size_t i) const {
+        return lights_[i].sampled_by_nee() ? p_analytic_ / float(sampled_.size()) : 0.0f;
+    }
     /// Probability of picking the triangle (geom, prim) (0 if it is not emissive).
     float triangle_pick_pdf(uint32_t geom, uint32_t prim) const {
         if (geom >= tri_pmf_.size() || tri_pmf_[geom].empty()) return 0.0f;
@@ -48,6 +50,7 @@ class LightSet {
 
    private:
     std::vector<Light> lights_;
+    std::vector<uint32_t> sampled_;             ///< indices into lights_ of the lights NEE samples
     std::vector<EmissiveTriangle> emissive_;
     std::vector<float> tri_cdf_;                ///< normalized CDF over emissive_ (size + 1)
     std::vector<std::vector<float>> tri_pmf_;   ///< per geometry, per prim pmf within the triangle group
