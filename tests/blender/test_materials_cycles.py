@@ -7,11 +7,14 @@ bounce limits the same (Cycles' max 12, diffuse 4, glossy 4, transmission 12, tr
 
 The bound is measured per scene: Cycles' own seed-to-seed noise. With RMSE_seeds = per-pixel RMSE
 between the two Cycles renders, ours must satisfy RMSE(ours, Cycles seed 0) <= 2·RMSE_seeds, and
-each channel mean |mean_ours - mean_cycles| <= 2·√(σc² + σo²)/√2, where σc (σo) is the standard
-error of the seed-to-seed difference of Cycles' (our, rendered with seeds 0 and 1 too) image mean,
-from the 48 tiles of 8x8 pixels (std of the tile-mean differences / √48: tiles, not pixels, as the
-1.5-pixel filter correlates neighbours). With equal noise that is 2× Cycles' seed-to-seed noise;
-our noise enters because the difference of two independent renders carries both. Figures printed.
+each channel mean |mean_ours - mean_cycles| <= MEAN_SIGMAS·√(σc² + σo²)/√2, where σc (σo) is the
+standard error of the seed-to-seed difference of Cycles' (our, rendered with seeds 0 and 1 too) image
+mean, from the 48 tiles of 8x8 pixels (std of the tile-mean differences / √48: tiles, not pixels, as the
+1.5-pixel filter correlates neighbours). √(σc² + σo²)/√2 is the standard deviation of ours minus Cycles
+when both are right, so MEAN_SIGMAS is a number of standard deviations: 3, i.e. 3× Cycles' seed-to-seed
+noise with equal noise. (2 would be a 2σ test, which fails by chance once in about 20 comparisons: with
+12 scenes × 3 channels, about every other change of the renderer's sample sequence would fail one.)
+Our noise enters because the difference of two independent renders carries both. Figures printed.
 
 Caustics: both engines path trace them the same way (a diffuse floor's BSDF rays through the glass
 reaching the sun disk or the world; no caustic-specific paths in either), so they are compared as
@@ -30,6 +33,7 @@ from test_addon_engine import load_pixels, needs_renderer, render_exr
 
 RES = (64, 48)
 SAMPLES = int(__import__("os").environ.get("STBVH_MAT_SAMPLES", "64"))
+MEAN_SIGMAS = 3.0  # the image-mean bound in standard deviations of ours minus Cycles (see above)
 
 
 def _cycles(sc, seed, path):
@@ -162,7 +166,7 @@ def compare(name, sc, tmp_path):
     rmse = float(np.sqrt(((a - r0) ** 2).mean()))
     m, m0, m1 = (x.reshape(-1, 3).mean(0) for x in (a, r0, r1))
     sc_, so_ = d.std(axis=0, ddof=1) / math.sqrt(len(d)), do.std(axis=0, ddof=1) / math.sqrt(len(d))
-    mean_bound = 2.0 * np.sqrt((sc_ ** 2 + so_ ** 2) / 2.0)
+    mean_bound = MEAN_SIGMAS * np.sqrt((sc_ ** 2 + so_ ** 2) / 2.0)
     figures = {"scene": name, "samples": SAMPLES, "stbvh_mean": m.tolist(), "cycles_mean": m0.tolist(),
                "rel_mean_diff": (np.abs(m - m0) / m0).tolist(), "mean_bound": mean_bound.tolist(),
                "seed_mean_diff": (m0 - m1).tolist(), "rmse": rmse, "rmse_seeds": rmse_seeds,
