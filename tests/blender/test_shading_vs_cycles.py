@@ -3,9 +3,10 @@
 The bound is the engines' own seed-to-seed noise, measured in each test: with n_c the RMSE of 4x4-pixel
 tile means between Cycles at seeds 0 and 1, and n_s the same for STBVH, the tile RMSE between STBVH and
 Cycles (seed 0 each) is pure noise when it is sqrt((n_s^2 + n_c^2) / 2); it must stay within NOISE_FACTOR
-times that (plus a small absolute floor). STBVH is noisier than Cycles at equal samples (n_s is about
-3 n_c here), so Cycles' noise alone would not bound the comparison. A faceted render of a smooth model,
-or a missing or misplaced focus blur, is many times that noise. Figures are printed.
+times that (plus a small absolute floor). The two engines' noise is close at equal samples (n_s 0.9-1.2
+n_c here, since a constant world is no longer sampled as a light; it was 3 n_c before), but both enter
+the comparison. A faceted render of a smooth model, or a missing or misplaced focus blur, is many times
+that noise. Figures are printed.
 
 Cycles 3.4 shades a deforming smooth mesh differently as soon as deformation blur is on, even with a
 shutter of 0.002 frames (tile RMSE 0.0054 against its own sharp render of CesiumMan, six times its
