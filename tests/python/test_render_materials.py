@@ -199,3 +199,30 @@ def test_environment_sun_spot_irradiance(tmp_path):
     flipped = img[::-1, ::-1]  # R·d flips z and y: v -> 1 - v, and u mirrored
     E2 = (flipped[..., 0] * (dA * np.clip(cos_t, 0, None))[:, None]).sum()
     assert abs(out[..., 0].mean() / (E2 / np.pi) - 1) < 0.02, (out[..., 0].mean(), E2 / np.pi)
+
+
+def test_textured_scene_dump_round_trip(tmp_path):
+    # A scene dump of a textured material keeps its texture table (it failed to load before: the closures
+    # named texture 0 of an empty table) and renders the same image as the scene it was written from.
+    from stbvh import render_dump
+    tex = np.zeros((4, 4, 4), np.float32)
+    tex[..., 0], tex[..., 3] = np.arange(16).reshape(4, 4) / 16.0, 1.0
+    path = _write_texture(tmp_path / "albedo.exr", tex)
+    P = np.array([[-0.5, -0.5, 0], [0.5, -0.5, 0], [0.5, 0.5, 0], [-0.5, 0.5, 0]], np.float32)
+    T = np.array([[0, 1, 2], [0, 2, 3]], np.int32)
+    uv_of = {0: (0, 0), 1: (1, 0), 2: (1, 1), 3: (0, 1)}
+    uvs = np.array([[uv_of[int(i)] for i in t] for t in T], np.float32)
+    mats = {"base_color": [[0.8, 0.8, 0.8]], "textures": [{"path": path, "colorspace": "Non-Color"}],
+            "closures": [[{"type": "diffuse", "color": {"texture": 0}}]]}
+    cam, settings = ortho_down(8, 1.0), {"samples": 4, "filter": "box"}
+    dump_path = tmp_path / "scene.npz"
+    render_dump.save_dump(dump_path, [{"positions": P, "indices": T, "uvs": uvs}], cam, mats, WORLD, settings)
+    d = render_dump.load_dump(dump_path)
+    assert d["materials"]["textures"] == mats["textures"]
+    from_dump = stbvh.render(render_dump.build_scene(d), d["camera"], d["materials"], d["lights"], d["settings"],
+                             uvs=render_dump.dump_uvs(d))
+    s = stbvh.Scene()
+    s.add_triangles(P[None], T)
+    direct = stbvh.render(s.build(), cam, mats, WORLD, settings, uvs={0: uvs})
+    assert np.array_equal(from_dump, direct)
+    assert from_dump[..., 0].max() > 0.5  # the texture was read

@@ -17,7 +17,7 @@ import numpy as np
 # dtype kinds per key: f float, iu integer, U text
 _KINDS = {"format": "U", "geometry_count": "iu", "camera_json": "U", "camera_transforms": "f",
           "materials_base_color": "f", "materials_emission": "f", "lights_json": "U", "settings_json": "U",
-          "build_json": "U", "materials_closures_json": "U"}
+          "build_json": "U", "materials_closures_json": "U", "materials_textures_json": "U"}
 _GEOM_KINDS = {"type": "U", "positions": "f", "indices": "iu", "time_range": "f", "materials": "iu",
                "radii": "f", "normals": "f", "visibility": "iu", "uvs": "f", "name": "U", "transforms": "f"}
 _REQUIRED = ("format", "geometry_count", "camera_json", "camera_transforms", "materials_base_color",

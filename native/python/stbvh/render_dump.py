@@ -28,6 +28,8 @@ for each geometry i in 0..G-1:
 ``camera_transforms``      float32 [steps, 4, 4] camera-to-world
 ``materials_base_color``   float32 [M, 3]
 ``materials_closures_json`` (optional) JSON of ``materials["closures"]``
+``materials_textures_json`` (optional) JSON of ``materials["textures"]`` (image paths: the dump refers to the
+                           files, it does not hold them; packed images live in temporary files of the render)
 ``materials_emission``     float32 [M, 3]
 ``lights_json``            str: JSON list of light dicts (``stbvh.rendering`` formats; arrays as lists)
 ``settings_json``          str: JSON of the settings dict (``shutter_curve`` as a list or null)
@@ -106,6 +108,8 @@ def save_dump(path, geometries, camera, materials, lights, settings, build=None)
     data["materials_emission"] = (np.zeros_like(base) if em is None else np.asarray(em, np.float32).reshape(-1, 3))
     if materials.get("closures") is not None:
         data["materials_closures_json"] = np.array(json.dumps(_jsonable(list(materials["closures"]))))
+    if materials.get("textures"):
+        data["materials_textures_json"] = np.array(json.dumps(_jsonable(list(materials["textures"]))))
     data["lights_json"] = np.array(json.dumps(_jsonable(list(lights or []))))
     data["settings_json"] = np.array(json.dumps(_jsonable(dict(settings or {}))))
     data["build_json"] = np.array(json.dumps(_jsonable(dict(build or {}))))
@@ -149,6 +153,8 @@ def load_dump(path):
         materials = {"base_color": z["materials_base_color"], "emission": z["materials_emission"]}
         if "materials_closures_json" in z:
             materials["closures"] = load_json(z, "materials_closures_json", list)
+        if "materials_textures_json" in z:
+            materials["textures"] = load_json(z, "materials_textures_json", list)
         lights = load_json(z, "lights_json", list)
         settings = load_json(z, "settings_json", dict)
         build = load_json(z, "build_json", dict) if "build_json" in z else {}
