@@ -34,7 +34,7 @@ import math
 
 import numpy as np
 
-from . import export
+from . import export, hair
 
 #: Sample times are compared after rounding to this many decimals.
 TIME_DECIMALS = 9
@@ -559,6 +559,49 @@ def ray_visibility(ob):
     return mask
 
 
+def add_hair_tracks(tracks, inst, scene, shutter, render):
+    """Add a Track per hair particle system of an evaluated instance (hair.py): curves in the object's
+    space at its own steps, deforming (every step reads the strands) unless deformation blur is off."""
+    ob = inst.object
+    visibility = ray_visibility(ob)  # the emitter's ray visibility, as Cycles
+    if not visibility:
+        return
+    key = instance_key(inst)
+    parent_orig = inst.parent.original if (inst.is_instance and inst.parent is not None) else None
+    settings = getattr(ob.original, "stbvh", None)
+    for name in hair.hair_systems(ob, render):
+        hkey = key + (name,)
+        if hkey in tracks:
+            continue
+        mesh = hair.hair_arrays(ob, name, render)
+        if mesh is None:
+            continue
+        plan = plan_for(ob.original, scene, shutter, parent_orig)  # one plan per track: Auto may resize it
+        deform = plan.sample_count > 1 and (settings is None or settings.use_deform_blur)
+        label = "%s/%s" % (key[2] if not key[0] else "%s/%s" % (key[0], key[2]), name)
+        tr = Track(hkey, label, plan, mesh, _matrix(inst.matrix_world), deform)
+        tr.visibility = visibility
+        tr.hair = (name, render)
+        tracks[hkey] = tr
+
+
+def hair_owners(wanted):
+    """{instance key: [(hair track, step index)]} of the hair tracks among the tracks sampled at a time."""
+    out = {}
+    for key, (tr, i) in wanted.items():
+        if getattr(tr, "hair", None) is not None:
+            out.setdefault(key[:3], []).append((tr, i))
+    return out
+
+
+def record_hair(owned, inst):
+    """Record one time sample of the hair tracks of an instance: its matrix and the strands' points."""
+    for tr, i in owned:
+        name, render = tr.hair
+        verts = hair.hair_step(inst.object, name, render) if tr.deform and not tr.topology_changed else None
+        tr.record(i, _matrix(inst.matrix_world), verts)
+
+
 def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=None,
                  camera_model_matrix=None, is_cancelled=None, pixel_size=None, progress=None):
     """Sample every geometry instance and the camera over the shutter.
@@ -584,9 +627,11 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
         frame_set(*split_frame(centre_frame))
         res.frames.append(centre_frame)
         tracks = {}
-        hair_warned = set()
+        render = getattr(depsgraph, "mode", "VIEWPORT") == "RENDER"
         for inst in depsgraph.object_instances:
             ob = inst.object
+            if inst.show_particles and ob.type == "MESH" and len(ob.particle_systems):
+                add_hair_tracks(tracks, inst, scene, shutter, render)  # even when the emitter is hidden
             if ob.type not in GEOMETRY_TYPES or not inst.show_self:
                 continue  # show_self: hidden instancers and particle emitters
             key = instance_key(inst)
@@ -600,11 +645,6 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
                 continue
             if len(tracks) % 64 == 0:
                 report(0.0, "Sampling motion: centre, %d objects" % len(tracks))
-            if ob.type == "MESH" and ob.name_full not in hair_warned and any(
-                    p.settings.type == "HAIR" for p in getattr(ob, "particle_systems", ())):
-                hair_warned.add(ob.name_full)
-                res.warnings.append("%s: particle hair is not rendered; convert it to a Curves object "
-                                    "(Object > Convert > Curves)" % ob.original.name_full)
             parent_orig = inst.parent.original if (inst.is_instance and inst.parent is not None) else None
             plan = plan_for(ob.original, scene, shutter, parent_orig)
             cache_key = mesh_cache_key(ob, scene)
@@ -667,10 +707,13 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
             frame_set(*split_frame(frame))
             res.frames.append(frame)
             wanted = {tr.key: (tr, i) for tr, i in owners[k]}
+            hair_wanted = hair_owners(wanted)
             step_meshes = {}
             if wanted:
                 for inst in depsgraph.object_instances:
                     ob = inst.object
+                    if hair_wanted and inst.show_particles:
+                        record_hair(hair_wanted.get(instance_key(inst), ()), inst)
                     if ob.type not in GEOMETRY_TYPES or not inst.show_self:
                         continue
                     key = instance_key(inst)

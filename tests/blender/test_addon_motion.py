@@ -299,14 +299,6 @@ def test_hair_curves_move_as_line_segments(scene):
     np.testing.assert_allclose(tr.world_radii(), 0.01, rtol=1e-5)   # 0.005 default x scale 2
 
 
-def test_particle_hair_gives_a_warning(scene):
-    grid = lib.add_grid(scene, "Furry", 2, 2)
-    grid.modifiers.new("hair", "PARTICLE_SYSTEM")
-    grid.particle_systems[0].settings.type = "HAIR"
-    res, _ = lib.sample(scene)
-    assert any("particle hair" in w for w in res.warnings)
-
-
 def test_geometry_nodes_instances_move_with_their_instancer(scene):
     """Instance on Points (geometry nodes): one track per instance, each on its own arc."""
     ng = bpy.data.node_groups.new("Scatter", "GeometryNodeTree")
