@@ -1,13 +1,14 @@
 """Spinning wheel and scene-sync figures of issue 11, through the add-on in Blender (printed, never asserted).
 
-    blender -b --factory-startup -noaudio --python native/bench/bench_wheel_blender.py -- [--spp N] [--objects N] [--only wheel|sync]
+    blender -b --factory-startup -noaudio --python native/bench/bench_wheel_blender.py -- [--spp N] [--objects N] [--only wheel|truck|sync]
 
 1. The spinning wheel of tests/blender/test_instancing.py (six spokes, 150 degrees during the shutter) rendered
    by STBVH with vertex baking at 2, 9 and 33 steps, transform motion at 3 samples (the default), Auto, and by
    Cycles at its default (3 transform samples) and at motion_steps 4 (17): tile RMSE (4x4-pixel tile means)
    and plain RMSE against an STBVH reference with 129 vertex steps at 4x the samples, the STBVH
    acceleration-structure bytes (top-level tree + geometry + prototypes) and render wall time.
-2. Scene sync: N objects (default 8,000) linked to one mesh, half of them moving, 1 sample: wall time of the
+2. The same table for CesiumMilkTruck (../shared/scenes) with its wheels spinning as fast (`--only truck`).
+3. Scene sync: N objects (default 8,000) linked to one mesh, half of them moving, 1 sample: wall time of the
    whole render for STBVH (and its phases: motion sampling, export, build, render) and for Cycles.
 """
 
@@ -49,29 +50,67 @@ def rmse(a, b):
     return float(np.sqrt(((a[..., :3] - b[..., :3]) ** 2).mean()))
 
 
-def wheel_figures():
+def truck_scene(turn_per_frame=math.radians(300)):
+    """CesiumMilkTruck (../shared/scenes) standing still, its two wheel sets spinning about their axles at
+    `turn_per_frame` (150 degrees during the 0.5-frame shutter, as the wheel), grey diffuse, seen from the
+    side with a sun and a grey world."""
+    from test_addon_gltf import import_gltf
+    sc = import_gltf("CesiumMilkTruck.glb")
+    sc.render.resolution_x, sc.render.resolution_y = 128, 72
+    for ob in [o for o in sc.objects if o.type == "CAMERA"]:
+        bpy.data.objects.remove(ob, do_unlink=True)
+    for name in ("Wheels", "Wheels.001"):
+        w = bpy.data.objects[name]
+        w.animation_data_clear()
+        w.rotation_mode = "XYZ"  # the glTF quaternion turns about the local z axis (the axle)
+        lib.key_linear(w, "rotation_euler", [(1, 0.0), (11, 10 * turn_per_frame)], index=2)
+    cmp.grey_everything(sc)
+    lib.add_camera(sc, location=(6.5, 0.0, 1.2), look_at=(0.0, 0.0, 0.9), lens=35.0)
+    wheel.add_sun(sc, 60, 70)
+    world = bpy.data.worlds.new("World")
+    world.color = (0.2, 0.2, 0.2)
+    world.use_nodes = False
+    sc.world = world
+    sc.view_settings.view_transform = "Standard"
+    sc.render.engine = "STBVH"
+    sc.frame_set(5)
+    return sc, [bpy.data.objects["Wheels"], bpy.data.objects["Wheels.001"]]
+
+
+def wheel_scene():
+    return wheel.wheel_scene(), [bpy.data.objects["Wheel"]]
+
+
+def rotor_figures(make_scene, title):
+    """The table of one rotor scene: the spinning objects baked, as transforms, Auto, and Cycles."""
     real = engine.is_rigid_instance
-    sc = wheel.wheel_scene()
-    ob = bpy.data.objects["Wheel"]
+    sc, spinners = make_scene()
+
+    def each(fn):
+        for ob in spinners:
+            fn(ob)
     engine.is_rigid_instance = lambda tr: False
-    lib.fixed(ob, 129)
+    each(lambda ob: lib.fixed(ob, 129))
     ref, _, _ = render(sc, "STBVH", "ref129", 4 * SPP)
     rows = []
     for n in (2, 9, 33):
-        lib.fixed(ob, n)
+        each(lambda ob: lib.fixed(ob, n))
         rows.append(("STBVH vertex baking, %d steps" % n,) + render(sc, "STBVH", "bake%d" % n, SPP))
     engine.is_rigid_instance = real
-    ob.stbvh.steps_mode = "DEFAULT"
+    each(lambda ob: setattr(ob.stbvh, "steps_mode", "DEFAULT"))
     rows.append(("STBVH transform motion, 3 samples (default)",) + render(sc, "STBVH", "transform3", SPP))
-    lib.auto(ob, 0.5)
-    ob.stbvh.auto_tolerance_unit = "PIXELS"
+
+    def auto(ob):
+        lib.auto(ob, 0.5)
+        ob.stbvh.auto_tolerance_unit = "PIXELS"
+    each(auto)
     rows.append(("STBVH Auto (0.5 px)",) + render(sc, "STBVH", "auto", SPP))
-    ob.stbvh.steps_mode = "DEFAULT"
+    each(lambda ob: setattr(ob.stbvh, "steps_mode", "DEFAULT"))
     rows.append(("Cycles default (3 transform samples)",) + render(sc, "CYCLES", "cycles1", SPP))
-    ob.cycles.motion_steps = 4
+    each(lambda ob: setattr(ob.cycles, "motion_steps", 4))
     rows.append(("Cycles motion_steps 4 (17 samples)",) + render(sc, "CYCLES", "cycles4", SPP))
-    print("\n#### Spinning wheel, %dx%d, %d spp (reference: STBVH 129 vertex steps, %d spp)\n" % (
-        sc.render.resolution_x, sc.render.resolution_y, SPP, 4 * SPP))
+    print("\n#### %s, %dx%d, %d spp (reference: STBVH 129 vertex steps, %d spp)\n" % (
+        title, sc.render.resolution_x, sc.render.resolution_y, SPP, 4 * SPP))
     print("| render | tile RMSE vs ref | RMSE vs ref | accel bytes (tree + geometry + prototypes) | wall s |")
     print("|---|---:|---:|---:|---:|")
     for name, img, wall, st in rows:
@@ -137,6 +176,8 @@ def sync_figures(n):
 
 ONLY = args[args.index("--only") + 1] if "--only" in args else ""
 if ONLY in ("", "wheel"):
-    wheel_figures()
+    rotor_figures(wheel_scene, "Spinning wheel")
+if ONLY in ("", "truck"):
+    rotor_figures(truck_scene, "CesiumMilkTruck, wheels spinning 150 degrees per shutter")
 if ONLY in ("", "sync"):
     sync_figures(OBJECTS)
