@@ -169,3 +169,25 @@ def test_hair_patch_matches_cycles_3d_curves(tmp_path):
     compare("hair_patch", sc, tmp_path)
     from stbvh_render import engine
     assert "Patch/Fur" in engine.LAST["steps"], engine.LAST["steps"]
+
+
+def test_instanced_emitter_gives_each_copy_its_hair():
+    """A collection instance of a furry ball: the copy's hair is the source's strands under the copy's
+    transform (object-space points, the instance matrix on top)."""
+    sc = lib.fresh_scene((32, 24))
+    lib.add_camera(sc, location=(0, -4, 1), look_at=(0, 0, 0.6))
+    ball = hair_ball(sc, children=False, count=10)
+    coll = bpy.data.collections.new("Furry")
+    sc.collection.objects.unlink(ball)
+    coll.objects.link(ball)
+    sc.collection.children.link(coll)
+    e = bpy.data.objects.new("Copy", None)
+    e.instance_type, e.instance_collection = "COLLECTION", coll
+    e.location, e.scale = (3.0, 0.0, 0.0), (2.0, 2.0, 2.0)
+    sc.collection.objects.link(e)
+    sc.frame_set(1)
+    res, tracks = lib.sample(sc)
+    own, copy = tracks["Ball/Fur"], tracks["Copy/Ball/Fur"]
+    np.testing.assert_array_equal(own.mesh.verts, copy.mesh.verts)
+    np.testing.assert_allclose(copy.bake()[0], own.bake()[0] * 2.0 + (3.0, 0, 0), atol=1e-5)
+    np.testing.assert_allclose(copy.world_radii(), own.world_radii() * 2.0, rtol=1e-5)
