@@ -26,6 +26,10 @@ dense grid) give a piecewise-linear path within the tolerance of every dense
 sample, for every vertex (for rigid motion the corners of the object-space
 bounding box bound every vertex, since the error is affine in the point).
 
+Particle hair (hair.py) becomes one more Track per hair system of an instance, keyed by the instance key
+plus the system's name: its strands in the object's space read again at every step (deforming curves),
+found even when the emitter itself is hidden (``show_particles`` without ``show_self``).
+
 No per-vertex Python loops: vertices come through ``foreach_get`` (export.py)
 and everything else is numpy.
 """

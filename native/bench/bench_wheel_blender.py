@@ -65,7 +65,7 @@ def truck_scene(turn_per_frame=math.radians(300)):
         w.rotation_mode = "XYZ"  # the glTF quaternion turns about the local z axis (the axle)
         lib.key_linear(w, "rotation_euler", [(1, 0.0), (11, 10 * turn_per_frame)], index=2)
     cmp.grey_everything(sc)
-    lib.add_camera(sc, location=(6.5, 0.0, 1.2), look_at=(0.0, 0.0, 0.9), lens=35.0)
+    lib.add_camera(sc, location=(7.5, 0.0, 1.4), look_at=(0.0, 0.0, 1.1), lens=35.0)
     wheel.add_sun(sc, 60, 70)
     world = bpy.data.worlds.new("World")
     world.color = (0.2, 0.2, 0.2)
