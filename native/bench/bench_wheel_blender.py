@@ -74,17 +74,18 @@ def truck_scene(turn_per_frame=math.radians(300)):
     sc.view_settings.view_transform = "Standard"
     sc.render.engine = "STBVH"
     sc.frame_set(5)
-    return sc, [bpy.data.objects["Wheels"], bpy.data.objects["Wheels.001"]]
+    # the wheels fill the bottom 30% of the rows (Blender's rows are bottom-up)
+    return sc, [bpy.data.objects["Wheels"], bpy.data.objects["Wheels.001"]], (0.0, 0.3)
 
 
 def wheel_scene():
-    return wheel.wheel_scene(), [bpy.data.objects["Wheel"]]
+    return wheel.wheel_scene(), [bpy.data.objects["Wheel"]], (0.0, 1.0)
 
 
 def rotor_figures(make_scene, title):
     """The table of one rotor scene: the spinning objects baked, as transforms, Auto, and Cycles."""
     real = engine.is_rigid_instance
-    sc, spinners = make_scene()
+    sc, spinners, band = make_scene()
 
     def each(fn):
         for ob in spinners:
@@ -111,12 +112,16 @@ def rotor_figures(make_scene, title):
     rows.append(("Cycles motion_steps 4 (17 samples)",) + render(sc, "CYCLES", "cycles4", SPP))
     print("\n#### %s, %dx%d, %d spp (reference: STBVH 129 vertex steps, %d spp)\n" % (
         title, sc.render.resolution_x, sc.render.resolution_y, SPP, 4 * SPP))
-    print("| render | tile RMSE vs ref | RMSE vs ref | accel bytes (tree + geometry + prototypes) | wall s |")
-    print("|---|---:|---:|---:|---:|")
+    h = ref.shape[0]
+    lo, hi = int(round(band[0] * h)), int(round(band[1] * h))
+    print("| render | tile RMSE vs ref | RMSE vs ref | tile RMSE, rows %d-%d%% (spinning parts) | accel bytes "
+          "(tree + geometry + prototypes) | wall s |" % (100 * band[0], 100 * band[1]))
+    print("|---|---:|---:|---:|---:|---:|")
     for name, img, wall, st in rows:
         total = st.get("total_bytes", st.get("bytes", 0) + st.get("geometry_bytes", 0)) if st else None
-        print("| %s | %.5f | %.5f | %s | %.2f |" % (name, cmp.tile_rmse(img, ref), rmse(img, ref),
-                                                  "-" if total is None else "%d" % total, wall))
+        print("| %s | %.5f | %.5f | %.5f | %s | %.2f |" % (
+            name, cmp.tile_rmse(img, ref), rmse(img, ref), cmp.tile_rmse(img[lo:hi], ref[lo:hi]),
+            "-" if total is None else "%d" % total, wall))
 
 
 def sync_figures(n):
