@@ -170,9 +170,10 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
                     normals = np.nan_to_num(mesh.corner_normals.astype(np.float32), nan=0.0, posinf=0.0, neginf=0.0)
                 ex.prototypes.append({"name": tr.name, "positions": mesh.verts.astype(np.float32)[None],
                                       "triangles": mesh.triangles, "normals": normals,
-                                      "materials": mats.triangle_materials(mesh), "visibility": tr.visibility})
+                                      "materials": mats.triangle_materials(mesh), "visibility": tr.visibility,
+                                      "type": mesh.kind, "radii": mesh.radii})  # curves: object-space radii
             ex.geometries.append(InstanceGeometry(tr, {
-                "name": tr.name, "type": mesh.kind, "radii": None, "triangles": mesh.triangles,
+                "name": tr.name, "type": mesh.kind, "radii": mesh.radii, "triangles": mesh.triangles,
                 "materials": ex.prototypes[pid]["materials"], "steps": len(tr.matrices),
                 "time_range": (0.0, 1.0), "mode": tr.plan.mode, "auto_error": tr.auto_error,
                 "dense": tr.plan.sample_count, "num_vertices": len(mesh.verts), "visibility": tr.visibility,
@@ -216,10 +217,11 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
 
 
 def is_rigid_instance(tr):
-    """Whether a track becomes an instance of its mesh's prototype with transform motion: a triangle mesh
-    whose object-space mesh is the same at every sampled time (no vertex steps) and whose matrices are all
-    invertible. Deforming meshes, curves and degenerate (zero-scale) transforms stay baked in world space."""
-    if tr.mesh.kind != "triangles" or any(v is not None for v in tr.verts):
+    """Whether a track becomes an instance of its mesh's prototype with transform motion: a triangle mesh or
+    curves (particle hair riding on a moving emitter) whose object-space geometry is the same at every
+    sampled time (no vertex steps) and whose matrices are all invertible. Deforming geometry and degenerate
+    (zero-scale) transforms stay baked in world space."""
+    if tr.mesh.kind not in ("triangles", "curves") or any(v is not None for v in tr.verts):
         return False
     for m in tr.matrices:
         lin = np.asarray(m, np.float64)[:3, :3]
@@ -229,13 +231,13 @@ def is_rigid_instance(tr):
 
 
 def mesh_key(mesh, mats):
-    """What makes two exported meshes one prototype: the same object-space vertices, triangles, corner
-    normals and materials (objects linked to one mesh, collection, particle and geometry-nodes instances).
-    The key is a 128-bit BLAKE2 digest of the arrays' shapes and bytes."""
-    if mesh.kind != "triangles":
-        return ("unique", id(mesh))
+    """What makes two exported meshes one prototype: the same kind, object-space vertices, triangles (curve
+    segments), corner normals, curve radii and materials (objects linked to one mesh, collection, particle and
+    geometry-nodes instances, copies of one furry emitter). The key is a 128-bit BLAKE2 digest of the kind and
+    the arrays' shapes and bytes."""
     h = hashlib.blake2b(digest_size=16)
-    for a in (mesh.verts, mesh.triangles, mesh.corner_normals, mats.triangle_materials(mesh)):
+    h.update(mesh.kind.encode())
+    for a in (mesh.verts, mesh.triangles, mesh.corner_normals, mesh.radii, mats.triangle_materials(mesh)):
         a = np.zeros(0) if a is None else np.ascontiguousarray(a)
         h.update(repr((a.dtype.str, a.shape)).encode())
         h.update(a.tobytes())
@@ -332,9 +334,13 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, me
             if prototypes[pid] is None:
                 p = ex.prototypes[pid]
                 ps = stbvh.Scene()
-                ps.add_triangles(p["positions"], p["triangles"], materials=p["materials"],
-                                 normals=None if p["normals"] is None else p["normals"][None],
-                                 visibility=p.get("visibility", stbvh.VISIBLE_ALL))
+                if p.get("type") == "curves":
+                    ps.add_curves(p["positions"], p["triangles"], p["radii"], materials=p["materials"],
+                                  visibility=p.get("visibility", stbvh.VISIBLE_ALL))
+                else:
+                    ps.add_triangles(p["positions"], p["triangles"], materials=p["materials"],
+                                     normals=None if p["normals"] is None else p["normals"][None],
+                                     visibility=p.get("visibility", stbvh.VISIBLE_ALL))
                 prototypes[pid] = ps.build(method=method, width=width, threads=threads,
                                            progress=part(len(p["triangles"])), **kw)
                 done[0] += len(p["triangles"])

@@ -118,3 +118,19 @@ def hair_arrays(ob, name, render):
 def hair_step(ob, name, render):
     """Object-space points float32 [V, 3] of one hair system at the current evaluation (a motion step)."""
     return object_points(ob, _psys(ob, name), render).reshape(-1, 3)
+
+
+#: Relative size below which two readings of a system's object-space points count as the same strands.
+SAME_STRANDS_TOLERANCE = 1e-5
+
+
+def same_strands(points, centre, matrix):
+    """Whether a step's object-space points [V, 3] are the centre's up to the rounding of reading them in
+    world space (``co_hair``, float32) and moving them back: within SAME_STRANDS_TOLERANCE of the larger of
+    the strands' extent and the object's distance from the origin. Hair that rides on a rigidly moving
+    emitter is then rigid (an instance with transform motion), not deforming by rounding noise."""
+    if points.shape != centre.shape:
+        return False
+    scale = max(float(np.abs(centre).max(initial=0.0)), float(np.abs(matrix[:3, 3]).max()))
+    return float(np.abs(points - centre).max(initial=0.0)) <= SAME_STRANDS_TOLERANCE * max(scale, 1e-30)
+

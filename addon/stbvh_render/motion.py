@@ -602,8 +602,11 @@ def record_hair(owned, inst):
     """Record one time sample of the hair tracks of an instance: its matrix and the strands' points."""
     for tr, i in owned:
         name, render = tr.hair
+        matrix = _matrix(inst.matrix_world)
         verts = hair.hair_step(inst.object, name, render) if tr.deform and not tr.topology_changed else None
-        tr.record(i, _matrix(inst.matrix_world), verts)
+        if verts is not None and hair.same_strands(verts, tr.mesh.verts, matrix):
+            verts = None  # the centre's strands: rigid so far
+        tr.record(i, matrix, verts)
 
 
 def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=None,

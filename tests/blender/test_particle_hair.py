@@ -191,3 +191,33 @@ def test_instanced_emitter_gives_each_copy_its_hair():
     np.testing.assert_array_equal(own.mesh.verts, copy.mesh.verts)
     np.testing.assert_allclose(copy.bake()[0], own.bake()[0] * 2.0 + (3.0, 0, 0), atol=1e-5)
     np.testing.assert_allclose(copy.world_radii(), own.world_radii() * 2.0, rtol=1e-5)
+
+
+@needs_renderer
+def test_spinning_hair_patch_matches_cycles_and_baked_chords_would_not(tmp_path, monkeypatch):
+    """The patch on a turntable, 150 degrees during the shutter at all motion defaults: its hair does not
+    deform in the object's space, so it is an instance of one curve prototype with 3 transform samples
+    (arcs, as Cycles' transform motion); baked at 3 vertex steps it would follow chords and fail."""
+    from test_addon_engine import load_pixels, render_exr
+    from test_materials_cycles import _scene, add_floor, compare, principled
+    from stbvh_render import engine
+    sc = _scene()
+    sc.render.use_motion_blur = True
+    add_floor(sc, principled("Floor", **{"Base Color": (0.5, 0.5, 0.5), "Roughness": 0.8, "Specular": 0.0}))
+    patch = hair_patch(sc)
+    lib.key_linear(patch, "rotation_euler", [(1, 0.0), (11, 10 * math.radians(300))], index=2)
+    for ob in sc.objects:
+        if ob.type == "CAMERA":
+            bpy.data.objects.remove(ob, do_unlink=True)
+    lib.add_camera(sc, location=(0.0, -2.4, 1.5), look_at=(0.0, 0.0, 0.2), lens=40)
+    _cycles_thick(sc)
+    sc.frame_set(5)
+    figures = compare("hair_spin", sc, tmp_path)
+    st = engine.LAST["stats"]["accel"]
+    assert st["prototypes"] == 2 and st["instances"] == 2, st  # the patch and its hair
+    monkeypatch.setattr(engine, "is_rigid_instance", lambda tr: False)
+    baked = render_exr(sc, str(tmp_path / "hair_spin_baked.exr"))[..., :3].astype(np.float64)
+    ref = load_pixels(str(tmp_path / "hair_spin_cycles0.exr"))[..., :3].astype(np.float64)
+    rmse_baked = float(np.sqrt(((baked - ref) ** 2).mean()))
+    print("hair_spin: baked at 3 vertex steps RMSE %.5f against 2 x %.5f" % (rmse_baked, figures["rmse_seeds"]))
+    assert rmse_baked > 2.0 * figures["rmse_seeds"], (rmse_baked, figures)

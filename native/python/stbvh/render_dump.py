@@ -174,8 +174,12 @@ def build_scene(dump, **build_overrides):
         vis = g.get("visibility", stbvh.VISIBLE_ALL)
         if g.get("transforms") is not None:  # an instance: its object-space mesh as its own prototype
             proto = stbvh.Scene()
-            proto.add_triangles(g["positions"], g["indices"], materials=g.get("materials"), normals=g.get("normals"),
-                                visibility=vis)
+            if g.get("type", "triangles") == "curves":  # e.g. particle hair on a moving emitter
+                proto.add_curves(g["positions"], g["indices"], g["radii"], materials=g.get("materials"),
+                                 visibility=vis)
+            else:
+                proto.add_triangles(g["positions"], g["indices"], materials=g.get("materials"),
+                                    normals=g.get("normals"), visibility=vis)
             scene.add_instance(_build(proto, kw), g["transforms"], time_range=tr)
         elif g.get("type", "triangles") == "triangles":
             scene.add_triangles(g["positions"], g["indices"], time_range=tr, materials=g.get("materials"), visibility=vis)
