@@ -263,3 +263,28 @@ def test_scene_dump_round_trips_instances(tmp_path):
     assert accel.stats["instances"] == 1 and np.isfinite(a["t"]).any() and not np.isfinite(a["t"]).all()
     np.testing.assert_array_equal(a["t"], b["t"])
     np.testing.assert_array_equal(a["inst_id"], b["inst_id"])
+
+
+def test_scene_dump_round_trips_curve_instances(tmp_path):
+    """A curve prototype with transform motion (particle hair on a moving emitter) survives a dump."""
+    from stbvh import render_dump
+    P = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 2.0]], np.float32)
+    S = np.array([[0, 1], [1, 2]], np.int32)
+    R = np.array([0.2, 0.1, 0.0], np.float32)
+    xs = np.stack([rot_z(0.0, (1, 0, 0)), rot_z(2.0, (1, 0, 0))]).astype(np.float32)
+    cam = np.eye(4)
+    path = str(tmp_path / "curve_inst.npz")
+    render_dump.save_dump(path, [{"type": "curves", "positions": P[None], "indices": S, "radii": R,
+                                  "transforms": xs, "time_range": (0.0, 1.0)}],
+                          {"transforms": cam, "width": 8, "height": 8}, None, None, {})
+    accel = render_dump.build_scene(render_dump.load_dump(path))
+    ps = stbvh.Scene()
+    ps.add_curves(P[None], S, R)
+    direct = stbvh.Scene()
+    direct.add_instance(ps.build(), xs)
+    org = np.tile(np.array([[1.0, -5.0, 0.5]], np.float32), (5, 1))
+    d_ = np.tile(np.array([[0, 1, 0]], np.float32), (5, 1))
+    times = np.linspace(0, 1, 5).astype(np.float32)
+    a, b = accel.intersect(org, d_, times), direct.build().intersect(org, d_, times)
+    assert accel.stats["instances"] == 1 and np.isfinite(a["t"]).all()
+    np.testing.assert_array_equal(a["t"], b["t"])
