@@ -70,7 +70,7 @@ def object_points(ob, psys, render):
         missing = ~flat[:, s].any(axis=1)
         flat[missing, s] = flat[missing, s - 1]
     m = np.array(ob.matrix_world, dtype=np.float64).reshape(4, 4)
-    inv = np.linalg.inv(m)
+    inv = np.linalg.pinv(m)  # a zero-scale emitter has no inverse: its strands collapse with it, never raise
     local = flat @ inv[:3, :3].T + inv[:3, 3]
     return local.astype(np.float32)
 

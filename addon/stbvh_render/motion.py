@@ -27,8 +27,10 @@ sample, for every vertex (for rigid motion the corners of the object-space
 bounding box bound every vertex, since the error is affine in the point).
 
 Particle hair (hair.py) becomes one more Track per hair system of an instance, keyed by the instance key
-plus the system's name: its strands in the object's space read again at every step (deforming curves),
-found even when the emitter itself is hidden (``show_particles`` without ``show_self``).
+plus the system's name: its strands in the object's space are read again at every step, found even when
+the emitter itself is hidden (``show_particles`` without ``show_self``). Strands equal to the centre's up to
+``co_hair``'s rounding (hair riding on its emitter) leave the track rigid, so it becomes an instance of one
+curve prototype with transform motion; hair that moves in the object's space is deforming.
 
 No per-vertex Python loops: vertices come through ``foreach_get`` (export.py)
 and everything else is numpy.

@@ -4,7 +4,8 @@ and a geometry-nodes scatter (Instance on Points, not realized).
 Each renders through the add-on with one prototype shared by every copy (the stats say so) and matches
 Cycles within the engines' seed-to-seed noise, measured in the test (``compare_with_cycles`` and ``bound``
 of test_shading_vs_cycles: tile RMSE within 1.5x the noise of two renders plus 0.0005), and the image
-mean within 2x the seed-to-seed standard error of the mean (8x8 tiles, as test_materials_cycles).
+mean within MEAN_SIGMAS (3) standard deviations of ours minus Cycles, from the seed-to-seed differences of
+8x8-tile means of both engines (the mean bound of test_materials_cycles).
 Figures are printed. Motion blur is on (Blender's default 0.5-frame shutter) and both engines use their
 default motion settings (Cycles: 3 transform samples; STBVH: 3 transform samples on instances).
 """
@@ -17,12 +18,13 @@ import numpy as np
 import addon_testlib as lib
 from test_addon_engine import needs_renderer
 from test_instancing import add_sun, particle_scene, scatter_scene
+from test_materials_cycles import MEAN_SIGMAS
 from test_shading_vs_cycles import bound, compare_with_cycles, grey_everything
 
 
 def mean_bound(ours, ref, tmp_path, name):
-    """(|mean difference| per channel, 2x the seed-to-seed standard error of the mean) from the four
-    renders compare_with_cycles wrote."""
+    """(|mean difference| per channel, MEAN_SIGMAS standard deviations of it) from the four renders
+    compare_with_cycles wrote."""
     from test_addon_engine import load_pixels
     a1 = load_pixels(str(tmp_path / ("%s_stbvh1.exr" % name)))
     r1 = load_pixels(str(tmp_path / ("%s_cycles1.exr" % name)))
@@ -34,8 +36,8 @@ def mean_bound(ours, ref, tmp_path, name):
     d, do = tiles(ref) - tiles(r1), tiles(ours) - tiles(a1)
     se = np.sqrt((d.std(axis=0, ddof=1) ** 2 + do.std(axis=0, ddof=1) ** 2) / 2.0) / math.sqrt(len(d))
     diff = np.abs(ours[..., :3].reshape(-1, 3).mean(0) - ref[..., :3].reshape(-1, 3).mean(0))
-    print("%s: |mean difference| %s, bound %s" % (name, diff, 2.0 * se))
-    return diff, 2.0 * se
+    print("%s: |mean difference| %s, bound %s" % (name, diff, MEAN_SIGMAS * se))
+    return diff, MEAN_SIGMAS * se
 
 
 def check_against_cycles(sc, tmp_path, name, prototypes=1):

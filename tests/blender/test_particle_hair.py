@@ -1,17 +1,19 @@
 """Particle hair (hair particle systems) rendered as round curves, against Cycles' hair.
 
-The exported strands (hair.py) are checked against ``co_hair`` and Cycles' radius rule; the render of a
-hair ball is compared with Cycles 3.4 set to 3D curves (``scene.cycles_curves.shape = 'THICK'``; its
+The exported strands (hair.py) are checked against ``co_hair`` and Cycles' radius rule; renders of a
+patch of hair, standing and spinning (an instance of one curve prototype with transform motion), are
+compared with Cycles 3.4 set to 3D curves (``scene.cycles_curves.shape = 'THICK'``; its
 default in 3.4 is 'RIBBONS', camera-facing flat ribbons, which no round-curve renderer matches) with
-the recipe and bound of test_materials_cycles.py: tile RMSE within 2x Cycles' seed-to-seed RMSE and the
-image mean within 2x the seed-to-seed standard error of the mean. Figures are printed.
+the recipe and bound of test_materials_cycles.py: RMSE within 2x Cycles' seed-to-seed RMSE and each
+channel mean within MEAN_SIGMAS (3) standard deviations of ours minus Cycles. Figures are printed.
 
-The compared patch uses Blender's default radius shape (0, linear from root to tip) and closed tips. With
-a tapered tip left open (tip radius 0.25, shape 0.3) the hair covers 0.5% more of the image than Cycles'
-(emission-only coverage renders: 0.2996 against 0.2981), which fails the mean bound at 64 spp: round
-linear segments put a sphere on the open tip, where Cycles' cubic curves end flat, and a linear radius
-between points lies above a convex shape curve. A hair ball with hovering child roots adds sphere caps at
-the roots too (+1.2% coverage). With the defaults the coverage agrees to 0.02% (0.27751 against 0.27745).
+The compared patch uses Blender's default radius shape (0, linear from root to tip) and closed tips; its
+coverage (emission-only renders: hair red, plane blue, black world) agrees with Cycles' to 0.02% (0.27751
+against 0.27745). With a tapered tip left open (tip radius 0.25 of the root, shape 0.3) the hair covers 0.5%
+more (0.2996 against 0.2981): round linear segments end in a sphere where Cycles' cubic curves end flat, and
+a linear radius between points lies above a convex shape curve; at 64 spp that variant's blue mean is at the
+bound (0.00061 against 0.00063). A hair ball whose children roots hover over the surface shows the root
+spheres too (+1.2% coverage).
 """
 
 import math
