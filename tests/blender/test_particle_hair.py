@@ -223,3 +223,15 @@ def test_spinning_hair_patch_matches_cycles_and_baked_chords_would_not(tmp_path,
     rmse_baked = float(np.sqrt(((baked - ref) ** 2).mean()))
     print("hair_spin: baked at 3 vertex steps RMSE %.5f against 2 x %.5f" % (rmse_baked, figures["rmse_seeds"]))
     assert rmse_baked > 2.0 * figures["rmse_seeds"], (rmse_baked, figures)
+
+
+def test_zero_scale_emitter_does_not_raise():
+    """An emitter scaled to zero has no inverse matrix: its strands collapse with it, sampling never raises."""
+    sc = lib.fresh_scene((32, 24))
+    lib.add_camera(sc, location=(0, -4, 1), look_at=(0, 0, 0.6))
+    ball = hair_ball(sc, children=False, count=5)
+    ball.scale = (0.0, 0.0, 0.0)
+    sc.frame_set(1)
+    res, tracks = lib.sample(sc)
+    tr = tracks["Ball/Fur"]
+    assert np.isfinite(tr.bake()).all()
