@@ -37,20 +37,25 @@ def diffuse(name, rgb):
     return mat
 
 
-def hair_ball(sc, children=True, count=160, length=0.45):
-    """An icosphere (grey, slot 1) with tapered red hair (slot 2), simple children in the render."""
-    bpy.ops.mesh.primitive_ico_sphere_add(subdivisions=3, radius=0.5, location=(0, 0, 0.6))
-    ball = bpy.context.active_object
-    ball.name = "Ball"
-    ball.data.materials.append(diffuse("Skin", (0.6, 0.6, 0.6)))
-    ball.data.materials.append(diffuse("Fur", (0.8, 0.25, 0.1)))
-    mod = ball.modifiers.new("Fur", "PARTICLE_SYSTEM")
-    ps = mod.particle_system.settings
+def add_fur(ob, count, length, radius_scale, tip_radius, shape, close_tip):
+    """Grey skin (slot 1) and a hair system "Fur" of red strands (slot 2, 9 points each) on a mesh object."""
+    ob.data.materials.append(diffuse("Skin", (0.6, 0.6, 0.6)))
+    ob.data.materials.append(diffuse("Fur", (0.8, 0.25, 0.1)))
+    ps = ob.modifiers.new("Fur", "PARTICLE_SYSTEM").particle_system.settings
     ps.type, ps.count, ps.hair_length = "HAIR", count, length
     ps.render_step, ps.display_step = 3, 3
     ps.material_slot = "Fur"
-    ps.radius_scale, ps.root_radius, ps.tip_radius, ps.shape = 0.04, 1.0, 0.25, 0.3
-    ps.use_close_tip = False
+    ps.radius_scale, ps.root_radius, ps.tip_radius, ps.shape = radius_scale, 1.0, tip_radius, shape
+    ps.use_close_tip = close_tip
+    return ps
+
+
+def hair_ball(sc, children=True, count=160, length=0.45):
+    """An icosphere with tapered open-tipped hair, simple children in the render."""
+    bpy.ops.mesh.primitive_ico_sphere_add(subdivisions=3, radius=0.5, location=(0, 0, 0.6))
+    ball = bpy.context.active_object
+    ball.name = "Ball"
+    ps = add_fur(ball, count, length, radius_scale=0.04, tip_radius=0.25, shape=0.3, close_tip=False)
     if children:
         ps.child_type = "SIMPLE"
         ps.child_nbr = ps.rendered_child_count = 2
@@ -59,19 +64,12 @@ def hair_ball(sc, children=True, count=160, length=0.45):
 
 
 def hair_patch(sc, count=220, length=0.5):
-    """A grey plane (slot 1) with upright tapered red hair (slot 2) and interpolated children."""
+    """A plane with upright hair at Blender's default radius shape (linear to 0, closed tips) and
+    interpolated children."""
     bpy.ops.mesh.primitive_plane_add(size=1.4, location=(0, 0, 0.01))
     patch = bpy.context.active_object
     patch.name = "Patch"
-    patch.data.materials.append(diffuse("Skin", (0.6, 0.6, 0.6)))
-    patch.data.materials.append(diffuse("Fur", (0.8, 0.25, 0.1)))
-    mod = patch.modifiers.new("Fur", "PARTICLE_SYSTEM")
-    ps = mod.particle_system.settings
-    ps.type, ps.count, ps.hair_length = "HAIR", count, length
-    ps.render_step, ps.display_step = 3, 3
-    ps.material_slot = "Fur"
-    ps.radius_scale, ps.root_radius, ps.tip_radius, ps.shape = 0.03, 1.0, 0.0, 0.0  # Blender's shape
-    ps.use_close_tip = True
+    ps = add_fur(patch, count, length, radius_scale=0.03, tip_radius=0.0, shape=0.0, close_tip=True)
     ps.child_type = "INTERPOLATED"
     ps.child_nbr = ps.rendered_child_count = 2
     return patch
@@ -155,18 +153,25 @@ def _cycles_thick(sc):
     sc.cycles_curves.subdivisions = 2
 
 
+def patch_scene():
+    """(scene, patch): the hair patch on a grey floor in test_materials_cycles' scene (sun, sky world),
+    seen from 30 degrees above, Cycles set to 3D curves."""
+    from test_materials_cycles import _scene, add_floor, principled
+    sc = _scene()
+    add_floor(sc, principled("Floor", **{"Base Color": (0.5, 0.5, 0.5), "Roughness": 0.8, "Specular": 0.0}))
+    patch = hair_patch(sc)
+    for ob in [o for o in sc.objects if o.type == "CAMERA"]:
+        bpy.data.objects.remove(ob, do_unlink=True)
+    lib.add_camera(sc, location=(0.0, -2.4, 1.5), look_at=(0.0, 0.0, 0.2), lens=40)
+    _cycles_thick(sc)
+    return sc, patch
+
+
 @needs_renderer
 def test_hair_patch_matches_cycles_3d_curves(tmp_path):
     """Upright strands seen from 30 degrees above (no strand points at the camera)."""
-    from test_materials_cycles import _scene, add_floor, compare, principled
-    sc = _scene()
-    add_floor(sc, principled("Floor", **{"Base Color": (0.5, 0.5, 0.5), "Roughness": 0.8, "Specular": 0.0}))
-    hair_patch(sc)
-    for ob in sc.objects:
-        if ob.type == "CAMERA":
-            bpy.data.objects.remove(ob, do_unlink=True)
-    lib.add_camera(sc, location=(0.0, -2.4, 1.5), look_at=(0.0, 0.0, 0.2), lens=40)
-    _cycles_thick(sc)
+    from test_materials_cycles import compare
+    sc, _ = patch_scene()
     sc.frame_set(1)
     compare("hair_patch", sc, tmp_path)
     from stbvh_render import engine
@@ -201,18 +206,11 @@ def test_spinning_hair_patch_matches_cycles_and_baked_chords_would_not(tmp_path,
     deform in the object's space, so it is an instance of one curve prototype with 3 transform samples
     (arcs, as Cycles' transform motion); baked at 3 vertex steps it would follow chords and fail."""
     from test_addon_engine import load_pixels, render_exr
-    from test_materials_cycles import _scene, add_floor, compare, principled
+    from test_materials_cycles import compare
     from stbvh_render import engine
-    sc = _scene()
+    sc, patch = patch_scene()
     sc.render.use_motion_blur = True
-    add_floor(sc, principled("Floor", **{"Base Color": (0.5, 0.5, 0.5), "Roughness": 0.8, "Specular": 0.0}))
-    patch = hair_patch(sc)
     lib.key_linear(patch, "rotation_euler", [(1, 0.0), (11, 10 * math.radians(300))], index=2)
-    for ob in sc.objects:
-        if ob.type == "CAMERA":
-            bpy.data.objects.remove(ob, do_unlink=True)
-    lib.add_camera(sc, location=(0.0, -2.4, 1.5), look_at=(0.0, 0.0, 0.2), lens=40)
-    _cycles_thick(sc)
     sc.frame_set(5)
     figures = compare("hair_spin", sc, tmp_path)
     st = engine.LAST["stats"]["accel"]
