@@ -20,7 +20,6 @@ import math
 
 import bpy
 import numpy as np
-import pytest
 
 import addon_testlib as lib
 from test_addon_engine import needs_renderer
