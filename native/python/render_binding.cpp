@@ -90,6 +90,32 @@ Vec3f vec3(const py::dict& d, const char* key) {
     return {v[0], v[1], v[2]};
 }
 
+/// Floats per op of a flat texture program (layout in stbvh/closures.py, `_OP_FIELDS`).
+constexpr size_t kOpFloats = 21;
+
+/// A texture program from a flat list: [out register, op0 (kOpFloats floats), op1, ...] from `at`.
+render::TextureProgram read_program(const std::vector<float>& v, size_t at) {
+    render::TextureProgram p;
+    p.out = int(v[at]);
+    if ((v.size() - at - 1) % kOpFloats != 0) fail("texture program: ops must have " + std::to_string(kOpFloats) + " floats");
+    for (size_t i = at + 1; i + kOpFloats <= v.size(); i += kOpFloats) {
+        const float* o = v.data() + i;
+        render::TextureOp op;
+        op.code = render::TexOpCode(uint8_t(o[0]));
+        op.sub = uint8_t(o[1]);
+        op.dst = int8_t(o[2]);
+        op.a = int8_t(o[3]);
+        op.b = int8_t(o[4]);
+        op.c = int8_t(o[5]);
+        op.clamp = o[6] != 0.0f;
+        op.index = int32_t(o[7]);
+        op.count = int32_t(o[8]);
+        for (int k = 0; k < 12; ++k) op.f[size_t(k)] = o[9 + k];
+        p.ops.push_back(op);
+    }
+    return p;
+}
+
 /// Closure lists (already checked and completed by rendering.normalize_materials): one list of
 /// dicts per material, replacing that material's two-colour form when not empty.
 void read_closures(const py::object& obj, render::MaterialTable& t) {
@@ -122,13 +148,19 @@ void read_closures(const py::object& obj, render::MaterialTable& t) {
             c.clearcoat_roughness = get<float>(d, "clearcoat_roughness");
             c.subsurface = get<float>(d, "subsurface");
             c.subsurface_color = vec3(d, "subsurface_color");
-            for (const auto& in : get<std::vector<std::vector<int>>>(d, "inputs")) {
-                if (in.size() != 3) fail("closure inputs must be [param, texture, channel]");
-                c.inputs.push_back({render::ClosureParam(in[0]), in[1], render::TextureChannel(in[2])});
+            for (const auto& in : get<std::vector<std::vector<float>>>(d, "inputs")) {
+                if (in.size() < 2) fail("closure inputs must be [param, out register, ops...]");
+                render::TextureInput ti;
+                ti.param = render::ClosureParam(int(in[0]));
+                ti.program = read_program(in, 1);
+                c.inputs.push_back(std::move(ti));
             }
-            for (const auto& f : get<std::vector<std::vector<int>>>(d, "factors")) {
-                if (f.size() != 3) fail("closure factors must be [texture, channel, invert]");
-                c.factors.push_back({f[0], render::TextureChannel(f[1]), f[2] != 0});
+            for (const auto& f : get<std::vector<std::vector<float>>>(d, "factors")) {
+                if (f.size() < 2) fail("closure factors must be [invert, out register, ops...]");
+                render::WeightFactor wf;
+                wf.invert = f[0] != 0.0f;
+                wf.program = read_program(f, 1);
+                c.factors.push_back(std::move(wf));
             }
             m.closures.push_back(c);
         }
@@ -157,8 +189,8 @@ render::TextureSet read_textures(const py::object& obj) {
 }
 
 /// Corner UVs {geometry id: float [P, 3, 2]}.
-std::vector<render::CornerUVs> read_uvs(const py::object& obj, const Scene& scene) {
-    std::vector<render::CornerUVs> out;
+std::vector<render::CornerAttributes> read_uvs(const py::object& obj, const Scene& scene) {
+    std::vector<render::CornerAttributes> out;
     if (obj.is_none()) return out;
     if (!py::isinstance<py::dict>(obj)) fail("uvs must be a dict {geometry id: float [P, 3, 2]}");
     for (auto item : obj.cast<py::dict>()) {
@@ -182,6 +214,33 @@ std::vector<render::CornerUVs> read_uvs(const py::object& obj, const Scene& scen
         out[size_t(gid)].uv.assign(d, d + a.size());
     }
     return out;
+}
+
+/// Corner attributes {geometry id: float [P, 3, C]} into the per-geometry entries of `out`.
+void read_attributes(const py::object& obj, const Scene& scene, std::vector<render::CornerAttributes>& out) {
+    if (obj.is_none()) return;
+    if (!py::isinstance<py::dict>(obj)) fail("attributes must be a dict {geometry id: float [P, 3, C]}");
+    for (auto item : obj.cast<py::dict>()) {
+        int64_t gid = -1;
+        try {
+            gid = item.first.cast<int64_t>();
+        } catch (const py::cast_error&) {
+            fail("attributes keys must be geometry ids (int)");
+        }
+        const std::string name = "attributes[" + std::to_string(gid) + "]";
+        if (gid < 0 || size_t(gid) >= scene.geometries.size()) fail(name + ": no such geometry");
+        const MotionGeometry& g = scene.geometries[size_t(gid)];
+        if (g.type != GeometryType::Triangles) fail(name + ": geometry is not a triangle mesh");
+        FloatArray a = FloatArray::ensure(item.second);
+        if (!a || a.ndim() != 3 || a.shape(0) != py::ssize_t(g.num_prims) || a.shape(1) != 3 || a.shape(2) < 1)
+            fail(name + " must have shape [" + std::to_string(g.num_prims) + ", 3, C >= 1]");
+        if (out.size() <= size_t(gid)) out.resize(size_t(gid) + 1);
+        const float* d = a.data();
+        for (py::ssize_t i = 0; i < a.size(); ++i)
+            if (!std::isfinite(d[i])) fail(name + " must be finite: element " + std::to_string(i));
+        out[size_t(gid)].channels = int(a.shape(2));
+        out[size_t(gid)].attributes.assign(d, d + a.size());
+    }
 }
 
 std::vector<render::Light> read_lights(const FloatArray& rows) {
@@ -261,7 +320,7 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
                        const py::object& base_color, const py::object& emission, const py::object& light_rows,
                        const py::dict& settings, const py::object& shutter_curve, const py::object& progress,
                        const py::object& normals_obj, const py::object& closures, const py::object& textures_obj,
-                       const py::object& uvs_obj, const py::object& env_obj) {
+                       const py::object& uvs_obj, const py::object& env_obj, const py::object& attributes_obj) {
     AccelHandle* handle = nullptr;
     try {
         handle = &accel_obj.cast<AccelHandle&>();
@@ -275,7 +334,8 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
     std::vector<render::Light> lights = read_lights(FloatArray::ensure(light_rows));
     std::vector<render::CornerNormals> normals = read_normals(normals_obj, handle->accel->scene());
     render::TextureSet textures = read_textures(textures_obj);
-    std::vector<render::CornerUVs> uvs = read_uvs(uvs_obj, handle->accel->scene());
+    std::vector<render::CornerAttributes> uvs = read_uvs(uvs_obj, handle->accel->scene());
+    read_attributes(attributes_obj, handle->accel->scene(), uvs);
     std::shared_ptr<const render::EnvironmentMap> environment;
     if (!env_obj.is_none()) {
         const py::dict d = env_obj.cast<py::dict>();
@@ -301,6 +361,7 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
     s.filter = render::parse_filter_type(get<std::string>(settings, "filter"));
     s.filter_width = get<float>(settings, "filter_width");
     s.aovs = get<bool>(settings, "aovs");
+    s.texture_differentials = get<bool>(settings, "texture_differentials");
     s.integrator.max_bounces = get<int>(settings, "max_bounces");
     s.integrator.diffuse_bounces = get<int>(settings, "diffuse_bounces");
     s.integrator.glossy_bounces = get<int>(settings, "glossy_bounces");
@@ -414,7 +475,7 @@ void bind_render(py::module_& m) {
           py::arg("base_color"), py::arg("emission"), py::arg("lights"), py::arg("settings"),
           py::arg("shutter_curve") = py::none(), py::arg("progress") = py::none(), py::arg("normals") = py::none(),
           py::arg("closures") = py::none(), py::arg("textures") = py::none(), py::arg("uvs") = py::none(),
-          py::arg("environment") = py::none(),
+          py::arg("environment") = py::none(), py::arg("attributes") = py::none(),
           "Progressive path-traced render (use stbvh.render, which checks its arguments). Returns a dict:\n"
           "combined float32 [H, W, 4] (rows top-down), optional depth/normal/albedo, stats.");
     m.def("write_image", &write_image_native, py::arg("path"), py::arg("image"),

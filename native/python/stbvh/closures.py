@@ -34,12 +34,26 @@ _FIELDS = {"weight": (1.0, 1.0, 1.0), "color": (0.8, 0.8, 0.8), "roughness": 0.5
            "subsurface_color": (0.8, 0.8, 0.8)}
 
 
-# Renderer fields an image texture may drive -> ClosureParam (material.h).
+# Renderer fields a texture program may drive -> ClosureParam (material.h).
 TEXTURE_PARAMS = {"color": 0, "roughness": 1, "metallic": 2, "specular": 3, "alpha": 4, "transmission": 5,
-                  "subsurface_color": 6}
+                  "subsurface_color": 6, "emission": 7, "strength": 8, "normal": 9}
 _CHANNELS = {"color": 0, "alpha": 1}
 _INTERPOLATION = {"closest": 0, "linear": 1, "cubic": 2, "smart": 3}
 _EXTENSION = {"repeat": 0, "extend": 1, "clip": 2, "mirror": 3}
+
+# Texture program ops (TexOpCode in native/include/stbvh/render/texture_program.h, same order).
+OPS = ["const", "attribute", "position", "normal", "transform", "math", "mix", "invert", "separate", "combine",
+       "luminance", "average", "image", "normal_map", "bump"]
+# Math node operations (MathOp) and Mix RGB blend types (MixBlend), Blender's enum names.
+MATH_OPS = ["ADD", "SUBTRACT", "MULTIPLY", "DIVIDE", "POWER", "MINIMUM", "MAXIMUM", "CLAMP", "MULTIPLY_ADD",
+            "ABSOLUTE", "MODULO", "FLOOR", "CEIL", "FRACT", "SQRT", "LESS_THAN", "GREATER_THAN", "SINE",
+            "COSINE", "ROUND", "LOGARITHM", "EXPONENT"]
+MIX_BLENDS = ["MIX", "ADD", "MULTIPLY", "SUBTRACT", "SCREEN", "DIVIDE", "DIFFERENCE", "DARKEN", "LIGHTEN",
+              "OVERLAY", "DODGE", "BURN", "SOFT_LIGHT", "LINEAR_LIGHT"]
+REGISTERS = 16
+# One op as floats for the native side (kOpFloats in render_binding.cpp): code, sub, dst, a, b, c,
+# clamp, index, count, 12 constants.
+_OP_FIELDS = 21
 
 
 def _fail(msg):
@@ -112,6 +126,89 @@ def normalize_textures(textures):
     return out
 
 
+def _register(v, name, allow_none=True):
+    if v is None and allow_none:
+        return -1
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 0 <= int(v) < REGISTERS:
+        _fail(f"{name} must be a register in [0, {REGISTERS}), got {v!r}")
+    return int(v)
+
+
+def normalize_program(prog, name, textures):
+    """{"program": [op dicts], "out": register} -> flat floats [out, op0 (21 floats), ...].
+
+    Op dicts: {"op": one of OPS, "dst": register, "a"/"b"/"c": registers, "sub": Math op / blend type
+    name, or an int (separate: channel; transform: 1 = normalize; bump: the height register),
+    "clamp": bool (bump: invert), "texture" (image) or "index" (attribute channel offset, -1 = the
+    default UV map; normal_map: offset of tangent xyz and sign), "count": ops before this one re-run
+    at the moved shading point (image: coordinate derivatives; bump: the height), "value": up to 12
+    floats (const: the colour; transform: 3x3 row-major, then the translation)}."""
+    ops = prog.get("program")
+    if not isinstance(ops, (list, tuple)) or not ops:
+        _fail(f"{name}['program'] must be a non-empty list of op dicts")
+    flat = []
+    last = 0
+    for i, op in enumerate(ops):
+        oname = f"{name}['program'][{i}]"
+        if not isinstance(op, dict) or op.get("op") not in OPS:
+            _fail(f"{oname}['op'] must be one of {OPS}, got {op.get('op') if isinstance(op, dict) else op!r}")
+        unknown = set(op) - {"op", "dst", "a", "b", "c", "sub", "clamp", "texture", "index", "count", "value"}
+        if unknown:
+            _fail(f"{oname}: unknown keys {sorted(unknown)}")
+        code = OPS.index(op["op"])
+        sub = op.get("sub", 0)
+        if op["op"] == "math":
+            if sub not in MATH_OPS:
+                _fail(f"{oname}['sub'] must be one of {MATH_OPS}, got {sub!r}")
+            sub = MATH_OPS.index(sub)
+        elif op["op"] == "mix":
+            if sub not in MIX_BLENDS:
+                _fail(f"{oname}['sub'] must be one of {MIX_BLENDS}, got {sub!r}")
+            sub = MIX_BLENDS.index(sub)
+        elif isinstance(sub, bool) or not isinstance(sub, (int, np.integer)) or not 0 <= int(sub) < 256:
+            _fail(f"{oname}['sub'] must be an int in [0, 256), got {sub!r}")
+        dst = _register(op.get("dst"), f"{oname}['dst']", allow_none=False)
+        regs = [_register(op.get(k), f"{oname}['{k}']") for k in ("a", "b", "c")]
+        index = op.get("index", -1)
+        if op["op"] == "image":
+            index = _texture_index(op.get("texture"), oname, textures)
+        elif isinstance(index, bool) or not isinstance(index, (int, np.integer)) or index < -1:
+            _fail(f"{oname}['index'] must be an int >= -1, got {index!r}")
+        count = op.get("count", 0)
+        if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or not 0 <= count <= i:
+            _fail(f"{oname}['count'] must be an int in [0, {i}], got {count!r}")
+        value = np.zeros(12)
+        v = np.asarray(op.get("value", []), dtype=np.float64).ravel()
+        if v.size > 12 or not np.all(np.isfinite(v)):
+            _fail(f"{oname}['value'] must be at most 12 finite numbers, got {v.tolist()}")
+        value[:v.size] = v
+        flat += [code, int(sub), dst, *regs, float(bool(op.get("clamp", False))), int(index), int(count), *value]
+        last = dst
+    out = _register(prog.get("out", last), f"{name}['out']", allow_none=False)
+    return [float(out)] + [float(x) for x in flat]
+
+
+def _image_program(value, name, textures, scalar):
+    """The {"texture": index, "channel"} form as a program: the image at the default UV map."""
+    t = _texture_index(value["texture"], name, textures)
+    ch = _channel(value, name)
+    ops = [{"op": "attribute", "dst": 0, "index": -1}, {"op": "image", "dst": 1, "a": 0, "texture": t, "count": 1}]
+    out = 2 if ch == 1 else 1
+    if scalar and ch == 0:
+        ops.append({"op": "luminance", "dst": 3, "a": 1})
+        out = 3
+    return {"program": ops, "out": out}
+
+
+def _input_program(value, name, textures, scalar):
+    if not isinstance(value, dict) or ("texture" not in value and "program" not in value):
+        _fail(f"{name} must be a value, {{'texture': index, 'channel': 'color' | 'alpha'}} or "
+              f"{{'program': [ops], 'out': register}}")
+    if "program" not in value:
+        value = _image_program(value, name, textures, scalar)
+    return normalize_program(value, name, textures)
+
+
 def normalize_closure(c, name, textures=()):
     """One closure dict -> the complete dict the native renderer reads."""
     if not isinstance(c, dict):
@@ -120,7 +217,7 @@ def normalize_closure(c, name, textures=()):
     if typ not in PARAMS:
         _fail(f"{name}['type'] must be one of {sorted(PARAMS)}, got {typ!r}")
     params = PARAMS[typ]
-    unknown = set(c) - set(params) - {"type", "weight", "name", "distribution", "factors"}
+    unknown = set(c) - set(params) - {"type", "weight", "name", "distribution", "factors", "normal"}
     if unknown:
         _fail(f"{name}: unknown keys {sorted(unknown)} for a {typ} closure (allowed: {sorted(params)})")
     out = dict(_FIELDS)
@@ -129,18 +226,20 @@ def normalize_closure(c, name, textures=()):
     out["inputs"], out["factors"] = [], []
     for j, f in enumerate(c.get("factors") or []):
         fname = f"{name}['factors'][{j}]"
-        if not isinstance(f, dict) or "texture" not in f:
-            _fail(f"{fname} must be a dict {{'texture': index, 'channel': 'color' | 'alpha', 'invert': bool}}")
-        out["factors"].append([_texture_index(f["texture"], fname, textures), _channel(f, fname),
-                               int(bool(f.get("invert", False)))])
+        if not isinstance(f, dict) or ("texture" not in f and "program" not in f):
+            _fail(f"{fname} must be a dict {{'texture': index, 'channel': 'color' | 'alpha', 'invert': bool}} "
+                  f"or {{'program': [ops], 'out': register, 'invert': bool}}")
+        out["factors"].append([float(bool(f.get("invert", False)))] + _input_program(f, fname, textures, True))
+    if c.get("normal") is not None:
+        out["inputs"].append([float(TEXTURE_PARAMS["normal"])] +
+                             _input_program(c["normal"], f"{name}['normal']", textures, False))
     for key, (field, default) in params.items():
         value = c.get(key, default)
         if isinstance(value, dict):
-            if field not in TEXTURE_PARAMS or "texture" not in value:
-                _fail(f"{name}['{key}'] cannot be read from a texture" if field not in TEXTURE_PARAMS else
-                      f"{name}['{key}'] must be a value or {{'texture': index, 'channel': 'color' | 'alpha'}}")
-            out["inputs"].append([TEXTURE_PARAMS[field], _texture_index(value["texture"], f"{name}['{key}']", textures),
-                                  _channel(value, f"{name}['{key}']")])
+            if field not in TEXTURE_PARAMS:
+                _fail(f"{name}['{key}'] cannot be read from a texture")
+            out["inputs"].append([float(TEXTURE_PARAMS[field])] +
+                                 _input_program(value, f"{name}['{key}']", textures, not isinstance(default, tuple)))
             continue
         if isinstance(default, tuple):
             out[field] = _rgb(value, f"{name}['{key}']")

@@ -76,7 +76,18 @@ luminance, as Cycles converts colour to float), and ``"factors": [{"texture": in
 "invert": bool}]`` multiplies the closure weight by the texture value f (or 1 - f): a Mix Shader
 factor. Textures are read at the UV of the ``uvs`` keyword of ``render`` (``{geometry id: float
 [P, 3, 2]}`` per triangle corner, Blender's UV convention, v up); geometries without UVs read
-(0, 0). sRGB is decoded after filtering; the finest MIP level is read (no ray differentials).
+(0, 0). sRGB is decoded after filtering. The MIP level follows the pixel footprint (camera ray
+differentials at the first hit, an isotropic footprint growing with the path length after it;
+``settings["texture_differentials"] = False`` reads the finest level).
+
+Texture programs: any of those inputs (and ``emission``, ``emission_strength`` / ``strength``, and
+``"normal"``, a world-space shading normal) may instead be ``{"program": [op dicts], "out":
+register}``, and a factor ``{"program": ..., "out": ..., "invert": bool}``: the node graph before
+the input flattened into ops over 16 colour registers, run per shading point (``closures.py``,
+``normalize_program``, lists the ops: constants, corner attributes (the ``attributes`` keyword of
+``render``: ``{geometry id: float [P, 3, C]}``; offset -1 = the ``uvs`` map), position, normal,
+affine transforms (Mapping), Math, Mix RGB, Invert, Separate / Combine, luminance, image lookups,
+Normal Map, Bump). Scalars are splatted; a scalar input takes x.
 
 The emission of closures also lights the scene (emissive triangles are sampled as lights).
 Transparent closures are seen through by camera and shadow rays (``transparent_bounces``).
@@ -219,6 +230,7 @@ _SETTINGS_DEFAULTS = {
     "clamp_indirect": 0.0,
     "film_transparent": False,
     "aovs": False,
+    "texture_differentials": True,
     "pass_seconds": 0.25,
     "rolling_shutter": False,
     "rolling_shutter_duration": 0.1,
@@ -562,7 +574,7 @@ def normalize_settings(settings):
     for k in ("clamp_direct", "clamp_indirect"):
         s[k] = _number(s[k], f"settings['{k}']", 0.0)
     s["pass_seconds"] = _number(s["pass_seconds"], "settings['pass_seconds']", 0.0, exclusive_min=True)
-    for k in ("film_transparent", "aovs"):
+    for k in ("film_transparent", "aovs", "texture_differentials"):
         s[k] = _bool(s[k], f"settings['{k}']")
     rs = s["rolling_shutter"]
     if isinstance(rs, str):
@@ -586,7 +598,7 @@ def normalize_settings(settings):
     return s
 
 
-def render_full(accel, camera, materials, lights, settings, progress=None, normals=None, uvs=None):
+def render_full(accel, camera, materials, lights, settings, progress=None, normals=None, uvs=None, attributes=None):
     """Render and return the dict described in the module docstring (combined, AOVs, stats)."""
     if not isinstance(accel, _native.Accel):
         _fail(f"accel must be an stbvh.Accel (from Scene.build), got {type(accel).__name__}")
@@ -600,20 +612,23 @@ def render_full(accel, camera, materials, lights, settings, progress=None, norma
         _fail("progress must be callable or None")
     if uvs is not None and not isinstance(uvs, dict):
         _fail("uvs must be None or a dict {geometry id: float [P, 3, 2]}")
+    if attributes is not None and not isinstance(attributes, dict):
+        _fail("attributes must be None or a dict {geometry id: float [P, 3, C]}")
     if normals is not None and not isinstance(normals, dict):
         _fail("normals must be None or a dict {geometry id: float [P, 3, 3] or [steps, P, 3, 3]}")
     native_settings = {k: v for k, v in s.items() if k != "shutter_curve"}
     return _native.render_native(accel, cam, transforms, base, emission, rows, native_settings,
-                                 s["shutter_curve"], progress, normals, closures, textures or None, uvs, environment)
+                                 s["shutter_curve"], progress, normals, closures, textures or None, uvs, environment,
+                                 attributes)
 
 
-def render(accel, camera, materials, lights, settings, progress=None, normals=None, uvs=None):
+def render(accel, camera, materials, lights, settings, progress=None, normals=None, uvs=None, attributes=None):
     """Path-trace an image: float32 [height, width, 4] linear RGBA, rows top-down.
 
     With settings["aovs"] = True returns a dict {"combined", "depth", "normal", "albedo", "stats"}.
     See the module docstring for the dict formats (and `normals`).
     """
-    out = render_full(accel, camera, materials, lights, settings, progress, normals, uvs)
+    out = render_full(accel, camera, materials, lights, settings, progress, normals, uvs, attributes)
     if "depth" in out:
         return out
     return out["combined"]

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "stbvh/render/light.h"
 #include "stbvh/render/shader.h"
 #include "stbvh/render/valid_reflection.h"
 
@@ -71,6 +72,8 @@ SurfaceHit surface_at(const Scene& scene, const Ray& ray, const Hit& hit, const 
         s.offset = ray_epsilon(std::max({reduce_max(abs(p0)), reduce_max(abs(p1)), reduce_max(abs(p2)),
                                          reduce_max(abs(P0))}));
         if (len > 0.0f && std::isfinite(len)) {
+            s.grad_b1 = cross(p2 - p0, n) / (len * len);
+            s.grad_b2 = cross(n, p1 - p0) / (len * len);
             s.Ng = n / len;
             s.P = P0 - s.Ng * dot(P0 - p0, s.Ng);  // back onto the plane: error ~ ulps of the vertices
         } else {
@@ -124,20 +127,34 @@ SurfaceHit surface_at(const Scene& scene, const Ray& ray, const Hit& hit, const 
     return s;
 }
 
-ShadedPoint Integrator::shade_hit(const Hit& hit, const SurfaceHit& sh, float cos_no, bool backfacing) const {
-    const Material& m = materials_.get(sh.material);
-    if (!textures_ || !m.textured()) return shade(m, cos_no, backfacing);
-    float u = 0.0f, v = 0.0f;
+ShadingContext Integrator::context_at(const Hit& hit, const SurfaceHit& sh, Vec3f dPdx, Vec3f dPdy) const {
+    ShadingContext ctx;
+    ctx.P = sh.P;
+    ctx.N = sh.Ns;
+    ctx.Ng = sh.N;
+    ctx.backfacing = dot(sh.Ng, sh.N) < 0.0f;
+    ctx.b1 = sh.b1;
+    ctx.b2 = sh.b2;
+    ctx.grad_b1 = sh.grad_b1;
+    ctx.grad_b2 = sh.grad_b2;
+    ctx.dPdx = dPdx;
+    ctx.dPdy = dPdy;
     if (uvs_ && hit.inst_id == kInvalidId && hit.geom_id < uvs_->size() && sh.triangle) {
-        const std::vector<float>& uv = (*uvs_)[hit.geom_id].uv;
-        const size_t base = size_t(hit.prim_id) * 6;
-        if (base + 6 <= uv.size()) {
-            const float b0 = 1.0f - sh.b1 - sh.b2;
-            u = uv[base] * b0 + uv[base + 2] * sh.b1 + uv[base + 4] * sh.b2;
-            v = uv[base + 1] * b0 + uv[base + 3] * sh.b1 + uv[base + 5] * sh.b2;
+        const CornerAttributes& ca = (*uvs_)[hit.geom_id];
+        const size_t prim = hit.prim_id;
+        if ((prim + 1) * 6 <= ca.uv.size()) ctx.uv = ca.uv.data() + prim * 6;
+        if (ca.channels > 0 && (prim + 1) * 3 * size_t(ca.channels) <= ca.attributes.size()) {
+            ctx.attributes = ca.attributes.data() + prim * 3 * size_t(ca.channels);
+            ctx.channels = ca.channels;
         }
     }
-    return shade(with_textures(m, *textures_, u, v), cos_no, backfacing);
+    return ctx;
+}
+
+ShadedPoint Integrator::shade_hit(const SurfaceHit& sh, const ShadingContext* ctx, float cos_no, bool backfacing) const {
+    const Material& m = materials_.get(sh.material);
+    if (!textures_ || !ctx || !m.textured()) return shade(m, cos_no, backfacing);
+    return shade(with_textures(m, *textures_, *ctx), cos_no, backfacing);
 }
 
 Vec3f Integrator::shadow_transmittance(Ray shadow, float offset) const {
@@ -151,7 +168,8 @@ Vec3f Integrator::shadow_transmittance(Ray shadow, float offset) const {
         const CornerNormals* cn =
             normals_ && hit.inst_id == kInvalidId && hit.geom_id < normals_->size() ? &(*normals_)[hit.geom_id] : nullptr;
         const SurfaceHit sh = surface_at(scene, shadow, hit, cn);
-        const ShadedPoint sp = shade_hit(hit, sh, std::fabs(dot(sh.Ns, shadow.dir)), dot(sh.Ng, shadow.dir) > 0.0f);
+        const ShadingContext ctx = context_at(hit, sh, Vec3f(0.0f), Vec3f(0.0f));
+        const ShadedPoint sp = shade_hit(sh, &ctx, std::fabs(dot(sh.Ns, shadow.dir)), dot(sh.Ng, shadow.dir) > 0.0f);
         Vec3f tr(0.0f);
         for (int i = 0; i < sp.count; ++i)
             if (sp.lobes[size_t(i)].type == LobeType::Transparent) tr += sp.lobes[size_t(i)].weight;
@@ -165,7 +183,8 @@ Vec3f Integrator::shadow_transmittance(Ray shadow, float offset) const {
     return Vec3f(0.0f);  // more surfaces than transparent bounces allowed: opaque, as Cycles
 }
 
-PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler, uint32_t si) const {
+PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler, uint32_t si,
+                             const RayDifferential* diff) const {
     PathSample out;
     const Scene& scene = accel_.scene();
     const std::vector<Light>& lights = lights_.lights();
@@ -194,6 +213,11 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
     auto mis_bsdf = [&](float light_pdf) {
         return camera || prev_delta || !(light_pdf > 0.0f) ? 1.0f : mis_power(prev_pdf, light_pdf);
     };
+    // Texture footprints: at the first hit the camera ray's differentials met with the tangent plane
+    // (pbrt); further on an isotropic footprint of the pixel's spread angle times the path length
+    // (Cycles 3.4 also keeps one compact width per ray).
+    const float spread = diff ? 0.5f * (length(diff->dDdx) + length(diff->dDdy)) : 0.0f;
+    float path_length = 0.0f;
 
     for (uint32_t vertex = 0;; ++vertex) {  // vertex = surfaces reached so far (sampler dimensions)
         ray.mask = camera ? kCameraRay : kIndirectRay;
@@ -230,11 +254,42 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
         // ---- Surface: shading point and its lobes ----
         const CornerNormals* cn =
             normals_ && hit.inst_id == kInvalidId && hit.geom_id < normals_->size() ? &(*normals_)[hit.geom_id] : nullptr;
-        const SurfaceHit sh = surface_at(scene, ray, hit, cn);
+        SurfaceHit sh = surface_at(scene, ray, hit, cn);
         const Vec3f wo_world = -ray.dir;
+        path_length += hit.t;
+        const Material& mat = materials_.get(sh.material);
+        ShadingContext ctx;
+        const bool programs = textures_ && mat.textured() && sh.triangle;
+        if (programs) {
+            Vec3f dPdx(0.0f), dPdy(0.0f);
+            if (vertex == 0 && diff) {
+                // pbrt: the neighbouring rays meet the tangent plane at P + dPdx, P + dPdy.
+                const auto offset = [&](Vec3f dO, Vec3f dD) {
+                    const Vec3f o = ray.org + dO, d = ray.dir + dD;
+                    const float den = dot(sh.N, d);
+                    if (!(std::fabs(den) > 1e-8f)) return Vec3f(0.0f);
+                    const float t = dot(sh.N, sh.P - o) / den;
+                    const Vec3f q = o + d * t - sh.P;
+                    return is_finite(q) ? q : Vec3f(0.0f);
+                };
+                dPdx = offset(diff->dOdx, diff->dDdx);
+                dPdy = offset(diff->dOdy, diff->dDdy);
+            } else if (spread > 0.0f) {
+                Vec3f t, b;
+                make_basis(sh.N, t, b);
+                dPdx = t * (spread * path_length);
+                dPdy = b * (spread * path_length);
+            }
+            ctx = context_at(hit, sh, dPdx, dPdy);
+            const Vec3f n = material_normal(mat, *textures_, ctx);
+            if (n.x != ctx.N.x || n.y != ctx.N.y || n.z != ctx.N.z) {  // Normal Map / Bump
+                sh.Ns = n;  // ensure_valid_reflection below tilts it back where it faces away, as Cycles
+                ctx.N = n;
+            }
+        }
         const ShadingFrame frame(sh.triangle ? ensure_valid_reflection(sh.N, wo_world, sh.Ns) : sh.Ns);
         const Vec3f wo = frame.to_local(wo_world);
-        const ShadedPoint sp = shade_hit(hit, sh, std::max(wo.z, 0.0f), dot(sh.Ng, ray.dir) > 0.0f);
+        const ShadedPoint sp = shade_hit(sh, programs ? &ctx : nullptr, std::max(wo.z, 0.0f), dot(sh.Ng, ray.dir) > 0.0f);
         if (vertex == 0) {
             out.hit = true;
             out.first_position = sh.P;

@@ -21,12 +21,13 @@ struct Renderer::Impl {
     LightSet lights;
     std::vector<CornerNormals> normals;
     TextureSet textures;
-    std::vector<CornerUVs> uvs;
+    std::vector<CornerAttributes> uvs;
     Integrator integrator;
     PixelFilter filter;
     Shutter shutter;
     tbb::task_arena arena;
     int width, height;
+    bool textured = false;         // some material has texture programs: camera rays carry differentials
     std::vector<float> rgba;       // sums
     std::vector<float> depth;      // sums of planar depth of hitting samples
     std::vector<uint32_t> depth_n; // hitting samples
@@ -35,7 +36,7 @@ struct Renderer::Impl {
     int tiles_x = 1, tiles_y = 1;
 
     Impl(std::shared_ptr<const Accel> a, Camera cam, MaterialTable mats, std::vector<Light> ls,
-         const RenderSettings& s, std::vector<CornerNormals> ns, TextureSet tex, std::vector<CornerUVs> uv)
+         const RenderSettings& s, std::vector<CornerNormals> ns, TextureSet tex, std::vector<CornerAttributes> uv)
         : accel(std::move(a)),
           camera(std::move(cam)),
           materials(std::move(mats)),
@@ -48,12 +49,15 @@ struct Renderer::Impl {
           shutter(s.shutter_curve),
           arena(s.threads > 0 ? s.threads : tbb::task_arena::automatic),
           width(camera.params().width),
-          height(camera.params().height) {}
+          height(camera.params().height) {
+        for (const Material& m : materials.materials) textured |= m.textured();
+        textured &= s.texture_differentials;
+    }
 };
 
 Renderer::Renderer(std::shared_ptr<const Accel> accel, Camera camera, MaterialTable materials,
                    std::vector<Light> lights, RenderSettings settings, std::vector<CornerNormals> normals,
-                   TextureSet textures, std::vector<CornerUVs> uvs, std::shared_ptr<const EnvironmentMap> environment)
+                   TextureSet textures, std::vector<CornerAttributes> uvs, std::shared_ptr<const EnvironmentMap> environment)
     : settings_(std::move(settings)) {
     for (Light& l : lights)
         if (l.type == LightType::World) l.env = environment.get();
@@ -87,14 +91,15 @@ Renderer::Renderer(std::shared_ptr<const Accel> accel, Camera camera, MaterialTa
         if (!uvs[g].uv.empty() && uvs[g].uv.size() != size_t(scene.geometries[g].num_prims) * 6)
             throw std::invalid_argument("uvs[" + std::to_string(g) + "]: need [" +
                                         std::to_string(scene.geometries[g].num_prims) + ", 3, 2] values");
-    for (const Material& m : materials.materials)
-        for (const ClosureDesc& c : m.closures) {
-            for (const TextureInput& in : c.inputs)
-                if (in.texture < 0 || size_t(in.texture) >= textures.size())
-                    throw std::invalid_argument("closure texture index " + std::to_string(in.texture) + " out of range");
-            for (const WeightFactor& f : c.factors)
-                if (f.texture < 0 || size_t(f.texture) >= textures.size())
-                    throw std::invalid_argument("closure factor texture index " + std::to_string(f.texture) + " out of range");
+    for (size_t g = 0; g < uvs.size(); ++g)
+        if (uvs[g].channels < 0 || uvs[g].attributes.size() != size_t(scene.geometries[g].num_prims) * 3 * size_t(uvs[g].channels))
+            throw std::invalid_argument("attributes[" + std::to_string(g) + "]: need [" +
+                                        std::to_string(scene.geometries[g].num_prims) + ", 3, channels] values");
+    for (size_t i = 0; i < materials.materials.size(); ++i)
+        for (const ClosureDesc& c : materials.materials[i].closures) {
+            const std::string what = "materials[" + std::to_string(i) + "] closure '" + std::to_string(int(c.kind)) + "'";
+            for (const TextureInput& in : c.inputs) in.program.validate(textures.size(), (what + " input").c_str());
+            for (const WeightFactor& f : c.factors) f.program.validate(textures.size(), (what + " factor").c_str());
         }
     environment_ = std::move(environment);
     impl_ = std::make_unique<Impl>(std::move(accel), std::move(camera), std::move(materials), std::move(lights), settings_,
@@ -161,7 +166,15 @@ bool Renderer::render_pass(int count, double max_seconds) {
                             Sample2 ul{0.5f, 0.5f};
                             if (dof) ul = sampler.get2(uint32_t(s), dims::kLens);
                             const Ray ray = im.camera.generate_ray(rx, ry, time, ul.x, ul.y);
-                            const PathSample ps = im.integrator.trace(ray, sampler, uint32_t(s));
+                            RayDifferential diff;
+                            const RayDifferential* dp = nullptr;
+                            if (im.textured) {  // the rays one pixel right and one pixel down
+                                const Ray rdx = im.camera.generate_ray(rx + 1.0f, ry, time, ul.x, ul.y);
+                                const Ray rdy = im.camera.generate_ray(rx, ry - 1.0f, time, ul.x, ul.y);
+                                diff = {rdx.org - ray.org, rdy.org - ray.org, rdx.dir - ray.dir, rdy.dir - ray.dir};
+                                dp = &diff;
+                            }
+                            const PathSample ps = im.integrator.trace(ray, sampler, uint32_t(s), dp);
                             rays += ps.rays;
                             acc[0] += ps.L.x; acc[1] += ps.L.y; acc[2] += ps.L.z; acc[3] += ps.alpha;
                             if (aovs && ps.hit) {

@@ -35,6 +35,11 @@ Lobe make_refraction(Vec3f weight, float roughness, float eta) {
 Vec3f closure_emission(const std::vector<ClosureDesc>& closures) {
     Vec3f e(0.0f);
     for (const ClosureDesc& c : closures) {
+        bool varies = !c.factors.empty();
+        for (const TextureInput& in : c.inputs)
+            varies |= in.param == ClosureParam::Emission || in.param == ClosureParam::Strength ||
+                       in.param == ClosureParam::Alpha || (c.kind == ClosureKind::Emission && in.param == ClosureParam::Color);
+        if (varies) continue;
         if (c.kind == ClosureKind::Emission) e += c.weight * max(c.color, Vec3f(0.0f)) * c.strength;
         if (c.kind == ClosureKind::Principled) e += c.weight * saturate(c.alpha) * max(c.emission, Vec3f(0.0f)) * c.strength;
     }
@@ -86,30 +91,42 @@ bool ShadedPoint::sample(Vec3f wo, float u_pick, Sample2 u, BsdfSample& s, int& 
     return true;
 }
 
-Material with_textures(const Material& m, const TextureSet& textures, float u, float v) {
+Material with_textures(const Material& m, const TextureSet& textures, const ShadingContext& ctx) {
     Material out = m;
     for (ClosureDesc& c : out.closures) {
         for (const WeightFactor& f : c.factors) {
-            const TexelValue t = textures.lookup(f.texture, u, v);
-            const float x = saturate(f.channel == TextureChannel::Alpha ? t.alpha : rgb_luminance(t.color));
+            const float x = saturate(run_texture_program(f.program, ctx, textures).x);
             c.weight *= f.invert ? 1.0f - x : x;
         }
         for (const TextureInput& in : c.inputs) {
-            const TexelValue t = textures.lookup(in.texture, u, v);
-            const Vec3f col = in.channel == TextureChannel::Alpha ? Vec3f(t.alpha) : t.color;
-            const float x = in.channel == TextureChannel::Alpha ? t.alpha : rgb_luminance(t.color);
+            if (in.param == ClosureParam::Normal) continue;
+            const Vec3f v = run_texture_program(in.program, ctx, textures);
             switch (in.param) {
-                case ClosureParam::Color: c.color = col; break;
-                case ClosureParam::SubsurfaceColor: c.subsurface_color = col; break;
-                case ClosureParam::Roughness: c.roughness = x; break;
-                case ClosureParam::Metallic: c.metallic = x; break;
-                case ClosureParam::Specular: c.specular = x; break;
-                case ClosureParam::Alpha: c.alpha = x; break;
-                case ClosureParam::Transmission: c.transmission = x; break;
+                case ClosureParam::Color: c.color = v; break;
+                case ClosureParam::SubsurfaceColor: c.subsurface_color = v; break;
+                case ClosureParam::Emission: c.emission = v; break;
+                case ClosureParam::Roughness: c.roughness = v.x; break;
+                case ClosureParam::Metallic: c.metallic = v.x; break;
+                case ClosureParam::Specular: c.specular = v.x; break;
+                case ClosureParam::Alpha: c.alpha = v.x; break;
+                case ClosureParam::Transmission: c.transmission = v.x; break;
+                case ClosureParam::Strength: c.strength = v.x; break;
+                case ClosureParam::Normal: break;  // material_normal, before the shading frame is made
             }
         }
     }
     return out;
+}
+
+Vec3f material_normal(const Material& m, const TextureSet& textures, const ShadingContext& ctx) {
+    for (const ClosureDesc& c : m.closures)
+        for (const TextureInput& in : c.inputs)
+            if (in.param == ClosureParam::Normal) {
+                const Vec3f v = run_texture_program(in.program, ctx, textures);
+                const float l = length(v);
+                if (l > 0.0f && std::isfinite(l)) return v / l;
+            }
+    return ctx.N;
 }
 
 ShadedPoint shade(const Material& m, float cos_no, bool backfacing) {

@@ -56,12 +56,13 @@ TextureSet::TextureSet(std::vector<TextureDesc> textures, float max_memory_mb) :
     }
 }
 
-TexelValue TextureSet::lookup(int index, float u, float v) const {
+TexelValue TextureSet::lookup(int index, float u, float v, float dudx, float dvdx, float dudy, float dvdy) const {
     TexelValue out;
     if (!impl_ || index < 0 || size_t(index) >= descs_.size() || !std::isfinite(u) || !std::isfinite(v)) {
         out.color = Vec3f(0.0f);
         return out;
     }
+    if (!std::isfinite(dudx) || !std::isfinite(dvdx) || !std::isfinite(dudy) || !std::isfinite(dvdy)) dudx = dvdx = dudy = dvdy = 0.0f;
     const TextureDesc& d = descs_[size_t(index)];
     OIIO::TextureOpt opt;
     switch (d.extension) {
@@ -81,7 +82,7 @@ TexelValue TextureSet::lookup(int index, float u, float v) const {
     const int ch = channels_[size_t(index)];
     const int n = ch >= 4 ? 4 : (ch == 3 ? 3 : ch);
     // Blender's v runs up from the bottom row; OIIO's t runs down from the top row.
-    if (!impl_->ts->texture(impl_->handles[size_t(index)], nullptr, opt, u, 1.0f - v, 0.0f, 0.0f, 0.0f, 0.0f, n, rgba)) {
+    if (!impl_->ts->texture(impl_->handles[size_t(index)], nullptr, opt, u, 1.0f - v, dudx, -dvdx, dudy, -dvdy, n, rgba)) {
         (void)impl_->ts->geterror();
         out.color = Vec3f(1.0f, 0.0f, 1.0f);  // Cycles' magenta for missing images
         return out;

@@ -49,9 +49,19 @@ struct CornerNormals {
     std::vector<Vec3f> normals;  ///< [steps][prims][3]
 };
 
-/// Per-corner UV coordinates of a triangle geometry (one UV map, static): [prims][3] (u, v).
-struct CornerUVs {
-    std::vector<float> uv;  ///< empty = no UVs (textures read at (0, 0))
+/// Per-corner data of a triangle geometry that texture programs read (static): the default UV map
+/// and any number of float channels (named UV maps, colour attributes, tangents, generated and
+/// object coordinates), interpolated over the triangle.
+struct CornerAttributes {
+    std::vector<float> uv;          ///< [prims][3] (u, v); empty = no UVs (textures read at (0, 0))
+    int channels = 0;               ///< floats per corner in `attributes`
+    std::vector<float> attributes;  ///< [prims][3][channels]
+};
+
+/// A camera ray's differentials: the rays through the neighbouring pixel in x and in y minus it
+/// (pbrt's RayDifferential), for texture footprints.
+struct RayDifferential {
+    Vec3f dOdx, dOdy, dDdx, dDdy;
 };
 
 /// Surface data at a hit, with the geometry interpolated to the ray time.
@@ -65,6 +75,7 @@ struct SurfaceHit {
     bool triangle = true;
     uint32_t material = 0;
     float b1 = 0, b2 = 0;  ///< barycentrics of P (triangles): P = (1 - b1 - b2)·p0 + b1·p1 + b2·p2
+    Vec3f grad_b1, grad_b2;  ///< world-space gradients of b1 and b2 in the triangle's plane
 };
 
 /// Compute position and normals of a hit, interpolating the hit primitive's vertices (and corner
@@ -76,10 +87,10 @@ class Integrator {
    public:
     /// The references must outlive the integrator.
     /// `normals` (optional, per geometry id; may be shorter than the geometry list) give shading normals.
-    /// `textures` and `uvs` (per geometry id) feed textured material parameters.
+    /// `textures` and `uvs` (corner attributes per geometry id) feed the materials' texture programs.
     Integrator(const Accel& accel, const MaterialTable& materials, const LightSet& lights,
                const IntegratorSettings& settings, const std::vector<CornerNormals>* normals = nullptr,
-               const TextureSet* textures = nullptr, const std::vector<CornerUVs>* uvs = nullptr)
+               const TextureSet* textures = nullptr, const std::vector<CornerAttributes>* uvs = nullptr)
         : accel_(accel), materials_(materials), lights_(lights), settings_(settings), normals_(normals),
           textures_(textures), uvs_(uvs) {
         for (const Material& m : materials.materials)
@@ -91,15 +102,20 @@ class Integrator {
             }
     }
 
-    /// Trace one path from a camera ray (unit direction, clip range in tnear/tfar).
-    PathSample trace(const Ray& camera_ray, const PixelSampler& sampler, uint32_t sample_index) const;
+    /// Trace one path from a camera ray (unit direction, clip range in tnear/tfar). With `diff`,
+    /// texture lookups at the first hit filter over the pixel's footprint (pbrt's ray differentials),
+    /// later hits over an isotropic footprint growing with the path length (see trace()).
+    PathSample trace(const Ray& camera_ray, const PixelSampler& sampler, uint32_t sample_index,
+                     const RayDifferential* diff = nullptr) const;
 
    private:
     /// Transmittance of a shadow segment: 0 or 1 with opaque materials only, else the product of
     /// the transparency of the surfaces it crosses (Cycles' transparent shadows).
     Vec3f shadow_transmittance(Ray shadow, float offset) const;
-    /// The lobes of the surface at a hit (textured parameters read at its UV).
-    ShadedPoint shade_hit(const Hit& hit, const SurfaceHit& sh, float cos_no, bool backfacing) const;
+    /// The texture-program context of a triangle hit with a pixel footprint (dPdx, dPdy).
+    ShadingContext context_at(const Hit& hit, const SurfaceHit& sh, Vec3f dPdx, Vec3f dPdy) const;
+    /// The lobes of the surface at a hit; `ctx` (may be null) feeds the material's texture programs.
+    ShadedPoint shade_hit(const SurfaceHit& sh, const ShadingContext* ctx, float cos_no, bool backfacing) const;
 
     const Accel& accel_;
     const MaterialTable& materials_;
@@ -107,7 +123,7 @@ class Integrator {
     IntegratorSettings settings_;
     const std::vector<CornerNormals>* normals_;
     const TextureSet* textures_;
-    const std::vector<CornerUVs>* uvs_;
+    const std::vector<CornerAttributes>* uvs_;
     bool any_transparent_ = false;  ///< some material has a transparent closure (shadows must look at materials)
 };
 

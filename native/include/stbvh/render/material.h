@@ -9,29 +9,28 @@
 #include <vector>
 
 #include "stbvh/math/vec.h"
+#include "stbvh/render/texture_program.h"
 
 namespace stbvh::render {
 
 /// Closure kinds (Blender's shader nodes).
 enum class ClosureKind : uint8_t { Diffuse, Glossy, Glass, Refraction, Transparent, Emission, Principled };
 
-/// Closure parameters that an image texture may drive (per shading point).
-enum class ClosureParam : uint8_t { Color, Roughness, Metallic, Specular, Alpha, Transmission, SubsurfaceColor };
-/// Which output of the Image Texture node is linked: Color (a scalar input takes its luminance,
-/// as Cycles converts colour to float) or Alpha.
-enum class TextureChannel : uint8_t { Color, Alpha };
+/// Closure parameters that a texture program may drive (per shading point). Scalars take the
+/// program's x; Normal is a world-space normal that replaces the shading normal.
+enum class ClosureParam : uint8_t { Color, Roughness, Metallic, Specular, Alpha, Transmission, SubsurfaceColor,
+                                    Emission, Strength, Normal };
 
-/// A parameter read from a texture (through the geometry's UV map).
+/// A parameter computed by a texture program (texture_program.h).
 struct TextureInput {
     ClosureParam param = ClosureParam::Color;
-    int32_t texture = -1;  ///< index into the render's TextureSet
-    TextureChannel channel = TextureChannel::Color;
+    TextureProgram program;
 };
 
-/// A Mix Shader factor read from a texture: the closure weight is multiplied by f (or 1 - f).
+/// A Mix Shader factor computed by a texture program: the closure weight is multiplied by
+/// f (or 1 - f), f = the program's x clamped to [0, 1].
 struct WeightFactor {
-    int32_t texture = -1;
-    TextureChannel channel = TextureChannel::Color;
+    TextureProgram program;
     bool invert = false;  ///< the closure is on the Mix Shader's first input (weight 1 - f)
 };
 
@@ -54,8 +53,8 @@ struct ClosureDesc {
     float clearcoat = 0.0f, clearcoat_roughness = 0.03f;
     float subsurface = 0.0f;         ///< approximated: the diffuse colour blends to subsurface_color
     Vec3f subsurface_color{0.8f};
-    std::vector<TextureInput> inputs;    ///< parameters read from textures (replace the constants)
-    std::vector<WeightFactor> factors;   ///< Mix Shader factors read from textures
+    std::vector<TextureInput> inputs;    ///< parameters computed per shading point (replace the constants)
+    std::vector<WeightFactor> factors;   ///< Mix Shader factors computed per shading point
 };
 
 /// One material slot.
@@ -68,7 +67,7 @@ struct Material {
     std::vector<ClosureDesc> closures;  ///< empty = the two-colour form (Lambert base_color + emission)
     /// True if the material emits.
     bool emissive() const { return reduce_max(emission) > 0.0f; }
-    /// True if some closure reads a texture.
+    /// True if some closure has a per-shading-point input.
     bool textured() const {
         for (const ClosureDesc& c : closures)
             if (!c.inputs.empty() || !c.factors.empty()) return true;
@@ -77,7 +76,8 @@ struct Material {
 };
 
 /// The constant emission of a closure list (Emission closures and Principled emission, with weights
-/// and Principled alpha), for light sampling.
+/// and Principled alpha), for light sampling. A closure whose emission, strength, weight or alpha is
+/// computed per shading point counts 0 here: it is reached by BSDF sampling only (MIS weight 1).
 Vec3f closure_emission(const std::vector<ClosureDesc>& closures);
 
 /// The material table; primitives index it (an index out of range uses the default material).

@@ -28,6 +28,7 @@ struct RenderSettings {
     bool rolling_shutter = false;      ///< Cycles' TOP rolling shutter: rows read out top to bottom
     float rolling_shutter_duration = 0.1f;  ///< 0 = pure rolling, 1 = no rolling effect (Cycles' blend)
     bool aovs = false;                 ///< also accumulate depth, normal, albedo
+    bool texture_differentials = true; ///< texture lookups filter over the pixel footprint (MIP level); false: finest level
     int tile_size = 16;                ///< pixels per tile side
     IntegratorSettings integrator;
 };
@@ -49,7 +50,7 @@ class Renderer {
     /// `textures` and `uvs` (per geometry id, [prims][3][2]) feed textured material parameters.
     Renderer(std::shared_ptr<const Accel> accel, Camera camera, MaterialTable materials, std::vector<Light> lights,
              RenderSettings settings, std::vector<CornerNormals> normals = {}, TextureSet textures = {},
-             std::vector<CornerUVs> uvs = {}, std::shared_ptr<const EnvironmentMap> environment = nullptr);
+             std::vector<CornerAttributes> uvs = {}, std::shared_ptr<const EnvironmentMap> environment = nullptr);
     /// Frees the film.
     ~Renderer();
 

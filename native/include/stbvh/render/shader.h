@@ -9,6 +9,7 @@
 #include "stbvh/render/lobe.h"
 #include "stbvh/render/material.h"
 #include "stbvh/render/texture.h"
+#include "stbvh/render/texture_program.h"
 
 namespace stbvh::render {
 
@@ -37,7 +38,12 @@ struct ShadedPoint {
 /// and principled transmission then use 1 / IOR).
 ShadedPoint shade(const Material& m, float cos_no, bool backfacing);
 
-/// The material with its textured parameters and factors read at Blender UV (u, v).
-Material with_textures(const Material& m, const TextureSet& textures, float u, float v);
+/// The material with its per-shading-point parameters and factors computed at `ctx` (Normal inputs
+/// are skipped; see material_normal).
+Material with_textures(const Material& m, const TextureSet& textures, const ShadingContext& ctx);
+
+/// The shading normal of a material at `ctx`: its first Normal input (Normal Map, Bump), else ctx.N.
+/// One normal per material: the add-on reports closures whose Normal inputs differ.
+Vec3f material_normal(const Material& m, const TextureSet& textures, const ShadingContext& ctx);
 
 }  // namespace stbvh::render

@@ -2,7 +2,8 @@
 /// \file Image textures through OpenImageIO's shared TextureSystem (tile cache bounded in memory, MIP-maps
 /// made on demand, filtered lookups with the node's interpolation and extension). Lookups take
 /// Blender's UV convention (v up); sRGB images are decoded to linear after the filtered lookup.
-/// Without ray differentials every lookup reads the finest MIP level.
+/// The MIP level (and OIIO's anisotropic filter) follows the UV derivatives across the pixel
+/// footprint; without them (0) a lookup reads the finest level.
 
 #include <memory>
 #include <string>
@@ -43,8 +44,10 @@ class TextureSet {
 
     /// Number of textures.
     size_t size() const { return descs_.size(); }
-    /// Filtered value of texture `index` at Blender UV (u, v); black for a bad index.
-    TexelValue lookup(int index, float u, float v) const;
+    /// Filtered value of texture `index` at Blender UV (u, v) with the UV derivatives over the pixel
+    /// footprint (pbrt's and OIIO's dsdx, dtdx, dsdy, dtdy; 0 = finest level); black for a bad index.
+    TexelValue lookup(int index, float u, float v, float dudx = 0.0f, float dvdx = 0.0f, float dudy = 0.0f,
+                      float dvdy = 0.0f) const;
 
    private:
     struct Impl;
