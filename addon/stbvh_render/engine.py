@@ -88,8 +88,25 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
     frame_set(frame, subframe) re-evaluates the depsgraph (RenderEngine.frame_set
     inside render()); the frame is restored before returning. Returns None when
     cancelled. Raises RenderError for scenes that cannot be rendered.
+
+    Packed and generated images are written to temporary files: ``ex.cleanup()`` removes them
+    (the caller does, after the render); on errors and cancels they are removed here.
     """
     report = report or (lambda level, msg: print("STBVH %s: %s" % (level, msg)))
+    mats = material.MaterialTable(report, write_exr=lambda path, px: import_stbvh().write_image(path, px))
+    try:
+        ex = _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats, progress, mats)
+    except BaseException:
+        LAST["temp_image_dir"] = mats.cleanup()
+        raise
+    if ex is None:
+        LAST["temp_image_dir"] = mats.cleanup()
+        return None
+    ex.cleanup = mats.cleanup
+    return ex
+
+
+def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats, progress, mats):
     scene = depsgraph.scene
     cam_ob = scene.camera
     if cam_ob is None:
@@ -98,7 +115,6 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
         raise RenderError("Active camera '%s' is not a camera object" % cam_ob.name)
     shutter = motion.shutter_from_scene(scene, depsgraph.view_layer)
     ex = export.ExportedScene()
-    mats = material.MaterialTable(report, write_exr=lambda path, px: import_stbvh().write_image(path, px))
 
     def on_centre(dg):
         sc = dg.scene
@@ -159,8 +175,9 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
         key = keys[id(tr)]
         # Emissive meshes stay baked: the light set samples top-level triangles only.
         emissive = any(max(mats.params[m]["emission"]) > 0.0 for m in np.unique(mats.triangle_materials(mesh)))
-        # Textured meshes stay baked too: UVs are passed per top-level geometry only (issue 8).
-        textured = bool(mesh.corner_uvs) and any(mats.params[m]["uv_maps"] for m in np.unique(mats.triangle_materials(mesh)))
+        # Textured meshes stay baked too: corner attributes are passed per top-level geometry only (issue 8).
+        attr_keys, _ = mats.attributes(mesh)
+        textured = bool(attr_keys)
         if not emissive and not textured and is_rigid_instance(tr) and (len(tr.matrices) > 1 or users[key] > 1):
             pid = prototype_of.get(key)
             if pid is None:
@@ -191,18 +208,19 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
         if normals is not None:
             np.nan_to_num(normals, copy=False, nan=0.0, posinf=0.0, neginf=0.0)  # 0 = geometric normal
         tri_materials = mats.triangle_materials(mesh)
-        uvs = None
-        if mesh.kind == "triangles" and mesh.corner_uvs:
-            name = mats.uv_map(mesh) or mesh.render_uv
-            if name not in mesh.corner_uvs:
-                report("WARNING", "%s: textures ask for UV map '%s', which the mesh does not have; '%s' is "
-                                  "used" % (tr.name, name, mesh.render_uv))
-                name = mesh.render_uv
-            uvs = mesh.corner_uvs[name]
+        uvs = attributes = None
+        if mesh.kind == "triangles" and attr_keys:
+            uvs = mesh.corner_uvs.get(mesh.render_uv)
+            if uvs is None and ("uv", "") in attr_keys:
+                report("WARNING", "%s: its materials read a UV map but the mesh has none; (0, 0) is read" % tr.name)
+            if any(k != ("uv", "") for k in attr_keys):
+                attributes = export.corner_attributes(
+                    mesh, mats.layout, attr_keys, tr.centre_matrix,
+                    lambda what, name=tr.name: report("WARNING", "%s: %s" % (name, what)))
         ex.geometries.append({
             "name": tr.name, "type": mesh.kind, "radii": tr.world_radii(),
             "positions": pos, "triangles": mesh.triangles, "normals": normals, "visibility": tr.visibility,
-            "uvs": uvs, "materials": tri_materials, "steps": pos.shape[0],
+            "uvs": uvs, "attributes": attributes, "materials": tri_materials, "steps": pos.shape[0],
             "time_range": (0.0, 1.0), "mode": tr.plan.mode, "auto_error": tr.auto_error,
             "dense": tr.plan.sample_count, "num_vertices": pos.shape[1],
         })
@@ -292,7 +310,7 @@ def steps_summary(ex, limit=8):
 def _settings(scene, view_layer=None):
     s = scene.stbvh
     out = {"samples": int(s.samples), "max_bounces": int(s.max_bounces), "seed": int(s.seed),
-           "threads": int(s.threads)}
+           "threads": int(s.threads), "texture_differentials": bool(s.texture_differentials)}
     cy = getattr(scene, "cycles", None)  # Cycles' per-class bounce limits, when its add-on is enabled
     for ours, theirs in (("diffuse_bounces", "diffuse_bounces"), ("glossy_bounces", "glossy_bounces"),
                          ("transmission_bounces", "transmission_bounces"),
@@ -357,6 +375,11 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, me
 def corner_uvs(ex):
     """The renderer's ``uvs`` argument: {geometry id: corner UVs} of meshes with a UV map."""
     return {gid: g["uvs"] for gid, g in enumerate(ex.geometries) if g.get("uvs") is not None}
+
+
+def corner_attributes(ex):
+    """The renderer's ``attributes`` argument: {geometry id: float32 [T,3,C]} of textured meshes."""
+    return {gid: g["attributes"] for gid, g in enumerate(ex.geometries) if g.get("attributes") is not None}
 
 
 def corner_normals(ex):
@@ -447,6 +470,16 @@ def _render(engine, depsgraph):
     if ex is None:
         LAST["status"] = "cancelled"
         return
+    try:
+        _render_exported(engine, depsgraph, ex, stats)
+    finally:
+        LAST["temp_image_dir"] = ex.cleanup()  # packed / generated images' files, removed
+
+
+def _render_exported(engine, depsgraph, ex, stats):
+    scene = depsgraph.scene
+    view_layer = depsgraph.view_layer
+    stbvh = import_stbvh()
     LAST["steps"] = dict(ex.steps)
     LAST["camera_steps"] = ex.camera_steps
     LAST["times"] = ex.sample_times
@@ -522,7 +555,8 @@ def _render(engine, depsgraph):
     try:
         stats("Rendering", "%s | %s" % (bvh_info, summary))
         out = stbvh.rendering.render_full(accel, camera, materials, lights, settings, progress=progress,
-                                          normals=corner_normals(ex), uvs=corner_uvs(ex))
+                                          normals=corner_normals(ex), uvs=corner_uvs(ex),
+                                          attributes=corner_attributes(ex))
         cancelled = bool(out.get("stats", {}).get("cancelled", False)) or _test_break(engine)
         LAST["stats"]["render"] = dict(out.get("stats", {}))
         images = _pass_images(out, crop)

@@ -35,11 +35,16 @@ class MeshArrays:
 
     corner_uvs: {UV map name: float32 [T,3,2]} per triangle corner (static: read
     once, topology does not change over the shutter); render_uv: the map marked
-    active for rendering.
+    active for rendering. corner_colors: {colour attribute name: float32 [T,3,4]}
+    (linear RGBA; '' = the render colour attribute too); corner_tangents: {UV map
+    name: float32 [T,3,4]} object-space MikkTSpace tangent and bitangent sign, for
+    the maps Normal Map nodes read; texspace: (location, size) of the mesh's
+    texture space (Generated coordinates).
     """
 
     def __init__(self, verts, triangles, material_index, slots, kind="triangles", radii=None,
-                 corner_normals=None, corner_uvs=None, render_uv=""):
+                 corner_normals=None, corner_uvs=None, render_uv="", corner_colors=None, corner_tangents=None,
+                 texspace=None):
         self.verts = verts
         self.triangles = triangles
         self.material_index = material_index
@@ -49,6 +54,9 @@ class MeshArrays:
         self.corner_normals = corner_normals
         self.corner_uvs = corner_uvs or {}  # UV map name -> float32 [T,3,2] per triangle corner
         self.render_uv = render_uv          # name of the active render UV map
+        self.corner_colors = corner_colors or {}
+        self.corner_tangents = corner_tangents or {}
+        self.texspace = texspace
 
     def __repr__(self):
         return "MeshArrays(%s, V=%d, P=%d, slots=%r)" % (self.kind, len(self.verts), len(self.triangles),
@@ -165,6 +173,106 @@ def _corner_uvs(me):
     return out, active or next(iter(out))
 
 
+def _corner_colors(me, loops, nt):
+    """{colour attribute name: float32 [T,3,4]} (linear), '' = the render colour attribute."""
+    out = {}
+    attrs = getattr(me, "color_attributes", None)
+    if attrs is not None:
+        for a in attrs:
+            n = len(a.data)
+            px = np.empty(n * 4, dtype=np.float32)
+            a.data.foreach_get("color", px)
+            px = px.reshape(n, 4)
+            if a.domain == "CORNER":
+                out[a.name] = px[loops].reshape(nt, 3, 4)
+            elif a.domain == "POINT":
+                tri = np.empty(nt * 3, dtype=np.int32)
+                me.loop_triangles.foreach_get("vertices", tri)
+                out[a.name] = px[tri].reshape(nt, 3, 4)
+        idx = getattr(attrs, "render_color_index", -1)
+        if 0 <= idx < len(attrs) and attrs[idx].name in out:
+            out[""] = out[attrs[idx].name]
+        elif out:
+            out[""] = next(iter(out.values()))
+    elif getattr(me, "vertex_colors", None):
+        for layer in me.vertex_colors:
+            px = np.empty(len(me.loops) * 4, dtype=np.float32)
+            layer.data.foreach_get("color", px)
+            out[layer.name] = px.reshape(-1, 4)[loops].reshape(nt, 3, 4)
+            if layer.active_render:
+                out[""] = out[layer.name]
+    return out
+
+
+def _corner_tangents(me, names, loops, nt, render_uv):
+    """({UV map name: float32 [T,3,4]}, errors): MikkTSpace tangents (Blender's calc_tangents)."""
+    out, errors = {}, []
+    for name in sorted(names):
+        uv = name or render_uv
+        if uv not in me.uv_layers:
+            errors.append("UV map '%s' for tangents does not exist" % uv)
+            continue
+        try:
+            me.calc_tangents(uvmap=uv)
+        except RuntimeError as e:  # n-gons
+            errors.append("tangents of UV map '%s' cannot be computed: %s" % (uv, str(e).strip()))
+            continue
+        t = np.empty(len(me.loops) * 3, dtype=np.float32)
+        me.loops.foreach_get("tangent", t)
+        sign = np.empty(len(me.loops), dtype=np.float32)
+        me.loops.foreach_get("bitangent_sign", sign)
+        out[name] = np.concatenate([t.reshape(-1, 3), sign[:, None]], axis=1)[loops].reshape(nt, 3, 4)
+    if names:
+        me.free_tangents()
+    return out, errors
+
+
+def corner_attributes(mesh, layout, keys, matrix, warn):
+    """float32 [T,3,C] of the render's AttributeLayout for a mesh (zeros where it lacks an attribute;
+    `keys` are those its materials read, for the reports). Tangents go to world space with `matrix`
+    (the object's matrix at the shutter centre: moving objects keep those tangents, re-orthogonalised
+    against the moving shading normal by the renderer)."""
+    T = len(mesh.triangles)
+    out = np.zeros((T, 3, max(layout.channels, 1)), dtype=np.float32)
+    verts = np.asarray(mesh.verts, np.float32)[mesh.triangles]  # [T,3,3] object space
+    for (kind, name), off in layout.offsets.items():
+        wanted = (kind, name) in keys
+        if kind == "uv":
+            uv = mesh.corner_uvs.get(name)
+            if uv is None:
+                if wanted:
+                    warn("UV map '%s' does not exist; (0, 0) is read" % name)
+                continue
+            out[:, :, off:off + 2] = uv
+        elif kind == "color":
+            col = mesh.corner_colors.get(name)
+            if col is None and name in mesh.corner_uvs:  # an Attribute node naming a UV map
+                out[:, :, off:off + 2] = mesh.corner_uvs[name]
+                out[:, :, off + 3] = 1.0
+                continue
+            if col is None:
+                if wanted:
+                    warn("colour attribute '%s' does not exist; black is read" % (name or "<render>"))
+                continue
+            out[:, :, off:off + 4] = col
+        elif kind == "tangent":
+            t = mesh.corner_tangents.get(name)
+            if t is None:
+                if wanted:
+                    warn("no tangents for UV map '%s'; Normal Map uses the shading normal" % (name or mesh.render_uv))
+                continue
+            M = np.asarray(matrix, np.float64)[:3, :3]
+            out[:, :, off:off + 3] = t[..., :3] @ M.T.astype(np.float32)
+            out[:, :, off + 3] = t[..., 3] * (-1.0 if np.linalg.det(M) < 0 else 1.0)
+        elif kind == "generated":
+            loc, size = mesh.texspace if mesh.texspace is not None else ((0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
+            size = np.where(np.abs(size) > 1e-12, size, 1.0)
+            out[:, :, off:off + 3] = (verts - np.asarray(loc, np.float32)) / (2.0 * np.asarray(size, np.float32)) + 0.5
+        elif kind == "object":
+            out[:, :, off:off + 3] = verts
+    return out
+
+
 def _triangulate(me):
     if hasattr(me, "calc_loop_triangles"):  # implicit in 4.x
         me.calc_loop_triangles()
@@ -183,8 +291,17 @@ def mesh_arrays(ob, depsgraph):
         mat = np.empty(nt, dtype=np.int32)
         me.loop_triangles.foreach_get("material_index", mat)
         uvs, render_uv = _corner_uvs(me)
+        loops = np.empty(nt * 3, dtype=np.int32)
+        me.loop_triangles.foreach_get("loops", loops)
+        normals = _corner_normals(me)
+        from . import material
+        tangents, errors = _corner_tangents(me, material.tangent_uv_maps(_slots(ob)), loops, nt, render_uv)
+        for e in errors:
+            print("STBVH WARNING: %s: %s; Normal Map nodes use the shading normal" % (ob.name, e))
+        texspace = (tuple(me.texspace_location), tuple(me.texspace_size)) if hasattr(me, "texspace_location") else None
         return MeshArrays(_vertex_array(me), tris.reshape(nt, 3), mat, _slots(ob),
-                          corner_normals=_corner_normals(me), corner_uvs=uvs, render_uv=render_uv)
+                          corner_normals=normals, corner_uvs=uvs, render_uv=render_uv,
+                          corner_colors=_corner_colors(me, loops, nt), corner_tangents=tangents, texspace=texspace)
 
     return _with_mesh(ob, depsgraph, read)
 
@@ -408,6 +525,7 @@ class ExportedScene:
     """Everything one frame needs, in numpy arrays and plain dicts."""
 
     def __init__(self):
+        self.cleanup = lambda: None  # removes the temporary image files (engine.export_frame)
         self.geometries = []   # dicts: name, positions [S,V,3] f32, triangles [T,3] i32, materials [T] i32, steps
         #                        (rigid meshes: engine.InstanceGeometry with "instance": prototype, matrices)
         self.prototypes = []   # object-space meshes shared by instances: positions [1,V,3], triangles, normals, materials
@@ -481,6 +599,7 @@ def renderer_inputs(ex):
         "shutter_curve": s.get("shutter_curve"),
         "film_transparent": bool(s.get("film_transparent", False)),
         "aovs": bool(s.get("aovs", False)),
+        "texture_differentials": bool(s.get("texture_differentials", True)),
         "pass_seconds": float(s.get("pass_seconds", 0.25)),
         "rolling_shutter": s.get("rolling_shutter", "NONE"),
         "rolling_shutter_duration": float(s.get("rolling_shutter_duration", 0.1)),

@@ -8,13 +8,18 @@ default value is used; a material is reported once per render. Kept apart from t
 """
 
 import os
+import shutil
 import tempfile
+
+from . import texture_nodes
 
 GREY = (0.8, 0.8, 0.8)
 
-# Closure keys that an Image Texture may drive (per shading point in the renderer).
-TEXTURABLE = {"color", "base_color", "roughness", "metallic", "specular", "alpha", "transmission",
-              "subsurface_color"}
+# Closure keys that a node graph may drive (texture programs, run per shading point in the renderer),
+# with the kind of value they take.
+TEXTURABLE = {"color": "color", "base_color": "color", "roughness": "float", "metallic": "float",
+              "specular": "float", "alpha": "float", "transmission": "float", "subsurface_color": "color",
+              "emission": "color", "emission_strength": "float", "strength": "float"}
 
 _FILE_EXT = {"PNG": ".png", "JPEG": ".jpg", "OPEN_EXR": ".exr", "OPEN_EXR_MULTILAYER": ".exr", "TARGA": ".tga",
              "TARGA_RAW": ".tga", "TIFF": ".tif", "HDR": ".hdr", "BMP": ".bmp", "WEBP": ".webp"}
@@ -50,8 +55,8 @@ APPROXIMATED = {
     ("BSDF_GLOSSY", "Anisotropy"): (0.0, "anisotropy is ignored (isotropic GGX)"),
 }
 
-# Inputs that are never used, whatever their value; reported only when linked.
-IGNORED_LINKED = {"Normal", "Clearcoat Normal", "Tangent", "Weight", "Subsurface Radius", "Subsurface IOR",
+# Inputs that are never used, whatever their value; reported only when linked ("Normal" is used).
+IGNORED_LINKED = {"Clearcoat Normal", "Tangent", "Weight", "Subsurface Radius", "Subsurface IOR",
                   "Subsurface Anisotropy", "Anisotropic Rotation"}
 
 # Distributions rendered as single-scatter GGX; others besides GGX/sharp are reported.
@@ -89,11 +94,13 @@ def output_node(tree, output_type):
 
 
 class _Translator:
-    def __init__(self, name, report, images=None):
+    def __init__(self, name, report, images=None, layout=None):
         self.name, self.report = name, report
         self.images = images  # ImageTable (None: textures are reported, not read)
+        self.layout = layout if layout is not None else texture_nodes.AttributeLayout()
         self.closures = []
-        self.uv_maps = set()  # UV map names the material's textures ask for ('' = the default)
+        self.attributes = set()  # corner attribute keys (kind, name) the programs read; ("uv", "") = default map
+        self.normals = []        # (node name, program) of linked Normal inputs
 
     def warn(self, node, what):
         self.report("WARNING", "Material '%s', node '%s': %s" % (self.name, node.name, what))
@@ -106,47 +113,26 @@ class _Translator:
                             "its default value is used" % (sock.name, src.bl_idname))
         return socket_value(sock)
 
-    def texture(self, node, sock):
-        """{"texture": index, "channel"} when `sock` is fed by an Image Texture node that can be
-        read, else None (reported by value())."""
-        src = linked_node(sock)
-        if src is None or src.type != "TEX_IMAGE" or self.images is None:
+    def program(self, sock, want):
+        """The texture program of a linked input (None if unlinked or it cannot be compiled; reported)."""
+        if linked_node(sock) is None or self.images is None:
             return None
-        if src.image is None:
-            self.warn(node, "input '%s' is linked to Image Texture '%s' without an image; its default "
-                            "value is used" % (sock.name, src.name))
-            return False
-        if getattr(src, "projection", "FLAT") != "FLAT":
-            self.warn(src, "projection %s is rendered as Flat" % src.projection)
-        vec = linked_node(src.inputs.get("Vector"))
-        if vec is not None:
-            if vec.type == "UVMAP":
-                self.uv_maps.add(vec.uv_map)
-            elif vec.type == "TEX_COORD" and src.inputs["Vector"].links[0].from_socket.name == "UV":
-                self.uv_maps.add("")
-            else:
-                self.warn(src, "input 'Vector' is linked to a %s node, which STBVH does not evaluate yet; "
-                               "the default UV map is used" % vec.bl_idname)
-                self.uv_maps.add("")
-        else:
-            self.uv_maps.add("")
-        index = self.images.add(src, lambda what: self.warn(src, what))
-        if index is None:
-            return False
-        channel = "alpha" if sock.links[0].from_socket.name == "Alpha" else "color"
-        return {"texture": index, "channel": channel}
+        prog, keys = texture_nodes.compile_input(sock, want, self.warn, self.images, self.layout)
+        if prog is not None:
+            self.attributes |= keys
+        return prog
 
     def shader(self, sock, weight, factors=()):
         node = linked_node(sock)
         if node is None or weight <= 0.0:
             return
         if node.type == "MIX_SHADER":
-            tex = self.texture(node, node.inputs["Fac"])
-            if tex:
-                self.shader(node.inputs[1], weight, factors + ({**tex, "invert": True},))
-                self.shader(node.inputs[2], weight, factors + ({**tex, "invert": False},))
+            prog = self.program(node.inputs["Fac"], "float")
+            if prog:
+                self.shader(node.inputs[1], weight, factors + ({**prog, "invert": True},))
+                self.shader(node.inputs[2], weight, factors + ({**prog, "invert": False},))
                 return
-            fac = self.value(node, node.inputs["Fac"]) if tex is None else socket_value(node.inputs["Fac"])
+            fac = self.value(node, node.inputs["Fac"]) if self.images is None else socket_value(node.inputs["Fac"])
             fac = min(max(float(fac), 0.0), 1.0)
             self.shader(node.inputs[1], weight * (1.0 - fac), factors)
             self.shader(node.inputs[2], weight * fac, factors)
@@ -169,6 +155,14 @@ class _Translator:
             c["factors"] = list(factors)
         for sock in node.inputs:
             key = sockets.get(sock.name)
+            if sock.name == "Normal" and getattr(sock, "enabled", True) and linked_node(sock) is not None:
+                prog = self.program(sock, "vector")
+                if prog is None and self.images is None:
+                    self.warn(node, "input 'Normal' is linked but not used here (default used)")
+                if prog is not None:
+                    c["normal"] = prog
+                    self.normals.append((node.name, prog))
+                continue
             if key is None:
                 if sock.name in IGNORED_LINKED and linked_node(sock) is not None:
                     self.warn(node, "input '%s' is linked but not used by STBVH (default used)" % sock.name)
@@ -178,14 +172,10 @@ class _Translator:
                 continue
             if not hasattr(sock, "default_value"):
                 continue
-            if key in TEXTURABLE:
-                tex = self.texture(node, sock)
-                if tex:
-                    c[key] = tex
-                    continue
-                if tex is False:
-                    c[key] = socket_value(sock)
-                    continue
+            if key in TEXTURABLE and self.images is not None and linked_node(sock) is not None:
+                prog = self.program(sock, TEXTURABLE[key])
+                c[key] = prog if prog is not None else socket_value(sock)
+                continue
             v = self.value(node, sock)
             if (node.type, sock.name) in APPROXIMATED:
                 self.check_approximation(node, sock, v)
@@ -216,6 +206,17 @@ class ImageTable:
         self._files = {}
         self._write_exr = write_exr
         self._tmp = None
+
+    def cleanup(self):
+        """Remove the temporary files (packed and generated images); call after the render, also on
+        error or cancel. Texture paths written before are invalid afterwards. Returns the folder
+        removed (None if there was none)."""
+        removed = self._tmp
+        if removed is not None:
+            shutil.rmtree(removed, ignore_errors=True)
+            self._tmp = None
+            self._files = {k: v for k, v in self._files.items() if v is None or not v.startswith(removed)}
+        return removed
 
     def _tmpdir(self):
         if self._tmp is None:
@@ -271,16 +272,17 @@ class ImageTable:
         return self._index[key]
 
 
-def translate(mat, report, images=None, uv_maps=None):
+def translate(mat, report, images=None, attributes=None, layout=None):
     """Closure list of a material datablock (None = the default grey material). ``images``: an
-    ImageTable collecting the textures (None: linked textures are reported). ``uv_maps``: a set
-    that receives the UV map names its textures ask for ('' = the mesh's default)."""
+    ImageTable collecting the textures (None: linked inputs are reported, not compiled).
+    ``attributes``: a set that receives the corner attribute keys (kind, name) its texture programs
+    read (("uv", "") = the mesh's render UV map); ``layout``: the render's AttributeLayout."""
     if mat is None:
         return [{"type": "diffuse", "color": GREY}]
     name = mat.name_full
     if not mat.use_nodes or mat.node_tree is None:
         return [{"type": "diffuse", "color": tuple(float(c) for c in mat.diffuse_color[:3])}]
-    t = _Translator(name, report, images)
+    t = _Translator(name, report, images, layout)
     out = output_node(mat.node_tree, "OUTPUT_MATERIAL")
     if out is None:
         report("WARNING", "Material '%s' has no Material Output node; rendered black" % name)
@@ -290,8 +292,11 @@ def translate(mat, report, images=None, uv_maps=None):
         if linked_node(sock) is not None:
             t.warn(out, "input '%s' is linked; STBVH renders surfaces only (ignored)" % extra)
     t.shader(out.inputs["Surface"], 1.0)
-    if uv_maps is not None:
-        uv_maps.update(t.uv_maps)
+    if len({repr(p) for _, p in t.normals}) > 1:
+        report("WARNING", "Material '%s': closures %s have different Normal inputs; STBVH shades every "
+                          "closure with the first one's" % (name, [n for n, _ in t.normals]))
+    if attributes is not None:
+        attributes.update(t.attributes)
     return t.closures
 
 
@@ -302,19 +307,25 @@ def summary(closures):
         w = c.get("weight", 1.0)
         def val(key, default):
             v = c.get(key, default)
-            return (0.5, 0.5, 0.5) if isinstance(v, dict) else v
+            if isinstance(v, dict):  # computed per shading point: a mid value for dumps and the viewport
+                return (0.5, 0.5, 0.5) if isinstance(default, tuple) else 0.5
+            return v
         if c["type"] == "emission":
-            col, s = c.get("color", (1.0, 1.0, 1.0)), c.get("strength", 1.0)
+            col, s = val("color", (1.0, 1.0, 1.0)), val("strength", 1.0)
             emit = [e + w * x * s for e, x in zip(emit, col)]
         elif c["type"] == "principled":
             col = val("base_color", GREY)
             base = [b + w * x for b, x in zip(base, col)]
-            e, s = c.get("emission", (0.0, 0.0, 0.0)), c.get("emission_strength", 1.0)
+            e, s = val("emission", (0.0, 0.0, 0.0)), val("emission_strength", 1.0)
             alpha = val("alpha", 1.0)
             emit = [a + w * (alpha[0] if isinstance(alpha, tuple) else alpha) * x * s for a, x in zip(emit, e)]
         elif c["type"] != "transparent":
             base = [b + w * x for b, x in zip(base, val("color", GREY))]
     return tuple(base), tuple(emit)
+
+
+def _has_program(closure):
+    return any(isinstance(v, dict) for v in closure.values()) or bool(closure.get("factors"))
 
 
 class MaterialTable:
@@ -324,6 +335,7 @@ class MaterialTable:
     def __init__(self, report=None, write_exr=None):
         self.report = report or (lambda level, msg: print("STBVH %s: %s" % (level, msg)))
         self.images = ImageTable(write_exr)
+        self.layout = texture_nodes.AttributeLayout()
         self.params = [self._entry(None)]
         self.index = {}
 
@@ -332,23 +344,26 @@ class MaterialTable:
         """The renderer's texture dicts (materials["textures"])."""
         return self.images.textures
 
+    def cleanup(self):
+        """Remove the temporary image files (see ImageTable.cleanup); the folder removed or None."""
+        return self.images.cleanup()
+
     def _entry(self, mat):
-        uv_maps = set()
-        closures = translate(mat, self.report, self.images, uv_maps)
+        attributes = set()
+        closures = translate(mat, self.report, self.images, attributes, self.layout)
         base, emit = summary(closures)
         return {"name": mat.name_full if mat is not None else "<default>", "closures": closures,
-                "base_color": base, "emission": emit, "uv_maps": uv_maps}
+                "base_color": base, "emission": emit, "attributes": attributes,
+                "programs": any(_has_program(c) for c in closures)}
 
-    def uv_map(self, mesh):
-        """The UV map name a mesh's materials read ('' = its active render map)."""
-        names = set()
+    def attributes(self, mesh):
+        """(corner attribute keys, any texture program) of a mesh's materials."""
+        keys, programs = set(), False
         for m in mesh.slots:
-            names |= self.params[self.get(m)]["uv_maps"]
-        named = sorted(n for n in names if n)
-        if len(named) > 1 or (named and "" in names):
-            self.report("WARNING", "Mesh with materials %s: textures ask for several UV maps %s; STBVH reads "
-                                   "one per mesh, '%s'" % ([m.name for m in mesh.slots if m], sorted(names), named[0]))
-        return named[0] if named else ""
+            p = self.params[self.get(m)]
+            keys |= p["attributes"]
+            programs |= p["programs"]
+        return keys, programs
 
     def get(self, mat):
         """Global index of a material datablock (None = the default material)."""
@@ -460,3 +475,22 @@ def world_light(world, report=None, images=None):
 def world_color(world, report=None):
     """Background colour × strength of the world (black without a world); see world_light."""
     return world_light(world, report)[0]
+
+
+def tangent_uv_maps(materials):
+    """UV map names ('' = the render map) whose tangents the Normal Map nodes (tangent space) of
+    `materials` (datablocks, None allowed) read: the mesh export computes only those."""
+    names = set()
+    for mat in materials:
+        if mat is None or not mat.use_nodes or mat.node_tree is None:
+            continue
+        stack, seen = [mat.node_tree], set()
+        while stack:
+            tree = stack.pop()
+            if tree.name_full in seen:
+                continue
+            seen.add(tree.name_full)
+            for n in tree.nodes:
+                if n.type == "NORMAL_MAP" and n.space == "TANGENT":
+                    names.add(n.uv_map)
+    return names

@@ -31,6 +31,10 @@ class STBVHSceneSettings(bpy.types.PropertyGroup):
     max_bounces: IntProperty(name="Max Bounces", description="Maximum number of indirect bounces",
                              default=4, min=0, soft_max=32)
     seed: IntProperty(name="Seed", description="Seed of the sample pattern", default=0, min=0)
+    texture_differentials: BoolProperty(
+        name="Texture Filtering", default=True,
+        description="Image textures are filtered over each pixel's footprint (ray differentials pick the "
+                    "MIP level); off reads the finest level, as Cycles does")
     threads: IntProperty(name="Threads", description="Render and build threads (0 = all cores)",
                          default=0, min=0, soft_max=256)
     bvh_width: EnumProperty(name="BVH Width", description="Children per BVH node",

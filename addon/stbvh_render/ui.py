@@ -63,6 +63,7 @@ class STBVH_PT_render(STBVHPanel, bpy.types.Panel):
         col.prop(s, "samples")
         col.prop(s, "max_bounces")
         col.prop(s, "seed")
+        col.prop(s, "texture_differentials")
         col.prop(s, "threads")
         col.separator()
         col.prop(s, "bvh_method")

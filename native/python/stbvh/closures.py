@@ -50,7 +50,7 @@ MATH_OPS = ["ADD", "SUBTRACT", "MULTIPLY", "DIVIDE", "POWER", "MINIMUM", "MAXIMU
             "COSINE", "ROUND", "LOGARITHM", "EXPONENT"]
 MIX_BLENDS = ["MIX", "ADD", "MULTIPLY", "SUBTRACT", "SCREEN", "DIVIDE", "DIFFERENCE", "DARKEN", "LIGHTEN",
               "OVERLAY", "DODGE", "BURN", "SOFT_LIGHT", "LINEAR_LIGHT"]
-REGISTERS = 16
+REGISTERS = 32
 # One op as floats for the native side (kOpFloats in render_binding.cpp): code, sub, dst, a, b, c,
 # clamp, index, count, 12 constants.
 _OP_FIELDS = 21

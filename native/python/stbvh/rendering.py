@@ -83,7 +83,7 @@ differentials at the first hit, an isotropic footprint growing with the path len
 Texture programs: any of those inputs (and ``emission``, ``emission_strength`` / ``strength``, and
 ``"normal"``, a world-space shading normal) may instead be ``{"program": [op dicts], "out":
 register}``, and a factor ``{"program": ..., "out": ..., "invert": bool}``: the node graph before
-the input flattened into ops over 16 colour registers, run per shading point (``closures.py``,
+the input flattened into ops over 32 colour registers, run per shading point (``closures.py``,
 ``normalize_program``, lists the ops: constants, corner attributes (the ``attributes`` keyword of
 ``render``: ``{geometry id: float [P, 3, C]}``; offset -1 = the ``uvs`` map), position, normal,
 affine transforms (Mapping), Math, Mix RGB, Invert, Separate / Combine, luminance, image lookups,

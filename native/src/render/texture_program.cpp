@@ -49,9 +49,8 @@ float math_op(MathOp op, float a, float b, float c) {
     return 0.0f;
 }
 
-/// Cycles' svm_mix (kernel/svm/color_util.h); the factor is clamped to [0, 1] first.
+/// Cycles' svm_mix (kernel/svm/color_util.h); a clamped factor is a Math op before it.
 Vec3f mix_blend(MixBlend blend, float t, Vec3f c1, Vec3f c2) {
-    t = saturate(t);
     const float tm = 1.0f - t;
     switch (blend) {
         case MixBlend::Mix: return lerp(c1, c2, t);

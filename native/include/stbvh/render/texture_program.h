@@ -27,7 +27,7 @@ enum class TexOpCode : uint8_t {
     Normal,      ///< dst = shading normal (world)
     Transform,   ///< dst = M·a + t with M = f0..f8 (rows), t = f9..f11; sub 1: then normalize
     Math,        ///< dst = splat(op_sub(a.x, b.x, c.x)), clamp to [0, 1] if `clamp`
-    Mix,         ///< dst = blend_sub(fac a.x, colour b, colour c), clamp if `clamp` (Mix RGB)
+    Mix,         ///< dst = blend_sub(fac a.x, colour b, colour c), result clamped if `clamp` (Mix RGB)
     Invert,      ///< dst = lerp(b, 1 - b, a.x)
     Separate,    ///< dst = splat(a[sub])
     Combine,     ///< dst = (a.x, b.x, c.x)
@@ -61,7 +61,7 @@ struct TextureOp {
 };
 
 /// Registers of a program.
-constexpr int kTextureRegisters = 16;
+constexpr int kTextureRegisters = 32;
 
 /// A program and the register holding its result.
 struct TextureProgram {
