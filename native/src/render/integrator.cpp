@@ -259,9 +259,14 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
         path_length += hit.t;
         const Material& mat = materials_.get(sh.material);
         ShadingContext ctx;
+        const Vec3f unmapped_normal = sh.Ns;
+        bool mapped = false;
         const bool programs = textures_ && mat.textured() && sh.triangle;
         if (programs) {
             Vec3f dPdx(0.0f), dPdy(0.0f);
+            float width = spread * path_length;  // Cycles' compact ray width at the hit (for Bump)
+            if (vertex == 0 && diff)
+                width = 0.5f * (length(diff->dOdx + diff->dDdx * hit.t) + length(diff->dOdy + diff->dDdy * hit.t));
             if (vertex == 0 && diff) {
                 // pbrt: the neighbouring rays meet the tangent plane at P + dPdx, P + dPdy.
                 const auto offset = [&](Vec3f dO, Vec3f dD) {
@@ -281,15 +286,29 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
                 dPdy = b * (spread * path_length);
             }
             ctx = context_at(hit, sh, dPdx, dPdy);
-            const Vec3f n = material_normal(mat, *textures_, ctx);
-            if (n.x != ctx.N.x || n.y != ctx.N.y || n.z != ctx.N.z) {  // Normal Map / Bump
-                sh.Ns = n;  // ensure_valid_reflection below tilts it back where it faces away, as Cycles
-                ctx.N = n;
+            // Cycles' make_orthonormals(Ng) (util/math_float3.h) scaled by the width: its Bump offsets.
+            const Vec3f n = sh.N;
+            const Vec3f a = (n.x != n.y || n.x != n.z) ? Vec3f(n.z - n.y, n.x - n.z, n.y - n.x)
+                                                       : Vec3f(n.z - n.y, n.x + n.z, -n.y - n.x);
+            const float al = length(a);
+            if (al > 0.0f && width > 0.0f) {
+                ctx.bump_dx = a * (width / al);
+                ctx.bump_dy = cross(n, a / al) * width;
+            }
+            const Vec3f nm = material_normal(mat, *textures_, ctx);
+            if (nm.x != ctx.N.x || nm.y != ctx.N.y || nm.z != ctx.N.z) {  // Normal Map / Bump
+                sh.Ns = nm;  // ensure_valid_reflection below tilts it back where it faces away, as Cycles
+                ctx.N = nm;
+                mapped = true;
             }
         }
         const ShadingFrame frame(sh.triangle ? ensure_valid_reflection(sh.N, wo_world, sh.Ns) : sh.Ns);
         const Vec3f wo = frame.to_local(wo_world);
-        const ShadedPoint sp = shade_hit(sh, programs ? &ctx : nullptr, std::max(wo.z, 0.0f), dot(sh.Ng, ray.dir) > 0.0f);
+        ShadedPoint sp = shade_hit(sh, programs ? &ctx : nullptr, std::max(wo.z, 0.0f), dot(sh.Ng, ray.dir) > 0.0f);
+        if (mapped) {
+            sp.bumped = true;
+            sp.unbumped = frame.to_local(unmapped_normal);
+        }
         if (vertex == 0) {
             out.hit = true;
             out.first_position = sh.P;

@@ -55,14 +55,26 @@ void ShadedPoint::add(const Lobe& l) {
     sample_weight_sum += x.sample_weight;
 }
 
+float bump_shadowing_term(Vec3f n0, Vec3f wi) {
+    const float cos_ni = wi.z;
+    if (cos_ni < 0.0f) n0 = -n0;
+    const float den = cos_ni * n0.z;
+    const float g = den != 0.0f ? dot(n0, wi) / den : 0.0f;
+    if (g >= 1.0f) return 1.0f;
+    if (g < 0.0f) return 0.0f;
+    const float g2 = g * g;
+    return -g2 * g + g2 + g;
+}
+
 BsdfEval ShadedPoint::eval(Vec3f wo, Vec3f wi) const {
     BsdfEval out;
     if (!(sample_weight_sum > 0.0f)) return out;
+    const float shadowing = bumped ? bump_shadowing_term(unbumped, wi) : 1.0f;
     for (int i = 0; i < count; ++i) {
         const Lobe& l = lobes[size_t(i)];
         if (l.delta()) continue;
         const BsdfEval e = l.eval(wo, wi);
-        out.value += l.weight * e.value;
+        out.value += l.weight * e.value * (l.bounce_class() == BounceClass::Diffuse ? shadowing : 1.0f);
         out.pdf += l.sample_weight * e.pdf;
     }
     out.pdf /= sample_weight_sum;

@@ -160,7 +160,7 @@ void run_ops(const TextureOp* ops, size_t n, const ShadingContext& ctx, const Te
             case TexOpCode::Bump: {
                 // Cycles' svm_node_set_bump: heights at P, P + dPdx, P + dPdy.
                 const Vec3f n_in = op.c >= 0 ? c : ctx.N;
-                const Vec3f dx = ctx.dPdx, dy = ctx.dPdy;
+                const Vec3f dx = ctx.bump_dx, dy = ctx.bump_dy;
                 const float hc = R.get(op.sub).x;
                 const float hx = rerun_moved(ops, i, ctx, textures, R, dx).get(op.sub).x;
                 const float hy = rerun_moved(ops, i, ctx, textures, R, dy).get(op.sub).x;
@@ -201,7 +201,7 @@ ShadingContext ShadingContext::moved(Vec3f d) const {
     c.P = P + d;
     c.b1 = b1 + dot(grad_b1, d);  // linear extrapolation across the edge, as Cycles' attribute derivatives
     c.b2 = b2 + dot(grad_b2, d);
-    c.dPdx = c.dPdy = Vec3f(0.0f);  // nested lookups read the finest level
+    c.dPdx = c.dPdy = c.bump_dx = c.bump_dy = Vec3f(0.0f);  // nested lookups read the finest level
     return c;
 }
 

@@ -21,6 +21,10 @@ struct ShadedPoint {
     Vec3f emission;  ///< emitted radiance towards the viewer
     Vec3f albedo;    ///< sum of the non-transparent closure weights (albedo AOV)
     float sample_weight_sum = 0.0f;
+    /// Normal Map / Bump: the shading normal before the map, in the local frame of the mapped one.
+    /// Diffuse lobes then take Cycles' bump shadowing term (Chiang et al. 2019, bsdf.h).
+    bool bumped = false;
+    Vec3f unbumped{0.0f, 0.0f, 1.0f};
 
     /// Append a lobe (ignored when its weight is below Cycles' cutoff 1e-5 or when full).
     void add(const Lobe& l);
@@ -32,6 +36,10 @@ struct ShadedPoint {
     /// mixture pdf (the lobe's for delta lobes) and `picked` the lobe index.
     bool sample(Vec3f wo, float u_pick, Sample2 u, BsdfSample& s, int& picked) const;
 };
+
+/// Cycles' bump_shadowing_term: the factor of diffuse lobes for light from wi (local frame of the
+/// mapped normal) when the unmapped shading normal is n0 (same frame).
+float bump_shadowing_term(Vec3f n0, Vec3f wi);
 
 /// Evaluate a material at a shading point. `cos_no` = cosine between the shading normal and the
 /// direction to the viewer; `backfacing` = the viewer is behind the geometric front side (glass

@@ -82,7 +82,8 @@ struct ShadingContext {
     const float* uv = nullptr;     ///< default UV map of the triangle: [3][2] (nullptr: (0, 0))
     const float* attributes = nullptr;  ///< corner attributes of the triangle: [3][channels]
     int channels = 0;
-    Vec3f dPdx, dPdy;   ///< footprint of the pixel on the surface (0: none; finest MIP, tiny bump step)
+    Vec3f dPdx, dPdy;   ///< footprint of the pixel on the surface (0: none; finest MIP)
+    Vec3f bump_dx, bump_dy;  ///< Cycles 3.4's compact footprint for Bump: the ray's width, along make_orthonormals(Ng)
 
     /// Attribute channels [offset, offset + 3) (offset -1: default UV) at barycentrics (b1, b2).
     Vec3f attribute(int offset, float b1, float b2) const;
