@@ -169,7 +169,7 @@ void read_closures(const py::object& obj, render::MaterialTable& t) {
 }
 
 /// Textures (checked by rendering.normalize_materials): dicts path, srgb, interpolation, extension.
-render::TextureSet read_textures(const py::object& obj) {
+render::TextureSet read_textures(const py::object& obj, bool linear_mips) {
     std::vector<render::TextureDesc> descs;
     if (obj.is_none()) return {};
     for (const py::handle h : obj.cast<py::list>()) {
@@ -182,7 +182,7 @@ render::TextureSet read_textures(const py::object& obj) {
         descs.push_back(t);
     }
     try {
-        return render::TextureSet(std::move(descs));
+        return render::TextureSet(std::move(descs), 256.0f, linear_mips);
     } catch (const std::invalid_argument& e) {
         fail(std::string("materials ") + e.what());
     }
@@ -333,7 +333,7 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
     read_closures(closures, materials);
     std::vector<render::Light> lights = read_lights(FloatArray::ensure(light_rows));
     std::vector<render::CornerNormals> normals = read_normals(normals_obj, handle->accel->scene());
-    render::TextureSet textures = read_textures(textures_obj);
+    render::TextureSet textures = read_textures(textures_obj, get<bool>(settings, "texture_differentials"));
     std::vector<render::CornerAttributes> uvs = read_uvs(uvs_obj, handle->accel->scene());
     read_attributes(attributes_obj, handle->accel->scene(), uvs);
     std::shared_ptr<const render::EnvironmentMap> environment;

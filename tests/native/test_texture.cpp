@@ -137,3 +137,62 @@ TEST(Texture, MissingFileIsAnError) {
     d.path = "/nonexistent/stbvh_missing.png";
     EXPECT_THROW(TextureSet({d}), std::invalid_argument);
 }
+
+// MIP filtering over a wide footprint keeps the mean of the decoded image: sRGB images are decoded
+// to linear before their MIP levels are made (linear_mips), while filtering the encoded values would
+// darken a checker (Jensen). Footprint 0 still reads the finest level.
+TEST(Texture, LinearMipsKeepTheMeanOfAnSrgbChecker) {
+    const int N = 32;
+    const std::string path = ::testing::TempDir() + std::string("tex_checker.png");
+    std::vector<float> px(size_t(N) * N * 4);
+    double mean_linear = 0.0;
+    for (int y = 0; y < N; ++y)
+        for (int x = 0; x < N; ++x) {
+            float* p = &px[(size_t(y) * N + x) * 4];
+            p[0] = p[1] = p[2] = ((x / 4 + y / 4) % 2) ? 0.85f : 0.15f;
+            p[3] = 1.0f;
+            mean_linear += srgb_decode(std::round(p[0] * 255.0f) / 255.0f);
+        }
+    mean_linear /= double(N) * N;
+    auto out = OIIO::ImageOutput::create(path);
+    ASSERT_TRUE(out && out->open(path, OIIO::ImageSpec(N, N, 4, OIIO::TypeDesc::UINT8)));
+    out->write_image(OIIO::TypeDesc::FLOAT, px.data());
+    out->close();
+    TextureDesc d;
+    d.path = path;
+    d.srgb = true;
+    d.interpolation = TextureInterpolation::Closest;  // the mean of the decoded texels (Linear: see below)
+    const TextureSet lin({d}, 64.0f, true), enc({d}, 64.0f, false);
+    const float wide = 2.0f;  // a footprint of two whole images: the coarsest level
+    const float m_lin = lin.lookup(0, 0.3f, 0.6f, wide, 0.0f, 0.0f, wide).color.x;
+    const float m_enc = enc.lookup(0, 0.3f, 0.6f, wide, 0.0f, 0.0f, wide).color.x;
+    std::printf("checker mean: linear %.4f, linear MIPs %.4f, encoded MIPs %.4f\n", mean_linear, m_lin, m_enc);
+    EXPECT_NEAR(m_lin, mean_linear, 0.01);
+    EXPECT_LT(m_enc, mean_linear - 0.05);  // what filtering encoded values does
+    // intermediate levels, averaged over many positions: the mean again (anisotropic footprints too)
+    for (float f : {1.5f / N, 4.0f / N, 9.0f / N})
+        for (float aniso : {1.0f, 6.0f}) {
+            double sum = 0.0;
+            const int K = 64;
+            for (int i = 0; i < K; ++i)
+                for (int j = 0; j < K; ++j)
+                    sum += lin.lookup(0, (i + 0.37f) / K, (j + 0.71f) / K, f, 0.0f, 0.0f, f * aniso).color.x;
+            std::printf("footprint %.3f x %.1f: mean %.4f\n", f, aniso, sum / (K * K));
+            EXPECT_NEAR(sum / (K * K), mean_linear, 0.01) << "footprint " << f << " anisotropy " << aniso;
+        }
+    // Linear interpolation: minified lookups keep the mean of the finest level's reconstruction
+    d.interpolation = TextureInterpolation::Linear;
+    const TextureSet bl({d}, 64.0f, true), bl_enc({d}, 64.0f, false);
+    double fine = 0.0, coarse = 0.0;
+    for (int i = 0; i < 128; ++i)
+        for (int j = 0; j < 128; ++j) {
+            fine += bl_enc.lookup(0, (i + 0.5f) / 128, (j + 0.5f) / 128).color.x;
+            coarse += bl.lookup(0, (i + 0.5f) / 128, (j + 0.5f) / 128, 8.0f / N, 0.0f, 0.0f, 8.0f / N).color.x;
+        }
+    std::printf("bilinear reconstruction mean %.4f, its linear MIPs %.4f\n", fine / (128 * 128), coarse / (128 * 128));
+    EXPECT_NEAR(coarse / (128 * 128), fine / (128 * 128), 0.005);
+    // finest level at a texel centre: both decode the texel
+    const float t_lin = lin.lookup(0, 0.5f / N, 1.0f - 0.5f / N).color.x;
+    const float t_enc = enc.lookup(0, 0.5f / N, 1.0f - 0.5f / N).color.x;
+    EXPECT_NEAR(t_lin, t_enc, 1e-3);
+}

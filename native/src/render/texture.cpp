@@ -1,10 +1,17 @@
 // Image textures: OpenImageIO TextureSystem lookups with the Image Texture node's options.
 #include "stbvh/render/texture.h"
 
+#include <OpenImageIO/imagebuf.h>
+#include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/texture.h>
 
+#include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <filesystem>
 #include <stdexcept>
+#include <system_error>
+#include <unistd.h>
 
 namespace stbvh::render {
 
@@ -13,23 +20,91 @@ float srgb_to_linear(float c) {
     if (!(c > 0.0f)) return 0.0f;
     return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
 }
+
+/// An sRGB image decoded to linear float and made into a tiled MIP-mapped texture file (OIIO's
+/// make_texture), so that MIP levels average linear values; the path of the file, or "" if the image
+/// cannot be converted. With `bilinear`, each texel holds the mean over its cell of what Cycles
+/// shows there at full resolution (the bilinear interpolation of the encoded texels, then decoded;
+/// 4 x 4 points per texel, neighbours wrapped if `periodic`, else clamped), so that a minified
+/// texture keeps Cycles' mean; without it (Closest) the texels are decoded.
+std::string linear_texture_file(const std::string& path, bool bilinear, bool periodic) {
+    OIIO::ImageBuf src(path);
+    if (!src.read(0, 0, true, OIIO::TypeDesc::FLOAT)) return "";
+    OIIO::ImageSpec spec = src.spec();
+    spec.set_format(OIIO::TypeDesc::FLOAT);
+    const int W = spec.width, H = spec.height, C = spec.nchannels;
+    std::vector<float> enc(size_t(W) * H * C);
+    if (W < 1 || H < 1 || !src.get_pixels(src.roi(), OIIO::TypeDesc::FLOAT, enc.data())) return "";
+    const int colour = C >= 3 ? 3 : 1;  // grey (and grey + alpha) images: channel 0
+    std::vector<float> px = enc;
+    auto at = [&](int x, int y, int c) {
+        if (periodic) x = ((x % W) + W) % W, y = ((y % H) + H) % H;
+        else x = std::clamp(x, 0, W - 1), y = std::clamp(y, 0, H - 1);
+        return enc[(size_t(y) * W + x) * C + size_t(c)];
+    };
+    constexpr int kSub = 4;
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            for (int c = 0; c < colour; ++c) {
+                float& out = px[(size_t(y) * W + x) * C + size_t(c)];
+                if (!bilinear) {
+                    out = srgb_to_linear(out);
+                    continue;
+                }
+                double sum = 0.0;
+                for (int j = 0; j < kSub; ++j)
+                    for (int i = 0; i < kSub; ++i) {
+                        // a point of the cell, in texel-centre coordinates
+                        const float fx = x + (i + 0.5f) / kSub - 0.5f, fy = y + (j + 0.5f) / kSub - 0.5f;
+                        const int x0 = int(std::floor(fx)), y0 = int(std::floor(fy));
+                        const float tx = fx - x0, ty = fy - y0;
+                        const float e = (1 - tx) * (1 - ty) * at(x0, y0, c) + tx * (1 - ty) * at(x0 + 1, y0, c) +
+                                        (1 - tx) * ty * at(x0, y0 + 1, c) + tx * ty * at(x0 + 1, y0 + 1, c);
+                        sum += srgb_to_linear(e);
+                    }
+                out = float(sum / (kSub * kSub));
+            }
+    OIIO::ImageBuf lin(spec, px.data());
+    static std::atomic<int> counter{0};
+    const std::filesystem::path out = std::filesystem::temp_directory_path() /
+        ("stbvh_linear_" + std::to_string(::getpid()) + "_" + std::to_string(counter++) + ".exr");
+    OIIO::ImageSpec config;
+    config.tile_width = config.tile_height = 64;
+    config.attribute("maketx:filtername", "box");
+    if (!OIIO::ImageBufAlgo::make_texture(OIIO::ImageBufAlgo::MakeTxTexture, lin, out.string(), config)) {
+        (void)OIIO::geterror();
+        return "";
+    }
+    return out.string();
+}
+
 }  // namespace
 
 struct TextureSet::Impl {
     OIIO::TextureSystem* ts = nullptr;
     std::vector<OIIO::ustring> names;
     std::vector<OIIO::TextureSystem::TextureHandle*> handles;
+    std::vector<std::string> temp_files;  // linear MIP-mapped copies of sRGB images
+    std::vector<OIIO::TextureSystem::TextureHandle*> linear;  // per texture: its linear copy (or null)
+    std::vector<float> texels;  // per texture: the larger side of the finest level, in texels
     ~Impl() {
+        for (const std::string& f : temp_files) {
+            if (ts) ts->invalidate(OIIO::ustring(f));
+            std::error_code ec;
+            std::filesystem::remove(f, ec);
+        }
         if (ts) OIIO::TextureSystem::destroy(ts);  // the shared system stays alive for the process
     }
 };
+
 
 TextureSet::TextureSet() = default;
 TextureSet::~TextureSet() = default;
 TextureSet::TextureSet(TextureSet&&) noexcept = default;
 TextureSet& TextureSet::operator=(TextureSet&&) noexcept = default;
 
-TextureSet::TextureSet(std::vector<TextureDesc> textures, float max_memory_mb) : descs_(std::move(textures)) {
+TextureSet::TextureSet(std::vector<TextureDesc> textures, float max_memory_mb, bool linear_mips)
+    : descs_(std::move(textures)) {
     if (descs_.empty()) return;
     impl_ = std::make_unique<Impl>();
     // The process-wide TextureSystem: per-thread state of a private one would outlive it in the
@@ -41,6 +116,17 @@ TextureSet::TextureSet(std::vector<TextureDesc> textures, float max_memory_mb) :
     impl_->ts->attribute("accept_untiled", 1);
     impl_->ts->attribute("accept_unmipped", 1);
     for (size_t i = 0; i < descs_.size(); ++i) {
+        impl_->linear.push_back(nullptr);
+        if (linear_mips && descs_[i].srgb) {
+            const std::string lin = linear_texture_file(
+                descs_[i].path, descs_[i].interpolation != TextureInterpolation::Closest,
+                descs_[i].extension == TextureExtension::Repeat || descs_[i].extension == TextureExtension::Mirror);
+            if (!lin.empty()) {
+                impl_->temp_files.push_back(lin);
+                impl_->ts->invalidate(OIIO::ustring(lin));
+                impl_->linear.back() = impl_->ts->get_texture_handle(OIIO::ustring(lin));
+            }
+        }
         const OIIO::ustring name(descs_[i].path);
         impl_->ts->invalidate(name);  // the file may have changed since an earlier render
         int channels = 0;
@@ -50,6 +136,9 @@ TextureSet::TextureSet(std::vector<TextureDesc> textures, float max_memory_mb) :
             throw std::invalid_argument("textures[" + std::to_string(i) + "]: cannot read '" + descs_[i].path +
                                         "'" + (err.empty() ? "" : ": " + err));
         }
+        int res[2] = {1, 1};
+        impl_->ts->get_texture_info(name, 0, OIIO::ustring("resolution"), OIIO::TypeDesc(OIIO::TypeDesc::INT, 2), res);
+        impl_->texels.push_back(float(std::max(res[0], res[1])));
         impl_->names.push_back(name);
         impl_->handles.push_back(impl_->ts->get_texture_handle(name));
         channels_.push_back(channels);
@@ -78,21 +167,41 @@ TexelValue TextureSet::lookup(int index, float u, float v, float dudx, float dvd
         case TextureInterpolation::Smart: opt.interpmode = OIIO::TextureOpt::InterpSmartBicubic; break;
     }
     opt.fill = 1.0f;  // missing alpha = 1
-    float rgba[4] = {0.0f, 0.0f, 0.0f, 1.0f};
     const int ch = channels_[size_t(index)];
     const int n = ch >= 4 ? 4 : (ch == 3 ? 3 : ch);
-    // Blender's v runs up from the bottom row; OIIO's t runs down from the top row.
-    if (!impl_->ts->texture(impl_->handles[size_t(index)], nullptr, opt, u, 1.0f - v, dudx, -dvdx, dudy, -dvdy, n, rgba)) {
-        (void)impl_->ts->geterror();
-        out.color = Vec3f(1.0f, 0.0f, 1.0f);  // Cycles' magenta for missing images
-        return out;
+    // One filtered lookup; `decode`: the values are sRGB-encoded (decoded after the filter).
+    auto fetch = [&](OIIO::TextureSystem::TextureHandle* h, bool decode, TexelValue& t) {
+        float rgba[4] = {0.0f, 0.0f, 0.0f, 1.0f};
+        // Blender's v runs up from the bottom row; OIIO's t runs down from the top row.
+        if (!impl_->ts->texture(h, nullptr, opt, u, 1.0f - v, dudx, -dvdx, dudy, -dvdy, n, rgba)) {
+            (void)impl_->ts->geterror();
+            t.color = Vec3f(1.0f, 0.0f, 1.0f);  // Cycles' magenta for missing images
+            return;
+        }
+        if (ch == 1) rgba[1] = rgba[2] = rgba[0];
+        else if (ch == 2) { rgba[3] = rgba[1]; rgba[1] = rgba[2] = rgba[0]; }
+        if (d.extension == TextureExtension::Clip && (u < 0.0f || u > 1.0f || v < 0.0f || v > 1.0f)) rgba[3] = 0.0f;
+        t.color = {rgba[0], rgba[1], rgba[2]};
+        if (decode) t.color = {srgb_to_linear(rgba[0]), srgb_to_linear(rgba[1]), srgb_to_linear(rgba[2])};
+        t.alpha = rgba[3];
+    };
+    // sRGB images with a linear copy: magnified (footprint <= 1/2 texel) as Cycles, interpolating
+    // encoded texels and decoding; minified (>= 1 texel) from the linear MIP levels, which keep the
+    // mean; in between a blend over log2 of the footprint.
+    OIIO::TextureSystem::TextureHandle* lin = impl_->linear[size_t(index)];
+    float w_lin = 0.0f;
+    if (lin) {
+        const float fp = std::max({std::fabs(dudx), std::fabs(dvdx), std::fabs(dudy), std::fabs(dvdy)}) *
+                         impl_->texels[size_t(index)];
+        w_lin = fp > 0.0f ? std::clamp(std::log2(fp) + 1.0f, 0.0f, 1.0f) : 0.0f;
     }
-    if (ch == 1) rgba[1] = rgba[2] = rgba[0];
-    else if (ch == 2) { rgba[3] = rgba[1]; rgba[1] = rgba[2] = rgba[0]; }
-    if (d.extension == TextureExtension::Clip && (u < 0.0f || u > 1.0f || v < 0.0f || v > 1.0f)) rgba[3] = 0.0f;
-    out.color = {rgba[0], rgba[1], rgba[2]};
-    if (d.srgb) out.color = {srgb_to_linear(rgba[0]), srgb_to_linear(rgba[1]), srgb_to_linear(rgba[2])};
-    out.alpha = rgba[3];
+    if (w_lin < 1.0f) fetch(impl_->handles[size_t(index)], d.srgb, out);
+    if (w_lin > 0.0f) {
+        TexelValue l;
+        fetch(lin, false, l);
+        out.color = w_lin >= 1.0f ? l.color : lerp(out.color, l.color, w_lin);
+        out.alpha = w_lin >= 1.0f ? l.alpha : lerp(out.alpha, l.alpha, w_lin);
+    }
     return out;
 }
 

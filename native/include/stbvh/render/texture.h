@@ -37,7 +37,11 @@ class TextureSet {
    public:
     TextureSet();
     /// Opens every image (throws std::invalid_argument naming the first that cannot be read).
-    explicit TextureSet(std::vector<TextureDesc> textures, float max_memory_mb = 256.0f);
+    /// `linear_mips`: sRGB images also get a linear copy for minified lookups (a temporary tiled EXR
+    /// per image, removed with the set), whose texels are the cell means of Cycles' full-resolution
+    /// reconstruction (bilinear in encoded values, then decoded), so MIP levels keep Cycles' mean;
+    /// magnified lookups always interpolate encoded texels and decode after, as Cycles does.
+    explicit TextureSet(std::vector<TextureDesc> textures, float max_memory_mb = 256.0f, bool linear_mips = false);
     ~TextureSet();
     TextureSet(TextureSet&&) noexcept;
     TextureSet& operator=(TextureSet&&) noexcept;
