@@ -330,15 +330,15 @@ def test_packed_image_temp_files_removed_after_render(tmp_path):
     d = engine.LAST.get("temp_image_dir")
     assert engine.LAST["status"] == "finished" and d is not None and d.startswith("/"), engine.LAST
     assert not os.path.exists(d), d
-    # and on cancel: the test seam presses Esc during the render
-    engine.TEST_BREAK = lambda: True
+    # and on cancel: the test seam presses Esc once the frame is exported (images written)
+    engine.TEST_BREAK = lambda: bool(engine.LAST.get("steps"))
     try:
-        lib.run_render if hasattr(lib, "run_render") else None
         from test_addon_engine import run_render
         run_render(write_still=False)
     finally:
         engine.TEST_BREAK = None
     d2 = engine.LAST.get("temp_image_dir")
+    assert engine.LAST["status"] == "cancelled", engine.LAST
     assert d2 is not None and d2 != d and not os.path.exists(d2), engine.LAST
 
 
