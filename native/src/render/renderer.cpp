@@ -171,7 +171,10 @@ bool Renderer::render_pass(int count, double max_seconds) {
                             if (im.textured) {  // the rays one pixel right and one pixel down
                                 const Ray rdx = im.camera.generate_ray(rx + 1.0f, ry, time, ul.x, ul.y);
                                 const Ray rdy = im.camera.generate_ray(rx, ry - 1.0f, time, ul.x, ul.y);
-                                diff = {rdx.org - ray.org, rdy.org - ray.org, rdx.dir - ray.dir, rdy.dir - ray.dir};
+                                // pbrt-v4's scale: the samples of a pixel resolve the rest of its footprint
+                                const float k = std::max(0.125f, 1.0f / std::sqrt(float(settings_.samples)));
+                                diff = {(rdx.org - ray.org) * k, (rdy.org - ray.org) * k, (rdx.dir - ray.dir) * k,
+                                        (rdy.dir - ray.dir) * k};
                                 dp = &diff;
                             }
                             const PathSample ps = im.integrator.trace(ray, sampler, uint32_t(s), dp);

@@ -187,7 +187,7 @@ TexelValue TextureSet::lookup(int index, float u, float v, float dudx, float dvd
     };
     // sRGB images with a linear copy: magnified (footprint <= 1/2 texel) as Cycles, interpolating
     // encoded texels and decoding; minified (>= 1 texel) from the linear MIP levels, which keep the
-    // mean; in between a blend over log2 of the footprint.
+    // mean of Cycles' reconstruction; in between a blend over log2 of the footprint.
     OIIO::TextureSystem::TextureHandle* lin = impl_->linear[size_t(index)];
     float w_lin = 0.0f;
     if (lin) {
