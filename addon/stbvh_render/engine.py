@@ -6,6 +6,8 @@ reported through ``RenderEngine.report`` and also recorded in :data:`LAST`
 (tests assert on it).
 """
 
+import contextlib
+import gc
 import hashlib
 import importlib
 import os
@@ -81,6 +83,19 @@ def _stats(engine, phase, info=""):
 # Export of one frame (shared by the render and the dump operator)
 # ---------------------------------------------------------------------------
 
+@contextlib.contextmanager
+def no_cyclic_gc():
+    """Python's cyclic garbage collector paused: exports hold thousands of small tracks and arrays, which
+    it would otherwise rescan again and again (nothing of them forms reference cycles)."""
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_enabled:
+            gc.enable()
+
+
 def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
                  is_cancelled=None, stats=None, progress=None):
     """Sample and export the current frame of ``depsgraph``: an :class:`export.ExportedScene`.
@@ -89,6 +104,11 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
     inside render()); the frame is restored before returning. Returns None when
     cancelled. Raises RenderError for scenes that cannot be rendered.
     """
+    with no_cyclic_gc():
+        return _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats, progress)
+
+
+def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats, progress):
     report = report or (lambda level, msg: print("STBVH %s: %s" % (level, msg)))
     scene = depsgraph.scene
     cam_ob = scene.camera
@@ -143,9 +163,14 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
     ex.sample_times = list(res.times)
     ex.frames = list(res.frames)
 
-    prototype_of = {}  # mesh content key -> index in ex.prototypes: one prototype per distinct mesh
-    mesh_keys = {id(tr.mesh): mesh_key(tr.mesh, mats) for tr in res.tracks}
-    keys = {id(tr): (mesh_keys[id(tr.mesh)], tr.visibility) for tr in res.tracks}  # ray visibility too
+    prototype_of = {}  # prototype key -> index in ex.prototypes: one prototype per distinct (deforming) mesh
+    meshes = {id(tr.mesh): tr.mesh for tr in res.tracks}  # distinct meshes: the checks below once each
+    mesh_keys = {i: mesh_key(mesh, mats) for i, mesh in meshes.items()}
+    used = {i: np.unique(mats.triangle_materials(mesh)) for i, mesh in meshes.items()}
+    # Emissive meshes stay baked: the light set samples top-level triangles only (an instanced emitter would
+    # be found by BSDF sampling alone, without next-event estimation: unbiased, but far noisier).
+    emissive = {i: any(max(mats.params[m]["emission"]) > 0.0 for m in used[i]) for i in meshes}
+    keys = {id(tr): (prototype_key(tr, mesh_keys[id(tr.mesh)]), tr.visibility) for tr in res.tracks}
     users = {}
     for tr in res.tracks:
         users[keys[id(tr)]] = users.get(keys[id(tr)], 0) + 1
@@ -155,30 +180,31 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
             report("INFO", "%s: no %s, skipped" % (
                 tr.name, "triangles" if mesh.kind == "triangles" else "curve segments"))
             continue
-        # Moving rigid meshes follow their transforms' arcs; static ones are instanced only when shared.
         key = keys[id(tr)]
-        # Emissive meshes stay baked: the light set samples top-level triangles only.
-        emissive = any(max(mats.params[m]["emission"]) > 0.0 for m in np.unique(mats.triangle_materials(mesh)))
-        # Textured meshes stay baked too: UVs are passed per top-level geometry only (issue 8).
-        textured = bool(mesh.corner_uvs) and any(mats.params[m]["uv_maps"] for m in np.unique(mats.triangle_materials(mesh)))
-        if not emissive and not textured and is_rigid_instance(tr) and (len(tr.matrices) > 1 or users[key] > 1):
+        # Moving meshes follow their transforms' arcs (deforming ones over object-space vertex steps); static
+        # ones are instanced only when shared.
+        if emissive[id(mesh)]:
+            matrices = None
+        elif tr.split is not None and is_deforming_instance(tr):
+            matrices = tr.split.matrices
+        elif tr.split is None and is_rigid_instance(tr):
+            matrices = tr.matrices
+        else:
+            matrices = None
+        if matrices is not None and (len(matrices) > 1 or users[key] > 1):
             pid = prototype_of.get(key)
             if pid is None:
                 pid = prototype_of[key] = len(ex.prototypes)
-                normals = None
-                if mesh.corner_normals is not None:
-                    normals = np.nan_to_num(mesh.corner_normals.astype(np.float32), nan=0.0, posinf=0.0, neginf=0.0)
-                ex.prototypes.append({"name": tr.name, "positions": mesh.verts.astype(np.float32)[None],
-                                      "triangles": mesh.triangles, "normals": normals,
-                                      "materials": mats.triangle_materials(mesh), "visibility": tr.visibility,
-                                      "type": mesh.kind, "radii": mesh.radii})  # curves: object-space radii
+                ex.prototypes.append(prototype(tr, mats, mesh_uvs(tr, mats, report)))
+            vertex_steps = ex.prototypes[pid]["positions"].shape[0]
             ex.geometries.append(InstanceGeometry(tr, {
                 "name": tr.name, "type": mesh.kind, "radii": mesh.radii, "triangles": mesh.triangles,
-                "materials": ex.prototypes[pid]["materials"], "steps": len(tr.matrices),
+                "materials": ex.prototypes[pid]["materials"], "steps": len(matrices),
+                "vertex_steps": vertex_steps,
                 "time_range": (0.0, 1.0), "mode": tr.plan.mode, "auto_error": tr.auto_error,
                 "dense": tr.plan.sample_count, "num_vertices": len(mesh.verts), "visibility": tr.visibility,
-                "instance": {"prototype": pid, "matrices": np.stack(tr.matrices).astype(np.float32)}}))
-            ex.steps[tr.name] = len(tr.matrices)
+                "instance": {"prototype": pid, "matrices": np.stack(matrices).astype(np.float32)}}))
+            ex.steps[tr.name] = vertex_steps if tr.split is not None else len(matrices)
             continue
         pos = tr.bake()
         finite = np.isfinite(pos).all(axis=2)
@@ -191,14 +217,7 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
         if normals is not None:
             np.nan_to_num(normals, copy=False, nan=0.0, posinf=0.0, neginf=0.0)  # 0 = geometric normal
         tri_materials = mats.triangle_materials(mesh)
-        uvs = None
-        if mesh.kind == "triangles" and mesh.corner_uvs:
-            name = mats.uv_map(mesh) or mesh.render_uv
-            if name not in mesh.corner_uvs:
-                report("WARNING", "%s: textures ask for UV map '%s', which the mesh does not have; '%s' is "
-                                  "used" % (tr.name, name, mesh.render_uv))
-                name = mesh.render_uv
-            uvs = mesh.corner_uvs[name]
+        uvs = mesh_uvs(tr, mats, report)
         ex.geometries.append({
             "name": tr.name, "type": mesh.kind, "radii": tr.world_radii(),
             "positions": pos, "triangles": mesh.triangles, "normals": normals, "visibility": tr.visibility,
@@ -207,6 +226,11 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
             "dense": tr.plan.sample_count, "num_vertices": pos.shape[1],
         })
         ex.steps[tr.name] = pos.shape[0]
+    # Instances after the baked geometries, grouped by prototype and sample count (batched native calls);
+    # geometry ids follow this order (corner_normals, corner_uvs).
+    instances = sorted((g for g in ex.geometries if "instance" in g),
+                       key=lambda g: (g["instance"]["prototype"], g["steps"]))
+    ex.geometries = [g for g in ex.geometries if "instance" not in g] + instances
     ex.materials = mats.params
     ex.textures = mats.textures
     cam = res.camera
@@ -219,25 +243,71 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
 def is_rigid_instance(tr):
     """Whether a track becomes an instance of its mesh's prototype with transform motion: a triangle mesh or
     curves (particle hair riding on a moving emitter) whose object-space geometry is the same at every
-    sampled time (no vertex steps) and whose matrices are all invertible. Deforming geometry and degenerate
-    (zero-scale) transforms stay baked in world space."""
+    sampled time (no vertex steps) and whose matrices are all invertible. Deforming meshes (see
+    :func:`is_deforming_instance`), deforming curves and degenerate (zero-scale) transforms stay baked in world
+    space."""
     if tr.mesh.kind not in ("triangles", "curves") or any(v is not None for v in tr.verts):
         return False
-    for m in tr.matrices:
-        lin = np.asarray(m, np.float64)[:3, :3]
-        if not np.isfinite(m).all() or not abs(np.linalg.det(lin)) > 1e-12 * max(1e-30, np.abs(lin).max()) ** 3:
-            return False
-    return True
+    return tr.invertible
+
+
+def is_deforming_instance(tr):
+    """Whether a deforming track (split by the sampler into object-space vertex steps and transform samples,
+    ``tr.split``) becomes an instance of a deforming prototype; False bakes it in world space (comparisons)."""
+    return tr.split is not None
+
+
+def prototype_key(tr, content_key):
+    """What makes tracks share one prototype: for rigid meshes the mesh content (``content_key``); for
+    deforming ones the very vertex arrays of their steps (copies of one evaluated object, e.g. collection
+    instances of one animated character, record the same arrays) at the same times."""
+    if tr.split is None:
+        return content_key
+    return ("deforming", id(tr.mesh), tuple(motion.time_key(t) for t in tr.split.vertex_times),
+            tuple(id(v) for v in tr.split.verts))
+
+
+def mesh_uvs(tr, mats, report):
+    """The corner UVs float32 [T, 3, 2] a track's textures read (the map its materials name, else the active
+    render map), or None for a mesh without UV maps."""
+    mesh = tr.mesh
+    if mesh.kind != "triangles" or not mesh.corner_uvs:
+        return None
+    name = mats.uv_map(mesh) or mesh.render_uv
+    if name not in mesh.corner_uvs:
+        report("WARNING", "%s: textures ask for UV map '%s', which the mesh does not have; '%s' is "
+                          "used" % (tr.name, name, mesh.render_uv))
+        name = mesh.render_uv
+    return mesh.corner_uvs[name]
+
+
+def prototype(tr, mats, uvs=None):
+    """The object-space prototype of a track: positions float32 [S, V, 3] (S = 1 for rigid meshes and
+    curves, the vertex steps of a deforming mesh), corner normals [S, T, 3, 3] or None, corner UVs [T, 3, 2]
+    or None, materials, visibility, kind and curve radii."""
+    mesh = tr.mesh
+    steps = tr.split.verts if tr.split is not None else [None]
+    normals = tr.split.normals if tr.split is not None else [None]
+    positions = np.stack([mesh.verts if v is None else v for v in steps]).astype(np.float32)
+    corner = None
+    if mesh.corner_normals is not None:
+        corner = np.stack([mesh.corner_normals if n is None else n for n in normals]).astype(np.float32)
+        np.nan_to_num(corner, copy=False, nan=0.0, posinf=0.0, neginf=0.0)  # 0 = geometric normal
+    return {"name": tr.name, "positions": positions, "triangles": mesh.triangles, "normals": corner,
+            "uvs": uvs, "materials": mats.triangle_materials(mesh), "visibility": tr.visibility,
+            "type": mesh.kind, "radii": mesh.radii}  # curves: object-space radii
 
 
 def mesh_key(mesh, mats):
     """What makes two exported meshes one prototype: the same kind, object-space vertices, triangles (curve
-    segments), corner normals, curve radii and materials (objects linked to one mesh, collection, particle and
-    geometry-nodes instances, copies of one furry emitter). The key is a 128-bit BLAKE2 digest of the kind and
-    the arrays' shapes and bytes."""
+    segments), corner normals, curve radii, UV maps and materials (objects linked to one mesh, collection,
+    particle and geometry-nodes instances, copies of one furry emitter). The key is a 128-bit BLAKE2 digest of
+    the kind, the UV map names and the arrays' shapes and bytes."""
     h = hashlib.blake2b(digest_size=16)
     h.update(mesh.kind.encode())
-    for a in (mesh.verts, mesh.triangles, mesh.corner_normals, mesh.radii, mats.triangle_materials(mesh)):
+    h.update(repr((mesh.render_uv, sorted(mesh.corner_uvs))).encode())
+    uv_maps = [mesh.corner_uvs[name] for name in sorted(mesh.corner_uvs)]
+    for a in [mesh.verts, mesh.triangles, mesh.corner_normals, mesh.radii, mats.triangle_materials(mesh)] + uv_maps:
         a = np.zeros(0) if a is None else np.ascontiguousarray(a)
         h.update(repr((a.dtype.str, a.shape)).encode())
         h.update(a.tobytes())
@@ -327,7 +397,11 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, me
             return None
         return lambda f: progress(min(1.0, (done[0] + float(f) * size) / total))
 
-    for g in ex.geometries:
+    geoms = ex.geometries
+    i = 0
+    while i < len(geoms):
+        g = geoms[i]
+        i += 1
         inst = g.get("instance")
         if inst is not None:
             pid = inst["prototype"]
@@ -339,12 +413,22 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, me
                                   visibility=p.get("visibility", stbvh.VISIBLE_ALL))
                 else:
                     ps.add_triangles(p["positions"], p["triangles"], materials=p["materials"],
-                                     normals=None if p["normals"] is None else p["normals"][None],
+                                     normals=p["normals"], uvs=p.get("uvs"),
                                      visibility=p.get("visibility", stbvh.VISIBLE_ALL))
                 prototypes[pid] = ps.build(method=method, width=width, threads=threads,
                                            progress=part(len(p["triangles"])), **kw)
                 done[0] += len(p["triangles"])
-            sc.add_instance(prototypes[pid], inst["matrices"], time_range=g["time_range"])
+            # A run of instances of this prototype with as many samples over the same range: one native call.
+            run = [inst["matrices"]]
+            while i < len(geoms) and "instance" in geoms[i] and geoms[i]["instance"]["prototype"] == pid \
+                    and geoms[i]["instance"]["matrices"].shape == run[0].shape \
+                    and geoms[i]["time_range"] == g["time_range"]:
+                run.append(geoms[i]["instance"]["matrices"])
+                i += 1
+            if len(run) == 1:
+                sc.add_instance(prototypes[pid], run[0], time_range=g["time_range"])
+            else:
+                sc.add_instances(prototypes[pid], np.stack(run), time_range=g["time_range"])
         elif g.get("type") == "curves":
             sc.add_curves(g["positions"], g["triangles"], g["radii"], time_range=g["time_range"],
                           materials=g["materials"], visibility=g.get("visibility", stbvh.VISIBLE_ALL))
@@ -582,7 +666,8 @@ def dump_scene(scene, depsgraph, path, report=None):
              "visibility": g.get("visibility")}
         if "instance" in g:  # object space plus the transform samples, as the render builds it
             p = ex.prototypes[g["instance"]["prototype"]]
-            d.update(positions=p["positions"], normals=p["normals"], transforms=g["instance"]["matrices"])
+            d.update(positions=p["positions"], normals=p["normals"], uvs=p.get("uvs"),
+                     transforms=g["instance"]["matrices"])
         else:
             d.update(positions=g["positions"], normals=g.get("normals"), uvs=g.get("uvs"))
         geoms.append(d)

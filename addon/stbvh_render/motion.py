@@ -14,17 +14,25 @@ The sampler first evaluates the shutter centre (topology, materials, lights,
 instances), then visits the sorted union of every object's and the camera's
 times, calling ``frame_set(floor, fraction)`` once per time (Blender clamps a
 negative subframe, so the split is floor and fraction), and restores the
-frame at the end. Each object records only the times it owns: its world
+frame at the end (the centre needs no frame_set when the depsgraph is at it
+already, the shutter centred on the current frame: three evaluations for
+three steps, as Cycles). Each object records only the times it owns: its world
 matrix per step and, with deformation blur, its object-space vertices per
-step. Both are kept apart until :meth:`Track.bake` combines them into
-world-space positions [steps, V, 3] (a later two-level tree can carry rigid
-motion as transforms instead).
+step. Rigid meshes become instances with these matrices as transform samples.
+A deforming triangle mesh is split (:class:`SplitMotion`, as Cycles does):
+object-space vertex steps (its prototype) and transform samples on top, each
+level with its own count; :meth:`Track.bake` combines both into world-space
+positions [steps, V, 3] where a mesh is baked instead.
 
 Auto steps: the object is sampled at ``auto_max_steps`` dense times; the
 chosen count is the fewest n whose n equidistant samples (a subset of the
 dense grid) give a piecewise-linear path within the tolerance of every dense
 sample, for every vertex (for rigid motion the corners of the object-space
 bounding box bound every vertex, since the error is affine in the point).
+A split mesh chooses both levels so: the transform on the box corners of all
+its vertex steps, the vertex steps on the object-space path scaled by each
+time's matrix (so a walker that travels along an arc needs few vertex steps;
+the arc's chords are paid in transform samples of 64 bytes).
 
 Particle hair (hair.py) becomes one more Track per hair system of an instance, keyed by the instance key
 plus the system's name: its strands in the object's space are read again at every step, found even when
@@ -32,11 +40,14 @@ the emitter itself is hidden (``show_particles`` without ``show_self``). Strands
 ``co_hair``'s rounding (hair riding on its emitter) leave the track rigid, so it becomes an instance of one
 curve prototype with transform motion; hair that moves in the object's space is deforming.
 
-No per-vertex Python loops: vertices come through ``foreach_get`` (export.py)
-and everything else is numpy.
+No per-vertex or per-object Python loops where Blender offers arrays: vertices
+come through ``foreach_get`` (export.py), the world matrices of all objects
+that are no instances through one ``foreach_get`` per time, and everything
+else is numpy.
 """
 
 import math
+import time
 
 import numpy as np
 
@@ -126,15 +137,48 @@ def split_frame(frame):
     return int(base), float(max(0.0, sub))
 
 
+_STEP_TIMES = {}
+
+
 def step_times(n):
-    """The n equidistant shutter times of an object with n steps."""
-    if n <= 1:
-        return np.array([0.5])
-    return np.linspace(0.0, 1.0, int(n))
+    """The n equidistant shutter times of an object with n steps (a fresh array; the grids are cached)."""
+    n = max(1, int(n))
+    times = _STEP_TIMES.get(n)
+    if times is None:
+        times = _STEP_TIMES[n] = np.array([0.5]) if n == 1 else np.linspace(0.0, 1.0, n)
+    return times.copy()
 
 
 def time_key(tau):
     return round(float(tau), TIME_DECIMALS)
+
+
+_TIME_KEYS = {}
+
+
+def step_time_keys(n):
+    """[time_key(t) for t in step_times(n)] (cached; a fresh list)."""
+    n = max(1, int(n))
+    keys = _TIME_KEYS.get(n)
+    if keys is None:
+        keys = _TIME_KEYS[n] = [time_key(t) for t in step_times(n)]
+    return list(keys)
+
+
+def matrix_facts(tracks_matrices):
+    """For each list of 4x4 matrices: (invertible, constant): whether all are finite with a linear part far
+    from singular (usable instance transforms), and whether all equal the first. One array pass for all."""
+    counts = [len(ms) for ms in tracks_matrices]
+    if not sum(counts):
+        return [(True, True)] * len(counts)
+    m = np.array([x for ms in tracks_matrices for x in ms], np.float64)
+    lin = m[:, :3, :3]
+    scale = np.maximum(np.abs(lin).max(axis=(1, 2)), 1e-30) ** 3
+    ok = np.isfinite(m).all(axis=(1, 2)) & (np.abs(np.linalg.det(np.nan_to_num(lin))) > 1e-12 * scale)
+    bounds = np.cumsum([0] + counts)
+    first = np.repeat(bounds[:-1], counts)
+    same = (m == m[first]).all(axis=(1, 2))
+    return [(bool(ok[a:b].all()), bool(same[a:b].all())) for a, b in zip(bounds[:-1], bounds[1:])]
 
 
 # ---------------------------------------------------------------------------
@@ -195,15 +239,15 @@ def auto_candidates(dense):
     return [n for n in range(2, dense + 1) if segs % (n - 1) == 0]
 
 
-def piecewise_error(dense, n, centre=None, chunk=65536):
-    """Largest distance between the dense path and its n-step piecewise-linear fit.
+def piecewise_error_per_time(dense, n, centre=None, chunk=65536):
+    """Largest distance at each dense time [D] between the dense path and its n-step piecewise-linear fit.
 
-    ``dense``: [D, P, 3] world positions at the D equidistant dense times.
+    ``dense``: [D, P, 3] positions at the D equidistant dense times.
     n = 1 compares with ``centre`` [P, 3] (the shutter centre sample). Points are
     processed ``chunk`` at a time, so temporaries stay small next to ``dense``.
     """
     D, P = dense.shape[0], dense.shape[1]
-    worst = 0.0
+    worst = np.zeros(D)
     for a in range(0, max(P, 1), chunk):
         part = dense[:, a:a + chunk]
         if part.shape[1] == 0:
@@ -218,25 +262,39 @@ def piecewise_error(dense, n, centre=None, chunk=65536):
             seg = np.minimum(j // stride, n - 2)
             f = ((j - seg * stride) / float(stride)).astype(part.dtype)[:, None, None]
             diff = keys[seg] * (1 - f) + keys[seg + 1] * f - part
-        worst = max(worst, float(np.sqrt((diff * diff).sum(-1)).max()))
+        worst = np.maximum(worst, np.sqrt((diff * diff).sum(-1)).max(axis=1))
     return worst
+
+
+def piecewise_error(dense, n, centre=None, chunk=65536):
+    """Largest distance between the dense path [D, P, 3] and its n-step piecewise-linear fit (n = 1: the
+    distance to ``centre``); see :func:`piecewise_error_per_time`."""
+    return float(piecewise_error_per_time(dense, n, centre, chunk).max())
+
+
+def fewest_steps(dense_count, error_of, tolerance):
+    """(steps, error) with the fewest steps n (1, then the counts of :func:`auto_candidates`) whose
+    ``error_of(n)`` is within ``tolerance``; (dense_count, None) if only every dense sample is."""
+    if dense_count == 1:
+        return 1, 0.0
+    for n in [1] + auto_candidates(dense_count):
+        if n == dense_count:
+            break
+        err = error_of(n)
+        if err <= tolerance:
+            return n, err
+    return dense_count, None  # every dense sample kept: the tolerance could not be verified
 
 
 def choose_auto_steps(dense, tolerance, centre=None):
     """(steps, error) with the fewest steps within ``tolerance``."""
-    D = dense.shape[0]
-    if D == 1:
-        return 1, 0.0
-    err = piecewise_error(dense, 1, centre)
-    if err <= tolerance:
-        return 1, err
-    for n in auto_candidates(D):
-        if n == D:
-            break
-        err = piecewise_error(dense, n)
-        if err <= tolerance:
-            return n, err
-    return D, None  # every dense sample kept: the tolerance could not be verified
+    return fewest_steps(dense.shape[0], lambda n: piecewise_error(dense, n, centre if n == 1 else None),
+                        tolerance)
+
+
+#: Deforming triangle meshes are split into object-space vertex steps (their prototype) and transform
+#: samples on top (an instance). False bakes them into world-space steps as before (comparisons, tests).
+SPLIT_DEFORMATION = True
 
 
 # ---------------------------------------------------------------------------
@@ -265,6 +323,19 @@ def _box_corners(verts):
     return np.where(idx, hi, lo)
 
 
+class SplitMotion:
+    """A deforming mesh's motion in two levels: object-space vertex steps (``verts``/``normals`` per step,
+    None = the centre mesh's, at ``vertex_times``) and transform samples on top (``matrices`` at
+    ``transform_times``); each level's times are equidistant over the shutter ([0.5] = one sample)."""
+
+    def __init__(self, transform_times, matrices, vertex_times, verts, normals):
+        self.transform_times, self.matrices = transform_times, matrices
+        self.vertex_times, self.verts, self.normals = vertex_times, verts, normals
+
+    def __repr__(self):
+        return "SplitMotion(%d vertex steps, %d transform samples)" % (len(self.verts), len(self.matrices))
+
+
 class Track:
     """Motion of one object instance: matrices and object-space meshes per step."""
 
@@ -285,9 +356,14 @@ class Track:
         self.auto_error = None
         self.chosen_steps = None
         self.visibility = VISIBLE_CAMERA | VISIBLE_SHADOW | VISIBLE_INDIRECT  # ray kinds that see it
+        self.split = None                 # SplitMotion of a deforming mesh after finish(), else None
+        self.object_index = None          # index in the depsgraph's objects (objects that are no instances)
+        self.invertible = None            # every matrix an invertible (instance) transform; set by finish()
+        self.constant_matrices = None     # every matrix the same; set by finish()
 
     def time_keys(self):
-        return [time_key(t) for t in self.times]
+        """The keys of the times it samples (before finish: the grid of its plan)."""
+        return step_time_keys(len(self.times))
 
     def resize(self, samples):
         """Sample at `samples` equidistant times instead (before anything was recorded)."""
@@ -344,10 +420,8 @@ class Track:
         return self.mesh.verts if v is None else v
 
     def _is_static(self):
-        m0 = self.matrices[0]
-        for m in self.matrices[1:]:
-            if not np.array_equal(m, m0):
-                return False
+        if not self.constant_matrices:
+            return False
         v0 = self._verts_at(0)
         for i in range(1, len(self.verts)):
             if self.verts[i] is not None or self.verts[0] is not None:
@@ -365,10 +439,79 @@ class Track:
         corners = _box_corners(self.mesh.verts)
         return np.stack([_apply(m, corners) for m in self.matrices])
 
-    def finish(self, tolerance_world=None):
-        """Fill missing samples, choose Auto steps, collapse identical samples."""
-        self._fill()
+    def _can_split(self):
+        return (SPLIT_DEFORMATION and self.mesh.kind == "triangles" and any(v is not None for v in self.verts)
+                and self.invertible)
+
+    def _auto_transform_steps(self, tol, cache):
+        """Auto on the transform alone: the corners of the object-space box of every vertex step."""
+        corners = cache.get(("box",) + tuple(id(v) for v in self.verts))
+        if corners is None:
+            lo = np.min([self._verts_at(i).min(axis=0) for i in range(len(self.verts))], axis=0)
+            hi = np.max([self._verts_at(i).max(axis=0) for i in range(len(self.verts))], axis=0)
+            corners = cache[("box",) + tuple(id(v) for v in self.verts)] = _box_corners(np.stack([lo, hi]))
+        dense = np.stack([_apply(m, corners) for m in self.matrices])
+        return choose_auto_steps(dense, tol, _apply(self.centre_matrix, corners))
+
+    def _auto_vertex_steps(self, tol, cache):
+        """Auto on the object-space vertex steps alone, the error in world units: at each dense time the
+        largest object-space distance times the largest stretch of that time's matrix (exact for rigid
+        transforms). The object-space errors are cached by the vertex arrays' identity, so the copies of one
+        deforming mesh (collection instances of an animated character) compute them once."""
+        per_n = cache.setdefault(("vertex_error",) + tuple(id(v) for v in self.verts), {})
+        stretch = np.array([np.linalg.norm(np.asarray(m, np.float64)[:3, :3], 2) for m in self.matrices])
+        dense = []
+
+        def error(n):
+            if n not in per_n:
+                if not dense:
+                    dense.append(np.stack([self._verts_at(i) for i in range(len(self.verts))]))
+                per_n[n] = piecewise_error_per_time(dense[0], n, self.mesh.verts if n == 1 else None)
+            return float((per_n[n] * stretch).max())
+        return fewest_steps(len(self.verts), error, tol)
+
+    def _finish_split(self, tolerance_world, cache):
+        """Object-space vertex steps and transform samples, each with its own count (Auto: each the fewest
+        within the tolerance); the aligned lists keep the finest grid holding both, for :meth:`bake`."""
         n = len(self.matrices)
+        if self.plan.mode == "AUTO" and n > 1:
+            tol = self.plan.tolerance if tolerance_world is None else tolerance_world
+            t_steps, t_err = self._auto_transform_steps(tol, cache)
+            v_steps, v_err = self._auto_vertex_steps(tol, cache)
+            if t_err is None or v_err is None:
+                self.warnings.append(
+                    "%s: Auto steps kept all %d dense samples; the tolerance %g may not hold "
+                    "between them (raise Dense Samples)" % (self.name, n, tol))
+            self.auto_error = None if t_err is None or v_err is None else max(t_err, v_err)
+        else:
+            t_steps, v_steps = (1 if self.constant_matrices else n), n
+
+        def grid(k):
+            return list(range(0, n, (n - 1) // (k - 1))) if k > 1 else None
+        t_idx, v_idx = grid(t_steps), grid(v_steps)
+        self.split = SplitMotion(
+            transform_times=self.times[t_idx] if t_idx else np.array([0.5]),
+            matrices=[self.matrices[i] for i in t_idx] if t_idx else [self.centre_matrix],
+            vertex_times=self.times[v_idx] if v_idx else np.array([0.5]),
+            verts=[self.verts[i] for i in v_idx] if v_idx else [None],
+            normals=[self.normals[i] for i in v_idx] if v_idx else [None])
+        strides = [(n - 1) // (k - 1) for k in (t_steps, v_steps) if k > 1]
+        if strides:
+            self._subset(list(range(0, n, math.gcd(*strides))))
+        else:
+            self.times, self.matrices, self.verts, self.normals = np.array([0.5]), [self.centre_matrix], [None], [None]
+        self.chosen_steps = len(self.matrices)
+
+    def finish(self, tolerance_world=None, cache=None):
+        """Fill missing samples, choose Auto steps, collapse identical samples. ``cache``: a dict shared by
+        the tracks of one sampling (deforming copies of one mesh reuse their vertex errors)."""
+        self._fill()
+        if self.invertible is None:  # sample_scene finds it for all tracks at once
+            self.invertible, self.constant_matrices = matrix_facts([self.matrices])[0]
+        n = len(self.matrices)
+        if self._can_split():
+            self._finish_split(tolerance_world, {} if cache is None else cache)
+            return
         if self.plan.mode == "AUTO" and n > 1:
             dense = self._dense_world()
             if dense.shape[1] == 0:
@@ -475,6 +618,22 @@ def _matrix(m):
     return np.array(m, dtype=np.float64).reshape(4, 4)
 
 
+def object_names(depsgraph):
+    """The names of the depsgraph's evaluated objects, in its order (the index of :func:`object_matrices`)."""
+    return [o.name_full for o in depsgraph.objects]
+
+
+def object_matrices(depsgraph, names):
+    """World matrices float64 [N, 4, 4] of every evaluated object, read at once with ``foreach_get`` (no
+    per-object Python), in the order of ``names``; None if the depsgraph's objects are no longer those."""
+    objects = depsgraph.objects
+    if len(objects) != len(names) or object_names(depsgraph) != names:
+        return None
+    flat = np.empty(len(names) * 16, np.float32)
+    objects.foreach_get("matrix_world", flat)
+    return flat.reshape(-1, 4, 4).transpose(0, 2, 1).astype(np.float64)  # Blender stores columns
+
+
 def camera_matrix(cam_ob, model_matrix=None):
     """Camera-to-world matrix with the scale removed (camera looks down -Z)."""
     m = None
@@ -505,12 +664,14 @@ def is_deforming(ob, scene):
         return False
 
 
-def mesh_cache_key(ob, scene):
+def mesh_cache_key(ob, scene, deforming=None):
     """Which evaluated objects give the same MeshArrays: objects without modifiers or shape keys that use
     one mesh datablock and the same materials share it (one to_mesh for all of them, and one prototype);
-    anything else is keyed by the object itself."""
+    anything else is keyed by the object itself. ``deforming``: :func:`is_deforming`, if known."""
     data = ob.data.as_pointer() if ob.data is not None else 0
-    if ob.type == "MESH" and not is_deforming(ob, scene):
+    if deforming is None:
+        deforming = is_deforming(ob, scene)
+    if ob.type == "MESH" and not deforming:
         return ("mesh", data, tuple(s.material.as_pointer() if s.material else 0 for s in ob.material_slots))
     return (ob.name_full, data)
 
@@ -627,16 +788,29 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
     scene = depsgraph.scene
     res = SampleResult()
     restore = (scene.frame_current, scene.frame_subframe)
+    moved = [False]  # whether a frame_set left the frame to restore
     mesh_cache = {}
     report = progress or (lambda fraction, info: None)
     cancelled = is_cancelled or (lambda: False)
     try:
         # -- centre: what exists, its topology, lights and materials ---------
         centre_frame = shutter.frame_of(0.5)
-        frame_set(*split_frame(centre_frame))
+        if split_frame(centre_frame) != split_frame(restore[0] + restore[1]):
+            frame_set(*split_frame(centre_frame))  # else the depsgraph is evaluated there already (as Cycles)
+            moved[0] = True
         res.frames.append(centre_frame)
         tracks = {}
         render = getattr(depsgraph, "mode", "VIEWPORT") == "RENDER"
+        names = object_names(depsgraph)
+        index_of = {n: i for i, n in enumerate(names)}
+        centre_matrices = object_matrices(depsgraph, names)
+        last_report = [0.0]
+
+        def report_rarely(fraction, info):  # the stats line costs milliseconds: at most 10 times a second
+            now = time.perf_counter()
+            if now - last_report[0] > 0.1:
+                last_report[0] = now
+                report(fraction, info)
         for inst in depsgraph.object_instances:
             ob = inst.object
             if inst.show_particles and ob.type == "MESH" and len(ob.particle_systems):
@@ -652,11 +826,11 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
             visibility = ray_visibility(ob)
             if not visibility:
                 continue
-            if len(tracks) % 64 == 0:
-                report(0.0, "Sampling motion: centre, %d objects" % len(tracks))
+            report_rarely(0.0, "Sampling motion: centre, %d objects" % len(tracks))
             parent_orig = inst.parent.original if (inst.is_instance and inst.parent is not None) else None
             plan = plan_for(ob.original, scene, shutter, parent_orig)
-            cache_key = mesh_cache_key(ob, scene)
+            deforming = is_deforming(ob, scene)
+            cache_key = mesh_cache_key(ob, scene, deforming)
             mesh = mesh_cache.get(cache_key)
             if mesh is None:
                 mesh = export.mesh_arrays(ob, depsgraph)
@@ -664,11 +838,14 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
             if mesh is None:
                 continue
             settings = getattr(ob.original, "stbvh", None)
-            deform = (plan.sample_count > 1 and (settings is None or settings.use_deform_blur)
-                      and is_deforming(ob, scene))
+            deform = (plan.sample_count > 1 and (settings is None or settings.use_deform_blur) and deforming)
             name = key[2] if not key[0] else "%s/%s" % (key[0], key[2])
-            tracks[key] = Track(key, name, plan, mesh, _matrix(inst.matrix_world), deform)
-            tracks[key].visibility = visibility
+            # Objects of their own (not instances) read their matrices from one foreach_get per time.
+            index = index_of.get(ob.name_full) if not inst.is_instance and centre_matrices is not None else None
+            matrix = centre_matrices[index] if index is not None else _matrix(inst.matrix_world)
+            tr = tracks[key] = Track(key, name, plan, mesh, matrix, deform)
+            tr.visibility = visibility
+            tr.object_index = index
         cam_track = None
         cam_orig = camera_object.original if camera_object is not None else None
         if cam_orig is not None:
@@ -714,8 +891,19 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
                 continue
             frame = shutter.frame_of(k)
             frame_set(*split_frame(frame))
+            moved[0] = True
             res.frames.append(frame)
-            wanted = {tr.key: (tr, i) for tr, i in owners[k]}
+            # Objects of their own without vertex steps: all matrices at once; the rest through the instances.
+            by_matrix = [(tr, i) for tr, i in owners[k]
+                         if tr.object_index is not None and not (tr.deform and not tr.topology_changed)]
+            matrices = object_matrices(depsgraph, names) if by_matrix else None
+            if matrices is not None:
+                for tr, i in by_matrix:
+                    tr.record(i, matrices[tr.object_index])
+                done = {tr.key for tr, _ in by_matrix}
+                wanted = {tr.key: (tr, i) for tr, i in owners[k] if tr.key not in done}
+            else:
+                wanted = {tr.key: (tr, i) for tr, i in owners[k]}
             hair_wanted = hair_owners(wanted)
             step_meshes = {}
             if wanted:
@@ -742,16 +930,22 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
                 cam_eval = cam_orig.evaluated_get(depsgraph)
                 cam_track.matrices[cam_owned[k]] = camera_matrix(cam_eval, camera_model_matrix)
     finally:
-        frame_set(int(restore[0]), float(restore[1]))
+        if moved[0]:
+            frame_set(int(restore[0]), float(restore[1]))
 
     # -- finish: fill, Auto, collapse ---------------------------------------
+    finish_cache = {}
+    for tr in tracks.values():
+        tr._fill()
+    for tr, facts in zip(tracks.values(), matrix_facts([tr.matrices for tr in tracks.values()])):
+        tr.invertible, tr.constant_matrices = facts
     for tr in tracks.values():
         tol = None
         if tr.plan.mode == "AUTO" and tr.plan.unit == "PIXELS" and pixel_size is not None:
             centre = _apply(tr.centre_matrix, _box_corners(tr.mesh.verts)).mean(0) \
                 if tr.mesh.verts.shape[0] else tr.centre_matrix[:3, 3]
             tol = tr.plan.tolerance * pixel_size(centre)
-        tr.finish(tol)
+        tr.finish(tol, finish_cache)
         res.warnings.extend(tr.warnings)
         res.tracks.append(tr)
     if cam_track is not None:

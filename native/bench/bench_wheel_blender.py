@@ -1,6 +1,6 @@
 """Spinning wheel and scene-sync figures of issue 11, through the add-on in Blender (printed, never asserted).
 
-    blender -b --factory-startup -noaudio --python native/bench/bench_wheel_blender.py -- [--spp N] [--objects N] [--only wheel|truck|sync]
+    blender -b --factory-startup -noaudio --python native/bench/bench_wheel_blender.py -- [--spp N] [--objects N] [--repeat N] [--only wheel|truck|sync]
 
 1. The spinning wheel of tests/blender/test_instancing.py (six spokes, 150 degrees during the shutter) rendered
    by STBVH with vertex baking at 2, 9 and 33 steps, transform motion at 3 samples (the default), Auto, and by
@@ -9,7 +9,8 @@
    acceleration-structure bytes (top-level tree + geometry + prototypes) and render wall time.
 2. The same table for CesiumMilkTruck (../shared/scenes) with its wheels spinning as fast (`--only truck`).
 3. Scene sync: N objects (default 8,000) linked to one mesh, half of them moving, 1 sample: wall time of the
-   whole render for STBVH (and its phases: motion sampling, export, build, render) and for Cycles.
+   whole render for STBVH (and its phases: motion sampling, export, build, render) and for Cycles, the engines
+   alternating --repeat times (default 5) in one process; medians.
 """
 
 import math
@@ -34,6 +35,7 @@ from stbvh_render import engine  # noqa: E402
 args = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
 SPP = int(args[args.index("--spp") + 1]) if "--spp" in args else 64
 OBJECTS = int(args[args.index("--objects") + 1]) if "--objects" in args else 8000
+REPEAT = int(args[args.index("--repeat") + 1]) if "--repeat" in args else 5
 TMP = tempfile.mkdtemp(prefix="stbvh_wheel_")
 
 
@@ -151,32 +153,49 @@ def sync_figures(n):
             try:
                 return fn(*a, **kw)
             finally:
-                phases[name] = time.perf_counter() - t0
+                phases.setdefault(name, []).append(time.perf_counter() - t0)
         return wrapper
 
     real_export, real_build = engine.export_frame, engine.build_accel
-    engine.export_frame = timed("export", real_export)
+
+    def export(*a, **kw):
+        ex = real_export(*a, **kw)
+        if ex is not None:
+            phases.setdefault("sampling", []).append(ex.settings["sampling_seconds"])
+        return ex
+    engine.export_frame = timed("export", export)
     engine.build_accel = timed("build", real_build)
-    out = {}
-    for eng in ("STBVH", "CYCLES"):
-        sc.render.engine = eng
-        sc.render.filepath = os.path.join(TMP, "sync_" + eng)
-        t0 = time.perf_counter()
-        bpy.ops.render.render(write_still=False)
-        out[eng] = time.perf_counter() - t0
+    out = {"STBVH": [], "CYCLES": []}
+    native = {"build_native": [], "render": []}
+    for _ in range(REPEAT):  # alternating, so that neither engine pays the process's first-render costs alone
+        for eng in ("STBVH", "CYCLES"):
+            sc.render.engine = eng
+            sc.render.filepath = os.path.join(TMP, "sync_" + eng)
+            t0 = time.perf_counter()
+            bpy.ops.render.render(write_still=False)
+            out[eng].append(time.perf_counter() - t0)
+            if eng == "STBVH":
+                st = engine.LAST.get("stats", {})
+                native["build_native"].append(st.get("accel", {}).get("build_seconds", float("nan")))
+                native["render"].append(st.get("render_seconds", float("nan")))
     engine.export_frame, engine.build_accel = real_export, real_build
     st = engine.LAST.get("stats", {})
-    print("\n#### Scene sync: %d objects sharing one mesh, half moving, 1 sample, %dx%d\n" % (
-        n, sc.render.resolution_x, sc.render.resolution_y))
+    med = {k: float(np.median(v)) for k, v in list(out.items()) + list(phases.items()) + list(native.items())}
+    print("\n#### Scene sync: %d objects sharing one mesh, half moving, 1 sample, %dx%d (median of %d, "
+          "engines alternating)\n" % (n, sc.render.resolution_x, sc.render.resolution_y, REPEAT))
     print("| figure | seconds |\n|---|---:|")
-    print("| STBVH whole render (wall) | %.2f |" % out["STBVH"])
-    print("| Cycles whole render (wall) | %.2f |" % out["CYCLES"])
-    print("| STBVH / Cycles | %.2f |" % (out["STBVH"] / out["CYCLES"]))
-    print("| STBVH motion sampling + export (export_frame) | %.2f |" % phases.get("export", float("nan")))
-    print("| STBVH build (prototypes + top level, from Python) | %.3f |" % phases.get("build", float("nan")))
-    print("| STBVH build (native, top level) | %.3f |" % st.get("accel", {}).get("build_seconds", float("nan")))
-    print("| STBVH render (native) | %.3f |" % st.get("render_seconds", float("nan")))
+    print("| STBVH whole render (wall) | %.2f |" % med["STBVH"])
+    print("| Cycles whole render (wall) | %.2f |" % med["CYCLES"])
+    print("| STBVH / Cycles | %.2f |" % (med["STBVH"] / med["CYCLES"]))
+    print("| STBVH motion sampling (centre pass + frame_set per time + matrices) | %.2f |" % med["sampling"])
+    print("| STBVH export (tracks to prototypes and instances) | %.2f |" % (med["export"] - med["sampling"]))
+    print("| STBVH build (prototypes + top level, from Python) | %.3f |" % med["build"])
+    print("| STBVH build (native, top level) | %.3f |" % med["build_native"])
+    print("| STBVH render (native) | %.3f |" % med["render"])
+    print("| STBVH rest (Blender before and after render(), result) | %.2f |" % (
+        med["STBVH"] - med["export"] - med["build"] - med["render"]))
     print("| prototypes / instances | %s / %s |" % (st.get("accel", {}).get("prototypes"), st.get("accel", {}).get("instances")))
+    print("all runs: STBVH %s, Cycles %s" % (["%.2f" % x for x in out["STBVH"]], ["%.2f" % x for x in out["CYCLES"]]))
 
 
 ONLY = args[args.index("--only") + 1] if "--only" in args else ""

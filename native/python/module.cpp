@@ -165,6 +165,34 @@ void read_corner_normals(const py::object& obj, MotionGeometry& g) {
     }
 }
 
+/// M transforms of `rows` x 4 floats (rows 4: last row 0 0 0 1) at `d`; finite. `name` names them in errors.
+std::vector<AffineTransform> read_transform_rows(const float* d, size_t M, size_t rows, const std::string& name) {
+    std::vector<AffineTransform> out(M);
+    for (size_t k = 0; k < M; ++k) {
+        const float* m = d + k * rows * 4;
+        for (size_t i = 0; i < rows * 4; ++i)
+            if (!std::isfinite(m[i])) fail("transforms must be finite: " + name + "[" + std::to_string(k) + "]");
+        if (rows == 4 && (m[12] != 0.0f || m[13] != 0.0f || m[14] != 0.0f || m[15] != 1.0f))
+            fail("transforms must be affine (last row 0 0 0 1): " + name + "[" + std::to_string(k) + "]");
+        for (int r = 0; r < 3; ++r)
+            for (int c = 0; c < 4; ++c) out[k].m[r][c] = m[r * 4 + c];
+    }
+    return out;
+}
+
+/// uvs: float [P, 3, 2] texture coordinates per triangle corner (optional); finite.
+void read_corner_uvs(const py::object& obj, MotionGeometry& g) {
+    if (obj.is_none()) return;
+    FloatArray a = as_float(obj, "uvs");
+    const std::string P = std::to_string(g.num_prims);
+    if (a.ndim() != 3 || a.shape(0) != py::ssize_t(g.num_prims) || a.shape(1) != 3 || a.shape(2) != 2)
+        fail("uvs must have shape [" + P + ", 3, 2], got " + shape_of(a));
+    const float* d = a.data();
+    for (py::ssize_t i = 0; i < a.size(); ++i)
+        if (!std::isfinite(d[i])) fail("uvs must be finite: element " + std::to_string(i / 6));
+    g.corner_uvs.assign(d, d + a.size());
+}
+
 /// transforms: instance-to-world [M, 4, 4] (last row 0 0 0 1), [M, 3, 4], or one [4, 4] / [3, 4]; finite.
 std::vector<AffineTransform> read_transforms(const py::object& obj) {
     FloatArray a = as_float(obj, "transforms");
@@ -172,19 +200,16 @@ std::vector<AffineTransform> read_transforms(const py::object& obj) {
     if (a.ndim() != 3 || (a.shape(1) != 4 && a.shape(1) != 3) || a.shape(2) != 4)
         fail("transforms must have shape [M, 4, 4] or [M, 3, 4] (or one [4, 4]), got " + shape_of(a));
     if (a.shape(0) < 1) fail("transforms: need at least one sample, got 0");
-    const size_t M = size_t(a.shape(0)), rows = size_t(a.shape(1));
-    std::vector<AffineTransform> out(M);
-    const float* d = a.data();
-    for (size_t k = 0; k < M; ++k) {
-        const float* m = d + k * rows * 4;
-        for (size_t i = 0; i < rows * 4; ++i)
-            if (!std::isfinite(m[i])) fail("transforms must be finite: transforms[" + std::to_string(k) + "]");
-        if (rows == 4 && (m[12] != 0.0f || m[13] != 0.0f || m[14] != 0.0f || m[15] != 1.0f))
-            fail("transforms must be affine (last row 0 0 0 1): transforms[" + std::to_string(k) + "]");
-        for (int r = 0; r < 3; ++r)
-            for (int c = 0; c < 4; ++c) out[k].m[r][c] = m[r * 4 + c];
+    return read_transform_rows(a.data(), size_t(a.shape(0)), size_t(a.shape(1)), "transforms");
+}
+
+/// The Accel of a `prototype` argument (a ValueError for anything else).
+std::shared_ptr<const Accel> read_prototype(const py::object& prototype) {
+    try {
+        return prototype.cast<AccelHandle&>().accel;
+    } catch (const py::cast_error&) {
+        fail("prototype must be an stbvh.Accel (from Scene.build)");
     }
-    return out;
 }
 
 /// The Python-side scene: geometries are added here; building freezes a snapshot shared with the accel.
@@ -352,7 +377,7 @@ void bind_accel(py::module_& m) {
         .def(
             "add_triangles",
             [](PyScene& s, const py::object& positions, const py::object& triangles, const py::object& time_range,
-               const py::object& materials, const py::object& normals, int visibility) {
+               const py::object& materials, const py::object& normals, int visibility, const py::object& uvs) {
                 MotionGeometry g;
                 g.type = GeometryType::Triangles;
                 read_positions(positions, g);
@@ -361,28 +386,27 @@ void bind_accel(py::module_& m) {
                 read_materials(materials, g);
                 read_corner_normals(normals, g);
                 read_visibility(visibility, g);
+                read_corner_uvs(uvs, g);
                 return s.add(std::move(g));
             },
             py::arg("positions"), py::arg("triangles"), py::arg("time_range") = py::make_tuple(0.0, 1.0),
             py::arg("materials") = py::none(), py::arg("normals") = py::none(), py::arg("visibility") = kVisibleAll,
+            py::arg("uvs") = py::none(),
             "Add a triangle mesh: positions float32 [steps, V, 3] equidistant over time_range, triangles int [count, 3],\n"
             "materials int [count] (optional), normals float [P, 3, 3] or [steps, P, 3, 3] (optional shading normals per\n"
             "corner, used by render; what a prototype's instances are shaded with), visibility: the ray kinds that see\n"
-            "it (bits VISIBLE_CAMERA 1, VISIBLE_SHADOW 2, VISIBLE_INDIRECT 4; default all). Returns the geometry id.")
+            "it (bits VISIBLE_CAMERA 1, VISIBLE_SHADOW 2, VISIBLE_INDIRECT 4; default all), uvs float [P, 3, 2] (optional\n"
+            "texture coordinates per corner, used by render when its own uvs do not name the geometry; what a\n"
+            "prototype's instances are textured with). Returns the geometry id.")
         .def(
             "add_instance",
             [](PyScene& s, const py::object& prototype, const py::object& transforms, const py::object& time_range) {
-                AccelHandle* h = nullptr;
-                try {
-                    h = &prototype.cast<AccelHandle&>();
-                } catch (const py::cast_error&) {
-                    fail("prototype must be an stbvh.Accel (from Scene.build)");
-                }
+                std::shared_ptr<const Accel> proto = read_prototype(prototype);
                 const std::vector<AffineTransform> xs = read_transforms(transforms);
                 MotionGeometry range_only;
                 read_time_range(time_range, range_only);
                 try {
-                    return s.add_instance(h->accel, xs, range_only.time_range);
+                    return s.add_instance(std::move(proto), xs, range_only.time_range);
                 } catch (const std::invalid_argument& e) {
                     fail(e.what());
                 }
@@ -391,6 +415,32 @@ void bind_accel(py::module_& m) {
             "Add an instance of a built prototype (an Accel, shared by all its instances, holding no instances itself):\n"
             "transforms float [M, 4, 4] instance-to-world samples equidistant over time_range (M >= 1), interpolated as\n"
             "Cycles does (decomposed; slerped rotation). Returns the geometry id, which hits report as inst_id.")
+        .def(
+            "add_instances",
+            [](PyScene& s, const py::object& prototype, const py::object& transforms, const py::object& time_range) {
+                std::shared_ptr<const Accel> proto = read_prototype(prototype);
+                FloatArray a = as_float(transforms, "transforms");
+                if (a.ndim() != 4 || (a.shape(2) != 4 && a.shape(2) != 3) || a.shape(3) != 4)
+                    fail("transforms must have shape [K, M, 4, 4] or [K, M, 3, 4], got " + shape_of(a));
+                if (a.shape(1) < 1) fail("transforms: need at least one sample per instance, got 0");
+                MotionGeometry range_only;
+                read_time_range(time_range, range_only);
+                const size_t K = size_t(a.shape(0)), M = size_t(a.shape(1)), rows = size_t(a.shape(2));
+                const uint32_t first = uint32_t(s.scene_->geometries.size());
+                for (size_t k = 0; k < K; ++k) {
+                    const std::string name = "transforms[" + std::to_string(k) + "]";
+                    const std::vector<AffineTransform> xs = read_transform_rows(a.data() + k * M * rows * 4, M, rows, name);
+                    try {
+                        s.add_instance(proto, xs, range_only.time_range);
+                    } catch (const std::invalid_argument& e) {
+                        fail(name + ": " + e.what());
+                    }
+                }
+                return first;
+            },
+            py::arg("prototype"), py::arg("transforms"), py::arg("time_range") = py::make_tuple(0.0, 1.0),
+            "Add K instances of one built prototype at once: transforms float [K, M, 4, 4] (M samples each, as\n"
+            "add_instance). Returns the geometry id of the first; the others follow it consecutively.")
         .def(
             "add_curves",
             [](PyScene& s, const py::object& positions, const py::object& segments, const py::object& radii,

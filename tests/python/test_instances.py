@@ -188,6 +188,40 @@ def test_bad_input_raises_value_error():
     assert s.num_geometries == 0
 
 
+def test_add_instances_is_add_instance_in_one_call():
+    """K instances of one prototype at once: the same geometry ids, stats and hits as K add_instance calls;
+    a bad element is named by its instance and sample."""
+    proto, *_ = prototype()
+    xs = np.stack([np.stack([rot_z(0.2 * k + 0.5 * j, (k - 3.0, 0.3 * j, 0)) for j in range(3)])
+                   for k in range(7)]).astype(np.float32)
+    one, batch = stbvh.Scene(), stbvh.Scene()
+    batch.add_triangles(*box_mesh((0, 0, -5)))  # ids start after what is there
+    one.add_triangles(*box_mesh((0, 0, -5)))
+    ids = [one.add_instance(proto, x) for x in xs]
+    assert batch.add_instances(proto, xs) == ids[0] == 1 and batch.num_geometries == one.num_geometries == 8
+    a, b = one.build(), batch.build()
+    for key in ("instances", "transform_samples", "instance_bytes", "prototype_bytes"):
+        assert a.stats[key] == b.stats[key], key
+    rng = np.random.default_rng(5)
+    org = np.column_stack([rng.uniform(-5, 5, 500), rng.uniform(-2, 2, 500), np.full(500, 6.0)]).astype(np.float32)
+    d = np.tile(np.array([[0, 0, -1]], np.float32), (500, 1))
+    t = rng.uniform(0, 1, 500).astype(np.float32)
+    ha, hb = a.intersect(org, d, t), b.intersect(org, d, t)
+    assert np.isfinite(ha["t"]).sum() > 50
+    for key in ("t", "inst_id", "prim_id"):
+        np.testing.assert_array_equal(ha[key], hb[key])
+    bad = xs.copy()
+    bad[4, 2, 1, 1] = np.inf
+    with pytest.raises(ValueError, match=r"transforms must be finite: transforms\[4\]\[2\]"):
+        stbvh.Scene().add_instances(proto, bad)
+    sing = xs.copy()
+    sing[5, 1, :3, :3] = 0.0
+    with pytest.raises(ValueError, match=r"transforms\[5\]: transforms must be invertible: transforms\[1\]"):
+        stbvh.Scene().add_instances(proto, sing)
+    with pytest.raises(ValueError, match=r"shape \[K, M, 4, 4\]"):
+        stbvh.Scene().add_instances(proto, xs[0])
+
+
 def render_scene(instanced_scene):
     cam = np.eye(4)
     cam[:3, 3] = (0, 0, 12)

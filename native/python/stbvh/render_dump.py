@@ -23,7 +23,7 @@ for each geometry i in 0..G-1:
 ``geom{i}_uvs``            float32 [P, 3, 2] corner UVs (optional, triangles)
 ``geom{i}_name``           str (optional, informational)
 ``geom{i}_transforms``     float32 [M, 4, 4] (optional): the geometry is an instance (``Scene.add_instance``) of
-                           its own triangles, whose ``positions`` [1, V, 3] and ``normals`` are then object space
+                           its own triangles, whose ``positions`` [steps, V, 3], ``normals`` and ``uvs`` are then object space
 ``camera_json``            str: JSON of the camera dict of ``stbvh.rendering`` without "transforms"
 ``camera_transforms``      float32 [steps, 4, 4] camera-to-world
 ``materials_base_color``   float32 [M, 3]
@@ -179,7 +179,7 @@ def build_scene(dump, **build_overrides):
                                  visibility=vis)
             else:
                 proto.add_triangles(g["positions"], g["indices"], materials=g.get("materials"),
-                                    normals=g.get("normals"), visibility=vis)
+                                    normals=g.get("normals"), visibility=vis, uvs=g.get("uvs"))
             scene.add_instance(_build(proto, kw), g["transforms"], time_range=tr)
         elif g.get("type", "triangles") == "triangles":
             scene.add_triangles(g["positions"], g["indices"], time_range=tr, materials=g.get("materials"), visibility=vis)
@@ -198,7 +198,8 @@ def _build(scene, kw):
 
 def dump_uvs(dump):
     """The `uvs` argument of stbvh.render for a loaded dump (None if no geometry has UVs)."""
-    u = {i: g["uvs"] for i, g in enumerate(dump["geometries"]) if g.get("uvs") is not None}
+    u = {i: g["uvs"] for i, g in enumerate(dump["geometries"])
+         if g.get("uvs") is not None and g.get("transforms") is None}  # instances carry their own
     return u or None
 
 

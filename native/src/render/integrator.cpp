@@ -127,15 +127,24 @@ SurfaceHit surface_at(const Scene& scene, const Ray& ray, const Hit& hit, const 
 ShadedPoint Integrator::shade_hit(const Hit& hit, const SurfaceHit& sh, float cos_no, bool backfacing) const {
     const Material& m = materials_.get(sh.material);
     if (!textures_ || !m.textured()) return shade(m, cos_no, backfacing);
+    // UVs: an instance hit's from its prototype's geometry; a top-level hit's from the render's uvs, else
+    // from the geometry's own.
+    const Scene& scene = accel_.scene();
+    const std::vector<float>* uv = nullptr;
+    if (sh.triangle && hit.inst_id != kInvalidId) {
+        const Scene& proto = scene.instances[scene.geometries[hit.inst_id].instance_id].prototype->scene();
+        if (hit.geom_id < proto.geometries.size()) uv = &proto.geometries[hit.geom_id].corner_uvs;
+    } else if (sh.triangle && uvs_ && hit.geom_id < uvs_->size() && !(*uvs_)[hit.geom_id].uv.empty()) {
+        uv = &(*uvs_)[hit.geom_id].uv;
+    } else if (sh.triangle && hit.geom_id < scene.geometries.size()) {
+        uv = &scene.geometries[hit.geom_id].corner_uvs;
+    }
     float u = 0.0f, v = 0.0f;
-    if (uvs_ && hit.inst_id == kInvalidId && hit.geom_id < uvs_->size() && sh.triangle) {
-        const std::vector<float>& uv = (*uvs_)[hit.geom_id].uv;
-        const size_t base = size_t(hit.prim_id) * 6;
-        if (base + 6 <= uv.size()) {
-            const float b0 = 1.0f - sh.b1 - sh.b2;
-            u = uv[base] * b0 + uv[base + 2] * sh.b1 + uv[base + 4] * sh.b2;
-            v = uv[base + 1] * b0 + uv[base + 3] * sh.b1 + uv[base + 5] * sh.b2;
-        }
+    const size_t base = size_t(hit.prim_id) * 6;
+    if (uv && base + 6 <= uv->size()) {
+        const float b0 = 1.0f - sh.b1 - sh.b2;
+        u = (*uv)[base] * b0 + (*uv)[base + 2] * sh.b1 + (*uv)[base + 4] * sh.b2;
+        v = (*uv)[base + 1] * b0 + (*uv)[base + 3] * sh.b1 + (*uv)[base + 5] * sh.b2;
     }
     return shade(with_textures(m, *textures_, u, v), cos_no, backfacing);
 }

@@ -38,6 +38,7 @@ struct MotionGeometry {
     std::vector<uint32_t> material_ids;///< per primitive material index (empty = all 0); the BVH ignores it
     std::vector<Vec3f> corner_normals; ///< triangles: shading normals [normal_steps][prims][3] (optional); the BVH ignores them
     uint32_t normal_steps = 0;         ///< 0 (none), 1 or `steps`
+    std::vector<float> corner_uvs;     ///< triangles: texture coordinates [prims][3][2] (optional; what a prototype's instances are textured with)
     uint32_t instance_id = 0xFFFFFFFFu;///< instances: index into Scene::instances (steps = its transform samples)
     float time_scale = 0.0f;           ///< segments / (t_end - t_begin), cached by `finalize`
     uint32_t visibility = 0xFFFFFFFFu; ///< the ray kinds that see it (RayKind bits of Ray::mask)
