@@ -139,13 +139,24 @@ ShadingContext Integrator::context_at(const Hit& hit, const SurfaceHit& sh, Vec3
     ctx.grad_b2 = sh.grad_b2;
     ctx.dPdx = dPdx;
     ctx.dPdy = dPdy;
+    const size_t prim = hit.prim_id;
     if (uvs_ && hit.inst_id == kInvalidId && hit.geom_id < uvs_->size() && sh.triangle) {
         const CornerAttributes& ca = (*uvs_)[hit.geom_id];
-        const size_t prim = hit.prim_id;
         if ((prim + 1) * 6 <= ca.uv.size()) ctx.uv = ca.uv.data() + prim * 6;
         if (ca.channels > 0 && (prim + 1) * 3 * size_t(ca.channels) <= ca.attributes.size()) {
             ctx.attributes = ca.attributes.data() + prim * 3 * size_t(ca.channels);
             ctx.channels = ca.channels;
+        }
+    }
+    // No UVs from the render: the geometry's own (`add_triangles(uvs=)`), an instance hit's from its
+    // prototype's geometry.
+    if (!ctx.uv && sh.triangle) {
+        const Scene& scene = accel_.scene();
+        const Scene* owner = &scene;
+        if (hit.inst_id != kInvalidId) owner = &scene.instances[scene.geometries[hit.inst_id].instance_id].prototype->scene();
+        if (hit.geom_id < owner->geometries.size()) {
+            const std::vector<float>& uv = owner->geometries[hit.geom_id].corner_uvs;
+            if ((prim + 1) * 6 <= uv.size()) ctx.uv = uv.data() + prim * 6;
         }
     }
     return ctx;
