@@ -108,10 +108,12 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
     (the caller does, after the render); on errors and cancels they are removed here.
     """
     with no_cyclic_gc():
-        return _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats, progress)
+        return _export_with_temp_images(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats,
+                                        progress)
 
 
-def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats, progress):
+def _export_with_temp_images(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats, progress):
+    """:func:`_export_frame` with the material table whose temporary image files are removed on failure."""
     report = report or (lambda level, msg: print("STBVH %s: %s" % (level, msg)))
     mats = material.MaterialTable(report, write_exr=lambda path, px: import_stbvh().write_image(path, px))
     try:
