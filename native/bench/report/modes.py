@@ -1,4 +1,9 @@
-"""The two sizes of the report: ``quick`` (about 5 minutes on 2 cores) and ``full`` (about an hour)."""
+"""The two sizes of the report: ``quick`` (about 5 minutes on 2 cores) and ``full`` (under an hour).
+
+The full run was planned at 320x240, 64 spp, 1024-spp references (estimated 1.5-2 hours on the shared
+2-core machine, load 10-14); it is sized to 256x192, 32 spp and 512-spp references so that it finishes
+within about 70 minutes there. The references' noise then adds about 3% to an RMSE at 32 spp
+(sqrt(1 + 32/512)); the motion errors (same samples and seed as their reference) do not depend on it."""
 
 #: Per mode: frame size, samples of the compared renders, of the references, the reference's steps
 #: (and the Cycles motion_steps giving the same count, see cycles_steps_count) and the spp list of
@@ -6,7 +11,7 @@
 MODES = {
     "quick": {"res": (96, 72), "samples": 16, "ref_samples": 256, "ref_steps": 65,
               "ref_cycles_steps": 6, "curve_samples": [4, 16, 64]},
-    "full": {"res": (320, 240), "samples": 64, "ref_samples": 1024, "ref_steps": 129,
+    "full": {"res": (256, 192), "samples": 32, "ref_samples": 512, "ref_steps": 129,
              "ref_cycles_steps": 7, "curve_samples": [4, 16, 64, 256]},
 }
 

@@ -73,18 +73,31 @@ def load(out_dir):
         return results, images, json.load(f)
 
 
-def bench_scene(name, script, frame, mode, work, with_curve):
+def reusable(out, mode, with_curve):
+    """Whether ``out`` holds a finished render set of this mode (plan_done.json written last)."""
+    try:
+        with open(os.path.join(out, "plan.json")) as f:
+            plan = json.load(f)
+    except OSError:
+        return False
+    return os.path.exists(os.path.join(out, "plan_done.json")) and plan == {"mode": mode, "curve": with_curve}
+
+
+def bench_scene(name, script, frame, mode, work, with_curve, reuse=False):
     out = os.path.join(work, name)
-    if os.path.isdir(out):
-        shutil.rmtree(out)
-    os.makedirs(out)
-    blend = os.path.join(out, name + ".blend")
-    print("scene %s" % name, flush=True)
-    make_scene(script, blend, mode, frame)
-    plan = os.path.join(out, "plan.json")
-    with open(plan, "w") as f:
-        json.dump({"mode": mode, "curve": with_curve}, f)
-    run([BLENDER, "-b", blend, "--python", os.path.join(HERE, "render_configs.py"), "--", plan, out])
+    if reuse and reusable(out, json.loads(json.dumps(mode)), with_curve):
+        print("scene %s: reusing the renders in %s" % (name, out), flush=True)
+    else:
+        if os.path.isdir(out):
+            shutil.rmtree(out)
+        os.makedirs(out)
+        blend = os.path.join(out, name + ".blend")
+        print("scene %s" % name, flush=True)
+        make_scene(script, blend, mode, frame)
+        plan = os.path.join(out, "plan.json")
+        with open(plan, "w") as f:
+            json.dump({"mode": mode, "curve": with_curve}, f)
+        run([BLENDER, "-b", blend, "--python", os.path.join(HERE, "render_configs.py"), "--", plan, out])
     results, images, done = load(out)
     rows, mask = analysis.scene_rows(results, images, jobs.compared_names())
     s = {"name": name, "rows": rows, "budget": done["budget"], "mask_pixels": int(mask.sum()),
@@ -102,6 +115,9 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--mode", choices=sorted(MODES), default="full")
     ap.add_argument("--work")
+    ap.add_argument("--reuse", action="store_true",
+                    help="keep a scene's finished renders in --work from an earlier run of the same mode "
+                         "(re-analyse and rewrite the report without rendering again)")
     ap.add_argument("--scenes", help="comma-separated subset of %s (default all)" % ",".join(s[0] for s in SCENES))
     args = ap.parse_args()
     mode = MODES[args.mode]
@@ -121,7 +137,7 @@ def main():
         print("skipping scene", s)
     curve_scene = CURVE_SCENE if any(sc[0] == CURVE_SCENE for sc in todo) else todo[0][0]
     for name, script, frame, _ in todo:
-        s, images, mask, c = bench_scene(name, script, frame, mode, work, name == curve_scene)
+        s, images, mask, c = bench_scene(name, script, frame, mode, work, name == curve_scene, args.reuse)
         scenes.append(s)
         if c:
             curve, cimages, cmask = c, images, mask
