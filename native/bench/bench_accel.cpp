@@ -6,14 +6,16 @@
 /// RTC_SCENE_FLAG_NONE, default build quality); then the ratios of issue 12 (against Embree and against
 /// per_segment) as medians over `--runs` repetitions of the interleaved tracing, and a summary table.
 ///
-/// Usage: bench_accel [--rays N (default 500000)] [--scene NAME]... [--all] [--repeat K] [--runs R] [--markdown]
+/// Usage: bench_accel [--rays N (default 500000)] [--scene NAME]... [--all] [--paper] [--repeat K] [--runs R] [--markdown]
 ///                    [--st-build (also one-thread builds of Embree and stbvh w8)] [--no-all-threads]
 ///                    [--gltf PATH (herd model; default ../shared/scenes/Horse.glb)]
 ///                    [--traversal-cost C_T (stbvh and per_segment builds; default BuildConfig's)]
 ///                    [--kway K (most intervals of the look-ahead k-way temporal split; 0 = off)]
 ///                    [--no-inline (static triangles in primitive-entry leaves, not inline blocks)]
 /// Scenes: static_tori, static_soup, mixed230k, sphere{1,3}turn_{outside,centre}, circle, mixed300k, crowd (by
-/// default) and herd (a real glTF model; with --all or --scene herd).
+/// default) and herd (a real glTF model; with --all or --scene herd); the paper-like scenes of paper_scenes.h
+/// (paper_character, paper_translate, paper_rotate05, paper_rotate2, paper_crowd, paper_train; with --all, --scene
+/// or --paper). --paper runs those and circle and ends with the paper's Tables 2 and 3 on them (paper_table.h).
 /// Threads: stbvh and Embree trace through the same TBB parallel loop inside a tbb::task_arena of 1 thread
 /// (single) or of all hardware threads; builds use all threads.
 
@@ -38,6 +40,7 @@
 
 #include "bench_scenes.h"
 #include "embree_peer.h"
+#include "paper_table.h"
 #include "stbvh/builder/build_accel.h"
 
 using namespace stbvh;
@@ -167,7 +170,7 @@ int main(int argc, char** argv) {
     bool markdown = false, st_build = false, all_threads_runs = true, inline_static = true;
     std::vector<std::string> only;
     std::string gltf_path = "../shared/scenes/Horse.glb";
-    bool all = false;
+    bool all = false, paper = false;
     for (int i = 1; i < argc; ++i) {
         if (!std::strcmp(argv[i], "--rays") && i + 1 < argc) num_rays = std::strtoull(argv[++i], nullptr, 10);
         else if (!std::strcmp(argv[i], "--scene") && i + 1 < argc) only.push_back(argv[++i]);
@@ -175,6 +178,7 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[i], "--runs") && i + 1 < argc) runs = std::max(1, std::atoi(argv[++i]));
         else if (!std::strcmp(argv[i], "--markdown")) markdown = true;
         else if (!std::strcmp(argv[i], "--all")) all = true;
+        else if (!std::strcmp(argv[i], "--paper")) paper = true;
         else if (!std::strcmp(argv[i], "--st-build")) st_build = true;
         else if (!std::strcmp(argv[i], "--no-all-threads")) all_threads_runs = false;
         else if (!std::strcmp(argv[i], "--gltf") && i + 1 < argc) gltf_path = argv[++i];
@@ -182,7 +186,7 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[i], "--kway") && i + 1 < argc) kway = std::atoi(argv[++i]);
         else if (!std::strcmp(argv[i], "--no-inline")) inline_static = false;
         else {
-            std::fprintf(stderr, "usage: %s [--rays N] [--scene NAME]... [--all] [--gltf PATH] [--repeat K] [--runs R] [--markdown] "
+            std::fprintf(stderr, "usage: %s [--rays N] [--scene NAME]... [--all] [--paper] [--gltf PATH] [--repeat K] [--runs R] [--markdown] "
                          "[--st-build] [--no-all-threads] [--traversal-cost C_T] [--kway K] [--no-inline]\n", argv[0]);
             return 2;
         }
@@ -210,7 +214,16 @@ int main(int argc, char** argv) {
         {"circle", [] { return bench::circle_scene(); }, true},
         {"mixed300k", [] { return bench::mixed_scene(); }, true},
         {"crowd", [] { return bench::crowd_scene(); }, true},
-        {"herd", [&] { return bench::herd_scene(gltf_path); }, false}};
+        {"herd", [&] { return bench::herd_scene(gltf_path); }, false},
+        {"paper_character", [&] { return bench::paper::character_scene(gltf_path, "paper_character", 1.0f, 17); }, false},
+        {"paper_translate", [&] { return bench::paper::translate_scene(gltf_path); }, false},
+        {"paper_rotate05", [&] { return bench::paper::character_scene(gltf_path, "paper_rotate05", 0.5f, 9); }, false},
+        {"paper_rotate2", [&] { return bench::paper::character_scene(gltf_path, "paper_rotate2", 2.0f, 33); }, false},
+        {"paper_crowd", [&] { return bench::paper::crowd_scene(gltf_path); }, false},
+        {"paper_train", [] { return bench::paper::train_scene(); }, false}};
+    if (paper && only.empty())
+        only = {"paper_character", "paper_translate", "paper_rotate05", "paper_rotate2", "paper_crowd", "paper_train", "circle"};
+    std::vector<bench::paper::SceneFigures> paper_figures;
     struct Summary { std::string scene; double w8_e_st, w8_e_mt, w8_e_cam, w4_e_st, w8_ps_st, w8_ps_cam, bytes_e, bytes_ps, build_e, build1_e, sah; };
     std::vector<Summary> summary;
     for (const Maker& maker : makers) {
@@ -300,7 +313,7 @@ int main(int argc, char** argv) {
         std::vector<std::vector<Hit>> all_hits(M, std::vector<Hit>(rays.size()));
         // Per run: Mrays/s of every method (one thread, all threads, camera rays one thread); the table shows medians.
         std::vector<std::vector<double>> st(M), mt(M), cam(M);
-        std::vector<double> r_w8_e, r_w8_e_mt, r_w8_e_cam, r_w4_e, r_w8_ps, r_w8_ps_cam;
+        std::vector<double> r_w8_e, r_w8_e_mt, r_w8_e_cam, r_w4_e, r_w8_ps, r_w8_ps_cam, r_w4_ps;
         for (int run = 0; run < runs; ++run) {
             const std::vector<double> s1 = trace_interleaved(fns, rays, 1, repeat, run == 0 ? &all_hits : nullptr);
             const std::vector<double> sc = trace_interleaved(fns, camera_rays, 1, repeat, nullptr);
@@ -315,6 +328,7 @@ int main(int argc, char** argv) {
             r_w8_e_mt.push_back(sm[0] / sm[2]);
             r_w8_e_cam.push_back(sc[0] / sc[2]);
             r_w8_ps.push_back(s1[3] / s1[2]);
+            r_w4_ps.push_back(s1[3] / s1[1]);
             r_w8_ps_cam.push_back(sc[3] / sc[2]);
         }
         for (size_t m = 0; m < M; ++m) rows[m].st_mrays = median(st[m]), rows[m].mt_mrays = median(mt[m]);
@@ -344,9 +358,16 @@ int main(int argc, char** argv) {
         summary.push_back({bs.name, median(r_w8_e), median(r_w8_e_mt), median(r_w8_e_cam), median(r_w4_e), median(r_w8_ps),
                            median(r_w8_ps_cam), double(w8.bytes) / double(e.bytes), double(w8.bytes) / double(ps.bytes),
                            w8.build_s / e.build_s, st_build ? stbvh_build1 / embree_build1 : -1.0, w8.sah});
+        bench::paper::SceneFigures pf{bs.name, bs.description, scene.num_prims(), {}, median(r_w4_e), median(r_w8_e),
+                                      median(r_w4_ps), median(r_w8_ps)};
+        for (const Row& r : rows)
+            pf.methods.push_back({r.method, double(r.bytes) / 1048576.0, r.sah, double(scene.num_prims()) / r.build_s / 1e6, r.st_mrays,
+                                  double(r.peak) / 1048576.0});
+        paper_figures.push_back(pf);
         std::fflush(stdout);
     }
     std::printf("load average at end: %s", load_average().c_str());
+    if (paper) bench::paper::print_tables(paper_figures, runs, num_rays);
     std::printf("\n== summary: stbvh w8 ratios (medians of %d runs)\n\n", runs);
     std::printf("| scene | vs Embree 1 thread | all threads | camera | w4 vs Embree | vs per_segment 1 thread | camera | "
                 "bytes / Embree | bytes / per_segment | build / Embree (all threads) | build / Embree (1 thread) | MBSAH w8 |\n");

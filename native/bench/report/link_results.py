@@ -1,9 +1,13 @@
-"""Keep a "## Speed against error" section in native/bench/RESULTS.md that links the reports (the other
-sections are left as they are)."""
+"""Keep two sections of native/bench/RESULTS.md up to date (the other sections are left as they are):
+"## Speed against error", which links the reports, and "## The paper's Tables 2 and 3 on our scenes",
+which quotes the tables of the full run's bench_accel --paper output (the quick run's if there is no full one)."""
 import os
 import re
 
+import paper_tables
+
 HEADING = "## Speed against error"
+PAPER_HEADING = "## The paper's Tables 2 and 3 on our scenes"
 
 
 def section(bench_dir):
@@ -17,14 +21,35 @@ def section(bench_dir):
     return "\n".join(lines) + "\n"
 
 
+def paper_section(bench_dir):
+    for mode in ("full", "quick"):
+        command, output = paper_tables.load(os.path.join(bench_dir, "report", "paper_%s.txt" % mode))
+        if output:
+            break
+    if not output:
+        return None
+    lines = [PAPER_HEADING, "", "Written by `./dev bench%s` (issue 9): `%s`; whole output in "
+             "[report/paper_%s.txt](report/paper_%s.txt). Scenes in `paper_scenes.h`. Shared, loaded machine:" % (
+                 "" if mode == "full" else " quick", command, mode, mode), "", "```"]
+    lines += paper_tables.header_lines(output) + ["```", ""] + ["- %s" % l for l in paper_tables.scene_lines(output)]
+    lines += ["", paper_tables.tables(output)]
+    return "\n".join(lines) + "\n"
+
+
+def replace_section(text, heading, new):
+    pattern = re.compile(r"^%s\n.*?(?=^## |\Z)" % re.escape(heading), re.S | re.M)
+    if pattern.search(text):
+        return pattern.sub(lambda _: new + "\n", text, count=1)
+    return text.rstrip("\n") + "\n\n" + new
+
+
 def update(results_md):
     with open(results_md) as f:
         text = f.read()
-    new = section(os.path.dirname(results_md))
-    pattern = re.compile(r"^%s\n.*?(?=^## |\Z)" % re.escape(HEADING), re.S | re.M)
-    if pattern.search(text):
-        text = pattern.sub(lambda _: new + "\n", text, count=1)
-    else:
-        text = text.rstrip("\n") + "\n\n" + new
+    bench_dir = os.path.dirname(results_md)
+    text = replace_section(text, HEADING, section(bench_dir))
+    paper = paper_section(bench_dir)
+    if paper:
+        text = replace_section(text, PAPER_HEADING, paper)
     with open(results_md, "w") as f:
         f.write(text)

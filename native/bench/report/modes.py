@@ -15,6 +15,10 @@ MODES = {
              "ref_cycles_steps": 7, "curve_samples": [4, 16, 64, 256]},
 }
 
+#: Per mode: rays per scene and runs (the render ratios are medians over runs) of the paper's tables
+#: (``bench_accel --paper``); not part of MODES, so that a mode's finished renders stay reusable.
+PAPER_TABLES = {"quick": {"rays": 20000, "runs": 5}, "full": {"rays": 200000, "runs": 5}}
+
 #: The fixed step counts, Auto tolerances (world units) and Cycles motion_steps of the issue.
 FIXED_STEPS = [2, 3, 5, 9, 17, 33, 65]
 AUTO_TOLERANCES = [0.01, 0.003, 0.001]

@@ -1,6 +1,8 @@
 """The report's markdown: machine, tables, answers and plot links."""
 import os
 
+import paper_tables
+
 
 def pct(x):
     return "—" if x is None or x != x else "%.2f" % (100 * x)
@@ -57,6 +59,23 @@ def equal_time_table(rows, budget):
     return out
 
 
+def paper_section(paper):
+    """The paper's Tables 2 and 3 on our scenes (bench_accel --paper), or why they are missing."""
+    L = ["", "## The paper's Tables 2 and 3 on our scenes", ""]
+    if not paper or not paper.get("output"):
+        return L + ["Not in this run: %s." % (paper or {}).get("note", "not run")]
+    out = paper["output"]
+    L += ["Command: `%s` (native/bench/paper_scenes.h, paper_table.h); the whole output is in "
+          "[paper_%s.txt](paper_%s.txt). The machine was shared and loaded (the load averages below): "
+          "absolute Mrays/s and build rates are low and noisy; the ratios are measured side by side in one run "
+          "(interleaved slices), render ratios are medians over runs." % (
+              paper["command"], paper.get("mode", "full"), paper.get("mode", "full")), ""]
+    L += ["```"] + paper_tables.header_lines(out) + ["```", "", "Scenes:", ""]
+    L += ["- %s" % l for l in paper_tables.scene_lines(out)]
+    L += ["", paper_tables.tables(out)]
+    return L
+
+
 def write(path, run, plots):
     m, mode = run["machine"], run["mode"]
     rel = lambda p: os.path.relpath(p, os.path.dirname(path))  # noqa: E731
@@ -86,10 +105,16 @@ def write(path, run, plots):
          "sample pattern is the same, so it is the motion error alone (equal samples). *RMSE* includes "
          "the noise; the equal-time table renders every method again with the samples that fit the budget.",
          "- Fixed steps set the add-on's Override Steps (every moving object); Auto sets every mesh to Auto "
-         "with the tolerance in world units and 65 dense samples; Cycles motion_steps k gives 2^k+1 steps. "
-         "Cycles interpolates an object's transform between its steps (decomposed, rotation as a "
-         "quaternion), so rigid motion needs few Cycles steps; STBVH interpolates the vertices linearly "
-         "between steps (the paper's model), which is what its steps buy.",
+         "with the tolerance in world units and 65 dense samples; Cycles motion_steps k gives 2^k+1 steps.",
+         "- **What a step is.** A deforming mesh (the walker's skin, the crowd's bodies) is baked: N steps are "
+         "N vertex positions per vertex, linearly interpolated between steps (the paper's model). A rigid "
+         "moving object (the rotor's blades, the train's wheels and body) is an *instance* of a static "
+         "prototype since instancing landed (issue 11): for it, \"fixed N\" means N *transform samples*, "
+         "interpolated decomposed (linear translation and scale, slerped rotation) as Cycles interpolates an "
+         "object's transform between its motion steps. So for rigid parts STBVH's steps and Cycles' steps buy "
+         "the same thing (an arc between samples, not a chord), and the BVH bytes of a rigid object grow with "
+         "the transform samples (instance data and the top-level tree), not with its triangles. The steps "
+         "column shows the count per object (Auto: the distinct counts above 1).",
          ""]
     L += ["## Answers (%s run)" % run["mode_name"], "",
           "| scene | blurred pixels | fixed steps for motion err ≤ 1% (blurred) | Cycles vs STBVH reference RMSE % |",
@@ -128,11 +153,13 @@ def write(path, run, plots):
     for s in run["scenes"]:
         L += ["", "## Scene: %s" % s["name"], "", "### Equal samples", ""] + equal_samples_table(s["rows"])
         L += ["", "### Equal time", ""] + equal_time_table(s["rows"], s["budget"])
+    L += paper_section(run.get("paper"))
     L += ["", "## Not in this report", ""]
     L += ["- Scene %s: skipped (set STBVH_SCENES to the glTF models' folder)." % s for s in run.get("skipped", [])]
     L += [
-          "- The paper's Tables 2 and 3 on our scenes (issue 9 part 3): `bench_accel` is being extended with "
-          "the paper-like scenes in issue 12; the tables follow after that merge.",
+          "- A vertex-baked series for the rigid rotor (its blades as N vertex steps instead of N transform "
+          "samples): the add-on bakes rigid objects only when they are emissive or textured, and has no "
+          "switch for it.",
           "- Cycles' BVH bytes and build time (not exposed to Python in Blender 3.4).",
           "- Repeats: each configuration is rendered once; timings are single measurements on a shared machine.",
           "", "CesiumMan (walker scene) is © 2017 Cesium, CC-BY 4.0.", ""]

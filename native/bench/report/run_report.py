@@ -4,8 +4,9 @@
 
     /usr/bin/python3 native/bench/report/run_report.py [--mode quick|full] [--work DIR] [--scenes a,b]
 
-Writes native/bench/report/REPORT_<mode>.md, plots_<mode>/*.png and results_<mode>.json (figures
-without images); the renders themselves go to --work (default build/bench_report_<mode>).
+Writes native/bench/report/REPORT_<mode>.md, plots_<mode>/*.png, results_<mode>.json (figures
+without images) and paper_<mode>.txt (the output of ``bench_accel --paper``: the paper's Tables 2 and 3
+on our scenes); the renders themselves go to --work (default build/bench_report_<mode>).
 """
 import argparse
 import json
@@ -27,10 +28,11 @@ import jobs  # noqa: E402
 import link_results  # noqa: E402
 import machine  # noqa: E402
 import metrics  # noqa: E402
+import paper_tables  # noqa: E402
 import plots  # noqa: E402
 import report_md  # noqa: E402
 import shared_scenes  # noqa: E402
-from modes import CURVE_SCENE, MODES, SCENES, cycles_steps_count  # noqa: E402
+from modes import CURVE_SCENE, MODES, PAPER_TABLES, SCENES, cycles_steps_count  # noqa: E402
 
 BLENDER = os.environ.get("BLENDER", "blender")
 
@@ -111,6 +113,22 @@ def bench_scene(name, script, frame, mode, work, with_curve, reuse=False):
     return s, images, mask, curve
 
 
+def paper_step(mode_name, skip):
+    """Run bench_accel --paper and save its output to paper_<mode>.txt; returns {command, output, note}."""
+    path = os.path.join(HERE, "paper_%s.txt" % mode_name)
+    model = shared_scenes.model_path("Horse.glb")
+    if skip or not model:
+        note = "skipped (--no-paper)" if skip else "skipped: Horse.glb not in %s" % shared_scenes.scenes_dir()
+        return {"command": None, "output": None, "note": note}
+    print("paper tables: bench_accel --paper", flush=True)
+    t0 = time.time()
+    command, output = paper_tables.run(ROOT, PAPER_TABLES[mode_name], model)
+    if output is None:
+        return {"command": command, "output": None, "note": "not built (%s missing)" % command.split()[0]}
+    paper_tables.save(path, command, output)
+    return {"command": command, "output": output, "mode": mode_name, "note": "%.0f s" % (time.time() - t0)}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--mode", choices=sorted(MODES), default="full")
@@ -118,6 +136,7 @@ def main():
     ap.add_argument("--reuse", action="store_true",
                     help="keep a scene's finished renders in --work from an earlier run of the same mode "
                          "(re-analyse and rewrite the report without rendering again)")
+    ap.add_argument("--no-paper", action="store_true", help="skip bench_accel --paper (the paper's tables)")
     ap.add_argument("--scenes", help="comma-separated subset of %s (default all)" % ",".join(s[0] for s in SCENES))
     args = ap.parse_args()
     mode = MODES[args.mode]
@@ -141,6 +160,7 @@ def main():
         scenes.append(s)
         if c:
             curve, cimages, cmask = c, images, mask
+    paper = paper_step(args.mode, args.no_paper)
     by_scene = {s["name"]: s["rows"] for s in scenes}
     p = {"error against steps": plots.error_vs_steps(by_scene, os.path.join(plot_dir, "error_vs_steps.png")),
          "error against render time": plots.error_vs_time(by_scene, os.path.join(plot_dir, "error_vs_time.png")),
@@ -153,12 +173,12 @@ def main():
              os.path.join(plot_dir, "%s_crops.png" % curve_scene))}
     command = "./dev bench quick" if args.mode == "quick" else "./dev bench"
     run_info = {"mode_name": args.mode, "skipped": skipped, "mode": mode, "machine": info, "scenes": scenes, "curve": curve,
-                "command": command, "ref_cycles_count": cycles_steps_count(mode["ref_cycles_steps"]),
+                "command": command, "paper": paper, "ref_cycles_count": cycles_steps_count(mode["ref_cycles_steps"]),
                 "seconds": time.time() - t0}
     report = os.path.join(HERE, "REPORT_%s.md" % args.mode)
     report_md.write(report, run_info, p)
     with open(os.path.join(HERE, "results_%s.json" % args.mode), "w") as f:
-        json.dump({k: v for k, v in run_info.items() if k != "scenes"} |
+        json.dump({k: v for k, v in run_info.items() if k not in ("scenes", "paper")} |
                   {"scenes": [{k: v for k, v in s.items() if k != "auto_vs_fixed"} for s in scenes]},
                   f, indent=1, default=str)
     link_results.update(os.path.join(ROOT, "native", "bench", "RESULTS.md"))
