@@ -1,9 +1,12 @@
 """The two sizes of the report: ``quick`` (about 5 minutes on 2 cores) and ``full`` (under an hour).
 
-The full run was planned at 320x240, 64 spp, 1024-spp references (estimated 1.5-2 hours on the shared
-2-core machine, load 10-14); it is sized to 256x192, 32 spp and 512-spp references so that it finishes
-within about 70 minutes there. The references' noise then adds about 3% to an RMSE at 32 spp
-(sqrt(1 + 32/512)); the motion errors (same samples and seed as their reference) do not depend on it."""
+The full run was planned at 320x240, 64 spp and 1024-spp references (estimated 1.5-2 hours). On the
+shared 2-core machine (load average 14-18 on 2 cores: each process got about a tenth of a core) a
+first start at 256x192, 32 spp and 512-spp references had not finished its first reference render
+after 8 minutes, so the full run is sized to 192x144 (4x the quick run's pixels), 16 spp and 256-spp
+references, with 129-step references and a 256-spp point on the convergence curve. The references'
+noise adds about 3% to an RMSE at 16 spp (sqrt(1 + 16/256)); the motion errors (same samples and seed
+as their reference) do not depend on it."""
 
 #: Per mode: frame size, samples of the compared renders, of the references, the reference's steps
 #: (and the Cycles motion_steps giving the same count, see cycles_steps_count) and the spp list of
@@ -11,7 +14,7 @@ within about 70 minutes there. The references' noise then adds about 3% to an RM
 MODES = {
     "quick": {"res": (96, 72), "samples": 16, "ref_samples": 256, "ref_steps": 65,
               "ref_cycles_steps": 6, "curve_samples": [4, 16, 64]},
-    "full": {"res": (256, 192), "samples": 32, "ref_samples": 512, "ref_steps": 129,
+    "full": {"res": (192, 144), "samples": 16, "ref_samples": 256, "ref_steps": 129,
              "ref_cycles_steps": 7, "curve_samples": [4, 16, 64, 256]},
 }
 
