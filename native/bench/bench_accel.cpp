@@ -242,9 +242,11 @@ int main(int argc, char** argv) {
                     bs.name.c_str(), bs.description.c_str(), scene.geometries.size(), scene.num_prims(), segs,
                     scene.max_segments(), mb(scene.geometry_bytes()).c_str());
         std::fflush(stdout);
-        const std::vector<Ray> rays = bs.origin == bench::RayOrigin::Surface ? bench::make_surface_rays(scene, 12345, num_rays)
-                                                                              : bench::make_volume_rays(scene, bs.origin, 12345, num_rays);
-        const std::vector<Ray> camera_rays = bench::make_camera_rays(scene, 777, num_rays / 2);
+        // --paper: Embree traces the circle about 400x slower than stbvh (see RESULTS.md), so it gets fewer rays there.
+        const size_t scene_rays = paper && maker.name == "circle" ? std::min<size_t>(num_rays, 4000) : num_rays;
+        const std::vector<Ray> rays = bs.origin == bench::RayOrigin::Surface ? bench::make_surface_rays(scene, 12345, scene_rays)
+                                                                              : bench::make_volume_rays(scene, bs.origin, 12345, scene_rays);
+        const std::vector<Ray> camera_rays = bench::make_camera_rays(scene, 777, scene_rays / 2);
         const double n = double(rays.size());
 
         // Build everything first (all threads), then trace interleaved: the rays are cut into slices and every
@@ -358,7 +360,7 @@ int main(int argc, char** argv) {
         summary.push_back({bs.name, median(r_w8_e), median(r_w8_e_mt), median(r_w8_e_cam), median(r_w4_e), median(r_w8_ps),
                            median(r_w8_ps_cam), double(w8.bytes) / double(e.bytes), double(w8.bytes) / double(ps.bytes),
                            w8.build_s / e.build_s, st_build ? stbvh_build1 / embree_build1 : -1.0, w8.sah});
-        bench::paper::SceneFigures pf{bs.name, bs.description, scene.num_prims(), {}, median(r_w4_e), median(r_w8_e),
+        bench::paper::SceneFigures pf{bs.name, bs.description, scene.num_prims(), rays.size(), {}, median(r_w4_e), median(r_w8_e),
                                       median(r_w4_ps), median(r_w8_ps)};
         for (const Row& r : rows)
             pf.methods.push_back({r.method, double(r.bytes) / 1048576.0, r.sah, double(scene.num_prims()) / r.build_s / 1e6, r.st_mrays,
@@ -367,7 +369,7 @@ int main(int argc, char** argv) {
         std::fflush(stdout);
     }
     std::printf("load average at end: %s", load_average().c_str());
-    if (paper) bench::paper::print_tables(paper_figures, runs, num_rays);
+    if (paper) bench::paper::print_tables(paper_figures, runs, repeat);
     std::printf("\n== summary: stbvh w8 ratios (medians of %d runs)\n\n", runs);
     std::printf("| scene | vs Embree 1 thread | all threads | camera | w4 vs Embree | vs per_segment 1 thread | camera | "
                 "bytes / Embree | bytes / per_segment | build / Embree (all threads) | build / Embree (1 thread) | MBSAH w8 |\n");

@@ -22,7 +22,7 @@ struct MethodFigures {
 /// over runs of the per-run render-speed ratios (each measured side by side in one interleaved run).
 struct SceneFigures {
     std::string scene, description;
-    size_t prims = 0;
+    size_t prims = 0, rays = 0;
     std::vector<MethodFigures> methods;
     double render_w4_embree = 0, render_w8_embree = 0, render_w4_ps = 0, render_w8_ps = 0;
 };
@@ -37,18 +37,19 @@ inline std::string fixed(double v, const char* fmt = "%.2f") {
 inline std::string ratio(double num, double den) { return num < 0 || den <= 0 ? "—" : fixed(num / den) + "×"; }
 
 /// Markdown: the figures table, the ratios beside the paper's, and the paper's own figures.
-inline void print_tables(const std::vector<SceneFigures>& scenes, int runs, size_t rays) {
+inline void print_tables(const std::vector<SceneFigures>& scenes, int runs, int repeat) {
     std::printf("\n== paper tables (Woop et al. 2017, Tables 2 and 3) on our scenes\n\n");
     std::printf("Figures per method. MB: 2^20 bytes after the build; MBSAH: the tree's SAH cost (Embree does not report one); "
                 "build: million primitives (triangles) per second, all threads; render: million incoherent rays per "
-                "second, one thread, median of %d runs of %zu rays; peak: the largest bytes held during the build.\n\n",
-                runs, rays);
-    std::printf("| scene | primitives | method | MB | MBSAH | build Mprim/s | render Mray/s | peak build MB |\n");
-    std::printf("|---|---:|---|---:|---:|---:|---:|---:|\n");
+                "second (uniform directions and times, from the surfaces; from outside for circle), one thread, each slice of the "
+                "rays the best of %d, median of %d runs; peak: the largest bytes held during the build.\n\n",
+                repeat, runs);
+    std::printf("| scene | primitives | rays | method | MB | MBSAH | build Mprim/s | render Mray/s | peak build MB |\n");
+    std::printf("|---|---:|---:|---|---:|---:|---:|---:|---:|\n");
     for (const SceneFigures& s : scenes)
         for (const MethodFigures& m : s.methods)
-            std::printf("| %s | %zu | %s | %s | %s | %s | %s | %s |\n", s.scene.c_str(), s.prims, m.method.c_str(), fixed(m.mb).c_str(),
-                        fixed(m.sah).c_str(), fixed(m.build_mprims).c_str(), fixed(m.render_mrays, "%.3f").c_str(),
+            std::printf("| %s | %zu | %zu | %s | %s | %s | %s | %s | %s |\n", s.scene.c_str(), s.prims, s.rays, m.method.c_str(),
+                        fixed(m.mb).c_str(), fixed(m.sah).c_str(), fixed(m.build_mprims, "%.3f").c_str(), fixed(m.render_mrays, "%.3f").c_str(),
                         fixed(m.peak_mb).c_str());
     std::printf("\nRatios as the paper shows them, STBVH / BVH (below 1 is smaller for MB and peak, better for MBSAH; "
                 "above 1 is faster for build and render); ours as w8 (w4). BVH is Embree 3's per-segment BVHs (the paper's "

@@ -9,6 +9,8 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "native",
 import analysis  # noqa: E402
 import link_results  # noqa: E402
 import metrics  # noqa: E402
+import paper_tables  # noqa: E402
+import report_md  # noqa: E402
 from modes import cycles_steps_count  # noqa: E402
 
 
@@ -64,3 +66,53 @@ def test_link_section_is_replaced_not_duplicated(tmp_path):
     text = md.read_text()
     assert text.count(link_results.HEADING) == 1
     assert "## Acceleration structure\n\nA" in text and "## Renderer\n\nB" in text
+
+
+PAPER_OUTPUT = """bench_accel: AMD EPYC, 2 hardware threads, Embree 3.13.5, 1000 rays per scene
+stbvh/per_segment BuildConfig: defaults
+load average at start: 9.0 8.0 7.0 1/2 3
+
+== paper_crowd: 310 galloping copies
+   310 geometries
+| method | build s |
+| embree3 | 1.0 |
+load average at end: 5.0 4.0 3.0 1/2 3
+
+== paper tables (Woop et al. 2017, Tables 2 and 3) on our scenes
+
+| scene | BVH | MB |
+| paper_crowd | Embree 3 | 0.71x |
+
+== summary: stbvh w8 ratios (medians of 5 runs)
+"""
+
+
+def test_paper_tables_are_cut_from_the_tool_output():
+    assert paper_tables.tables(PAPER_OUTPUT).startswith("| scene | BVH | MB |")
+    assert "paper_crowd | Embree 3 | 0.71x" in paper_tables.tables(PAPER_OUTPUT)
+    assert paper_tables.scene_lines(PAPER_OUTPUT) == ["paper_crowd: 310 galloping copies"]
+    head = paper_tables.header_lines(PAPER_OUTPUT)
+    assert head[0].startswith("bench_accel: AMD EPYC") and head[-1].startswith("load average at end")
+    assert "summary" not in paper_tables.tables(PAPER_OUTPUT)
+    assert paper_tables.tables("no tables here") == ""
+
+
+def test_paper_output_round_trips_and_lands_in_results_once(tmp_path):
+    (tmp_path / "report").mkdir()
+    paper_tables.save(str(tmp_path / "report" / "paper_quick.txt"), "bench_accel --paper", PAPER_OUTPUT)
+    assert paper_tables.load(str(tmp_path / "report" / "paper_quick.txt")) == ("bench_accel --paper", PAPER_OUTPUT)
+    assert paper_tables.load(str(tmp_path / "report" / "paper_full.txt")) == (None, None)
+    md = tmp_path / "RESULTS.md"
+    md.write_text("# Benchmark results\n\n## Renderer\n\nB\n")
+    link_results.update(str(md))
+    link_results.update(str(md))
+    text = md.read_text()
+    assert text.count(link_results.PAPER_HEADING) == 1 and text.count("paper_crowd | Embree 3") == 1
+    assert "## Renderer\n\nB" in text and "`./dev bench quick`" in text
+
+
+def test_report_says_why_the_paper_tables_are_missing():
+    lines = report_md.paper_section({"command": None, "output": None, "note": "skipped (--no-paper)"})
+    assert lines[-1] == "Not in this run: skipped (--no-paper)."
+    lines = report_md.paper_section({"command": "bench_accel --paper", "output": PAPER_OUTPUT, "mode": "quick"})
+    assert any("paper_quick.txt" in l for l in lines) and "paper_crowd | Embree 3 | 0.71x" in lines[-1]

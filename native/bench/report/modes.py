@@ -18,9 +18,10 @@ MODES = {
              "ref_cycles_steps": 7, "curve_samples": [4, 16, 64, 256]},
 }
 
-#: Per mode: rays per scene and runs (the render ratios are medians over runs) of the paper's tables
+#: Per mode: rays per scene, runs (the render ratios are medians over runs) and repeats (each slice of
+#: rays is timed as the best of that many passes, which filters out preemption) of the paper's tables
 #: (``bench_accel --paper``); not part of MODES, so that a mode's finished renders stay reusable.
-PAPER_TABLES = {"quick": {"rays": 20000, "runs": 5}, "full": {"rays": 200000, "runs": 5}}
+PAPER_TABLES = {"quick": {"rays": 10000, "runs": 5, "repeat": 2}, "full": {"rays": 100000, "runs": 5, "repeat": 3}}
 
 #: The fixed step counts, Auto tolerances (world units) and Cycles motion_steps of the issue.
 FIXED_STEPS = [2, 3, 5, 9, 17, 33, 65]

@@ -15,7 +15,7 @@ def run(root, settings, model):
     A failing run raises SystemExit with its output."""
     exe = bench_accel(root)
     cmd = [exe, "--paper", "--markdown", "--no-all-threads", "--rays", str(settings["rays"]),
-           "--runs", str(settings["runs"]), "--gltf", model]
+           "--runs", str(settings["runs"]), "--repeat", str(settings["repeat"]), "--gltf", model]
     shown = " ".join([os.path.relpath(exe, root)] + cmd[1:])
     if not os.path.exists(exe):
         return shown, None
@@ -34,9 +34,11 @@ def header_lines(output):
 
 
 def tables(output):
-    """The markdown from the ``== paper tables`` line on (without that line)."""
+    """The markdown after the ``== paper tables`` line, up to the next ``== `` line."""
     at = output.find(MARK)
-    return "" if at < 0 else output[at:].split("\n", 1)[1].strip("\n")
+    if at < 0:
+        return ""
+    return output[at:].split("\n", 1)[1].split("\n== ", 1)[0].strip("\n")
 
 
 def scene_lines(output):

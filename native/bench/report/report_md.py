@@ -78,11 +78,16 @@ def paper_section(paper):
 
 def write(path, run, plots):
     m, mode = run["machine"], run["mode"]
+    r = run["rendered"]["machine"] if run["rendered"]["machine"]["date"] != m["date"] else m
     rel = lambda p: os.path.relpath(p, os.path.dirname(path))  # noqa: E731
     L = ["# Speed against error (%s run)" % run["mode_name"], "",
          "Written by `%s` (native/bench/report/run_report.py). Do not edit by hand." % run["command"], "",
          "- Machine: %s, %s cores; %s; %s" % (m["cpu"], m["cores"], m["compiler"], m["blender"]),
-         "- Date: %s; commit %s; load average at start %s" % (m["date"], m["commit"], " ".join(m["load"])),
+         "- Date: %s; commit %s; load average at start %s" % (r["date"], r["commit"], " ".join(r["load"])),
+         "- Rendering took %.0f minutes%s." % (run["rendered"]["seconds"] / 60, "" if r is m else
+                                              "; re-analysed from those renders (`run_report.py --reuse`) on %s at "
+                                              "commit %s, load average %s, when the paper's tables were measured" % (
+                                                  m["date"], m["commit"], " ".join(m["load"]))),
          "- **Timings were taken on a shared, loaded machine** (2 cores, up to 5 agents building and "
          "testing at once): compare figures within one table, not across runs.",
          "- Frames %dx%d; compared renders %d spp; references %d spp with %d steps (STBVH) and Cycles "

@@ -87,7 +87,10 @@ def reusable(out, mode, with_curve):
 
 def bench_scene(name, script, frame, mode, work, with_curve, reuse=False):
     out = os.path.join(work, name)
-    if reuse and reusable(out, json.loads(json.dumps(mode)), with_curve):
+    reused = reuse and reusable(out, json.loads(json.dumps(mode)), with_curve)
+    if reuse and not reused:
+        raise SystemExit("--reuse: %s holds no finished renders of this mode for scene %s" % (out, name))
+    if reused:
         print("scene %s: reusing the renders in %s" % (name, out), flush=True)
     else:
         if os.path.isdir(out):
@@ -102,7 +105,7 @@ def bench_scene(name, script, frame, mode, work, with_curve, reuse=False):
         run([BLENDER, "-b", blend, "--python", os.path.join(HERE, "render_configs.py"), "--", plan, out])
     results, images, done = load(out)
     rows, mask = analysis.scene_rows(results, images, jobs.compared_names())
-    s = {"name": name, "rows": rows, "budget": done["budget"], "mask_pixels": int(mask.sum()),
+    s = {"name": name, "reused": reused, "rows": rows, "budget": done["budget"], "mask_pixels": int(mask.sum()),
          "steps_1pct": analysis.steps_for(rows), "auto_vs_fixed": analysis.auto_against_fixed(rows),
          "cycles_vs_stbvh": metrics.relative_rmse(images["cycles_ref"], images["ref"])}
     curve = None
@@ -134,8 +137,8 @@ def main():
     ap.add_argument("--mode", choices=sorted(MODES), default="full")
     ap.add_argument("--work")
     ap.add_argument("--reuse", action="store_true",
-                    help="keep a scene's finished renders in --work from an earlier run of the same mode "
-                         "(re-analyse and rewrite the report without rendering again)")
+                    help="use the finished renders in --work of an earlier run of the same mode and scenes "
+                         "(re-analyse, run the paper's tables and rewrite the report without rendering)")
     ap.add_argument("--no-paper", action="store_true", help="skip bench_accel --paper (the paper's tables)")
     ap.add_argument("--scenes", help="comma-separated subset of %s (default all)" % ",".join(s[0] for s in SCENES))
     args = ap.parse_args()
@@ -160,6 +163,13 @@ def main():
         scenes.append(s)
         if c:
             curve, cimages, cmask = c, images, mask
+    render_seconds = time.time() - t0
+    render_run = os.path.join(work, "render_run.json")  # when and where the renders were made
+    if not all(s["reused"] for s in scenes) or not os.path.exists(render_run):
+        with open(render_run, "w") as f:
+            json.dump({"machine": info, "seconds": render_seconds}, f)
+    with open(render_run) as f:
+        rendered = json.load(f)
     paper = paper_step(args.mode, args.no_paper)
     by_scene = {s["name"]: s["rows"] for s in scenes}
     p = {"error against steps": plots.error_vs_steps(by_scene, os.path.join(plot_dir, "error_vs_steps.png")),
@@ -173,7 +183,7 @@ def main():
              os.path.join(plot_dir, "%s_crops.png" % curve_scene))}
     command = "./dev bench quick" if args.mode == "quick" else "./dev bench"
     run_info = {"mode_name": args.mode, "skipped": skipped, "mode": mode, "machine": info, "scenes": scenes, "curve": curve,
-                "command": command, "paper": paper, "ref_cycles_count": cycles_steps_count(mode["ref_cycles_steps"]),
+                "command": command, "paper": paper, "rendered": rendered, "ref_cycles_count": cycles_steps_count(mode["ref_cycles_steps"]),
                 "seconds": time.time() - t0}
     report = os.path.join(HERE, "REPORT_%s.md" % args.mode)
     report_md.write(report, run_info, p)
