@@ -242,8 +242,8 @@ int main(int argc, char** argv) {
                     bs.name.c_str(), bs.description.c_str(), scene.geometries.size(), scene.num_prims(), segs,
                     scene.max_segments(), mb(scene.geometry_bytes()).c_str());
         std::fflush(stdout);
-        // --paper: Embree traces the circle about 400x slower than stbvh (see RESULTS.md), so it gets fewer rays there.
-        const size_t scene_rays = paper && maker.name == "circle" ? std::min<size_t>(num_rays, 4000) : num_rays;
+        // --paper: Embree traces the circle 400-7000x slower than stbvh (see RESULTS.md), so it gets 1000 rays there.
+        const size_t scene_rays = paper && maker.name == "circle" ? std::min<size_t>(num_rays, 1000) : num_rays;
         const std::vector<Ray> rays = bs.origin == bench::RayOrigin::Surface ? bench::make_surface_rays(scene, 12345, scene_rays)
                                                                               : bench::make_volume_rays(scene, bs.origin, 12345, scene_rays);
         const std::vector<Ray> camera_rays = bench::make_camera_rays(scene, 777, scene_rays / 2);

@@ -21,7 +21,7 @@ MODES = {
 #: Per mode: rays per scene, runs (the render ratios are medians over runs) and repeats (each slice of
 #: rays is timed as the best of that many passes, which filters out preemption) of the paper's tables
 #: (``bench_accel --paper``); not part of MODES, so that a mode's finished renders stay reusable.
-PAPER_TABLES = {"quick": {"rays": 10000, "runs": 5, "repeat": 2}, "full": {"rays": 100000, "runs": 5, "repeat": 3}}
+PAPER_TABLES = {"quick": {"rays": 5000, "runs": 5, "repeat": 1}, "full": {"rays": 30000, "runs": 5, "repeat": 2}}
 
 #: The fixed step counts, Auto tolerances (world units) and Cycles motion_steps of the issue.
 FIXED_STEPS = [2, 3, 5, 9, 17, 33, 65]

@@ -1,7 +1,15 @@
 """The paper's Tables 2 and 3 on our scenes: run ``bench_accel --paper`` (native/bench/paper_scenes.h) and
-keep its output; the report and RESULTS.md quote the part from its ``== paper tables`` line on."""
+keep its output; the report and RESULTS.md quote the part from its ``== paper tables`` line on.
+
+    /usr/bin/python3 native/bench/report/paper_tables.py [--mode quick|full]
+
+runs it alone (with the mode's rays and runs) and saves paper_<mode>.txt, which
+``run_report.py --reuse-paper`` then quotes.
+"""
+import argparse
 import os
 import subprocess
+import sys
 
 MARK = "== paper tables"
 
@@ -59,3 +67,27 @@ def load(path):
     with open(path) as f:
         first, rest = f.read().split("\n", 1)
     return first[2:], rest
+
+
+def main():
+    here = os.path.dirname(os.path.abspath(__file__))
+    root = os.path.dirname(os.path.dirname(os.path.dirname(here)))
+    sys.path.insert(0, os.path.join(root, "blend_scenes"))
+    import shared_scenes
+    from modes import PAPER_TABLES
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--mode", choices=sorted(PAPER_TABLES), default="full")
+    args = ap.parse_args()
+    model = shared_scenes.model_path("Horse.glb")
+    if not model:
+        raise SystemExit("Horse.glb not in %s" % shared_scenes.scenes_dir())
+    command, output = run(root, PAPER_TABLES[args.mode], model)
+    if output is None:
+        raise SystemExit("not built: %s" % command.split()[0])
+    path = os.path.join(here, "paper_%s.txt" % args.mode)
+    save(path, command, output)
+    print("wrote %s" % path)
+
+
+if __name__ == "__main__":
+    main()

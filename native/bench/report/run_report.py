@@ -116,9 +116,15 @@ def bench_scene(name, script, frame, mode, work, with_curve, reuse=False):
     return s, images, mask, curve
 
 
-def paper_step(mode_name, skip):
-    """Run bench_accel --paper and save its output to paper_<mode>.txt; returns {command, output, note}."""
+def paper_step(mode_name, skip, reuse=False):
+    """Run bench_accel --paper and save its output to paper_<mode>.txt (``reuse``: read the saved one);
+    returns {command, output, mode, note}."""
     path = os.path.join(HERE, "paper_%s.txt" % mode_name)
+    if reuse:
+        command, output = paper_tables.load(path)
+        if not output:
+            raise SystemExit("--reuse-paper: no %s" % path)
+        return {"command": command, "output": output, "mode": mode_name, "note": "saved output"}
     model = shared_scenes.model_path("Horse.glb")
     if skip or not model:
         note = "skipped (--no-paper)" if skip else "skipped: Horse.glb not in %s" % shared_scenes.scenes_dir()
@@ -140,6 +146,8 @@ def main():
                     help="use the finished renders in --work of an earlier run of the same mode and scenes "
                          "(re-analyse, run the paper's tables and rewrite the report without rendering)")
     ap.add_argument("--no-paper", action="store_true", help="skip bench_accel --paper (the paper's tables)")
+    ap.add_argument("--reuse-paper", action="store_true",
+                    help="quote the saved paper_<mode>.txt (from paper_tables.py --mode M) instead of running bench_accel")
     ap.add_argument("--scenes", help="comma-separated subset of %s (default all)" % ",".join(s[0] for s in SCENES))
     args = ap.parse_args()
     mode = MODES[args.mode]
@@ -170,7 +178,7 @@ def main():
             json.dump({"machine": info, "seconds": render_seconds}, f)
     with open(render_run) as f:
         rendered = json.load(f)
-    paper = paper_step(args.mode, args.no_paper)
+    paper = paper_step(args.mode, args.no_paper, args.reuse_paper)
     by_scene = {s["name"]: s["rows"] for s in scenes}
     p = {"error against steps": plots.error_vs_steps(by_scene, os.path.join(plot_dir, "error_vs_steps.png")),
          "error against render time": plots.error_vs_time(by_scene, os.path.join(plot_dir, "error_vs_time.png")),
