@@ -163,6 +163,7 @@ def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelle
     mesh_keys = {id(tr.mesh): mesh_key(tr.mesh, mats) for tr in res.tracks}
     keys = {id(tr): (mesh_keys[id(tr.mesh)], tr.visibility) for tr in res.tracks}  # ray visibility too
     users = {}
+    instance_rigid = getattr(scene.stbvh, "instance_rigid", True)
     for tr in res.tracks:
         users[keys[id(tr)]] = users.get(keys[id(tr)], 0) + 1
     for tr in res.tracks:
@@ -178,7 +179,8 @@ def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelle
         # Textured meshes stay baked too: corner attributes are passed per top-level geometry only (issue 8).
         attr_keys, _ = mats.attributes(mesh)
         textured = bool(attr_keys)
-        if not emissive and not textured and is_rigid_instance(tr) and (len(tr.matrices) > 1 or users[key] > 1):
+        if (instance_rigid and not emissive and not textured and is_rigid_instance(tr)
+                and (len(tr.matrices) > 1 or users[key] > 1)):
             pid = prototype_of.get(key)
             if pid is None:
                 pid = prototype_of[key] = len(ex.prototypes)

@@ -50,6 +50,12 @@ class STBVHSceneSettings(bpy.types.PropertyGroup):
                                description="Motion steps of objects set to Scene Default "
                                            "(1 = no motion blur for them)",
                                default=3, min=1, soft_max=257)
+    instance_rigid: BoolProperty(name="Instance Rigid Objects",
+                                 description="Rigid moving objects become instances of a static prototype whose "
+                                             "transform steps are interpolated as Cycles does (slerped rotation); "
+                                             "off: their vertices are baked at every step and interpolated "
+                                             "linearly (the paper's model; for comparisons)",
+                                 default=True)
     override_steps: IntProperty(name="Override Steps",
                                 description="If above 0, every moving object and the camera use this "
                                             "many steps (for comparisons, e.g. 2 = linear blur)",

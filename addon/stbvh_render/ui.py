@@ -94,6 +94,7 @@ class STBVH_PT_motion_blur(STBVHPanel, bpy.types.Panel):
         col.prop(rd, "motion_blur_shutter")
         col.prop(scene.stbvh, "default_steps")
         col.prop(scene.stbvh, "override_steps")
+        col.prop(scene.stbvh, "instance_rigid")
         sh = motion.shutter_from_scene(scene)
         col.label(text="Shutter: frames %.3f to %.3f" % (sh.frame_of(0.0), sh.frame_of(1.0)))
 

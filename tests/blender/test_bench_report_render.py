@@ -29,6 +29,7 @@ def test_jobs_render_with_their_settings_and_figures(tmp_path):
     jobs = [dict(name="fixed_2", engine="STBVH", samples=2, steps=2),
             dict(name="fixed_9", engine="STBVH", samples=2, steps=9),
             dict(name="auto", engine="STBVH", samples=2, auto=0.001),
+            dict(name="baked_2", engine="STBVH", samples=2, steps=2, bake=True),
             dict(name="cycles", engine="CYCLES", samples=2, cycles_steps=2)]
     recs = {j["name"]: render_configs.render(sc, j, str(tmp_path), saved) for j in jobs}
     for n, rec in recs.items():
@@ -40,6 +41,10 @@ def test_jobs_render_with_their_settings_and_figures(tmp_path):
     assert recs["fixed_9"]["bvh_bytes"] > recs["fixed_2"]["bvh_bytes"] > 0
     assert recs["auto"]["steps"]["Bar"] > 2          # a quarter turn per frame is not linear
     assert "bvh_bytes" not in recs["cycles"]
+    # baked, the rigid bar's 2 vertex steps cut the quarter turn's arcs into chords: another image than
+    # its 2 slerped transform samples at the same samples and seed
+    assert recs["baked_2"]["steps"]["Bar"] == 2
+    assert np.abs(np.load(tmp_path / "baked_2.npy") - np.load(tmp_path / "fixed_2.npy")).max() > 0.05
     # the jobs do not leak into the scene: the bar's own settings are restored before each job
     render_configs.restore(sc, saved)
     assert sc.objects["Bar"].stbvh.steps_mode == saved["Bar"][0]

@@ -78,6 +78,21 @@ def test_spinning_rigid_wheel_exports_as_one_instance_with_three_transform_sampl
     assert wheel["positions"].shape == (3, len(ex.prototypes[0]["positions"][0]), 3)
 
 
+def test_instance_rigid_off_bakes_the_wheel_at_its_vertex_steps():
+    sc = wheel_scene()
+    inst = next(g for g in export(sc).geometries if g["name"] == "Wheel")
+    sc.stbvh.instance_rigid = False
+    try:
+        ex = export(sc)
+    finally:
+        sc.stbvh.instance_rigid = True
+    wheel = next(g for g in ex.geometries if g["name"] == "Wheel")
+    assert "instance" not in wheel and not ex.prototypes
+    # the same 3 samples, now as world-space vertex steps: the instance's transforms applied to its mesh
+    assert wheel["positions"].shape == inst["positions"].shape
+    np.testing.assert_allclose(wheel["positions"], inst["positions"], atol=1e-5)
+
+
 @needs_renderer
 def test_spinning_wheel_at_defaults_matches_cycles(tmp_path):
     sc = wheel_scene()

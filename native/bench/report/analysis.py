@@ -45,9 +45,9 @@ def scene_rows(results, images, names):
     return rows, mask
 
 
-def steps_for(rows, limit=0.01):
-    """The fewest fixed steps whose motion error over the blurred pixels is at most ``limit``."""
-    ok = [r["steps"] for r in rows if r["method"] == "fixed" and r["motion"]["blur"] <= limit]
+def steps_for(rows, limit=0.01, method="fixed"):
+    """The fewest fixed (or baked) steps whose motion error over the blurred pixels is at most ``limit``."""
+    ok = [r["steps"] for r in rows if r["method"] == method and r["motion"]["blur"] <= limit]
     return min(ok) if ok else None
 
 

@@ -69,8 +69,19 @@ def curve_jobs(mode, auto_tolerance, cycles_k):
     return jobs
 
 
+def baked_jobs(mode):
+    """The fixed step counts again with rigid objects baked at their vertex steps (linear vertex motion,
+    the paper's model) instead of instanced (slerped transforms): what a vertex step buys."""
+    return [stbvh("baked_%d" % n, mode["samples"], steps=n, bake=True) for n in FIXED_STEPS]
+
+
+def baked_names():
+    return ["baked_%d" % n for n in FIXED_STEPS]
+
+
 def crop_jobs(mode, auto_tolerance):
-    """The crop grid's renders: 2, 5 and 17 steps and Auto at the reference's samples (and seed)."""
+    """The crop grid's renders at the reference's samples (and seed): 2, 5 and 17 vertex steps (rigid
+    objects baked, where the steps show), 2 transform samples (instanced) and Auto."""
     r = mode["ref_samples"]
-    return ([stbvh("crop_fixed_%d" % n, r, steps=n, seed=1) for n in (2, 5, 17)] +
-            [stbvh("crop_auto", r, auto=auto_tolerance, seed=1)])
+    return ([stbvh("crop_baked_%d" % n, r, steps=n, seed=1, bake=True) for n in (2, 5, 17)] +
+            [stbvh("crop_fixed_2", r, steps=2, seed=1), stbvh("crop_auto", r, auto=auto_tolerance, seed=1)])

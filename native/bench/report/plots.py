@@ -7,7 +7,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-MARKERS = {"fixed": "o", "auto": "*", "cycles": "s"}
+MARKERS = {"fixed": "o", "auto": "*", "cycles": "s", "baked": "^"}
 
 
 def _save(fig, path):
@@ -24,6 +24,10 @@ def error_vs_steps(scenes, path):
         fx = [r for r in rows if r["method"] == "fixed" and r["motion"]["blur"] > 1e-5]
         line, = ax.loglog([r["steps"] for r in fx], [100 * r["motion"]["blur"] for r in fx], "o-",
                           label="%s (STBVH)" % name)
+        bk = [r for r in rows if r["method"] == "baked" and r["motion"]["blur"] > 1e-5]
+        if bk:
+            ax.loglog([r["steps"] for r in bk], [100 * r["motion"]["blur"] for r in bk], "^-.",
+                      color=line.get_color(), label="%s (STBVH, rigid baked)" % name)
         cy = [r for r in rows if r["method"] == "cycles" and r["motion"]["blur"] > 1e-5]
         ax.loglog([r["steps"] for r in cy], [100 * r["motion"]["blur"] for r in cy], "s--",
                   color=line.get_color(), alpha=0.6, label="%s (Cycles)" % name)
@@ -57,7 +61,7 @@ def bytes_vs_error(scenes, path):
     """STBVH bytes against the motion error (fixed steps and Auto)."""
     fig, ax = plt.subplots(figsize=(6, 4))
     for name, rows in scenes.items():
-        for m in ("fixed", "auto"):
+        for m in ("fixed", "auto", "baked"):
             rs = [r for r in rows if r["method"] == m and r["bytes"]]
             ax.loglog([max(r["motion"]["blur"], 1e-4) * 100 for r in rs],
                       [r["bytes"] / 1024 for r in rs], MARKERS[m], label="%s %s" % (name, m))

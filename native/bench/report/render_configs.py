@@ -6,7 +6,8 @@ then, if the plan asks, the convergence jobs and the crop grid's renders.
 A job is a dict: name, engine ("STBVH" or "CYCLES"), samples, motion_blur (bool), and the motion
 setting: ``steps`` (the add-on's Override Steps: every moving object and the camera), ``auto`` (every
 mesh object set to Auto with this tolerance in world units), or ``cycles_steps`` (every object's
-Cycles motion_steps); ``method`` is the add-on's BVH method (stbvh, per_segment); ``seed`` (0).
+Cycles motion_steps); ``method`` is the add-on's BVH method (stbvh, per_segment); ``seed`` (0);
+``bake`` (False): rigid objects baked at their vertex steps instead of instanced (Instance Rigid Objects off).
 Writes ``<name>.npy`` (float32 [H, W, 4], rows top-down) and ``<name>.json``: wall seconds of the
 whole render call and, for STBVH, the add-on's ``engine.LAST`` figures (steps per object, BVH bytes,
 build and render seconds).
@@ -61,6 +62,7 @@ def configure_stbvh(scene, job):
     s.seed = job.get("seed", 0)
     s.threads = 0
     s.bvh_method = job.get("method", "stbvh")
+    s.instance_rigid = not job.get("bake", False)
     s.override_steps = 0
     if job.get("steps"):
         s.override_steps = job["steps"]
@@ -160,7 +162,7 @@ def main():
     if plan.get("curve"):
         tol, k = curve_settings(results)
         summary.update(curve_auto_tolerance=tol, curve_cycles_k=k)
-        for j in jobs.curve_jobs(mode, tol, k) + jobs.crop_jobs(mode, tol):
+        for j in jobs.curve_jobs(mode, tol, k) + jobs.baked_jobs(mode) + jobs.crop_jobs(mode, tol):
             render(scene, j, out_dir, saved)
     with open(os.path.join(out_dir, "plan_done.json"), "w") as f:
         json.dump(summary, f)

@@ -34,6 +34,8 @@ def label(r):
         return "Auto tol %s" % n.split("_", 1)[1]
     if r["method"] == "cycles":
         return "Cycles motion_steps %s" % n.split("_", 1)[1]
+    if r["method"] == "baked":
+        return "STBVH fixed, rigid baked"
     return "STBVH fixed"
 
 
@@ -59,6 +61,15 @@ def equal_time_table(rows, budget):
     return out
 
 
+def render_text(s):
+    st = s.get("rendered")
+    if not st:
+        return "%s: unknown" % s["name"]
+    mm = st["machine"]
+    return "%s at %s, commit %s, load %s, %.0f min" % (s["name"], mm["date"], mm["commit"], " ".join(mm["load"]),
+                                                      st["seconds"] / 60)
+
+
 def paper_section(paper):
     """The paper's Tables 2 and 3 on our scenes (bench_accel --paper), or why they are missing."""
     L = ["", "## The paper's Tables 2 and 3 on our scenes", ""]
@@ -78,16 +89,13 @@ def paper_section(paper):
 
 def write(path, run, plots):
     m, mode = run["machine"], run["mode"]
-    r = run["rendered"]["machine"] if run["rendered"]["machine"]["date"] != m["date"] else m
     rel = lambda p: os.path.relpath(p, os.path.dirname(path))  # noqa: E731
     L = ["# Speed against error (%s run)" % run["mode_name"], "",
          "Written by `%s` (native/bench/report/run_report.py). Do not edit by hand." % run["command"], "",
          "- Machine: %s, %s cores; %s; %s" % (m["cpu"], m["cores"], m["compiler"], m["blender"]),
-         "- Date: %s; commit %s; load average at start %s" % (r["date"], r["commit"], " ".join(r["load"])),
-         "- Rendering took %.0f minutes%s." % (run["rendered"]["seconds"] / 60, "" if r is m else
-                                              "; re-analysed from those renders (`run_report.py --reuse`) on %s at "
-                                              "commit %s, load average %s, when the paper's tables were measured" % (
-                                                  m["date"], m["commit"], " ".join(m["load"]))),
+         "- Date: %s; commit %s; load average at start %s (this report and the paper's tables)" % (
+             m["date"], m["commit"], " ".join(m["load"])),
+         "- Renders: %s." % "; ".join(render_text(s) for s in run["scenes"]),
          "- **Timings were taken on a shared, loaded machine** (2 cores, up to 5 agents building and "
          "testing at once): compare figures within one table, not across runs.",
          "- Frames %dx%d; compared renders %d spp; references %d spp with %d steps (STBVH) and Cycles "
@@ -119,14 +127,18 @@ def write(path, run, plots):
          "object's transform between its motion steps. So for rigid parts STBVH's steps and Cycles' steps buy "
          "the same thing (an arc between samples, not a chord), and the BVH bytes of a rigid object grow with "
          "the transform samples (instance data and the top-level tree), not with its triangles. The steps "
-         "column shows the count per object (Auto: the distinct counts above 1).",
+         "column shows the count per object (Auto: the distinct counts above 1). On the convergence "
+         "scene, the rows *STBVH fixed, rigid baked* switch instancing off (the add-on's Instance Rigid "
+         "Objects), so that rigid objects are baked at N vertex steps: what a vertex step buys.",
          ""]
     L += ["## Answers (%s run)" % run["mode_name"], "",
-          "| scene | blurred pixels | fixed steps for motion err ≤ 1% (blurred) | Cycles vs STBVH reference RMSE % |",
-          "|---|---:|---:|---:|"]
+          "| scene | blurred pixels | fixed steps for motion err ≤ 1% (blurred) | the same, rigid objects baked "
+          "| Cycles vs STBVH reference RMSE % |",
+          "|---|---:|---:|---:|---:|"]
     for s in run["scenes"]:
-        L.append("| %s | %d | %s | %s |" % (s["name"], s["mask_pixels"], s["steps_1pct"] or "> %d" % mode["ref_steps"],
-                                            pct(s["cycles_vs_stbvh"])))
+        baked = "—" if not s.get("baked") else s["baked_steps_1pct"] or "> %d" % max(r["steps"] for r in s["baked"])
+        L.append("| %s | %d | %s | %s | %s |" % (s["name"], s["mask_pixels"], s["steps_1pct"] or "> %d" % mode["ref_steps"],
+                                                 baked, pct(s["cycles_vs_stbvh"])))
     L += ["", "Auto against the cheapest fixed count with no larger motion error (blurred pixels):", "",
           "| scene | Auto | steps | motion err % | wall s | KiB | cheapest fixed | motion err % | wall s | KiB |",
           "|---|---|---|---:|---:|---:|---:|---:|---:|---:|"]
@@ -151,20 +163,18 @@ def write(path, run, plots):
         for t, e, spp in pts:
             L.append("| %s | %d | %s | %s |" % (meth, spp, secs(t), pct(e)))
     L += ["", "## Plots", ""] + ["- %s: [%s](%s)" % (k, os.path.basename(p), rel(p)) for k, p in plots.items()]
-    L += ["", "The crop grid shows the rotor at 2, 5 and 17 fixed steps and Auto (tolerance %g) beside the "
-          "reference, all at the reference's samples (%d)." % (c["auto_tolerance"], mode["ref_samples"]),
+    L += ["", "The crop grid shows the rotor with its blades baked at 2, 5 and 17 vertex steps (linear vertex "
+          "motion: chords), instanced with 2 transform samples (slerped: arcs) and at Auto (tolerance %g) "
+          "beside the reference, all at the reference's samples (%d)." % (c["auto_tolerance"], mode["ref_samples"]),
           "", "Budget note: in the equal-time tables a method whose fixed cost (motion sampling, export, "
           "build) exceeds the budget gets 1 sample; that is what it gives for that budget."]
     for s in run["scenes"]:
-        L += ["", "## Scene: %s" % s["name"], "", "### Equal samples", ""] + equal_samples_table(s["rows"])
+        L += ["", "## Scene: %s" % s["name"], "", "### Equal samples", ""] + equal_samples_table(s["rows"] + s.get("baked", []))
         L += ["", "### Equal time", ""] + equal_time_table(s["rows"], s["budget"])
     L += paper_section(run.get("paper"))
     L += ["", "## Not in this report", ""]
     L += ["- Scene %s: skipped (set STBVH_SCENES to the glTF models' folder)." % s for s in run.get("skipped", [])]
     L += [
-          "- A vertex-baked series for the rigid rotor (its blades as N vertex steps instead of N transform "
-          "samples): the add-on bakes rigid objects only when they are emissive or textured, and has no "
-          "switch for it.",
           "- Cycles' BVH bytes and build time (not exposed to Python in Blender 3.4).",
           "- Repeats: each configuration is rendered once; timings are single measurements on a shared machine.",
           "", "CesiumMan (walker scene) is © 2017 Cesium, CC-BY 4.0.", ""]

@@ -35,6 +35,8 @@ import shared_scenes  # noqa: E402
 from modes import CURVE_SCENE, MODES, PAPER_TABLES, SCENES, cycles_steps_count  # noqa: E402
 
 BLENDER = os.environ.get("BLENDER", "blender")
+#: The crop grid's renders (jobs.crop_jobs) and the reference.
+CROPS = ("crop_baked_2", "crop_baked_5", "crop_baked_17", "crop_fixed_2", "crop_auto", "ref")
 
 
 def blender_env():
@@ -75,6 +77,16 @@ def load(out_dir):
         return results, images, json.load(f)
 
 
+def render_stamp(out, work):
+    """When, where and how long a scene's renders were made: its rendered.json, else the run's
+    render_run.json in ``work`` (a run made before the stamps), else None."""
+    for path in (os.path.join(out, "rendered.json"), os.path.join(work, "render_run.json")):
+        if os.path.exists(path):
+            with open(path) as f:
+                return json.load(f)
+    return None
+
+
 def reusable(out, mode, with_curve):
     """Whether ``out`` holds a finished render set of this mode (plan_done.json written last)."""
     try:
@@ -98,14 +110,19 @@ def bench_scene(name, script, frame, mode, work, with_curve, reuse=False):
         os.makedirs(out)
         blend = os.path.join(out, name + ".blend")
         print("scene %s" % name, flush=True)
+        stamp, t0 = {"machine": machine.describe(ROOT, BLENDER)}, time.time()
         make_scene(script, blend, mode, frame)
         plan = os.path.join(out, "plan.json")
         with open(plan, "w") as f:
             json.dump({"mode": mode, "curve": with_curve}, f)
         run([BLENDER, "-b", blend, "--python", os.path.join(HERE, "render_configs.py"), "--", plan, out])
+        with open(os.path.join(out, "rendered.json"), "w") as f:
+            json.dump(dict(stamp, seconds=time.time() - t0), f)
     results, images, done = load(out)
     rows, mask = analysis.scene_rows(results, images, jobs.compared_names())
-    s = {"name": name, "reused": reused, "rows": rows, "budget": done["budget"], "mask_pixels": int(mask.sum()),
+    baked, _ = analysis.scene_rows(results, images, [n for n in jobs.baked_names() if n in results])
+    s = {"name": name, "reused": reused, "rendered": render_stamp(out, work), "rows": rows, "baked": baked,
+         "baked_steps_1pct": analysis.steps_for(baked, method="baked"), "budget": done["budget"], "mask_pixels": int(mask.sum()),
          "steps_1pct": analysis.steps_for(rows), "auto_vs_fixed": analysis.auto_against_fixed(rows),
          "cycles_vs_stbvh": metrics.relative_rmse(images["cycles_ref"], images["ref"])}
     curve = None
@@ -171,27 +188,21 @@ def main():
         scenes.append(s)
         if c:
             curve, cimages, cmask = c, images, mask
-    render_seconds = time.time() - t0
-    render_run = os.path.join(work, "render_run.json")  # when and where the renders were made
-    if not all(s["reused"] for s in scenes) or not os.path.exists(render_run):
-        with open(render_run, "w") as f:
-            json.dump({"machine": info, "seconds": render_seconds}, f)
-    with open(render_run) as f:
-        rendered = json.load(f)
     paper = paper_step(args.mode, args.no_paper, args.reuse_paper)
-    by_scene = {s["name"]: s["rows"] for s in scenes}
+    by_scene = {s["name"]: s["rows"] + s["baked"] for s in scenes}
     p = {"error against steps": plots.error_vs_steps(by_scene, os.path.join(plot_dir, "error_vs_steps.png")),
          "error against render time": plots.error_vs_time(by_scene, os.path.join(plot_dir, "error_vs_time.png")),
          "bytes against error": plots.bytes_vs_error(by_scene, os.path.join(plot_dir, "bytes_vs_error.png")),
          "convergence (%s)" % curve_scene: plots.convergence(curve["points"], curve["target"],
                                                             os.path.join(plot_dir, "convergence.png")),
          "crop grid (%s)" % curve_scene: plots.crop_grid(
-             [cimages[n] for n in ("crop_fixed_2", "crop_fixed_5", "crop_fixed_17", "crop_auto", "ref")],
-             ["2 steps", "5 steps", "17 steps", "Auto %g" % curve["auto_tolerance"], "reference"], cmask,
+             [cimages[n] for n in CROPS],
+             ["2 vertex steps", "5 vertex steps", "17 vertex steps", "2 transform samples",
+              "Auto %g" % curve["auto_tolerance"], "reference"], cmask,
              os.path.join(plot_dir, "%s_crops.png" % curve_scene))}
     command = "./dev bench quick" if args.mode == "quick" else "./dev bench"
     run_info = {"mode_name": args.mode, "skipped": skipped, "mode": mode, "machine": info, "scenes": scenes, "curve": curve,
-                "command": command, "paper": paper, "rendered": rendered, "ref_cycles_count": cycles_steps_count(mode["ref_cycles_steps"]),
+                "command": command, "paper": paper, "ref_cycles_count": cycles_steps_count(mode["ref_cycles_steps"]),
                 "seconds": time.time() - t0}
     report = os.path.join(HERE, "REPORT_%s.md" % args.mode)
     report_md.write(report, run_info, p)
