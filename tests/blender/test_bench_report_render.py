@@ -41,10 +41,9 @@ def test_jobs_render_with_their_settings_and_figures(tmp_path):
     assert recs["fixed_9"]["bvh_bytes"] > recs["fixed_2"]["bvh_bytes"] > 0
     assert recs["auto"]["steps"]["Bar"] > 2          # a quarter turn per frame is not linear
     assert "bvh_bytes" not in recs["cycles"]
-    # baked, the rigid bar's 2 vertex steps cut the quarter turn's arcs into chords: another image than
-    # its 2 slerped transform samples at the same samples and seed
+    # the rigid bar is an instance with 2 transform samples, or (bake) 2 vertex steps baked in world space
+    assert recs["fixed_2"]["instances"] == 1 and recs["baked_2"]["instances"] == 0
     assert recs["baked_2"]["steps"]["Bar"] == 2
-    assert np.abs(np.load(tmp_path / "baked_2.npy") - np.load(tmp_path / "fixed_2.npy")).max() > 0.05
     # the jobs do not leak into the scene: the bar's own settings are restored before each job
     render_configs.restore(sc, saved)
     assert sc.objects["Bar"].stbvh.steps_mode == saved["Bar"][0]

@@ -124,7 +124,8 @@ def render(scene, job, out_dir, saved):
         # both levels: the top tree, plus (instanced rigid objects) prototypes and the instances' transform data
         bvh = acc.get("bytes", 0) + acc.get("prototype_bytes", 0) + acc.get("instance_bytes", 0)
         rec.update(steps=dict(engine.LAST["steps"]), bvh_bytes=bvh,
-                   build_seconds=acc.get("build_seconds"), render_seconds=st.get("render_seconds"))
+                   build_seconds=acc.get("build_seconds"), render_seconds=st.get("render_seconds"),
+                   instances=acc.get("instances", 0))
     img = bpy.data.images.load(exr)
     w, h = img.size
     px = np.empty(w * h * 4, np.float32)
