@@ -66,8 +66,8 @@ def render_text(s):
     if not st:
         return "%s: unknown" % s["name"]
     mm = st["machine"]
-    return "%s at %s, commit %s, load %s, %.0f min" % (s["name"], mm["date"], mm["commit"], " ".join(mm["load"]),
-                                                      st["seconds"] / 60)
+    took = st.get("note") or "%.0f min" % (st["seconds"] / 60)
+    return "%s at %s, commit %s, load %s, %s" % (s["name"], mm["date"], mm["commit"], " ".join(mm["load"]), took)
 
 
 def paper_section(paper):
