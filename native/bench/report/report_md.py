@@ -61,13 +61,21 @@ def equal_time_table(rows, budget):
     return out
 
 
-def render_text(s):
-    st = s.get("rendered")
-    if not st:
-        return "%s: unknown" % s["name"]
-    mm = st["machine"]
-    took = st.get("note") or "%.0f min" % (st["seconds"] / 60)
-    return "%s at %s, commit %s, load %s, %s" % (s["name"], mm["date"], mm["commit"], " ".join(mm["load"]), took)
+def renders_text(scenes):
+    """When the scenes were rendered: scenes with the same stamp together."""
+    groups = {}
+    for s in scenes:
+        groups.setdefault(repr(s.get("rendered")), (s.get("rendered"), []))[1].append(s["name"])
+    out = []
+    for st, names in groups.values():
+        if not st:
+            out.append("%s: unknown" % ", ".join(names))
+            continue
+        mm = st["machine"]
+        took = st.get("note") or "%.0f min" % (st["seconds"] / 60)
+        out.append("%s at %s, commit %s, load %s, %s" % (", ".join(names), mm["date"], mm["commit"],
+                                                      " ".join(mm["load"]), took))
+    return "; ".join(out)
 
 
 def paper_section(paper):
@@ -95,7 +103,7 @@ def write(path, run, plots):
          "- Machine: %s, %s cores; %s; %s" % (m["cpu"], m["cores"], m["compiler"], m["blender"]),
          "- Date: %s; commit %s; load average at start %s (this report and the paper's tables)" % (
              m["date"], m["commit"], " ".join(m["load"])),
-         "- Renders: %s." % "; ".join(render_text(s) for s in run["scenes"]),
+         "- Renders: %s." % renders_text(run["scenes"]),
          "- **Timings were taken on a shared, loaded machine** (2 cores, up to 5 agents building and "
          "testing at once): compare figures within one table, not across runs.",
          "- Frames %dx%d; compared renders %d spp; references %d spp with %d steps (STBVH) and Cycles "
