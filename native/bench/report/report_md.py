@@ -101,7 +101,7 @@ def write(path, run, plots):
     L = ["# Speed against error (%s run)" % run["mode_name"], "",
          "Written by `%s` (native/bench/report/run_report.py). Do not edit by hand." % run["command"], "",
          "- Machine: %s, %s cores; %s; %s" % (m["cpu"], m["cores"], m["compiler"], m["blender"]),
-         "- Date: %s; commit %s; load average at start %s (this report and the paper's tables)" % (
+         "- Date: %s; commit %s; load average at start %s (when this report was written)" % (
              m["date"], m["commit"], " ".join(m["load"])),
          "- Renders: %s." % renders_text(run["scenes"]),
          "- **Timings were taken on a shared, loaded machine** (2 cores, up to 5 agents building and "
