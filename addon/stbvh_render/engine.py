@@ -190,6 +190,7 @@ def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelle
     emissive = {i: any(max(mats.params[m]["emission"]) > 0.0 for m in used[i]) for i in meshes}
     keys = {id(tr): (prototype_key(tr, mesh_keys[id(tr.mesh)]), tr.visibility) for tr in res.tracks}
     users = {}
+    instance_rigid = getattr(scene.stbvh, "instance_rigid", True)
     for tr in res.tracks:
         users[keys[id(tr)]] = users.get(keys[id(tr)], 0) + 1
     for tr in res.tracks:
@@ -207,7 +208,7 @@ def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelle
             matrices = None
         elif tr.split is not None and is_deforming_instance(tr):
             matrices = tr.split.matrices
-        elif tr.split is None and is_rigid_instance(tr):
+        elif tr.split is None and instance_rigid and is_rigid_instance(tr):
             matrices = tr.matrices
         else:
             matrices = None

@@ -6,7 +6,8 @@ then, if the plan asks, the convergence jobs and the crop grid's renders.
 A job is a dict: name, engine ("STBVH" or "CYCLES"), samples, motion_blur (bool), and the motion
 setting: ``steps`` (the add-on's Override Steps: every moving object and the camera), ``auto`` (every
 mesh object set to Auto with this tolerance in world units), or ``cycles_steps`` (every object's
-Cycles motion_steps); ``method`` is the add-on's BVH method (stbvh, per_segment); ``seed`` (0).
+Cycles motion_steps); ``method`` is the add-on's BVH method (stbvh, per_segment); ``seed`` (0);
+``bake`` (False): rigid objects baked at their vertex steps instead of instanced (Instance Rigid Objects off).
 Writes ``<name>.npy`` (float32 [H, W, 4], rows top-down) and ``<name>.json``: wall seconds of the
 whole render call and, for STBVH, the add-on's ``engine.LAST`` figures (steps per object, BVH bytes,
 build and render seconds).
@@ -61,6 +62,7 @@ def configure_stbvh(scene, job):
     s.seed = job.get("seed", 0)
     s.threads = 0
     s.bvh_method = job.get("method", "stbvh")
+    s.instance_rigid = not job.get("bake", False)
     s.override_steps = 0
     if job.get("steps"):
         s.override_steps = job["steps"]
@@ -122,7 +124,8 @@ def render(scene, job, out_dir, saved):
         # both levels: the top tree, plus (instanced rigid objects) prototypes and the instances' transform data
         bvh = acc.get("bytes", 0) + acc.get("prototype_bytes", 0) + acc.get("instance_bytes", 0)
         rec.update(steps=dict(engine.LAST["steps"]), bvh_bytes=bvh,
-                   build_seconds=acc.get("build_seconds"), render_seconds=st.get("render_seconds"))
+                   build_seconds=acc.get("build_seconds"), render_seconds=st.get("render_seconds"),
+                   instances=acc.get("instances", 0))
     img = bpy.data.images.load(exr)
     w, h = img.size
     px = np.empty(w * h * 4, np.float32)
@@ -160,7 +163,7 @@ def main():
     if plan.get("curve"):
         tol, k = curve_settings(results)
         summary.update(curve_auto_tolerance=tol, curve_cycles_k=k)
-        for j in jobs.curve_jobs(mode, tol, k) + jobs.crop_jobs(mode, tol):
+        for j in jobs.curve_jobs(mode, tol, k) + jobs.baked_jobs(mode) + jobs.crop_jobs(mode, tol):
             render(scene, j, out_dir, saved)
     with open(os.path.join(out_dir, "plan_done.json"), "w") as f:
         json.dump(summary, f)

@@ -1,6 +1,8 @@
 """The report's markdown: machine, tables, answers and plot links."""
 import os
 
+import paper_tables
+
 
 def pct(x):
     return "—" if x is None or x != x else "%.2f" % (100 * x)
@@ -32,6 +34,8 @@ def label(r):
         return "Auto tol %s" % n.split("_", 1)[1]
     if r["method"] == "cycles":
         return "Cycles motion_steps %s" % n.split("_", 1)[1]
+    if r["method"] == "baked":
+        return "STBVH fixed, rigid baked"
     return "STBVH fixed"
 
 
@@ -57,13 +61,49 @@ def equal_time_table(rows, budget):
     return out
 
 
+def renders_text(scenes):
+    """When the scenes were rendered: scenes with the same stamp together."""
+    groups = {}
+    for s in scenes:
+        groups.setdefault(repr(s.get("rendered")), (s.get("rendered"), []))[1].append(s["name"])
+    out = []
+    for st, names in groups.values():
+        if not st:
+            out.append("%s: unknown" % ", ".join(names))
+            continue
+        mm = st["machine"]
+        took = st.get("note") or "%.0f min" % (st["seconds"] / 60)
+        out.append("%s at %s, commit %s, load %s, %s" % (", ".join(names), mm["date"], mm["commit"],
+                                                      " ".join(mm["load"]), took))
+    return "; ".join(out)
+
+
+def paper_section(paper):
+    """The paper's Tables 2 and 3 on our scenes (bench_accel --paper), or why they are missing."""
+    L = ["", "## The paper's Tables 2 and 3 on our scenes", ""]
+    if not paper or not paper.get("output"):
+        return L + ["Not in this run: %s." % (paper or {}).get("note", "not run")]
+    out = paper["output"]
+    L += ["Command: `%s` (native/bench/paper_scenes.h, paper_table.h); the whole output is in "
+          "[paper_%s.txt](paper_%s.txt). The machine was shared and loaded (the load averages below): "
+          "absolute Mrays/s and build rates are low and noisy; the ratios are measured side by side in one run "
+          "(interleaved slices), render ratios are medians over runs." % (
+              paper["command"], paper.get("mode", "full"), paper.get("mode", "full")), ""]
+    L += ["```"] + paper_tables.header_lines(out) + ["```", "", "Scenes:", ""]
+    L += ["- %s" % l for l in paper_tables.scene_lines(out)]
+    L += ["", paper_tables.tables(out)]
+    return L
+
+
 def write(path, run, plots):
     m, mode = run["machine"], run["mode"]
     rel = lambda p: os.path.relpath(p, os.path.dirname(path))  # noqa: E731
     L = ["# Speed against error (%s run)" % run["mode_name"], "",
          "Written by `%s` (native/bench/report/run_report.py). Do not edit by hand." % run["command"], "",
          "- Machine: %s, %s cores; %s; %s" % (m["cpu"], m["cores"], m["compiler"], m["blender"]),
-         "- Date: %s; commit %s; load average at start %s" % (m["date"], m["commit"], " ".join(m["load"])),
+         "- Date: %s; commit %s; load average at start %s (when this report was written)" % (
+             m["date"], m["commit"], " ".join(m["load"])),
+         "- Renders: %s." % renders_text(run["scenes"]),
          "- **Timings were taken on a shared, loaded machine** (2 cores, up to 5 agents building and "
          "testing at once): compare figures within one table, not across runs.",
          "- Frames %dx%d; compared renders %d spp; references %d spp with %d steps (STBVH) and Cycles "
@@ -86,17 +126,27 @@ def write(path, run, plots):
          "sample pattern is the same, so it is the motion error alone (equal samples). *RMSE* includes "
          "the noise; the equal-time table renders every method again with the samples that fit the budget.",
          "- Fixed steps set the add-on's Override Steps (every moving object); Auto sets every mesh to Auto "
-         "with the tolerance in world units and 65 dense samples; Cycles motion_steps k gives 2^k+1 steps. "
-         "Cycles interpolates an object's transform between its steps (decomposed, rotation as a "
-         "quaternion), so rigid motion needs few Cycles steps; STBVH interpolates the vertices linearly "
-         "between steps (the paper's model), which is what its steps buy.",
+         "with the tolerance in world units and 65 dense samples; Cycles motion_steps k gives 2^k+1 steps.",
+         "- **What a step is.** A deforming mesh (the walker's skin, the crowd's bodies) is baked: N steps are "
+         "N vertex positions per vertex, linearly interpolated between steps (the paper's model). A rigid "
+         "moving object (the rotor's blades, the train's wheels and body) is an *instance* of a static "
+         "prototype since instancing landed (issue 11): for it, \"fixed N\" means N *transform samples*, "
+         "interpolated decomposed (linear translation and scale, slerped rotation) as Cycles interpolates an "
+         "object's transform between its motion steps. So for rigid parts STBVH's steps and Cycles' steps buy "
+         "the same thing (an arc between samples, not a chord), and the BVH bytes of a rigid object grow with "
+         "the transform samples (instance data and the top-level tree), not with its triangles. The steps "
+         "column shows the count per object (Auto: the distinct counts above 1). On the convergence "
+         "scene, the rows *STBVH fixed, rigid baked* switch instancing off (the add-on's Instance Rigid "
+         "Objects), so that rigid objects are baked at N vertex steps: what a vertex step buys.",
          ""]
     L += ["## Answers (%s run)" % run["mode_name"], "",
-          "| scene | blurred pixels | fixed steps for motion err ≤ 1% (blurred) | Cycles vs STBVH reference RMSE % |",
-          "|---|---:|---:|---:|"]
+          "| scene | blurred pixels | fixed steps for motion err ≤ 1% (blurred) | the same, rigid objects baked "
+          "| Cycles vs STBVH reference RMSE % |",
+          "|---|---:|---:|---:|---:|"]
     for s in run["scenes"]:
-        L.append("| %s | %d | %s | %s |" % (s["name"], s["mask_pixels"], s["steps_1pct"] or "> %d" % mode["ref_steps"],
-                                            pct(s["cycles_vs_stbvh"])))
+        baked = "—" if not s.get("baked") else s["baked_steps_1pct"] or "> %d" % max(r["steps"] for r in s["baked"])
+        L.append("| %s | %d | %s | %s | %s |" % (s["name"], s["mask_pixels"], s["steps_1pct"] or "> %d" % mode["ref_steps"],
+                                                 baked, pct(s["cycles_vs_stbvh"])))
     L += ["", "Auto against the cheapest fixed count with no larger motion error (blurred pixels):", "",
           "| scene | Auto | steps | motion err % | wall s | KiB | cheapest fixed | motion err % | wall s | KiB |",
           "|---|---|---|---:|---:|---:|---:|---:|---:|---:|"]
@@ -121,18 +171,18 @@ def write(path, run, plots):
         for t, e, spp in pts:
             L.append("| %s | %d | %s | %s |" % (meth, spp, secs(t), pct(e)))
     L += ["", "## Plots", ""] + ["- %s: [%s](%s)" % (k, os.path.basename(p), rel(p)) for k, p in plots.items()]
-    L += ["", "The crop grid shows the rotor at 2, 5 and 17 fixed steps and Auto (tolerance %g) beside the "
-          "reference, all at the reference's samples (%d)." % (c["auto_tolerance"], mode["ref_samples"]),
+    L += ["", "The crop grid shows the rotor with its blades baked at 2, 5 and 17 vertex steps (linear vertex "
+          "motion: chords), instanced with 2 transform samples (slerped: arcs) and at Auto (tolerance %g) "
+          "beside the reference, all at the reference's samples (%d)." % (c["auto_tolerance"], mode["ref_samples"]),
           "", "Budget note: in the equal-time tables a method whose fixed cost (motion sampling, export, "
           "build) exceeds the budget gets 1 sample; that is what it gives for that budget."]
     for s in run["scenes"]:
-        L += ["", "## Scene: %s" % s["name"], "", "### Equal samples", ""] + equal_samples_table(s["rows"])
+        L += ["", "## Scene: %s" % s["name"], "", "### Equal samples", ""] + equal_samples_table(s["rows"] + s.get("baked", []))
         L += ["", "### Equal time", ""] + equal_time_table(s["rows"], s["budget"])
+    L += paper_section(run.get("paper"))
     L += ["", "## Not in this report", ""]
     L += ["- Scene %s: skipped (set STBVH_SCENES to the glTF models' folder)." % s for s in run.get("skipped", [])]
     L += [
-          "- The paper's Tables 2 and 3 on our scenes (issue 9 part 3): `bench_accel` is being extended with "
-          "the paper-like scenes in issue 12; the tables follow after that merge.",
           "- Cycles' BVH bytes and build time (not exposed to Python in Blender 3.4).",
           "- Repeats: each configuration is rendered once; timings are single measurements on a shared machine.",
           "", "CesiumMan (walker scene) is © 2017 Cesium, CC-BY 4.0.", ""]
