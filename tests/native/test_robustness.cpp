@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 #include "random_scene.h"
@@ -133,6 +134,63 @@ TEST(Robustness, DegenerateTrianglesAndShortLifetimes) {
     std::vector<Ray> rays = test::make_random_rays(*scene, 62, 3000);
     for (size_t i = 0; i < rays.size(); i += 4) rays[i].time = 0.5f;  // inside the short lifetimes
     expect_agreement(scene, rays, "degenerate");
+}
+
+TEST(Robustness, HugeCurveSegmentWithANearbyOrigin) {
+    // The fuzz finding tests/fuzz/regressions/scene_rays/curve_1e13_nearby_origin: a static curve segment 2.3e13
+    // long ending next to the origin. The round-cone solve works in coordinates of size |pb - pa|, which blurs a
+    // ray origin 12 units from pb by ~1e6: brute force "hit" the segment at t = 0 where no part of it is (the
+    // origin lies 2 units outside its box in x), the STBVH's box test skipped it. Now solutions outside the
+    // segment's box are misses for both. Rays aimed at pb's end sphere from around it must agree as well.
+    MotionGeometry g;
+    g.type = GeometryType::Curves;
+    g.steps = 1;
+    g.num_vertices = 2;
+    g.num_prims = 1;
+    g.positions = {Vec3f(-0x1.1p-24f, -0x1.4p+31f, -0x1.494948p+44f), Vec3f(0x1.fd8d7cp-13f, -0x1.ffffd8p-48f, -0x1p-60f)};
+    g.radii = {0x1.da6da2p-5f, 0x1.e8b72p-3f};
+    g.indices = {0, 1};
+    g.finalize();
+    MotionGeometry far_triangles;  // more primitives, so that the curve sits below a box test as in the fuzz scene
+    far_triangles.steps = 1;
+    far_triangles.num_prims = 32;
+    far_triangles.num_vertices = 3 * far_triangles.num_prims;
+    for (uint32_t i = 0; i < far_triangles.num_vertices; ++i) {
+        const float x = 100.0f + float(i / 3) * 2.0f;
+        far_triangles.positions.push_back(Vec3f(x + (i % 3 == 1), 100.0f + (i % 3 == 2), 100.0f));
+        far_triangles.indices.push_back(i);
+    }
+    far_triangles.finalize();
+    auto scene = std::make_shared<Scene>();
+    scene->geometries.push_back(std::move(g));
+    scene->geometries.push_back(std::move(far_triangles));
+
+    Ray finding;
+    finding.org = Vec3f(0x1.32dba6p+1f, 0x1.0ff2f4p+3f, -0x1.0de86p+3f);
+    finding.dir = Vec3f(-0x1.32d3bp-4f, -0x1.0ff2f4p-2f, 0x1.0de86p-2f);
+    finding.tfar = 0x1.adadaep+4f;  // stops 4.6 units of |dir| short of the end sphere
+    std::vector<Ray> rays{finding};
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+    for (int i = 0; i < 400; ++i) {
+        Ray r;
+        const Vec3f d(u(rng), u(rng), u(rng));
+        r.dir = d;
+        r.org = scene->geometries[0].positions[1] - d * (i % 2 ? 32.0f : 4.0f);
+        if (i % 3 == 0) r.tfar = i % 2 ? 26.0f : 3.0f;  // short of the end sphere
+        rays.push_back(r);
+    }
+    expect_agreement(scene, rays, "huge curve");
+    Hit h;
+    EXPECT_FALSE(build_accel(scene, BuildConfig{BuildMethod::Brute})->intersect(finding, h)) << "t " << h.t;
+    // Every ray with tfar = inf passes through pb, inside the shape: it must hit (before the fix, which solves
+    // relative to the near end, it mostly did not: the solve relative to pa blurred the origin by ~1e6).
+    auto brute = build_accel(scene, BuildConfig{BuildMethod::Brute});
+    size_t unbounded = 0, hits = 0;
+    for (const Ray& r : rays)
+        if (std::isinf(r.tfar)) ++unbounded, hits += brute->occluded(r);
+    EXPECT_EQ(hits, unbounded);
+    EXPECT_GT(unbounded, 200u);
 }
 
 }  // namespace

@@ -16,6 +16,7 @@
 /// No candidate needs a CSG "is this inside the other part" test.
 
 #include <algorithm>
+#include <cfloat>
 #include <cmath>
 #include <limits>
 
@@ -58,6 +59,22 @@ inline void add_sphere_roots(Vec3f o, Vec3f d, float r, RoundConeSpan& span) {
     span.add(b + s);
 }
 
+/// True when the point org + t*dir lies in the box of the two end spheres, widened as round_outward
+/// (motion/linear_bounds.h) widens primitive bounds (8 ulps of the box's magnitude) plus the rounding of
+/// the point itself (8 ulps of |org| + |t*dir|). A solution outside it is a rounding artefact: the
+/// quadric is solved in coordinates of the size of |pb - pa| and of the origin's distance to the
+/// midpoint, so a segment of length 1e13 blurs a nearby ray origin by ~1e6. The BVH, whose boxes hold
+/// these bounds, never reaches such a "hit", so brute force must not report it either.
+inline bool within_segment_box(Vec3f org, Vec3f dir, float t, Vec3f pa, float ra, Vec3f pb, float rb) {
+    for (int a = 0; a < 3; ++a) {
+        const float lo = std::min(pa[a] - ra, pb[a] - rb), hi = std::max(pa[a] + ra, pb[a] + rb);
+        const float step = dir[a] * t, p = org[a] + step;
+        const float e = 8.0f * FLT_EPSILON * (std::max(std::fabs(lo), std::fabs(hi)) + std::fabs(org[a]) + std::fabs(step)) + FLT_MIN;
+        if (!(p >= lo - e && p <= hi + e)) return false;
+    }
+    return true;
+}
+
 }  // namespace detail
 
 /// Closest intersection of the ray org + t*dir (dir not necessarily unit length) with the round cone
@@ -76,10 +93,13 @@ inline void add_sphere_roots(Vec3f o, Vec3f d, float r, RoundConeSpan& span) {
 /// - Degenerate inputs: negative radii count as 0; a zero-length segment, or one sphere enclosing
 ///   the other (|rb - ra| >= |pb - pa|, up to a relative 1e-6 margin), is the larger sphere alone;
 ///   ra == rb is a capsule; a zero radius gives a cone apex; a zero or non-finite dir is a miss.
+/// - A solution whose point lies outside the end spheres' box (beyond rounding) is a miss
+///   (detail::within_segment_box): with huge segments the float solve can land far off the shape.
 ///
-/// Precision: computed relative to pa with the origin first moved along the ray to its closest
-/// approach to the segment midpoint, and with a unit direction (t is scaled back at the end), so
-/// far-away origins only lose what the float inputs themselves lose (|org - pa| rounding). Near
+/// Precision: computed relative to the end nearer the origin, with the origin first moved along the
+/// ray to its closest approach to that end, and with a unit direction (t is scaled back at the end),
+/// so far-away origins only lose what the float inputs themselves lose (|org - pa| rounding), and a
+/// segment much longer than the origin's distance to its near end stays exact there. Near
 /// double roots of the cone (silhouettes, rays through a sharp tip) are re-solved about the
 /// parabola's vertex. What remains is the input rounding, which at grazing incidence moves the
 /// hit along the ray by (rounding / cos incidence), as for any float intersector.
@@ -92,15 +112,23 @@ inline bool intersect_round_cone(Vec3f org, Vec3f dir, float tnear, float tfar, 
     const Vec3f d = dir * inv_dir_len;
     ra = std::max(ra, 0.0f);
     rb = std::max(rb, 0.0f);
+    // Reference end: the one nearer the origin becomes pa (u is flipped back at the end), so the shape near
+    // it keeps its precision even when the segment is far longer than the origin's distance to that end.
+    const bool flip = dot(org - pb, org - pb) < dot(org - pa, org - pa);
+    if (flip) {
+        std::swap(pa, pb);
+        std::swap(ra, rb);
+    }
     const Vec3f dP = pb - pa;
-    const float shift = dot(dP * 0.5f - (org - pa), d);  // unit-t of closest approach to the midpoint
-    const Vec3f O = (org - pa) + d * shift;               // internal origin; world unit-t = shift + t
+    const float shift = -dot(org - pa, d);   // unit-t of closest approach to pa
+    const Vec3f O = (org - pa) + d * shift;  // internal origin; world unit-t = shift + t
 
     // --- Early out: the ray line passes outside the bounding sphere of the segment ---
     // (L/2 + rmax)^2 <= 2 (L^2/4 + rmax^2), so no square root is needed; the slack covers rounding.
     const float L2 = dot(dP, dP);
     const float r_max = std::max(ra, rb);
-    const Vec3f off_mid = O - dP * 0.5f;
+    const Vec3f to_mid = O - dP * 0.5f;
+    const Vec3f off_mid = to_mid - d * dot(to_mid, d);  // perpendicular offset of the ray line from the midpoint
     if (dot(off_mid, off_mid) > (0.5f * L2 + 2.0f * r_max * r_max) * 1.001f) return false;
 
     detail::RoundConeSpan span;
@@ -179,6 +207,7 @@ inline bool intersect_round_cone(Vec3f org, Vec3f dir, float tnear, float tfar, 
         if (!(t_w >= tnear)) return false;
     }
     if (!(t_w <= tfar)) return false;
+    if (!detail::within_segment_box(org, dir, t_w, pa, ra, pb, rb)) return false;
 
     // --- u and normal from the hit point ---
     // u comes from the point rather than from the part that was hit: on the caps it clamps to 0 / 1
@@ -189,7 +218,7 @@ inline bool intersect_round_cone(Vec3f org, Vec3f dir, float tnear, float tfar, 
     if (single_sphere) u = ra >= rb ? 0.0f : 1.0f;
     else u = std::min(std::max((dot(p, a) + ra * delta) * s_scale, 0.0f), 1.0f);
     hit.t = t_w;
-    hit.u = u;
+    hit.u = flip ? 1.0f - u : u;
     hit.Ng = p - dP * u;
     return true;
 }
