@@ -577,10 +577,10 @@ def _render_exported(engine, depsgraph, ex, stats):
         engine.update_stats("Building BVH", "%d%% | %s" % (int(100 * fraction), summary))
         return not _test_break(engine)
 
+    memory_limit = memory_limit_bytes(int(getattr(s, "memory_limit", 50)))
     try:
         accel = build_accel(stbvh, ex, method=s.bvh_method, width=int(s.bvh_width), threads=int(s.threads),
-                            progress=build_progress,
-                            memory_limit=memory_limit_bytes(int(getattr(s, "memory_limit", 50))))
+                            progress=build_progress, memory_limit=memory_limit)
     except stbvh.Cancelled:
         LAST["status"] = "cancelled"
         stats("Cancelled", summary)
@@ -605,6 +605,7 @@ def _render_exported(engine, depsgraph, ex, stats):
     LAST["region"] = (rx, ry, rw, rh)
     ex.settings.update(_settings(scene, view_layer))
     camera, materials, lights, settings = export.renderer_inputs(ex)
+    settings["memory_limit"] = memory_limit  # the film counts too (scene + tree + film)
     samples = settings["samples"]
     last_draw = [0.0]
     t_start = time.perf_counter()

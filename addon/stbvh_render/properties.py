@@ -65,8 +65,8 @@ class STBVHSceneSettings(bpy.types.PropertyGroup):
                                                      "readout (0 = all rows at once, 1 = one scanline at a time)",
         default=0.1, min=0.0, max=1.0)
     memory_limit: IntProperty(name="Memory Limit",
-                              description="Refuse to build a BVH whose estimated memory exceeds this share of "
-                                          "the machine's memory, with a report (0 = no limit)",
+                              description="Refuse a render whose estimated memory (scene, BVH build, film) exceeds this "
+                                          "share of the machine's memory, with a report (0 = no limit)",
                               default=50, min=0, max=100, subtype="PERCENTAGE")
     use_stats_steps: BoolProperty(name="Report Steps",
                                   description="Report the chosen steps per object in the info line",

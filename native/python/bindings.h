@@ -29,8 +29,11 @@ inline constexpr double kDefaultMemoryFraction = 0.5;
 size_t default_memory_limit();
 /// The memory_limit keyword: None = default, 0 = no limit, else bytes; ValueError otherwise.
 size_t read_memory_limit(const pybind11::object& value);
-/// Raise MemoryError (estimate and limit in the message) if the build's estimated bytes exceed `limit`.
+/// Raise MemoryError (estimate and limit in the message) if the scene's own arrays plus the build's estimated bytes
+/// exceed `limit` (0 = no limit).
 void check_build_memory(const Scene& scene, const BuildConfig& config, size_t limit);
+/// Raise MemoryError if a render's scene arrays + acceleration structure + film exceed `limit` (0 = no limit).
+void check_render_memory(const Accel& accel, int width, int height, bool aovs, size_t limit);
 /// Raise MemoryError naming `phase` (call with the GIL held, from a std::bad_alloc handler).
 [[noreturn]] void raise_out_of_memory(const std::string& phase);
 

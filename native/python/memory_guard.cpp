@@ -1,5 +1,6 @@
-// Memory limits of the Python API: Scene.build refuses a scene whose estimated build bytes exceed the limit,
-// and std::bad_alloc anywhere in build or render becomes MemoryError naming the phase (the process lives).
+// Memory limits of the Python API: Scene.build refuses a scene whose estimated bytes (its own arrays + the build)
+// exceed the limit, render one whose scene + tree + film exceed it, and std::bad_alloc anywhere in build or
+// render becomes MemoryError naming the phase (the process lives).
 
 #include <unistd.h>
 
@@ -40,12 +41,31 @@ size_t read_memory_limit(const py::object& value) {
 
 void check_build_memory(const Scene& scene, const BuildConfig& config, size_t limit) {
     if (limit == 0) return;
-    const size_t estimate = estimate_build_bytes(scene, config);
+    const size_t scene_bytes = estimate_scene_bytes(scene), build = estimate_build_bytes(scene, config);
+    const size_t estimate = scene_bytes + build;
     if (estimate <= limit) return;
     PyErr_SetString(PyExc_MemoryError,
                     ("Scene.build refused: the build needs an estimated " + mib(estimate) + " (" +
-                     std::to_string(estimate) + " bytes), over the memory limit of " + mib(limit) + " (" +
+                     std::to_string(estimate) + " bytes: scene data " + std::to_string(scene_bytes) + " + build " +
+                     std::to_string(build) + "), over the memory limit of " + mib(limit) + " (" +
                      std::to_string(limit) + " bytes); raise memory_limit= (0 = no limit) or simplify the scene")
+                        .c_str());
+    throw py::error_already_set();
+}
+
+void check_render_memory(const Accel& accel, int width, int height, bool aovs, size_t limit) {
+    if (limit == 0) return;
+    const AccelStats& st = accel.stats();
+    const size_t scene_bytes = estimate_scene_bytes(accel.scene()), tree = st.bytes + st.prototype_bytes;
+    const size_t film = estimate_film_bytes(width, height, aovs);
+    const size_t estimate = scene_bytes + tree + film;
+    if (estimate <= limit) return;
+    PyErr_SetString(PyExc_MemoryError,
+                    ("render refused: the render needs an estimated " + mib(estimate) + " (" + std::to_string(estimate) +
+                     " bytes: film " + std::to_string(width) + " x " + std::to_string(height) + " " +
+                     std::to_string(film) + " + scene data " + std::to_string(scene_bytes) +
+                     " + acceleration structure " + std::to_string(tree) + "), over the memory limit of " + mib(limit) +
+                     " (" + std::to_string(limit) + " bytes); raise settings['memory_limit'] (0 = no limit) or lower the resolution")
                         .c_str());
     throw py::error_already_set();
 }

@@ -487,6 +487,7 @@ void bind_accel(py::module_& m) {
                 py::object obj = py::cast(std::move(h));
                 obj.attr("stats") = stats_dict(*obj.cast<AccelHandle&>().accel, c);
                 obj.attr("stats")["estimated_build_bytes"] = estimate_build_bytes(*scene, c);
+                obj.attr("stats")["estimated_scene_bytes"] = estimate_scene_bytes(*scene);
                 return obj;
             },
             py::arg("method") = "stbvh", py::arg("width") = 8, py::arg("threads") = 0,
@@ -496,7 +497,7 @@ void bind_accel(py::module_& m) {
             "and BuildConfig fields as keywords (theta, lambda, traversal_cost, intersection_cost, min_leaf_size,\n"
             "max_leaf_size, max_bins, max_depth, temporal_splits, kway_temporal, kway_theta, inline_static_triangles,\n"
             "sequential_temporal, parallel_threshold). memory_limit: bytes (0 = none; default half of physical memory): a\n"
-            "scene whose estimated build bytes exceed it is refused with MemoryError; running out of memory while building\n"
+            "scene whose own arrays plus estimated build bytes exceed it is refused with MemoryError; running out of memory while building\n"
             "raises MemoryError too.");
 
     py::class_<AccelHandle>(m, "Accel", py::module_local(), py::dynamic_attr(), "A built acceleration structure; `stats` holds its figures.")

@@ -378,6 +378,9 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
         s.shutter_curve.assign(c.data(), c.data() + c.size());
     }
 
+    const py::object memory_limit = settings.contains("memory_limit") ? py::object(settings["memory_limit"]) : py::none();
+    check_render_memory(*handle->accel, get<int>(cam, "width"), get<int>(cam, "height"), s.aovs,
+                        read_memory_limit(memory_limit));
     std::unique_ptr<render::Renderer> r;
     try {
         r = std::make_unique<render::Renderer>(handle->accel, std::move(camera), std::move(materials),

@@ -1,4 +1,5 @@
-// estimate_build_bytes: the memory-limit check of Scene.build compares this with the limit before building.
+// Memory estimates: the memory-limit checks of Scene.build (scene + build) and of render (scene + tree + film)
+// compare these with the limit before allocating.
 
 #include "stbvh/builder/memory_estimate.h"
 
@@ -15,6 +16,17 @@ size_t estimate_build_bytes(const Scene& scene, const BuildConfig& config) {
         refs += size_t(g.num_prims) * per_prim;
     }
     return refs * kEstimateBytesPerReference + kEstimateFixedBytes;
+}
+
+size_t estimate_scene_bytes(const Scene& scene) {
+    size_t bytes = scene.geometry_bytes() + scene.geometries.size() * sizeof(MotionGeometry);
+    for (const MotionGeometry& g : scene.geometries)
+        bytes += g.material_ids.size() * sizeof(uint32_t) + g.corner_normals.size() * sizeof(Vec3f);
+    return bytes;
+}
+
+size_t estimate_film_bytes(int width, int height, bool aovs) {
+    return size_t(std::max(width, 0)) * size_t(std::max(height, 0)) * film_channels(aovs) * kFilmCopies * sizeof(float);
 }
 
 }  // namespace stbvh

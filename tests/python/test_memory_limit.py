@@ -1,5 +1,6 @@
-"""Memory limits: Scene.build refuses a scene whose estimated build bytes exceed memory_limit (MemoryError
-giving estimate and limit), the estimate stays above the measured peak, and a real std::bad_alloc during a
+"""Memory limits: Scene.build refuses a scene whose own arrays plus estimated build bytes exceed memory_limit
+(MemoryError giving estimate and limit), render refuses a film that with scene and tree exceeds
+settings['memory_limit'], the build estimate stays above the measured peak, and a real std::bad_alloc during a
 build (address space capped with RLIMIT_AS in a child process) is a MemoryError after which the process
 lives and a smaller build works."""
 
@@ -32,7 +33,41 @@ def test_over_the_limit_is_refused_with_estimate_and_limit():
     est = int(msg.split("(")[1].split(" bytes")[0])
     assert est > 10_000
     accel = s.build(memory_limit=est)  # exactly the estimate is allowed
-    assert accel.stats["estimated_build_bytes"] == est
+    assert accel.stats["estimated_build_bytes"] + accel.stats["estimated_scene_bytes"] == est
+
+
+def test_the_scene_arrays_alone_can_exceed_the_limit():
+    # One triangle over a million (unused) vertices: the build itself needs ~64 KiB, the positions 12 MB.
+    s = stbvh.Scene()
+    pos = np.zeros((1, 1_000_000, 3), np.float32)
+    pos[0, 1:3] = [[1, 0, 0], [0, 1, 0]]
+    s.add_triangles(pos, [[0, 1, 2]])
+    with pytest.raises(MemoryError, match=r"scene data 1\d{7} \+ build \d{5}\)"):
+        s.build(memory_limit=4 << 20)
+    st = s.build(memory_limit=0).stats
+    assert st["estimated_build_bytes"] < 4 << 20 < 12_000_000 <= st["estimated_scene_bytes"], st
+
+
+def test_the_film_alone_can_exceed_the_limit():
+    s = stbvh.Scene()
+    s.add_triangles(*_soup(20))
+    accel = s.build()
+    cam = {"type": "perspective", "transforms": np.eye(4), "width": 8, "height": 8}
+    mats = {"base_color": [[0.8, 0.8, 0.8]], "emission": [[0, 0, 0]]}
+    lights = [{"type": "world", "color": [1, 1, 1], "strength": 1.0}]
+    limit = 4 << 20  # scene and tree are a few KiB; a 1024 x 1024 film is 48 MiB (4 floats x 3 copies)
+    img = stbvh.render(accel, cam, mats, lights, {"samples": 1, "memory_limit": limit})
+    assert img.shape == (8, 8, 4)
+    big = dict(cam, width=1024, height=1024)
+    with pytest.raises(MemoryError, match=r"render refused.*film 1024 x 1024 50331648 \+ scene data"):
+        stbvh.render(accel, big, mats, lights, {"samples": 1, "memory_limit": limit})
+    with pytest.raises(MemoryError, match=r"film 1024 x 1024 150994944"):  # AOVs: 12 floats per pixel
+        stbvh.render(accel, big, mats, lights, {"samples": 1, "memory_limit": limit, "aovs": True})
+    with pytest.raises(ValueError, match=r"settings\['memory_limit'\]"):
+        stbvh.render(accel, cam, mats, lights, {"memory_limit": -1})
+    # The default limit (half of physical memory) refuses the largest film the camera check allows.
+    with pytest.raises(MemoryError, match="render refused"):
+        stbvh.render(accel, dict(cam, width=65536, height=65536), mats, lights, {"samples": 1})
 
 
 @pytest.mark.parametrize("bad", [-1, 1.5, "1GB", True])

@@ -142,7 +142,10 @@ settings
   ``"rolling_shutter"``: False | True | ``"NONE"`` | ``"TOP"`` (Cycles' rolling shutter: rows are read
   out top to bottom; ``time = (t - ½)·d + (t_rs - ½)(1 - d) + ½`` with ``t_rs = 1 - row_from_bottom / H``),
   ``"rolling_shutter_duration"``: 0.1 (Cycles' ``rolling_shutter_duration`` d in [0, 1]),
-  ``"pass_seconds"``: 0.25 (target duration of one progressive pass; progress is called after each)
+  ``"pass_seconds"``: 0.25 (target duration of one progressive pass; progress is called after each),
+  ``"memory_limit"``: ``None`` (half of physical memory) | bytes (0 = no limit): a render whose film
+  (width x height x 4 floats, 12 with AOVs, x 3 copies) plus the scene's arrays and the acceleration
+  structure exceed it is refused with MemoryError giving the estimate and the limit
 ``}``
 
 Return value
@@ -234,6 +237,7 @@ _SETTINGS_DEFAULTS = {
     "pass_seconds": 0.25,
     "rolling_shutter": False,
     "rolling_shutter_duration": 0.1,
+    "memory_limit": None,
 }
 
 _LIGHT_KEYS = {
@@ -585,6 +589,8 @@ def normalize_settings(settings):
         s["rolling_shutter"] = _bool(rs, "settings['rolling_shutter']")
     s["rolling_shutter_duration"] = _number(s["rolling_shutter_duration"], "settings['rolling_shutter_duration']",
                                             0.0, 1.0)
+    if s["memory_limit"] is not None:
+        s["memory_limit"] = _number(s["memory_limit"], "settings['memory_limit']", 0, 1 << 62, integer=True)
     if s["shutter_curve"] is not None:
         c = _array(s["shutter_curve"], "settings['shutter_curve']", (None,))
         if c.size < 2:

@@ -18,6 +18,18 @@ namespace stbvh {
 /// widths 4 and 8) with a 45% margin; tests/python/test_memory_limit.py checks it stays above the measured peak.
 size_t estimate_build_bytes(const Scene& scene, const BuildConfig& config);
 
+/// Bytes of the scene's own arrays (positions, radii, indices, material ids, corner normals, instance data; a
+/// prototype's own tree is not counted): allocated by add_triangles / add_curves / add_instance before any build,
+/// and resident during every build and render over the scene.
+size_t estimate_scene_bytes(const Scene& scene);
+
+/// Floats per pixel of a render's film: the sums (RGBA; with AOVs also depth, depth count, normal, albedo).
+inline constexpr size_t film_channels(bool aovs) { return aovs ? 12 : 4; }
+/// Copies of the film alive at once: the sums, the resolved image and the array handed to Python.
+inline constexpr size_t kFilmCopies = 3;
+/// Bytes of a render's film: width * height * film_channels * kFilmCopies floats.
+size_t estimate_film_bytes(int width, int height, bool aovs);
+
 /// Bytes per reference of estimate_build_bytes.
 inline constexpr size_t kEstimateBytesPerReference = 160;
 /// Bytes of estimate_build_bytes independent of the scene (node pools, the root's arrays).
