@@ -62,7 +62,8 @@ clean:
 
 # Sanitizers and fuzzing (issue 10; docs/robustness.md) -----------------------------------------------------------
 # test-asan: C++ tests and the Python suite under AddressSanitizer + UndefinedBehaviorSanitizer (the module needs
-# the ASan runtime preloaded into python3). test-tsan: the threaded C++ tests under ThreadSanitizer.
+# the ASan runtime preloaded into python3). test-tsan: the threaded C++ tests and the Python concurrency test
+# under ThreadSanitizer (TSan runtime preloaded).
 # test-fuzz (part of `test`): every libFuzzer target for FUZZ_SECONDS from tests/fuzz/corpus, after replaying
 # tests/fuzz/regressions; built with clang + ASan + UBSan, it is also `test`'s reduced sanitizer pass. `fuzz`: the
 # same for LONG_FUZZ_SECONDS per target, plus the Python fuzzers (dump loader, render dicts) for as long.
@@ -76,30 +77,39 @@ FUZZ_SEED ?= 1
 FUZZ_RUNS ?= 30000
 LONG_FUZZ_SECONDS ?= 600
 FUZZERS := fuzz_scene_rays
-SAN_CMAKE := -DCMAKE_BUILD_TYPE=Release -DPython_EXECUTABLE=$(PY) -DSTBVH_BENCH=OFF
+FUZZ_CMAKE := -DCMAKE_BUILD_TYPE=Release -DPython_EXECUTABLE=$(PY) -DSTBVH_BENCH=OFF
+# Sanitizer builds: -O1 without LTO (ASan's recommended level, far cheaper to compile than -O3 + LTO) and only what
+# the sanitizer tests run: the C++ tests, the fuzz replays and the module variant this CPU imports (no tools,
+# benchmarks or second kernel variant). The Python suite then skips the tests that import the other variant.
+SAN_CMAKE := -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g" \
+             -DCMAKE_INTERPROCEDURAL_OPTIMIZATION=OFF -DPython_EXECUTABLE=$(PY) -DSTBVH_BENCH=OFF
+SAN_TARGETS := stbvh_tests $(FUZZERS:fuzz_%=replay_%) stbvh_host_module
+SAN_PYTEST := -p no:cacheprovider -k 'not baseline'
 ASAN_ENV := ASAN_OPTIONS=detect_leaks=0:abort_on_error=0:halt_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 TSAN_ENV := TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$(CURDIR)/tests/sanitize/tsan.supp"
 
 build-asan: deps
 	cmake -S . -B $(ASAN_BUILD) $(SAN_CMAKE) -DSTBVH_SANITIZE=address >/dev/null
-	cmake --build $(ASAN_BUILD) -j $(JOBS)
+	cmake --build $(ASAN_BUILD) -j $(JOBS) --target $(SAN_TARGETS)
 
 build-tsan: deps
 	cmake -S . -B $(TSAN_BUILD) $(SAN_CMAKE) -DSTBVH_SANITIZE=thread >/dev/null
-	cmake --build $(TSAN_BUILD) -j $(JOBS) --target stbvh_tests
+	cmake --build $(TSAN_BUILD) -j $(JOBS) --target stbvh_tests stbvh_host_module
 
 test-asan: build-asan
 	cd $(ASAN_BUILD) && $(ASAN_ENV) ctest --output-on-failure -j $(JOBS)
-	$(ASAN_ENV) LD_PRELOAD=$$(g++ -print-file-name=libasan.so) PYTHONPATH=$(CURDIR)/$(ASAN_BUILD)/python \
-	  $(PY) -m pytest -q -p no:cacheprovider tests/python
+	$(ASAN_ENV) LD_PRELOAD=$$(g++ -print-file-name=libasan.so) STBVH_BUILD=$(CURDIR)/$(ASAN_BUILD) \
+	  PYTHONPATH=$(CURDIR)/$(ASAN_BUILD)/python $(PY) -m pytest -q $(SAN_PYTEST) tests/python
 
 test-tsan: build-tsan
 	$(TSAN_ENV) $(TSAN_BUILD)/tests/native/stbvh_tests --gtest_filter='Concurrency*'
+	$(TSAN_ENV) LD_PRELOAD=$$(g++ -print-file-name=libtsan.so) STBVH_BUILD=$(CURDIR)/$(TSAN_BUILD) \
+	  PYTHONPATH=$(CURDIR)/$(TSAN_BUILD)/python $(PY) -m pytest -q $(SAN_PYTEST) tests/python/test_concurrency.py
 
 test-sanitize: test-asan test-tsan
 
 build-fuzz: deps
-	cmake -S . -B $(FUZZ_BUILD) $(SAN_CMAKE) -DSTBVH_FUZZ=ON -DSTBVH_TESTS=OFF -DCMAKE_CXX_COMPILER=clang++-14 >/dev/null
+	cmake -S . -B $(FUZZ_BUILD) $(FUZZ_CMAKE) -DSTBVH_FUZZ=ON -DSTBVH_TESTS=OFF -DCMAKE_CXX_COMPILER=clang++-14 >/dev/null
 	cmake --build $(FUZZ_BUILD) -j $(JOBS) --target $(FUZZERS)
 
 test-fuzz: build-fuzz

@@ -43,10 +43,18 @@ if(STBVH_X86 AND STBVH_PORTABLE_KERNELS)
   else()
     add_library(stbvh_core ALIAS stbvh_core_baseline)
   endif()
+  set(STBVH_HOST_MODULE _native_baseline)
+  if(STBVH_HOST_HAS_AVX2)
+    set(STBVH_HOST_MODULE _native_avx2)
+  endif()
 else()
   stbvh_add_core(stbvh_core ${STBVH_ARCH_HOST})
   stbvh_add_module(host stbvh_core)
+  set(STBVH_HOST_MODULE _native_host)
 endif()
+# The Python package with only the module variant this machine imports (sanitizer builds build just this).
+add_custom_target(stbvh_host_module)
+add_dependencies(stbvh_host_module _cpu ${STBVH_HOST_MODULE})
 
 # Command-line tools and benchmarks.
 add_subdirectory(tools)

@@ -52,14 +52,15 @@ def import_stbvh():
     try:
         import stbvh  # noqa: F401
         return stbvh
-    except ImportError:
-        pass
+    except ImportError as e:
+        on_path = e  # a broken module on sys.path (e.g. built for another Python) says why here
     try:
         from . import stbvh as bundled
         return bundled
     except ImportError as e:
-        raise RenderError("The STBVH native module is not installed (%s). Build the project "
-                          "(make build) or install the add-on zip." % e) from e
+        raise RenderError("The STBVH native module is not installed or does not load (stbvh on sys.path: %s; "
+                          "bundled copy: %s). Build the project (make build) or install the add-on zip."
+                          % (on_path, e)) from e
 
 
 def _report(engine, level, message):

@@ -166,3 +166,55 @@ def test_scene_over_the_memory_limit_is_refused(tmp_path, monkeypatch):
     assert sc.stbvh.memory_limit == 50  # the render setting's default: half of the machine's memory
     monkeypatch.undo()
     _alive_afterwards(tmp_path)
+
+
+@needs_renderer
+def test_film_over_the_memory_limit_is_refused(tmp_path, monkeypatch):
+    """A small scene (a few KiB to build) at 1024 x 1024: the film alone (48 MiB: 4 floats x 3 copies per pixel)
+    exceeds an 8 MiB limit, refused before any pixel is allocated and nothing written. Cycles has no limit."""
+    engine = _engine()
+    monkeypatch.setattr(engine, "memory_limit_bytes", lambda percent: 8 << 20)
+    sc = simple_scene(res=(1024, 1024), samples=1)
+    out = tmp_path / "film.png"
+    err = _render_to(sc, out)
+    last = engine.LAST
+    assert last["status"] == "error" and "MemoryError" in last["error"], last
+    assert "render refused" in last["error"] and "film 1024 x 1024" in last["error"], last["error"]
+    assert last["stats"]["accel"]["primitives"] > 0  # the build passed the same limit
+    assert err is not None and not out.exists()
+    monkeypatch.undo()
+    _alive_afterwards(tmp_path)
+
+
+def test_native_module_built_for_another_python_is_reported(tmp_path, monkeypatch):
+    """A _native module this Python cannot initialise (as one built for another Python version: ImportError
+    at import, here a shared object without PyInit__native_*), both on sys.path and bundled: an error naming
+    the import failure, and Blender lives. Cycles: built into Blender, no such case."""
+    import shutil
+    import sys
+
+    import stbvh
+    engine = _engine()
+    pkg = tmp_path / "stbvh"
+    shutil.copytree(os.path.dirname(stbvh.__file__), pkg)
+    cpu = next(f for f in os.listdir(pkg) if f.startswith("_cpu"))
+    natives = [f for f in os.listdir(pkg) if f.startswith("_native_")]
+    assert natives
+    for f in natives:
+        shutil.copy(pkg / cpu, pkg / f)  # a valid shared object, but not this module
+    before = {k for k in sys.modules if k == "stbvh" or k.startswith("stbvh.")}
+    for k in before:
+        monkeypatch.delitem(sys.modules, k)
+    monkeypatch.setitem(sys.modules, engine.__package__ + ".stbvh", None)  # the bundled copy: unimportable
+    monkeypatch.setattr(sys, "path", [str(tmp_path)] + sys.path)
+    try:
+        simple_scene()
+        err = run_render()
+        assert engine.LAST["status"] == "error", engine.LAST
+        assert "native module" in engine.LAST["error"] and "PyInit__native_" in engine.LAST["error"], engine.LAST
+        assert err is not None
+    finally:
+        for k in [k for k in sys.modules if (k == "stbvh" or k.startswith("stbvh.")) and k not in before]:
+            del sys.modules[k]
+        monkeypatch.undo()
+    _alive_afterwards(tmp_path)
