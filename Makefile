@@ -62,7 +62,8 @@ clean:
 
 # Sanitizers and fuzzing (issue 10; docs/robustness.md) -----------------------------------------------------------
 # test-asan: C++ tests and the Python suite under AddressSanitizer + UndefinedBehaviorSanitizer (the module needs
-# the ASan runtime preloaded into python3). test-tsan: the threaded C++ tests and the Python concurrency test
+# the ASan runtime preloaded into python3, and libstdc++ with it: otherwise ASan's __cxa_throw interceptor finds no
+# real __cxa_throw and the first C++ exception, any ValueError from the module, kills the process). test-tsan: the threaded C++ tests and the Python concurrency test
 # under ThreadSanitizer (TSan runtime preloaded).
 # test-fuzz (part of `test`): every libFuzzer target for FUZZ_SECONDS from tests/fuzz/corpus, after replaying
 # tests/fuzz/regressions; built with clang + ASan + UBSan, it is also `test`'s reduced sanitizer pass. `fuzz`: the
@@ -98,7 +99,8 @@ build-tsan: deps
 
 test-asan: build-asan
 	cd $(ASAN_BUILD) && $(ASAN_ENV) ctest --output-on-failure -j $(JOBS)
-	$(ASAN_ENV) LD_PRELOAD=$$(g++ -print-file-name=libasan.so) STBVH_BUILD=$(CURDIR)/$(ASAN_BUILD) \
+	$(ASAN_ENV) LD_PRELOAD="$$(g++ -print-file-name=libasan.so) $$(g++ -print-file-name=libstdc++.so)" \
+	  STBVH_BUILD=$(CURDIR)/$(ASAN_BUILD) \
 	  PYTHONPATH=$(CURDIR)/$(ASAN_BUILD)/python $(PY) -m pytest -q $(SAN_PYTEST) tests/python
 
 test-tsan: build-tsan
