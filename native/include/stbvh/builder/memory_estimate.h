@@ -18,7 +18,7 @@ namespace stbvh {
 /// widths 4 and 8) with a 45% margin; tests/python/test_memory_limit.py checks it stays above the measured peak.
 size_t estimate_build_bytes(const Scene& scene, const BuildConfig& config);
 
-/// Bytes of the scene's own arrays (positions, radii, indices, material ids, corner normals, instance data; a
+/// Bytes of the scene's own arrays (positions, radii, indices, material ids, corner normals and UVs, instance data; a
 /// prototype's own tree is not counted): allocated by add_triangles / add_curves / add_instance before any build,
 /// and resident during every build and render over the scene.
 size_t estimate_scene_bytes(const Scene& scene);
