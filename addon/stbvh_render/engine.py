@@ -52,14 +52,15 @@ def import_stbvh():
     try:
         import stbvh  # noqa: F401
         return stbvh
-    except ImportError:
-        pass
+    except ImportError as e:
+        on_path = e  # a broken module on sys.path (e.g. built for another Python) says why here
     try:
         from . import stbvh as bundled
         return bundled
     except ImportError as e:
-        raise RenderError("The STBVH native module is not installed (%s). Build the project "
-                          "(make build) or install the add-on zip." % e) from e
+        raise RenderError("The STBVH native module is not installed or does not load (stbvh on sys.path: %s; "
+                          "bundled copy: %s). Build the project (make build) or install the add-on zip."
+                          % (on_path, e)) from e
 
 
 def _report(engine, level, message):
@@ -580,10 +581,10 @@ def _render_exported(engine, depsgraph, ex, stats):
         engine.update_stats("Building BVH", "%d%% | %s" % (int(100 * fraction), summary))
         return not _test_break(engine)
 
+    memory_limit = memory_limit_bytes(int(getattr(s, "memory_limit", 50)))
     try:
         accel = build_accel(stbvh, ex, method=s.bvh_method, width=int(s.bvh_width), threads=int(s.threads),
-                            progress=build_progress,
-                            memory_limit=memory_limit_bytes(int(getattr(s, "memory_limit", 50))))
+                            progress=build_progress, memory_limit=memory_limit)
     except stbvh.Cancelled:
         LAST["status"] = "cancelled"
         stats("Cancelled", summary)
@@ -608,6 +609,7 @@ def _render_exported(engine, depsgraph, ex, stats):
     LAST["region"] = (rx, ry, rw, rh)
     ex.settings.update(_settings(scene, view_layer))
     camera, materials, lights, settings = export.renderer_inputs(ex)
+    settings["memory_limit"] = memory_limit  # the film counts too (scene + tree + film)
     samples = settings["samples"]
     last_draw = [0.0]
     t_start = time.perf_counter()
