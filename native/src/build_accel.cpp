@@ -64,10 +64,11 @@ class TreeAccel final : public Accel {
         const Scene& s = *scene_;
         const uint32_t trees = config.method == BuildMethod::PerSegment ? s.max_segments() : 1;
         if (config.method == BuildMethod::PerSegment) cfg.temporal_splits = false;
-        double cost = 0.0, root_area = 0.0;
+        auto tree_range = [trees](uint32_t k) {
+            return trees == 1 ? TimeRange(0.0f, 1.0f) : TimeRange(float(k) / float(trees), float(k + 1) / float(trees));
+        };
         for (uint32_t k = 0; k < trees; ++k) {
-            const TimeRange range = trees == 1 ? TimeRange(0.0f, 1.0f)
-                                               : TimeRange(float(k) / float(trees), float(k + 1) / float(trees));
+            const TimeRange range = tree_range(k);
             MemoryCounter counter;  // this tree's temporary references
             MbsahBuilder<N> builder(s, cfg, counter);
             trees_.push_back(builder.build(range));
@@ -76,7 +77,13 @@ class TreeAccel final : public Accel {
             const size_t tree = builder.tree_bytes();
             stats_.peak_build_bytes = std::max(stats_.peak_build_bytes,
                                                stats_.bytes + std::max(counter.peak() + tree, tree + builder.layout_extra_bytes()));
-            const TreeFigures f = tree_figures(s, trees_.back(), range);
+            stats_.bytes += trees_.back().bytes();
+        }
+        stats_.build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        // Statistics walk every tree: outside the timed build.
+        double cost = 0.0, root_area = 0.0;
+        for (uint32_t k = 0; k < trees; ++k) {
+            const TreeFigures f = tree_figures(s, trees_[k], tree_range(k));
             stats_.spatial_nodes += f.spatial;
             stats_.static_nodes += f.static_nodes;
             stats_.temporal_nodes += f.temporal;
@@ -84,9 +91,7 @@ class TreeAccel final : public Accel {
             stats_.leaf_refs += f.leaf_refs;
             cost += f.cost;
             root_area += f.root_area;
-            stats_.bytes += trees_.back().bytes();
         }
-        stats_.build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         stats_.trees = trees;
         stats_.nodes = stats_.static_nodes + stats_.spatial_nodes + stats_.temporal_nodes;
         stats_.sah_cost = root_area > 0.0 ? cost / root_area : 0.0;

@@ -9,13 +9,11 @@
 
 namespace stbvh {
 
-/// Up to four static triangles; unused lanes have geom_id kInvalidId (and are filled from lane 0 on).
+/// Up to four static triangles; unused lanes have geom_id kInvalidId (and are filled from lane 0 on). A leaf's
+/// blocks are all full but the last, so its lane counts follow from the leaf's primitive count.
 struct alignas(16) Triangle4Block {
     Triangle4 tri;
     uint32_t geom_id[4], prim_id[4];
-
-    /// Number of used lanes.
-    int count() const { return 1 + (geom_id[1] != kInvalidId) + (geom_id[2] != kInvalidId) + (geom_id[3] != kInvalidId); }
 };
 
 }  // namespace stbvh

@@ -22,9 +22,10 @@ class LeafIntersector {
     STBVH_INLINE float closest(NodeRef ref, Hit& hit) {
         if (ref.kind() != NodeRef::LeafTriangles) return closest(ref.leaf_first(), ref.leaf_count(), hit);
         if (lr_.ray.mask == 0) return std::min(lr_.ray.tfar, hit.t);  // inline triangles are visible to every ray kind
+        // Every block but the last is full: the lane count comes from the reference, not from the block.
         const Triangle4Block* b = blocks_ + ref.leaf_first();
-        for (uint64_t k = 0, blocks = (ref.leaf_count() + 3) / 4; k < blocks; ++k)
-            flush(b[k].tri, b[k].geom_id, b[k].prim_id, b[k].count(), hit);
+        for (int64_t left = int64_t(ref.leaf_count()); left > 0; left -= 4, ++b)
+            flush(b->tri, b->geom_id, b->prim_id, int(std::min<int64_t>(left, 4)), hit);
         return std::min(lr_.ray.tfar, hit.t);
     }
 
@@ -34,8 +35,8 @@ class LeafIntersector {
         if (lr_.ray.mask == 0) return false;
         const Triangle4Block* b = blocks_ + ref.leaf_first();
         Hit hit;
-        for (uint64_t k = 0, blocks = (ref.leaf_count() + 3) / 4; k < blocks; ++k) {
-            flush(b[k].tri, b[k].geom_id, b[k].prim_id, b[k].count(), hit);
+        for (int64_t left = int64_t(ref.leaf_count()); left > 0; left -= 4, ++b) {
+            flush(b->tri, b->geom_id, b->prim_id, int(std::min<int64_t>(left, 4)), hit);
             if (hit.valid()) return true;
         }
         return false;

@@ -17,12 +17,25 @@
 
 namespace stbvh {
 
-/// Per-ray constants for node tests: reciprocal direction and near/far plane offsets into a node.
+/// Far distances are scaled up by this (Ize 2013, "Robust BVH ray traversal": 1 + 2 gamma_3).
+inline constexpr float kRobustFar = 1.0f + 8.0f * FLT_EPSILON;
+
+/// Per-ray constants for node tests: reciprocal direction and near/far plane offsets into a node, and the
+/// constants of the fused form (Embree's): a slab distance is fma(plane, rdir, -org * rdir), one instruction.
+/// org * rdir is rounded once; to stay conservative the near form subtracts it rounded up and the far form
+/// rounded down (one ulp each way), so the fused distances bound the exact (plane - org) * rdir as the
+/// subtract-then-multiply form does, and the far side's robust factor is folded into its own rdir.
 template <int N>
 struct NodeRay {
     float org[3], rdir[3];
+    float rdir_far[3];                   ///< rdir * kRobustFar
+    float org_rdir_near[3];              ///< >= org * rdir (exactly)
+    float org_rdir_far[3];               ///< <= org * rdir_far (exactly)
     int near_off[3], far_off[3];  ///< float offsets of the near/far lower-or-upper array of each axis
     float tnear, tfar, time;
+    /// Some direction component is exactly 0 (rdir = +-inf): plane * inf - org * inf would be inf - inf, so
+    /// such rays take the subtract-then-multiply form.
+    bool exact_axis = false;
 
     explicit NodeRay(const Ray& r) : tnear(r.tnear), tfar(r.tfar), time(r.time) {
         for (int a = 0; a < 3; ++a) {
@@ -31,8 +44,12 @@ struct NodeRay {
             // inside gives -inf/+inf, and one whose face the origin lies on gives 0 * inf = NaN, which the min/max
             // below ignore (NaN never tightens [tn, tf]), so a ray along a box face still enters the box.
             if (d != 0.0f && std::fabs(d) < 1e-18f) d = std::copysign(1e-18f, d);
+            exact_axis |= d == 0.0f;
             org[a] = r.org[a];
             rdir[a] = 1.0f / d;
+            rdir_far[a] = rdir[a] * kRobustFar;
+            org_rdir_near[a] = std::nextafter(org[a] * rdir[a], INFINITY);
+            org_rdir_far[a] = std::nextafter(org[a] * rdir_far[a], -INFINITY);
             const bool neg = rdir[a] < 0.0f;
             near_off[a] = (2 * a + (neg ? 1 : 0)) * N;
             far_off[a] = (2 * a + (neg ? 0 : 1)) * N;
@@ -46,9 +63,6 @@ inline constexpr int kDeltaOffset = kPlanes * N;
 // The deltas of a spatial node follow the bounds of its StaticNode base directly.
 static_assert(offsetof(StaticNode<8>, bounds) + kDeltaOffset<8> * sizeof(float) == sizeof(StaticNode<8>));
 static_assert(offsetof(StaticNode<4>, bounds) + kDeltaOffset<4> * sizeof(float) == sizeof(StaticNode<4>));
-/// Far distances are scaled up by this (Ize 2013, "Robust BVH ray traversal": 1 + 2 gamma_3).
-inline constexpr float kRobustFar = 1.0f + 8.0f * FLT_EPSILON;
-
 /// Scalar reference for any N: `base` points at the node's bound planes; with `Moving` the deltas follow them.
 /// Returns the hit mask, writes entry distances.
 template <int N, bool Moving>
@@ -73,7 +87,7 @@ inline uint32_t intersect_node_scalar(const float* base, const NodeRay<N>& r, fl
 
 #if defined(__AVX2__)
 template <bool Moving>
-inline uint32_t intersect_node_simd(const float* base, const NodeRay<8>& r, float tfar, float* dist) {
+inline uint32_t intersect_node_sub(const float* base, const NodeRay<8>& r, float tfar, float* dist) {
     const __m256 t = _mm256_set1_ps(r.time);
     __m256 tn = _mm256_set1_ps(r.tnear), tf = _mm256_set1_ps(tfar);
     for (int a = 0; a < 3; ++a) {
@@ -89,6 +103,29 @@ inline uint32_t intersect_node_simd(const float* base, const NodeRay<8>& r, floa
     }
     _mm256_storeu_ps(dist, tn);
     return uint32_t(_mm256_movemask_ps(_mm256_cmp_ps(tn, tf, _CMP_LE_OQ)));
+}
+/// The fused form (NodeRay): per axis one FMA for the near and one for the far planes.
+template <bool Moving>
+inline uint32_t intersect_node_fused(const float* base, const NodeRay<8>& r, float tfar, float* dist) {
+    const __m256 t = _mm256_set1_ps(r.time);
+    __m256 tn = _mm256_set1_ps(r.tnear), tf = _mm256_set1_ps(tfar);
+    for (int a = 0; a < 3; ++a) {
+        __m256 nb = _mm256_load_ps(base + r.near_off[a]), fb = _mm256_load_ps(base + r.far_off[a]);
+        if constexpr (Moving) {
+            nb = _mm256_fmadd_ps(t, _mm256_load_ps(base + r.near_off[a] + kDeltaOffset<8>), nb);
+            fb = _mm256_fmadd_ps(t, _mm256_load_ps(base + r.far_off[a] + kDeltaOffset<8>), fb);
+        }
+        // Slab distance first: MAXPS/MINPS return the second operand when either is NaN.
+        tn = _mm256_max_ps(_mm256_fmsub_ps(nb, _mm256_set1_ps(r.rdir[a]), _mm256_set1_ps(r.org_rdir_near[a])), tn);
+        tf = _mm256_min_ps(_mm256_fmsub_ps(fb, _mm256_set1_ps(r.rdir_far[a]), _mm256_set1_ps(r.org_rdir_far[a])), tf);
+    }
+    _mm256_storeu_ps(dist, tn);
+    return uint32_t(_mm256_movemask_ps(_mm256_cmp_ps(tn, tf, _CMP_LE_OQ)));
+}
+/// Either form, as the ray needs.
+template <bool Moving>
+inline uint32_t intersect_node_simd(const float* base, const NodeRay<8>& r, float tfar, float* dist) {
+    return r.exact_axis ? intersect_node_sub<Moving>(base, r, tfar, dist) : intersect_node_fused<Moving>(base, r, tfar, dist);
 }
 inline uint32_t time_mask_simd(const TemporalNode<8>& node, float time) {
     const __m256 t = _mm256_set1_ps(time);
