@@ -3,6 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cfloat>
+#include <cmath>
 #include <random>
 
 #include "random_scene.h"
@@ -64,15 +67,79 @@ TEST(LinearBounds, ConservativeForCurvedMotionAtHundredsOfTimesPerSegment) {
                     const Vec3f dl = global.bounds1.lower - global.bounds0.lower;
                     const Vec3f du = global.bounds1.upper - global.bounds0.upper;
                     const BBox3f trav(global.bounds0.lower + dl * t, global.bounds0.upper + du * t);
+                    // ... and with one rounding, as the AVX2 node test's fused multiply-add does.
+                    BBox3f fused;
+                    for (int a = 0; a < 3; ++a) {
+                        fused.lower[a] = std::fma(t, dl[a], global.bounds0.lower[a]);
+                        fused.upper[a] = std::fma(t, du[a], global.bounds0.upper[a]);
+                    }
                     ASSERT_TRUE(local.contains(box)) << "geom steps " << g.steps << " prim " << prim << " t " << t
                                                      << " range [" << range.lower << ", " << range.upper << "]";
                     ASSERT_TRUE(trav.contains(box)) << "global bounds, steps " << g.steps << " t " << t;
+                    ASSERT_TRUE(fused.contains(box)) << "global bounds (fused), steps " << g.steps << " t " << t;
                     ++checks;
                 }
             }
         }
     }
     EXPECT_GT(checks, 100000u);
+}
+
+/// Traversal's evaluation of global bounds at t (lower or upper plane), fused or not.
+float eval_plane(float g0, float g1, float t, bool fused) {
+    const float d = g1 - g0;
+    return fused ? std::fma(t, d, g0) : g0 + t * d;
+}
+
+// The global form of local bounds must stay outside the exact local line at every time of the range, in both
+// evaluation forms, also for tiny late ranges (large extrapolation factors |s|) and large offsets; and its slack
+// must stay within a few ulps of the magnitudes involved (the old (1 + |s|) padding grew 1000x on such ranges).
+TEST(LinearBounds, GlobalFormConservativeAndTightForLateTinyRanges) {
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    size_t checks = 0;
+    double worst_slack = 0.0;  // largest padding at the range ends, in units of FLT_EPSILON * magnitude
+    for (int trial = 0; trial < 4000; ++trial) {
+        const float offset = std::pow(10.0f, -2.0f + 6.0f * u(rng)) * (u(rng) < 0.5f ? -1.0f : 1.0f);
+        const float motion = std::pow(10.0f, -4.0f + 5.0f * u(rng));
+        const float width = std::pow(10.0f, -5.0f + 5.0f * u(rng));
+        const float r0 = std::min(u(rng), 1.0f - width);
+        const TimeRange range{r0, trial % 4 == 0 ? 1.0f : std::min(1.0f, r0 + width)};
+        if (!(range.size() > 0.0f)) continue;
+        BBox3f b0, b1;
+        for (int a = 0; a < 3; ++a) {
+            const float lo0 = offset + motion * (u(rng) - 0.5f), lo1 = offset + motion * (u(rng) - 0.5f);
+            b0.lower[a] = lo0, b0.upper[a] = lo0 + motion * u(rng);
+            b1.lower[a] = lo1, b1.upper[a] = lo1 + motion * u(rng);
+        }
+        const LBBox3f local(b0, b1);
+        const LBBox3f global = local.global(range);
+        for (int i = 0; i <= 64; ++i) {
+            float t = range.lower + range.size() * float(i) / 64.0f;
+            t = std::min(std::max(t, range.lower), range.upper);
+            const double f = (double(t) - double(range.lower)) / (double(range.upper) - double(range.lower));
+            for (int a = 0; a < 3; ++a) {
+                const double lo = double(b0.lower[a]) + f * (double(b1.lower[a]) - double(b0.lower[a]));
+                const double hi = double(b0.upper[a]) + f * (double(b1.upper[a]) - double(b0.upper[a]));
+                for (bool fused : {false, true}) {
+                    ASSERT_LE(double(eval_plane(global.bounds0.lower[a], global.bounds1.lower[a], t, fused)), lo)
+                        << "trial " << trial << " t " << t << " range [" << range.lower << ", " << range.upper << "]";
+                    ASSERT_GE(double(eval_plane(global.bounds0.upper[a], global.bounds1.upper[a], t, fused)), hi)
+                        << "trial " << trial << " t " << t << " range [" << range.lower << ", " << range.upper << "]";
+                    ++checks;
+                }
+            }
+        }
+        // Slack at the range start, against the magnitudes of the local and global bounds.
+        for (int a = 0; a < 3; ++a) {
+            const double m = std::max({std::fabs(b0.lower[a]), std::fabs(b1.lower[a]), std::fabs(global.bounds0.lower[a]),
+                                       std::fabs(global.bounds1.lower[a])});
+            const double at = double(eval_plane(global.bounds0.lower[a], global.bounds1.lower[a], range.lower, false));
+            worst_slack = std::max(worst_slack, (double(b0.lower[a]) - at) / (double(FLT_EPSILON) * m));
+        }
+    }
+    EXPECT_GT(checks, 1000000u);
+    EXPECT_LT(worst_slack, 40.0) << "padding no longer tight";
 }
 
 TEST(LinearBounds, ExactLerpForOneSegmentAndTightAtStepTimes) {

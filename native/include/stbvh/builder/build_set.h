@@ -1,6 +1,7 @@
 #pragma once
 /// \file A set of build primitives over one time range, and the aggregate figures the MBSAH needs.
 
+#include <cstring>
 #include <memory>
 
 #include <tbb/blocked_range.h>
@@ -19,6 +20,7 @@ struct SetInfo {
     float min_segment_size = 2.0f; ///< smallest motion segment duration of any primitive
     uint32_t max_segments = 0;     ///< most total segments of any primitive
     uint32_t max_segments_geom = 0;///< geometry of that primitive (its steps align temporal splits)
+    bool static_bounds = true;     ///< every primitive's bounds are bit for bit the same at both ends of the range
 
     void merge(const SetInfo& o) {
         lbounds.extend(o.lbounds);
@@ -26,6 +28,7 @@ struct SetInfo {
         segments += o.segments;
         min_segment_size = std::min(min_segment_size, o.min_segment_size);
         if (o.max_segments > max_segments) max_segments = o.max_segments, max_segments_geom = o.max_segments_geom;
+        static_bounds &= o.static_bounds;
     }
 };
 
@@ -62,6 +65,7 @@ inline SetInfo compute_set_info(const Scene& scene, const PrimRef* refs, size_t 
             info.segments += p.active_segments;
             info.min_segment_size = std::min(info.min_segment_size, segment_duration(scene.geometries[p.geom_id]));
             if (p.total_segments > info.max_segments) info.max_segments = p.total_segments, info.max_segments_geom = p.geom_id;
+            info.static_bounds &= std::memcmp(&p.lbounds.bounds0, &p.lbounds.bounds1, sizeof(BBox3f)) == 0;
         }
         if (r.begin() != r.end()) info.lbounds.extend(lb.get());
         return info;

@@ -67,6 +67,10 @@ class MbsahBuilder {
         ObjectSplit object;
         float time = 0.0f;
         KWaySplit kway;
+        /// For a Leaf: the kind the cheapest split has (its object, time or kway fields are set), used when
+        /// the node splits this child anyway to fill a slot; the same split a search without the leaf
+        /// option finds, kept so the search does not run twice.
+        Kind fill = Median;
     };
     struct Child {
         BuildSet set;
@@ -78,44 +82,52 @@ class MbsahBuilder {
         return set.size() > size_t(config_.min_leaf_size) && depth < config_.max_depth;
     }
 
-    /// The MBSAH decision of algorithm 1 (lines 2-10), with forced splits for oversized leaves. With
-    /// `allow_leaf` false (filling a node's free slots) the cheapest split is returned even when a leaf
-    /// would be cheaper.
-    Split find_split(const BuildSet& set, int depth, bool allow_leaf = true) const {
+    /// The MBSAH decision of algorithm 1 (lines 2-10), with forced splits for oversized leaves. When a leaf
+    /// wins, Split::fill names the cheapest split (what a search without the leaf option returns).
+    Split find_split(const BuildSet& set, int depth) const {
         Split s;
         const size_t n = set.size();
         if (!splittable(set, depth)) return s;
         const float wa = set.weighted_area();
         const float leaf_cost = config_.intersection_cost * sah_blocks(set.info.segments, config_.sah_block_size) * wa;
         const float base = config_.traversal_cost * wa;
+        constexpr float kInf = std::numeric_limits<float>::infinity();
 
-        float best = allow_leaf && n <= size_t(config_.max_leaf_size) ? leaf_cost : std::numeric_limits<float>::infinity();
+        // `best` includes the leaf (when allowed), `fill_best` does not; split data is shared (the leaf has none).
+        const float leaf = n <= size_t(config_.max_leaf_size) ? leaf_cost : kInf;
+        float best = leaf, fill_best = kInf;
+        typename Split::Kind fill = Split::Median;
+        auto offer = [&](typename Split::Kind kind, float cost) {
+            if (!(cost < fill_best)) return false;
+            fill_best = cost, fill = kind;
+            if (cost < best) best = cost;
+            return true;
+        };
         const ObjectSplit os = find_object_split(set, config_.max_bins, config_.sah_block_size);
-        const float object_cost =
-            os.valid() ? base + config_.intersection_cost * os.cost * set.range.size() : std::numeric_limits<float>::infinity();
-        if (object_cost < best) best = object_cost, s.kind = Split::Object, s.object = os;
+        const float object_cost = os.valid() ? base + config_.intersection_cost * os.cost * set.range.size() : kInf;
+        if (offer(Split::Object, object_cost)) s.object = os;
 
         if (config_.temporal_splits && !(object_cost < config_.theta * leaf_cost) &&
             set.range.size() > 1.01f * set.info.min_segment_size) {
             const TemporalSplit ts = find_temporal_split(scene_, set, config_.sah_block_size);
-            if (ts.valid()) {
-                const float temporal_cost = config_.lambda * (base + config_.intersection_cost * ts.cost);
-                if (temporal_cost < best) best = temporal_cost, s.kind = Split::Temporal, s.time = ts.time;
-            }
+            if (ts.valid() && offer(Split::Temporal, config_.lambda * (base + config_.intersection_cost * ts.cost)))
+                s.time = ts.time;
             // Neither pays: look one level further, at k intervals (fast multi-turn motion).
-            if (s.kind != Split::Temporal && config_.kway_temporal >= 2 && n > size_t(config_.max_leaf_size) &&
+            if (fill != Split::Temporal && config_.kway_temporal >= 2 && n > size_t(config_.max_leaf_size) &&
                 !(object_cost < config_.kway_theta * leaf_cost)) {
                 const KWayCosts costs{config_.traversal_cost, config_.intersection_cost, config_.sah_block_size, config_.max_bins};
                 PrimRefVector scratch{CountingAllocator<PrimRef>(&counter_)};
                 scratch.reserve(n);
                 const KWaySplit ks = find_kway_temporal_split(scene_, set, std::min(config_.kway_temporal, N), costs, scratch);
                 // Against the object split seen just as far ahead (both sides' next level), not its one-level cost.
-                const float ahead = os.valid() ? base + object_lookahead_cost(scene_, set, os, costs, scratch) : best;
+                const float ahead = os.valid() ? base + object_lookahead_cost(scene_, set, os, costs, scratch) : fill_best;
                 const float kway_cost = config_.lambda * (base + ks.cost);
-                if (ks.valid() && kway_cost < best && kway_cost < ahead) best = kway_cost, s.kind = Split::KWay, s.kway = ks;
+                if (ks.valid() && kway_cost < ahead && offer(Split::KWay, kway_cost)) s.kway = ks;
             }
         }
-        if (s.kind == Split::Leaf && (n > size_t(config_.max_leaf_size) || !allow_leaf)) s.kind = Split::Median;
+        s.fill = fill;
+        s.kind = best < leaf ? fill : Split::Leaf;
+        if (s.kind == Split::Leaf && n > size_t(config_.max_leaf_size)) s.kind = Split::Median;
         return s;
     }
 
@@ -270,8 +282,7 @@ class MbsahBuilder {
                 if (area > best_area) best_area = area, pick = i;
             }
             if (pick < 0) break;
-            if (children[pick].split.kind == Split::Leaf)
-                children[pick].split = find_split(children[pick].set, depth + 1, /*allow_leaf=*/false);
+            if (children[pick].split.kind == Split::Leaf) children[pick].split.kind = children[pick].split.fill;
             if (children[pick].split.kind == Split::KWay) {
                 count = perform_kway(children, pick, count, depth);
                 temporal = true;

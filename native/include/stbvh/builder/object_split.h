@@ -53,12 +53,16 @@ inline ObjectSplit find_object_split(const BuildSet& set, int max_bins, int bloc
     for (int a = 0; a < 3; ++a) scale[a] = extent[a] > 0.0f ? float(bins) * 0.99999f / extent[a] : 0.0f;
 
     const PrimRef* refs = set.data();
+    // Static bounds (every static mesh): bin the start bounds only and copy them to the end afterwards, the
+    // same bins at half the merging work.
+    const bool start_only = set.info.static_bounds;
     auto accumulate = [&](ObjectBins& acc, size_t begin, size_t end) {
         for (size_t i = begin; i != end; ++i) {
             const Vec3f c = refs[i].center();
             for (int a = 0; a < 3; ++a) {
                 const int b = std::min(std::max(int((c[a] - cb.lower[a]) * scale[a]), 0), bins - 1);
-                acc.bounds[a][b].extend(refs[i]);
+                if (start_only) acc.bounds[a][b].extend_start(refs[i]);
+                else acc.bounds[a][b].extend(refs[i]);
                 acc.segments[a][b] += refs[i].active_segments;
             }
         }
@@ -73,6 +77,9 @@ inline ObjectSplit find_object_split(const BuildSet& set, int max_bins, int bloc
             [&](const tbb::blocked_range<size_t>& r, ObjectBins acc) { accumulate(acc, r.begin(), r.end()); return acc; },
             [&](ObjectBins a, const ObjectBins& b) { a.merge(b, bins); return a; });
     }
+    if (start_only)
+        for (int a = 0; a < 3; ++a)
+            for (int b = 0; b < bins; ++b) all.bounds[a][b].static_to_end();
 
     ObjectSplit best;
     for (int a = 0; a < 3; ++a) {

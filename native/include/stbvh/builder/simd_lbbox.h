@@ -26,6 +26,14 @@ struct SimdLBBox {
         lo1 = _mm_min_ps(lo1, _mm_loadu_ps(f + 6));
         hi1 = _mm_max_ps(hi1, _mm_loadu_ps(f + 9));
     }
+    /// Merge only the bounds at the start of the range (a set whose bounds are static: see static_to_end).
+    void extend_start(const PrimRef& p) {
+        const float* f = &p.lbounds.bounds0.lower.x;
+        lo0 = _mm_min_ps(lo0, _mm_loadu_ps(f + 0));
+        hi0 = _mm_max_ps(hi0, _mm_loadu_ps(f + 3));
+    }
+    /// After extend_start only: the end bounds are the start bounds (what extend would have merged).
+    void static_to_end() { lo1 = lo0, hi1 = hi0; }
     void extend(const SimdLBBox& o) {
         lo0 = _mm_min_ps(lo0, o.lo0), hi0 = _mm_max_ps(hi0, o.hi0);
         lo1 = _mm_min_ps(lo1, o.lo1), hi1 = _mm_max_ps(hi1, o.hi1);

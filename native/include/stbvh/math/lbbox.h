@@ -41,8 +41,16 @@ struct LBBox3f {
         auto ex = [&](Vec3f a, Vec3f b, float s) { return a + (b - a) * s; };
         BBox3f g0(ex(bounds0.lower, bounds1.lower, s0), ex(bounds0.upper, bounds1.upper, s0));
         BBox3f g1(ex(bounds0.lower, bounds1.lower, s1), ex(bounds0.upper, bounds1.upper, s1));
-        // Rounding slack: relative to the magnitudes that appear in the extrapolation and evaluation.
-        const float k = 16.0f * FLT_EPSILON * (1.0f + std::max(std::fabs(s0), std::fabs(s1)));
+        // Rounding slack, relative to the largest magnitude m of the local and global bounds (u = FLT_EPSILON / 2):
+        // - extrapolation g = fl(b0 + fl(fl(b1 - b0) * s)) against the exact X = b0 + (b1 - b0) s: three roundings
+        //   of the term (b1 - b0) s = X - b0, whose size is at most |X| + |b0| <= 2m, and one of b0: <= 7um;
+        // - the padding itself, fl(g -+ e): <= um;
+        // - traversal's lower + t * delta with delta = fl(g1' - g0'), |delta| <= 2m, t in [0, 1], with or without
+        //   a fused multiply-add: <= 5um.
+        // Together at most 13um below (above) the exact line through X0 and X1, which is the local bound at every
+        // t of the range. The slack below is 32um (and FLT_MIN for underflow). The extrapolation factor |s| needs
+        // no term of its own: it enters only through |g|, which is part of m.
+        const float k = 16.0f * FLT_EPSILON;
         for (int a = 0; a < 3; ++a) {
             float mlo = std::max(std::max(std::fabs(bounds0.lower[a]), std::fabs(bounds1.lower[a])),
                                  std::max(std::fabs(g0.lower[a]), std::fabs(g1.lower[a])));

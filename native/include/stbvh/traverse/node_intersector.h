@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 
 #if defined(__AVX2__) || defined(__SSE4_1__)
 #include <immintrin.h>
@@ -19,6 +20,18 @@ namespace stbvh {
 
 /// Far distances are scaled up by this (Ize 2013, "Robust BVH ray traversal": 1 + 2 gamma_3).
 inline constexpr float kRobustFar = 1.0f + 8.0f * FLT_EPSILON;
+
+/// The next float above x (x for +inf and NaN); next_down(x) = -next_up(-x). Inline bit steps (nextafterf is a call).
+inline float next_up(float x) {
+    if (!(x < INFINITY)) return x;
+    if (x == 0.0f) return FLT_TRUE_MIN;
+    uint32_t bits;
+    std::memcpy(&bits, &x, sizeof bits);
+    bits += x > 0.0f ? 1u : uint32_t(-1);
+    std::memcpy(&x, &bits, sizeof bits);
+    return x;
+}
+inline float next_down(float x) { return -next_up(-x); }
 
 /// Per-ray constants for node tests: reciprocal direction and near/far plane offsets into a node, and the
 /// constants of the fused form (Embree's): a slab distance is fma(plane, rdir, -org * rdir), one instruction.
@@ -48,8 +61,8 @@ struct NodeRay {
             org[a] = r.org[a];
             rdir[a] = 1.0f / d;
             rdir_far[a] = rdir[a] * kRobustFar;
-            org_rdir_near[a] = std::nextafter(org[a] * rdir[a], INFINITY);
-            org_rdir_far[a] = std::nextafter(org[a] * rdir_far[a], -INFINITY);
+            org_rdir_near[a] = next_up(org[a] * rdir[a]);
+            org_rdir_far[a] = next_down(org[a] * rdir_far[a]);
             const bool neg = rdir[a] < 0.0f;
             near_off[a] = (2 * a + (neg ? 1 : 0)) * N;
             far_off[a] = (2 * a + (neg ? 0 : 1)) * N;

@@ -6,6 +6,7 @@
 
 #include "stbvh/bvh/bvh.h"
 #include "stbvh/traverse/node_intersector.h"
+#include "stbvh/util/inline.h"
 
 namespace stbvh {
 
@@ -40,14 +41,26 @@ inline void prefetch_node(const Bvh<N>& bvh, NodeRef ref) {
     for (size_t off = 0; off < bytes; off += 64) __builtin_prefetch(p + off, 0, 3);
 }
 
-/// Hit mask of an inner node of any kind (`node` is bvh.inner(ref)); `dist` receives entry distances.
+/// Hit mask of inner node `ref` of any kind, with one switch on its kind: finds the node in its array, tests it
+/// and points `children` at its child refs; `dist` receives entry distances.
 template <int N>
-inline uint32_t intersect_inner(NodeRef ref, const StaticNode<N>& node, const NodeRay<N>& nr, float tfar, float* dist) {
+STBVH_INLINE uint32_t intersect_inner(const Bvh<N>& bvh, NodeRef ref, const NodeRay<N>& nr, float tfar, float* dist,
+                                      const NodeRef*& children) {
     switch (ref.kind()) {
-        case NodeRef::Spatial: return intersect_node<N, true>(node, nr, tfar, dist);
-        case NodeRef::Static: return intersect_node<N, false>(node, nr, tfar, dist);
+        case NodeRef::Static: {
+            const StaticNode<N>& node = bvh.static_nodes[ref.index()];
+            children = node.child;
+            return intersect_node<N, false>(node, nr, tfar, dist);
+        }
+        case NodeRef::Spatial: {
+            const SpatialNode<N>& node = bvh.spatial_nodes[ref.index()];
+            children = node.child;
+            return intersect_node<N, true>(node, nr, tfar, dist);
+        }
         default: {
-            const uint32_t tm = time_mask(static_cast<const TemporalNode<N>&>(node), nr.time);
+            const TemporalNode<N>& node = bvh.temporal_nodes[ref.index()];
+            children = node.child;
+            const uint32_t tm = time_mask(node, nr.time);
             return tm ? intersect_node<N, true>(node, nr, tfar, dist) & tm : 0u;
         }
     }
@@ -72,9 +85,8 @@ inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf) {
         if (e.dist > box_far) continue;
         NodeRef ref{e.bits};
         while (ref.is_inner()) {
-            const StaticNode<N>& node = bvh.inner(ref);
-            uint32_t mask = intersect_inner(ref, node, nr, box_far, dist);
-            const NodeRef* children = node.child;
+            const NodeRef* children;
+            uint32_t mask = intersect_inner(bvh, ref, nr, box_far, dist, children);
             if (!mask) { ref = NodeRef::empty(); break; }
             int first = __builtin_ctz(mask);
             mask &= mask - 1;
@@ -112,9 +124,8 @@ inline bool traverse_any(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf) {
     while (sp > 0) {
         const NodeRef ref{stack[--sp]};
         if (ref.is_inner()) {
-            const StaticNode<N>& node = bvh.inner(ref);
-            uint32_t mask = intersect_inner(ref, node, nr, ray.tfar * kRobustFar, dist);  // see traverse_closest
-            const NodeRef* children = node.child;
+            const NodeRef* children;
+            uint32_t mask = intersect_inner(bvh, ref, nr, ray.tfar * kRobustFar, dist, children);  // see traverse_closest
             while (mask) {
                 const int i = __builtin_ctz(mask);
                 mask &= mask - 1;
