@@ -98,7 +98,7 @@ inline uint32_t intersect_node_scalar(const float* base, const NodeRay<N>& r, fl
     return mask;
 }
 
-#if defined(__AVX2__)
+#if defined(__AVX2__) && defined(__FMA__)
 template <bool Moving>
 inline uint32_t intersect_node_sub(const float* base, const NodeRay<8>& r, float tfar, float* dist) {
     const __m256 t = _mm256_set1_ps(r.time);
@@ -183,7 +183,7 @@ inline uint32_t time_mask_simd(const TemporalNode<4>& node, float time) {
 template <int N, bool Moving>
 inline uint32_t intersect_node(const StaticNode<N>& node, const NodeRay<N>& r, float tfar, float* dist) {
     const float* base = &node.bounds[0][0];
-#if defined(__AVX2__)
+#if defined(__AVX2__) && defined(__FMA__)
     if constexpr (N == 8) return intersect_node_simd<Moving>(base, r, tfar, dist);
 #endif
 #if defined(__SSE4_1__)
@@ -195,7 +195,7 @@ inline uint32_t intersect_node(const StaticNode<N>& node, const NodeRay<N>& r, f
 /// Mask of the children of a spatial-temporal node whose interval [lower, upper) contains `time`.
 template <int N>
 inline uint32_t time_mask(const TemporalNode<N>& node, float time) {
-#if defined(__AVX2__)
+#if defined(__AVX2__) && defined(__FMA__)
     if constexpr (N == 8) return time_mask_simd(node, time);
 #endif
 #if defined(__SSE4_1__)
