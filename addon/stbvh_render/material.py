@@ -390,7 +390,6 @@ class MaterialTable:
 def _mapping_rotation(node, warn):
     """3x3 rotation (row-major lists) that a Mapping node applies to directions: Euler XYZ, as
     Blender's Mapping (Point / Vector / Texture / Normal types; location and scale reported)."""
-    import math
     if node.vector_type not in ("POINT", "VECTOR", "TEXTURE"):
         warn("Mapping type %s is not supported; no rotation is used" % node.vector_type)
         return None
@@ -403,17 +402,7 @@ def _mapping_rotation(node, warn):
         if s is not None and node.vector_type == "POINT" and any(abs(v - neutral) > 1e-6 for v in s.default_value):
             warn("Mapping %s is ignored for the world (directions only take its rotation)" % name)
 
-    def rot(axis, a):
-        c, s = math.cos(a), math.sin(a)
-        if axis == 0:
-            return [[1, 0, 0], [0, c, -s], [0, s, c]]
-        if axis == 1:
-            return [[c, 0, s], [0, 1, 0], [-s, 0, c]]
-        return [[c, -s, 0], [s, c, 0], [0, 0, 1]]
-
-    def mul(a, b):
-        return [[sum(a[i][k] * b[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
-    R = mul(rot(2, rz), mul(rot(1, ry), rot(0, rx)))  # Euler XYZ: X first
+    R = texture_nodes.euler_matrix(rx, ry, rz)
     if node.vector_type == "TEXTURE":  # the inverse transform
         R = [list(r) for r in zip(*R)]
     return R

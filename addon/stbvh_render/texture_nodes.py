@@ -183,7 +183,8 @@ def _color_attribute(b, node, out):
     return r, "vector" if out.name == "Vector" else "color"
 
 
-def _euler(rx, ry, rz):
+def euler_matrix(rx, ry, rz):
+    """The 3x3 rotation (nested lists) of Blender's Euler XYZ angles in radians: X applied first."""
     def rot(axis, a):
         c, s = math.cos(a), math.sin(a)
         if axis == 0:
@@ -199,7 +200,7 @@ def _euler(rx, ry, rz):
 
 def mapping_affine(vector_type, loc, rot, scale):
     """(3x3 rows, translation, normalize) of Cycles' svm_mapping for constant Location/Rotation/Scale."""
-    R = _euler(*rot)
+    R = euler_matrix(*rot)
     inv = [1.0 / s if s != 0.0 else 0.0 for s in scale]
     if vector_type == "POINT":
         return [[R[i][j] * scale[j] for j in range(3)] for i in range(3)], list(loc), False
