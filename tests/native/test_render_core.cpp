@@ -255,7 +255,9 @@ TEST(RenderLights, SampledDirectionsHitTheLightWithTheSamePdf) {
             ASSERT_TRUE(hit) << "light " << li << " sample " << i;
             EXPECT_NEAR(h.pdf, s.pdf, 2e-3f * s.pdf) << "light " << li;
             EXPECT_NEAR(h.Le.x, s.Li.x, 2e-3f * s.Li.x) << "light " << li;
-            if (l.type != LightType::Sun) EXPECT_NEAR(h.t, s.dist, 1e-4f * s.dist);
+            if (l.type != LightType::Sun) {
+                EXPECT_NEAR(h.t, s.dist, 1e-4f * s.dist);
+            }
             ++checked;
         }
         EXPECT_GT(checked, 16) << "light " << li;
