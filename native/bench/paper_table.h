@@ -39,7 +39,7 @@ inline std::string ratio(double num, double den) { return num < 0 || den <= 0 ? 
 /// Markdown: the figures table, the ratios beside the paper's, and the paper's own figures.
 inline void print_tables(const std::vector<SceneFigures>& scenes, int runs, int repeat) {
     std::printf("\n== paper tables (Woop et al. 2017, Tables 2 and 3) on our scenes\n\n");
-    std::printf("Figures per method. MB: 2^20 bytes after the build; MBSAH: the tree's SAH cost (Embree does not report one); "
+    std::printf("Figures per method. MB: 2^20 bytes after the build; MBSAH: the tree's SAH cost relative to the scene's box over the whole time range, one scale for every method (Embree does not report one); "
                 "build: million primitives (triangles) per second, all threads; render: million incoherent rays per "
                 "second (uniform directions and times, from the surfaces; from outside for circle), one thread, each slice of the "
                 "rays the best of %d, median of %d runs; peak: the largest bytes held during the build.\n\n",

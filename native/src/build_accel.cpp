@@ -81,7 +81,7 @@ class TreeAccel final : public Accel {
         }
         stats_.build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         // Statistics walk every tree: outside the timed build.
-        double cost = 0.0, root_area = 0.0;
+        double cost = 0.0;
         for (uint32_t k = 0; k < trees; ++k) {
             const TreeFigures f = tree_figures(s, trees_[k], tree_range(k));
             stats_.spatial_nodes += f.spatial;
@@ -90,11 +90,14 @@ class TreeAccel final : public Accel {
             stats_.leaves += f.leaves;
             stats_.leaf_refs += f.leaf_refs;
             cost += f.cost;
-            root_area += f.root_area;
         }
         stats_.trees = trees;
         stats_.nodes = stats_.static_nodes + stats_.spatial_nodes + stats_.temporal_nodes;
-        stats_.sah_cost = root_area > 0.0 ? cost / root_area : 0.0;
+        // One normalization for every structure of a scene (the scene's box over the whole time range), so that
+        // per_segment's trees and one STBVH compare: normalizing each tree by its own root would credit a tree
+        // whose root is large (an STBVH root over a whole arc of motion) with a small cost.
+        const double scene_area = double(bounds_.half_area());
+        stats_.sah_cost = scene_area > 0.0 ? cost / scene_area : 0.0;
         stats_.geometry_bytes = s.geometry_bytes();
         stats_.primitives = s.num_prims();
         stats_.segments = scene_segments(s);

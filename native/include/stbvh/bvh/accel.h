@@ -23,7 +23,8 @@ struct AccelStats {
     size_t leaves = 0;            ///< leaf nodes
     size_t leaf_refs = 0;         ///< primitive references in leaves (duplicates across time included)
     size_t trees = 0;             ///< number of trees (per_segment builds one per global segment)
-    double sah_cost = 0.0;        ///< MBSAH cost of the final tree(s), C_T = C_I = 1, relative to the root
+    double sah_cost = 0.0;        ///< MBSAH cost of the final tree(s), C_T = C_I = 1, relative to the half area
+                                  ///< of the scene's box over the whole time range (one scale for every method)
     double build_seconds = 0.0;   ///< wall time of the build
     size_t peak_build_bytes = 0;  ///< most memory held at once during the build: references + tree, or the tree
                                   ///< plus its largest array while it moves into depth-first order

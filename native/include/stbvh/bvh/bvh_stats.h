@@ -10,8 +10,7 @@ namespace stbvh {
 /// Node counts and the un-normalized MBSAH cost sum of one tree.
 struct TreeFigures {
     size_t spatial = 0, temporal = 0, static_nodes = 0, leaves = 0, leaf_refs = 0;
-    double cost = 0.0;       ///< sum of SA'*T over inner nodes + SA'*T*segments over leaves
-    double root_area = 0.0;  ///< SA'*T of the root (the normalization)
+    double cost = 0.0;  ///< sum of SA'*T over inner nodes + SA'*T*segments over leaves
 };
 
 namespace detail {
@@ -51,9 +50,7 @@ template <int N>
 TreeFigures tree_figures(const Scene& scene, const Bvh<N>& bvh, TimeRange build_range) {
     TreeFigures f;
     if (bvh.root.is_empty()) return f;
-    const float tc = build_range.center();
-    const BBox3f root_box = bvh.root_bounds.interpolate(tc);
-    f.root_area = double(root_box.half_area()) * double(build_range.size());
+    const BBox3f root_box = bvh.root_bounds.interpolate(build_range.center());
     detail::accumulate(scene, bvh, bvh.root, root_box, build_range, f);
     return f;
 }
