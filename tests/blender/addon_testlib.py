@@ -38,6 +38,20 @@ def fresh_scene(res=(32, 24)):
     return scene
 
 
+def cycles_recipe(scene, samples, seed=0):
+    """Switch to Cycles with the comparison recipe of ../shared/notes/cycles-conventions.md: CPU, the given
+    samples and seed, no adaptive sampling, denoising or clamping, the Blackman-Harris filter of width 1.5
+    (STBVH's), two fixed threads. Bounces, caustics and the output format stay the caller's."""
+    scene.render.engine = "CYCLES"
+    c = scene.cycles
+    c.device, c.samples, c.seed = "CPU", samples, seed
+    c.use_adaptive_sampling = c.use_denoising = False
+    c.sample_clamp_direct = c.sample_clamp_indirect = 0.0
+    c.pixel_filter_type, c.filter_width = "BLACKMAN_HARRIS", 1.5
+    scene.render.threads_mode, scene.render.threads = "FIXED", 2
+    return c
+
+
 def set_position(scene, position):
     if hasattr(scene.render, "motion_blur_position"):
         scene.render.motion_blur_position = position

@@ -317,20 +317,13 @@ def test_scene_dump_renders_the_same_outside_blender(tmp_path):
 # ---------------------------------------------------------------------------
 
 def _cycles_settings(sc, samples):
-    c = sc.cycles
-    c.samples = samples
-    c.use_adaptive_sampling = False
-    c.use_denoising = False
-    c.sample_clamp_direct = 0.0
-    c.sample_clamp_indirect = 0.0
+    c = lib.cycles_recipe(sc, samples)
     c.max_bounces = 1
     c.diffuse_bounces = 1
     c.glossy_bounces = 1
     c.transparent_max_bounces = 8
     c.caustics_reflective = True
     c.caustics_refractive = True
-    c.device = "CPU"
-    c.seed = 0
     c.film_exposure = 1.0
     sc.render.filter_size = 1.5
 
@@ -356,7 +349,6 @@ def test_cycles_agreement_moving_emitter(tmp_path, position):
     sc.frame_set(1)
     ours = render_exr(sc, str(tmp_path / "stbvh.exr"))
     assert _engine().LAST["status"] == "finished", _engine().LAST
-    sc.render.engine = "CYCLES"
     _cycles_settings(sc, 64)
     ref = render_exr(sc, str(tmp_path / "cycles.exr"))
     diff = np.abs(ours[..., :3] - ref[..., :3])
@@ -391,7 +383,6 @@ def test_cycles_agreement_rotating_emitter(tmp_path):
     sc.frame_set(1)
     ours = render_exr(sc, str(tmp_path / "stbvh.exr"))
     assert _engine().LAST["steps"]["Lamp"] == 17
-    sc.render.engine = "CYCLES"
     _cycles_settings(sc, 64)
     ref = render_exr(sc, str(tmp_path / "cycles.exr"))
     diff = np.abs(ours[..., :3] - ref[..., :3])
@@ -423,7 +414,6 @@ def test_cycles_agreement_camera(tmp_path, kind, fit, shift):
     cam.ortho_scale = 7.0
     cam.shift_x, cam.shift_y = shift
     ours = render_exr(sc, str(tmp_path / "stbvh.exr"))
-    sc.render.engine = "CYCLES"
     _cycles_settings(sc, 32)
     ref = render_exr(sc, str(tmp_path / "cycles.exr"))
     diff = np.abs(ours[..., :3] - ref[..., :3])
@@ -468,7 +458,6 @@ def test_cycles_agreement_lights(tmp_path):
     sc.world = world
     ours = render_exr(sc, str(tmp_path / "stbvh.exr"))
     assert len([l for l in _engine().LAST["reports"] if l[0] == "ERROR"]) == 0
-    sc.render.engine = "CYCLES"
     _cycles_settings(sc, 64)
     ref = render_exr(sc, str(tmp_path / "cycles.exr"))
     m_ours, m_ref = ours[..., :3].mean((0, 1)), ref[..., :3].mean((0, 1))

@@ -20,6 +20,7 @@ import bpy
 import numpy as np
 import pytest
 
+import addon_testlib as lib
 import stbvh
 
 RES = (64, 48)
@@ -122,21 +123,9 @@ def build_blender_scene(lights, world_color, world_strength, emitter=False, came
 
 
 def render_cycles(scene, path):
-    scene.render.engine = "CYCLES"
-    c = scene.cycles
-    c.device = "CPU"
-    c.samples = SAMPLES
-    c.use_adaptive_sampling = False
-    c.use_denoising = False
-    c.sample_clamp_direct = 0.0
-    c.sample_clamp_indirect = 0.0
+    c = lib.cycles_recipe(scene, SAMPLES)
     c.max_bounces = 12
     c.diffuse_bounces = MAX_BOUNCES
-    c.pixel_filter_type = "BLACKMAN_HARRIS"
-    c.filter_width = 1.5
-    c.seed = 0
-    scene.render.threads_mode = "FIXED"
-    scene.render.threads = 2
     scene.view_settings.view_transform = "Standard"
     scene.view_settings.look = "None"
     scene.view_settings.exposure = 0.0

@@ -37,21 +37,10 @@ MEAN_SIGMAS = 3.0  # the image-mean bound in standard deviations of ours minus C
 
 
 def _cycles(sc, seed, path):
-    sc.render.engine = "CYCLES"
-    c = sc.cycles
-    c.device = "CPU"
-    c.samples = SAMPLES
-    c.use_adaptive_sampling = False
-    c.use_denoising = False
-    c.sample_clamp_direct = 0.0
-    c.sample_clamp_indirect = 0.0
+    c = lib.cycles_recipe(sc, SAMPLES, seed)
     c.blur_glossy = 0.0
     c.caustics_reflective = True
     c.caustics_refractive = True
-    c.seed = seed
-    c.pixel_filter_type = "BLACKMAN_HARRIS"
-    sc.render.threads_mode = "FIXED"
-    sc.render.threads = 2
     return render_exr(sc, path)
 
 

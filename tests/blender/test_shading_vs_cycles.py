@@ -44,12 +44,8 @@ def tile_rmse(a, b):
 def _render(scene, engine, path, seed=0):
     scene.render.engine = engine
     if engine == "CYCLES":
-        c = scene.cycles
-        c.device, c.samples, c.seed = "CPU", SAMPLES, seed
-        c.use_adaptive_sampling = c.use_denoising = False
-        c.sample_clamp_direct = c.sample_clamp_indirect = 0.0
+        c = lib.cycles_recipe(scene, SAMPLES, seed)
         c.max_bounces = c.diffuse_bounces = c.glossy_bounces = 1
-        c.pixel_filter_type, c.filter_width = "BLACKMAN_HARRIS", 1.5
     else:
         scene.stbvh.samples, scene.stbvh.seed, scene.stbvh.max_bounces = SAMPLES, seed, 1
     scene.render.filter_size = 1.5
