@@ -45,10 +45,13 @@ demo: build
 	mkdir -p docs && cp demo/compare.png docs/demo_compare.png
 	@echo "demo: demo/demo.png, demo/demo.exr (multi-step), demo/demo_2steps.png (2 steps), demo/compare.png"
 
-# full: the acceleration-structure tables, then the speed-against-error report (about an hour);
+# full: the acceleration-structure tables (bench_accel, saved to native/bench/report/accel_full.md), then the
+# speed-against-error report (about an hour);
 # quick: the report only, with fewer samples, smaller frames and fewer points (about 5 minutes).
 bench: build
-	@if [ "$(BENCH_MODE)" = full ]; then $(BUILD)/native/bench/bench_accel; fi
+	@if [ "$(BENCH_MODE)" = full ]; then \
+	  $(BUILD)/native/bench/bench_accel --rays 100000 --runs 5 --markdown > native/bench/report/accel_full.md && \
+	  cat native/bench/report/accel_full.md; fi
 	$(PY) native/bench/report/run_report.py --mode $(BENCH_MODE)
 
 quick:

@@ -242,8 +242,10 @@ int main(int argc, char** argv) {
                     bs.name.c_str(), bs.description.c_str(), scene.geometries.size(), scene.num_prims(), segs,
                     scene.max_segments(), mb(scene.geometry_bytes()).c_str());
         std::fflush(stdout);
-        // --paper: Embree traces the circle 400-7000x slower than stbvh (see RESULTS.md), so it gets 1000 rays there.
-        const size_t scene_rays = paper && maker.name == "circle" ? std::min<size_t>(num_rays, 1000) : num_rays;
+        // Embree traces the circle 400-7000x slower than stbvh (see RESULTS.md), so it gets at most 20000 rays there
+        // (1000 with --paper): 500000 rays would keep Embree busy for hours.
+        const size_t circle_rays = paper ? 1000 : 20000;
+        const size_t scene_rays = maker.name == "circle" ? std::min(num_rays, circle_rays) : num_rays;
         const std::vector<Ray> rays = bs.origin == bench::RayOrigin::Surface ? bench::make_surface_rays(scene, 12345, scene_rays)
                                                                               : bench::make_volume_rays(scene, bs.origin, 12345, scene_rays);
         const std::vector<Ray> camera_rays = bench::make_camera_rays(scene, 777, scene_rays / 2);

@@ -1,5 +1,5 @@
 """Keep two sections of native/bench/RESULTS.md up to date (the other sections are left as they are):
-"## Speed against error", which links the reports, and "## The paper's Tables 2 and 3 on our scenes",
+"## Speed against error", which links the reports (and the full run's bench_accel tables), and "## The paper's Tables 2 and 3 on our scenes",
 which quotes the tables of the full run's bench_accel --paper output (the quick run's if there is no full one)."""
 import os
 import re
@@ -18,6 +18,9 @@ def section(bench_dir):
             with open(path) as f:
                 stamp = next((l[2:].strip() for l in f if l.startswith("- Date:")), "")
             lines.append("- [%s run](report/REPORT_%s.md) (%s)" % (mode, mode, stamp))
+    if os.path.exists(os.path.join(bench_dir, "report", "accel_full.md")):
+        lines.append("- [acceleration-structure tables of the full run](report/accel_full.md) (`bench_accel --rays "
+                     "100000 --runs 5 --markdown`: every bench scene, stbvh w4/w8, per_segment and Embree 3 side by side)")
     return "\n".join(lines) + "\n"
 
 
