@@ -29,6 +29,9 @@ chosen count is the fewest n whose n equidistant samples (a subset of the
 dense grid) give a piecewise-linear path within the tolerance of every dense
 sample, for every vertex (for rigid motion the corners of the object-space
 bounding box bound every vertex, since the error is affine in the point).
+Where the renderer interpolates transforms instead (instances: decomposed,
+slerped rotation; transform_fit.py), the fit measured is that interpolation
+of the n samples, not chords: a wheel at constant angular speed needs 2.
 A split mesh chooses both levels so: the transform on the box corners of all
 its vertex steps, the vertex steps on the object-space path scaled by each
 time's matrix (so a walker that travels along an arc needs few vertex steps;
@@ -51,7 +54,7 @@ import time
 
 import numpy as np
 
-from . import export, hair
+from . import export, hair, transform_fit
 
 #: Sample times are compared after rounding to this many decimals.
 TIME_DECIMALS = 9
@@ -360,6 +363,8 @@ class Track:
         self.object_index = None          # index in the depsgraph's objects (objects that are no instances)
         self.invertible = None            # every matrix an invertible (instance) transform; set by finish()
         self.constant_matrices = None     # every matrix the same; set by finish()
+        self.instanced = None             # track -> whether a rigid track becomes an instance (Auto measures
+                                          # the decomposed interpolation then); None = baked along chords
 
     def time_keys(self):
         """The keys of the times it samples (before finish: the grid of its plan)."""
@@ -439,6 +444,12 @@ class Track:
         corners = _box_corners(self.mesh.verts)
         return np.stack([_apply(m, corners) for m in self.matrices])
 
+    def _transform_interpolated(self):
+        """Whether the renderer will interpolate this track's matrices as decomposed transforms (an instance
+        of a rigid prototype, as ``self.instanced`` decides) rather than bake its vertices along chords."""
+        return (self.instanced is not None and all(v is None for v in self.verts) and bool(self.invertible)
+                and self.instanced(self))
+
     def _can_split(self):
         return (SPLIT_DEFORMATION and self.mesh.kind == "triangles" and any(v is not None for v in self.verts)
                 and self.invertible)
@@ -450,8 +461,20 @@ class Track:
             lo = np.min([self._verts_at(i).min(axis=0) for i in range(len(self.verts))], axis=0)
             hi = np.max([self._verts_at(i).max(axis=0) for i in range(len(self.verts))], axis=0)
             corners = cache[("box",) + tuple(id(v) for v in self.verts)] = _box_corners(np.stack([lo, hi]))
-        dense = np.stack([_apply(m, corners) for m in self.matrices])
-        return choose_auto_steps(dense, tol, _apply(self.centre_matrix, corners))
+        return self._auto_decomposed_steps(corners, tol)
+
+    def _auto_decomposed_steps(self, corners, tol):
+        """(steps, error) of Auto on transform samples as the renderer interpolates them (decomposed:
+        lerped translation and scale, slerped rotation), the error over the object-space box ``corners``."""
+        matrices = np.stack(self.matrices)
+        decomposed = transform_fit.decompose(matrices)
+
+        def error(n):
+            if n == 1:
+                return piecewise_error(np.stack([_apply(m, corners) for m in matrices]), 1,
+                                       _apply(self.centre_matrix, corners))
+            return transform_fit.decomposed_error(matrices, n, corners, decomposed)
+        return fewest_steps(len(matrices), error, tol)
 
     def _auto_vertex_steps(self, tol, cache):
         """Auto on the object-space vertex steps alone, the error in world units: at each dense time the
@@ -512,7 +535,19 @@ class Track:
         if self._can_split():
             self._finish_split(tolerance_world, {} if cache is None else cache)
             return
-        if self.plan.mode == "AUTO" and n > 1:
+        if self.plan.mode == "AUTO" and n > 1 and self._transform_interpolated() and self.mesh.verts.shape[0]:
+            tol = self.plan.tolerance if tolerance_world is None else tolerance_world
+            steps, self.auto_error = self._auto_decomposed_steps(_box_corners(self.mesh.verts), tol)
+            if self.auto_error is None:
+                self.warnings.append(
+                    "%s: Auto steps kept all %d dense samples; the tolerance %g may not hold "
+                    "between them (raise Dense Samples)" % (self.name, n, tol))
+            if steps == 1:
+                self.times, self.matrices, self.verts, self.normals = (
+                    np.array([0.5]), [self.centre_matrix], [None], [None])
+            else:
+                self._subset(list(range(0, n, (n - 1) // (steps - 1))))
+        elif self.plan.mode == "AUTO" and n > 1:
             dense = self._dense_world()
             if dense.shape[1] == 0:
                 steps = 1
@@ -773,7 +808,7 @@ def record_hair(owned, inst):
 
 
 def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=None,
-                 camera_model_matrix=None, is_cancelled=None, pixel_size=None, progress=None):
+                 camera_model_matrix=None, is_cancelled=None, pixel_size=None, progress=None, instanced=None):
     """Sample every geometry instance and the camera over the shutter.
 
     depsgraph: the (render) depsgraph; frame_set(frame:int, subframe:float)
@@ -783,6 +818,8 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
     ``pixel_size(world_point)`` converts Auto tolerances given in pixels.
     ``progress(fraction, info)`` is told how far sampling is (per object in the centre pass, per
     time sample after it); ``is_cancelled()`` is asked between objects and between time samples.
+    ``instanced(track)`` says whether a rigid track will be an instance with interpolated transforms
+    (Auto then measures that interpolation; None: every rigid track is baked along chords).
     The original frame is restored before returning.
     """
     scene = depsgraph.scene
@@ -945,6 +982,7 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
             centre = _apply(tr.centre_matrix, _box_corners(tr.mesh.verts)).mean(0) \
                 if tr.mesh.verts.shape[0] else tr.centre_matrix[:3, 3]
             tol = tr.plan.tolerance * pixel_size(centre)
+        tr.instanced = instanced
         tr.finish(tol, finish_cache)
         res.warnings.extend(tr.warnings)
         res.tracks.append(tr)
