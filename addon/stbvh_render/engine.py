@@ -166,10 +166,15 @@ def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelle
         if stats:
             stats("Sampling motion", info)
 
+    instance_rigid = getattr(scene.stbvh, "instance_rigid", True)
+
+    def instanced(tr):  # what the loop below decides for rigid tracks: Auto measures its interpolation
+        return instance_rigid and is_rigid_instance(tr)
+
     res = motion.sample_scene(depsgraph, frame_set, shutter, camera_object=cam_ob,
                               on_centre=on_centre, camera_model_matrix=camera_model_matrix,
                               is_cancelled=is_cancelled, pixel_size=pixel_size,
-                              progress=sampling_progress)
+                              progress=sampling_progress, instanced=instanced)
     if res.cancelled:
         return None
     for w in res.warnings:
@@ -185,13 +190,8 @@ def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelle
     prototype_of = {}  # prototype key -> index in ex.prototypes: one prototype per distinct (deforming) mesh
     meshes = {id(tr.mesh): tr.mesh for tr in res.tracks}  # distinct meshes: the checks below once each
     mesh_keys = {i: mesh_key(mesh, mats) for i, mesh in meshes.items()}
-    used = {i: np.unique(mats.triangle_materials(mesh)) for i, mesh in meshes.items()}
-    # Emissive meshes stay baked: the light set samples top-level triangles only (an instanced emitter would
-    # be found by BSDF sampling alone, without next-event estimation: unbiased, but far noisier).
-    emissive = {i: any(max(mats.params[m]["emission"]) > 0.0 for m in used[i]) for i in meshes}
     keys = {id(tr): (prototype_key(tr, mesh_keys[id(tr.mesh)]), tr.visibility) for tr in res.tracks}
     users = {}
-    instance_rigid = getattr(scene.stbvh, "instance_rigid", True)
     for tr in res.tracks:
         users[keys[id(tr)]] = users.get(keys[id(tr)], 0) + 1
     for tr in res.tracks:
@@ -201,13 +201,11 @@ def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelle
                 tr.name, "triangles" if mesh.kind == "triangles" else "curve segments"))
             continue
         key = keys[id(tr)]
-        # Textured meshes stay baked: corner UVs and attributes are passed per top-level geometry only.
         attr_keys, _ = mats.attributes(mesh)
         # Moving meshes follow their transforms' arcs (deforming ones over object-space vertex steps); static
-        # ones are instanced only when shared.
-        if emissive[id(mesh)] or attr_keys:
-            matrices = None
-        elif tr.split is not None and is_deforming_instance(tr):
+        # ones are instanced only when shared. Textured ones too (the prototype carries the corner attributes),
+        # and emissive ones (the light set holds their triangles per instance).
+        if tr.split is not None and is_deforming_instance(tr):
             matrices = tr.split.matrices
         elif tr.split is None and instance_rigid and is_rigid_instance(tr):
             matrices = tr.matrices
@@ -217,7 +215,7 @@ def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelle
             pid = prototype_of.get(key)
             if pid is None:
                 pid = prototype_of[key] = len(ex.prototypes)
-                ex.prototypes.append(prototype(tr, mats))
+                ex.prototypes.append(prototype(tr, mats, *textured_corners(tr, mats, attr_keys, report)))
             vertex_steps = ex.prototypes[pid]["positions"].shape[0]
             ex.geometries.append(InstanceGeometry(tr, {
                 "name": tr.name, "type": mesh.kind, "radii": mesh.radii, "triangles": mesh.triangles,
@@ -239,15 +237,7 @@ def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelle
         if normals is not None:
             np.nan_to_num(normals, copy=False, nan=0.0, posinf=0.0, neginf=0.0)  # 0 = geometric normal
         tri_materials = mats.triangle_materials(mesh)
-        uvs = attributes = None
-        if mesh.kind == "triangles" and attr_keys:
-            uvs = mesh.corner_uvs.get(mesh.render_uv)
-            if uvs is None and ("uv", "") in attr_keys:
-                report("WARNING", "%s: its materials read a UV map but the mesh has none; (0, 0) is read" % tr.name)
-            if any(k != ("uv", "") for k in attr_keys):
-                attributes = export.corner_attributes(
-                    mesh, mats.layout, attr_keys, tr.centre_matrix,
-                    lambda what, name=tr.name: report("WARNING", "%s: %s" % (name, what)))
+        uvs, attributes = textured_corners(tr, mats, attr_keys, report, tr.centre_matrix)
         ex.geometries.append({
             "name": tr.name, "type": mesh.kind, "radii": tr.world_radii(),
             "positions": pos, "triangles": mesh.triangles, "normals": normals, "visibility": tr.visibility,
@@ -268,6 +258,24 @@ def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelle
     ex.camera["times"] = np.asarray(cam.times, dtype=np.float64)
     ex.camera_steps = cam.chosen_steps
     return ex
+
+
+def textured_corners(tr, mats, attr_keys, report, tangent_matrix=None):
+    """(corner UVs [T, 3, 2] or None, corner attributes [T, 3, C] or None) of a triangle track whose materials
+    read ``attr_keys``. Tangents go to world space with ``tangent_matrix`` (baked meshes); None keeps them in
+    object space (prototypes: the renderer turns them with the instance's transform at the ray time)."""
+    mesh = tr.mesh
+    if mesh.kind != "triangles" or not attr_keys:
+        return None, None
+    uvs = mesh.corner_uvs.get(mesh.render_uv)
+    if uvs is None and ("uv", "") in attr_keys:
+        report("WARNING", "%s: its materials read a UV map but the mesh has none; (0, 0) is read" % tr.name)
+    attributes = None
+    if any(k != ("uv", "") for k in attr_keys):
+        attributes = export.corner_attributes(
+            mesh, mats.layout, attr_keys, np.eye(4) if tangent_matrix is None else tangent_matrix,
+            lambda what, name=tr.name: report("WARNING", "%s: %s" % (name, what)))
+    return uvs, attributes
 
 
 def is_rigid_instance(tr):
@@ -297,10 +305,11 @@ def prototype_key(tr, content_key):
             tuple(id(v) for v in tr.split.verts))
 
 
-def prototype(tr, mats, uvs=None):
+def prototype(tr, mats, uvs=None, attributes=None):
     """The object-space prototype of a track: positions float32 [S, V, 3] (S = 1 for rigid meshes and
     curves, the vertex steps of a deforming mesh), corner normals [S, T, 3, 3] or None, corner UVs [T, 3, 2]
-    or None, materials, visibility, kind and curve radii."""
+    or None, corner attributes [T, 3, C] (object-space tangents) or None, materials, visibility, kind and
+    curve radii."""
     mesh = tr.mesh
     steps = tr.split.verts if tr.split is not None else [None]
     normals = tr.split.normals if tr.split is not None else [None]
@@ -310,20 +319,22 @@ def prototype(tr, mats, uvs=None):
         corner = np.stack([mesh.corner_normals if n is None else n for n in normals]).astype(np.float32)
         np.nan_to_num(corner, copy=False, nan=0.0, posinf=0.0, neginf=0.0)  # 0 = geometric normal
     return {"name": tr.name, "positions": positions, "triangles": mesh.triangles, "normals": corner,
-            "uvs": uvs, "materials": mats.triangle_materials(mesh), "visibility": tr.visibility,
+            "uvs": uvs, "attributes": attributes, "materials": mats.triangle_materials(mesh), "visibility": tr.visibility,
             "type": mesh.kind, "radii": mesh.radii}  # curves: object-space radii
 
 
 def mesh_key(mesh, mats):
     """What makes two exported meshes one prototype: the same kind, object-space vertices, triangles (curve
-    segments), corner normals, curve radii, UV maps and materials (objects linked to one mesh, collection,
+    segments), corner normals, curve radii, UV maps, colour attributes, tangents and materials (objects linked to one mesh, collection,
     particle and geometry-nodes instances, copies of one furry emitter). The key is a 128-bit BLAKE2 digest of
     the kind, the UV map names and the arrays' shapes and bytes."""
     h = hashlib.blake2b(digest_size=16)
     h.update(mesh.kind.encode())
-    h.update(repr((mesh.render_uv, sorted(mesh.corner_uvs))).encode())
-    uv_maps = [mesh.corner_uvs[name] for name in sorted(mesh.corner_uvs)]
-    for a in [mesh.verts, mesh.triangles, mesh.corner_normals, mesh.radii, mats.triangle_materials(mesh)] + uv_maps:
+    colors = getattr(mesh, "corner_colors", None) or {}
+    tangents = getattr(mesh, "corner_tangents", None) or {}
+    h.update(repr((mesh.render_uv, sorted(mesh.corner_uvs), sorted(colors), sorted(tangents))).encode())
+    per_corner = [d[name] for d in (mesh.corner_uvs, colors, tangents) for name in sorted(d)]
+    for a in [mesh.verts, mesh.triangles, mesh.corner_normals, mesh.radii, mats.triangle_materials(mesh)] + per_corner:
         a = np.zeros(0) if a is None else np.ascontiguousarray(a)
         h.update(repr((a.dtype.str, a.shape)).encode())
         h.update(a.tobytes())
@@ -429,7 +440,7 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, me
                                   visibility=p.get("visibility", stbvh.VISIBLE_ALL))
                 else:
                     ps.add_triangles(p["positions"], p["triangles"], materials=p["materials"],
-                                     normals=p["normals"], uvs=p.get("uvs"),
+                                     normals=p["normals"], uvs=p.get("uvs"), attributes=p.get("attributes"),
                                      visibility=p.get("visibility", stbvh.VISIBLE_ALL))
                 prototypes[pid] = ps.build(method=method, width=width, threads=threads,
                                            progress=part(len(p["triangles"])), **kw)

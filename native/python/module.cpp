@@ -193,6 +193,20 @@ void read_corner_uvs(const py::object& obj, MotionGeometry& g) {
     g.corner_uvs.assign(d, d + a.size());
 }
 
+/// attributes: float [P, 3, C] per-corner channels texture programs read (optional); finite.
+void read_corner_attributes(const py::object& obj, MotionGeometry& g) {
+    if (obj.is_none()) return;
+    FloatArray a = as_float(obj, "attributes");
+    const std::string P = std::to_string(g.num_prims);
+    if (a.ndim() != 3 || a.shape(0) != py::ssize_t(g.num_prims) || a.shape(1) != 3 || a.shape(2) < 1)
+        fail("attributes must have shape [" + P + ", 3, C] with C >= 1, got " + shape_of(a));
+    const float* d = a.data();
+    for (py::ssize_t i = 0; i < a.size(); ++i)
+        if (!std::isfinite(d[i])) fail("attributes must be finite: element " + std::to_string(i / (3 * a.shape(2))));
+    g.corner_attributes.assign(d, d + a.size());
+    g.attribute_channels = uint32_t(a.shape(2));
+}
+
 /// transforms: instance-to-world [M, 4, 4] (last row 0 0 0 1), [M, 3, 4], or one [4, 4] / [3, 4]; finite.
 std::vector<AffineTransform> read_transforms(const py::object& obj) {
     FloatArray a = as_float(obj, "transforms");
@@ -377,7 +391,8 @@ void bind_accel(py::module_& m) {
         .def(
             "add_triangles",
             [](PyScene& s, const py::object& positions, const py::object& triangles, const py::object& time_range,
-               const py::object& materials, const py::object& normals, int visibility, const py::object& uvs) {
+               const py::object& materials, const py::object& normals, int visibility, const py::object& uvs,
+               const py::object& attributes) {
                 MotionGeometry g;
                 g.type = GeometryType::Triangles;
                 read_positions(positions, g);
@@ -387,17 +402,20 @@ void bind_accel(py::module_& m) {
                 read_corner_normals(normals, g);
                 read_visibility(visibility, g);
                 read_corner_uvs(uvs, g);
+                read_corner_attributes(attributes, g);
                 return s.add(std::move(g));
             },
             py::arg("positions"), py::arg("triangles"), py::arg("time_range") = py::make_tuple(0.0, 1.0),
             py::arg("materials") = py::none(), py::arg("normals") = py::none(), py::arg("visibility") = kVisibleAll,
-            py::arg("uvs") = py::none(),
+            py::arg("uvs") = py::none(), py::arg("attributes") = py::none(),
             "Add a triangle mesh: positions float32 [steps, V, 3] equidistant over time_range, triangles int [count, 3],\n"
             "materials int [count] (optional), normals float [P, 3, 3] or [steps, P, 3, 3] (optional shading normals per\n"
             "corner, used by render; what a prototype's instances are shaded with), visibility: the ray kinds that see\n"
             "it (bits VISIBLE_CAMERA 1, VISIBLE_SHADOW 2, VISIBLE_INDIRECT 4; default all), uvs float [P, 3, 2] (optional\n"
             "texture coordinates per corner, used by render when its own uvs do not name the geometry; what a\n"
-            "prototype's instances are textured with). Returns the geometry id.")
+            "prototype's instances are textured with), attributes float [P, 3, C] (optional corner channels of the\n"
+            "render's attribute layout, used for instance hits of a prototype: tangents in its object space, turned\n"
+            "to world space with the instance's transform at the ray time). Returns the geometry id.")
         .def(
             "add_instance",
             [](PyScene& s, const py::object& prototype, const py::object& transforms, const py::object& time_range) {

@@ -22,7 +22,7 @@ size_t estimate_scene_bytes(const Scene& scene) {
     size_t bytes = scene.geometry_bytes() + scene.geometries.size() * sizeof(MotionGeometry);
     for (const MotionGeometry& g : scene.geometries)
         bytes += g.material_ids.size() * sizeof(uint32_t) + g.corner_normals.size() * sizeof(Vec3f) +
-                 g.corner_uvs.size() * sizeof(float);
+                 (g.corner_uvs.size() + g.corner_attributes.size()) * sizeof(float);
     return bytes;
 }
 

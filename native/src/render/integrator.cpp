@@ -43,13 +43,19 @@ SurfaceHit instance_surface_at(const Scene& scene, const Ray& ray, const Hit& hi
     local.inst_id = kInvalidId;
     SurfaceHit s = surface_at(inst.prototype->scene(), ir.ray, local, nullptr);
     const AffineTransform to_world = inst.transform_at(ig.segment_at(ray.time));
+    // World area: cross(M u, M v) = det(M) M^-T cross(u, v), and M^-T = world_to_instance^T.
+    const float area = s.area * std::fabs(to_world.determinant()) * length(ir.world_to_instance.transposed_vector(s.Ng));
     s.P = to_world.point(s.P);
     const float mirror = to_world.determinant() < 0.0f && s.triangle ? -1.0f : 1.0f;  // winding flips in a mirror
     s.Ng = transform_normal(ir.world_to_instance, s.Ng, -ray.dir) * mirror;
     s.N = dot(s.Ng, ray.dir) < 0.0f ? s.Ng : -s.Ng;
     s.Ns = transform_normal(ir.world_to_instance, s.Ns, s.N);
     if (dot(s.Ns, s.N) < 0.0f) s.Ns = -s.Ns;
-    s.area = 0.0f;  // instanced triangles are not in the light set
+    // b(x_world) = b_local(W x_world): gradients go by W^T (exact for offsets within the triangle's plane).
+    s.grad_b1 = ir.world_to_instance.transposed_vector(s.grad_b1);
+    s.grad_b2 = ir.world_to_instance.transposed_vector(s.grad_b2);
+    s.to_world = to_world;
+    s.area = s.triangle && std::isfinite(area) ? area : 0.0f;  // emissive ones are lights, as top-level ones
     s.offset = std::max(s.offset * std::max(1.0f, inst.samples[0].scale_norm()), ray_epsilon(reduce_max(abs(s.P))));
     return s;
 }
@@ -148,15 +154,22 @@ ShadingContext Integrator::context_at(const Hit& hit, const SurfaceHit& sh, Vec3
             ctx.channels = ca.channels;
         }
     }
-    // No UVs from the render: the geometry's own (`add_triangles(uvs=)`), an instance hit's from its
-    // prototype's geometry.
-    if (!ctx.uv && sh.triangle) {
+    // Nothing from the render: the geometry's own (`add_triangles(uvs=, attributes=)`), an instance hit's
+    // from its prototype's geometry (tangents there in object space: turned with the instance's transform).
+    if ((!ctx.uv || !ctx.attributes) && sh.triangle) {
         const Scene& scene = accel_.scene();
         const Scene* owner = &scene;
         if (hit.inst_id != kInvalidId) owner = &scene.instances[scene.geometries[hit.inst_id].instance_id].prototype->scene();
         if (hit.geom_id < owner->geometries.size()) {
-            const std::vector<float>& uv = owner->geometries[hit.geom_id].corner_uvs;
-            if ((prim + 1) * 6 <= uv.size()) ctx.uv = uv.data() + prim * 6;
+            const MotionGeometry& g = owner->geometries[hit.geom_id];
+            if (!ctx.uv && (prim + 1) * 6 <= g.corner_uvs.size()) ctx.uv = g.corner_uvs.data() + prim * 6;
+            const size_t C = g.attribute_channels;
+            if (!ctx.attributes && C > 0 && (prim + 1) * 3 * C <= g.corner_attributes.size()) {
+                ctx.attributes = g.corner_attributes.data() + prim * 3 * C;
+                ctx.channels = int(C);
+                ctx.object_tangents = hit.inst_id != kInvalidId;
+                ctx.object_to_world = sh.to_world;
+            }
         }
     }
     return ctx;
@@ -328,8 +341,8 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
         }
         if (reduce_max(sp.emission) > 0.0f) {
             float w = 1.0f;
-            if (!camera && !prev_delta && sh.triangle && hit.inst_id == kInvalidId) {  // instanced emitters are not lights
-                const float p_tri = lights_.triangle_pick_pdf(hit.geom_id, hit.prim_id);
+            if (!camera && !prev_delta && sh.triangle) {
+                const float p_tri = lights_.triangle_pick_pdf(hit.geom_id, hit.prim_id, hit.inst_id);
                 const float cos_l = std::fabs(dot(sh.Ng, ray.dir));
                 if (p_tri > 0.0f && cos_l > 0.0f && sh.area > 0.0f)
                     w = mis_power(prev_pdf, p_tri * hit.t * hit.t / (sh.area * cos_l));
@@ -369,13 +382,9 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
                 ok = sample_light(lights[pk.index], P, u_l, ls);
                 if (ok && dot(sh.N, ls.wi) < 0.0f) ok = sample_light(lights[pk.index], P = P_below, u_l, ls);
             } else {
-                const EmissiveTriangle& et = lights_.emissive()[pk.index];
-                const MotionGeometry& g = scene.geometries[et.geom_id];
-                if (g.alive(ray.time)) {
-                    const SegmentLookup seg = g.segment_at(ray.time);
-                    const Vec3f a = g.position_at(seg, g.vertex(et.prim_id, 0));
-                    const Vec3f b = g.position_at(seg, g.vertex(et.prim_id, 1));
-                    const Vec3f c = g.position_at(seg, g.vertex(et.prim_id, 2));
+                Vec3f a, b, c;
+                uint32_t mid = 0;
+                if (emissive_triangle_at(scene, lights_.emissive()[pk.index], ray.time, a, b, c, mid)) {
                     const Vec3f n = cross(b - a, c - a);
                     const float len = length(n);
                     const float su = std::sqrt(u_l.x);
@@ -388,7 +397,6 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
                         ls.wi = d / dist;
                         ls.dist = dist;
                         const float cos_l = std::fabs(dot(n, ls.wi)) / len;
-                        const uint32_t mid = g.material_ids.empty() ? 0u : g.material_ids[et.prim_id];
                         ls.Li = materials_.get(mid).emission;
                         ls.pdf = dist * dist / (0.5f * len * cos_l);
                         ls.delta = false;

@@ -145,8 +145,12 @@ void run_ops(const TextureOp* ops, size_t n, const ShadingContext& ctx, const Te
                 // Cycles' svm_node_normal_map (tangent space): the unnormalized smooth normal and the
                 // MikkTSpace tangent and sign, then strength blends towards the shading normal.
                 const Vec3f col = 2.0f * (a + Vec3f(-0.5f));
-                const Vec3f T = ctx.attribute(op.index, ctx.b1, ctx.b2);
-                const float sign = ctx.attribute(op.index + 3, ctx.b1, ctx.b2).x < 0.0f ? -1.0f : 1.0f;
+                Vec3f T = ctx.attribute(op.index, ctx.b1, ctx.b2);
+                float sign = ctx.attribute(op.index + 3, ctx.b1, ctx.b2).x < 0.0f ? -1.0f : 1.0f;
+                if (ctx.object_tangents) {  // as the export does for baked meshes: M t, the sign flipped in a mirror
+                    T = ctx.object_to_world.vector(T);
+                    if (ctx.object_to_world.determinant() < 0.0f) sign = -sign;
+                }
                 const Vec3f Nn = ctx.backfacing ? -ctx.N : ctx.N;  // as the mesh is oriented
                 const Vec3f Tp = safe_normalize(T - Nn * dot(Nn, T));  // tangents follow the (moving) normal
                 const Vec3f B = sign * cross(Nn, Tp);

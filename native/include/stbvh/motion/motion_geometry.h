@@ -39,6 +39,9 @@ struct MotionGeometry {
     std::vector<Vec3f> corner_normals; ///< triangles: shading normals [normal_steps][prims][3] (optional); the BVH ignores them
     uint32_t normal_steps = 0;         ///< 0 (none), 1 or `steps`
     std::vector<float> corner_uvs;     ///< triangles: texture coordinates [prims][3][2] (optional; what a prototype's instances are textured with)
+    std::vector<float> corner_attributes; ///< triangles: [prims][3][attribute_channels] floats texture programs read (optional;
+                                          ///< a prototype's own: tangents in its object space)
+    uint32_t attribute_channels = 0;   ///< floats per corner in `corner_attributes`
     uint32_t instance_id = 0xFFFFFFFFu;///< instances: index into Scene::instances (steps = its transform samples)
     float time_scale = 0.0f;           ///< segments / (t_end - t_begin), cached by `finalize`
     uint32_t visibility = 0xFFFFFFFFu; ///< the ray kinds that see it (RayKind bits of Ray::mask)

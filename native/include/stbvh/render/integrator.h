@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "stbvh/bvh/accel.h"
+#include "stbvh/motion/transform_motion.h"
 #include "stbvh/render/camera.h"
 #include "stbvh/render/light_set.h"
 #include "stbvh/render/material.h"
@@ -76,6 +77,7 @@ struct SurfaceHit {
     uint32_t material = 0;
     float b1 = 0, b2 = 0;  ///< barycentrics of P (triangles): P = (1 - b1 - b2)·p0 + b1·p1 + b2·p2
     Vec3f grad_b1, grad_b2;  ///< world-space gradients of b1 and b2 in the triangle's plane
+    AffineTransform to_world;  ///< instance hits: the instance's transform at the ray time (else identity)
 };
 
 /// Compute position and normals of a hit, interpolating the hit primitive's vertices (and corner

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "stbvh/math/vec.h"
+#include "stbvh/motion/transform_motion.h"
 
 namespace stbvh::render {
 
@@ -84,6 +85,8 @@ struct ShadingContext {
     int channels = 0;
     Vec3f dPdx, dPdy;   ///< footprint of the pixel on the surface (0: none; finest MIP)
     Vec3f bump_dx, bump_dy;  ///< Cycles 3.4's compact footprint for Bump: the ray's width, along make_orthonormals(Ng)
+    bool object_tangents = false;   ///< tangent channels are in object space (an instance's prototype) ...
+    AffineTransform object_to_world;  ///< ... and go to world space with this (the instance at the ray time)
 
     /// Attribute channels [offset, offset + 3) (offset -1: default UV) at barycentrics (b1, b2).
     Vec3f attribute(int offset, float b1, float b2) const;
