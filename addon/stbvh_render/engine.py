@@ -223,7 +223,7 @@ def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelle
                 "vertex_steps": vertex_steps,
                 "time_range": (0.0, 1.0), "mode": tr.plan.mode, "auto_error": tr.auto_error,
                 "dense": tr.plan.sample_count, "num_vertices": len(mesh.verts), "visibility": tr.visibility,
-                "instance": {"prototype": pid, "matrices": np.stack(matrices).astype(np.float32)}}))
+                "instance": {"prototype": pid, "matrices": np.array(matrices, np.float32)}}))
             ex.steps[tr.name] = vertex_steps if tr.split is not None else len(matrices)
             continue
         pos = tr.bake()

@@ -207,17 +207,22 @@ class StepPlan:
         return "StepPlan(FIXED, %d)" % self.steps
 
 
-def plan_for(ob, scene, shutter, parent=None):
-    """The :class:`StepPlan` of an (original) object under the scene settings.
+def scene_steps(scene):
+    """(default steps, override steps) of the scene's settings (3, 0 without the add-on's settings)."""
+    scene_settings = getattr(scene, "stbvh", None)
+    return getattr(scene_settings, "default_steps", 3), getattr(scene_settings, "override_steps", 0)
+
+
+def plan_for(ob, scene, shutter, parent=None, steps=None):
+    """The :class:`StepPlan` of an (original) object under the scene settings (``steps``: the scene's
+    :func:`scene_steps`, read once by callers that plan many objects).
 
     Instances use the instancer's settings when their own object is left at
     the scene default.
     """
     if not shutter.enabled:
         return StepPlan("FIXED", 1)
-    scene_settings = getattr(scene, "stbvh", None)
-    default = getattr(scene_settings, "default_steps", 3)
-    override = getattr(scene_settings, "override_steps", 0)
+    default, override = scene_steps(scene) if steps is None else steps
     s = getattr(ob, "stbvh", None)
     if override > 0:
         return StepPlan("FIXED", override if (s is None or s.use_motion_blur) else 1)
@@ -817,7 +822,7 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
     (export lights, world, materials) and its result is kept as ``centre``.
     ``pixel_size(world_point)`` converts Auto tolerances given in pixels.
     ``progress(fraction, info)`` is told how far sampling is (per object in the centre pass, per
-    time sample after it); ``is_cancelled()`` is asked between objects and between time samples.
+    time sample after it); ``is_cancelled()`` is asked every 64 objects and between time samples.
     ``instanced(track)`` says whether a rigid track will be an instance with interpolated transforms
     (Auto then measures that interpolation; None: every rigid track is baked along chords).
     The original frame is restored before returning.
@@ -843,11 +848,13 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
         centre_matrices = object_matrices(depsgraph, names)
         last_report = [0.0]
 
-        def report_rarely(fraction, info):  # the stats line costs milliseconds: at most 10 times a second
+        def report_rarely(fraction, info, *args):  # the stats line costs milliseconds: at most 10 times a second
             now = time.perf_counter()
             if now - last_report[0] > 0.1:
                 last_report[0] = now
-                report(fraction, info)
+                report(fraction, info % args)
+        steps = scene_steps(scene)
+        seen = 0
         for inst in depsgraph.object_instances:
             ob = inst.object
             if inst.show_particles and ob.type == "MESH" and len(ob.particle_systems):
@@ -857,15 +864,19 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
             key = instance_key(inst)
             if key in tracks:
                 continue
-            if cancelled():
+            seen += 1
+            if seen % 64 == 0 and cancelled():  # test_break costs a call into Blender: not per object
                 res.cancelled = True
                 return res
             visibility = ray_visibility(ob)
             if not visibility:
                 continue
-            report_rarely(0.0, "Sampling motion: centre, %d objects" % len(tracks))
-            parent_orig = inst.parent.original if (inst.is_instance and inst.parent is not None) else None
-            plan = plan_for(ob.original, scene, shutter, parent_orig)
+            report_rarely(0.0, "Sampling motion: centre, %d objects", len(tracks))
+            is_instance = inst.is_instance
+            parent = inst.parent if is_instance else None
+            parent_orig = parent.original if parent is not None else None
+            original = ob.original
+            plan = plan_for(original, scene, shutter, parent_orig, steps)
             deforming = is_deforming(ob, scene)
             cache_key = mesh_cache_key(ob, scene, deforming)
             mesh = mesh_cache.get(cache_key)
@@ -874,11 +885,11 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
                 mesh_cache[cache_key] = mesh
             if mesh is None:
                 continue
-            settings = getattr(ob.original, "stbvh", None)
+            settings = getattr(original, "stbvh", None)
             deform = (plan.sample_count > 1 and (settings is None or settings.use_deform_blur) and deforming)
             name = key[2] if not key[0] else "%s/%s" % (key[0], key[2])
             # Objects of their own (not instances) read their matrices from one foreach_get per time.
-            index = index_of.get(ob.name_full) if not inst.is_instance and centre_matrices is not None else None
+            index = index_of.get(ob.name_full) if not is_instance and centre_matrices is not None else None
             matrix = centre_matrices[index] if index is not None else _matrix(inst.matrix_world)
             tr = tracks[key] = Track(key, name, plan, mesh, matrix, deform)
             tr.visibility = visibility

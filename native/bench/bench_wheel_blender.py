@@ -10,7 +10,8 @@
 2. The same table for CesiumMilkTruck (../shared/scenes) with its wheels spinning as fast (`--only truck`).
 3. Scene sync: N objects (default 8,000) linked to one mesh, half of them moving, 1 sample: wall time of the
    whole render for STBVH (and its phases: motion sampling, export, build, render) and for Cycles, the engines
-   alternating --repeat times (default 5) in one process; medians.
+   alternating --repeat times (default 5) in one process; medians. Each engine's own time (STBVH's render(),
+   Cycles' update() + render()) is told apart from Blender's around it.
 """
 
 import math
@@ -165,20 +166,45 @@ def sync_figures(n):
         return ex
     engine.export_frame = timed("export", export)
     engine.build_accel = timed("build", real_build)
+    # Where each engine's own code starts and ends inside bpy.ops.render.render: STBVH's render(), Cycles'
+    # update() (engine.reset) and render(); the rest is Blender's (render depsgraph, result, post-processing).
+    import cycles.engine as cycles_engine
+    marks = {}
+
+    def marked(mod, name, label):
+        real = getattr(mod, name)
+
+        def wrapper(*a, **kw):
+            marks[label + "_in"] = time.perf_counter()
+            try:
+                return real(*a, **kw)
+            finally:
+                marks[label + "_out"] = time.perf_counter()
+        setattr(mod, name, wrapper)
+        return real
+    real_render = marked(engine, "render", "stbvh")
+    real_reset = marked(cycles_engine, "reset", "cycles_update")
+    real_cycles_render = marked(cycles_engine, "render", "cycles_render")
     out = {"STBVH": [], "CYCLES": []}
     native = {"build_native": [], "render": []}
     for _ in range(REPEAT):  # alternating, so that neither engine pays the process's first-render costs alone
         for eng in ("STBVH", "CYCLES"):
             sc.render.engine = eng
             sc.render.filepath = os.path.join(TMP, "sync_" + eng)
+            marks.clear()
             t0 = time.perf_counter()
             bpy.ops.render.render(write_still=False)
-            out[eng].append(time.perf_counter() - t0)
+            t1 = time.perf_counter()
+            out[eng].append(t1 - t0)
+            first, last = ("stbvh_in", "stbvh_out") if eng == "STBVH" else ("cycles_update_in", "cycles_render_out")
+            phases.setdefault(eng + " engine", []).append(marks[last] - marks[first])
+            phases.setdefault(eng + " blender", []).append((t1 - t0) - (marks[last] - marks[first]))
             if eng == "STBVH":
                 st = engine.LAST.get("stats", {})
                 native["build_native"].append(st.get("accel", {}).get("build_seconds", float("nan")))
                 native["render"].append(st.get("render_seconds", float("nan")))
-    engine.export_frame, engine.build_accel = real_export, real_build
+    engine.export_frame, engine.build_accel, engine.render = real_export, real_build, real_render
+    cycles_engine.reset, cycles_engine.render = real_reset, real_cycles_render
     st = engine.LAST.get("stats", {})
     med = {k: float(np.median(v)) for k, v in list(out.items()) + list(phases.items()) + list(native.items())}
     print("\n#### Scene sync: %d objects sharing one mesh, half moving, 1 sample, %dx%d (median of %d, "
@@ -187,13 +213,18 @@ def sync_figures(n):
     print("| STBVH whole render (wall) | %.2f |" % med["STBVH"])
     print("| Cycles whole render (wall) | %.2f |" % med["CYCLES"])
     print("| STBVH / Cycles | %.2f |" % (med["STBVH"] / med["CYCLES"]))
+    print("| STBVH engine (render(): sampling, export, build, render, result) | %.2f |" % med["STBVH engine"])
+    print("| Cycles engine (update() + render(): sync and render) | %.2f |" % med["CYCLES engine"])
+    print("| STBVH engine / Cycles engine | %.2f |" % (med["STBVH engine"] / med["CYCLES engine"]))
+    print("| Blender around STBVH's render() | %.2f |" % med["STBVH blender"])
+    print("| Blender around Cycles' update() and render() | %.2f |" % med["CYCLES blender"])
     print("| STBVH motion sampling (centre pass + frame_set per time + matrices) | %.2f |" % med["sampling"])
     print("| STBVH export (tracks to prototypes and instances) | %.2f |" % (med["export"] - med["sampling"]))
     print("| STBVH build (prototypes + top level, from Python) | %.3f |" % med["build"])
     print("| STBVH build (native, top level) | %.3f |" % med["build_native"])
     print("| STBVH render (native) | %.3f |" % med["render"])
-    print("| STBVH rest (Blender before and after render(), result) | %.2f |" % (
-        med["STBVH"] - med["export"] - med["build"] - med["render"]))
+    print("| STBVH rest of render() (result, stats) | %.2f |" % (
+        med["STBVH engine"] - med["export"] - med["build"] - med["render"]))
     print("| prototypes / instances | %s / %s |" % (st.get("accel", {}).get("prototypes"), st.get("accel", {}).get("instances")))
     print("all runs: STBVH %s, Cycles %s" % (["%.2f" % x for x in out["STBVH"]], ["%.2f" % x for x in out["CYCLES"]]))
 

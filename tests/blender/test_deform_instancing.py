@@ -156,9 +156,9 @@ def test_collection_instances_of_a_walker_share_one_deforming_prototype():
 
 
 @needs_renderer
-def test_textured_collection_instances_stay_baked(tmp_path):
-    """Textured meshes stay baked, each copy with its own corner UVs (the renderer takes corner UVs and
-    attributes per top-level geometry), and the texture reaches the image."""
+def test_textured_collection_instances_share_one_prototype(tmp_path):
+    """Textured copies are instances of one prototype holding the corner UVs (test_textured_instances.py
+    compares them with baked copies and Cycles), and the texture reaches the image."""
     from test_instancing import scatter_scene
     from test_materials_cycles import checker_image, textured
     sc = scatter_scene()
@@ -167,8 +167,8 @@ def test_textured_collection_instances_stay_baked(tmp_path):
     cube.data.materials.clear()
     cube.data.materials.append(textured("Checker", checker_image("scatter_tex")))
     ex = export(sc)
-    copies = [g for g in ex.geometries if g.get("uvs") is not None]
-    assert len(ex.prototypes) == 0 and not any("instance" in g for g in ex.geometries)
-    assert len(copies) >= 24 and all(g["uvs"].shape == (12, 3, 2) for g in copies)
+    copies = [g for g in ex.geometries if "instance" in g]
+    assert len(ex.prototypes) == 1 and len(copies) == 24
+    assert ex.prototypes[0]["uvs"].shape == (12, 3, 2)
     ours = _render(sc, "STBVH", str(tmp_path / "tex_baked.exr"), seed=0)
     assert np.isfinite(ours).all() and ours[..., :3].std() > 0.0
