@@ -299,7 +299,8 @@ def test_scene_dump_renders_the_same_outside_blender(tmp_path):
     rd = importlib.import_module(stbvh.__name__ + ".render_dump")
     d = rd.load_dump(dump)
     by_name = {g["name"]: g for g in d["geometries"]}
-    assert by_name["Lamp"]["positions"].shape[0] == 7
+    # The emissive lamp is an instance: its prototype once, with the 7 transform samples
+    assert by_name["Lamp"]["positions"].shape[0] == 1 and by_name["Lamp"]["transforms"].shape[0] == 7
     assert by_name["Floor"]["positions"].shape[0] == 1
     assert d["camera"]["width"] == 24 and d["camera"]["transforms"].shape == (1, 4, 4)
     ours = render_exr(sc, str(tmp_path / "blender.exr"))

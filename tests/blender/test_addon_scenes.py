@@ -18,12 +18,13 @@ def scene_lib():
     return sl
 
 
-def test_demo_wheels_many_steps_body_two_set_one(scene_lib):
+def test_demo_wheels_few_transform_samples_body_two_set_one(scene_lib):
     sc = scene_lib.build_demo(res=(32, 18), samples=1)
     ex = export(sc)
-    wheels = [n for n in ex.steps if n.startswith("Wheel")]
+    wheels = [g for g in ex.geometries if g["name"].startswith("Wheel")]
     assert len(wheels) == 4
-    assert all(ex.steps[n] >= 9 for n in wheels), ex.steps
+    # Auto on spinning wheels: instances whose slerped samples follow the arc (chords needed 9 or more)
+    assert all("instance" in g and 2 <= g["steps"] <= 3 and g["auto_error"] is not None for g in wheels), ex.steps
     assert ex.steps["Body"] == 2
     assert ex.steps["Ground"] == ex.steps["Rails"] == ex.steps["BackWall"] == 1
     assert sc.render.engine == "STBVH"
@@ -31,7 +32,9 @@ def test_demo_wheels_many_steps_body_two_set_one(scene_lib):
 
 def test_rotor_wave_crowd(scene_lib):
     ex = export(scene_lib.build_rotor(res=(16, 12), samples=1))
-    assert ex.steps["Rotor"] > 2 and ex.steps["Mast"] == 1
+    rotor = next(g for g in ex.geometries if g["name"] == "Rotor")
+    assert "instance" in rotor and rotor["auto_error"] is not None and ex.steps["Mast"] == 1
+    assert ex.steps["Rotor"] >= 2
     ex = export(scene_lib.build_wave(res=(16, 12), samples=1))
     assert ex.steps["Flag"] == 9
     ex = export(scene_lib.build_crowd(res=(16, 12), samples=1))

@@ -29,6 +29,7 @@ def test_jobs_render_with_their_settings_and_figures(tmp_path):
     jobs = [dict(name="fixed_2", engine="STBVH", samples=2, steps=2),
             dict(name="fixed_9", engine="STBVH", samples=2, steps=9),
             dict(name="auto", engine="STBVH", samples=2, auto=0.001),
+            dict(name="auto_baked", engine="STBVH", samples=2, auto=0.001, bake=True),
             dict(name="baked_2", engine="STBVH", samples=2, steps=2, bake=True),
             dict(name="cycles", engine="CYCLES", samples=2, cycles_steps=2)]
     recs = {j["name"]: render_configs.render(sc, j, str(tmp_path), saved) for j in jobs}
@@ -39,7 +40,8 @@ def test_jobs_render_with_their_settings_and_figures(tmp_path):
         assert json.loads((tmp_path / (n + ".json")).read_text())["job"]["name"] == n
     assert recs["fixed_2"]["steps"]["Bar"] == 2 and recs["fixed_9"]["steps"]["Bar"] == 9
     assert recs["fixed_9"]["bvh_bytes"] > recs["fixed_2"]["bvh_bytes"] > 0
-    assert recs["auto"]["steps"]["Bar"] > 2          # a quarter turn per frame is not linear
+    assert recs["auto"]["steps"]["Bar"] == 2         # a constant spin: two slerped samples are the arc
+    assert recs["auto_baked"]["steps"]["Bar"] > 2    # baked, a quarter turn per frame is not linear
     assert "bvh_bytes" not in recs["cycles"]
     # the rigid bar is an instance with 2 transform samples, or (bake) 2 vertex steps baked in world space
     assert recs["fixed_2"]["instances"] == 1 and recs["baked_2"]["instances"] == 0

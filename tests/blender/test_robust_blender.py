@@ -95,7 +95,10 @@ def test_10000_objects(tmp_path):
     assert _render_to(sc, out) is None
     last = _engine().LAST
     assert last["status"] == "finished" and out.exists()
-    assert last["stats"]["accel"]["primitives"] >= 10_000 * 12
+    st = last["stats"]["accel"]
+    # The cubes share the lamp's emissive mesh: one prototype, the lamp and 10,000 cubes its instances (each
+    # a light-set entry).
+    assert st["prototypes"] == 1 and st["instances"] == 10_001, st
 
 
 @needs_renderer
