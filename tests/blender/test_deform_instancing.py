@@ -89,7 +89,8 @@ def test_auto_needs_fewer_vertex_steps_split_than_baked(monkeypatch):
 
 @needs_renderer
 def test_travelling_walker_at_auto_renders_as_the_dense_baked_reference(tmp_path, monkeypatch):
-    """Auto (5 mm) keeps 2 vertex steps and 9 transform samples: the image of 33 world-space steps. Three
+    """Auto (5 mm) keeps 2 vertex steps and 7 transform samples (measured as the renderer interpolates them; 9
+    when Auto measured chords): the image of 33 world-space steps. Three
     samples (vertex baking, or transform motion, whose decomposed interpolation lerps the translation: the
     chord of the pivot's arc, as in Cycles) are far off it."""
     from stbvh_render import engine, motion
@@ -98,8 +99,8 @@ def test_travelling_walker_at_auto_renders_as_the_dense_baked_reference(tmp_path
     ours = _render(sc, "STBVH", str(tmp_path / "walker_auto.exr"), seed=0)
     summary = engine.LAST["stats"]["steps_summary"]
     st = engine.LAST["stats"]["accel"]  # both levels in the stats: the prototype holds the 2 vertex steps
-    assert (st["prototypes"], st["instances"], st["transform_samples"]) == (1, 1, 9), st
-    assert st["prototype_bytes"] > 2 * len(body.data.vertices) * 12 and st["instance_bytes"] > 9 * 48, st
+    assert (st["prototypes"], st["instances"]) == (1, 1) and 3 < st["transform_samples"] <= 9, st
+    assert st["prototype_bytes"] > 2 * len(body.data.vertices) * 12 and st["instance_bytes"] > 4 * 48, st
     ours1 = _render(sc, "STBVH", str(tmp_path / "walker_auto1.exr"), seed=1)
     monkeypatch.setattr(motion, "SPLIT_DEFORMATION", False)
     lib.fixed(body, 3)
@@ -110,7 +111,7 @@ def test_travelling_walker_at_auto_renders_as_the_dense_baked_reference(tmp_path
     err, err3 = tile_rmse(ours, ref), tile_rmse(baked3, ref)
     print("walker: Auto split vs 33 baked steps %.5f, 3 baked steps vs 33 %.5f, seed-to-seed %.5f; %s" % (
         err, err3, noise, summary))
-    assert "Cesium_Man 2 " in summary and "9 transform samples" in summary, summary
+    assert "Cesium_Man 2 " in summary and "%d transform samples" % st["transform_samples"] in summary, summary
     assert err <= bound(noise), (err, noise)
     assert err3 > 2 * bound(noise), (err3, noise)
 
@@ -156,9 +157,9 @@ def test_collection_instances_of_a_walker_share_one_deforming_prototype():
 
 
 @needs_renderer
-def test_textured_collection_instances_stay_baked(tmp_path):
-    """Textured meshes stay baked, each copy with its own corner UVs (the renderer takes corner UVs and
-    attributes per top-level geometry), and the texture reaches the image."""
+def test_textured_collection_instances_share_one_prototype(tmp_path):
+    """Textured copies are instances of one prototype holding the corner UVs (test_textured_instances.py
+    compares them with baked copies and Cycles), and the texture reaches the image."""
     from test_instancing import scatter_scene
     from test_materials_cycles import checker_image, textured
     sc = scatter_scene()
@@ -167,8 +168,8 @@ def test_textured_collection_instances_stay_baked(tmp_path):
     cube.data.materials.clear()
     cube.data.materials.append(textured("Checker", checker_image("scatter_tex")))
     ex = export(sc)
-    copies = [g for g in ex.geometries if g.get("uvs") is not None]
-    assert len(ex.prototypes) == 0 and not any("instance" in g for g in ex.geometries)
-    assert len(copies) >= 24 and all(g["uvs"].shape == (12, 3, 2) for g in copies)
+    copies = [g for g in ex.geometries if "instance" in g]
+    assert len(ex.prototypes) == 1 and len(copies) == 24
+    assert ex.prototypes[0]["uvs"].shape == (12, 3, 2)
     ours = _render(sc, "STBVH", str(tmp_path / "tex_baked.exr"), seed=0)
     assert np.isfinite(ours).all() and ours[..., :3].std() > 0.0
