@@ -6,10 +6,10 @@ export PYTHONPATH := $(CURDIR)/$(BUILD)/python:$(PYTHONPATH)
 
 DEBS := g++ cmake make libtbb-dev pybind11-dev libopenimageio-dev openimageio-tools libgtest-dev \
         libbenchmark-dev python3-dev python3-numpy python3-pytest python3-matplotlib blender libembree-dev \
-        xvfb xauth imagemagick clang-14 libclang-rt-14-dev
+        xvfb xauth imagemagick clang-14 libclang-rt-14-dev dpkg-dev
 
 .PHONY: deps build test test-native test-python test-blender demo bench quick addon-zip clean \
-        test-sanitize test-asan test-tsan build-asan build-tsan build-fuzz test-fuzz fuzz
+        test-sanitize test-asan test-tsan build-asan build-tsan build-tbb-tsan build-fuzz test-fuzz fuzz
 
 # `./dev bench quick` runs the goals `bench` and `quick`: `quick` only selects the small report run.
 BENCH_MODE := $(if $(filter quick,$(MAKECMDGOALS)),quick,full)
@@ -90,15 +90,36 @@ SAN_CMAKE := -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO
 SAN_TARGETS := stbvh_tests $(FUZZERS:fuzz_%=replay_%) stbvh_host_module
 SAN_PYTEST := -p no:cacheprovider -k 'not baseline'
 ASAN_ENV := ASAN_OPTIONS=detect_leaks=0:abort_on_error=0:halt_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-TSAN_ENV := TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$(CURDIR)/tests/sanitize/tsan.supp"
+# TSan needs every library that synchronises threads instrumented: Debian's libtbb is not (TSan cannot see the
+# happens-before edges inside its scheduler and reports each task hand-off as a race). build-tbb-tsan builds the
+# installed libtbb-dev's own Debian source (apt-get source, same version, so its headers match) with
+# -fsanitize=thread; test-tsan runs with it first on LD_LIBRARY_PATH, and without suppressions.
+TBB_TSAN := $(CURDIR)/$(TSAN_BUILD)/onetbb
+TSAN_ENV := TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" LD_LIBRARY_PATH=$(TBB_TSAN)/lib
 
 build-asan: deps
 	cmake -S . -B $(ASAN_BUILD) $(SAN_CMAKE) -DSTBVH_SANITIZE=address >/dev/null
 	cmake --build $(ASAN_BUILD) -j $(JOBS) --target $(SAN_TARGETS)
 
-build-tsan: deps
+build-tsan: deps build-tbb-tsan
 	cmake -S . -B $(TSAN_BUILD) $(SAN_CMAKE) -DSTBVH_SANITIZE=thread >/dev/null
 	cmake --build $(TSAN_BUILD) -j $(JOBS) --target stbvh_tests stbvh_host_module
+
+# oneTBB with ThreadSanitizer into $(TBB_TSAN)/lib (libtbb.so.12 only: no tbbmalloc, tests or hwloc binding). Adds a
+# deb-src twin of the Debian apt source when no source package is available yet.
+build-tbb-tsan: deps
+	@set -e; if [ ! -e $(TBB_TSAN)/lib/libtbb.so.12 ]; then \
+	  ver=$$(dpkg-query -W -f='$${source:Version}' libtbb-dev); \
+	  if ! apt-get source --print-uris onetbb=$$ver >/dev/null 2>&1; then \
+	    sed 's/^Types: deb$$/Types: deb-src/' /etc/apt/sources.list.d/debian.sources >/etc/apt/sources.list.d/stbvh-deb-src.sources; \
+	    apt-get update -qq; fi; \
+	  rm -rf $(TBB_TSAN)/src && mkdir -p $(TBB_TSAN)/src && cd $(TBB_TSAN)/src && apt-get source -qq onetbb=$$ver 2>&1 | grep -v '^W: Download is performed unsandboxed' || true; \
+	  src=$$(find $(TBB_TSAN)/src -mindepth 1 -maxdepth 1 -type d -name 'onetbb-*'); test -n "$$src"; \
+	  cmake -S $$src -B $(TBB_TSAN)/build -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTBB_SANITIZE=thread -DTBB_TEST=OFF \
+	    -DTBB_EXAMPLES=OFF -DTBB_STRICT=OFF -DTBBMALLOC_BUILD=OFF -DTBB_DISABLE_HWLOC_AUTOMATIC_SEARCH=ON >/dev/null; \
+	  cmake --build $(TBB_TSAN)/build -j $(JOBS) --target tbb 2>&1 | grep -v -e 'Wtsan' -e 'atomic_thread_fence' || true; \
+	  mkdir -p $(TBB_TSAN)/lib && cp -P $(TBB_TSAN)/build/*_relwithdebinfo/libtbb.so* $(TBB_TSAN)/lib/; \
+	  ls $(TBB_TSAN)/lib/libtbb.so.12 >/dev/null; fi
 
 test-asan: build-asan
 	cd $(ASAN_BUILD) && $(ASAN_ENV) ctest --output-on-failure -j $(JOBS)

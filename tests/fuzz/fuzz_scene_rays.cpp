@@ -39,13 +39,14 @@ void print_prim(uint32_t geom, uint32_t prim) {
     for (uint32_t k = 0; k < std::min(g.steps, 4u); ++k)
         for (uint32_t c = 0; c < g.verts_per_prim(); ++c) {
             const Vec3f p = g.position(k, g.vertex(prim, c));
-            std::fprintf(stderr, "    step %u corner %u: (%.9g, %.9g, %.9g)\n", k, c, p.x, p.y, p.z);
+            std::fprintf(stderr, "    step %u corner %u: (%.9g, %.9g, %.9g) = (%a, %a, %a)\n", k, c, p.x, p.y, p.z, p.x,
+                         p.y, p.z);
         }
 }
 
 [[noreturn]] void finding(const char* what, size_t ray, const Ray& r, const Hit& a, const Hit& b) {
     std::fprintf(stderr,
-                 "FINDING: %s on ray %zu org (%g %g %g) dir (%g %g %g) time %.9g tnear %g tfar %g\n"
+                 "FINDING: %s on ray %zu org (%a %a %a) dir (%a %a %a) time %a tnear %a tfar %a\n"
                  "  bvh:   geom %u prim %u t %.9g u %.9g v %.9g\n  brute: geom %u prim %u t %.9g u %.9g v %.9g\n",
                  what, ray, r.org.x, r.org.y, r.org.z, r.dir.x, r.dir.y, r.dir.z, r.time, r.tnear, r.tfar, a.geom_id,
                  a.prim_id, a.t, a.u, a.v, b.geom_id, b.prim_id, b.t, b.u, b.v);

@@ -193,5 +193,72 @@ TEST(Robustness, HugeCurveSegmentWithANearbyOrigin) {
     EXPECT_GT(unbounded, 200u);
 }
 
+TEST(Robustness, HugeTriangleWithCancellingDepths) {
+    // The fuzz finding tests/fuzz/regressions/scene_rays/triangle_1e10_cancelling_depths: a static triangle 8.6e9 x
+    // 1.7e10 with one corner at the origin, and a ray whose origin lies between its corners in depth, 4 units off
+    // its plane, with tfar = 1.1e-5. The float distance T / det cancelled to t = -0 (its rounding, ~1e3, far above
+    // the true 16.2): brute force "hit" it, the STBVH's box test (the origin is outside the box) did not. Such hits
+    // now take t from the plane equation in double: a miss for both here, and the true distance for the rest.
+    MotionGeometry g;
+    g.steps = 1;
+    const Vec3f a(0x1.ff5b18p-48f, 0x1.fc0cp-48f, -0x1.5d823p-48f), b(0x1.18p-48f, 0x1p+33f, -0x1.ebcb2cp-48f),
+        c(0x1p+3f, 0x1.4f157cp-48f, 0x1p+34f);
+    g.positions = {a, b, c};
+    g.indices = {0, 1, 2};
+    for (uint32_t i = 0; i < 30; ++i) {  // more primitives, so that the big one sits below a box test
+        const float x = 100.0f + float(i) * 2.0f;
+        for (int k = 0; k < 3; ++k) g.positions.push_back(Vec3f(x + float(k == 1), 100.0f + float(k == 2), 100.0f));
+        for (uint32_t k = 0; k < 3; ++k) g.indices.push_back(3 + 3 * i + k);
+    }
+    g.num_vertices = uint32_t(g.positions.size());
+    g.num_prims = uint32_t(g.indices.size() / 3);
+    g.finalize();
+    auto scene = std::make_shared<Scene>();
+    scene->geometries.push_back(std::move(g));
+
+    Ray finding;
+    finding.org = Vec3f(-0x1.f9f9fp-14f, 0x1.18p+29f, 0x1p+33f);
+    finding.dir = Vec3f(0x1.f9f9fp-3f, -0x1p+0f, 0x1.1fep-3f);
+    finding.tfar = 0x1.80028p-17f;
+    std::vector<Ray> rays{finding};
+    // Origins 1 to 100 units off the plane, aimed at it at 5 to 22 degrees, so that y (along the triangle) is the
+    // depth axis and the origin lies between the corners in depth, as in the finding; every third ray stops halfway.
+    // `exact` is the distance to the plane in double. Before the fix 179 of the 200 unbounded rays hit with t off by
+    // up to 475 %, 21 missed, and 12 of the 100 halfway rays hit.
+    std::vector<double> exact{0.0};
+    auto dot3 = [](const double* p, const double* q) { return p[0] * q[0] + p[1] * q[1] + p[2] * q[2]; };
+    const double e1[3] = {double(b.x) - a.x, double(b.y) - a.y, double(b.z) - a.z};
+    const double e2[3] = {double(c.x) - a.x, double(c.y) - a.y, double(c.z) - a.z};
+    const double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<float> U(0.1f, 0.4f), D(1.0f, 100.0f), J(-1.0f, 1.0f);
+    for (int i = 0; i < 300; ++i) {
+        const float s = U(rng), r = U(rng), side = i % 2 ? 1.0f : -1.0f;
+        Ray ray;
+        ray.org = a + (b - a) * s + (c - a) * r + Vec3f(side * D(rng), 0.0f, 0.0f);
+        ray.dir = Vec3f(-side * U(rng), i % 4 < 2 ? 1.0f : -1.0f, J(rng));
+        const double ao[3] = {double(a.x) - ray.org.x, double(a.y) - ray.org.y, double(a.z) - ray.org.z};
+        const double d[3] = {ray.dir.x, ray.dir.y, ray.dir.z};
+        exact.push_back(dot3(n, ao) / dot3(n, d));
+        if (i % 3 == 0) ray.tfar = float(0.5 * exact.back());
+        rays.push_back(ray);
+    }
+    expect_agreement(scene, rays, "huge triangle");
+    auto brute = build_accel(scene, BuildConfig{BuildMethod::Brute});
+    Hit h;
+    EXPECT_FALSE(brute->intersect(finding, h)) << "t " << h.t;
+    size_t hits = 0;
+    for (size_t i = 1; i < rays.size(); ++i) {
+        Hit hit;
+        const bool expect_hit = std::isinf(rays[i].tfar);
+        ASSERT_EQ(brute->intersect(rays[i], hit), expect_hit) << "ray " << i << " t " << hit.t << " exact " << exact[i];
+        if (!expect_hit) continue;
+        ++hits;
+        EXPECT_EQ(hit.prim_id, 0u);
+        EXPECT_NEAR(hit.t, exact[i], 1e-6 * exact[i]) << "ray " << i;  // the float T / det was off by ~1e3
+    }
+    EXPECT_EQ(hits, 200u);
+}
+
 }  // namespace
 }  // namespace stbvh

@@ -65,21 +65,35 @@ STBVH_INLINE uint32_t intersect_triangle4(const WatertightRay& r, float tnear, f
     uint32_t mask = uint32_t(~_mm_movemask_ps(_mm_and_ps(any_neg, any_pos))) & lanes;
     if (!mask) return 0;
     const __m128 det = _mm_add_ps(_mm_add_ps(u, v), w);
-    const __m128 T = _mm_add_ps(_mm_add_ps(_mm_mul_ps(u, _mm_mul_ps(sz, Z[0])), _mm_mul_ps(v, _mm_mul_ps(sz, Z[1]))),
-                                _mm_mul_ps(w, _mm_mul_ps(sz, Z[2])));
+    const __m128 uA = _mm_mul_ps(u, _mm_mul_ps(sz, Z[0])), vB = _mm_mul_ps(v, _mm_mul_ps(sz, Z[1])),
+                 wC = _mm_mul_ps(w, _mm_mul_ps(sz, Z[2]));
+    const __m128 T = _mm_add_ps(_mm_add_ps(uA, vB), wC);
+    // depths_cancel, lane by lane: those lanes skip the pre-test and take plane_distance below.
+    const __m128 abs_mask = _mm_castsi128_ps(_mm_set1_epi32(0x7FFFFFFF));
+    const __m128 sum_abs = _mm_add_ps(_mm_add_ps(_mm_and_ps(uA, abs_mask), _mm_and_ps(vB, abs_mask)), _mm_and_ps(wC, abs_mask));
+    const __m128 cancel = _mm_cmpgt_ps(sum_abs, _mm_mul_ps(_mm_set1_ps(kTriangleCancellation), _mm_and_ps(T, abs_mask)));
     // Division-free range pre-test, sign-aware (det > 0 or not, as the scalar branch), and det == 0.
     const __m128 near_det = _mm_mul_ps(_mm_mul_ps(_mm_set1_ps(tnear), det), _mm_set1_ps(kTriangleNearSlack));
     const __m128 far_det = _mm_mul_ps(_mm_mul_ps(_mm_set1_ps(tfar), det), _mm_set1_ps(kTriangleFarSlack));
     const __m128 pos = _mm_cmpgt_ps(det, zero);
     const __m128 out_pos = _mm_and_ps(pos, _mm_or_ps(_mm_cmplt_ps(T, near_det), _mm_cmpgt_ps(T, far_det)));
     const __m128 out_neg = _mm_andnot_ps(pos, _mm_or_ps(_mm_cmpgt_ps(T, near_det), _mm_cmplt_ps(T, far_det)));
-    __m128 out = _mm_or_ps(_mm_cmpeq_ps(det, zero), _mm_or_ps(out_pos, out_neg));
+    __m128 out = _mm_or_ps(_mm_cmpeq_ps(det, zero), _mm_andnot_ps(cancel, _mm_or_ps(out_pos, out_neg)));
     mask &= ~uint32_t(_mm_movemask_ps(out));
     if (!mask) return 0;
     const __m128 inv = _mm_div_ps(_mm_set1_ps(1.0f), det);
-    const __m128 t = _mm_mul_ps(T, inv), bu = _mm_mul_ps(v, inv), bv = _mm_mul_ps(w, inv);
+    __m128 t = _mm_mul_ps(T, inv);
+    const __m128 bu = _mm_mul_ps(v, inv), bv = _mm_mul_ps(w, inv);
+    if (const uint32_t cancelling = uint32_t(_mm_movemask_ps(cancel)) & mask) {
+        _mm_store_ps(t_out, t);
+        for (uint32_t m = cancelling; m; m &= m - 1) {
+            const int i = __builtin_ctz(m);
+            t_out[i] = plane_distance(r, tri.corner(0, i), tri.corner(1, i), tri.corner(2, i));
+        }
+        t = _mm_load_ps(t_out);
+    }
     // !(t >= tnear && t <= tfar) and !(t <= FLT_MAX && |u| <= FLT_MAX && |v| <= FLT_MAX), NaN included.
-    const __m128 big = _mm_set1_ps(FLT_MAX), abs_mask = _mm_castsi128_ps(_mm_set1_epi32(0x7FFFFFFF));
+    const __m128 big = _mm_set1_ps(FLT_MAX);
     const __m128 in = _mm_and_ps(_mm_and_ps(_mm_cmpge_ps(t, _mm_set1_ps(tnear)), _mm_cmple_ps(t, _mm_set1_ps(tfar))),
                                  _mm_and_ps(_mm_cmple_ps(t, big), _mm_and_ps(_mm_cmple_ps(_mm_and_ps(bu, abs_mask), big),
                                                                              _mm_cmple_ps(_mm_and_ps(bv, abs_mask), big))));

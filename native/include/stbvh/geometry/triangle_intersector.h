@@ -13,9 +13,9 @@ namespace stbvh {
 struct WatertightRay {
     int kx, ky, kz;
     float Sx, Sy, Sz;
-    Vec3f org;
+    Vec3f org, dir;
 
-    explicit WatertightRay(const Ray& ray) : org(ray.org) {
+    explicit WatertightRay(const Ray& ray) : org(ray.org), dir(ray.dir) {
         kz = max_axis(abs(ray.dir));
         kx = kz == 2 ? 0 : kz + 1;
         ky = kx == 2 ? 0 : kx + 1;
@@ -35,6 +35,34 @@ struct TriangleHit {
 inline constexpr float kTriangleFarSlack = 1.0f + 8.0f * FLT_EPSILON;
 /// The same on the tnear side, so a hit at exactly t = tnear (e.g. tnear == tfar) reaches the exact test.
 inline constexpr float kTriangleNearSlack = 1.0f - 8.0f * FLT_EPSILON;
+
+/// The float distance T / det interpolates the corners' depths (Az, Bz, Cz) with the weights U, V, W. When the
+/// origin lies between the corners in depth and the hit is near compared to their spread, the sum cancels:
+/// |U Az| + |V Bz| + |W Cz| > kTriangleCancellation * |T|. Its rounding (a few ulps of the larger sum, plus the
+/// rounding of the corners relative to the origin) can then exceed the distance itself: a triangle 1e10 across
+/// gave t = -0 for a plane 16 units away (tests/fuzz/regressions/scene_rays/triangle_1e10_cancelling_depths).
+/// Such hits take their distance from plane_distance instead. Hits with all corners in front of the origin
+/// (the sum of magnitudes equals |T|) never do.
+inline constexpr float kTriangleCancellation = 16.0f;
+
+/// True when the distance T of weights (U, V, W) and depths (Az, Bz, Cz) cancels (kTriangleCancellation); NaN
+/// gives false. triangle4 evaluates the same operations in the same order.
+inline bool depths_cancel(float U, float V, float W, float Az, float Bz, float Cz, float T) {
+    return std::fabs(U * Az) + std::fabs(V * Bz) + std::fabs(W * Cz) > kTriangleCancellation * std::fabs(T);
+}
+
+/// Distance along the ray (in units of its direction) to the plane of (a, b, c), in double from the float corners,
+/// rounded to float once: the corners relative to the origin, the normal and both dot products lose only double
+/// roundings. NaN or inf for a ray parallel to the plane (no hit).
+inline float plane_distance(const WatertightRay& r, Vec3f a, Vec3f b, Vec3f c) {
+    double e1[3], e2[3], ao[3];
+    for (int k = 0; k < 3; ++k)
+        e1[k] = double(b[k]) - a[k], e2[k] = double(c[k]) - a[k], ao[k] = double(a[k]) - r.org[k];
+    const double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+    const double num = n[0] * ao[0] + n[1] * ao[1] + n[2] * ao[2];
+    const double den = n[0] * double(r.dir[0]) + n[1] * double(r.dir[1]) + n[2] * double(r.dir[2]);
+    return float(num / den);
+}
 
 /// Intersect triangle (a, b, c) with a ray whose distance must lie in [tnear, tfar].
 inline bool intersect_triangle(const WatertightRay& r, float tnear, float tfar, Vec3f a, Vec3f b, Vec3f c,
@@ -56,13 +84,14 @@ inline bool intersect_triangle(const WatertightRay& r, float tnear, float tfar, 
     if (det == 0.0f) return false;
     const float Az = r.Sz * A[r.kz], Bz = r.Sz * B[r.kz], Cz = r.Sz * C[r.kz];
     const float T = U * Az + V * Bz + W * Cz;
+    const bool cancel = depths_cancel(U, V, W, Az, Bz, Cz, T);
     // t = T / det must lie in [tnear, tfar]; compare without dividing, sign-aware, with slack: tfar is often the
     // closest hit so far, and a tie (same rounded t) must reach the exact test below and the id tie-break,
     // whichever primitive came first; a hit at exactly tnear must too.
     const float near_det = tnear * det * kTriangleNearSlack, far_det = tfar * det * kTriangleFarSlack;
-    if (det > 0.0f ? (T < near_det || T > far_det) : (T > near_det || T < far_det)) return false;
+    if (!cancel && (det > 0.0f ? (T < near_det || T > far_det) : (T > near_det || T < far_det))) return false;
     const float inv = 1.0f / det;
-    out.t = T * inv;
+    out.t = cancel ? plane_distance(r, a, b, c) : T * inv;
     if (!(out.t >= tnear && out.t <= tfar)) return false;
     out.u = V * inv;
     out.v = W * inv;
