@@ -128,6 +128,12 @@ test-asan: build-asan
 	  PYTHONPATH=$(CURDIR)/$(ASAN_BUILD)/python $(PY) -m pytest -q $(SAN_PYTEST) tests/python
 
 test-tsan: build-tsan
+	g++ -std=c++17 -O1 -g -fsanitize=thread tests/sanitize/tsan_sees_a_race.cpp -o $(TSAN_BUILD)/tsan_sees_a_race -ltbb
+	@out=$$(TSAN_OPTIONS=halt_on_error=0 LD_LIBRARY_PATH=$(TBB_TSAN)/lib $(TSAN_BUILD)/tsan_sees_a_race 2>&1 || true); \
+	if echo "$$out" | grep -q '^threads 1$$'; then echo "tsan self-check skipped: TBB ran the loop on one thread"; \
+	elif echo "$$out" | grep -q 'ThreadSanitizer: reported 1 warnings' && echo "$$out" | grep -q "racy_sum"; then \
+	  echo "tsan self-check: the one deliberate race between TBB tasks is reported, nothing else"; \
+	else echo "$$out" | tail -40; echo "tsan self-check FAILED: expected exactly one report, on racy_sum"; exit 1; fi
 	$(TSAN_ENV) $(TSAN_BUILD)/tests/native/stbvh_tests --gtest_filter='Concurrency*'
 	$(TSAN_ENV) LD_PRELOAD=$$(g++ -print-file-name=libtsan.so) STBVH_BUILD=$(CURDIR)/$(TSAN_BUILD) \
 	  PYTHONPATH=$(CURDIR)/$(TSAN_BUILD)/python $(PY) -m pytest -q $(SAN_PYTEST) tests/python/test_concurrency.py
