@@ -279,6 +279,8 @@ BuildConfig read_config(const py::dict& kw, std::string method, int width, int t
             else if (key == "kway_temporal") c.kway_temporal = v.cast<int>();
             else if (key == "kway_theta") c.kway_theta = v.cast<float>();
             else if (key == "inline_static_triangles") c.inline_static_triangles = v.cast<bool>();
+            else if (key == "count_linear_motion_once") c.count_linear_motion_once = v.cast<bool>();
+            else if (key == "inline_two_step_triangles") c.inline_two_step_triangles = v.cast<bool>();
             else if (key == "parallel_threshold") c.parallel_threshold = v.cast<int>();
             else fail("unknown build setting '" + key + "'");
         } catch (const py::cast_error&) {
@@ -514,7 +516,8 @@ void bind_accel(py::module_& m) {
             "progress (None, or progress(fraction) called about every 50 ms; returning False raises stbvh.Cancelled),\n"
             "and BuildConfig fields as keywords (theta, lambda, traversal_cost, intersection_cost, min_leaf_size,\n"
             "max_leaf_size, max_bins, max_depth, temporal_splits, kway_temporal, kway_theta, inline_static_triangles,\n"
-            "sequential_temporal, parallel_threshold). memory_limit: bytes (0 = none; default half of physical memory): a\n"
+            "inline_two_step_triangles, count_linear_motion_once, sequential_temporal, parallel_threshold).\n"
+            "memory_limit: bytes (0 = none; default half of physical memory): a\n"
             "scene whose own arrays plus estimated build bytes exceed it is refused with MemoryError; running out of memory while building\n"
             "raises MemoryError too.");
 

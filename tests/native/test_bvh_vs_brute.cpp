@@ -183,6 +183,48 @@ TEST(BvhVsBrute, InlineStaticTriangleLeaves) {
 namespace stbvh {
 namespace {
 
+/// Two-step triangles living over the whole shutter go into inline two-step blocks (NodeRef::LeafTwoStepTriangles),
+/// interpolated in registers; two-step geometry with a partial lifetime, more steps, curves and leaves mixing kinds
+/// keep primitive entries. Hits and any-hit answers stay bit-identical to brute force at widths 4 and 8, at random
+/// times, times 0, -0 and 1.
+TEST(BvhVsBrute, InlineTwoStepTriangleLeaves) {
+    test::RandomSceneOptions opt;
+    opt.step_counts = {2, 2, 1, 3, 2};
+    opt.curves = true;
+    opt.partial_lifetimes = true;
+    auto scene = std::make_shared<Scene>(test::make_random_scene(71, opt));
+    auto brute = build_accel(scene, BuildConfig{BuildMethod::Brute});
+    std::vector<Ray> rays = test::make_random_rays(*scene, 72, 6000);
+    for (size_t i = 0; i < rays.size(); i += 10) rays[i].time = -0.0f;
+    for (int w : {4, 8}) {
+        BuildConfig cfg;
+        cfg.width = w;
+        cfg.parallel_threshold = 64;
+        size_t two_step = 0, entries = 0;
+        if (w == 8) {
+            const Bvh<8> bvh = test::build_tree<8>(*scene, cfg);
+            two_step = bvh.two_step_blocks.size(), entries = bvh.prims.size();
+        } else {
+            const Bvh<4> bvh = test::build_tree<4>(*scene, cfg);
+            two_step = bvh.two_step_blocks.size(), entries = bvh.prims.size();
+        }
+        EXPECT_GT(two_step, 0u) << "two-step triangles should be stored inline";
+        EXPECT_GT(entries, 0u) << "other geometry keeps primitive entries";
+        auto accel = build_accel(scene, cfg);
+        size_t hits = 0;
+        for (size_t i = 0; i < rays.size(); ++i) {
+            Hit a, b;
+            accel->intersect(rays[i], a);
+            brute->intersect(rays[i], b);
+            expect_same_hit(a, b, i, rays[i]);
+            ASSERT_EQ(accel->occluded(rays[i]), b.valid()) << "ray " << i;
+            if (::testing::Test::HasFatalFailure()) return;
+            hits += a.valid();
+        }
+        EXPECT_GT(hits, rays.size() / 4);
+    }
+}
+
 /// Largest leaf count in a tree, and whether any leaf count exceeds `limit`.
 template <int N>
 uint64_t largest_leaf(const Bvh<N>& bvh, NodeRef ref) {

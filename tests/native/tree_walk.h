@@ -18,7 +18,7 @@ Bvh<N> build_tree(const Scene& scene, const BuildConfig& config) {
 /// Closest hit through the tree, with the leaf intersector the accel uses.
 template <int N>
 bool tree_intersect(const Scene& scene, const Bvh<N>& bvh, const Ray& ray, Hit& hit) {
-    LeafIntersector leaf(scene, bvh.prims.data(), ray, bvh.triangle_blocks.data());
+    LeafIntersector leaf(scene, bvh.prims.data(), ray, bvh.triangle_blocks.data(), bvh.two_step_blocks.data());
     hit = Hit{};
     traverse_closest(bvh, ray, [&](NodeRef ref, float) { return leaf.closest(ref, hit); });
     return hit.valid();

@@ -33,7 +33,11 @@ struct BuildConfig {
     float kway_theta = 0.8f;       ///< ... tried only where the object split saves less than this share of the leaf cost
                                    ///< (its halves are nearly as large as the set: sweeps cover the node) and the
                                    ///< binary temporal split does not pay either
+    bool count_linear_motion_once = true;  ///< a primitive moving linearly over a set's range (straight translation)
+                                   ///< counts as one active segment in the MBSAH, not one per time step: a temporal
+                                   ///< split cannot shrink its bounds (false: the paper's count; RESULTS.md, issue 12)
     bool inline_static_triangles = true;  ///< leaves of static triangles store their vertices inline (triangle4_block.h)
+    bool inline_two_step_triangles = true;  ///< leaves of two-step triangles store both steps inline (triangle4_two_step_block.h)
     bool sequential_temporal = false;  ///< build the two halves of a temporal split one after the other
     int parallel_threshold = 4096; ///< sets at least this large build their children as parallel tasks
     int threads = 0;               ///< 0 = all hardware threads

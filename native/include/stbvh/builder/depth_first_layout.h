@@ -18,11 +18,12 @@ struct BuildArrays {
     tbb::concurrent_vector<TemporalNode<N>> temporal_nodes;
     tbb::concurrent_vector<PrimEntry> prims;
     tbb::concurrent_vector<Triangle4Block> triangle_blocks;
+    tbb::concurrent_vector<Triangle4TwoStepBlock> two_step_blocks;
 
     size_t bytes() const {
         return static_nodes.size() * sizeof(StaticNode<N>) + spatial_nodes.size() * sizeof(SpatialNode<N>) +
                temporal_nodes.size() * sizeof(TemporalNode<N>) + prims.size() * sizeof(PrimEntry) +
-               triangle_blocks.size() * sizeof(Triangle4Block);
+               triangle_blocks.size() * sizeof(Triangle4Block) + two_step_blocks.size() * sizeof(Triangle4TwoStepBlock);
     }
 };
 
@@ -51,6 +52,12 @@ class DepthFirstLayout {
                 next_block_ += blocks;
                 return NodeRef::leaf_triangles(first, ref.leaf_count());
             }
+            case NodeRef::LeafTwoStepTriangles: {
+                const uint64_t first = next_two_step_, blocks = (ref.leaf_count() + 3) / 4;
+                two_step_moves_.push_back({ref.leaf_first(), first, blocks});
+                next_two_step_ += blocks;
+                return NodeRef::leaf_two_step_triangles(first, ref.leaf_count());
+            }
             case NodeRef::Static: return number_inner(ref, in_.static_nodes, new_static_, next_static_, &NodeRef::static_node);
             case NodeRef::Spatial: return number_inner(ref, in_.spatial_nodes, new_spatial_, next_spatial_, &NodeRef::spatial);
             case NodeRef::Temporal:
@@ -70,11 +77,8 @@ class DepthFirstLayout {
             for (uint64_t i = 0; i < m.count; ++i) out.prims[m.to + i] = in_.prims[m.from + i];
         largest = std::max(largest, out.prims.size() * sizeof(PrimEntry));
         tbb::concurrent_vector<PrimEntry>().swap(in_.prims);
-        out.triangle_blocks.resize(next_block_);
-        for (const Move& m : block_moves_)
-            for (uint64_t i = 0; i < m.count; ++i) out.triangle_blocks[m.to + i] = in_.triangle_blocks[m.from + i];
-        largest = std::max(largest, out.triangle_blocks.size() * sizeof(Triangle4Block));
-        tbb::concurrent_vector<Triangle4Block>().swap(in_.triangle_blocks);
+        largest = std::max(largest, move_blocks(in_.triangle_blocks, block_moves_, next_block_, out.triangle_blocks));
+        largest = std::max(largest, move_blocks(in_.two_step_blocks, two_step_moves_, next_two_step_, out.two_step_blocks));
         return largest;
     }
 
@@ -102,11 +106,22 @@ class DepthFirstLayout {
         return count * sizeof(Node);
     }
 
+    /// Copy leaf blocks by their moves, free the source; returns the new array's bytes.
+    template <class Block>
+    static size_t move_blocks(tbb::concurrent_vector<Block>& from, const std::vector<Move>& moves, size_t count,
+                              HugeVector<Block>& to) {
+        to.resize(count);
+        for (const Move& m : moves)
+            for (uint64_t i = 0; i < m.count; ++i) to[m.to + i] = from[m.from + i];
+        tbb::concurrent_vector<Block>().swap(from);
+        return count * sizeof(Block);
+    }
+
     BuildArrays<N>& in_;
     std::vector<uint32_t> new_static_, new_spatial_, new_temporal_;
     size_t next_static_ = 0, next_spatial_ = 0, next_temporal_ = 0;
-    uint64_t next_prim_ = 0, next_block_ = 0;
-    std::vector<Move> moves_, block_moves_;
+    uint64_t next_prim_ = 0, next_block_ = 0, next_two_step_ = 0;
+    std::vector<Move> moves_, block_moves_, two_step_moves_;
 };
 }  // namespace detail
 

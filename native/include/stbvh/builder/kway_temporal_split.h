@@ -45,6 +45,7 @@ inline int kway_split_times(const MotionGeometry& g, TimeRange range, int k, flo
 struct KWayCosts {
     float traversal_cost, intersection_cost;
     int block, max_bins;
+    bool linear_once;  ///< count_linear_motion_once (make_prim_ref)
 };
 
 /// What a set would cost one level further down: min(leaf cost, C_T * SA'(X) T + C_I * its best object split
@@ -74,7 +75,7 @@ inline float kway_lookahead_cost(const Scene& scene, const BuildSet& set, const 
         scratch.clear();
         PrimRef p;
         for (size_t k = 0; k < set.size(); ++k)
-            if (make_prim_ref(scene, refs[k].geom_id, refs[k].prim_id, r, p)) scratch.push_back(p);
+            if (make_prim_ref(scene, refs[k].geom_id, refs[k].prim_id, r, p, c.linear_once)) scratch.push_back(p);
         total += next_level_cost(scene, scratch, r, c);
     }
     return total;
@@ -114,11 +115,11 @@ inline KWaySplit find_kway_temporal_split(const Scene& scene, const BuildSet& se
 /// Perform a k-way split into `out[0 .. count)`: interval i < count - 1 gets a new reference array, the last
 /// is re-bounded in place. A set may end up empty (dead time).
 inline void perform_kway_temporal_split(const Scene& scene, BuildSet& set, const float* times, int count, MemoryCounter* counter,
-                                        BuildSet* out) {
+                                        bool linear_once, BuildSet* out) {
     BuildSet rest = set;
     for (int i = 0; i + 1 < count; ++i) {
         BuildSet right;
-        perform_temporal_split(scene, rest, times[i + 1], counter, out[i], right);
+        perform_temporal_split(scene, rest, times[i + 1], counter, linear_once, out[i], right);
         rest = std::move(right);
     }
     out[count - 1] = std::move(rest);

@@ -37,7 +37,7 @@ class MbsahBuilder {
             const MotionGeometry& geom = scene_.geometries[g];
             bool any = false;
             for (uint32_t i = 0; i < geom.num_prims; ++i)
-                if (make_prim_ref(scene_, g, i, range, p)) root.refs->push_back(p), any = true;
+                if (make_prim_ref(scene_, g, i, range, p, config_.count_linear_motion_once)) root.refs->push_back(p), any = true;
             if (any) alive = merge(alive, intersect(geom.time_range, range));
         }
         root.end = root.refs->size();
@@ -109,13 +109,14 @@ class MbsahBuilder {
 
         if (config_.temporal_splits && !(object_cost < config_.theta * leaf_cost) &&
             set.range.size() > 1.01f * set.info.min_segment_size) {
-            const TemporalSplit ts = find_temporal_split(scene_, set, config_.sah_block_size);
+            const TemporalSplit ts = find_temporal_split(scene_, set, config_.sah_block_size, config_.count_linear_motion_once);
             if (ts.valid() && offer(Split::Temporal, config_.lambda * (base + config_.intersection_cost * ts.cost)))
                 s.time = ts.time;
             // Neither pays: look one level further, at k intervals (fast multi-turn motion).
             if (fill != Split::Temporal && config_.kway_temporal >= 2 && n > size_t(config_.max_leaf_size) &&
                 !(object_cost < config_.kway_theta * leaf_cost)) {
-                const KWayCosts costs{config_.traversal_cost, config_.intersection_cost, config_.sah_block_size, config_.max_bins};
+                const KWayCosts costs{config_.traversal_cost, config_.intersection_cost, config_.sah_block_size, config_.max_bins,
+                                      config_.count_linear_motion_once};
                 PrimRefVector scratch{CountingAllocator<PrimRef>(&counter_)};
                 scratch.reserve(n);
                 const KWaySplit ks = find_kway_temporal_split(scene_, set, std::min(config_.kway_temporal, N), costs, scratch);
@@ -135,7 +136,7 @@ class MbsahBuilder {
     void perform(Child& c, BuildSet& a, BuildSet& b) {
         BuildSet& set = c.set;
         if (c.split.kind == Split::Temporal) {
-            perform_temporal_split(scene_, set, c.split.time, &counter_, a, b);
+            perform_temporal_split(scene_, set, c.split.time, &counter_, config_.count_linear_motion_once, a, b);
             return;
         }
         PrimRef* begin = set.data();
@@ -167,7 +168,7 @@ class MbsahBuilder {
         for (int i = stride; i < ks.count; i += stride) times[++parts] = ks.times[i];
         times[++parts] = ks.times[ks.count];
         BuildSet sets[kMaxKWay];
-        perform_kway_temporal_split(scene_, children[pick].set, times, parts, &counter_, sets);
+        perform_kway_temporal_split(scene_, children[pick].set, times, parts, &counter_, config_.count_linear_motion_once, sets);
         bool placed = false;
         for (int i = 0; i < parts; ++i) {
             if (sets[i].size() == 0) continue;
@@ -182,11 +183,15 @@ class MbsahBuilder {
     /// True if a leaf of these primitives can store them inline as static triangles: every one a triangle of a
     /// one-step geometry that lives over the whole shutter and is visible to every ray kind (no lifetime or
     /// visibility test, no segment lookup needed).
-    bool inline_static_triangles(const PrimRef* refs, size_t n) const {
+    bool inline_static_triangles(const PrimRef* refs, size_t n) const { return all_triangles_with_steps(refs, n, 1); }
+
+    /// True if every primitive is a triangle of a geometry with `steps` time steps over the whole shutter, visible
+    /// to every ray kind (for two steps the segment fraction is then the ray time: segment_rule(t, 0, 1, 1)).
+    bool all_triangles_with_steps(const PrimRef* refs, size_t n, uint32_t steps) const {
         for (size_t i = 0; i < n; ++i) {
             const MotionGeometry& g = scene_.geometries[refs[i].geom_id];
-            if (g.type != GeometryType::Triangles || g.steps != 1 || g.time_range.lower != 0.0f || g.time_range.upper != 1.0f ||
-                g.visibility != 0xFFFFFFFFu)
+            if (g.type != GeometryType::Triangles || g.steps != steps || g.time_range.lower != 0.0f || g.time_range.upper != 1.0f ||
+                g.visibility != 0xFFFFFFFFu || (steps == 2 && g.time_scale != 1.0f))
                 return false;
         }
         return true;
@@ -197,6 +202,8 @@ class MbsahBuilder {
         if (n == 0) return NodeRef::empty();
         if (config_.progress) config_.progress->prims_done.fetch_add(n, std::memory_order_relaxed);
         if (config_.inline_static_triangles && inline_static_triangles(set.data(), n)) return make_triangle_leaf(set.data(), n);
+        if (config_.inline_two_step_triangles && all_triangles_with_steps(set.data(), n, 2))
+            return make_two_step_triangle_leaf(set.data(), n);
         auto it = arrays_.prims.grow_by(n);
         const size_t first = size_t(it - arrays_.prims.begin());
         const PrimRef* refs = set.data();
@@ -261,6 +268,31 @@ class MbsahBuilder {
             }
         }
         return NodeRef::leaf_triangles(first, n);
+    }
+
+    /// A leaf of two-step triangles copied inline (both steps) into blocks of four.
+    NodeRef make_two_step_triangle_leaf(const PrimRef* refs, size_t n) {
+        const size_t blocks = (n + 3) / 4;
+        auto it = arrays_.two_step_blocks.grow_by(blocks);
+        const size_t first = size_t(it - arrays_.two_step_blocks.begin());
+        for (size_t b = 0; b < blocks; ++b, ++it) {
+            Triangle4TwoStepBlock& block = *it;
+            block = Triangle4TwoStepBlock{};
+            for (int lane = 0; lane < 4; ++lane) {
+                const size_t i = 4 * b + size_t(lane);
+                if (i >= n) {
+                    block.geom_id[lane] = block.prim_id[lane] = kInvalidId;
+                    continue;
+                }
+                const MotionGeometry& g = scene_.geometries[refs[i].geom_id];
+                const uint32_t p = refs[i].prim_id;
+                for (uint32_t k = 0; k < 2; ++k)
+                    block.step[k].set(lane, g.position(k, g.vertex(p, 0)), g.position(k, g.vertex(p, 1)), g.position(k, g.vertex(p, 2)));
+                block.geom_id[lane] = refs[i].geom_id;
+                block.prim_id[lane] = p;
+            }
+        }
+        return NodeRef::leaf_two_step_triangles(first, n);
     }
 
     /// Build the node for a set that is to be split (algorithm 1, lines 14-25, N-wide). Free slots are

@@ -26,16 +26,19 @@ struct PrimRef {
 /// Primitive references of one build, with their bytes counted.
 using PrimRefVector = std::vector<PrimRef, CountingAllocator<PrimRef>>;
 
-/// Build reference of `prim` of geometry `geom_id` over `range`; false if it is not alive there.
-inline bool make_prim_ref(const Scene& scene, uint32_t geom_id, uint32_t prim, TimeRange range, PrimRef& out) {
+/// Build reference of `prim` of geometry `geom_id` over `range`; false if it is not alive there. With
+/// `linear_once` (BuildConfig::count_linear_motion_once), a primitive whose bounds move linearly over the range
+/// counts as one active segment: cutting its time cannot shrink its bounds (prim_linear_bounds' `linear`).
+inline bool make_prim_ref(const Scene& scene, uint32_t geom_id, uint32_t prim, TimeRange range, PrimRef& out, bool linear_once) {
     const MotionGeometry& g = scene.geometries[geom_id];
     const uint32_t active = active_segment_count(g, range);
     if (active == 0) return false;
+    bool linear = false;
     out.lbounds = g.type == GeometryType::Instance ? instance_linear_bounds(g, scene.instances[g.instance_id], range)
-                                                   : prim_linear_bounds(g, prim, range);
+                                                   : prim_linear_bounds(g, prim, range, linear_once && active > 1 ? &linear : nullptr);
     out.geom_id = geom_id;
     out.prim_id = prim;
-    out.active_segments = active;
+    out.active_segments = linear ? 1u : active;
     out.total_segments = std::max(g.segments(), 1u);
     return true;
 }

@@ -36,8 +36,8 @@ struct HalfSums {
     size_t segments = 0;
 };
 
-/// MBSAH cost of splitting the set's range at the aligned centre time.
-inline TemporalSplit find_temporal_split(const Scene& scene, const BuildSet& set, int block = 1, size_t grain = 4096) {
+/// MBSAH cost of splitting the set's range at the aligned centre time (`linear_once`: see make_prim_ref).
+inline TemporalSplit find_temporal_split(const Scene& scene, const BuildSet& set, int block, bool linear_once, size_t grain = 4096) {
     TemporalSplit split;
     const float t = aligned_split_time(scene, set);
     if (!std::isfinite(t)) return split;
@@ -47,9 +47,9 @@ inline TemporalSplit find_temporal_split(const Scene& scene, const BuildSet& set
     auto body = [&](const tbb::blocked_range<size_t>& r, Pair acc) {
         PrimRef p;
         for (size_t i = r.begin(); i != r.end(); ++i) {
-            if (make_prim_ref(scene, refs[i].geom_id, refs[i].prim_id, left, p))
+            if (make_prim_ref(scene, refs[i].geom_id, refs[i].prim_id, left, p, linear_once))
                 acc.first.lbounds.extend(p.lbounds), acc.first.segments += p.active_segments;
-            if (make_prim_ref(scene, refs[i].geom_id, refs[i].prim_id, right, p))
+            if (make_prim_ref(scene, refs[i].geom_id, refs[i].prim_id, right, p, linear_once))
                 acc.second.lbounds.extend(p.lbounds), acc.second.segments += p.active_segments;
         }
         return acc;
@@ -74,7 +74,7 @@ inline TemporalSplit find_temporal_split(const Scene& scene, const BuildSet& set
 
 /// Perform a temporal split: the left half gets a new reference array, the right half is re-bounded in
 /// place (compacted). Primitives not alive in a half are dropped from it; a half may end up empty.
-inline void perform_temporal_split(const Scene& scene, BuildSet& set, float time, MemoryCounter* counter,
+inline void perform_temporal_split(const Scene& scene, BuildSet& set, float time, MemoryCounter* counter, bool linear_once,
                                    BuildSet& left, BuildSet& right) {
     const TimeRange lr(set.range.lower, time), rr(time, set.range.upper);
     auto lrefs = std::make_shared<PrimRefVector>(CountingAllocator<PrimRef>(counter));
@@ -82,10 +82,10 @@ inline void perform_temporal_split(const Scene& scene, BuildSet& set, float time
     PrimRef* refs = set.data();
     PrimRef p;
     for (size_t i = 0; i < set.size(); ++i)
-        if (make_prim_ref(scene, refs[i].geom_id, refs[i].prim_id, lr, p)) lrefs->push_back(p);
+        if (make_prim_ref(scene, refs[i].geom_id, refs[i].prim_id, lr, p, linear_once)) lrefs->push_back(p);
     size_t kept = 0;
     for (size_t i = 0; i < set.size(); ++i)
-        if (make_prim_ref(scene, refs[i].geom_id, refs[i].prim_id, rr, p)) refs[kept++] = p;
+        if (make_prim_ref(scene, refs[i].geom_id, refs[i].prim_id, rr, p, linear_once)) refs[kept++] = p;
     left.refs = std::move(lrefs);
     left.begin = 0;
     left.end = left.refs->size();

@@ -5,6 +5,7 @@
 
 #include "stbvh/bvh/node.h"
 #include "stbvh/bvh/triangle4_block.h"
+#include "stbvh/bvh/triangle4_two_step_block.h"
 #include "stbvh/util/huge_page_allocator.h"
 
 namespace stbvh {
@@ -18,6 +19,7 @@ struct Bvh {
     HugeVector<TemporalNode<N>> temporal_nodes;
     HugeVector<PrimEntry> prims;
     HugeVector<Triangle4Block> triangle_blocks;  ///< leaves of static triangles (NodeRef::LeafTriangles)
+    HugeVector<Triangle4TwoStepBlock> two_step_blocks;  ///< leaves of two-step triangles (NodeRef::LeafTwoStepTriangles)
     NodeRef root = NodeRef::empty();
     LBBox3f root_bounds;          ///< global linear bounds of the root
     TimeRange root_range{0, 1};   ///< union of the geometries' time ranges
@@ -26,7 +28,8 @@ struct Bvh {
     size_t bytes() const {
         return static_nodes.size() * sizeof(StaticNode<N>) + spatial_nodes.size() * sizeof(SpatialNode<N>) +
                temporal_nodes.size() * sizeof(TemporalNode<N>) + prims.size() * sizeof(PrimEntry) +
-               triangle_blocks.size() * sizeof(Triangle4Block) + sizeof(*this);
+               triangle_blocks.size() * sizeof(Triangle4Block) + two_step_blocks.size() * sizeof(Triangle4TwoStepBlock) +
+               sizeof(*this);
     }
     const StaticNode<N>& static_node(NodeRef r) const { return static_nodes[r.index()]; }
     const SpatialNode<N>& spatial(NodeRef r) const { return spatial_nodes[r.index()]; }
@@ -50,6 +53,10 @@ struct Bvh {
     /// Geometry and primitive id of primitive k of leaf r (either leaf kind; vertex indices only for `Leaf`).
     PrimEntry leaf_entry(NodeRef r, uint64_t k) const {
         if (r.kind() == NodeRef::Leaf) return prims[r.leaf_first() + k];
+        if (r.kind() == NodeRef::LeafTwoStepTriangles) {
+            const Triangle4TwoStepBlock& b = two_step_blocks[r.leaf_first() + k / 4];
+            return {b.geom_id[k % 4], b.prim_id[k % 4]};
+        }
         const Triangle4Block& b = triangle_blocks[r.leaf_first() + k / 4];
         return {b.geom_id[k % 4], b.prim_id[k % 4]};
     }

@@ -7,9 +7,10 @@ namespace stbvh {
 
 /// Reference to a node. Low 3 bits: kind. Inner nodes: bits 3.. index into the array of their kind.
 /// Leaves: bits 3..24 primitive count, bits 25.. first index into the leaf's array: the primitive entries
-/// (`Leaf`: any geometry, indexed) or the inline static-triangle blocks (`LeafTriangles`: 4 triangles a block).
+/// (`Leaf`: any geometry, indexed), the inline static-triangle blocks (`LeafTriangles`: 4 triangles a block) or
+/// the inline two-step triangle blocks (`LeafTwoStepTriangles`: 4 linearly moving triangles a block).
 struct NodeRef {
-    enum Kind : uint64_t { Spatial = 0, Temporal = 1, Static = 2, Leaf = 3, Empty = 4, LeafTriangles = 5 };
+    enum Kind : uint64_t { Spatial = 0, Temporal = 1, Static = 2, Leaf = 3, Empty = 4, LeafTriangles = 5, LeafTwoStepTriangles = 6 };
     static constexpr uint64_t kMaxLeafCount = (1u << 22) - 1;
 
     uint64_t bits = Empty;
@@ -20,15 +21,19 @@ struct NodeRef {
     static NodeRef leaf(uint64_t first, uint64_t count) { return {first << 25 | count << 3 | Leaf}; }
     /// A leaf of `count` static triangles stored inline in blocks [first, first + ceil(count / 4)).
     static NodeRef leaf_triangles(uint64_t first, uint64_t count) { return {first << 25 | count << 3 | LeafTriangles}; }
+    /// A leaf of `count` two-step triangles stored inline in blocks [first, first + ceil(count / 4)).
+    static NodeRef leaf_two_step_triangles(uint64_t first, uint64_t count) {
+        return {first << 25 | count << 3 | LeafTwoStepTriangles};
+    }
     static NodeRef empty() { return {Empty}; }
 
     Kind kind() const { return Kind(bits & 7); }
-    bool is_leaf() const { return kind() == Leaf || kind() == LeafTriangles; }
+    bool is_leaf() const { return kind() == Leaf || kind() >= LeafTriangles; }
     bool is_empty() const { return kind() == Empty; }
     bool is_inner() const { return kind() <= Static; }
     /// Index into the node array of its kind.
     uint64_t index() const { return bits >> 3; }
-    /// First primitive entry (Leaf) or first triangle block (LeafTriangles) of a leaf.
+    /// First primitive entry (Leaf) or first triangle block (the inline kinds) of a leaf.
     uint64_t leaf_first() const { return bits >> 25; }
     /// Primitive count of a leaf.
     uint64_t leaf_count() const { return (bits >> 3) & kMaxLeafCount; }

@@ -1,11 +1,13 @@
 #pragma once
-/// \file Leaf test of either leaf kind. Primitive entries (any geometry): triangles are interpolated to the ray
+/// \file Leaf test of every leaf kind. Primitive entries (any geometry): triangles are interpolated to the ray
 /// time and tested four at a time (triangle4_intersector.h), curves one at a time. Static-triangle blocks: the
-/// inline vertices are tested as they are, one block at a time. Same hits as testing each primitive with
-/// intersect_prim, bit for bit (brute force does that).
+/// inline vertices are tested as they are, one block at a time. Two-step blocks: both steps' inline vertices are
+/// interpolated to the ray time in registers with the geometry's formula, then tested. Same hits as testing each
+/// primitive with intersect_prim, bit for bit (brute force does that).
 
 #include "stbvh/bvh/node_ref.h"
 #include "stbvh/bvh/triangle4_block.h"
+#include "stbvh/bvh/triangle4_two_step_block.h"
 #include "stbvh/geometry/prim_intersector.h"
 #include "stbvh/geometry/triangle4_intersector.h"
 
@@ -14,32 +16,45 @@ namespace stbvh {
 /// Intersects the primitives of leaves for one ray.
 class LeafIntersector {
    public:
-    /// `prims` and `blocks` are the tree's primitive-entry and static-triangle arrays.
-    LeafIntersector(const Scene& scene, const PrimEntry* prims, const Ray& ray, const Triangle4Block* blocks = nullptr)
-        : scene_(scene), prims_(prims), blocks_(blocks), lr_(ray) {}
+    /// `prims`, `blocks` and `two_step` are the tree's primitive-entry, static-triangle and two-step-triangle arrays.
+    LeafIntersector(const Scene& scene, const PrimEntry* prims, const Ray& ray, const Triangle4Block* blocks = nullptr,
+                    const Triangle4TwoStepBlock* two_step = nullptr)
+        : scene_(scene), prims_(prims), blocks_(blocks), two_step_(two_step), lr_(ray) {}
 
-    /// Closest hit in leaf `ref` (either kind) merged into `hit`; returns the new closest distance.
+    /// Closest hit in leaf `ref` (any kind) merged into `hit`; returns the new closest distance.
     STBVH_INLINE float closest(NodeRef ref, Hit& hit) {
-        if (ref.kind() != NodeRef::LeafTriangles) return closest(ref.leaf_first(), ref.leaf_count(), hit);
+        if (ref.kind() == NodeRef::Leaf) return closest(ref.leaf_first(), ref.leaf_count(), hit);
         if (lr_.ray.mask == 0) return std::min(lr_.ray.tfar, hit.t);  // inline triangles are visible to every ray kind
         // Every block but the last is full: the lane count comes from the reference, not from the block.
-        const Triangle4Block* b = blocks_ + ref.leaf_first();
-        for (int64_t left = int64_t(ref.leaf_count()); left > 0; left -= 4, ++b)
-            flush(b->tri, b->geom_id, b->prim_id, int(std::min<int64_t>(left, 4)), hit);
+        const int64_t count = int64_t(ref.leaf_count());
+        if (ref.kind() == NodeRef::LeafTriangles) {
+            const Triangle4Block* b = blocks_ + ref.leaf_first();
+            for (int64_t left = count; left > 0; left -= 4, ++b)
+                flush(b->tri, b->geom_id, b->prim_id, int(std::min<int64_t>(left, 4)), hit);
+        } else {
+            const Triangle4TwoStepBlock* b = two_step_ + ref.leaf_first();
+            for (int64_t left = count; left > 0; left -= 4, ++b)
+                flush(interpolate(*b), b->geom_id, b->prim_id, int(std::min<int64_t>(left, 4)), hit);
+        }
         return std::min(lr_.ray.tfar, hit.t);
     }
 
-    /// True if anything in leaf `ref` (either kind) is hit.
+    /// True if anything in leaf `ref` (any kind) is hit.
     bool any(NodeRef ref) {
-        if (ref.kind() != NodeRef::LeafTriangles) return any(ref.leaf_first(), ref.leaf_count());
+        if (ref.kind() == NodeRef::Leaf) return any(ref.leaf_first(), ref.leaf_count());
         if (lr_.ray.mask == 0) return false;
-        const Triangle4Block* b = blocks_ + ref.leaf_first();
         Hit hit;
-        for (int64_t left = int64_t(ref.leaf_count()); left > 0; left -= 4, ++b) {
-            flush(b->tri, b->geom_id, b->prim_id, int(std::min<int64_t>(left, 4)), hit);
-            if (hit.valid()) return true;
+        const int64_t count = int64_t(ref.leaf_count());
+        if (ref.kind() == NodeRef::LeafTriangles) {
+            const Triangle4Block* b = blocks_ + ref.leaf_first();
+            for (int64_t left = count; left > 0 && !hit.valid(); left -= 4, ++b)
+                flush(b->tri, b->geom_id, b->prim_id, int(std::min<int64_t>(left, 4)), hit);
+        } else {
+            const Triangle4TwoStepBlock* b = two_step_ + ref.leaf_first();
+            for (int64_t left = count; left > 0 && !hit.valid(); left -= 4, ++b)
+                flush(interpolate(*b), b->geom_id, b->prim_id, int(std::min<int64_t>(left, 4)), hit);
         }
-        return false;
+        return hit.valid();
     }
 
     /// Closest hit among prims [first, first + count) merged into `hit`; returns the new closest distance.
@@ -79,6 +94,18 @@ class LeafIntersector {
     }
 
    private:
+    /// The block's triangles at the ray time: lerp(step 0, step 1, f) lane by lane (vec.h's a * (1 - f) + b * f),
+    /// with f from segment_rule over [0, 1] and one segment, as MotionGeometry::position_at computes it.
+    STBVH_INLINE const Triangle4& interpolate(const Triangle4TwoStepBlock& b) {
+        const float f = segment_rule(lr_.ray.time, 0.0f, 1.0f, 1).fraction;
+        const __m128 wf = _mm_set1_ps(f), w0 = _mm_set1_ps(1.0f - f);
+        for (int c = 0; c < 3; ++c)
+            for (int k = 0; k < 3; ++k)
+                _mm_store_ps(block_.v[c][k], _mm_add_ps(_mm_mul_ps(_mm_load_ps(b.step[0].v[c][k]), w0),
+                                                        _mm_mul_ps(_mm_load_ps(b.step[1].v[c][k]), wf)));
+        return block_;
+    }
+
     /// Start the vertex loads of every triangle of the leaf at once (both steps of its segment).
     STBVH_INLINE void prefetch_vertices(uint64_t first, uint64_t count) {
         for (uint64_t i = 0; i < count; ++i) {
@@ -127,6 +154,7 @@ class LeafIntersector {
     const Scene& scene_;
     const PrimEntry* prims_;
     const Triangle4Block* blocks_;
+    const Triangle4TwoStepBlock* two_step_;
     LeafRay lr_;
     Triangle4 block_;
     uint32_t geom_ids_[4], prim_ids_[4];

@@ -48,8 +48,12 @@ inline LBBox3f round_outward(LBBox3f lb) {
 /// Local linear bounds of primitive `prim` over `range`: bounds at both ends, shifted outward by the
 /// largest violation at the time steps inside the range (paper, figure 4), then rounded outward.
 /// Outside its own time range the geometry is treated as frozen at its first or last step, so the
-/// result is valid (conservative) over the whole `range` wherever the primitive is alive.
-inline LBBox3f prim_linear_bounds(const MotionGeometry& geom, uint32_t prim, TimeRange range) {
+/// result is valid (conservative) over the whole `range` wherever the primitive is alive. If `linear` is given it
+/// is set to whether the bounds move linearly over the range: every inner time step's box lies on the line
+/// between the end boxes up to rounding (16 FLT_EPSILON of the axis' magnitude), so no sub-range has smaller
+/// bounds than the line's (static primitives and straight translation; not rotation or non-uniform deformation).
+inline LBBox3f prim_linear_bounds(const MotionGeometry& geom, uint32_t prim, TimeRange range, bool* linear = nullptr) {
+    if (linear) *linear = true;
     if (geom.steps == 1) return round_outward(LBBox3f(geom.prim_bounds_at_step(prim, 0)));
     const float r0 = range.lower, r1 = range.upper;
     const float l0 = geom.local_time(r0), l1 = geom.local_time(r1);
@@ -68,6 +72,12 @@ inline LBBox3f prim_linear_bounds(const MotionGeometry& geom, uint32_t prim, Tim
             lo_shift = min(lo_shift, bk.lower - bt.lower);
             hi_shift = max(hi_shift, bk.upper - bt.upper);
         }
+        if (linear)
+            for (int a = 0; a < 3; ++a) {
+                const float m = std::max({std::fabs(b0.lower[a]), std::fabs(b0.upper[a]), std::fabs(b1.lower[a]),
+                                          std::fabs(b1.upper[a])});
+                *linear = *linear && -lo_shift[a] <= 16.0f * FLT_EPSILON * m && hi_shift[a] <= 16.0f * FLT_EPSILON * m;
+            }
         b0 = BBox3f(b0.lower + lo_shift, b0.upper + hi_shift);
         b1 = BBox3f(b1.lower + lo_shift, b1.upper + hi_shift);
     }

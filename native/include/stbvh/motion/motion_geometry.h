@@ -23,6 +23,17 @@ struct SegmentLookup {
     float fraction = 0;  ///< f in [0, 1] (times outside the range extrapolate, but are never alive)
 };
 
+/// The segment rule of DESIGN.md for a motion of `segments` segments starting at `lower`, `scale` = segments /
+/// (t_end - t_begin): s = (t - t_begin) * scale, i = clamp(floor(s), 0, segments - 1), f = s - i. The one
+/// function BVH, brute force and the inline two-step leaf blocks use.
+STBVH_INLINE SegmentLookup segment_rule(float t, float lower, float scale, uint32_t segments) {
+    const float s = (t - lower) * scale;
+    const float fl = std::floor(s);
+    const float maxi = float(segments - 1);
+    const float i = fl < 0.0f ? 0.0f : (fl > maxi ? maxi : fl);
+    return {uint32_t(i), s - i};
+}
+
 /// A triangle mesh or curve set with `steps >= 1` positions per vertex, equidistant over
 /// `time_range` (the geometry lives in time_range: half-open, an end of 1 includes t = 1).
 /// Vertex data is stored once and shared by every acceleration structure built over it.
@@ -61,15 +72,10 @@ struct MotionGeometry {
     /// True if a ray with `mask` at time `t` can hit it: alive then, and visible to that kind of ray.
     STBVH_INLINE bool hittable(float t, uint32_t mask) const { return (visibility & mask) != 0 && alive(t); }
 
-    /// The segment rule of DESIGN.md: s = (t - t_begin) * segs / (t_end - t_begin),
-    /// i = clamp(floor(s), 0, segs - 1), f = s - i. The one function BVH and brute force both use.
+    /// Where time t falls in the motion (segment_rule over this geometry's range).
     STBVH_INLINE SegmentLookup segment_at(float t) const {
         if (steps == 1) return {};
-        const float s = (t - time_range.lower) * time_scale;
-        const float fl = std::floor(s);
-        const float maxi = float(segments() - 1);
-        const float i = fl < 0.0f ? 0.0f : (fl > maxi ? maxi : fl);
-        return {uint32_t(i), s - i};
+        return segment_rule(t, time_range.lower, time_scale, segments());
     }
     /// Position of vertex v at time step k.
     STBVH_INLINE const Vec3f& position(uint32_t k, uint32_t v) const { return positions[size_t(k) * num_vertices + v]; }

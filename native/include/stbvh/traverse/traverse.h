@@ -35,6 +35,12 @@ inline void prefetch_node(const Bvh<N>& bvh, NodeRef ref) {
         for (size_t off = 0; off < bytes; off += 64) __builtin_prefetch(p + off, 0, 3);
         return;
     }
+    if (ref.kind() == NodeRef::LeafTwoStepTriangles) {
+        const char* p = reinterpret_cast<const char*>(&bvh.two_step_blocks[ref.leaf_first()]);
+        const size_t bytes = (ref.leaf_count() + 3) / 4 * sizeof(Triangle4TwoStepBlock);
+        for (size_t off = 0; off < bytes; off += 64) __builtin_prefetch(p + off, 0, 3);
+        return;
+    }
     if (!ref.is_inner()) return;
     const char* p = reinterpret_cast<const char*>(&bvh.inner(ref));
     const size_t bytes = ref.kind() == NodeRef::Static ? sizeof(StaticNode<N>) : sizeof(TemporalNode<N>);
@@ -66,7 +72,7 @@ STBVH_INLINE uint32_t intersect_inner(const Bvh<N>& bvh, NodeRef ref, const Node
     }
 }
 
-/// Closest hit. `leaf(ref, tfar)` tests the primitives of leaf `ref` (either leaf kind) and returns the
+/// Closest hit. `leaf(ref, tfar)` tests the primitives of leaf `ref` (any leaf kind) and returns the
 /// current closest distance (ray.tfar if none), which prunes the rest of the traversal.
 template <int N, class LeafFn>
 inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf) {
