@@ -15,11 +15,14 @@ import pytest
 import stbvh
 
 
-def _soup(n, steps=1, seed=0):
+def _soup(n, steps=1, seed=0, curved=False):
+    """n random triangles moving along a straight line (or, curved, along a parabola: the builder splits straight
+    motion in time nowhere, since that cannot shrink its bounds, but curved motion as the estimate's worst case)."""
     rng = np.random.default_rng(seed)
     p = (rng.random((n * 3, 3)) * 10).astype(np.float32)
     v = (rng.random((1, 3)) * 0.5).astype(np.float32)
-    pos = np.stack([p + k * v for k in range(steps)])
+    w = np.float32(0.05) * v[:, ::-1] if curved else np.zeros_like(v)
+    pos = np.stack([p + k * v + k * k * w for k in range(steps)]).astype(np.float32)
     return pos, np.arange(n * 3).reshape(-1, 3)
 
 
@@ -102,13 +105,26 @@ def test_estimate_is_above_the_measured_peak(name, method, width):
         pytest.skip("9,999 trees of 5,020 primitives: minutes (the per-segment baseline's cost, not a test)")
     s = stbvh.Scene()
     for i, (n, steps) in enumerate(SCENES[name]):
-        s.add_triangles(*_soup(n, steps, seed=i))
+        s.add_triangles(*_soup(n, steps, seed=i, curved=True))
     st = s.build(method=method, width=width).stats
     assert st["peak_build_bytes"] > 0
     assert st["estimated_build_bytes"] >= st["peak_build_bytes"], st
     # and not absurdly pessimistic for purely moving or static scenes (the limit must not refuse sane scenes)
     if len(SCENES[name]) == 1 and method == "stbvh":
         assert st["estimated_build_bytes"] <= 8 * st["peak_build_bytes"], st
+
+
+def test_estimate_is_above_the_peak_of_straight_motion():
+    # Straight motion is not split in time for its own sake (BuildConfig count_linear_motion_once): the peak is far
+    # below the estimate's worst case (every segment its own reference), which must still bound it, and below the
+    # peak of the paper's count (every active segment counts, so leaves of straight motion look expensive).
+    for steps in (9, 65):
+        s = stbvh.Scene()
+        s.add_triangles(*_soup(3000, steps))
+        st = s.build().stats
+        paper = s.build(count_linear_motion_once=False).stats
+        assert 0 < st["peak_build_bytes"] <= st["estimated_build_bytes"], st
+        assert st["peak_build_bytes"] * 2 < paper["peak_build_bytes"] <= paper["estimated_build_bytes"], (st, paper)
 
 
 _CHILD = textwrap.dedent("""
