@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 #include "random_scene.h"
@@ -14,8 +15,12 @@
 namespace stbvh {
 namespace {
 
-/// A soup of `n` triangles translating along a straight line (6 steps), or turning half a turn about y.
-std::shared_ptr<Scene> moving_soup(bool rotate, int n = 4000) {
+enum class Motion { Translate, Rotate, Breathe };
+
+/// A soup of `n` triangles over 6 steps: translating along a straight line, turning half a turn about y, or
+/// breathing (each triangle shrinks to half its size about its centre mid-shutter and grows back: every step's box
+/// inside the line between the end boxes, but not on it).
+std::shared_ptr<Scene> moving_soup(Motion motion, int n = 4000) {
     std::mt19937 rng(9);
     std::vector<Vec3f> pts;
     std::vector<uint32_t> idx;
@@ -29,9 +34,14 @@ std::shared_ptr<Scene> moving_soup(bool rotate, int n = 4000) {
     g.positions.resize(size_t(steps) * pts.size());
     for (uint32_t k = 0; k < steps; ++k) {
         const float u = float(k) / float(steps - 1);
-        for (size_t v = 0; v < pts.size(); ++v)
-            g.positions[k * pts.size() + v] =
-                rotate ? test::rotate(pts[v], Vec3f(0, 1, 0), 3.14159265f * u) : pts[v] + Vec3f(6.0f, 1.0f, -3.0f) * u;
+        for (size_t v = 0; v < pts.size(); ++v) {
+            const size_t t = v - v % 3;
+            const Vec3f centre = (pts[t] + pts[t + 1] + pts[t + 2]) / 3.0f;
+            Vec3f& out = g.positions[k * pts.size() + v];
+            if (motion == Motion::Translate) out = pts[v] + Vec3f(6.0f, 1.0f, -3.0f) * u;
+            else if (motion == Motion::Rotate) out = test::rotate(pts[v], Vec3f(0, 1, 0), 3.14159265f * u);
+            else out = centre + (pts[v] - centre) * (1.0f - 0.5f * std::sin(3.14159265f * u));
+        }
     }
     g.finalize();
     auto scene = std::make_shared<Scene>();
@@ -40,21 +50,25 @@ std::shared_ptr<Scene> moving_soup(bool rotate, int n = 4000) {
 }
 
 TEST(LinearMotion, LinearBoundsReportStraightTranslationOnly) {
-    const auto translating = moving_soup(false, 200), turning = moving_soup(true, 200);
-    size_t linear_translating = 0, linear_turning = 0;
+    const auto translating = moving_soup(Motion::Translate, 200), turning = moving_soup(Motion::Rotate, 200),
+               breathing = moving_soup(Motion::Breathe, 200);
+    size_t linear_translating = 0, linear_turning = 0, linear_breathing = 0;
     for (uint32_t p = 0; p < 200; ++p) {
         bool linear = false;
         prim_linear_bounds(translating->geometries[0], p, {0.0f, 1.0f}, &linear);
         linear_translating += linear;
         prim_linear_bounds(turning->geometries[0], p, {0.0f, 1.0f}, &linear);
         linear_turning += linear;
+        prim_linear_bounds(breathing->geometries[0], p, {0.0f, 1.0f}, &linear);
+        linear_breathing += linear;
     }
     EXPECT_EQ(linear_translating, 200u);
     EXPECT_EQ(linear_turning, 0u);
+    EXPECT_EQ(linear_breathing, 0u);
 }
 
 TEST(LinearMotion, TranslationBuildsNoTemporalNodesAndHitsAsBruteForce) {
-    const auto scene = moving_soup(false);
+    const auto scene = moving_soup(Motion::Translate);
     BuildConfig cfg;
     cfg.parallel_threshold = 256;
     EXPECT_EQ(test::build_tree<8>(*scene, cfg).temporal_nodes.size(), 0u);
@@ -81,7 +95,7 @@ TEST(LinearMotion, TranslationBuildsNoTemporalNodesAndHitsAsBruteForce) {
 TEST(LinearMotion, RotationStillSplitsInTime) {
     BuildConfig cfg;
     cfg.parallel_threshold = 256;
-    EXPECT_GT(test::build_tree<8>(*moving_soup(true), cfg).temporal_nodes.size(), 0u);
+    EXPECT_GT(test::build_tree<8>(*moving_soup(Motion::Rotate), cfg).temporal_nodes.size(), 0u);
 }
 
 }  // namespace

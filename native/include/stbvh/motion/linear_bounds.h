@@ -50,8 +50,9 @@ inline LBBox3f round_outward(LBBox3f lb) {
 /// Outside its own time range the geometry is treated as frozen at its first or last step, so the
 /// result is valid (conservative) over the whole `range` wherever the primitive is alive. If `linear` is given it
 /// is set to whether the bounds move linearly over the range: every inner time step's box lies on the line
-/// between the end boxes up to rounding (16 FLT_EPSILON of the axis' magnitude), so no sub-range has smaller
-/// bounds than the line's (static primitives and straight translation; not rotation or non-uniform deformation).
+/// between the end boxes up to rounding (16 FLT_EPSILON of the axis' magnitude, either way), so no sub-range has
+/// other bounds than the line's (static primitives and straight translation; not rotation, curved paths or
+/// non-uniform deformation, nor a box that shrinks inside the line between steps).
 inline LBBox3f prim_linear_bounds(const MotionGeometry& geom, uint32_t prim, TimeRange range, bool* linear = nullptr) {
     if (linear) *linear = true;
     if (geom.steps == 1) return round_outward(LBBox3f(geom.prim_bounds_at_step(prim, 0)));
@@ -63,7 +64,7 @@ inline LBBox3f prim_linear_bounds(const MotionGeometry& geom, uint32_t prim, Tim
         const float tb = geom.time_range.lower, step_dt = (geom.time_range.upper - tb) / float(geom.segments());
         const uint32_t kmin = uint32_t(std::floor(l0));
         const uint32_t kmax = std::min(uint32_t(std::ceil(l1)), geom.segments());
-        Vec3f lo_shift(0.0f), hi_shift(0.0f);
+        Vec3f lo_shift(0.0f), hi_shift(0.0f), deviation(0.0f);  // deviation: largest |step box - line| per axis
         for (uint32_t k = kmin; k <= kmax; ++k) {
             const float tk = tb + float(k) * step_dt;
             if (!(tk > r0 && tk < r1)) continue;
@@ -71,12 +72,13 @@ inline LBBox3f prim_linear_bounds(const MotionGeometry& geom, uint32_t prim, Tim
             const BBox3f bt = lerp(b0, b1, (tk - r0) / (r1 - r0));
             lo_shift = min(lo_shift, bk.lower - bt.lower);
             hi_shift = max(hi_shift, bk.upper - bt.upper);
+            deviation = max(deviation, max(abs(bk.lower - bt.lower), abs(bk.upper - bt.upper)));
         }
         if (linear)
             for (int a = 0; a < 3; ++a) {
                 const float m = std::max({std::fabs(b0.lower[a]), std::fabs(b0.upper[a]), std::fabs(b1.lower[a]),
                                           std::fabs(b1.upper[a])});
-                *linear = *linear && -lo_shift[a] <= 16.0f * FLT_EPSILON * m && hi_shift[a] <= 16.0f * FLT_EPSILON * m;
+                *linear = *linear && deviation[a] <= 16.0f * FLT_EPSILON * m;
             }
         b0 = BBox3f(b0.lower + lo_shift, b0.upper + hi_shift);
         b1 = BBox3f(b1.lower + lo_shift, b1.upper + hi_shift);
