@@ -137,17 +137,11 @@ TEST(BvhVsBrute, StaticOnlyAndSingleStepCountsBuild) {
 namespace stbvh {
 namespace {
 
-/// Static triangles living over the whole shutter go into inline leaf blocks (NodeRef::LeafTriangles); the
-/// rest (moving, partial lifetimes, curves) stays in primitive-entry leaves. Hits and any-hit answers stay
-/// bit-identical to brute force for both leaf kinds, at widths 4 and 8.
-TEST(BvhVsBrute, InlineStaticTriangleLeaves) {
-    test::RandomSceneOptions opt;
-    opt.step_counts = {1, 1, 3, 1, 17};
-    opt.curves = true;
-    opt.partial_lifetimes = true;
-    auto scene = std::make_shared<Scene>(test::make_random_scene(51, opt));
+/// Trees of widths 4 and 8 over `scene` hold inline blocks (`inline_blocks(bvh)` counts them) and primitive
+/// entries both, and their hits and any-hit answers equal brute force's bit for bit on `rays`.
+template <class InlineBlocks>
+void check_inline_leaves(const std::shared_ptr<Scene>& scene, const std::vector<Ray>& rays, InlineBlocks inline_blocks) {
     auto brute = build_accel(scene, BuildConfig{BuildMethod::Brute});
-    const std::vector<Ray> rays = test::make_random_rays(*scene, 52, 5000);
     for (int w : {4, 8}) {
         BuildConfig cfg;
         cfg.width = w;
@@ -155,13 +149,13 @@ TEST(BvhVsBrute, InlineStaticTriangleLeaves) {
         size_t blocks = 0, entries = 0;
         if (w == 8) {
             const Bvh<8> bvh = test::build_tree<8>(*scene, cfg);
-            blocks = bvh.triangle_blocks.size(), entries = bvh.prims.size();
+            blocks = inline_blocks(bvh), entries = bvh.prims.size();
         } else {
             const Bvh<4> bvh = test::build_tree<4>(*scene, cfg);
-            blocks = bvh.triangle_blocks.size(), entries = bvh.prims.size();
+            blocks = inline_blocks(bvh), entries = bvh.prims.size();
         }
-        EXPECT_GT(blocks, 0u) << "static triangles should be stored inline";
-        EXPECT_GT(entries, 0u) << "moving geometry and curves keep primitive entries";
+        EXPECT_GT(blocks, 0u) << "width " << w << ": the triangles should be stored inline";
+        EXPECT_GT(entries, 0u) << "width " << w << ": other geometry keeps primitive entries";
         auto accel = build_accel(scene, cfg);
         size_t hits = 0;
         for (size_t i = 0; i < rays.size(); ++i) {
@@ -177,11 +171,17 @@ TEST(BvhVsBrute, InlineStaticTriangleLeaves) {
     }
 }
 
-}  // namespace
-}  // namespace stbvh
-
-namespace stbvh {
-namespace {
+/// Static triangles living over the whole shutter go into inline leaf blocks (NodeRef::LeafTriangles); the
+/// rest (moving, partial lifetimes, curves) stays in primitive-entry leaves. Hits and any-hit answers stay
+/// bit-identical to brute force for both leaf kinds, at widths 4 and 8.
+TEST(BvhVsBrute, InlineStaticTriangleLeaves) {
+    test::RandomSceneOptions opt;
+    opt.step_counts = {1, 1, 3, 1, 17};
+    opt.curves = true;
+    opt.partial_lifetimes = true;
+    auto scene = std::make_shared<Scene>(test::make_random_scene(51, opt));
+    check_inline_leaves(scene, test::make_random_rays(*scene, 52, 5000), [](const auto& bvh) { return bvh.triangle_blocks.size(); });
+}
 
 /// Two-step triangles living over the whole shutter go into inline two-step blocks (NodeRef::LeafTwoStepTriangles),
 /// interpolated in registers; two-step geometry with a partial lifetime, more steps, curves and leaves mixing kinds
@@ -193,36 +193,9 @@ TEST(BvhVsBrute, InlineTwoStepTriangleLeaves) {
     opt.curves = true;
     opt.partial_lifetimes = true;
     auto scene = std::make_shared<Scene>(test::make_random_scene(71, opt));
-    auto brute = build_accel(scene, BuildConfig{BuildMethod::Brute});
     std::vector<Ray> rays = test::make_random_rays(*scene, 72, 6000);
     for (size_t i = 0; i < rays.size(); i += 10) rays[i].time = -0.0f;
-    for (int w : {4, 8}) {
-        BuildConfig cfg;
-        cfg.width = w;
-        cfg.parallel_threshold = 64;
-        size_t two_step = 0, entries = 0;
-        if (w == 8) {
-            const Bvh<8> bvh = test::build_tree<8>(*scene, cfg);
-            two_step = bvh.two_step_blocks.size(), entries = bvh.prims.size();
-        } else {
-            const Bvh<4> bvh = test::build_tree<4>(*scene, cfg);
-            two_step = bvh.two_step_blocks.size(), entries = bvh.prims.size();
-        }
-        EXPECT_GT(two_step, 0u) << "two-step triangles should be stored inline";
-        EXPECT_GT(entries, 0u) << "other geometry keeps primitive entries";
-        auto accel = build_accel(scene, cfg);
-        size_t hits = 0;
-        for (size_t i = 0; i < rays.size(); ++i) {
-            Hit a, b;
-            accel->intersect(rays[i], a);
-            brute->intersect(rays[i], b);
-            expect_same_hit(a, b, i, rays[i]);
-            ASSERT_EQ(accel->occluded(rays[i]), b.valid()) << "ray " << i;
-            if (::testing::Test::HasFatalFailure()) return;
-            hits += a.valid();
-        }
-        EXPECT_GT(hits, rays.size() / 4);
-    }
+    check_inline_leaves(scene, rays, [](const auto& bvh) { return bvh.two_step_blocks.size(); });
 }
 
 /// Largest leaf count in a tree, and whether any leaf count exceeds `limit`.

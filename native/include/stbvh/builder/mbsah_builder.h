@@ -248,51 +248,48 @@ class MbsahBuilder {
 
     /// A leaf of static triangles copied inline into blocks of four.
     NodeRef make_triangle_leaf(const PrimRef* refs, size_t n) {
-        const size_t blocks = (n + 3) / 4;
-        auto it = arrays_.triangle_blocks.grow_by(blocks);
-        const size_t first = size_t(it - arrays_.triangle_blocks.begin());
-        for (size_t b = 0; b < blocks; ++b, ++it) {
-            Triangle4Block& block = *it;
-            block = Triangle4Block{};
-            for (int lane = 0; lane < 4; ++lane) {
-                const size_t i = 4 * b + size_t(lane);
-                if (i >= n) {
-                    block.geom_id[lane] = block.prim_id[lane] = kInvalidId;
-                    continue;
-                }
-                const MotionGeometry& g = scene_.geometries[refs[i].geom_id];
-                const uint32_t p = refs[i].prim_id;
-                block.tri.set(lane, g.position(0, g.vertex(p, 0)), g.position(0, g.vertex(p, 1)), g.position(0, g.vertex(p, 2)));
-                block.geom_id[lane] = refs[i].geom_id;
-                block.prim_id[lane] = p;
-            }
-        }
+        const size_t first = copy_into_blocks(arrays_.triangle_blocks, refs, n,
+                                              [](Triangle4Block& block, int lane, const MotionGeometry& g, uint32_t p) {
+                                                  block.tri.set(lane, g.position(0, g.vertex(p, 0)), g.position(0, g.vertex(p, 1)),
+                                                                g.position(0, g.vertex(p, 2)));
+                                              });
         return NodeRef::leaf_triangles(first, n);
     }
 
     /// A leaf of two-step triangles copied inline (both steps) into blocks of four.
     NodeRef make_two_step_triangle_leaf(const PrimRef* refs, size_t n) {
-        const size_t blocks = (n + 3) / 4;
-        auto it = arrays_.two_step_blocks.grow_by(blocks);
-        const size_t first = size_t(it - arrays_.two_step_blocks.begin());
-        for (size_t b = 0; b < blocks; ++b, ++it) {
-            Triangle4TwoStepBlock& block = *it;
-            block = Triangle4TwoStepBlock{};
+        const size_t first = copy_into_blocks(arrays_.two_step_blocks, refs, n,
+                                              [](Triangle4TwoStepBlock& block, int lane, const MotionGeometry& g, uint32_t p) {
+                                                  for (uint32_t k = 0; k < 2; ++k)
+                                                      block.step[k].set(lane, g.position(k, g.vertex(p, 0)), g.position(k, g.vertex(p, 1)),
+                                                                        g.position(k, g.vertex(p, 2)));
+                                              });
+        return NodeRef::leaf_two_step_triangles(first, n);
+    }
+
+    /// Append blocks of four lanes for `n` triangle references to `blocks` and return the first block's index;
+    /// `set_lane(block, lane, geometry, prim)` copies one triangle's vertices, unused lanes get invalid ids.
+    template <class Blocks, class SetLane>
+    size_t copy_into_blocks(Blocks& blocks, const PrimRef* refs, size_t n, SetLane set_lane) {
+        using Block = typename Blocks::value_type;
+        const size_t count = (n + 3) / 4;
+        auto it = blocks.grow_by(count);
+        const size_t first = size_t(it - blocks.begin());
+        for (size_t b = 0; b < count; ++b, ++it) {
+            Block& block = *it;
+            block = Block{};
             for (int lane = 0; lane < 4; ++lane) {
                 const size_t i = 4 * b + size_t(lane);
                 if (i >= n) {
                     block.geom_id[lane] = block.prim_id[lane] = kInvalidId;
                     continue;
                 }
-                const MotionGeometry& g = scene_.geometries[refs[i].geom_id];
-                const uint32_t p = refs[i].prim_id;
-                for (uint32_t k = 0; k < 2; ++k)
-                    block.step[k].set(lane, g.position(k, g.vertex(p, 0)), g.position(k, g.vertex(p, 1)), g.position(k, g.vertex(p, 2)));
+                set_lane(block, lane, scene_.geometries[refs[i].geom_id], refs[i].prim_id);
                 block.geom_id[lane] = refs[i].geom_id;
-                block.prim_id[lane] = p;
+                block.prim_id[lane] = refs[i].prim_id;
             }
         }
-        return NodeRef::leaf_two_step_triangles(first, n);
+        return first;
     }
 
     /// Build the node for a set that is to be split (algorithm 1, lines 14-25, N-wide). Free slots are
