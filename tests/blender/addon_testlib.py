@@ -71,6 +71,22 @@ def add_camera(scene, location=(0, -10, 0), look_at=(0, 0, 0), lens=35.0):
     return ob
 
 
+def collection_instances(scene, source, collection, prefix, n):
+    """Move ``source`` into a new collection named ``collection`` and add ``n`` empties instancing it,
+    named prefix00, prefix01, ...; returns them (linked to the scene, at the origin)."""
+    coll = bpy.data.collections.new(collection)
+    scene.collection.objects.unlink(source)
+    coll.objects.link(source)
+    empties = []
+    for i in range(n):
+        e = bpy.data.objects.new("%s%02d" % (prefix, i), None)
+        e.instance_type = "COLLECTION"
+        e.instance_collection = coll
+        scene.collection.objects.link(e)
+        empties.append(e)
+    return empties
+
+
 def add_cube(scene, name="Cube", size=1.0, location=(0, 0, 0)):
     import bmesh
     bm = bmesh.new()

@@ -26,18 +26,11 @@ def glowing_scatter_scene(n=6):
     em = nodes.new("ShaderNodeEmission")
     em.inputs["Strength"].default_value = 4.0
     glow.node_tree.links.new(em.outputs[0], nodes["Material Output"].inputs["Surface"])
-    coll = bpy.data.collections.new("Lamp")
     cube = lib.add_cube(sc, "LampCube", size=0.4)
     cube.data.materials.append(glow)
-    sc.collection.objects.unlink(cube)
-    coll.objects.link(cube)
-    for i in range(n):
-        e = bpy.data.objects.new("Lamp%02d" % i, None)
-        e.instance_type = "COLLECTION"
-        e.instance_collection = coll
+    for i, e in enumerate(lib.collection_instances(sc, cube, "Lamp", "Lamp", n)):
         e.location = ((i % 3) * 2.0 - 2.0, (i // 3) * 2.0 - 1.0, 0.3)
         e.scale = (1.0 + 0.5 * (i % 2), 1.0, 0.6)
-        sc.collection.objects.link(e)
         if i % 2:
             lib.key_linear(e, "rotation_euler", [(1, 0.0), (11, 10 * math.radians(200))], index=2)
     lib.add_camera(sc, location=(0, -7, 5), look_at=(0, 0, 0), lens=35.0)

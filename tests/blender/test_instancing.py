@@ -114,17 +114,10 @@ def test_vertex_baking_at_three_steps_would_not_match(tmp_path, monkeypatch):
 def scatter_scene(n=24):
     """n collection instances (empties) of one cube collection, static, on a floor."""
     sc = lib.fresh_scene(res=(64, 48))
-    coll = bpy.data.collections.new("Tree")
     cube = lib.add_cube(sc, "TreeCube", size=0.6)
-    sc.collection.objects.unlink(cube)
-    coll.objects.link(cube)
-    for i in range(n):
-        e = bpy.data.objects.new("Inst%02d" % i, None)
-        e.instance_type = "COLLECTION"
-        e.instance_collection = coll
+    for i, e in enumerate(lib.collection_instances(sc, cube, "Tree", "Inst", n)):
         e.location = ((i % 6) - 2.5, (i // 6) * 1.2 - 1.5, 0.0)
         e.rotation_euler = (0.3 * i, 0.1 * i, 0.7 * i)
-        sc.collection.objects.link(e)
     lib.add_grid(sc, "Floor", 2, 2, size=8.0).location = (0, 0, -0.6)
     grey_everything(sc)
     lib.add_camera(sc, location=(0, -9, 6), look_at=(0, 0, 0), lens=35.0)

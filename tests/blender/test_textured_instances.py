@@ -85,20 +85,13 @@ def textured_scatter_scene(tmpdir, n=12, mirror=True):
     """n collection instances of one textured box; every third spins, one is mirrored (``mirror``)."""
     sc = lib.fresh_scene(res=(72, 54))
     mat = textured_material(tmpdir)
-    coll = bpy.data.collections.new("Box")
     box = uv_box(sc, "Box", (0.9, 0.6, 0.6))
     box.data.materials.append(mat)
-    sc.collection.objects.unlink(box)
-    coll.objects.link(box)
-    for i in range(n):
-        e = bpy.data.objects.new("Inst%02d" % i, None)
-        e.instance_type = "COLLECTION"
-        e.instance_collection = coll
+    for i, e in enumerate(lib.collection_instances(sc, box, "Box", "Inst", n)):
         e.location = ((i % 4) - 1.5, (i // 4) * 1.3 - 1.3, 0.0)
         e.rotation_euler = (0.4 * i, 0.2 * i, 0.7 * i)
         if i == 5 and mirror:
             e.scale = (-1.0, 1.0, 1.0)
-        sc.collection.objects.link(e)
         if i % 3 == 0:
             lib.key_linear(e, "rotation_euler", [(1, 0.0), (11, 10 * math.radians(120))], index=2)
     floor = uv_box(sc, "Floor", (8.0, 8.0, 0.1))
