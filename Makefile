@@ -46,8 +46,8 @@ demo: build
 	@echo "demo: demo/demo.png, demo/demo.exr (multi-step), demo/demo_2steps.png (2 steps), demo/compare.png"
 
 # full: the acceleration-structure tables (bench_accel, saved to native/bench/report/accel_full.md), then the
-# speed-against-error report (about an hour);
-# quick: the report only, with fewer samples, smaller frames and fewer points (about 5 minutes).
+# speed-against-error report (28 minutes on 2 cores at load 7-9);
+# quick: the report only, with fewer samples, smaller frames and fewer points (3.5 minutes at load 3-5).
 bench: build
 	@if [ "$(BENCH_MODE)" = full ]; then \
 	  $(BUILD)/native/bench/bench_accel --rays 100000 --runs 5 --markdown > native/bench/report/accel_full.md && \
