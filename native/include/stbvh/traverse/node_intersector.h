@@ -99,8 +99,10 @@ inline uint32_t intersect_node_scalar(const float* base, const NodeRay<N>& r, fl
 }
 
 #if defined(__AVX2__) && defined(__FMA__)
-template <bool Moving>
-inline uint32_t intersect_node_sub(const float* base, const NodeRay<8>& r, float tfar, float* dist) {
+/// The 8-wide test. `Fused` (NodeRay): per axis one FMA for the near and one for the far planes, with org * rdir
+/// precomputed; otherwise subtract, then multiply (for rays with an axis-parallel direction component).
+template <bool Moving, bool Fused>
+inline uint32_t intersect_node_avx2(const float* base, const NodeRay<8>& r, float tfar, float* dist) {
     const __m256 t = _mm256_set1_ps(r.time);
     __m256 tn = _mm256_set1_ps(r.tnear), tf = _mm256_set1_ps(tfar);
     for (int a = 0; a < 3; ++a) {
@@ -109,28 +111,15 @@ inline uint32_t intersect_node_sub(const float* base, const NodeRay<8>& r, float
             nb = _mm256_fmadd_ps(t, _mm256_load_ps(base + r.near_off[a] + kDeltaOffset<8>), nb);
             fb = _mm256_fmadd_ps(t, _mm256_load_ps(base + r.far_off[a] + kDeltaOffset<8>), fb);
         }
-        const __m256 o = _mm256_set1_ps(r.org[a]), rd = _mm256_set1_ps(r.rdir[a]);
         // Slab distance first: MAXPS/MINPS return the second operand when either is NaN (see NodeRay).
-        tn = _mm256_max_ps(_mm256_mul_ps(_mm256_sub_ps(nb, o), rd), tn);
-        tf = _mm256_min_ps(_mm256_mul_ps(_mm256_mul_ps(_mm256_sub_ps(fb, o), rd), _mm256_set1_ps(kRobustFar)), tf);
-    }
-    _mm256_storeu_ps(dist, tn);
-    return uint32_t(_mm256_movemask_ps(_mm256_cmp_ps(tn, tf, _CMP_LE_OQ)));
-}
-/// The fused form (NodeRay): per axis one FMA for the near and one for the far planes.
-template <bool Moving>
-inline uint32_t intersect_node_fused(const float* base, const NodeRay<8>& r, float tfar, float* dist) {
-    const __m256 t = _mm256_set1_ps(r.time);
-    __m256 tn = _mm256_set1_ps(r.tnear), tf = _mm256_set1_ps(tfar);
-    for (int a = 0; a < 3; ++a) {
-        __m256 nb = _mm256_load_ps(base + r.near_off[a]), fb = _mm256_load_ps(base + r.far_off[a]);
-        if constexpr (Moving) {
-            nb = _mm256_fmadd_ps(t, _mm256_load_ps(base + r.near_off[a] + kDeltaOffset<8>), nb);
-            fb = _mm256_fmadd_ps(t, _mm256_load_ps(base + r.far_off[a] + kDeltaOffset<8>), fb);
+        if constexpr (Fused) {
+            tn = _mm256_max_ps(_mm256_fmsub_ps(nb, _mm256_set1_ps(r.rdir[a]), _mm256_set1_ps(r.org_rdir_near[a])), tn);
+            tf = _mm256_min_ps(_mm256_fmsub_ps(fb, _mm256_set1_ps(r.rdir_far[a]), _mm256_set1_ps(r.org_rdir_far[a])), tf);
+        } else {
+            const __m256 o = _mm256_set1_ps(r.org[a]), rd = _mm256_set1_ps(r.rdir[a]);
+            tn = _mm256_max_ps(_mm256_mul_ps(_mm256_sub_ps(nb, o), rd), tn);
+            tf = _mm256_min_ps(_mm256_mul_ps(_mm256_mul_ps(_mm256_sub_ps(fb, o), rd), _mm256_set1_ps(kRobustFar)), tf);
         }
-        // Slab distance first: MAXPS/MINPS return the second operand when either is NaN.
-        tn = _mm256_max_ps(_mm256_fmsub_ps(nb, _mm256_set1_ps(r.rdir[a]), _mm256_set1_ps(r.org_rdir_near[a])), tn);
-        tf = _mm256_min_ps(_mm256_fmsub_ps(fb, _mm256_set1_ps(r.rdir_far[a]), _mm256_set1_ps(r.org_rdir_far[a])), tf);
     }
     _mm256_storeu_ps(dist, tn);
     return uint32_t(_mm256_movemask_ps(_mm256_cmp_ps(tn, tf, _CMP_LE_OQ)));
@@ -138,7 +127,7 @@ inline uint32_t intersect_node_fused(const float* base, const NodeRay<8>& r, flo
 /// Either form, as the ray needs.
 template <bool Moving>
 inline uint32_t intersect_node_simd(const float* base, const NodeRay<8>& r, float tfar, float* dist) {
-    return r.exact_axis ? intersect_node_sub<Moving>(base, r, tfar, dist) : intersect_node_fused<Moving>(base, r, tfar, dist);
+    return r.exact_axis ? intersect_node_avx2<Moving, false>(base, r, tfar, dist) : intersect_node_avx2<Moving, true>(base, r, tfar, dist);
 }
 inline uint32_t time_mask_simd(const TemporalNode<8>& node, float time) {
     const __m256 t = _mm256_set1_ps(time);
