@@ -1,6 +1,8 @@
 // Image textures: OpenImageIO TextureSystem lookups with the Image Texture node's options.
 #include "stbvh/render/texture.h"
 
+#include "stbvh/render/srgb_cell_mean.h"
+
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/texture.h>
@@ -11,59 +13,26 @@
 #include <filesystem>
 #include <stdexcept>
 #include <system_error>
+#include <tuple>
 #include <unistd.h>
 
 namespace stbvh::render {
 
 namespace {
-float srgb_to_linear(float c) {
-    if (!(c > 0.0f)) return 0.0f;
-    return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
-}
 
 /// An sRGB image decoded to linear float and made into a tiled MIP-mapped texture file (OIIO's
 /// make_texture), so that MIP levels average linear values; the path of the file, or "" if the image
-/// cannot be converted. With `bilinear`, each texel holds the mean over its cell of what Cycles
-/// shows there at full resolution (the bilinear interpolation of the encoded texels, then decoded;
-/// 4 x 4 points per texel, neighbours wrapped if `periodic`, else clamped), so that a minified
-/// texture keeps Cycles' mean; without it (Closest) the texels are decoded.
+/// cannot be converted. Its texels are srgb_cell_means of the image's (`bilinear`: Cycles' full-resolution
+/// reconstruction, neighbours wrapped if `periodic`; else Closest: the decoded texels).
 std::string linear_texture_file(const std::string& path, bool bilinear, bool periodic) {
     OIIO::ImageBuf src(path);
     if (!src.read(0, 0, true, OIIO::TypeDesc::FLOAT)) return "";
     OIIO::ImageSpec spec = src.spec();
-    spec.set_format(OIIO::TypeDesc::FLOAT);
     const int W = spec.width, H = spec.height, C = spec.nchannels;
-    std::vector<float> enc(size_t(W) * H * C);
-    if (W < 1 || H < 1 || !src.get_pixels(src.roi(), OIIO::TypeDesc::FLOAT, enc.data())) return "";
-    const int colour = C >= 3 ? 3 : 1;  // grey (and grey + alpha) images: channel 0
-    std::vector<float> px = enc;
-    auto at = [&](int x, int y, int c) {
-        if (periodic) x = ((x % W) + W) % W, y = ((y % H) + H) % H;
-        else x = std::clamp(x, 0, W - 1), y = std::clamp(y, 0, H - 1);
-        return enc[(size_t(y) * W + x) * C + size_t(c)];
-    };
-    constexpr int kSub = 4;
-    for (int y = 0; y < H; ++y)
-        for (int x = 0; x < W; ++x)
-            for (int c = 0; c < colour; ++c) {
-                float& out = px[(size_t(y) * W + x) * C + size_t(c)];
-                if (!bilinear) {
-                    out = srgb_to_linear(out);
-                    continue;
-                }
-                double sum = 0.0;
-                for (int j = 0; j < kSub; ++j)
-                    for (int i = 0; i < kSub; ++i) {
-                        // a point of the cell, in texel-centre coordinates
-                        const float fx = x + (i + 0.5f) / kSub - 0.5f, fy = y + (j + 0.5f) / kSub - 0.5f;
-                        const int x0 = int(std::floor(fx)), y0 = int(std::floor(fy));
-                        const float tx = fx - x0, ty = fy - y0;
-                        const float e = (1 - tx) * (1 - ty) * at(x0, y0, c) + tx * (1 - ty) * at(x0 + 1, y0, c) +
-                                        (1 - tx) * ty * at(x0, y0 + 1, c) + tx * ty * at(x0 + 1, y0 + 1, c);
-                        sum += srgb_to_linear(e);
-                    }
-                out = float(sum / (kSub * kSub));
-            }
+    // read() with force and FLOAT gives local, contiguous float pixels: used in place, not copied
+    const auto* enc = static_cast<const float*>(src.localpixels());
+    if (W < 1 || H < 1 || C < 1 || !enc || src.spec().format != OIIO::TypeDesc::FLOAT) return "";
+    std::vector<float> px = srgb_cell_means(enc, W, H, C, bilinear, periodic);
     OIIO::ImageBuf lin(spec, px.data());
     static std::atomic<int> counter{0};
     const std::filesystem::path out = std::filesystem::temp_directory_path() /
@@ -71,6 +40,8 @@ std::string linear_texture_file(const std::string& path, bool bilinear, bool per
     OIIO::ImageSpec config;
     config.tile_width = config.tile_height = 64;
     config.attribute("maketx:filtername", "box");
+    config.attribute("compression", "none");  // a temporary file read once: zip would only cost time
+    config.attribute("maketx:hash", 0);       // nor is its SHA-1 fingerprint of use
     if (!OIIO::ImageBufAlgo::make_texture(OIIO::ImageBufAlgo::MakeTxTexture, lin, out.string(), config)) {
         (void)OIIO::geterror();
         return "";
@@ -111,16 +82,27 @@ TextureSet::TextureSet(std::vector<TextureDesc> textures, float max_memory_mb, b
     // renderer's worker threads (and Blender's own use of OIIO shares the process).
     impl_->ts = OIIO::TextureSystem::create(true);
     impl_->ts->attribute("max_memory_MB", max_memory_mb);
-    impl_->ts->attribute("autotile", 64);  // untiled files (PNG, JPEG) are cached in 64x64 tiles
+    // untiled files (PNG, JPEG) are cached whole, as one tile, and read once: reading them in 64 x 64 tiles
+    // decodes a JPEG from its start again for every tile above the last one read (about 3x the render time
+    // of a 2048 x 2048 JPEG-textured model, CesiumMilkTruck)
+    impl_->ts->attribute("autotile", 0);
     impl_->ts->attribute("automip", 1);    // MIP levels made on demand for files without them
     impl_->ts->attribute("accept_untiled", 1);
     impl_->ts->attribute("accept_unmipped", 1);
     for (size_t i = 0; i < descs_.size(); ++i) {
         impl_->linear.push_back(nullptr);
-        if (linear_mips && descs_[i].srgb) {
-            const std::string lin = linear_texture_file(
-                descs_[i].path, descs_[i].interpolation != TextureInterpolation::Closest,
-                descs_[i].extension == TextureExtension::Repeat || descs_[i].extension == TextureExtension::Mirror);
+        // a linear copy depends on the image and on whether it is interpolated and wrapped
+        auto copy_key = [](const TextureDesc& d) {
+            return std::make_tuple(d.path, d.interpolation != TextureInterpolation::Closest,
+                                   d.extension == TextureExtension::Repeat || d.extension == TextureExtension::Mirror);
+        };
+        size_t same = 0;  // an earlier sRGB texture with the same copy: it serves this one too
+        while (same < i && !(descs_[same].srgb && copy_key(descs_[same]) == copy_key(descs_[i]))) ++same;
+        if (linear_mips && descs_[i].srgb && same < i) {
+            impl_->linear.back() = impl_->linear[same];
+        } else if (linear_mips && descs_[i].srgb) {
+            const auto [path, bilinear, periodic] = copy_key(descs_[i]);
+            const std::string lin = linear_texture_file(descs_[i].path, bilinear, periodic);
             if (!lin.empty()) {
                 impl_->temp_files.push_back(lin);
                 impl_->ts->invalidate(OIIO::ustring(lin));

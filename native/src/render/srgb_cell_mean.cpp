@@ -1,0 +1,97 @@
+// The cell means of an sRGB image's bilinear reconstruction, decoded: the texels of its linear MIP copy.
+#include "stbvh/render/srgb_cell_mean.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstddef>
+
+namespace stbvh::render {
+
+float srgb_to_linear(float c) {
+    if (!(c > 0.0f)) return 0.0f;
+    return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
+}
+
+namespace {
+
+/// srgb_to_linear on [0, 1] by a table of kSteps + 1 exact values and linear interpolation between them: the
+/// curve's second derivative is below 3.1 there, so the error is below 3.1 / (8 kSteps^2) = 2.3e-8.
+class SrgbDecodeTable {
+   public:
+    SrgbDecodeTable() {
+        for (int i = 0; i <= kSteps; ++i) table_[size_t(i)] = srgb_to_linear(float(double(i) / kSteps));
+        table_[kSteps + 1] = table_[kSteps];
+    }
+    float operator()(float c) const {
+        if (!(c >= 0.0f && c <= 1.0f)) return srgb_to_linear(c);
+        const float x = c * kSteps;
+        const int i = int(x);
+        const float f = x - float(i);
+        return table_[size_t(i)] + f * (table_[size_t(i) + 1] - table_[size_t(i)]);
+    }
+
+   private:
+    static constexpr int kSteps = 4096;
+    std::array<float, kSteps + 2> table_{};
+};
+
+/// The 4 x 4 sample points of a cell, in texel-centre coordinates, fall at offsets -0.375, -0.125, 0.125, 0.375
+/// from the texel's centre: the first two interpolate between the texel before and this one, the last two
+/// between this one and the next, with these weights on the second of the pair.
+constexpr int kSub = 4;
+constexpr int kFirst[kSub] = {-1, -1, 0, 0};
+constexpr float kWeight[kSub] = {0.625f, 0.875f, 0.125f, 0.375f};
+
+}  // namespace
+
+std::vector<float> srgb_cell_means(const float* encoded, int W, int H, int C, bool bilinear, bool periodic) {
+    static const SrgbDecodeTable decode;
+    if (W < 1 || H < 1 || C < 1 || !encoded) return {};
+    std::vector<float> out(encoded, encoded + size_t(W) * H * C);
+    const int colour = C >= 3 ? 3 : 1;  // grey (and grey + alpha) images: channel 0
+    auto wrap_x = [&](int x) { return periodic ? ((x % W) + W) % W : std::clamp(x, 0, W - 1); };
+    auto wrap_y = [&](int y) { return periodic ? ((y % H) + H) % H : std::clamp(y, 0, H - 1); };
+    tbb::parallel_for(tbb::blocked_range<int>(0, H, 16), [&](const tbb::blocked_range<int>& rows) {
+        for (int y = rows.begin(); y < rows.end(); ++y) {
+            if (!bilinear) {
+                for (int x = 0; x < W; ++x)
+                    for (int c = 0; c < colour; ++c) {
+                        float& v = out[(size_t(y) * W + x) * C + size_t(c)];
+                        v = decode(v);
+                    }
+                continue;
+            }
+            // the three rows a cell's points interpolate between
+            const float* row[3];
+            for (int k = 0; k < 3; ++k) row[k] = &encoded[size_t(wrap_y(y + k - 1)) * W * C];
+            for (int x = 0; x < W; ++x) {
+                const int xs[3] = {wrap_x(x - 1), x, wrap_x(x + 1)};
+                for (int c = 0; c < colour; ++c) {
+                    float e[3][3];  // the 3 x 3 encoded neighbourhood
+                    for (int j = 0; j < 3; ++j)
+                        for (int i = 0; i < 3; ++i) e[j][i] = row[j][size_t(xs[i]) * C + size_t(c)];
+                    double sum = 0.0;
+                    for (int j = 0; j < kSub; ++j) {
+                        const int r = kFirst[j] + 1;
+                        const float ty = kWeight[j];
+                        float col[3];  // the encoded values interpolated down to this sample row
+                        for (int i = 0; i < 3; ++i) col[i] = (1 - ty) * e[r][i] + ty * e[r + 1][i];
+                        for (int i = 0; i < kSub; ++i) {
+                            const int q = kFirst[i] + 1;
+                            const float tx = kWeight[i];
+                            sum += decode((1 - tx) * col[q] + tx * col[q + 1]);
+                        }
+                    }
+                    out[(size_t(y) * W + x) * C + size_t(c)] = float(sum / (kSub * kSub));
+                }
+            }
+        }
+    });
+    return out;
+}
+
+}  // namespace stbvh::render
