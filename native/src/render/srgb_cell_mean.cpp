@@ -46,10 +46,17 @@ constexpr int kSub = 4;
 constexpr int kFirst[kSub] = {-1, -1, 0, 0};
 constexpr float kWeight[kSub] = {0.625f, 0.875f, 0.125f, 0.375f};
 
+const SrgbDecodeTable& decode_table() {
+    static const SrgbDecodeTable table;
+    return table;
+}
+
 }  // namespace
 
+float srgb_decode_fast(float c) { return decode_table()(c); }
+
 std::vector<float> srgb_cell_means(const float* encoded, int W, int H, int C, bool bilinear, bool periodic) {
-    static const SrgbDecodeTable decode;
+    const SrgbDecodeTable& decode = decode_table();
     if (W < 1 || H < 1 || C < 1 || !encoded) return {};
     std::vector<float> out(encoded, encoded + size_t(W) * H * C);
     const int colour = C >= 3 ? 3 : 1;  // grey (and grey + alpha) images: channel 0

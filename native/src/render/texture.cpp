@@ -149,13 +149,16 @@ TexelValue TextureSet::lookup(int index, float u, float v, float dudx, float dvd
         case TextureInterpolation::Smart: opt.interpmode = OIIO::TextureOpt::InterpSmartBicubic; break;
     }
     opt.fill = 1.0f;  // missing alpha = 1
+    opt.anisotropic = 8;  // at most 8 probes along the footprint's major axis (pbrt's default; OIIO's is 32)
     const int ch = channels_[size_t(index)];
     const int n = ch >= 4 ? 4 : (ch == 3 ? 3 : ch);
     // One filtered lookup; `decode`: the values are sRGB-encoded (decoded after the filter).
-    auto fetch = [&](OIIO::TextureSystem::TextureHandle* h, bool decode, TexelValue& t) {
+    // `filtered`: over the footprint (else a point lookup: the finest level, with the node's interpolation)
+    auto fetch = [&](OIIO::TextureSystem::TextureHandle* h, bool decode, bool filtered, TexelValue& t) {
         float rgba[4] = {0.0f, 0.0f, 0.0f, 1.0f};
+        const float k = filtered ? 1.0f : 0.0f;
         // Blender's v runs up from the bottom row; OIIO's t runs down from the top row.
-        if (!impl_->ts->texture(h, nullptr, opt, u, 1.0f - v, dudx, -dvdx, dudy, -dvdy, n, rgba)) {
+        if (!impl_->ts->texture(h, nullptr, opt, u, 1.0f - v, k * dudx, -k * dvdx, k * dudy, -k * dvdy, n, rgba)) {
             (void)impl_->ts->geterror();
             t.color = Vec3f(1.0f, 0.0f, 1.0f);  // Cycles' magenta for missing images
             return;
@@ -164,11 +167,11 @@ TexelValue TextureSet::lookup(int index, float u, float v, float dudx, float dvd
         else if (ch == 2) { rgba[3] = rgba[1]; rgba[1] = rgba[2] = rgba[0]; }
         if (d.extension == TextureExtension::Clip && (u < 0.0f || u > 1.0f || v < 0.0f || v > 1.0f)) rgba[3] = 0.0f;
         t.color = {rgba[0], rgba[1], rgba[2]};
-        if (decode) t.color = {srgb_to_linear(rgba[0]), srgb_to_linear(rgba[1]), srgb_to_linear(rgba[2])};
+        if (decode) t.color = {srgb_decode_fast(rgba[0]), srgb_decode_fast(rgba[1]), srgb_decode_fast(rgba[2])};
         t.alpha = rgba[3];
     };
     // sRGB images with a linear copy: magnified (footprint <= 1/2 texel) as Cycles, interpolating
-    // encoded texels and decoding; minified (>= 1 texel) from the linear MIP levels, which keep the
+    // encoded texels of the finest level (a point lookup: OIIO's filter would cost 2-4x more) and decoding; minified (>= 1 texel) from the linear MIP levels, which keep the
     // mean of Cycles' reconstruction; in between a blend over log2 of the footprint.
     OIIO::TextureSystem::TextureHandle* lin = impl_->linear[size_t(index)];
     float w_lin = 0.0f;
@@ -177,10 +180,10 @@ TexelValue TextureSet::lookup(int index, float u, float v, float dudx, float dvd
                          impl_->texels[size_t(index)];
         w_lin = fp > 0.0f ? std::clamp(std::log2(fp) + 1.0f, 0.0f, 1.0f) : 0.0f;
     }
-    if (w_lin < 1.0f) fetch(impl_->handles[size_t(index)], d.srgb, out);
+    if (w_lin < 1.0f) fetch(impl_->handles[size_t(index)], d.srgb, !lin, out);
     if (w_lin > 0.0f) {
         TexelValue l;
-        fetch(lin, false, l);
+        fetch(lin, false, true, l);
         out.color = w_lin >= 1.0f ? l.color : lerp(out.color, l.color, w_lin);
         out.alpha = w_lin >= 1.0f ? l.alpha : lerp(out.alpha, l.alpha, w_lin);
     }

@@ -10,6 +10,10 @@ namespace stbvh::render {
 /// sRGB decode (IEC 61966-2-1) of one encoded value; 0 for values <= 0 or NaN.
 float srgb_to_linear(float c);
 
+/// srgb_to_linear through a table with linear interpolation (error < 3e-8 on [0, 1]; exact outside): several
+/// times cheaper than its pow.
+float srgb_decode_fast(float c);
+
 /// The linear copy of a W x H image of C interleaved channels (row-major, encoded values).
 /// `bilinear`: each colour texel is the mean of srgb_to_linear over 4 x 4 points of its cell of the bilinear
 /// interpolation of the encoded texels (neighbours wrapped if `periodic`, else clamped); otherwise (Closest) each
