@@ -1,69 +1,24 @@
 // Image textures: OpenImageIO TextureSystem lookups with the Image Texture node's options.
 #include "stbvh/render/texture.h"
 
+#include "stbvh/render/linear_texture_copy.h"
 #include "stbvh/render/srgb_cell_mean.h"
 
-#include <OpenImageIO/imagebuf.h>
-#include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/texture.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
-#include <filesystem>
 #include <stdexcept>
-#include <system_error>
-#include <tuple>
-#include <unistd.h>
 
 namespace stbvh::render {
-
-namespace {
-
-/// An sRGB image decoded to linear float and made into a tiled MIP-mapped texture file (OIIO's
-/// make_texture), so that MIP levels average linear values; the path of the file, or "" if the image
-/// cannot be converted. Its texels are srgb_cell_means of the image's (`bilinear`: Cycles' full-resolution
-/// reconstruction, neighbours wrapped if `periodic`; else Closest: the decoded texels).
-std::string linear_texture_file(const std::string& path, bool bilinear, bool periodic) {
-    OIIO::ImageBuf src(path);
-    if (!src.read(0, 0, true, OIIO::TypeDesc::FLOAT)) return "";
-    OIIO::ImageSpec spec = src.spec();
-    const int W = spec.width, H = spec.height, C = spec.nchannels;
-    // read() with force and FLOAT gives local, contiguous float pixels: used in place, not copied
-    const auto* enc = static_cast<const float*>(src.localpixels());
-    if (W < 1 || H < 1 || C < 1 || !enc || src.spec().format != OIIO::TypeDesc::FLOAT) return "";
-    std::vector<float> px = srgb_cell_means(enc, W, H, C, bilinear, periodic);
-    OIIO::ImageBuf lin(spec, px.data());
-    static std::atomic<int> counter{0};
-    const std::filesystem::path out = std::filesystem::temp_directory_path() /
-        ("stbvh_linear_" + std::to_string(::getpid()) + "_" + std::to_string(counter++) + ".exr");
-    OIIO::ImageSpec config;
-    config.tile_width = config.tile_height = 64;
-    config.attribute("maketx:filtername", "box");
-    config.attribute("compression", "none");  // a temporary file read once: zip would only cost time
-    config.attribute("maketx:hash", 0);       // nor is its SHA-1 fingerprint of use
-    if (!OIIO::ImageBufAlgo::make_texture(OIIO::ImageBufAlgo::MakeTxTexture, lin, out.string(), config)) {
-        (void)OIIO::geterror();
-        return "";
-    }
-    return out.string();
-}
-
-}  // namespace
 
 struct TextureSet::Impl {
     OIIO::TextureSystem* ts = nullptr;
     std::vector<OIIO::ustring> names;
     std::vector<OIIO::TextureSystem::TextureHandle*> handles;
-    std::vector<std::string> temp_files;  // linear MIP-mapped copies of sRGB images
     std::vector<OIIO::TextureSystem::TextureHandle*> linear;  // per texture: its linear copy (or null)
     std::vector<float> texels;  // per texture: the larger side of the finest level, in texels
     ~Impl() {
-        for (const std::string& f : temp_files) {
-            if (ts) ts->invalidate(OIIO::ustring(f));
-            std::error_code ec;
-            std::filesystem::remove(f, ec);
-        }
         if (ts) OIIO::TextureSystem::destroy(ts);  // the shared system stays alive for the process
     }
 };
@@ -91,23 +46,12 @@ TextureSet::TextureSet(std::vector<TextureDesc> textures, float max_memory_mb, b
     impl_->ts->attribute("accept_unmipped", 1);
     for (size_t i = 0; i < descs_.size(); ++i) {
         impl_->linear.push_back(nullptr);
-        // a linear copy depends on the image and on whether it is interpolated and wrapped
-        auto copy_key = [](const TextureDesc& d) {
-            return std::make_tuple(d.path, d.interpolation != TextureInterpolation::Closest,
-                                   d.extension == TextureExtension::Repeat || d.extension == TextureExtension::Mirror);
-        };
-        size_t same = 0;  // an earlier sRGB texture with the same copy: it serves this one too
-        while (same < i && !(descs_[same].srgb && copy_key(descs_[same]) == copy_key(descs_[i]))) ++same;
-        if (linear_mips && descs_[i].srgb && same < i) {
-            impl_->linear.back() = impl_->linear[same];
-        } else if (linear_mips && descs_[i].srgb) {
-            const auto [path, bilinear, periodic] = copy_key(descs_[i]);
-            const std::string lin = linear_texture_file(descs_[i].path, bilinear, periodic);
-            if (!lin.empty()) {
-                impl_->temp_files.push_back(lin);
-                impl_->ts->invalidate(OIIO::ustring(lin));
-                impl_->linear.back() = impl_->ts->get_texture_handle(OIIO::ustring(lin));
-            }
+        if (linear_mips && descs_[i].srgb) {
+            const bool bilinear = descs_[i].interpolation != TextureInterpolation::Closest;
+            const bool periodic =
+                descs_[i].extension == TextureExtension::Repeat || descs_[i].extension == TextureExtension::Mirror;
+            const std::string lin = linear_texture_copy(descs_[i].path, bilinear, periodic);
+            if (!lin.empty()) impl_->linear.back() = impl_->ts->get_texture_handle(OIIO::ustring(lin));
         }
         const OIIO::ustring name(descs_[i].path);
         impl_->ts->invalidate(name);  // the file may have changed since an earlier render

@@ -37,8 +37,8 @@ class TextureSet {
    public:
     TextureSet();
     /// Opens every image (throws std::invalid_argument naming the first that cannot be read).
-    /// `linear_mips`: sRGB images also get a linear copy for minified lookups (a temporary tiled EXR
-    /// per image, removed with the set), whose texels are the cell means of Cycles' full-resolution
+    /// `linear_mips`: sRGB images also get a linear copy for minified lookups (linear_texture_copy.h: made once
+    /// per process for each image content), whose texels are the cell means of Cycles' full-resolution
     /// reconstruction (bilinear in encoded values, then decoded), so MIP levels keep Cycles' mean;
     /// magnified lookups always interpolate encoded texels and decode after, as Cycles does.
     explicit TextureSet(std::vector<TextureDesc> textures, float max_memory_mb = 256.0f, bool linear_mips = false);
