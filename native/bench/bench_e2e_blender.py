@@ -1,7 +1,7 @@
 """End-to-end frame time against Cycles through the add-on in Blender (printed, never asserted; issue 12).
 
     blender -b --factory-startup -noaudio --python native/bench/bench_e2e_blender.py -- [--spp N] [--reps N]
-        [--res W H] [--bounces N]
+        [--res W H] [--bounces N] [--model NAME.glb --frame F]
 
 The scene is blend_scenes/make_walker.py's skinned CesiumMan walking on a ground under a sun and a world,
 motion blur over one frame. Each repetition renders it with Cycles (its defaults: 3 deformation samples)
@@ -10,6 +10,12 @@ dense samples, as make_walker.py sets it). Both engines render the same samples 
 the whole `render.render` call (motion sampling, export, build and render for STBVH; sync, BVH and render
 for Cycles), alternated in one run so machine load hits both alike. Printed: the medians, the spread, the
 STBVH/Cycles time ratios, and STBVH's render-phase seconds (the rest is sampling, export and build).
+
+With --model, the scene is instead a real animated glTF model of ../shared/scenes (e.g. the textured
+CesiumMilkTruck.glb) at frame F, framed from the front-right above, on a ground under the same sun and world;
+STBVH renders it at the scene default steps only. Each repetition renders the frame twice with STBVH: the
+first render makes the linear copies of sRGB textures (linear_texture_copy.h), the second (as every later
+frame of an animation) finds them.
 """
 
 import os
@@ -40,6 +46,43 @@ def _arg(name, default, n=1):
 
 SPP, REPS, BOUNCES = _arg("--spp", 32), _arg("--reps", 3), _arg("--bounces", 8)
 RES = _arg("--res", (320, 240), 2)
+MODEL = args[args.index("--model") + 1] if "--model" in args else None
+FRAME = _arg("--frame", 10)
+
+
+def build_model_scene(name, res, frame):
+    """A glTF model of ../shared/scenes framed by its bounds at `frame`, with a ground, a sun and a world."""
+    import numpy as np
+    from mathutils import Vector
+    for a, t in (("bool", bool), ("int", int), ("float", float), ("object", object)):
+        if a not in np.__dict__:
+            setattr(np, a, t)  # Debian Blender 3.4's glTF importer still uses these numpy aliases
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene_lib.register_addon()
+    sc = bpy.context.scene
+    bpy.ops.import_scene.gltf(filepath=os.path.join(os.path.dirname(ROOT), "shared", "scenes", name))
+    sc.frame_set(frame)
+    dg = bpy.context.evaluated_depsgraph_get()
+    pts = [ob.evaluated_get(dg).matrix_world @ Vector(c) for ob in sc.objects if ob.type == "MESH"
+           for c in ob.evaluated_get(dg).bound_box]
+    lo = Vector([min(p[i] for p in pts) for i in range(3)])
+    hi = Vector([max(p[i] for p in pts) for i in range(3)])
+    centre, radius = (lo + hi) / 2, (hi - lo).length / 2
+    cam = bpy.data.objects.new("camera", bpy.data.cameras.new("camera"))
+    sc.collection.objects.link(cam)
+    cam.location = centre + Vector((0.9, -2.2, 0.8)).normalized() * radius * 2.6
+    cam.rotation_euler = (centre - cam.location).to_track_quat("-Z", "Y").to_euler()
+    sc.camera = cam
+    sun = bpy.data.objects.new("sun", bpy.data.lights.new("sun", "SUN"))
+    sun.data.energy, sun.rotation_euler = 3.0, (0.6, 0.2, 0.8)
+    sc.collection.objects.link(sun)
+    sc.world = bpy.data.worlds.new("world")
+    sc.world.use_nodes = True
+    sc.world.node_tree.nodes["Background"].inputs[0].default_value = (0.3, 0.35, 0.4, 1.0)
+    bpy.ops.mesh.primitive_plane_add(size=radius * 20, location=(centre.x, centre.y, lo.z))
+    sc.render.resolution_x, sc.render.resolution_y, sc.render.resolution_percentage = res[0], res[1], 100
+    sc.render.use_motion_blur = True
+    return sc
 
 
 def set_walker_steps(scene, mode):
@@ -60,18 +103,23 @@ def render_seconds(scene, engine_name):
 
 
 def main():
-    scene_lib.register_addon()
-    scene = make_walker.build_walker(make_walker.DEFAULTS["model"], RES, SPP, make_walker.DEFAULTS["frame"])
+    if MODEL:
+        scene = build_model_scene(MODEL, RES, FRAME)
+    else:
+        scene_lib.register_addon()
+        scene = make_walker.build_walker(make_walker.DEFAULTS["model"], RES, SPP, make_walker.DEFAULTS["frame"])
     c = scene.cycles
     c.device, c.samples, c.use_adaptive_sampling, c.use_denoising = "CPU", SPP, False, False
     c.max_bounces = BOUNCES
     scene.stbvh.samples, scene.stbvh.max_bounces = SPP, BOUNCES
     from stbvh_render import engine
-    times = {"cycles": [], "stbvh_default": [], "stbvh_auto": []}
-    render_phase = {"stbvh_default": [], "stbvh_auto": []}
+    runs = (("stbvh_first", "DEFAULT"), ("stbvh_again", "DEFAULT")) if MODEL else \
+        (("stbvh_default", "DEFAULT"), ("stbvh_auto", "AUTO"))
+    times = {"cycles": [], **{key: [] for key, _ in runs}}
+    render_phase = {key: [] for key, _ in runs}
     for rep in range(REPS):
         times["cycles"].append(render_seconds(scene, "CYCLES"))
-        for key, mode in (("stbvh_default", "DEFAULT"), ("stbvh_auto", "AUTO")):
+        for key, mode in runs:
             set_walker_steps(scene, mode)
             times[key].append(render_seconds(scene, "STBVH"))
             assert engine.LAST["status"] == "finished", engine.LAST
@@ -79,8 +127,8 @@ def main():
             print("  %s: %s" % (key, engine.LAST["stats"]["steps_summary"]), flush=True)
         print("rep %d: " % rep + ", ".join("%s %.2f s" % (k, v[-1]) for k, v in times.items()), flush=True)
     med = {k: statistics.median(v) for k, v in times.items()}
-    print("\nEnd to end, walker %dx%d, %d spp, %d bounces, %d repetitions (median, min-max):" % (
-        RES[0], RES[1], SPP, BOUNCES, REPS))
+    print("\nEnd to end, %s %dx%d, %d spp, %d bounces, %d repetitions (median, min-max):" % (
+        "%s frame %d" % (MODEL, FRAME) if MODEL else "walker", RES[0], RES[1], SPP, BOUNCES, REPS))
     for k, v in times.items():
         extra = ""
         if k in render_phase:

@@ -238,8 +238,9 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
         return camera || prev_delta || !(light_pdf > 0.0f) ? 1.0f : mis_power(prev_pdf, light_pdf);
     };
     // Texture footprints: at the first hit the camera ray's differentials met with the tangent plane
-    // (pbrt); further on an isotropic footprint of the pixel's spread angle times the path length
-    // (Cycles 3.4 also keeps one compact width per ray).
+    // (pbrt); further on none: point lookups, as Cycles' image textures always are (a filtered lookup
+    // costs 2-4x more, and the random paths average the texture as well). Bump keeps Cycles' compact
+    // ray width: the pixel's spread angle times the path length.
     const float spread = diff ? 0.5f * (length(diff->dDdx) + length(diff->dDdy)) : 0.0f;
     float path_length = 0.0f;
 
@@ -303,11 +304,6 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
                 };
                 dPdx = offset(diff->dOdx, diff->dDdx);
                 dPdy = offset(diff->dOdy, diff->dDdy);
-            } else if (spread > 0.0f) {
-                Vec3f t, b;
-                make_basis(sh.N, t, b);
-                dPdx = t * (spread * path_length);
-                dPdy = b * (spread * path_length);
             }
             ctx = context_at(hit, sh, dPdx, dPdy);
             // Cycles' make_orthonormals(Ng) (util/math_float3.h) scaled by the width: its Bump offsets.
