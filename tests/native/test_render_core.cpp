@@ -34,6 +34,19 @@ TEST(RenderSampler, PrefixesAreStratified) {
     }
 }
 
+// The table forms of the bit reversal and of the second Sobol' dimension against their bit-by-bit definitions.
+TEST(RenderSampler, TablesMatchTheBitwiseDefinitions) {
+    uint32_t x = 0x12345678u;
+    for (int k = 0; k < 200000; ++k) {
+        x = hash_u32(x + uint32_t(k));
+        uint32_t reversed = 0;
+        for (int b = 0; b < 32; ++b) reversed |= ((x >> b) & 1u) << (31 - b);
+        ASSERT_EQ(reverse_bits(x), reversed) << x;
+        ASSERT_EQ(sobol_dim1(x), sobol_dim1_bitwise(x)) << x;
+    }
+    for (uint32_t v : {0u, 1u, 0x80000000u, 0xffffffffu}) EXPECT_EQ(sobol_dim1(v), sobol_dim1_bitwise(v)) << v;
+}
+
 TEST(RenderSampler, DeterministicAndDecorrelated) {
     PixelSampler a(PixelSampler::pixel_hash(3, 4, 1)), b(PixelSampler::pixel_hash(3, 4, 1)),
         c(PixelSampler::pixel_hash(3, 4, 2));

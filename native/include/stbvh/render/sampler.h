@@ -23,13 +23,24 @@ inline uint32_t hash_combine(uint32_t seed, uint32_t v) {
     return hash_u32(seed ^ (v + 0x9e3779b9u + (seed << 6) + (seed >> 2)));
 }
 
-/// Reverse the 32 bits of x.
+/// Each byte value with its 8 bits reversed.
+struct ReversedBytes {
+    uint8_t r[256];
+    constexpr ReversedBytes() : r{} {
+        for (uint32_t x = 0; x < 256; ++x) {
+            uint32_t y = 0;
+            for (int b = 0; b < 8; ++b) y |= ((x >> b) & 1u) << (7 - b);
+            r[x] = uint8_t(y);
+        }
+    }
+};
+inline constexpr ReversedBytes kReversedBytes{};
+
+/// Reverse the 32 bits of x (bytes reversed by table, in reversed order).
 inline uint32_t reverse_bits(uint32_t x) {
-    x = ((x >> 1) & 0x55555555u) | ((x & 0x55555555u) << 1);
-    x = ((x >> 2) & 0x33333333u) | ((x & 0x33333333u) << 2);
-    x = ((x >> 4) & 0x0F0F0F0Fu) | ((x & 0x0F0F0F0Fu) << 4);
-    x = ((x >> 8) & 0x00FF00FFu) | ((x & 0x00FF00FFu) << 8);
-    return (x >> 16) | (x << 16);
+    const uint8_t* r = kReversedBytes.r;
+    return (uint32_t(r[x & 255u]) << 24) | (uint32_t(r[(x >> 8) & 255u]) << 16) |
+           (uint32_t(r[(x >> 16) & 255u]) << 8) | uint32_t(r[x >> 24]);
 }
 
 /// Laine–Karras style permutation: an Owen scramble of the bit-reversed value (Burley 2020, listing 2).
@@ -50,12 +61,30 @@ inline uint32_t nested_uniform_scramble(uint32_t x, uint32_t seed) {
 /// First Sobol' dimension (van der Corput radical inverse in base 2), 32-bit fixed point.
 inline uint32_t sobol_dim0(uint32_t i) { return reverse_bits(i); }
 
-/// Second Sobol' dimension, 32-bit fixed point.
-inline uint32_t sobol_dim1(uint32_t i) {
+/// Second Sobol' dimension, 32-bit fixed point, bit by bit: the XOR of the direction numbers
+/// v_k (v_0 = 2^31, v_{k+1} = v_k ^ (v_k >> 1)) of the set bits k of i.
+constexpr uint32_t sobol_dim1_bitwise(uint32_t i) {
     uint32_t r = 0;
     for (uint32_t v = 1u << 31; i; i >>= 1, v ^= v >> 1)
         if (i & 1u) r ^= v;
     return r;
+}
+
+/// sobol_dim1_bitwise of each byte value at each of the 4 byte positions of an index.
+struct SobolDim1Tables {
+    uint32_t t[4][256];
+    constexpr SobolDim1Tables() : t{} {
+        for (int b = 0; b < 4; ++b)
+            for (uint32_t x = 0; x < 256; ++x) t[b][x] = sobol_dim1_bitwise(x << (8 * b));
+    }
+};
+inline constexpr SobolDim1Tables kSobolDim1Tables{};
+
+/// Second Sobol' dimension, 32-bit fixed point: linear over GF(2) in the bits of i, so the XOR of one
+/// table entry per byte (the scrambled indices use all 32 bits: 32 data-dependent steps bit by bit).
+inline uint32_t sobol_dim1(uint32_t i) {
+    const auto& t = kSobolDim1Tables.t;
+    return t[0][i & 255u] ^ t[1][(i >> 8) & 255u] ^ t[2][(i >> 16) & 255u] ^ t[3][i >> 24];
 }
 
 /// 32-bit fixed point to a float in [0, 1).
