@@ -13,9 +13,9 @@ STBVH/Cycles time ratios, and STBVH's render-phase seconds (the rest is sampling
 
 With --model, the scene is instead a real animated glTF model of ../shared/scenes (e.g. the textured
 CesiumMilkTruck.glb) at frame F, framed from the front-right above, on a ground under the same sun and world;
-STBVH renders it at the scene default steps only. Each repetition renders the frame twice with STBVH: the
-first render makes the linear copies of sRGB textures (linear_texture_copy.h), the second (as every later
-frame of an animation) finds them.
+STBVH renders it at the scene default steps, with Texture Filtering on (the default) and off (point lookups,
+as Cycles). One STBVH render before the repetitions makes the linear copies of the sRGB textures
+(linear_texture_copy.h) and is timed apart; the repetitions find them, as every later frame of an animation.
 """
 
 import os
@@ -113,14 +113,19 @@ def main():
     c.max_bounces = BOUNCES
     scene.stbvh.samples, scene.stbvh.max_bounces = SPP, BOUNCES
     from stbvh_render import engine
-    runs = (("stbvh_first", "DEFAULT"), ("stbvh_again", "DEFAULT")) if MODEL else \
+    runs = (("stbvh_default", "DEFAULT"), ("stbvh_unfiltered", "DEFAULT")) if MODEL else \
         (("stbvh_default", "DEFAULT"), ("stbvh_auto", "AUTO"))
+    if MODEL:  # the first render of the process makes the linear texture copies that later ones find
+        first = render_seconds(scene, "STBVH")
+        print("first STBVH render (makes the texture copies): %.2f s, render phase %.2f s" % (
+            first, engine.LAST["stats"]["render"]["seconds"]), flush=True)
     times = {"cycles": [], **{key: [] for key, _ in runs}}
     render_phase = {key: [] for key, _ in runs}
     for rep in range(REPS):
         times["cycles"].append(render_seconds(scene, "CYCLES"))
         for key, mode in runs:
             set_walker_steps(scene, mode)
+            scene.stbvh.texture_differentials = key != "stbvh_unfiltered"
             times[key].append(render_seconds(scene, "STBVH"))
             assert engine.LAST["status"] == "finished", engine.LAST
             render_phase[key].append(engine.LAST["stats"]["render"]["seconds"])

@@ -96,38 +96,54 @@ TEST(Texture, SrgbDecoding) {
 
 // Random coordinates and every interpolation: the same values as OIIO's texture() with the
 // options the node maps to (t = 1 - v).
+// Point lookups (zero footprint) against OIIO's own texture() call: every interpolation and extension, on a float
+// EXR and an 8-bit PNG (Closest and Linear come from the texels held in memory, Cubic and Smart from OIIO).
 TEST(Texture, MatchesOiioTextureCall) {
-    TextureDesc d;
-    d.path = write_test_image("tex_oiio", 16, 8);
-    d.srgb = false;
-    std::vector<TextureDesc> descs;
     const TextureInterpolation modes[] = {TextureInterpolation::Closest, TextureInterpolation::Linear,
                                           TextureInterpolation::Cubic, TextureInterpolation::Smart};
     const OIIO::TextureOpt::InterpMode oiio_modes[] = {OIIO::TextureOpt::InterpClosest, OIIO::TextureOpt::InterpBilinear,
                                                        OIIO::TextureOpt::InterpBicubic, OIIO::TextureOpt::InterpSmartBicubic};
-    for (TextureInterpolation m : modes) {
-        descs.push_back(d);
-        descs.back().interpolation = m;
-    }
-    const TextureSet ts(descs);
+    const TextureExtension extensions[] = {TextureExtension::Repeat, TextureExtension::Extend, TextureExtension::Clip,
+                                           TextureExtension::Mirror};
+    const OIIO::TextureOpt::Wrap oiio_wraps[] = {OIIO::TextureOpt::WrapPeriodic, OIIO::TextureOpt::WrapClamp,
+                                                 OIIO::TextureOpt::WrapBlack, OIIO::TextureOpt::WrapMirror};
     OIIO::TextureSystem* ref = OIIO::TextureSystem::create(false);
-    std::mt19937 rng(3);
-    std::uniform_real_distribution<float> U(-0.5f, 1.5f);
-    for (int i = 0; i < 4; ++i) {
-        OIIO::TextureOpt opt;
-        opt.swrap = opt.twrap = OIIO::TextureOpt::WrapPeriodic;
-        opt.interpmode = oiio_modes[i];
-        opt.fill = 1.0f;
-        for (int k = 0; k < 200; ++k) {
-            const float u = U(rng), v = U(rng);
-            float r[4];
-            ASSERT_TRUE(ref->texture(OIIO::ustring(d.path), opt, u, 1.0f - v, 0, 0, 0, 0, 4, r));
-            const TexelValue t = ts.lookup(i, u, v);
-            EXPECT_FLOAT_EQ(t.color.x, r[0]);
-            EXPECT_FLOAT_EQ(t.color.y, r[1]);
-            EXPECT_FLOAT_EQ(t.color.z, r[2]);
-            EXPECT_FLOAT_EQ(t.alpha, r[3]);
-        }
+    for (const bool exr : {true, false}) {
+        TextureDesc d;
+        d.path = write_test_image(exr ? "tex_oiio" : "tex_oiio8", 16, 8, exr);
+        d.srgb = false;
+        std::vector<TextureDesc> descs;
+        for (TextureExtension e : extensions)
+            for (TextureInterpolation m : modes) {
+                descs.push_back(d);
+                descs.back().interpolation = m;
+                descs.back().extension = e;
+            }
+        const TextureSet ts(descs);
+        std::mt19937 rng(3);
+        std::uniform_real_distribution<float> U(-1.5f, 2.5f);
+        for (int e = 0; e < 4; ++e)
+            for (int i = 0; i < 4; ++i) {
+                OIIO::TextureOpt opt;
+                opt.swrap = opt.twrap = oiio_wraps[e];
+                opt.interpmode = oiio_modes[i];
+                opt.fill = 1.0f;
+                for (int k = 0; k < 200; ++k) {
+                    const float u = k == 0 ? 0.0f : U(rng), v = k == 0 ? 1.0f : U(rng);
+                    float r[4];
+                    ASSERT_TRUE(ref->texture(OIIO::ustring(d.path), opt, u, 1.0f - v, 0, 0, 0, 0, 4, r));
+                    if (extensions[e] == TextureExtension::Clip && (u < 0.0f || u > 1.0f || v < 0.0f || v > 1.0f))
+                        r[3] = 0.0f;  // Cycles' Clip: transparent outside the image
+                    const TexelValue t = ts.lookup(e * 4 + i, u, v);
+                    const std::string where = (exr ? "exr" : "png") + std::string(" extension ") + std::to_string(e) +
+                                              " interpolation " + std::to_string(i) + " at " + std::to_string(u) + ", " +
+                                              std::to_string(v);
+                    EXPECT_NEAR(t.color.x, r[0], 1e-6f) << where;
+                    EXPECT_NEAR(t.color.y, r[1], 1e-6f) << where;
+                    EXPECT_NEAR(t.color.z, r[2], 1e-6f) << where;
+                    EXPECT_NEAR(t.alpha, r[3], 1e-6f) << where;
+                }
+            }
     }
     OIIO::TextureSystem::destroy(ref);
 }

@@ -3,6 +3,7 @@
 
 #include "stbvh/render/linear_texture_copy.h"
 #include "stbvh/render/srgb_cell_mean.h"
+#include "stbvh/render/texel_image.h"
 
 #include <OpenImageIO/texture.h>
 
@@ -18,6 +19,7 @@ struct TextureSet::Impl {
     std::vector<OIIO::TextureSystem::TextureHandle*> handles;
     std::vector<OIIO::TextureSystem::TextureHandle*> linear;  // per texture: its linear copy (or null)
     std::vector<float> texels;  // per texture: the larger side of the finest level, in texels
+    std::vector<TexelImage> images;  // per texture: its finest level in memory for point lookups (or not loaded)
     ~Impl() {
         if (ts) OIIO::TextureSystem::destroy(ts);  // the shared system stays alive for the process
     }
@@ -44,6 +46,7 @@ TextureSet::TextureSet(std::vector<TextureDesc> textures, float max_memory_mb, b
     impl_->ts->attribute("automip", 1);    // MIP levels made on demand for files without them
     impl_->ts->attribute("accept_untiled", 1);
     impl_->ts->attribute("accept_unmipped", 1);
+    float memory_left = max_memory_mb * 1024.0f * 1024.0f;
     for (size_t i = 0; i < descs_.size(); ++i) {
         impl_->linear.push_back(nullptr);
         if (linear_mips && descs_[i].srgb) {
@@ -68,6 +71,11 @@ TextureSet::TextureSet(std::vector<TextureDesc> textures, float max_memory_mb, b
         impl_->names.push_back(name);
         impl_->handles.push_back(impl_->ts->get_texture_handle(name));
         channels_.push_back(channels);
+        // the finest level in memory too, within the memory budget (as much again as OIIO's tile cache)
+        impl_->images.push_back(TexelImage::serves(descs_[i].interpolation)
+                                    ? TexelImage::read(descs_[i].path, size_t(std::max(0.0f, memory_left)))
+                                    : TexelImage());
+        memory_left -= float(impl_->images.back().bytes());
     }
 }
 
@@ -96,13 +104,18 @@ TexelValue TextureSet::lookup(int index, float u, float v, float dudx, float dvd
     opt.anisotropic = 8;  // at most 8 probes along the footprint's major axis (pbrt's default; OIIO's is 32)
     const int ch = channels_[size_t(index)];
     const int n = ch >= 4 ? 4 : (ch == 3 ? 3 : ch);
-    // One filtered lookup; `decode`: the values are sRGB-encoded (decoded after the filter).
-    // `filtered`: over the footprint (else a point lookup: the finest level, with the node's interpolation)
-    auto fetch = [&](OIIO::TextureSystem::TextureHandle* h, bool decode, bool filtered, TexelValue& t) {
+    // One lookup; `decode`: the values are sRGB-encoded (decoded after the filter). `filtered`: over the
+    // footprint, else a point lookup: the finest level with the node's interpolation, from `memory` (the image's
+    // texels, if held) or else OIIO (several times the cost per call).
+    const bool no_footprint = dudx == 0.0f && dvdx == 0.0f && dudy == 0.0f && dvdy == 0.0f;
+    auto fetch = [&](OIIO::TextureSystem::TextureHandle* h, const TexelImage* memory, bool decode, bool filtered,
+                     TexelValue& t) {
         float rgba[4] = {0.0f, 0.0f, 0.0f, 1.0f};
         const float k = filtered ? 1.0f : 0.0f;
         // Blender's v runs up from the bottom row; OIIO's t runs down from the top row.
-        if (!impl_->ts->texture(h, nullptr, opt, u, 1.0f - v, k * dudx, -k * dvdx, k * dudy, -k * dvdy, n, rgba)) {
+        const bool point = !filtered || no_footprint;
+        if (!(point && memory && memory->lookup(u, 1.0f - v, d.interpolation, d.extension, n, rgba)) &&
+            !impl_->ts->texture(h, nullptr, opt, u, 1.0f - v, k * dudx, -k * dvdx, k * dudy, -k * dvdy, n, rgba)) {
             (void)impl_->ts->geterror();
             t.color = Vec3f(1.0f, 0.0f, 1.0f);  // Cycles' magenta for missing images
             return;
@@ -115,8 +128,9 @@ TexelValue TextureSet::lookup(int index, float u, float v, float dudx, float dvd
         t.alpha = rgba[3];
     };
     // sRGB images with a linear copy: magnified (footprint <= 1/2 texel) as Cycles, interpolating
-    // encoded texels of the finest level (a point lookup: OIIO's filter would cost 2-4x more) and decoding; minified (>= 1 texel) from the linear MIP levels, which keep the
-    // mean of Cycles' reconstruction; in between a blend over log2 of the footprint.
+    // encoded texels of the finest level (a point lookup: OIIO's filter would cost 2-4x more) and decoding;
+    // minified (>= 1 texel) from the linear MIP levels, which keep the mean of Cycles' reconstruction; in
+    // between a blend over log2 of the footprint.
     OIIO::TextureSystem::TextureHandle* lin = impl_->linear[size_t(index)];
     float w_lin = 0.0f;
     if (lin) {
@@ -124,10 +138,10 @@ TexelValue TextureSet::lookup(int index, float u, float v, float dudx, float dvd
                          impl_->texels[size_t(index)];
         w_lin = fp > 0.0f ? std::clamp(std::log2(fp) + 1.0f, 0.0f, 1.0f) : 0.0f;
     }
-    if (w_lin < 1.0f) fetch(impl_->handles[size_t(index)], d.srgb, !lin, out);
+    if (w_lin < 1.0f) fetch(impl_->handles[size_t(index)], &impl_->images[size_t(index)], d.srgb, !lin, out);
     if (w_lin > 0.0f) {
         TexelValue l;
-        fetch(lin, false, true, l);
+        fetch(lin, nullptr, false, true, l);
         out.color = w_lin >= 1.0f ? l.color : lerp(out.color, l.color, w_lin);
         out.alpha = w_lin >= 1.0f ? l.alpha : lerp(out.alpha, l.alpha, w_lin);
     }

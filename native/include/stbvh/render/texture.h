@@ -10,13 +10,10 @@
 #include <vector>
 
 #include "stbvh/math/vec.h"
+#include "stbvh/render/texture_options.h"
 
 namespace stbvh::render {
 
-/// Interpolation of the Image Texture node.
-enum class TextureInterpolation : uint8_t { Closest, Linear, Cubic, Smart };
-/// Extension of the Image Texture node.
-enum class TextureExtension : uint8_t { Repeat, Extend, Clip, Mirror };
 
 /// One image as the node reads it.
 struct TextureDesc {

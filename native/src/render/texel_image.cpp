@@ -1,0 +1,91 @@
+// An image's finest level in memory for point lookups (Closest and Linear, every extension).
+#include "stbvh/render/texel_image.h"
+
+#include <OpenImageIO/imagebuf.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace stbvh::render {
+
+namespace {
+
+/// Texel index `i` of a row or column of `n` texels under the extension; -1 = outside (Clip: black).
+inline int wrap(int i, int n, TextureExtension e) {
+    if (i >= 0 && i < n) return i;
+    switch (e) {
+        case TextureExtension::Repeat: i %= n; return i < 0 ? i + n : i;
+        case TextureExtension::Extend: return i < 0 ? 0 : n - 1;
+        case TextureExtension::Clip: return -1;
+        case TextureExtension::Mirror: {
+            i %= 2 * n;
+            if (i < 0) i += 2 * n;
+            return i < n ? i : 2 * n - 1 - i;
+        }
+    }
+    return -1;
+}
+
+}  // namespace
+
+TexelImage TexelImage::read(const std::string& path, size_t max_bytes) {
+    TexelImage im;
+    OIIO::ImageBuf buf(path);
+    if (!buf.init_spec(path, 0, 0)) {
+        (void)buf.geterror();
+        return im;
+    }
+    const OIIO::ImageSpec& spec = buf.spec();
+    const bool bytes = spec.format == OIIO::TypeDesc::UINT8;
+    const size_t n = size_t(spec.width) * size_t(spec.height) * size_t(spec.nchannels);
+    if (spec.width < 1 || spec.height < 1 || spec.nchannels < 1 || spec.depth > 1 ||
+        n * (bytes ? 1 : sizeof(float)) > max_bytes)
+        return im;
+    bool ok;
+    if (bytes) {
+        im.bytes_.resize(n);
+        ok = buf.get_pixels(buf.roi(), OIIO::TypeDesc::UINT8, im.bytes_.data());
+    } else {
+        im.floats_.resize(n);
+        ok = buf.get_pixels(buf.roi(), OIIO::TypeDesc::FLOAT, im.floats_.data());
+    }
+    if (!ok) {
+        (void)buf.geterror();
+        return TexelImage();
+    }
+    im.width_ = spec.width, im.height_ = spec.height, im.channels_ = spec.nchannels;
+    return im;
+}
+
+bool TexelImage::lookup(float s, float t, TextureInterpolation interpolation, TextureExtension extension, int n,
+                        float* out) const {
+    if (!(std::fabs(s) < 1e6f && std::fabs(t) < 1e6f) || !serves(interpolation) || !loaded()) return false;
+    const int m = std::min(n, channels_);
+    for (int c = m; c < n; ++c) out[c] = 1.0f;  // as OpenImageIO's fill for channels the image lacks
+    if (interpolation == TextureInterpolation::Closest) {
+        // the nearest texel centre, a tie going to the lower texel (as OpenImageIO)
+        auto nearest = [](float f) {
+            const float f0 = std::floor(f - 0.5f);
+            return int(f0) + (f - 0.5f - f0 > 0.5f ? 1 : 0);
+        };
+        const int x = wrap(nearest(s * float(width_)), width_, extension);
+        const int y = wrap(nearest(t * float(height_)), height_, extension);
+        for (int c = 0; c < m; ++c) out[c] = x < 0 || y < 0 ? 0.0f : texel(x, y, c);
+        return true;
+    }
+    // bilinear between texel centres, as OpenImageIO: s W - 1/2 splits into a texel and a fraction
+    const float fs = s * float(width_) - 0.5f, ft = t * float(height_) - 0.5f;
+    const float x0f = std::floor(fs), y0f = std::floor(ft);
+    const float ws = fs - x0f, wt = ft - y0f;
+    const int x0 = wrap(int(x0f), width_, extension), x1 = wrap(int(x0f) + 1, width_, extension);
+    const int y0 = wrap(int(y0f), height_, extension), y1 = wrap(int(y0f) + 1, height_, extension);
+    auto at = [&](int x, int y, int c) { return x < 0 || y < 0 ? 0.0f : texel(x, y, c); };
+    for (int c = 0; c < m; ++c) {
+        const float top = (1.0f - ws) * at(x0, y0, c) + ws * at(x1, y0, c);
+        const float bottom = (1.0f - ws) * at(x0, y1, c) + ws * at(x1, y1, c);
+        out[c] = (1.0f - wt) * top + wt * bottom;
+    }
+    return true;
+}
+
+}  // namespace stbvh::render
