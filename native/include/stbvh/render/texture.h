@@ -3,7 +3,8 @@
 /// made on demand, filtered lookups with the node's interpolation and extension). Lookups take
 /// Blender's UV convention (v up); sRGB images are decoded to linear after the filtered lookup.
 /// The MIP level (and OIIO's anisotropic filter) follows the UV derivatives across the pixel
-/// footprint; without them (0) a lookup reads the finest level.
+/// footprint; without them (0) a lookup reads the finest level: for Closest and Linear from the image's
+/// texels held in memory (texel_image.h; within the same memory budget again), as Cycles reads images.
 
 #include <memory>
 #include <string>
