@@ -5,6 +5,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <deque>
+#include <fstream>
+#include <functional>
+#include <iterator>
+#include <mutex>
+#include <utility>
 
 namespace stbvh::render {
 
@@ -55,6 +61,36 @@ TexelImage TexelImage::read(const std::string& path, size_t max_bytes) {
     }
     im.width_ = spec.width, im.height_ = spec.height, im.channels_ = spec.nchannels;
     return im;
+}
+
+std::shared_ptr<const TexelImage> TexelImage::read_shared(const std::string& path, size_t max_bytes,
+                                                          size_t keep_bytes) {
+    struct Entry {
+        size_t size, hash;
+        std::shared_ptr<const TexelImage> image;
+    };
+    static std::mutex mutex;
+    static std::deque<Entry> kept;  // oldest first
+    std::ifstream in(path, std::ios::binary);
+    if (!in) return nullptr;
+    const std::string file((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const size_t hash = std::hash<std::string>{}(file);
+    {
+        std::lock_guard<std::mutex> lock(mutex);
+        for (const Entry& e : kept)
+            if (e.size == file.size() && e.hash == hash && e.image->bytes() <= max_bytes) return e.image;
+    }
+    auto image = std::make_shared<const TexelImage>(read(path, max_bytes));
+    if (!image->loaded()) return nullptr;
+    std::lock_guard<std::mutex> lock(mutex);
+    kept.push_back({file.size(), hash, image});
+    size_t total = 0;
+    for (const Entry& e : kept) total += e.image->bytes();
+    while (total > keep_bytes && !kept.empty()) {
+        total -= kept.front().image->bytes();
+        kept.pop_front();
+    }
+    return image;
 }
 
 bool TexelImage::lookup(float s, float t, TextureInterpolation interpolation, TextureExtension extension, int n,

@@ -19,7 +19,7 @@ struct TextureSet::Impl {
     std::vector<OIIO::TextureSystem::TextureHandle*> handles;
     std::vector<OIIO::TextureSystem::TextureHandle*> linear;  // per texture: its linear copy (or null)
     std::vector<float> texels;  // per texture: the larger side of the finest level, in texels
-    std::vector<TexelImage> images;  // per texture: its finest level in memory for point lookups (or not loaded)
+    std::vector<std::shared_ptr<const TexelImage>> images;  // per texture: its finest level in memory (or null)
     ~Impl() {
         if (ts) OIIO::TextureSystem::destroy(ts);  // the shared system stays alive for the process
     }
@@ -46,7 +46,8 @@ TextureSet::TextureSet(std::vector<TextureDesc> textures, float max_memory_mb, b
     impl_->ts->attribute("automip", 1);    // MIP levels made on demand for files without them
     impl_->ts->attribute("accept_untiled", 1);
     impl_->ts->attribute("accept_unmipped", 1);
-    float memory_left = max_memory_mb * 1024.0f * 1024.0f;
+    const float memory = std::max(0.0f, max_memory_mb) * 1024.0f * 1024.0f;
+    float memory_left = memory;
     for (size_t i = 0; i < descs_.size(); ++i) {
         impl_->linear.push_back(nullptr);
         if (linear_mips && descs_[i].srgb) {
@@ -73,9 +74,9 @@ TextureSet::TextureSet(std::vector<TextureDesc> textures, float max_memory_mb, b
         channels_.push_back(channels);
         // the finest level in memory too, within the memory budget (as much again as OIIO's tile cache)
         impl_->images.push_back(TexelImage::serves(descs_[i].interpolation)
-                                    ? TexelImage::read(descs_[i].path, size_t(std::max(0.0f, memory_left)))
-                                    : TexelImage());
-        memory_left -= float(impl_->images.back().bytes());
+                                    ? TexelImage::read_shared(descs_[i].path, size_t(std::max(0.0f, memory_left)), size_t(memory))
+                                    : nullptr);
+        if (impl_->images.back()) memory_left -= float(impl_->images.back()->bytes());
     }
 }
 
@@ -138,7 +139,7 @@ TexelValue TextureSet::lookup(int index, float u, float v, float dudx, float dvd
                          impl_->texels[size_t(index)];
         w_lin = fp > 0.0f ? std::clamp(std::log2(fp) + 1.0f, 0.0f, 1.0f) : 0.0f;
     }
-    if (w_lin < 1.0f) fetch(impl_->handles[size_t(index)], &impl_->images[size_t(index)], d.srgb, !lin, out);
+    if (w_lin < 1.0f) fetch(impl_->handles[size_t(index)], impl_->images[size_t(index)].get(), d.srgb, !lin, out);
     if (w_lin > 0.0f) {
         TexelValue l;
         fetch(lin, nullptr, false, true, l);

@@ -5,6 +5,7 @@
 /// derivatives (tests/native/test_texture.cpp compares them), at a fraction of its per-call cost.
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -17,6 +18,10 @@ class TexelImage {
    public:
     /// Reads the image at `path` (OpenImageIO) if its texels take at most `max_bytes`; empty otherwise.
     static TexelImage read(const std::string& path, size_t max_bytes);
+    /// read(), or the image read earlier in this process from a file with the same bytes: the process keeps
+    /// the images of its latest reads up to `keep_bytes` in all (oldest dropped first), so that the frames of an
+    /// animation and re-renders do not decode their images again. Null if the image is not read. Thread-safe.
+    static std::shared_ptr<const TexelImage> read_shared(const std::string& path, size_t max_bytes, size_t keep_bytes);
 
     /// False if the image was not read.
     bool loaded() const { return width_ > 0; }
