@@ -2,35 +2,21 @@
 // the same bytes under another path, made anew when the image's bytes change.
 #include <gtest/gtest.h>
 
-#include <OpenImageIO/imageio.h>
-
 #include <cmath>
 #include <filesystem>
 #include <string>
 #include <vector>
 
+#include "test_images.h"
 #include "stbvh/render/linear_texture_copy.h"
 #include "stbvh/render/srgb_cell_mean.h"
 #include "stbvh/render/texture.h"
 
 using namespace stbvh::render;
 
-namespace {
-
-void write_png(const std::string& path, float value) {
-    const int N = 16;
-    std::vector<float> px(size_t(N) * N * 3, value);
-    auto out = OIIO::ImageOutput::create(path);
-    ASSERT_TRUE(out && out->open(path, OIIO::ImageSpec(N, N, 3, OIIO::TypeDesc::UINT8)));
-    out->write_image(OIIO::TypeDesc::FLOAT, px.data());
-    out->close();
-}
-
-}  // namespace
-
 TEST(LinearTextureCopy, MadeOncePerImageContentAndOptions) {
     const std::string a = ::testing::TempDir() + "copy_a.png", b = ::testing::TempDir() + "copy_b.png";
-    write_png(a, 0.5f);
+    write_uniform_png(a, 0.5f);
     std::filesystem::copy_file(a, b, std::filesystem::copy_options::overwrite_existing);
     const int before = linear_texture_copies_made();
     const std::string ca = linear_texture_copy(a, true, true);
@@ -41,7 +27,7 @@ TEST(LinearTextureCopy, MadeOncePerImageContentAndOptions) {
     EXPECT_EQ(linear_texture_copies_made(), before + 1);
     EXPECT_NE(linear_texture_copy(a, true, false), ca);  // other options: another copy
     EXPECT_EQ(linear_texture_copies_made(), before + 2);
-    write_png(b, 0.25f);                                  // the file changed: a new copy of its new bytes
+    write_uniform_png(b, 0.25f);                                  // the file changed: a new copy of its new bytes
     const std::string cb = linear_texture_copy(b, true, true);
     EXPECT_NE(cb, ca);
     EXPECT_EQ(linear_texture_copies_made(), before + 3);

@@ -2,12 +2,11 @@
 // (Their lookups against OpenImageIO's are in test_texture.cpp, MatchesOiioTextureCall.)
 #include <gtest/gtest.h>
 
-#include <OpenImageIO/imageio.h>
-
 #include <filesystem>
 #include <string>
 #include <vector>
 
+#include "test_images.h"
 #include "stbvh/render/texel_image.h"
 
 using namespace stbvh::render;
@@ -16,12 +15,7 @@ namespace {
 
 std::string write_png(const std::string& name, float value) {
     const std::string path = ::testing::TempDir() + name;
-    const int N = 8;
-    std::vector<float> px(size_t(N) * N * 3, value);
-    auto out = OIIO::ImageOutput::create(path);
-    EXPECT_TRUE(out && out->open(path, OIIO::ImageSpec(N, N, 3, OIIO::TypeDesc::UINT8)));
-    out->write_image(OIIO::TypeDesc::FLOAT, px.data());
-    out->close();
+    write_uniform_png(path, value, 8);
     return path;
 }
 
