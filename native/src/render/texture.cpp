@@ -59,24 +59,27 @@ TextureSet::TextureSet(std::vector<TextureDesc> textures, float max_memory_mb, b
         }
         const OIIO::ustring name(descs_[i].path);
         impl_->ts->invalidate(name);  // the file may have changed since an earlier render
-        int channels = 0;
-        if (!impl_->ts->get_texture_info(name, 0, OIIO::ustring("channels"), OIIO::TypeDesc::INT, &channels) ||
-            channels < 1) {
+        // the finest level in memory too, within the memory budget (as much again as OIIO's tile cache)
+        auto image = TexelImage::serves(descs_[i].interpolation)
+                         ? TexelImage::read_shared(descs_[i].path, size_t(std::max(0.0f, memory_left)), size_t(memory))
+                         : nullptr;
+        if (image) memory_left -= float(image->bytes());
+        int channels = 0, res[2] = {1, 1};
+        if (image) {  // OIIO opens the file only if a filtered lookup needs it
+            channels = image->channels(), res[0] = image->width(), res[1] = image->height();
+        } else if (!impl_->ts->get_texture_info(name, 0, OIIO::ustring("channels"), OIIO::TypeDesc::INT, &channels) ||
+                   channels < 1) {
             const std::string err = impl_->ts->geterror();
             throw std::invalid_argument("textures[" + std::to_string(i) + "]: cannot read '" + descs_[i].path +
                                         "'" + (err.empty() ? "" : ": " + err));
+        } else {
+            impl_->ts->get_texture_info(name, 0, OIIO::ustring("resolution"), OIIO::TypeDesc(OIIO::TypeDesc::INT, 2), res);
         }
-        int res[2] = {1, 1};
-        impl_->ts->get_texture_info(name, 0, OIIO::ustring("resolution"), OIIO::TypeDesc(OIIO::TypeDesc::INT, 2), res);
         impl_->texels.push_back(float(std::max(res[0], res[1])));
         impl_->names.push_back(name);
         impl_->handles.push_back(impl_->ts->get_texture_handle(name));
+        impl_->images.push_back(std::move(image));
         channels_.push_back(channels);
-        // the finest level in memory too, within the memory budget (as much again as OIIO's tile cache)
-        impl_->images.push_back(TexelImage::serves(descs_[i].interpolation)
-                                    ? TexelImage::read_shared(descs_[i].path, size_t(std::max(0.0f, memory_left)), size_t(memory))
-                                    : nullptr);
-        if (impl_->images.back()) memory_left -= float(impl_->images.back()->bytes());
     }
 }
 

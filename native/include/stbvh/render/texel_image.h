@@ -25,6 +25,10 @@ class TexelImage {
 
     /// False if the image was not read.
     bool loaded() const { return width_ > 0; }
+    /// Size and channels of the image (0 if not loaded).
+    int width() const { return width_; }
+    int height() const { return height_; }
+    int channels() const { return channels_; }
     /// Bytes of texels held.
     size_t bytes() const { return bytes_.size() + floats_.size() * sizeof(float); }
     /// Whether lookup() serves this interpolation (Cubic and Smart are left to OpenImageIO).
