@@ -276,6 +276,7 @@ BuildConfig read_config(const py::dict& kw, std::string method, int width, int t
             else if (key == "max_depth") c.max_depth = v.cast<int>();
             else if (key == "temporal_splits") c.temporal_splits = v.cast<bool>();
             else if (key == "sequential_temporal") c.sequential_temporal = v.cast<bool>();
+            else if (key == "sequential_min_refs") c.sequential_min_refs = v.cast<int>();
             else if (key == "kway_temporal") c.kway_temporal = v.cast<int>();
             else if (key == "kway_theta") c.kway_theta = v.cast<float>();
             else if (key == "inline_static_triangles") c.inline_static_triangles = v.cast<bool>();
@@ -308,6 +309,7 @@ py::dict stats_dict(const Accel& a, const BuildConfig& c) {
     d["sah_cost"] = s.sah_cost;
     d["build_seconds"] = s.build_seconds;
     d["peak_build_bytes"] = s.peak_build_bytes;
+    d["peak_reference_bytes"] = s.peak_reference_bytes;
     d["primitives"] = s.primitives;
     d["segments"] = s.segments;
     d["prototypes"] = s.prototypes;
@@ -516,7 +518,7 @@ void bind_accel(py::module_& m) {
             "progress (None, or progress(fraction) called about every 50 ms; returning False raises stbvh.Cancelled),\n"
             "and BuildConfig fields as keywords (theta, lambda, traversal_cost, intersection_cost, min_leaf_size,\n"
             "max_leaf_size, max_bins, max_depth, temporal_splits, kway_temporal, kway_theta, inline_static_triangles,\n"
-            "inline_two_step_triangles, count_linear_motion_once, sequential_temporal, parallel_threshold).\n"
+            "inline_two_step_triangles, count_linear_motion_once, sequential_temporal, sequential_min_refs, parallel_threshold).\n"
             "memory_limit: bytes (0 = none; default half of physical memory): a\n"
             "scene whose own arrays plus estimated build bytes exceed it is refused with MemoryError; running out of memory while building\n"
             "raises MemoryError too.");

@@ -77,6 +77,7 @@ class TreeAccel final : public Accel {
             const size_t tree = builder.tree_bytes();
             stats_.peak_build_bytes = std::max(stats_.peak_build_bytes,
                                                stats_.bytes + std::max(counter.peak() + tree, tree + builder.layout_extra_bytes()));
+            stats_.peak_reference_bytes = std::max(stats_.peak_reference_bytes, counter.peak());
             stats_.bytes += trees_.back().bytes();
         }
         stats_.build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -171,6 +172,7 @@ std::unique_ptr<Accel> build_accel(std::shared_ptr<const Scene> scene, const Bui
     if (config.min_leaf_size < 1 || config.max_leaf_size < config.min_leaf_size ||
         size_t(config.max_leaf_size) > NodeRef::kMaxLeafCount)
         throw std::invalid_argument("need 1 <= min_leaf_size <= max_leaf_size <= 4194303");
+    if (config.sequential_min_refs < 1) throw std::invalid_argument("sequential_min_refs must be >= 1");
     if (config.leaf_count_limit < 1) throw std::invalid_argument("leaf_count_limit must be >= 1");
     if (config.sah_block_size < 1 || config.sah_block_size > 64) throw std::invalid_argument("sah_block_size must be in [1, 64]");
     if (config.max_bins < 2 || config.max_bins > kMaxBins) throw std::invalid_argument("max_bins must be in [2, 32]");

@@ -43,14 +43,18 @@ std::vector<Ray> rays_at_times(const Scene& scene, const std::vector<float>& tim
     return rays;
 }
 
+/// `sequential`: every temporal split lazy (BuildConfig::sequential_temporal, sequential_min_refs 1): the intervals
+/// re-bound their parent's slice in place, partial lifetimes leave dead references at its back.
 template <int N>
-void compare_tree(uint32_t seed, bool curves) {
+void compare_tree(uint32_t seed, bool curves, bool sequential = false) {
     test::RandomSceneOptions opt;
     opt.curves = curves;
     auto scene = std::make_shared<Scene>(test::make_random_scene(seed, opt));
     BuildConfig cfg;
     cfg.width = N;
     cfg.parallel_threshold = 64;
+    cfg.sequential_temporal = sequential;
+    cfg.sequential_min_refs = 1;
     const Bvh<N> bvh = test::build_tree<N>(*scene, cfg);
     auto brute = build_accel(scene, BuildConfig{BuildMethod::Brute});
 
@@ -75,6 +79,8 @@ TEST(BvhVsBrute, Width8MixedSteps) { compare_tree<8>(11, false); }
 TEST(BvhVsBrute, Width4MixedSteps) { compare_tree<4>(12, false); }
 TEST(BvhVsBrute, Width8Curves) { compare_tree<8>(13, true); }
 TEST(BvhVsBrute, Width4Curves) { compare_tree<4>(14, true); }
+TEST(BvhVsBrute, Width8SequentialTemporal) { compare_tree<8>(15, true, true); }
+TEST(BvhVsBrute, Width4SequentialTemporal) { compare_tree<4>(16, false, true); }
 
 /// Through the public entry point: every method and width, intersect and occluded.
 TEST(BvhVsBrute, AllMethodsThroughBuildAccel) {
@@ -103,13 +109,14 @@ TEST(BvhVsBrute, AllMethodsThroughBuildAccel) {
     }
 }
 
-TEST(BvhVsBrute, SequentialTemporalHalvesGiveTheSameTree) {
+TEST(BvhVsBrute, SequentialTemporalOnlyAboveItsThreshold) {
     auto scene = std::make_shared<Scene>(test::make_random_scene(31));
     BuildConfig a, b;
-    a.parallel_threshold = 64;
-    b.parallel_threshold = 64;
+    a.parallel_threshold = b.parallel_threshold = 64;
     b.sequential_temporal = true;
+    b.sequential_min_refs = int(scene->num_prims()) + 1;  // no set is large enough: the eager build's tree
     auto pa = build_accel(scene, a), pb = build_accel(scene, b);
+    EXPECT_GT(pa->stats().temporal_nodes, 0u);
     EXPECT_EQ(pa->stats().nodes, pb->stats().nodes);
     EXPECT_EQ(pa->stats().bytes, pb->stats().bytes);
     EXPECT_DOUBLE_EQ(pa->stats().sah_cost, pb->stats().sah_cost);

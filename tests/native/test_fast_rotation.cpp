@@ -117,6 +117,38 @@ void check(const std::shared_ptr<Scene>& scene, double max_cost_ratio) {
     EXPECT_GT(hits, rs.size() / 5);
 }
 
+/// Sequential temporal splits (every one lazy, one thread): the build holds the root's reference array and one
+/// look-ahead scratch array at most, however many temporal splits lie on a path; the eager build holds more.
+/// Hits stay bit-identical to brute force and the tree near the eager one's MBSAH.
+void check_sequential(const std::shared_ptr<Scene>& scene, double max_cost_ratio) {
+    BuildConfig eager, seq;
+    eager.threads = seq.threads = 1;
+    seq.sequential_temporal = true;
+    seq.sequential_min_refs = 1;
+    const AccelStats e = build_accel(scene, eager)->stats(), s = build_accel(scene, seq)->stats();
+    std::printf("peak reference bytes: eager %zu, sequential %zu; MBSAH eager %.2f, sequential %.2f\n", e.peak_reference_bytes,
+                s.peak_reference_bytes, e.sah_cost, s.sah_cost);
+    EXPECT_GT(s.temporal_nodes, 0u);
+    EXPECT_LE(s.peak_reference_bytes, 2 * scene->num_prims() * sizeof(PrimRef));
+    EXPECT_LT(s.peak_reference_bytes, e.peak_reference_bytes);
+    EXPECT_LT(s.sah_cost, max_cost_ratio * e.sah_cost);
+    const Bvh<8> bvh = test::build_tree<8>(*scene, seq);
+    auto brute = build_accel(scene, BuildConfig{BuildMethod::Brute});
+    const std::vector<Ray> rs = rays(*scene, test::temporal_split_times(bvh), 10);
+    for (size_t i = 0; i < rs.size(); ++i) {
+        Hit a, b;
+        test::tree_intersect(*scene, bvh, rs[i], a);
+        brute->intersect(rs[i], b);
+        ASSERT_EQ(a.prim_id, b.prim_id) << "ray " << i;
+        ASSERT_EQ(a.t, b.t) << "ray " << i;
+        ASSERT_EQ(a.u, b.u) << "ray " << i;
+        ASSERT_EQ(a.v, b.v) << "ray " << i;
+    }
+}
+
+TEST(FastRotation, SequentialTemporalSphere) { check_sequential(spinning_sphere(3.0f, 17), 1.5); }
+TEST(FastRotation, SequentialTemporalCircle) { check_sequential(circle(), 1.5); }
+
 TEST(FastRotation, ThreeTurnSphereWidth8) { check<8>(spinning_sphere(3.0f, 17), 1.5); }
 TEST(FastRotation, ThreeTurnSphereWidth4) { check<4>(spinning_sphere(3.0f, 17), 1.5); }
 TEST(FastRotation, PaperCircleCaseWidth8) { check<8>(circle(), 2.0); }

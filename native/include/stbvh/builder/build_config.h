@@ -17,6 +17,8 @@ struct BuildConfig {
     BuildMethod method = BuildMethod::Stbvh;  ///< stbvh, per_segment or brute
     int width = 8;                 ///< branching factor N: 4 or 8
     float theta = 0.5f;            ///< try temporal splits only if the object split costs >= theta * leaf cost
+    bool theta_with_traversal = true;  ///< the theta test's object split cost includes C_T (false: only its children's
+                                   ///< cost, the paper's "cut surface areas in half")
     float lambda = 1.25f;          ///< penalty on the temporal split cost
     float traversal_cost = 1.5f;   ///< C_T of the build heuristic (1.5: same speed as 1, a quarter fewer bytes; see RESULTS.md)
     float intersection_cost = 1.0f;///< C_I (per primitive segment)
@@ -38,7 +40,11 @@ struct BuildConfig {
                                    ///< split cannot shrink its bounds (false: the paper's count; RESULTS.md, issue 12)
     bool inline_static_triangles = true;  ///< leaves of static triangles store their vertices inline (triangle4_block.h)
     bool inline_two_step_triangles = true;  ///< leaves of two-step triangles store both steps inline (triangle4_two_step_block.h)
-    bool sequential_temporal = false;  ///< build the two halves of a temporal split one after the other
+    bool sequential_temporal = false;  ///< temporal splits of sets of sequential_min_refs or more make no arrays: the
+                                   ///< intervals are built one after the other, each re-bounding its parent's slice in
+                                   ///< place (peak build memory: one reference array; such intervals are not split again
+                                   ///< to fill their parent node)
+    int sequential_min_refs = 4096;///< ... smaller sets copy their halves (small arrays) and fill their node with them
     int parallel_threshold = 4096; ///< sets at least this large build their children as parallel tasks
     int threads = 0;               ///< 0 = all hardware threads
     BuildProgress* progress = nullptr; ///< if set: counts leaf references and lets a watcher cancel the build

@@ -75,11 +75,21 @@ class MbsahBuilder {
     struct Child {
         BuildSet set;
         Split split;
+        /// An interval of a sequential temporal split (BuildConfig::sequential_temporal): `set` is its parent's slice
+        /// with the interval's range; the slice is re-bounded in place (rebound_in_place) and the child's split found
+        /// only when the child is built, after the earlier intervals' subtrees, which only permute and re-bound
+        /// references inside the slice, so it still holds every primitive.
+        bool lazy = false;
     };
 
     /// True if a set may be split at all (more than min_leaf_size primitives, above the depth limit).
     bool splittable(const BuildSet& set, int depth) const {
         return set.size() > size_t(config_.min_leaf_size) && depth < config_.max_depth;
+    }
+
+    /// True if a temporal split of `set` makes lazy intervals (BuildConfig::sequential_temporal), not arrays.
+    bool sequential(const BuildSet& set) const {
+        return config_.sequential_temporal && set.size() >= size_t(config_.sequential_min_refs);
     }
 
     /// The MBSAH decision of algorithm 1 (lines 2-10), with forced splits for oversized leaves. When a leaf
@@ -104,10 +114,12 @@ class MbsahBuilder {
             return true;
         };
         const ObjectSplit os = find_object_split(set, config_.max_bins, config_.sah_block_size);
-        const float object_cost = os.valid() ? base + config_.intersection_cost * os.cost * set.range.size() : kInf;
+        const float object_children = os.valid() ? config_.intersection_cost * os.cost * set.range.size() : kInf;
+        const float object_cost = base + object_children;
         if (offer(Split::Object, object_cost)) s.object = os;
 
-        if (config_.temporal_splits && !(object_cost < config_.theta * leaf_cost) &&
+        const float theta_cost = config_.theta_with_traversal ? object_cost : object_children;
+        if (config_.temporal_splits && !(theta_cost < config_.theta * leaf_cost) &&
             set.range.size() > 1.01f * set.info.min_segment_size) {
             const TemporalSplit ts = find_temporal_split(scene_, set, config_.sah_block_size, config_.count_linear_motion_once);
             if (ts.valid() && offer(Split::Temporal, config_.lambda * (base + config_.intersection_cost * ts.cost)))
@@ -167,6 +179,16 @@ class MbsahBuilder {
         times[0] = ks.times[0];
         for (int i = stride; i < ks.count; i += stride) times[++parts] = ks.times[i];
         times[++parts] = ks.times[ks.count];
+        if (sequential(children[pick].set)) {  // every interval keeps the parent's slice, re-bounded when it is built
+            const BuildSet whole = std::move(children[pick].set);
+            for (int i = 0; i < parts; ++i) {
+                Child& c = i == 0 ? children[pick] : children[count++];
+                c.set = whole;
+                c.set.range = TimeRange(times[i], times[i + 1]);
+                c.lazy = true;
+            }
+            return count;
+        }
         BuildSet sets[kMaxKWay];
         perform_kway_temporal_split(scene_, children[pick].set, times, parts, &counter_, config_.count_linear_motion_once, sets);
         bool placed = false;
@@ -294,7 +316,8 @@ class MbsahBuilder {
 
     /// Build the node for a set that is to be split (algorithm 1, lines 14-25, N-wide). Free slots are
     /// filled as Embree does: the child of largest area is split even if it would be a cheap leaf, since
-    /// a slot of an existing node costs nothing; each child then decides leaf or node for itself.
+    /// a slot of an existing node costs nothing; each child then decides leaf or node for itself. With
+    /// sequential_temporal, the intervals of a temporal split are lazy children, not split again in this node.
     NodeRef build_node(BuildSet&& set, const Split& split, int depth) {
         if (config_.progress && config_.progress->cancel.load(std::memory_order_relaxed)) throw BuildCancelled();
         const TimeRange range = set.range;
@@ -306,24 +329,34 @@ class MbsahBuilder {
             int pick = -1;
             float best_area = -1.0f;
             for (int i = 0; i < count; ++i) {
-                if (!splittable(children[i].set, depth + 1)) continue;
+                if (children[i].lazy || !splittable(children[i].set, depth + 1)) continue;
                 const float area = children[i].set.info.lbounds.expected_half_area();
                 if (area > best_area) best_area = area, pick = i;
             }
             if (pick < 0) break;
-            if (children[pick].split.kind == Split::Leaf) children[pick].split.kind = children[pick].split.fill;
-            if (children[pick].split.kind == Split::KWay) {
+            Child& c = children[pick];
+            if (c.split.kind == Split::Leaf) c.split.kind = c.split.fill;
+            if (c.split.kind == Split::KWay) {
                 count = perform_kway(children, pick, count, depth);
                 temporal = true;
                 continue;
             }
+            if (c.split.kind == Split::Temporal && sequential(c.set)) {  // two lazy halves of one slice
+                const TimeRange r = c.set.range;
+                children[count] = c;
+                c.set.range = TimeRange(r.lower, c.split.time);
+                children[count].set.range = TimeRange(c.split.time, r.upper);
+                c.lazy = children[count++].lazy = true;
+                temporal = true;
+                continue;
+            }
             BuildSet a, b;
-            perform(children[pick], a, b);
-            temporal |= children[pick].split.kind == Split::Temporal;
+            perform(c, a, b);
+            temporal |= c.split.kind == Split::Temporal;
             // Empty halves (dead time) are dropped; the other half takes the slot.
             if (a.size() == 0) std::swap(a, b);
-            children[pick].set = std::move(a);
-            children[pick].split = find_split(children[pick].set, depth + 1);
+            c.set = std::move(a);
+            c.split = find_split(c.set, depth + 1);
             if (b.size() != 0) {
                 children[count].set = std::move(b);
                 children[count].split = find_split(children[count].set, depth + 1);
@@ -333,18 +366,49 @@ class MbsahBuilder {
         for (int i = 0; i < count; ++i) temporal |= !(children[i].set.range == range);
         // A child the depth limit keeps from splitting is a leaf (else the node's own unsplit set would recurse).
         for (int i = 0; i < count; ++i)
-            if (!splittable(children[i].set, depth + 1)) children[i].split.kind = Split::Leaf;
+            if (!children[i].lazy && !splittable(children[i].set, depth + 1)) children[i].split.kind = Split::Leaf;
 
-        // Child bounds come from the sets (tight: re-bounded after temporal splits, paper line 25).
+        // Child bounds come from the sets (tight: re-bounded after temporal splits, paper line 25), taken as each
+        // child is built (a lazy child's set exists only then).
         LBBox3f globals[N];
         TimeRange ranges[N];
+        NodeRef refs[N];
         size_t total = 0;
-        for (int i = 0; i < count; ++i) {
-            ranges[i] = children[i].set.range;
-            globals[i] = children[i].set.info.lbounds.global(ranges[i]);
-            total += children[i].set.size();
+        for (int i = 0; i < count; ++i) total += children[i].set.size();
+        auto build_child = [&](int i) {
+            Child& c = children[i];
+            if (c.lazy) {
+                rebound_in_place(scene_, c.set, config_.count_linear_motion_once);
+                c.split = splittable(c.set, depth + 1) ? find_split(c.set, depth + 1) : Split{};
+            }
+            ranges[i] = c.set.range;
+            globals[i] = c.set.info.lbounds.global(ranges[i]);
+            refs[i] = c.split.kind == Split::Leaf ? make_large_leaf(c.set) : build_node(std::move(c.set), c.split, depth + 1);
+            c.set.refs.reset();  // release temporal-split arrays as soon as the subtree is done
+        };
+        if (total >= size_t(config_.parallel_threshold)) {
+            // Lazy children share their parent's slice: they are built one after the other, in one task.
+            tbb::task_group tg;
+            bool lazy = false;
+            for (int i = 0; i < count; ++i)
+                if (children[i].lazy) lazy = true;
+                else tg.run([&, i] { build_child(i); });
+            if (lazy) tg.run([&] { for (int i = 0; i < count; ++i) if (children[i].lazy) build_child(i); });
+            tg.wait();
+        } else {
+            for (int i = 0; i < count; ++i) build_child(i);
         }
-        // The node kind: spatial-temporal if a child covers less time; static if no child moves.
+        // Interval children alive in no part of their range are empty: the others close up.
+        int used = 0;
+        for (int i = 0; i < count; ++i)
+            if (!refs[i].is_empty()) refs[used] = refs[i], globals[used] = globals[i], ranges[used++] = ranges[i];
+        if (used == 0) return NodeRef::empty();
+        return make_node(refs, globals, ranges, used, temporal);
+    }
+
+    /// Allocate and fill an inner node: spatial-temporal if `temporal` (a child covers less time), else spatial if
+    /// a child moves, else static.
+    NodeRef make_node(const NodeRef* refs, const LBBox3f* globals, const TimeRange* ranges, int count, bool temporal) {
         bool moving = false;
         for (int i = 0; i < count; ++i) {
             const LBBox3f& g = globals[i];
@@ -352,43 +416,22 @@ class MbsahBuilder {
                         g.bounds0.lower.z == g.bounds1.lower.z && g.bounds0.upper.x == g.bounds1.upper.x &&
                         g.bounds0.upper.y == g.bounds1.upper.y && g.bounds0.upper.z == g.bounds1.upper.z);
         }
-        NodeRef ref;
-        StaticNode<N>* qnode = nullptr;
-        SpatialNode<N>* snode = nullptr;
-        TemporalNode<N>* tnode = nullptr;
         if (temporal) {
             auto it = arrays_.temporal_nodes.grow_by(1);
-            ref = NodeRef::temporal(size_t(it - arrays_.temporal_nodes.begin()));
-            (tnode = &*it)->clear();
-        } else if (moving) {
+            it->clear();
+            for (int i = 0; i < count; ++i) it->set(i, refs[i], globals[i], ranges[i]);
+            return NodeRef::temporal(size_t(it - arrays_.temporal_nodes.begin()));
+        }
+        if (moving) {
             auto it = arrays_.spatial_nodes.grow_by(1);
-            ref = NodeRef::spatial(size_t(it - arrays_.spatial_nodes.begin()));
-            (snode = &*it)->clear();
-        } else {
-            auto it = arrays_.static_nodes.grow_by(1);
-            ref = NodeRef::static_node(size_t(it - arrays_.static_nodes.begin()));
-            (qnode = &*it)->clear();
+            it->clear();
+            for (int i = 0; i < count; ++i) it->set(i, refs[i], globals[i]);
+            return NodeRef::spatial(size_t(it - arrays_.spatial_nodes.begin()));
         }
-        NodeRef refs[N];
-        auto build_child = [&](int i) {
-            Child& c = children[i];
-            refs[i] = c.split.kind == Split::Leaf ? make_large_leaf(c.set) : build_node(std::move(c.set), c.split, depth + 1);
-            c.set.refs.reset();  // release temporal-split arrays as soon as the subtree is done
-        };
-        const bool parallel = total >= size_t(config_.parallel_threshold) && !(temporal && config_.sequential_temporal);
-        if (parallel) {
-            tbb::task_group tg;
-            for (int i = 0; i < count; ++i) tg.run([&, i] { build_child(i); });
-            tg.wait();
-        } else {
-            for (int i = 0; i < count; ++i) build_child(i);
-        }
-        for (int i = 0; i < count; ++i) {
-            if (tnode) tnode->set(i, refs[i], globals[i], ranges[i]);
-            else if (snode) snode->set(i, refs[i], globals[i]);
-            else qnode->set(i, refs[i], globals[i].bounds0);
-        }
-        return ref;
+        auto it = arrays_.static_nodes.grow_by(1);
+        it->clear();
+        for (int i = 0; i < count; ++i) it->set(i, refs[i], globals[i].bounds0);
+        return NodeRef::static_node(size_t(it - arrays_.static_nodes.begin()));
     }
 
     const Scene& scene_;

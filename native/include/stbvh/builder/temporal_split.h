@@ -2,6 +2,9 @@
 /// \file Temporal split (paper section 3.3): split the set's time range at its centre, aligned to a time
 /// step of the primitive with the most segments; every primitive is re-bounded for each half.
 
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
 #include <cmath>
 
 #include "stbvh/builder/build_set.h"
@@ -72,30 +75,45 @@ inline TemporalSplit find_temporal_split(const Scene& scene, const BuildSet& set
     return split;
 }
 
+/// Re-bound the slice of `set` to `set.range` in place and compute its figures: the references alive in the range
+/// come first (set.end then ends after them), the others stay unchanged at the back of the slice. The slice thus
+/// keeps every primitive (by geometry and primitive id), so another interval of the same slice can be re-bounded
+/// from it later (BuildConfig::sequential_temporal). `linear_once`: see make_prim_ref.
+inline void rebound_in_place(const Scene& scene, BuildSet& set, bool linear_once, size_t grain = 4096) {
+    PrimRef* refs = set.data();
+    const TimeRange range = set.range;
+    PrimRef* alive = std::partition(refs, refs + set.size(), [&](const PrimRef& p) {
+        return active_segment_count(scene.geometries[p.geom_id], range) > 0;
+    });
+    const size_t n = size_t(alive - refs);
+    auto rebound = [&](size_t begin, size_t end) {
+        for (size_t i = begin; i < end; ++i) make_prim_ref(scene, refs[i].geom_id, refs[i].prim_id, range, refs[i], linear_once);
+    };
+    if (n < grain) rebound(0, n);
+    else tbb::parallel_for(tbb::blocked_range<size_t>(0, n, grain), [&](const tbb::blocked_range<size_t>& r) { rebound(r.begin(), r.end()); });
+    set.end = set.begin + n;
+    set.info = compute_set_info(scene, refs, n);
+}
+
 /// Perform a temporal split: the left half gets a new reference array, the right half is re-bounded in
-/// place (compacted). Primitives not alive in a half are dropped from it; a half may end up empty.
+/// place (rebound_in_place). Primitives not alive in a half are left out of it; a half may end up empty.
 inline void perform_temporal_split(const Scene& scene, BuildSet& set, float time, MemoryCounter* counter, bool linear_once,
                                    BuildSet& left, BuildSet& right) {
     const TimeRange lr(set.range.lower, time), rr(time, set.range.upper);
     auto lrefs = std::make_shared<PrimRefVector>(CountingAllocator<PrimRef>(counter));
     lrefs->reserve(set.size());
-    PrimRef* refs = set.data();
+    const PrimRef* refs = set.data();
     PrimRef p;
     for (size_t i = 0; i < set.size(); ++i)
         if (make_prim_ref(scene, refs[i].geom_id, refs[i].prim_id, lr, p, linear_once)) lrefs->push_back(p);
-    size_t kept = 0;
-    for (size_t i = 0; i < set.size(); ++i)
-        if (make_prim_ref(scene, refs[i].geom_id, refs[i].prim_id, rr, p, linear_once)) refs[kept++] = p;
     left.refs = std::move(lrefs);
     left.begin = 0;
     left.end = left.refs->size();
     left.range = lr;
     left.info = compute_set_info(scene, left.data(), left.size());
-    right.refs = set.refs;
-    right.begin = set.begin;
-    right.end = set.begin + kept;
+    right = set;
     right.range = rr;
-    right.info = compute_set_info(scene, right.data(), right.size());
+    rebound_in_place(scene, right, linear_once);
 }
 
 }  // namespace stbvh

@@ -28,6 +28,7 @@ struct AccelStats {
     double build_seconds = 0.0;   ///< wall time of the build
     size_t peak_build_bytes = 0;  ///< most memory held at once during the build: references + tree, or the tree
                                   ///< plus its largest array while it moves into depth-first order
+    size_t peak_reference_bytes = 0;  ///< most build references (PrimRef arrays) held at once while building one tree
     size_t primitives = 0;        ///< primitives in the scene
     size_t segments = 0;          ///< motion segments in the scene (a static primitive counts one)
     size_t prototypes = 0;        ///< distinct prototypes the scene's instances use
