@@ -179,16 +179,7 @@ class MbsahBuilder {
         times[0] = ks.times[0];
         for (int i = stride; i < ks.count; i += stride) times[++parts] = ks.times[i];
         times[++parts] = ks.times[ks.count];
-        if (sequential(children[pick].set)) {  // every interval keeps the parent's slice, re-bounded when it is built
-            const BuildSet whole = std::move(children[pick].set);
-            for (int i = 0; i < parts; ++i) {
-                Child& c = i == 0 ? children[pick] : children[count++];
-                c.set = whole;
-                c.set.range = TimeRange(times[i], times[i + 1]);
-                c.lazy = true;
-            }
-            return count;
-        }
+        if (sequential(children[pick].set)) return split_lazily(children, pick, count, times, parts, depth);
         BuildSet sets[kMaxKWay];
         perform_kway_temporal_split(scene_, children[pick].set, times, parts, &counter_, config_.count_linear_motion_once, sets);
         bool placed = false;
@@ -199,6 +190,24 @@ class MbsahBuilder {
             c.set = std::move(sets[i]);
             c.split = find_split(c.set, depth + 1);
         }
+        return count;
+    }
+
+    /// Sequential temporal split of child `pick` into `parts` intervals (times[i], times[i + 1]): the intervals after
+    /// the first become lazy children over the child's slice, appended in order (build_node builds lazy children
+    /// in reverse: a slice nested in another's first interval is done before the outer slice is re-bounded). The
+    /// first interval is re-bounded in place at once, so the node can split it further. Returns the new count.
+    int split_lazily(Child* children, int pick, int count, const float* times, int parts, int depth) {
+        Child& first = children[pick];
+        for (int i = 1; i < parts; ++i) {
+            Child& c = children[count++];
+            c.set = first.set;
+            c.set.range = TimeRange(times[i], times[i + 1]);
+            c.lazy = true;
+        }
+        first.set.range = TimeRange(times[0], times[1]);
+        rebound_in_place(scene_, first.set, config_.count_linear_motion_once);
+        first.split = find_split(first.set, depth + 1);  // an empty first interval (dead time) becomes an empty leaf
         return count;
     }
 
@@ -317,7 +326,8 @@ class MbsahBuilder {
     /// Build the node for a set that is to be split (algorithm 1, lines 14-25, N-wide). Free slots are
     /// filled as Embree does: the child of largest area is split even if it would be a cheap leaf, since
     /// a slot of an existing node costs nothing; each child then decides leaf or node for itself. With
-    /// sequential_temporal, the intervals of a temporal split are lazy children, not split again in this node.
+    /// sequential_temporal, the intervals of a large set's temporal split after the first are lazy children, not
+    /// split again in this node.
     NodeRef build_node(BuildSet&& set, const Split& split, int depth) {
         if (config_.progress && config_.progress->cancel.load(std::memory_order_relaxed)) throw BuildCancelled();
         const TimeRange range = set.range;
@@ -341,12 +351,9 @@ class MbsahBuilder {
                 temporal = true;
                 continue;
             }
-            if (c.split.kind == Split::Temporal && sequential(c.set)) {  // two lazy halves of one slice
-                const TimeRange r = c.set.range;
-                children[count] = c;
-                c.set.range = TimeRange(r.lower, c.split.time);
-                children[count].set.range = TimeRange(c.split.time, r.upper);
-                c.lazy = children[count++].lazy = true;
+            if (c.split.kind == Split::Temporal && sequential(c.set)) {
+                const float times[3] = {c.set.range.lower, c.split.time, c.set.range.upper};
+                count = split_lazily(children, pick, count, times, 2, depth);
                 temporal = true;
                 continue;
             }
@@ -386,18 +393,19 @@ class MbsahBuilder {
             refs[i] = c.split.kind == Split::Leaf ? make_large_leaf(c.set) : build_node(std::move(c.set), c.split, depth + 1);
             c.set.refs.reset();  // release temporal-split arrays as soon as the subtree is done
         };
+        // Lazy children re-bound slices the other children live in: they come after all others, one after the
+        // other, the last made first (split_lazily).
         if (total >= size_t(config_.parallel_threshold)) {
-            // Lazy children share their parent's slice: they are built one after the other, in one task.
             tbb::task_group tg;
-            bool lazy = false;
             for (int i = 0; i < count; ++i)
-                if (children[i].lazy) lazy = true;
-                else tg.run([&, i] { build_child(i); });
-            if (lazy) tg.run([&] { for (int i = 0; i < count; ++i) if (children[i].lazy) build_child(i); });
+                if (!children[i].lazy) tg.run([&, i] { build_child(i); });
             tg.wait();
         } else {
-            for (int i = 0; i < count; ++i) build_child(i);
+            for (int i = 0; i < count; ++i)
+                if (!children[i].lazy) build_child(i);
         }
+        for (int i = count - 1; i >= 0; --i)
+            if (children[i].lazy) build_child(i);
         // Interval children alive in no part of their range are empty: the others close up.
         int used = 0;
         for (int i = 0; i < count; ++i)
