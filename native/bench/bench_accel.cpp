@@ -14,6 +14,7 @@
 ///                    [--no-inline (static triangles in primitive-entry leaves, not inline blocks)]
 ///                    [--no-inline-two-step (two-step triangles in primitive-entry leaves, not inline blocks)]
 ///                    [--paper-segments (the MBSAH counts every active segment, also of linear motion, as the paper)]
+///                    [--sequential (BuildConfig::sequential_temporal)] [--min-leaf-size M (BuildConfig::min_leaf_size)]
 /// Scenes: static_tori, static_soup, mixed230k, sphere{1,3}turn_{outside,centre}, circle, mixed300k, crowd (by
 /// default) and herd (a real glTF model; with --all or --scene herd); the paper-like scenes of paper_scenes.h
 /// (paper_character, paper_translate, paper_rotate05, paper_rotate2, paper_crowd, paper_train; with --all, --scene
@@ -168,9 +169,9 @@ std::vector<double> trace_interleaved(const std::vector<IntersectFn>& fns, const
 int main(int argc, char** argv) {
     size_t num_rays = 500000;
     float traversal_cost = -1.0f;  // < 0: BuildConfig's default
-    int repeat = 1, runs = 1, kway = -1;  // kway < 0: BuildConfig's default
+    int repeat = 1, runs = 1, kway = -1, min_leaf_size = -1;  // < 0: BuildConfig's default
     bool markdown = false, st_build = false, all_threads_runs = true, inline_static = true,
-         inline_two_step = true, paper_segments = false;
+         inline_two_step = true, paper_segments = false, sequential = false;
     std::vector<std::string> only;
     std::string gltf_path = "../shared/scenes/Horse.glb";
     bool all = false, paper = false;
@@ -190,9 +191,11 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[i], "--no-inline")) inline_static = false;
         else if (!std::strcmp(argv[i], "--no-inline-two-step")) inline_two_step = false;
         else if (!std::strcmp(argv[i], "--paper-segments")) paper_segments = true;
+        else if (!std::strcmp(argv[i], "--sequential")) sequential = true;
+        else if (!std::strcmp(argv[i], "--min-leaf-size") && i + 1 < argc) min_leaf_size = std::atoi(argv[++i]);
         else {
             std::fprintf(stderr, "usage: %s [--rays N] [--scene NAME]... [--all] [--paper] [--gltf PATH] [--repeat K] [--runs R] [--markdown] "
-                         "[--st-build] [--no-all-threads] [--traversal-cost C_T] [--kway K] [--no-inline] [--no-inline-two-step] [--paper-segments]\n", argv[0]);
+                         "[--st-build] [--no-all-threads] [--traversal-cost C_T] [--kway K] [--no-inline] [--no-inline-two-step] [--paper-segments] [--sequential] [--min-leaf-size M]\n", argv[0]);
             return 2;
         }
     }
@@ -275,6 +278,8 @@ int main(int argc, char** argv) {
             cfg.inline_static_triangles = inline_static;
             cfg.inline_two_step_triangles = inline_two_step;
             cfg.count_linear_motion_once = !paper_segments;
+            cfg.sequential_temporal = sequential;
+            if (min_leaf_size > 0) cfg.min_leaf_size = min_leaf_size;
             stbvh_build1 = build_accel(bs.scene, cfg)->stats().build_seconds;
             std::printf("   one-thread builds: embree3 %.3f s, stbvh w8 %.3f s (ratio %.3f)\n", embree_build1, stbvh_build1,
                         stbvh_build1 / embree_build1);
@@ -303,6 +308,8 @@ int main(int argc, char** argv) {
             cfg.inline_static_triangles = inline_static;
             cfg.inline_two_step_triangles = inline_two_step;
             cfg.count_linear_motion_once = !paper_segments;
+            cfg.sequential_temporal = sequential;
+            if (min_leaf_size > 0) cfg.min_leaf_size = min_leaf_size;
             accels.push_back(build_accel(bs.scene, cfg));
             const Accel* accel = accels.back().get();
             const AccelStats& s = accel->stats();
