@@ -14,6 +14,7 @@
 
 #include <fuzzer/FuzzedDataProvider.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -216,6 +217,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         c.width = variant == 1 ? 4 : 8;
         c.threads = 1;
         c.max_leaf_size = in.ConsumeIntegralInRange<int>(1, 16);
+        c.min_leaf_size = std::min(c.min_leaf_size, c.max_leaf_size);
         accels.push_back(build_accel(scene, c));
     }
     const int rays = in.ConsumeIntegralInRange<int>(1, 64);

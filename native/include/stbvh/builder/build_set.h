@@ -1,6 +1,7 @@
 #pragma once
 /// \file A set of build primitives over one time range, and the aggregate figures the MBSAH needs.
 
+#include <algorithm>
 #include <cstring>
 #include <memory>
 
@@ -53,26 +54,56 @@ inline float segment_duration(const MotionGeometry& g) {
     return g.time_range.size() / float(std::max(g.segments(), 1u));
 }
 
+/// Accumulates SetInfo one reference at a time, with the bounds merged in SSE registers.
+struct SetInfoAccumulator {
+    SimdLBBox lb;
+    SetInfo info;
+    bool empty = true;
+    SetInfoAccumulator() { lb.clear(); }
+    void add(const Scene& scene, const PrimRef& p) {
+        lb.extend(p);
+        empty = false;
+        info.centers.extend(p.center());
+        info.segments += p.active_segments;
+        info.min_segment_size = std::min(info.min_segment_size, segment_duration(scene.geometries[p.geom_id]));
+        if (p.total_segments > info.max_segments) info.max_segments = p.total_segments, info.max_segments_geom = p.geom_id;
+        info.static_bounds &= std::memcmp(&p.lbounds.bounds0, &p.lbounds.bounds1, sizeof(BBox3f)) == 0;
+    }
+    SetInfo get() const {
+        SetInfo out = info;
+        if (!empty) out.lbounds.extend(lb.get());
+        return out;
+    }
+};
+
 /// Compute the aggregates of a set (in parallel above `grain` primitives).
 inline SetInfo compute_set_info(const Scene& scene, const PrimRef* refs, size_t n, size_t grain = 8192) {
     auto body = [&](const tbb::blocked_range<size_t>& r, SetInfo info) {
-        SimdLBBox lb;  // the bounds merge in SSE registers; the rest as SetInfo::add does it
-        lb.clear();
-        for (size_t i = r.begin(); i != r.end(); ++i) {
-            const PrimRef& p = refs[i];
-            lb.extend(p);
-            info.centers.extend(p.center());
-            info.segments += p.active_segments;
-            info.min_segment_size = std::min(info.min_segment_size, segment_duration(scene.geometries[p.geom_id]));
-            if (p.total_segments > info.max_segments) info.max_segments = p.total_segments, info.max_segments_geom = p.geom_id;
-            info.static_bounds &= std::memcmp(&p.lbounds.bounds0, &p.lbounds.bounds1, sizeof(BBox3f)) == 0;
-        }
-        if (r.begin() != r.end()) info.lbounds.extend(lb.get());
+        SetInfoAccumulator acc;
+        for (size_t i = r.begin(); i != r.end(); ++i) acc.add(scene, refs[i]);
+        info.merge(acc.get());
         return info;
     };
     if (n < grain) return body(tbb::blocked_range<size_t>(0, n), SetInfo{});
     return tbb::parallel_reduce(tbb::blocked_range<size_t>(0, n, grain), SetInfo{}, body,
                                 [](SetInfo a, const SetInfo& b) { a.merge(b); return a; });
+}
+
+/// Partition [begin, end) by `left` (those for which it holds first) and compute both sides' aggregates in the same
+/// pass (the predicate is evaluated once per reference). Returns the first reference of the right side.
+template <class Left>
+PrimRef* partition_with_info(const Scene& scene, PrimRef* begin, PrimRef* end, Left left, SetInfo& left_info, SetInfo& right_info) {
+    SetInfoAccumulator l, r;
+    while (true) {
+        while (begin < end && left(*begin)) l.add(scene, *begin++);
+        while (begin < end && !left(*(end - 1))) r.add(scene, *--end);
+        if (begin >= end) break;
+        std::swap(*begin, *--end);
+        l.add(scene, *begin++);
+        r.add(scene, *end);
+    }
+    left_info = l.get(), right_info = r.get();
+    return begin;
 }
 
 }  // namespace stbvh

@@ -144,6 +144,10 @@ class MbsahBuilder {
         return s;
     }
 
+    /// Sets smaller than this partition and take their sides' figures in one serial pass; larger ones partition,
+    /// then compute the figures in parallel.
+    static constexpr size_t kSerialPartition = 8192;
+
     /// Split a child into two (either side may be empty after a temporal split).
     void perform(Child& c, BuildSet& a, BuildSet& b) {
         BuildSet& set = c.set;
@@ -154,17 +158,18 @@ class MbsahBuilder {
         PrimRef* begin = set.data();
         PrimRef* end = begin + set.size();
         PrimRef* mid;
-        if (c.split.kind == Split::Object) {
-            const ObjectSplit& os = c.split.object;
-            mid = std::partition(begin, end, [&](const PrimRef& p) { return os.bin_of(p) < os.pos; });
-        } else {  // median split of the list (all centres coincide, or too many for a leaf)
-            mid = begin + set.size() / 2;
-        }
+        const bool object = c.split.kind == Split::Object, fused = object && set.size() < kSerialPartition;
+        const ObjectSplit& os = c.split.object;
+        auto left = [&](const PrimRef& p) { return os.bin_of(p) < os.pos; };
+        if (fused) mid = partition_with_info(scene_, begin, end, left, a.info, b.info);  // one pass: sides and figures
+        else if (object) mid = std::partition(begin, end, left);
+        else mid = begin + set.size() / 2;  // median split of the list (all centres coincide, or too many for a leaf)
         const size_t nl = size_t(mid - begin);
         a.refs = b.refs = set.refs;
         a.range = b.range = set.range;
         a.begin = set.begin, a.end = set.begin + nl;
         b.begin = set.begin + nl, b.end = set.end;
+        if (fused) return;
         a.info = compute_set_info(scene_, a.data(), a.size());
         b.info = compute_set_info(scene_, b.data(), b.size());
     }

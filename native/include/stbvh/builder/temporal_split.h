@@ -89,9 +89,17 @@ inline void rebound_in_place(const Scene& scene, BuildSet& set, bool linear_once
     auto rebound = [&](size_t begin, size_t end) {
         for (size_t i = begin; i < end; ++i) make_prim_ref(scene, refs[i].geom_id, refs[i].prim_id, range, refs[i], linear_once);
     };
-    if (n < grain) rebound(0, n);
-    else tbb::parallel_for(tbb::blocked_range<size_t>(0, n, grain), [&](const tbb::blocked_range<size_t>& r) { rebound(r.begin(), r.end()); });
     set.end = set.begin + n;
+    if (n < grain) {  // one pass: re-bound and take the figures
+        SetInfoAccumulator acc;
+        for (size_t i = 0; i < n; ++i) {
+            make_prim_ref(scene, refs[i].geom_id, refs[i].prim_id, range, refs[i], linear_once);
+            acc.add(scene, refs[i]);
+        }
+        set.info = acc.get();
+        return;
+    }
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, grain), [&](const tbb::blocked_range<size_t>& r) { rebound(r.begin(), r.end()); });
     set.info = compute_set_info(scene, refs, n);
 }
 
@@ -104,13 +112,14 @@ inline void perform_temporal_split(const Scene& scene, BuildSet& set, float time
     lrefs->reserve(set.size());
     const PrimRef* refs = set.data();
     PrimRef p;
+    SetInfoAccumulator acc;
     for (size_t i = 0; i < set.size(); ++i)
-        if (make_prim_ref(scene, refs[i].geom_id, refs[i].prim_id, lr, p, linear_once)) lrefs->push_back(p);
+        if (make_prim_ref(scene, refs[i].geom_id, refs[i].prim_id, lr, p, linear_once)) lrefs->push_back(p), acc.add(scene, p);
     left.refs = std::move(lrefs);
     left.begin = 0;
     left.end = left.refs->size();
     left.range = lr;
-    left.info = compute_set_info(scene, left.data(), left.size());
+    left.info = acc.get();
     right = set;
     right.range = rr;
     rebound_in_place(scene, right, linear_once);
