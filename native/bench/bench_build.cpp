@@ -6,7 +6,7 @@
 ///
 /// Usage: bench_build [--scene NAME]... [--runs R (default 5)] [--threads T (0 = all; repeatable; default 1 and 0)]
 ///                    [--variant NAME]... [--gltf PATH] [--rays N]
-/// Variants: default, min_leaf_N (N = 1..4), sequential, sequential_all (every temporal split lazy), eager (sequential_temporal off), kway0, theta_no_ct, per_segment.
+/// Variants: default, min_leaf_N (N = 1..4), sequential, sequential_all (every temporal split lazy), eager (sequential_temporal off), kway0, per_segment.
 
 #include <tbb/task_arena.h>
 
@@ -48,7 +48,6 @@ bool apply_variant(const std::string& name, BuildConfig& c) {
     if (name == "sequential") return c.sequential_temporal = true;
     if (name == "sequential_all") return (c.sequential_min_refs = 1), c.sequential_temporal = true;
     if (name == "eager") return !(c.sequential_temporal = false);
-    if (name == "theta_no_ct") return !(c.theta_with_traversal = false);
     if (name == "kway0") return (c.kway_temporal = 0), true;
     if (name == "per_segment") return (c.method = BuildMethod::PerSegment), true;
     if (name.rfind("min_leaf_", 0) == 0) {

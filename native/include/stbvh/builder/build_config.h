@@ -16,9 +16,8 @@ enum class BuildMethod { Stbvh, PerSegment, Brute };
 struct BuildConfig {
     BuildMethod method = BuildMethod::Stbvh;  ///< stbvh, per_segment or brute
     int width = 8;                 ///< branching factor N: 4 or 8
-    float theta = 0.5f;            ///< try temporal splits only if the object split costs >= theta * leaf cost
-    bool theta_with_traversal = true;  ///< the theta test's object split cost includes C_T (false: only its children's
-                                   ///< cost, the paper's "cut surface areas in half")
+    float theta = 0.5f;            ///< try temporal splits only if the object split costs >= theta * leaf cost (its cost
+                                   ///< with C_T; without C_T: the same trees, RESULTS.md issue 12 round 4)
     float lambda = 1.25f;          ///< penalty on the temporal split cost
     float traversal_cost = 1.5f;   ///< C_T of the build heuristic (1.5: same speed as 1, a quarter fewer bytes; see RESULTS.md)
     float intersection_cost = 1.0f;///< C_I (per primitive segment)

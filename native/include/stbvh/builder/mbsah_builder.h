@@ -114,12 +114,10 @@ class MbsahBuilder {
             return true;
         };
         const ObjectSplit os = find_object_split(set, config_.max_bins, config_.sah_block_size);
-        const float object_children = os.valid() ? config_.intersection_cost * os.cost * set.range.size() : kInf;
-        const float object_cost = base + object_children;
+        const float object_cost = os.valid() ? base + config_.intersection_cost * os.cost * set.range.size() : kInf;
         if (offer(Split::Object, object_cost)) s.object = os;
 
-        const float theta_cost = config_.theta_with_traversal ? object_cost : object_children;
-        if (config_.temporal_splits && !(theta_cost < config_.theta * leaf_cost) &&
+        if (config_.temporal_splits && !(object_cost < config_.theta * leaf_cost) &&
             set.range.size() > 1.01f * set.info.min_segment_size) {
             const TemporalSplit ts = find_temporal_split(scene_, set, config_.sah_block_size, config_.count_linear_motion_once);
             if (ts.valid() && offer(Split::Temporal, config_.lambda * (base + config_.intersection_cost * ts.cost)))
