@@ -107,7 +107,7 @@ class TreeAccel final : public Accel {
 
     bool intersect(const Ray& ray, Hit& hit) const override {
         const Bvh<N>& bvh = tree_for(ray.time);
-        LeafIntersector leaf(*scene_, bvh.prims.data(), ray, bvh.triangle_blocks.data(), bvh.two_step_blocks.data());
+        LeafIntersector leaf(*scene_, bvh.base(), ray);
         hit = Hit{};
         traverse_closest(bvh, ray, [&](NodeRef ref, float) { return leaf.closest(ref, hit); });
         return hit.valid();
@@ -115,7 +115,7 @@ class TreeAccel final : public Accel {
 
     bool occluded(const Ray& ray) const override {
         const Bvh<N>& bvh = tree_for(ray.time);
-        LeafIntersector leaf(*scene_, bvh.prims.data(), ray, bvh.triangle_blocks.data(), bvh.two_step_blocks.data());
+        LeafIntersector leaf(*scene_, bvh.base(), ray);
         return traverse_any(bvh, ray, [&](NodeRef ref) { return leaf.any(ref); });
     }
 

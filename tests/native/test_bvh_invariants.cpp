@@ -116,7 +116,7 @@ void check_scene(uint32_t seed, bool curves, bool temporal_splits) {
     cfg.parallel_threshold = 64;  // exercise the parallel path on small scenes
     const Bvh<N> bvh = test::build_tree<N>(scene, cfg);
     if (temporal_splits) {
-        EXPECT_GT(bvh.temporal_nodes.size(), 0u) << "curved motion should produce temporal splits";
+        EXPECT_GT(bvh.counts.temporal_nodes, 0u) << "curved motion should produce temporal splits";
     }
     InvariantChecker<N> checker(scene, bvh);
     checker.run();

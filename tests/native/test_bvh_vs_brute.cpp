@@ -156,10 +156,10 @@ void check_inline_leaves(const std::shared_ptr<Scene>& scene, const std::vector<
         size_t blocks = 0, entries = 0;
         if (w == 8) {
             const Bvh<8> bvh = test::build_tree<8>(*scene, cfg);
-            blocks = inline_blocks(bvh), entries = bvh.prims.size();
+            blocks = inline_blocks(bvh), entries = bvh.counts.prims;
         } else {
             const Bvh<4> bvh = test::build_tree<4>(*scene, cfg);
-            blocks = inline_blocks(bvh), entries = bvh.prims.size();
+            blocks = inline_blocks(bvh), entries = bvh.counts.prims;
         }
         EXPECT_GT(blocks, 0u) << "width " << w << ": the triangles should be stored inline";
         EXPECT_GT(entries, 0u) << "width " << w << ": other geometry keeps primitive entries";
@@ -187,7 +187,7 @@ TEST(BvhVsBrute, InlineStaticTriangleLeaves) {
     opt.curves = true;
     opt.partial_lifetimes = true;
     auto scene = std::make_shared<Scene>(test::make_random_scene(51, opt));
-    check_inline_leaves(scene, test::make_random_rays(*scene, 52, 5000), [](const auto& bvh) { return bvh.triangle_blocks.size(); });
+    check_inline_leaves(scene, test::make_random_rays(*scene, 52, 5000), [](const auto& bvh) { return bvh.counts.triangle_blocks; });
 }
 
 /// Two-step triangles living over the whole shutter go into inline two-step blocks (NodeRef::LeafTwoStepTriangles),
@@ -202,7 +202,7 @@ TEST(BvhVsBrute, InlineTwoStepTriangleLeaves) {
     auto scene = std::make_shared<Scene>(test::make_random_scene(71, opt));
     std::vector<Ray> rays = test::make_random_rays(*scene, 72, 6000);
     for (size_t i = 0; i < rays.size(); i += 10) rays[i].time = -0.0f;
-    check_inline_leaves(scene, rays, [](const auto& bvh) { return bvh.two_step_blocks.size(); });
+    check_inline_leaves(scene, rays, [](const auto& bvh) { return bvh.counts.two_step_blocks; });
 }
 
 /// Largest leaf count in a tree, and whether any leaf count exceeds `limit`.

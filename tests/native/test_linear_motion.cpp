@@ -71,10 +71,10 @@ TEST(LinearMotion, TranslationBuildsNoTemporalNodesAndHitsAsBruteForce) {
     const auto scene = moving_soup(Motion::Translate);
     BuildConfig cfg;
     cfg.parallel_threshold = 256;
-    EXPECT_EQ(test::build_tree<8>(*scene, cfg).temporal_nodes.size(), 0u);
+    EXPECT_EQ(test::build_tree<8>(*scene, cfg).counts.temporal_nodes, 0u);
     BuildConfig paper = cfg;
     paper.count_linear_motion_once = false;
-    EXPECT_GT(test::build_tree<8>(*scene, paper).temporal_nodes.size(), 0u) << "the paper's count splits linear motion in time";
+    EXPECT_GT(test::build_tree<8>(*scene, paper).counts.temporal_nodes, 0u) << "the paper's count splits linear motion in time";
 
     auto brute = build_accel(scene, BuildConfig{BuildMethod::Brute});
     auto accel = build_accel(scene, cfg);
@@ -95,7 +95,7 @@ TEST(LinearMotion, TranslationBuildsNoTemporalNodesAndHitsAsBruteForce) {
 TEST(LinearMotion, RotationStillSplitsInTime) {
     BuildConfig cfg;
     cfg.parallel_threshold = 256;
-    EXPECT_GT(test::build_tree<8>(*moving_soup(Motion::Rotate), cfg).temporal_nodes.size(), 0u);
+    EXPECT_GT(test::build_tree<8>(*moving_soup(Motion::Rotate), cfg).counts.temporal_nodes, 0u);
 }
 
 }  // namespace

@@ -18,7 +18,7 @@ Bvh<N> build_tree(const Scene& scene, const BuildConfig& config) {
 /// Closest hit through the tree, with the leaf intersector the accel uses.
 template <int N>
 bool tree_intersect(const Scene& scene, const Bvh<N>& bvh, const Ray& ray, Hit& hit) {
-    LeafIntersector leaf(scene, bvh.prims.data(), ray, bvh.triangle_blocks.data(), bvh.two_step_blocks.data());
+    LeafIntersector leaf(scene, bvh.base(), ray);
     hit = Hit{};
     traverse_closest(bvh, ray, [&](NodeRef ref, float) { return leaf.closest(ref, hit); });
     return hit.valid();
@@ -28,9 +28,20 @@ bool tree_intersect(const Scene& scene, const Bvh<N>& bvh, const Ray& ray, Hit& 
 template <int N>
 std::vector<float> temporal_split_times(const Bvh<N>& bvh) {
     std::vector<float> times;
-    for (const auto& n : bvh.temporal_nodes)
-        for (int i = 0; i < N; ++i)
-            if (!n.child[i].is_empty()) times.push_back(n.time_lower[i]), times.push_back(std::min(n.time_upper[i], 1.0f));
+    std::vector<NodeRef> todo{bvh.root};
+    while (!todo.empty()) {
+        const NodeRef ref = todo.back();
+        todo.pop_back();
+        if (!ref.is_inner()) continue;
+        for (int i = 0; i < N; ++i) {
+            const NodeRef c = bvh.inner(ref).child[i];
+            if (c.is_empty()) continue;
+            todo.push_back(c);
+            if (ref.kind() != NodeRef::Temporal) continue;
+            const auto& n = bvh.temporal(ref);
+            times.push_back(n.time_lower[i]), times.push_back(std::min(n.time_upper[i], 1.0f));
+        }
+    }
     std::sort(times.begin(), times.end());
     times.erase(std::unique(times.begin(), times.end()), times.end());
     return times;

@@ -1,10 +1,13 @@
 #pragma once
-/// \file Moves a finished build out of its concurrent (task-order) arrays into the final Bvh arrays in
-/// depth-first order, a node's first child right after it. Parallel builds scatter neighbours across
-/// memory and traversal is bound by node and leaf fetches. One array at a time is copied and its source
-/// freed, so the extra memory is the largest single array, not a second tree.
+/// \file Moves a finished build out of its concurrent (task-order) arrays into the Bvh's one memory array in
+/// depth-first order, each node followed by its leaf children's lists (bvh.h). Parallel builds scatter
+/// neighbours across memory and traversal is bound by node and leaf fetches. The build arrays are freed once
+/// copied, so the extra memory is one more copy of the tree for a moment.
 
 #include <tbb/concurrent_vector.h>
+
+#include <cstring>
+#include <vector>
 
 #include "stbvh/bvh/bvh.h"
 
@@ -28,110 +31,110 @@ struct BuildArrays {
 };
 
 namespace detail {
+/// Two passes over the finished tree: `place` gives every node and leaf list its offset in the final memory
+/// (depth first; after each node the lists of its leaf children, then its inner children's subtrees) and
+/// rewrites the child refs in the build arrays; `copy` writes everything there.
 template <int N>
 class DepthFirstLayout {
    public:
-    explicit DepthFirstLayout(BuildArrays<N>& in)
-        : in_(in),
-          new_static_(in.static_nodes.size()),
-          new_spatial_(in.spatial_nodes.size()),
-          new_temporal_(in.temporal_nodes.size()) {}
+    explicit DepthFirstLayout(BuildArrays<N>& in) : in_(in) {}
 
-    /// Number the tree depth-first, rewriting child refs in place; returns the new root ref.
-    NodeRef number(NodeRef ref) {
+    /// Offsets for the subtree at `ref` (build indices), child refs rewritten in place; returns its new ref.
+    NodeRef place(NodeRef ref) {
+        if (ref.is_leaf()) return place_leaf(ref);
+        if (!ref.is_inner()) return ref;
+        const uint64_t unit = reserve(Bvh<N>::node_bytes(ref), sizeof(TreeLine));
+        items_.push_back({ref, unit});
+        NodeRef* child = node_children(ref);
+        for (int i = 0; i < N; ++i)
+            if (child[i].is_leaf()) child[i] = place_leaf(child[i]);
+        for (int i = 0; i < N; ++i)
+            if (child[i].is_inner()) child[i] = place(child[i]);
         switch (ref.kind()) {
-            case NodeRef::Leaf: {
-                const uint64_t first = next_prim_;
-                moves_.push_back({ref.leaf_first(), first, ref.leaf_count()});
-                next_prim_ += ref.leaf_count();
-                return NodeRef::leaf(first, ref.leaf_count());
-            }
-            case NodeRef::LeafTriangles: {
-                const uint64_t first = next_block_, blocks = (ref.leaf_count() + 3) / 4;
-                block_moves_.push_back({ref.leaf_first(), first, blocks});
-                next_block_ += blocks;
-                return NodeRef::leaf_triangles(first, ref.leaf_count());
-            }
-            case NodeRef::LeafTwoStepTriangles: {
-                const uint64_t first = next_two_step_, blocks = (ref.leaf_count() + 3) / 4;
-                two_step_moves_.push_back({ref.leaf_first(), first, blocks});
-                next_two_step_ += blocks;
-                return NodeRef::leaf_two_step_triangles(first, ref.leaf_count());
-            }
-            case NodeRef::Static: return number_inner(ref, in_.static_nodes, new_static_, next_static_, &NodeRef::static_node);
-            case NodeRef::Spatial: return number_inner(ref, in_.spatial_nodes, new_spatial_, next_spatial_, &NodeRef::spatial);
-            case NodeRef::Temporal:
-                return number_inner(ref, in_.temporal_nodes, new_temporal_, next_temporal_, &NodeRef::temporal);
-            default: return ref;
+            case NodeRef::Static: ++counts_.static_nodes; return NodeRef::static_node(unit);
+            case NodeRef::Spatial: ++counts_.spatial_nodes; return NodeRef::spatial(unit);
+            default: ++counts_.temporal_nodes; return NodeRef::temporal(unit);
         }
     }
 
-    /// Copy every array into its new order, freeing each source right after; returns the largest array's bytes.
-    size_t move_into(Bvh<N>& out) {
-        size_t largest = 0;
-        largest = std::max(largest, move_nodes(in_.static_nodes, new_static_, next_static_, out.static_nodes));
-        largest = std::max(largest, move_nodes(in_.spatial_nodes, new_spatial_, next_spatial_, out.spatial_nodes));
-        largest = std::max(largest, move_nodes(in_.temporal_nodes, new_temporal_, next_temporal_, out.temporal_nodes));
-        out.prims.resize(next_prim_);
-        for (const Move& m : moves_)
-            for (uint64_t i = 0; i < m.count; ++i) out.prims[m.to + i] = in_.prims[m.from + i];
-        largest = std::max(largest, out.prims.size() * sizeof(PrimEntry));
-        tbb::concurrent_vector<PrimEntry>().swap(in_.prims);
-        largest = std::max(largest, move_blocks(in_.triangle_blocks, block_moves_, next_block_, out.triangle_blocks));
-        largest = std::max(largest, move_blocks(in_.two_step_blocks, two_step_moves_, next_two_step_, out.two_step_blocks));
-        return largest;
+    /// Copy every node and list to its place in `out.memory`, then free the build arrays; returns the bytes held
+    /// beside one copy of the tree meanwhile (the build arrays: the whole tree).
+    size_t copy_into(Bvh<N>& out) {
+        out.memory.assign((units_ * kTreeUnit + sizeof(TreeLine) - 1) / sizeof(TreeLine), TreeLine{});
+        out.counts = counts_;
+        unsigned char* base = out.memory.data()->bytes;
+        for (const Item& it : items_) {
+            const NodeRef r = it.build_ref;
+            void* to = base + it.unit * kTreeUnit;
+            const uint64_t blocks = (r.leaf_count() + 3) / 4;
+            switch (r.kind()) {
+                case NodeRef::Static: std::memcpy(to, &in_.static_nodes[r.index()], sizeof(StaticNode<N>)); break;
+                case NodeRef::Spatial: std::memcpy(to, &in_.spatial_nodes[r.index()], sizeof(SpatialNode<N>)); break;
+                case NodeRef::Temporal: std::memcpy(to, &in_.temporal_nodes[r.index()], sizeof(TemporalNode<N>)); break;
+                case NodeRef::Leaf: copy_run(in_.prims, r.leaf_first(), r.leaf_count(), to); break;
+                case NodeRef::LeafTriangles: copy_run(in_.triangle_blocks, r.leaf_first(), blocks, to); break;
+                default: copy_run(in_.two_step_blocks, r.leaf_first(), blocks, to); break;
+            }
+        }
+        const size_t held = in_.bytes();
+        in_ = BuildArrays<N>();
+        return held;
     }
 
    private:
-    struct Move {
-        uint64_t from, to, count;
+    struct Item {
+        NodeRef build_ref;  ///< the item in the build arrays
+        uint64_t unit;      ///< its offset in the final memory
     };
 
-    template <class Node>
-    NodeRef number_inner(NodeRef ref, tbb::concurrent_vector<Node>& nodes, std::vector<uint32_t>& new_index,
-                         size_t& next, NodeRef (*make)(uint64_t)) {
-        const size_t index = next++;
-        new_index[ref.index()] = uint32_t(index);
-        Node& node = nodes[ref.index()];
-        for (int i = 0; i < N; ++i) node.child[i] = number(node.child[i]);
-        return make(index);
+    NodeRef place_leaf(NodeRef ref) {
+        const uint64_t unit = reserve(Bvh<N>::leaf_bytes(ref), kTreeUnit);
+        items_.push_back({ref, unit});
+        const uint64_t blocks = (ref.leaf_count() + 3) / 4;
+        switch (ref.kind()) {
+            case NodeRef::Leaf: counts_.prims += ref.leaf_count(); return NodeRef::leaf(unit, ref.leaf_count());
+            case NodeRef::LeafTriangles: counts_.triangle_blocks += blocks; return NodeRef::leaf_triangles(unit, ref.leaf_count());
+            default: counts_.two_step_blocks += blocks; return NodeRef::leaf_two_step_triangles(unit, ref.leaf_count());
+        }
     }
 
-    template <class Node>
-    static size_t move_nodes(tbb::concurrent_vector<Node>& from, const std::vector<uint32_t>& new_index, size_t count,
-                             HugeVector<Node>& to) {
-        to.resize(count);
-        for (size_t i = 0; i < from.size(); ++i) to[new_index[i]] = from[i];
-        tbb::concurrent_vector<Node>().swap(from);
-        return count * sizeof(Node);
+    /// Offset (units) of `bytes` more, starting on a multiple of `align` bytes.
+    uint64_t reserve(size_t bytes, size_t align) {
+        const uint64_t step = align / kTreeUnit;
+        const uint64_t unit = (units_ + step - 1) / step * step;
+        units_ = unit + (bytes + kTreeUnit - 1) / kTreeUnit;
+        return unit;
     }
 
-    /// Copy leaf blocks by their moves, free the source; returns the new array's bytes.
-    template <class Block>
-    static size_t move_blocks(tbb::concurrent_vector<Block>& from, const std::vector<Move>& moves, size_t count,
-                              HugeVector<Block>& to) {
-        to.resize(count);
-        for (const Move& m : moves)
-            for (uint64_t i = 0; i < m.count; ++i) to[m.to + i] = from[m.from + i];
-        tbb::concurrent_vector<Block>().swap(from);
-        return count * sizeof(Block);
+    NodeRef* node_children(NodeRef ref) {
+        switch (ref.kind()) {
+            case NodeRef::Static: return in_.static_nodes[ref.index()].child;
+            case NodeRef::Spatial: return in_.spatial_nodes[ref.index()].child;
+            default: return in_.temporal_nodes[ref.index()].child;
+        }
+    }
+
+    template <class T>
+    static void copy_run(const tbb::concurrent_vector<T>& from, uint64_t first, uint64_t count, void* to) {
+        T* out = static_cast<T*>(to);
+        for (uint64_t i = 0; i < count; ++i) out[i] = from[first + i];  // a concurrent_vector is not contiguous
     }
 
     BuildArrays<N>& in_;
-    std::vector<uint32_t> new_static_, new_spatial_, new_temporal_;
-    size_t next_static_ = 0, next_spatial_ = 0, next_temporal_ = 0;
-    uint64_t next_prim_ = 0, next_block_ = 0, next_two_step_ = 0;
-    std::vector<Move> moves_, block_moves_, two_step_moves_;
+    std::vector<Item> items_;
+    TreeCounts counts_;
+    uint64_t units_ = 0;
 };
 }  // namespace detail
 
-/// Fill `out`'s arrays from `in` in depth-first order of the tree at `root`; returns the new root and sets
-/// `extra_bytes` to the most memory held beyond one copy of the tree while doing so.
+/// Fill `out`'s memory from `in` in depth-first order of the tree at `root` (bvh.h: each node followed by its
+/// leaf children's lists) and free `in`; returns the new root and sets `extra_bytes` to the most memory held
+/// beyond one copy of the tree while doing so.
 template <int N>
 NodeRef depth_first_layout(BuildArrays<N>& in, NodeRef root, Bvh<N>& out, size_t& extra_bytes) {
     detail::DepthFirstLayout<N> layout(in);
-    const NodeRef new_root = layout.number(root);
-    extra_bytes = layout.move_into(out);
+    const NodeRef new_root = layout.place(root);
+    extra_bytes = layout.copy_into(out);
     return new_root;
 }
 

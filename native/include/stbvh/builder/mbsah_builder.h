@@ -57,7 +57,7 @@ class MbsahBuilder {
 
     /// Bytes of the built tree's arrays (what the build held at its end).
     size_t tree_bytes() const { return tree_bytes_; }
-    /// Memory beyond one tree held while moving it into depth-first order (the largest single array).
+    /// Memory beyond one tree held while moving it into depth-first order (the build arrays, one more tree).
     size_t layout_extra_bytes() const { return layout_extra_bytes_; }
 
    private:

@@ -5,7 +5,7 @@
 /// interpolated to the ray time in registers with the geometry's formula, then tested. Same hits as testing each
 /// primitive with intersect_prim, bit for bit (brute force does that).
 
-#include "stbvh/bvh/node_ref.h"
+#include "stbvh/bvh/bvh.h"
 #include "stbvh/bvh/triangle4_block.h"
 #include "stbvh/bvh/triangle4_two_step_block.h"
 #include "stbvh/geometry/prim_intersector.h"
@@ -16,10 +16,8 @@ namespace stbvh {
 /// Intersects the primitives of leaves for one ray.
 class LeafIntersector {
    public:
-    /// `prims`, `blocks` and `two_step` are the tree's primitive-entry, static-triangle and two-step-triangle arrays.
-    LeafIntersector(const Scene& scene, const PrimEntry* prims, const Ray& ray, const Triangle4Block* blocks = nullptr,
-                    const Triangle4TwoStepBlock* two_step = nullptr)
-        : scene_(scene), prims_(prims), blocks_(blocks), two_step_(two_step), lr_(ray) {}
+    /// `tree` is the start of the tree's memory (Bvh::base()): leaf references address their lists from it.
+    LeafIntersector(const Scene& scene, const unsigned char* tree, const Ray& ray) : scene_(scene), tree_(tree), lr_(ray) {}
 
     /// Closest hit in leaf `ref` (any kind) merged into `hit`; returns the new closest distance.
     STBVH_INLINE float closest(NodeRef ref, Hit& hit) {
@@ -28,11 +26,11 @@ class LeafIntersector {
         // Every block but the last is full: the lane count comes from the reference, not from the block.
         const int64_t count = int64_t(ref.leaf_count());
         if (ref.kind() == NodeRef::LeafTriangles) {
-            const Triangle4Block* b = blocks_ + ref.leaf_first();
+            const Triangle4Block* b = list<Triangle4Block>(ref.leaf_first());
             for (int64_t left = count; left > 0; left -= 4, ++b)
                 flush(b->tri, b->geom_id, b->prim_id, int(std::min<int64_t>(left, 4)), hit);
         } else {
-            const Triangle4TwoStepBlock* b = two_step_ + ref.leaf_first();
+            const Triangle4TwoStepBlock* b = list<Triangle4TwoStepBlock>(ref.leaf_first());
             for (int64_t left = count; left > 0; left -= 4, ++b)
                 flush(interpolate(*b), b->geom_id, b->prim_id, int(std::min<int64_t>(left, 4)), hit);
         }
@@ -46,36 +44,38 @@ class LeafIntersector {
         Hit hit;
         const int64_t count = int64_t(ref.leaf_count());
         if (ref.kind() == NodeRef::LeafTriangles) {
-            const Triangle4Block* b = blocks_ + ref.leaf_first();
+            const Triangle4Block* b = list<Triangle4Block>(ref.leaf_first());
             for (int64_t left = count; left > 0 && !hit.valid(); left -= 4, ++b)
                 flush(b->tri, b->geom_id, b->prim_id, int(std::min<int64_t>(left, 4)), hit);
         } else {
-            const Triangle4TwoStepBlock* b = two_step_ + ref.leaf_first();
+            const Triangle4TwoStepBlock* b = list<Triangle4TwoStepBlock>(ref.leaf_first());
             for (int64_t left = count; left > 0 && !hit.valid(); left -= 4, ++b)
                 flush(interpolate(*b), b->geom_id, b->prim_id, int(std::min<int64_t>(left, 4)), hit);
         }
         return hit.valid();
     }
 
-    /// Closest hit among prims [first, first + count) merged into `hit`; returns the new closest distance.
+    /// Closest hit among the `count` primitive entries at offset `first` merged into `hit`; returns the new closest distance.
     STBVH_INLINE float closest(uint64_t first, uint64_t count, Hit& hit) {
-        prefetch_vertices(first, count);
+        const PrimEntry* prims = list<PrimEntry>(first);
+        prefetch_vertices(prims, count);
         int n = 0;
         for (uint64_t i = 0; i < count; ++i) {
-            if (!gather(prims_[first + i], n, hit)) continue;
+            if (!gather(prims[i], n, hit)) continue;
             if (++n == 4) flush(n, hit), n = 0;
         }
         if (n) flush(n, hit);
         return std::min(lr_.ray.tfar, hit.t);
     }
 
-    /// True if any of prims [first, first + count) is hit.
+    /// True if any of the `count` primitive entries at offset `first` is hit.
     bool any(uint64_t first, uint64_t count) {
-        prefetch_vertices(first, count);
+        const PrimEntry* prims = list<PrimEntry>(first);
+        prefetch_vertices(prims, count);
         Hit hit;
         int n = 0;
         for (uint64_t i = 0; i < count; ++i) {
-            const PrimEntry e = prims_[first + i];
+            const PrimEntry e = prims[i];
             if (scene_.geometries[e.geom_id].type == GeometryType::Instance) {
                 if (occluded_prim(scene_, e, lr_)) return true;
                 continue;
@@ -94,6 +94,10 @@ class LeafIntersector {
     }
 
    private:
+    /// The leaf list of type T at unit offset `first` of the tree's memory.
+    template <class T>
+    STBVH_INLINE const T* list(uint64_t first) const { return reinterpret_cast<const T*>(tree_ + first * kTreeUnit); }
+
     /// The block's triangles at the ray time: lerp(step 0, step 1, f) lane by lane (vec.h's a * (1 - f) + b * f),
     /// with f from segment_rule over [0, 1] and one segment, as MotionGeometry::position_at computes it.
     STBVH_INLINE const Triangle4& interpolate(const Triangle4TwoStepBlock& b) {
@@ -107,9 +111,9 @@ class LeafIntersector {
     }
 
     /// Start the vertex loads of every triangle of the leaf at once (both steps of its segment).
-    STBVH_INLINE void prefetch_vertices(uint64_t first, uint64_t count) {
+    STBVH_INLINE void prefetch_vertices(const PrimEntry* prims, uint64_t count) {
         for (uint64_t i = 0; i < count; ++i) {
-            const PrimEntry& e = prims_[first + i];
+            const PrimEntry& e = prims[i];
             const MotionGeometry& g = scene_.geometries[e.geom_id];
             if (g.type != GeometryType::Triangles) continue;
             if (e.geom_id != cached_geom_) cached_geom_ = e.geom_id, seg_ = g.segment_at(lr_.ray.time);
@@ -152,9 +156,7 @@ class LeafIntersector {
 
    private:
     const Scene& scene_;
-    const PrimEntry* prims_;
-    const Triangle4Block* blocks_;
-    const Triangle4TwoStepBlock* two_step_;
+    const unsigned char* tree_;
     LeafRay lr_;
     Triangle4 block_;
     uint32_t geom_ids_[4], prim_ids_[4];

@@ -3,6 +3,7 @@
 /// tree never knows what a primitive is. Children are visited near to far.
 
 #include <algorithm>
+#include <cstdint>
 
 #include "stbvh/bvh/bvh.h"
 #include "stbvh/traverse/node_intersector.h"
@@ -23,28 +24,12 @@ struct StackEntry {
 
 /// Ask for all cache lines of a child (node or leaf list) ahead of its test (traversal is bound by fetches).
 template <int N>
-inline void prefetch_node(const Bvh<N>& bvh, NodeRef ref) {
-    if (ref.kind() == NodeRef::Leaf) {  // the leaf's primitive entries
-        const char* p = reinterpret_cast<const char*>(&bvh.prims[ref.leaf_first()]);
-        for (size_t off = 0; off < ref.leaf_count() * sizeof(PrimEntry); off += 64) __builtin_prefetch(p + off, 0, 3);
-        return;
-    }
-    if (ref.kind() == NodeRef::LeafTriangles) {  // the leaf's triangle blocks
-        const char* p = reinterpret_cast<const char*>(&bvh.triangle_blocks[ref.leaf_first()]);
-        const size_t bytes = (ref.leaf_count() + 3) / 4 * sizeof(Triangle4Block);
-        for (size_t off = 0; off < bytes; off += 64) __builtin_prefetch(p + off, 0, 3);
-        return;
-    }
-    if (ref.kind() == NodeRef::LeafTwoStepTriangles) {
-        const char* p = reinterpret_cast<const char*>(&bvh.two_step_blocks[ref.leaf_first()]);
-        const size_t bytes = (ref.leaf_count() + 3) / 4 * sizeof(Triangle4TwoStepBlock);
-        for (size_t off = 0; off < bytes; off += 64) __builtin_prefetch(p + off, 0, 3);
-        return;
-    }
-    if (!ref.is_inner()) return;
-    const char* p = reinterpret_cast<const char*>(&bvh.inner(ref));
-    const size_t bytes = ref.kind() == NodeRef::Static ? sizeof(StaticNode<N>) : sizeof(TemporalNode<N>);
-    for (size_t off = 0; off < bytes; off += 64) __builtin_prefetch(p + off, 0, 3);
+STBVH_INLINE void prefetch_node(const Bvh<N>& bvh, NodeRef ref) {
+    if (ref.is_empty()) return;
+    const unsigned char* p = bvh.base() + (ref.is_inner() ? ref.index() : ref.leaf_first()) * kTreeUnit;
+    const uintptr_t end = uintptr_t(p) + (ref.is_inner() ? Bvh<N>::node_bytes(ref) : Bvh<N>::leaf_bytes(ref));
+    for (uintptr_t line = uintptr_t(p) & ~uintptr_t(63); line < end; line += 64)  // leaf lists start on 16 bytes
+        __builtin_prefetch(reinterpret_cast<const void*>(line), 0, 3);
 }
 
 /// Hit mask of inner node `ref` of any kind, with one switch on its kind: finds the node in its array, tests it
@@ -54,17 +39,17 @@ STBVH_INLINE uint32_t intersect_inner(const Bvh<N>& bvh, NodeRef ref, const Node
                                       const NodeRef*& children) {
     switch (ref.kind()) {
         case NodeRef::Static: {
-            const StaticNode<N>& node = bvh.static_nodes[ref.index()];
+            const StaticNode<N>& node = bvh.static_node(ref);
             children = node.child;
             return intersect_node<N, false>(node, nr, tfar, dist);
         }
         case NodeRef::Spatial: {
-            const SpatialNode<N>& node = bvh.spatial_nodes[ref.index()];
+            const SpatialNode<N>& node = bvh.spatial(ref);
             children = node.child;
             return intersect_node<N, true>(node, nr, tfar, dist);
         }
         default: {
-            const TemporalNode<N>& node = bvh.temporal_nodes[ref.index()];
+            const TemporalNode<N>& node = bvh.temporal(ref);
             children = node.child;
             const uint32_t tm = time_mask(node, nr.time);
             return tm ? intersect_node<N, true>(node, nr, tfar, dist) & tm : 0u;
