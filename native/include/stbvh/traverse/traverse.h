@@ -57,10 +57,16 @@ STBVH_INLINE uint32_t intersect_inner(const Bvh<N>& bvh, NodeRef ref, const Node
     }
 }
 
+/// Does nothing with the inner nodes a traversal tests (benchmarks pass a counter instead).
+struct NoNodeVisit {
+    void operator()(NodeRef) const {}
+};
+
 /// Closest hit. `leaf(ref, tfar)` tests the primitives of leaf `ref` (any leaf kind) and returns the
-/// current closest distance (ray.tfar if none), which prunes the rest of the traversal.
-template <int N, class LeafFn>
-inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf) {
+/// current closest distance (ray.tfar if none), which prunes the rest of the traversal. `visit(ref)` sees every
+/// inner node tested.
+template <int N, class LeafFn, class NodeVisit = NoNodeVisit>
+inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf, NodeVisit&& visit = NodeVisit{}) {
     if (bvh.root.is_empty() || !bvh.root_range.contains_time(ray.time)) return;
     const NodeRay<N> nr(ray);
     float tfar = ray.tfar;
@@ -77,6 +83,7 @@ inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf) {
         NodeRef ref{e.bits};
         while (ref.is_inner()) {
             const NodeRef* children;
+            visit(ref);
             uint32_t mask = intersect_inner(bvh, ref, nr, box_far, dist, children);
             if (!mask) { ref = NodeRef::empty(); break; }
             int first = __builtin_ctz(mask);
