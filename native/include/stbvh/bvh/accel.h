@@ -27,7 +27,7 @@ struct AccelStats {
                                   ///< of the scene's box over the whole time range (one scale for every method)
     double build_seconds = 0.0;   ///< wall time of the build
     size_t peak_build_bytes = 0;  ///< most memory held at once during the build: references + tree, or the tree
-                                  ///< plus its largest array while it moves into depth-first order
+                                  ///< twice while it is copied into its final layout (bvh.h)
     size_t peak_reference_bytes = 0;  ///< most build references (PrimRef arrays) held at once while building one tree
     size_t primitives = 0;        ///< primitives in the scene
     size_t segments = 0;          ///< motion segments in the scene (a static primitive counts one)
