@@ -15,7 +15,11 @@
 ///                    [--no-inline-two-step (two-step triangles in primitive-entry leaves, not inline blocks)]
 ///                    [--paper-segments (the MBSAH counts every active segment, also of linear motion, as the paper)]
 ///                    [--sequential (BuildConfig::sequential_temporal)] [--min-leaf-size M (BuildConfig::min_leaf_size)]
-/// Scenes: static_tori, static_soup, mixed230k, sphere{1,3}turn_{outside,centre}, circle, mixed300k, crowd (by
+///                    [--no-spatial (no SBVH spatial splits)] [--spatial-budget B (most references per primitive)]
+///                    [--spatial-node-overlap F] [--spatial-min-refs M] (BuildConfig::spatial_node_overlap, spatial_min_refs)
+///                    [--spatial-ab (also stbvh w8 without spatial splits, traced in the same interleaved runs)]
+///                    [--embree-high (also Embree at RTC_BUILD_QUALITY_HIGH, its spatial split BVH, traced alike)]
+/// Scenes: static_tori, static_soup, static_slivers, mixed230k, sphere{1,3}turn_{outside,centre}, circle, mixed300k, crowd (by
 /// default) and herd (a real glTF model; with --all or --scene herd); the paper-like scenes of paper_scenes.h
 /// (paper_character, paper_translate, paper_rotate05, paper_rotate2, paper_crowd, paper_train; with --all, --scene
 /// or --paper). --paper runs those and circle and ends with the paper's Tables 2 and 3 on them (paper_table.h).
@@ -171,7 +175,9 @@ int main(int argc, char** argv) {
     float traversal_cost = -1.0f;  // < 0: BuildConfig's default
     int repeat = 1, runs = 1, kway = -1, min_leaf_size = -1;  // < 0: BuildConfig's default
     bool markdown = false, st_build = false, all_threads_runs = true, inline_static = true,
-         inline_two_step = true, paper_segments = false, sequential = false;
+         inline_two_step = true, paper_segments = false, spatial = true, spatial_ab = false, embree_high = false, sequential = false;
+    float spatial_budget = -1.0f, spatial_node_overlap = -1.0f;
+    int spatial_min_refs = -1;
     std::vector<std::string> only;
     std::string gltf_path = "../shared/scenes/Horse.glb";
     bool all = false, paper = false;
@@ -193,9 +199,16 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[i], "--paper-segments")) paper_segments = true;
         else if (!std::strcmp(argv[i], "--sequential")) sequential = true;
         else if (!std::strcmp(argv[i], "--min-leaf-size") && i + 1 < argc) min_leaf_size = std::atoi(argv[++i]);
+        else if (!std::strcmp(argv[i], "--no-spatial")) spatial = false;
+        else if (!std::strcmp(argv[i], "--spatial-ab")) spatial_ab = true;
+        else if (!std::strcmp(argv[i], "--embree-high")) embree_high = true;
+        else if (!std::strcmp(argv[i], "--spatial-budget") && i + 1 < argc) spatial_budget = float(std::atof(argv[++i]));
+        else if (!std::strcmp(argv[i], "--spatial-node-overlap") && i + 1 < argc) spatial_node_overlap = float(std::atof(argv[++i]));
+        else if (!std::strcmp(argv[i], "--spatial-min-refs") && i + 1 < argc) spatial_min_refs = std::atoi(argv[++i]);
         else {
             std::fprintf(stderr, "usage: %s [--rays N] [--scene NAME]... [--all] [--paper] [--gltf PATH] [--repeat K] [--runs R] [--markdown] "
-                         "[--st-build] [--no-all-threads] [--traversal-cost C_T] [--kway K] [--no-inline] [--no-inline-two-step] [--paper-segments] [--sequential] [--min-leaf-size M]\n", argv[0]);
+                         "[--st-build] [--no-all-threads] [--traversal-cost C_T] [--kway K] [--no-inline] [--no-inline-two-step] [--paper-segments] [--sequential] [--min-leaf-size M]\n"
+                         "       [--no-spatial] [--spatial-budget B] [--spatial-node-overlap F] [--spatial-min-refs M] [--spatial-ab] [--embree-high]\n", argv[0]);
             return 2;
         }
     }
@@ -214,6 +227,7 @@ int main(int argc, char** argv) {
     const std::vector<Maker> makers = {
         {"static_tori", [] { return bench::static_tori_scene(); }, true},
         {"static_soup", [] { return bench::static_soup_scene(); }, true},
+        {"static_slivers", [] { return bench::static_slivers_scene(); }, true},
         {"mixed230k", [] { return bench::mixed230k_scene(); }, true},
         {"sphere1turn_outside", [] { return bench::spinning_sphere_scene(1.0f, bench::RayOrigin::Outside); }, true},
         {"sphere1turn_centre", [] { return bench::spinning_sphere_scene(1.0f, bench::RayOrigin::Centre); }, true},
@@ -234,6 +248,8 @@ int main(int argc, char** argv) {
     std::vector<bench::paper::SceneFigures> paper_figures;
     struct Summary { std::string scene; double w8_e_st, w8_e_mt, w8_e_cam, w4_e_st, w8_ps_st, w8_ps_cam, bytes_e, bytes_ps, build_e, build1_e, sah; };
     std::vector<Summary> summary;
+    struct AbSummary { std::string scene; double st, mt, cam, off_e, bytes, build, sah_on, sah_off; };
+    std::vector<AbSummary> ab_summary;
     for (const Maker& maker : makers) {
         if (only.empty() ? !(maker.by_default || all) : std::find(only.begin(), only.end(), maker.name) == only.end()) continue;
         bench::BenchScene bs;
@@ -280,9 +296,18 @@ int main(int argc, char** argv) {
             cfg.count_linear_motion_once = !paper_segments;
             cfg.sequential_temporal = sequential;
             if (min_leaf_size > 0) cfg.min_leaf_size = min_leaf_size;
+            cfg.spatial_splits = spatial;
+            if (spatial_budget >= 1.0f) cfg.spatial_budget = spatial_budget;
+            if (spatial_node_overlap >= 0.0f) cfg.spatial_node_overlap = spatial_node_overlap;
+            if (spatial_min_refs >= 0) cfg.spatial_min_refs = spatial_min_refs;
             stbvh_build1 = build_accel(bs.scene, cfg)->stats().build_seconds;
             std::printf("   one-thread builds: embree3 %.3f s, stbvh w8 %.3f s (ratio %.3f)\n", embree_build1, stbvh_build1,
                         stbvh_build1 / embree_build1);
+            if (spatial_ab) {
+                cfg.spatial_splits = false;
+                const double off = build_accel(bs.scene, cfg)->stats().build_seconds;
+                std::printf("   one-thread build without spatial splits: stbvh w8 %.3f s (with / without %.3f)\n", off, stbvh_build1 / off);
+            }
         }
         {
             Row r;
@@ -294,10 +319,11 @@ int main(int argc, char** argv) {
             fns.push_back([&embree](const Ray& ray, Hit& h) { return embree.intersect(ray, h); });
             std::printf("   built embree3 in %.2f s\n", r.build_s);
         }
-        struct Config { const char* name; BuildMethod method; int width; };
-        const Config configs[] = {{"stbvh w4", BuildMethod::Stbvh, 4},
-                                  {"stbvh w8", BuildMethod::Stbvh, 8},
-                                  {"per_segment w8", BuildMethod::PerSegment, 8}};
+        struct Config { const char* name; BuildMethod method; int width; bool no_spatial = false; };
+        std::vector<Config> configs = {{"stbvh w4", BuildMethod::Stbvh, 4},
+                                       {"stbvh w8", BuildMethod::Stbvh, 8},
+                                       {"per_segment w8", BuildMethod::PerSegment, 8}};
+        if (spatial_ab) configs.push_back({"w8 no-spatial", BuildMethod::Stbvh, 8, true});
         std::vector<std::unique_ptr<Accel>> accels;
         for (const Config& c : configs) {
             BuildConfig cfg;
@@ -310,6 +336,11 @@ int main(int argc, char** argv) {
             cfg.count_linear_motion_once = !paper_segments;
             cfg.sequential_temporal = sequential;
             if (min_leaf_size > 0) cfg.min_leaf_size = min_leaf_size;
+            cfg.spatial_splits = spatial;
+            if (spatial_budget >= 1.0f) cfg.spatial_budget = spatial_budget;
+            if (spatial_node_overlap >= 0.0f) cfg.spatial_node_overlap = spatial_node_overlap;
+            if (spatial_min_refs >= 0) cfg.spatial_min_refs = spatial_min_refs;
+            if (c.no_spatial) cfg.spatial_splits = false;
             accels.push_back(build_accel(bs.scene, cfg));
             const Accel* accel = accels.back().get();
             const AccelStats& s = accel->stats();
@@ -329,11 +360,29 @@ int main(int argc, char** argv) {
             std::printf("   built %s in %.2f s\n", c.name, s.build_seconds);
             std::fflush(stdout);
         }
+        std::unique_ptr<bench::EmbreePeer> high;
+        size_t high_index = 0;
+        if (embree_high) {
+            bench::EmbreePeerOptions o;
+            o.quality = RTC_BUILD_QUALITY_HIGH;
+            high = std::make_unique<bench::EmbreePeer>(bs.scene, o);
+            Row r;
+            r.method = "embree3 high";
+            r.build_s = high->stats().build_seconds;
+            r.bytes = high->stats().bytes;
+            r.peak = high->stats().peak_bytes;
+            high_index = rows.size();
+            rows.push_back(r);
+            bench::EmbreePeer* peer = high.get();
+            fns.push_back([peer](const Ray& ray, Hit& h) { return peer->intersect(ray, h); });
+            std::printf("   built embree3 high in %.2f s\n", r.build_s);
+        }
         const size_t M = rows.size();
         std::vector<std::vector<Hit>> all_hits(M, std::vector<Hit>(rays.size()));
         // Per run: Mrays/s of every method (one thread, all threads, camera rays one thread); the table shows medians.
         std::vector<std::vector<double>> st(M), mt(M), cam(M);
-        std::vector<double> r_w8_e, r_w8_e_mt, r_w8_e_cam, r_w4_e, r_w8_ps, r_w8_ps_cam, r_w4_ps;
+        std::vector<double> r_w8_e, r_w8_e_mt, r_w8_e_cam, r_w4_e, r_w8_ps, r_w8_ps_cam, r_w4_ps, r_ab, r_ab_mt, r_ab_cam, r_ab_e, r_hi,
+            r_hi_cam, r_hi_e;
         for (int run = 0; run < runs; ++run) {
             const std::vector<double> s1 = trace_interleaved(fns, rays, 1, repeat, run == 0 ? &all_hits : nullptr);
             const std::vector<double> sc = trace_interleaved(fns, camera_rays, 1, repeat, nullptr);
@@ -350,6 +399,14 @@ int main(int argc, char** argv) {
             r_w8_ps.push_back(s1[3] / s1[2]);
             r_w4_ps.push_back(s1[3] / s1[1]);
             r_w8_ps_cam.push_back(sc[3] / sc[2]);
+            if (spatial_ab) {
+                r_ab.push_back(s1[4] / s1[2]), r_ab_mt.push_back(sm[4] / sm[2]), r_ab_cam.push_back(sc[4] / sc[2]);
+                r_ab_e.push_back(s1[0] / s1[4]);
+            }
+            if (embree_high) {
+                r_hi.push_back(s1[high_index] / s1[2]), r_hi_cam.push_back(sc[high_index] / sc[2]);
+                r_hi_e.push_back(s1[0] / s1[high_index]);
+            }
         }
         for (size_t m = 0; m < M; ++m) rows[m].st_mrays = median(st[m]), rows[m].mt_mrays = median(mt[m]);
         for (size_t m = 0; m < M; ++m) {
@@ -375,6 +432,22 @@ int main(int argc, char** argv) {
         std::printf("   bytes stbvh/per_segment: w4 %.3f, w8 %.3f;  stbvh w8/embree bytes %.3f;  build stbvh w8/embree (all threads) %.3f\n\n",
                     double(w4.bytes) / double(ps.bytes), double(w8.bytes) / double(ps.bytes), double(w8.bytes) / double(e.bytes),
                     w8.build_s / e.build_s);
+        if (spatial_ab) {
+            const Row& ns = rows[4];
+            std::printf("   spatial A/B: stbvh w8 / w8 no-spatial throughput one thread %.3f (runs:", median(r_ab));
+            for (double r : r_ab) std::printf(" %.3f", r);
+            std::printf("), all threads %.3f, camera %.3f; no-spatial / embree one thread %.3f; bytes %.3f, build %.3f, MBSAH %.2f / %.2f\n\n",
+                        median(r_ab_mt), median(r_ab_cam), median(r_ab_e), double(w8.bytes) / double(ns.bytes), w8.build_s / ns.build_s,
+                        w8.sah, ns.sah);
+            ab_summary.push_back({bs.name, median(r_ab), median(r_ab_mt), median(r_ab_cam), median(r_ab_e), double(w8.bytes) / double(ns.bytes),
+                                  w8.build_s / ns.build_s, w8.sah, ns.sah});
+        }
+        if (embree_high) {
+            const Row& hr = rows[high_index];
+            std::printf("   embree high (spatial splits): stbvh w8 / embree high one thread %.3f, camera %.3f; embree high / embree "
+                        "one thread %.3f; bytes w8 / embree high %.3f; build embree high / embree %.3f\n\n",
+                        median(r_hi), median(r_hi_cam), median(r_hi_e), double(w8.bytes) / double(hr.bytes), hr.build_s / e.build_s);
+        }
         summary.push_back({bs.name, median(r_w8_e), median(r_w8_e_mt), median(r_w8_e_cam), median(r_w4_e), median(r_w8_ps),
                            median(r_w8_ps_cam), double(w8.bytes) / double(e.bytes), double(w8.bytes) / double(ps.bytes),
                            w8.build_s / e.build_s, st_build ? stbvh_build1 / embree_build1 : -1.0, w8.sah});
@@ -397,6 +470,14 @@ int main(int argc, char** argv) {
         if (s.build1_e >= 0) std::snprintf(b1, sizeof b1, "%.2f", s.build1_e); else std::snprintf(b1, sizeof b1, "-");
         std::printf("| %s | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.2f | %s | %.2f |\n", s.scene.c_str(), s.w8_e_st,
                     s.w8_e_mt, s.w8_e_cam, s.w4_e_st, s.w8_ps_st, s.w8_ps_cam, s.bytes_e, s.bytes_ps, s.build_e, b1, s.sah);
+    }
+    if (spatial_ab) {
+        std::printf("\n== spatial splits A/B: stbvh w8 (default, spatial splits) against w8 without (medians of %d runs)\n\n", runs);
+        std::printf("| scene | on / off 1 thread | all threads | camera | off vs Embree 1 thread | bytes on / off | build on / off | MBSAH on | MBSAH off |\n");
+        std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+        for (const AbSummary& s : ab_summary)
+            std::printf("| %s | %.3f | %.3f | %.3f | %.3f | %.3f | %.2f | %.2f | %.2f |\n", s.scene.c_str(), s.st, s.mt, s.cam, s.off_e, s.bytes,
+                        s.build, s.sah_on, s.sah_off);
     }
     return 0;
 }

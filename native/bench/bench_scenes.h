@@ -548,6 +548,33 @@ inline BenchScene static_soup_scene(uint32_t seed = 5) {
     return {"static_soup", "static: 100k small overlapping triangles (size 0.25) in a cube of side 10", scene};
 }
 
+/// Static: 50k long thin triangles (length 1-4, width 0.01-0.04) in random directions in a cube of side 10: the
+/// case where every triangle's box is mostly empty space and object splits overlap (where SBVH spatial splits pay).
+inline BenchScene static_slivers_scene(uint32_t seed = 8) {
+    std::mt19937 rng(seed);
+    auto scene = std::make_shared<Scene>();
+    const uint32_t n = 50000;
+    MotionGeometry g;
+    g.type = GeometryType::Triangles;
+    g.steps = 1;
+    g.num_vertices = 3 * n;
+    g.num_prims = n;
+    g.positions.resize(g.num_vertices);
+    g.indices.resize(g.num_vertices);
+    for (uint32_t i = 0; i < n; ++i) {
+        const Vec3f c(test::uniform(rng, -5, 5), test::uniform(rng, -5, 5), test::uniform(rng, -5, 5));
+        const Vec3f along = test::random_unit(rng) * (0.5f * test::uniform(rng, 1.0f, 4.0f));
+        const Vec3f side = normalize(cross(along, test::random_unit(rng))) * test::uniform(rng, 0.01f, 0.04f);
+        g.positions[3 * i + 0] = c - along;
+        g.positions[3 * i + 1] = c + along;
+        g.positions[3 * i + 2] = c + side;
+        for (uint32_t k = 0; k < 3; ++k) g.indices[3 * i + k] = 3 * i + k;
+    }
+    g.finalize();
+    scene->geometries.push_back(std::move(g));
+    return {"static_slivers", "static: 50k long thin triangles (length 1-4, width 0.01-0.04), random directions, cube of side 10", scene};
+}
+
 /// About 230k triangles: the static soup, a 33-step rotor (100k triangles, two turns) and 20 crowd walkers (2-6 steps).
 inline BenchScene mixed230k_scene(uint32_t seed = 6) {
     std::mt19937 rng(seed);

@@ -282,6 +282,11 @@ BuildConfig read_config(const py::dict& kw, std::string method, int width, int t
             else if (key == "inline_static_triangles") c.inline_static_triangles = v.cast<bool>();
             else if (key == "count_linear_motion_once") c.count_linear_motion_once = v.cast<bool>();
             else if (key == "inline_two_step_triangles") c.inline_two_step_triangles = v.cast<bool>();
+            else if (key == "spatial_splits") c.spatial_splits = v.cast<bool>();
+            else if (key == "spatial_budget") c.spatial_budget = v.cast<float>();
+            else if (key == "spatial_alpha") c.spatial_alpha = v.cast<float>();
+            else if (key == "spatial_node_overlap") c.spatial_node_overlap = v.cast<float>();
+            else if (key == "spatial_min_refs") c.spatial_min_refs = v.cast<int>();
             else if (key == "parallel_threshold") c.parallel_threshold = v.cast<int>();
             else fail("unknown build setting '" + key + "'");
         } catch (const py::cast_error&) {
@@ -518,7 +523,8 @@ void bind_accel(py::module_& m) {
             "progress (None, or progress(fraction) called about every 50 ms; returning False raises stbvh.Cancelled),\n"
             "and BuildConfig fields as keywords (theta, lambda, traversal_cost, intersection_cost, min_leaf_size,\n"
             "max_leaf_size, max_bins, max_depth, temporal_splits, kway_temporal, kway_theta, inline_static_triangles,\n"
-            "inline_two_step_triangles, count_linear_motion_once, sequential_temporal, sequential_min_refs, parallel_threshold).\n"
+            "inline_two_step_triangles, count_linear_motion_once, spatial_splits, spatial_budget, spatial_alpha,\n"
+            "spatial_node_overlap, spatial_min_refs, sequential_temporal, sequential_min_refs, parallel_threshold).\n"
             "memory_limit: bytes (0 = none; default half of physical memory): a\n"
             "scene whose own arrays plus estimated build bytes exceed it is refused with MemoryError; running out of memory while building\n"
             "raises MemoryError too.");

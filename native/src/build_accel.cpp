@@ -177,6 +177,10 @@ std::unique_ptr<Accel> build_accel(std::shared_ptr<const Scene> scene, const Bui
     if (config.sah_block_size < 1 || config.sah_block_size > 64) throw std::invalid_argument("sah_block_size must be in [1, 64]");
     if (config.max_bins < 2 || config.max_bins > kMaxBins) throw std::invalid_argument("max_bins must be in [2, 32]");
     if (config.max_depth < 1 || config.max_depth > 120) throw std::invalid_argument("max_depth must be in [1, 120]");
+    if (!(config.spatial_budget >= 1.0f && config.spatial_budget <= 16.0f) || !(config.spatial_alpha >= 0.0f && config.spatial_alpha <= 1.0f) ||
+        !(config.spatial_node_overlap >= 0.0f && config.spatial_node_overlap <= 1.0f))
+        throw std::invalid_argument("need 1 <= spatial_budget <= 16, 0 <= spatial_alpha <= 1 and 0 <= spatial_node_overlap <= 1");
+    if (config.spatial_min_refs < 2) throw std::invalid_argument("spatial_min_refs must be >= 2");
     if (config.method == BuildMethod::Brute) return std::make_unique<BruteAccel>(std::move(scene));
 
     auto build = [&]() -> std::unique_ptr<Accel> {

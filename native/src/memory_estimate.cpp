@@ -14,6 +14,8 @@ size_t estimate_build_bytes(const Scene& scene, const BuildConfig& config) {
     for (const MotionGeometry& g : scene.geometries) {
         const size_t per_prim = trees > 1 ? trees : std::max<size_t>(g.segments(), 1);
         refs += size_t(g.num_prims) * per_prim;
+        // Spatial splits add at most (spatial_budget - 1) references per primitive to each tree.
+        if (config.spatial_splits) refs += size_t(double(std::max(config.spatial_budget - 1.0f, 0.0f)) * double(g.num_prims)) * trees;
     }
     return refs * kEstimateBytesPerReference + kEstimateFixedBytes;
 }

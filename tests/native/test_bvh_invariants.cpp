@@ -1,6 +1,7 @@
 // Tree invariants of the STBVH on random scenes: every active segment of every primitive lies inside
 // every ancestor's interpolated bounds over that ancestor's time range; time ranges nest; the leaves
-// holding a primitive cover its whole lifetime (temporal splits partition time, nothing is lost).
+// holding a primitive cover its whole lifetime (temporal splits partition time, nothing is lost). Static triangles
+// may be chopped by spatial splits; their coverage is tested in test_spatial_splits.cpp.
 
 #include <gtest/gtest.h>
 
@@ -70,6 +71,9 @@ class InvariantChecker {
             const MotionGeometry& g = scene_.geometries[e.geom_id];
             const TimeRange live = intersect(range, g.time_range);
             ASSERT_FALSE(live.is_empty()) << "leaf holds a primitive that is not alive in its time range";
+            // Spatial splits chop static triangles (each leaf bounds only its part): test_spatial_splits.cpp checks
+            // that the leaves holding one cover all of it.
+            if (g.type == GeometryType::Triangles && g.steps == 1) continue;
             // Sample the live range densely, plus every time step inside it.
             std::vector<float> times;
             for (int i = 0; i <= 24; ++i) times.push_back(live.lower + live.size() * float(i) / 24.0f);

@@ -258,3 +258,35 @@ def test_static_geometry_gets_static_nodes():
     s.add_triangles(p + np.float32(6), t)
     st = s.build().stats
     assert st["static_nodes"] > 0 and st["spatial_nodes"] > 0
+
+
+def test_spatial_split_keywords():
+    """Spatial splits (on by default) reference long thin static triangles more than once, within spatial_budget;
+    off, every triangle is referenced once; hits equal brute force either way; bad values raise ValueError."""
+    rng = np.random.default_rng(5)
+    n = 3000
+    centre = rng.uniform(-1, 1, (n, 1, 3))
+    along = rng.normal(size=(n, 1, 3))
+    along *= rng.uniform(0.25, 1.0, (n, 1, 1)) / np.linalg.norm(along, axis=2, keepdims=True)
+    side = np.cross(along, rng.normal(size=(n, 1, 3)))
+    side *= 0.01 / np.linalg.norm(side, axis=2, keepdims=True)
+    p = np.concatenate([centre - along, centre + along, centre + side], axis=1).reshape(-1, 3).astype(np.float32)
+    s = stbvh.Scene()
+    s.add_triangles(p, np.arange(3 * n, dtype=np.int32).reshape(-1, 3))
+    on = s.build(spatial_min_refs=16, spatial_budget=1.5)
+    off = s.build(spatial_splits=False)
+    assert off.stats["leaf_refs"] == n
+    assert n < on.stats["leaf_refs"] <= 1.5 * n
+    org = rng.uniform(-1, 1, (2000, 3)).astype(np.float32)
+    d = rng.normal(size=(2000, 3)).astype(np.float32)
+    t = rng.uniform(0, 1, 2000).astype(np.float32)
+    brute = s.build(method="brute").intersect(org, d, t)
+    assert (brute["prim_id"] >= 0).sum() > 500
+    for accel in (on, off):
+        hits = accel.intersect(org, d, t)
+        for key in ("t", "prim_id", "u", "v"):
+            np.testing.assert_array_equal(hits[key], brute[key])
+    for bad, message in (({"spatial_budget": 0.5}, "spatial_budget"), ({"spatial_node_overlap": 2.0}, "spatial_node_overlap"),
+                         ({"spatial_min_refs": 1}, "spatial_min_refs")):
+        with pytest.raises(ValueError, match=message):
+            s.build(**bad)

@@ -40,6 +40,13 @@ struct BuildConfig {
                                    ///< split cannot shrink its bounds (false: the paper's count; RESULTS.md, issue 12)
     bool inline_static_triangles = true;  ///< leaves of static triangles store their vertices inline (triangle4_block.h)
     bool inline_two_step_triangles = true;  ///< leaves of two-step triangles store both steps inline (triangle4_two_step_block.h)
+    bool spatial_splits = true;    ///< SBVH spatial splits of static triangle sets (spatial_split.h; Stich et al. 2009)
+    float spatial_budget = 2.0f;   ///< ... at most this many references per primitive in all (the duplication budget)
+    float spatial_alpha = 1e-5f;   ///< ... tried only where the object split's halves overlap by more than this share
+                                   ///< of the root's area (Stich et al.'s alpha)
+    float spatial_node_overlap = 0.5f;  ///< ... and by at least this share of the set's own area (Embree: 0.2; 0.5
+                                   ///< leaves soups and meshes as they were, where spatial splits did not pay: RESULTS.md)
+    int spatial_min_refs = 1024;   ///< ... in sets of at least this many references (binning small sets costs build time)
     bool sequential_temporal = false;  ///< temporal splits of sets of sequential_min_refs or more make no arrays: the
                                    ///< intervals are built one after the other, each re-bounding its parent's slice in
                                    ///< place (peak build memory: one reference array; such intervals are not split again

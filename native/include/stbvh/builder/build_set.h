@@ -22,6 +22,7 @@ struct SetInfo {
     uint32_t max_segments = 0;     ///< most total segments of any primitive
     uint32_t max_segments_geom = 0;///< geometry of that primitive (its steps align temporal splits)
     bool static_bounds = true;     ///< every primitive's bounds are bit for bit the same at both ends of the range
+    bool static_triangles = true;  ///< every primitive is a triangle of a one-step geometry (spatial splits clip those)
 
     void merge(const SetInfo& o) {
         lbounds.extend(o.lbounds);
@@ -30,6 +31,7 @@ struct SetInfo {
         min_segment_size = std::min(min_segment_size, o.min_segment_size);
         if (o.max_segments > max_segments) max_segments = o.max_segments, max_segments_geom = o.max_segments_geom;
         static_bounds &= o.static_bounds;
+        static_triangles &= o.static_triangles;
     }
 };
 
@@ -39,6 +41,7 @@ struct BuildSet {
     size_t begin = 0, end = 0;
     TimeRange range;
     SetInfo info;
+    size_t spare = 0;  ///< references spatial splits below this set may still add (its share of the duplication budget)
 
     size_t size() const { return end - begin; }
     PrimRef* data() const { return refs->data() + begin; }
@@ -65,7 +68,9 @@ struct SetInfoAccumulator {
         empty = false;
         info.centers.extend(p.center());
         info.segments += p.active_segments;
-        info.min_segment_size = std::min(info.min_segment_size, segment_duration(scene.geometries[p.geom_id]));
+        const MotionGeometry& g = scene.geometries[p.geom_id];
+        info.min_segment_size = std::min(info.min_segment_size, segment_duration(g));
+        info.static_triangles &= g.type == GeometryType::Triangles && g.steps == 1;
         if (p.total_segments > info.max_segments) info.max_segments = p.total_segments, info.max_segments_geom = p.geom_id;
         info.static_bounds &= std::memcmp(&p.lbounds.bounds0, &p.lbounds.bounds1, sizeof(BBox3f)) == 0;
     }

@@ -1,8 +1,8 @@
 #pragma once
 /// \file The STBVH builder (paper, algorithm 1) producing N-wide nodes directly: a node starts with one
-/// child holding the whole set, and the child of largest area is split (object or temporal split, by
-/// the MBSAH) until N children exist. Children that used a temporal split, or whose range shrank, make
-/// the node spatial-temporal. Subtrees are built in parallel with TBB.
+/// child holding the whole set, and the child of largest area is split (object, temporal or, for static
+/// triangles, spatial split, by the MBSAH) until N children exist. Children that used a temporal split, or
+/// whose range shrank, make the node spatial-temporal. Subtrees are built in parallel with TBB.
 
 #include <tbb/concurrent_vector.h>
 #include <tbb/task_group.h>
@@ -12,6 +12,7 @@
 #include "stbvh/builder/build_config.h"
 #include "stbvh/builder/object_split.h"
 #include "stbvh/builder/kway_temporal_split.h"
+#include "stbvh/builder/spatial_split.h"
 #include "stbvh/builder/temporal_split.h"
 #include "stbvh/bvh/bvh.h"
 #include "stbvh/builder/depth_first_layout.h"
@@ -42,6 +43,8 @@ class MbsahBuilder {
         }
         root.end = root.refs->size();
         root.info = compute_set_info(scene_, root.data(), root.size());
+        if (config_.spatial_splits) root.spare = size_t(double(std::max(config_.spatial_budget - 1.0f, 0.0f)) * double(root.size()));
+        min_overlap_ = config_.spatial_alpha * root.info.lbounds.center_box().half_area();
 
         Bvh<N> bvh;
         bvh.root_range = alive;
@@ -63,8 +66,9 @@ class MbsahBuilder {
    private:
     /// How a set is to be handled.
     struct Split {
-        enum Kind { Leaf, Object, Temporal, KWay, Median } kind = Leaf;
+        enum Kind { Leaf, Object, Temporal, KWay, Spatial, Median } kind = Leaf;
         ObjectSplit object;
+        SpatialSplit spatial;
         float time = 0.0f;
         KWaySplit kway;
         /// For a Leaf: the kind the cheapest split has (its object, time or kway fields are set), used when
@@ -116,6 +120,11 @@ class MbsahBuilder {
         const ObjectSplit os = find_object_split(set, config_.max_bins, config_.sah_block_size);
         const float object_cost = os.valid() ? base + config_.intersection_cost * os.cost * set.range.size() : kInf;
         if (offer(Split::Object, object_cost)) s.object = os;
+        // SBVH: cut space where the object split's halves overlap (static triangles, within the duplication budget).
+        if (set.spare > 0 && set.info.static_triangles && n >= size_t(config_.spatial_min_refs)) {
+            const SpatialSplit ss = find_spatial_split(scene_, set, os, min_overlap_, config_.spatial_node_overlap, config_.sah_block_size);
+            if (ss.valid() && offer(Split::Spatial, base + config_.intersection_cost * ss.cost * set.range.size())) s.spatial = ss;
+        }
 
         if (config_.temporal_splits && !(object_cost < config_.theta * leaf_cost) &&
             set.range.size() > 1.01f * set.info.min_segment_size) {
@@ -149,8 +158,10 @@ class MbsahBuilder {
     /// Split a child into two (either side may be empty after a temporal split).
     void perform(Child& c, BuildSet& a, BuildSet& b) {
         BuildSet& set = c.set;
+        if (c.split.kind == Split::Spatial) return perform_spatial_split(scene_, set, c.split.spatial, &counter_, a, b);
         if (c.split.kind == Split::Temporal) {
             perform_temporal_split(scene_, set, c.split.time, &counter_, config_.count_linear_motion_once, a, b);
+            share_spare(set.spare, a, b);
             return;
         }
         PrimRef* begin = set.data();
@@ -167,9 +178,17 @@ class MbsahBuilder {
         a.range = b.range = set.range;
         a.begin = set.begin, a.end = set.begin + nl;
         b.begin = set.begin + nl, b.end = set.end;
+        share_spare(set.spare, a, b);
         if (fused) return;
         a.info = compute_set_info(scene_, a.data(), a.size());
         b.info = compute_set_info(scene_, b.data(), b.size());
+    }
+
+    /// Share a set's duplication budget between its two halves in proportion to their sizes.
+    static void share_spare(size_t spare, BuildSet& a, BuildSet& b) {
+        const size_t n = a.size() + b.size();
+        a.spare = n ? size_t(double(spare) * double(a.size()) / double(n)) : 0;
+        b.spare = spare - a.spare;
     }
 
     /// Replace child `pick` by the intervals of its k-way split (as many as the node has room for: every
@@ -184,6 +203,7 @@ class MbsahBuilder {
         times[++parts] = ks.times[ks.count];
         if (sequential(children[pick].set)) return split_lazily(children, pick, count, times, parts, depth);
         BuildSet sets[kMaxKWay];
+        const size_t spare = children[pick].set.spare;
         perform_kway_temporal_split(scene_, children[pick].set, times, parts, &counter_, config_.count_linear_motion_once, sets);
         bool placed = false;
         for (int i = 0; i < parts; ++i) {
@@ -191,6 +211,7 @@ class MbsahBuilder {
             Child& c = placed ? children[count++] : children[pick];
             placed = true;
             c.set = std::move(sets[i]);
+            c.set.spare = spare / size_t(parts);
             c.split = find_split(c.set, depth + 1);
         }
         return count;
@@ -450,6 +471,7 @@ class MbsahBuilder {
     MemoryCounter& counter_;
     BuildArrays<N> arrays_;  ///< nodes and leaf lists in allocation order, until depth_first_layout
     size_t tree_bytes_ = 0, layout_extra_bytes_ = 0;
+    float min_overlap_ = 0.0f;  ///< half area the object split's halves must overlap by for a spatial split to be tried
 };
 
 }  // namespace stbvh

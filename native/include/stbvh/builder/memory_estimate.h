@@ -12,7 +12,8 @@ namespace stbvh {
 /// depth-first copy; the scene's own vertex data is not included):
 ///   references = sum over geometries of primitives * max(segments, 1) (every motion segment its own reference:
 ///                the worst temporal duplication), or primitives * global segments for per_segment (every tree
-///                holds every primitive);
+///                holds every primitive), plus (spatial_budget - 1) * primitives per tree with spatial splits on
+///                (the most duplicates their budget allows);
 ///   bytes      = references * kEstimateBytesPerReference + kEstimateFixedBytes.
 /// The per-reference figure is the largest measured peak per primitive segment (110 bytes, static to 65 steps,
 /// widths 4 and 8) with a 45% margin; tests/python/test_memory_limit.py checks it stays above the measured peak.

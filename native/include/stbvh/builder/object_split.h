@@ -18,6 +18,7 @@ struct ObjectSplit {
     int axis = -1, pos = 0;
     float offset = 0.0f, scale = 0.0f;  ///< bin(c) = clamp(int((c - offset) * scale), 0, bins - 1)
     int bins = 0;
+    BBox3f left_box, right_box;  ///< the halves' bounds at the centre time (the spatial split's overlap test)
     bool valid() const { return axis >= 0; }
     int bin_of(const PrimRef& p) const {
         const int b = int((p.center()[axis] - offset) * scale);
@@ -87,6 +88,7 @@ inline ObjectSplit find_object_split(const BuildSet& set, int max_bins, int bloc
         // Right-to-left sweep of areas and counts, then the left-to-right cost sweep.
         std::array<float, kMaxBins> right_cost{};
         std::array<size_t, kMaxBins> right_count{};
+        std::array<SimdLBBox, kMaxBins> right_bounds;
         SimdLBBox acc;
         acc.clear();
         size_t cnt = 0;
@@ -95,6 +97,7 @@ inline ObjectSplit find_object_split(const BuildSet& set, int max_bins, int bloc
             cnt += all.segments[a][b];
             right_cost[b] = acc.center_half_area() * sah_blocks(cnt, block);
             right_count[b] = cnt;
+            right_bounds[b] = acc;
         }
         acc.clear();
         cnt = 0;
@@ -103,7 +106,8 @@ inline ObjectSplit find_object_split(const BuildSet& set, int max_bins, int bloc
             cnt += all.segments[a][b - 1];
             if (cnt == 0 || right_count[b] == 0) continue;
             const float cost = acc.center_half_area() * sah_blocks(cnt, block) + right_cost[b];
-            if (cost < best.cost) best = {cost, a, b, cb.lower[a], scale[a], bins};
+            if (cost < best.cost)
+                best = {cost, a, b, cb.lower[a], scale[a], bins, acc.get().center_box(), right_bounds[b].get().center_box()};
         }
     }
     return best;
