@@ -100,10 +100,10 @@ template <int N>
 size_t check_tree(const Scene& scene, const BuildConfig& cfg) {
     const Bvh<N> bvh = test::build_tree<N>(scene, cfg);
     const LeafBoxes<N> leaves(scene, bvh);
-    EXPECT_GT(bvh.triangle_blocks.size(), 0u) << "static triangles should stay in inline blocks";
+    EXPECT_GT(bvh.counts.triangle_blocks, 0u) << "static triangles should stay in inline blocks";
     EXPECT_EQ(leaves.boxes.size(), static_triangle_count(scene)) << "every static triangle is in some leaf";
     EXPECT_GE(leaves.references, scene.num_prims());
-    if (bvh.temporal_nodes.empty())  // (temporal splits copy references too)
+    if (bvh.counts.temporal_nodes == 0)  // (temporal splits copy references too)
         EXPECT_LE(double(leaves.references), double(cfg.spatial_budget) * double(scene.num_prims())) << "the budget holds";
     // Coverage: points of every static triangle (vertices, edge points, interior) lie in some leaf's allowed box.
     std::mt19937 rng(9);
