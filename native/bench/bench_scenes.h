@@ -507,28 +507,6 @@ inline MotionGeometry static_mesh(const MeshData& mesh, Vec3f offset, Vec3f axis
     return g;
 }
 
-/// `n` small overlapping triangles with random corners within `size` of random centres in a cube of half size
-/// `half`: the "soup" where every box overlaps many others.
-inline MotionGeometry triangle_soup(uint32_t n, float half, float size, uint32_t seed) {
-    std::mt19937 rng(seed);
-    MotionGeometry g;
-    g.type = GeometryType::Triangles;
-    g.steps = 1;
-    g.num_vertices = 3 * n;
-    g.num_prims = n;
-    g.positions.resize(g.num_vertices);
-    g.indices.resize(g.num_vertices);
-    for (uint32_t i = 0; i < n; ++i) {
-        const Vec3f c(test::uniform(rng, -half, half), test::uniform(rng, -half, half), test::uniform(rng, -half, half));
-        for (uint32_t k = 0; k < 3; ++k) {
-            g.positions[3 * i + k] = c + test::random_unit(rng) * (size * test::uniform(rng, 0.3f, 1.0f));
-            g.indices[3 * i + k] = 3 * i + k;
-        }
-    }
-    g.finalize();
-    return g;
-}
-
 /// Static: 20 tori of 10,000 triangles each (200k), randomly placed and oriented, overlapping in places.
 inline BenchScene static_tori_scene(uint32_t seed = 4) {
     std::mt19937 rng(seed);
@@ -544,34 +522,15 @@ inline BenchScene static_tori_scene(uint32_t seed = 4) {
 /// Static: 100k small overlapping triangles in a cube.
 inline BenchScene static_soup_scene(uint32_t seed = 5) {
     auto scene = std::make_shared<Scene>();
-    scene->geometries.push_back(triangle_soup(100000, 5.0f, 0.25f, seed));
+    scene->geometries.push_back(test::triangle_soup(100000, 5.0f, 0.25f, seed));
     return {"static_soup", "static: 100k small overlapping triangles (size 0.25) in a cube of side 10", scene};
 }
 
 /// Static: 50k long thin triangles (length 1-4, width 0.01-0.04) in random directions in a cube of side 10: the
 /// case where every triangle's box is mostly empty space and object splits overlap (where SBVH spatial splits pay).
 inline BenchScene static_slivers_scene(uint32_t seed = 8) {
-    std::mt19937 rng(seed);
     auto scene = std::make_shared<Scene>();
-    const uint32_t n = 50000;
-    MotionGeometry g;
-    g.type = GeometryType::Triangles;
-    g.steps = 1;
-    g.num_vertices = 3 * n;
-    g.num_prims = n;
-    g.positions.resize(g.num_vertices);
-    g.indices.resize(g.num_vertices);
-    for (uint32_t i = 0; i < n; ++i) {
-        const Vec3f c(test::uniform(rng, -5, 5), test::uniform(rng, -5, 5), test::uniform(rng, -5, 5));
-        const Vec3f along = test::random_unit(rng) * (0.5f * test::uniform(rng, 1.0f, 4.0f));
-        const Vec3f side = normalize(cross(along, test::random_unit(rng))) * test::uniform(rng, 0.01f, 0.04f);
-        g.positions[3 * i + 0] = c - along;
-        g.positions[3 * i + 1] = c + along;
-        g.positions[3 * i + 2] = c + side;
-        for (uint32_t k = 0; k < 3; ++k) g.indices[3 * i + k] = 3 * i + k;
-    }
-    g.finalize();
-    scene->geometries.push_back(std::move(g));
+    scene->geometries.push_back(test::triangle_slivers(50000, 5.0f, 1.0f, 4.0f, 0.01f, 0.04f, seed));
     return {"static_slivers", "static: 50k long thin triangles (length 1-4, width 0.01-0.04), random directions, cube of side 10", scene};
 }
 
@@ -579,7 +538,7 @@ inline BenchScene static_slivers_scene(uint32_t seed = 8) {
 inline BenchScene mixed230k_scene(uint32_t seed = 6) {
     std::mt19937 rng(seed);
     auto scene = std::make_shared<Scene>();
-    scene->geometries.push_back(triangle_soup(100000, 5.0f, 0.25f, seed));
+    scene->geometries.push_back(test::triangle_soup(100000, 5.0f, 0.25f, seed));
     CurvedMotion rotor;
     rotor.center = Vec3f(0.0f, 8.0f, 0.0f);
     rotor.spin_axis = normalize(Vec3f(0.1f, 1.0f, 0.05f));

@@ -76,6 +76,47 @@ inline Vec3f random_unit(std::mt19937& rng) {
     return {r * std::cos(phi), r * std::sin(phi), z};
 }
 
+/// `n` static triangles with separate corners, `corners(rng, i)` giving triangle i's three: the body of the soups.
+template <class Corners>
+inline MotionGeometry separate_triangles(uint32_t n, std::mt19937& rng, Corners corners) {
+    MotionGeometry g;
+    g.type = GeometryType::Triangles;
+    g.steps = 1;
+    g.num_vertices = 3 * n;
+    g.num_prims = n;
+    g.positions.resize(g.num_vertices);
+    g.indices.resize(g.num_vertices);
+    for (uint32_t i = 0; i < n; ++i) {
+        corners(rng, &g.positions[3 * i]);
+        for (uint32_t k = 0; k < 3; ++k) g.indices[3 * i + k] = 3 * i + k;
+    }
+    g.finalize();
+    return g;
+}
+
+/// `n` small overlapping triangles with random corners within `size` of random centres in a cube of half size
+/// `half`: the "soup" where every box overlaps many others.
+inline MotionGeometry triangle_soup(uint32_t n, float half, float size, uint32_t seed) {
+    std::mt19937 rng(seed);
+    return separate_triangles(n, rng, [&](std::mt19937& r, Vec3f* p) {
+        const Vec3f c(uniform(r, -half, half), uniform(r, -half, half), uniform(r, -half, half));
+        for (int k = 0; k < 3; ++k) p[k] = c + random_unit(r) * (size * uniform(r, 0.3f, 1.0f));
+    });
+}
+
+/// `n` long thin triangles (length in [min_length, max_length], width in [min_width, max_width]) in random
+/// directions around random centres in a cube of half size `half`: where spatial splits pay.
+inline MotionGeometry triangle_slivers(uint32_t n, float half, float min_length, float max_length, float min_width,
+                                       float max_width, uint32_t seed) {
+    std::mt19937 rng(seed);
+    return separate_triangles(n, rng, [&](std::mt19937& r, Vec3f* p) {
+        const Vec3f c(uniform(r, -half, half), uniform(r, -half, half), uniform(r, -half, half));
+        const Vec3f along = random_unit(r) * (0.5f * uniform(r, min_length, max_length));
+        const Vec3f side = normalize(cross(along, random_unit(r))) * uniform(r, min_width, max_width);
+        p[0] = c - along, p[1] = c + along, p[2] = c + side;
+    });
+}
+
 namespace detail {
 
 using test::uniform;

@@ -15,43 +15,17 @@
 namespace stbvh {
 namespace {
 
-/// `n` static triangles: small ones of size `size` around random centres (a soup), or, with `slivers`, long thin
-/// ones (length 0.5-2, width 0.005-0.02) in random directions; all in a cube of half side 1.
-MotionGeometry static_triangles(uint32_t seed, uint32_t n, float size, bool slivers) {
-    std::mt19937 rng(seed);
-    MotionGeometry g;
-    g.type = GeometryType::Triangles;
-    g.steps = 1;
-    g.num_vertices = 3 * n;
-    g.num_prims = n;
-    g.positions.resize(g.num_vertices);
-    g.indices.resize(g.num_vertices);
-    for (uint32_t i = 0; i < n; ++i) {
-        const Vec3f c(test::uniform(rng, -1, 1), test::uniform(rng, -1, 1), test::uniform(rng, -1, 1));
-        for (uint32_t k = 0; k < 3; ++k) g.indices[3 * i + k] = 3 * i + k;
-        if (slivers) {
-            const Vec3f along = test::random_unit(rng) * (0.5f * test::uniform(rng, 0.5f, 2.0f));
-            const Vec3f side = normalize(cross(along, test::random_unit(rng))) * test::uniform(rng, 0.005f, 0.02f);
-            g.positions[3 * i + 0] = c - along, g.positions[3 * i + 1] = c + along, g.positions[3 * i + 2] = c + side;
-        } else {
-            for (uint32_t k = 0; k < 3; ++k) g.positions[3 * i + k] = c + test::random_unit(rng) * (size * test::uniform(rng, 0.3f, 1.0f));
-        }
-    }
-    g.finalize();
-    return g;
-}
-
 /// The test scenes: a soup, slivers, and slivers beside moving geometry and curves (a random scene).
 std::vector<std::shared_ptr<Scene>> test_scenes() {
     auto soup = std::make_shared<Scene>(), slivers = std::make_shared<Scene>();
-    soup->geometries.push_back(static_triangles(1, 3000, 0.15f, false));
-    slivers->geometries.push_back(static_triangles(2, 2000, 0.0f, true));
+    soup->geometries.push_back(test::triangle_soup(3000, 1.0f, 0.15f, 1));
+    slivers->geometries.push_back(test::triangle_slivers(2000, 1.0f, 0.5f, 2.0f, 0.005f, 0.02f, 2));
     test::RandomSceneOptions opt;
     opt.step_counts = {1, 3, 2};
     opt.curves = true;
     opt.extent = 1.5f;
     auto mixed = std::make_shared<Scene>(test::make_random_scene(3, opt));
-    mixed->geometries.push_back(static_triangles(4, 1500, 0.0f, true));
+    mixed->geometries.push_back(test::triangle_slivers(1500, 1.0f, 0.5f, 2.0f, 0.005f, 0.02f, 4));
     return {soup, slivers, mixed};
 }
 
