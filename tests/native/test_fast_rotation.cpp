@@ -86,6 +86,26 @@ std::vector<Ray> rays(const Scene& scene, const std::vector<float>& split_times,
     return out;
 }
 
+/// Each ray's hit in the tree equals brute force's bit for bit (geometry, primitive, t, u, v); returns the hits.
+template <int N>
+size_t hits_equal_to_brute_force(const std::shared_ptr<Scene>& scene, const Bvh<N>& bvh, const std::vector<Ray>& rs) {
+    auto brute = build_accel(scene, BuildConfig{BuildMethod::Brute});
+    size_t hits = 0;
+    for (size_t i = 0; i < rs.size(); ++i) {
+        Hit a, b;
+        test::tree_intersect(*scene, bvh, rs[i], a);
+        brute->intersect(rs[i], b);
+        EXPECT_EQ(a.geom_id, b.geom_id) << "ray " << i;
+        EXPECT_EQ(a.prim_id, b.prim_id) << "ray " << i;
+        EXPECT_EQ(a.t, b.t) << "ray " << i;
+        EXPECT_EQ(a.u, b.u) << "ray " << i;
+        EXPECT_EQ(a.v, b.v) << "ray " << i;
+        if (a.geom_id != b.geom_id || a.prim_id != b.prim_id || a.t != b.t || a.u != b.u || a.v != b.v) break;  // one report
+        hits += a.valid();
+    }
+    return hits;
+}
+
 template <int N>
 void check(const std::shared_ptr<Scene>& scene, double max_cost_ratio) {
     BuildConfig st, ps;
@@ -100,21 +120,8 @@ void check(const std::shared_ptr<Scene>& scene, double max_cost_ratio) {
     EXPECT_LT(cost, max_cost_ratio * base) << "the build degenerated (binary temporal splits only: " << paper << ")";
 
     const Bvh<N> bvh = test::build_tree<N>(*scene, st);
-    auto brute = build_accel(scene, BuildConfig{BuildMethod::Brute});
-    size_t hits = 0;
     const std::vector<Ray> rs = rays(*scene, test::temporal_split_times(bvh), 9);
-    for (size_t i = 0; i < rs.size(); ++i) {
-        Hit a, b;
-        test::tree_intersect(*scene, bvh, rs[i], a);
-        brute->intersect(rs[i], b);
-        ASSERT_EQ(a.geom_id, b.geom_id) << "ray " << i;
-        ASSERT_EQ(a.prim_id, b.prim_id) << "ray " << i;
-        ASSERT_EQ(a.t, b.t) << "ray " << i;
-        ASSERT_EQ(a.u, b.u) << "ray " << i;
-        ASSERT_EQ(a.v, b.v) << "ray " << i;
-        hits += a.valid();
-    }
-    EXPECT_GT(hits, rs.size() / 5);
+    EXPECT_GT(hits_equal_to_brute_force(scene, bvh, rs), rs.size() / 5);
 }
 
 /// Sequential temporal splits (every one lazy, one thread): the build holds the root's reference array and one
@@ -133,17 +140,7 @@ void check_sequential(const std::shared_ptr<Scene>& scene, double max_cost_ratio
     EXPECT_LT(s.peak_reference_bytes, e.peak_reference_bytes);
     EXPECT_LT(s.sah_cost, max_cost_ratio * e.sah_cost);
     const Bvh<8> bvh = test::build_tree<8>(*scene, seq);
-    auto brute = build_accel(scene, BuildConfig{BuildMethod::Brute});
-    const std::vector<Ray> rs = rays(*scene, test::temporal_split_times(bvh), 10);
-    for (size_t i = 0; i < rs.size(); ++i) {
-        Hit a, b;
-        test::tree_intersect(*scene, bvh, rs[i], a);
-        brute->intersect(rs[i], b);
-        ASSERT_EQ(a.prim_id, b.prim_id) << "ray " << i;
-        ASSERT_EQ(a.t, b.t) << "ray " << i;
-        ASSERT_EQ(a.u, b.u) << "ray " << i;
-        ASSERT_EQ(a.v, b.v) << "ray " << i;
-    }
+    hits_equal_to_brute_force(scene, bvh, rays(*scene, test::temporal_split_times(bvh), 10));
 }
 
 TEST(FastRotation, SequentialTemporalSphere) { check_sequential(spinning_sphere(3.0f, 17), 1.5); }
