@@ -89,14 +89,17 @@ cmake_build png "$png" -DPNG_SHARED=OFF -DPNG_STATIC=ON -DPNG_TESTS=OFF -DPNG_EX
   -DZLIB_LIBRARY="$PREFIX/lib/libz.a" -DZLIB_INCLUDE_DIR="$PREFIX/include"
 
 jpeg=$(fetch libjpeg-turbo/bookworm 'libjpeg-turbo-*')
-cmake_build jpeg "$jpeg" -DENABLE_SHARED=OFF -DENABLE_STATIC=ON -DWITH_TURBOJPEG=OFF -DWITH_JAVA=OFF \
+# libjpeg-turbo resolves a relative CMAKE_INSTALL_LIBDIR against the working directory: give it absolute.
+cmake_build jpeg "$jpeg" -DCMAKE_INSTALL_LIBDIR="$PREFIX/lib" -DENABLE_SHARED=OFF -DENABLE_STATIC=ON -DWITH_TURBOJPEG=OFF -DWITH_JAVA=OFF \
   -DREQUIRE_SIMD=OFF
 
 tiff=$(fetch tiff/bookworm 'libtiff-v*')
+# FindJPEG and FindTIFF (CMake 3.25) read *_LIBRARY_RELEASE: without it JPEG::JPEG is JPEG::JPEG-NOTFOUND.
 cmake_build tiff "$tiff" -Dtiff-tools=OFF -Dtiff-tests=OFF -Dtiff-contrib=OFF -Dtiff-docs=OFF -Dcxx=OFF \
   -Djbig=OFF -Dlerc=OFF -Dlzma=OFF -Dzstd=OFF -Dwebp=OFF -Dlibdeflate=OFF -Djpeg12=OFF -Dold-jpeg=OFF \
   -DZLIB_LIBRARY="$PREFIX/lib/libz.a" -DZLIB_INCLUDE_DIR="$PREFIX/include" \
-  -DJPEG_LIBRARY="$PREFIX/lib/libjpeg.a" -DJPEG_INCLUDE_DIR="$PREFIX/include"
+  -DJPEG_LIBRARY="$PREFIX/lib/libjpeg.a" -DJPEG_LIBRARY_RELEASE="$PREFIX/lib/libjpeg.a" \
+  -DJPEG_INCLUDE_DIR="$PREFIX/include"
 
 imath=$(fetch imath/bookworm 'Imath-*')
 cmake_build imath "$imath" -DPYTHON=OFF -DIMATH_INSTALL_PKG_CONFIG=OFF
@@ -126,7 +129,10 @@ cmake_build openimageio "$oiio" -DOpenImageIO_NAMESPACE=OpenImageIO_stbvh -DOIIO
   -DBUILD_MISSING_DEPS=OFF -DBUILD_MISSING_FMT=OFF -DBUILD_MISSING_ROBINMAP=OFF -DBoost_USE_STATIC_LIBS=ON \
   -DZLIB_LIBRARY="$PREFIX/lib/libz.a" -DZLIB_INCLUDE_DIR="$PREFIX/include" \
   -DPNG_LIBRARY="$PREFIX/lib/libpng16.a" -DPNG_PNG_INCLUDE_DIR="$PREFIX/include" \
-  -DTIFF_LIBRARY="$PREFIX/lib/libtiff.a" -DTIFF_INCLUDE_DIR="$PREFIX/include" $plugins_off
+  -DTIFF_LIBRARY="$PREFIX/lib/libtiff.a" -DTIFF_LIBRARY_RELEASE="$PREFIX/lib/libtiff.a" \
+  -DTIFF_INCLUDE_DIR="$PREFIX/include" -DJPEG_LIBRARY="$PREFIX/lib/libjpeg.a" \
+  -DJPEG_LIBRARY_RELEASE="$PREFIX/lib/libjpeg.a" -DJPEG_INCLUDE_DIR="$PREFIX/include" \
+  -DPNG_LIBRARY_RELEASE="$PREFIX/lib/libpng16.a" -DZLIB_LIBRARY_RELEASE="$PREFIX/lib/libz.a" $plugins_off
 
 echo "static deps: all built in $(( $(date +%s) - start )) s" | tee -a "$PREFIX/build-times.txt"
 touch "$PREFIX/.done"
