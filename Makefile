@@ -1,4 +1,4 @@
-# Thin wrapper: deps, build, demo, test, bench, addon-zip. Everything works on a fresh Debian 12 as root.
+# Thin wrapper: deps, build, demo, test, bench, addon-zip, extension. Everything works on a fresh Debian 12 as root.
 BUILD ?= build
 JOBS ?= $(shell nproc)
 PY := /usr/bin/python3
@@ -8,7 +8,7 @@ DEBS := g++ cmake make libtbb-dev pybind11-dev libopenimageio-dev openimageio-to
         libbenchmark-dev python3-dev python3-numpy python3-pytest python3-matplotlib blender libembree-dev \
         xvfb xauth imagemagick clang-14 libclang-rt-14-dev dpkg-dev
 
-.PHONY: deps build test test-native test-python test-blender demo bench quick addon-zip clean \
+.PHONY: deps build test test-native test-python test-blender demo bench quick addon-zip extension build-ext clean \
         test-sanitize test-asan test-tsan build-asan build-tsan build-tbb-tsan build-fuzz test-fuzz fuzz
 
 # `./dev bench quick` runs the goals `bench` and `quick`: `quick` only selects the small report run.
@@ -59,6 +59,10 @@ quick:
 
 addon-zip: build
 	$(PY) addon/install_module.py $(BUILD) --zip stbvh_render.zip
+
+# The Blender 4.2+ extension (issue 19): stbvh_render-<version>.zip, the module as a wheel (addon/build_extension.py).
+extension: build
+	$(PY) addon/build_extension.py $(BUILD)
 
 clean:
 	rm -rf $(BUILD)
