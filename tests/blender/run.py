@@ -2,8 +2,9 @@
 """Run the pytest files of tests/blender inside Blender.
 
     /usr/bin/python3 tests/blender/run.py [pytest args]      e.g.  -q   or  -q -k cycles
+    build/venv-bpy45/bin/python tests/blender/run.py [pytest args]   the same inside bpy 4.5 (PyPI's Blender module)
 
-launches
+The first form launches
 
     blender -b --factory-startup -noaudio --python-exit-code 1 --python tests/blender/run.py -- [pytest args]
 
@@ -12,7 +13,8 @@ Blender ignores PYTHONPATH, so the inner part adds, in this order: the entries o
 (os.pathsep-separated), the entries of PYTHONPATH (the Makefile exports <repo>/build/python there),
 and <repo>/build/python. Without path arguments pytest runs the whole tests/blender directory.
 The exit code is pytest's; "no tests collected" (5) counts as failure. Environment: BLENDER
-(executable, default `blender` on PATH, then /usr/bin/blender).
+(executable, default `blender` on PATH, then /usr/bin/blender). The second form is already inside Blender
+(an interpreter that imports `bpy`: tests/blender/bpy_venv.sh makes one) and runs pytest in this process.
 """
 
 import os
@@ -83,7 +85,8 @@ def _in_blender():
 
 if __name__ == "__main__":
     if _in_blender():
-        argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+        # Blender's executable passes our arguments after "--"; the bpy module's interpreter passes them as usual.
+        argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
         inner(argv)
     else:
         sys.exit(outer(sys.argv[1:]))
