@@ -5,6 +5,14 @@ import os
 import sys
 
 import bpy
+import pytest
+
+#: True inside PyPI's bpy module (the official Blender as a Python module): it has no executable to start
+#: and no window, so the tests that launch `blender` or open a window run in Debian's Blender only.
+BPY_MODULE = not bpy.app.binary_path
+#: Marks a test that starts a Blender executable or needs a window.
+needs_executable = pytest.mark.skipif(
+    BPY_MODULE, reason="the bpy module has no Blender executable or window; runs in Debian's Blender 3.4")
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 ADDON_DIR = os.path.join(ROOT, "addon")

@@ -14,6 +14,9 @@ import time
 
 import bpy
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import blender_versions as bv  # noqa: E402
+
 
 def fresh_scene():
     bpy.ops.wm.read_factory_settings(use_empty=True)
@@ -39,7 +42,7 @@ def fresh_scene():
         mat = bpy.data.materials.new(name)
         mat.use_nodes = True
         bsdf = mat.node_tree.nodes["Principled BSDF"]
-        bsdf.inputs["Emission"].default_value = (1, 1, 1, 1) if emit else (0, 0, 0, 1)
+        bv.set_principled(bsdf, "Emission", (1, 1, 1) if emit else (0, 0, 0))
         bsdf.inputs["Emission Strength"].default_value = emit
         ob.data.materials.append(mat)
     sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", "SUN"))

@@ -203,6 +203,7 @@ def test_cancel_stops_the_render():
 
 
 @needs_renderer
+@lib.needs_executable
 def test_cli_render_writes_image(tmp_path):
     """blender -b scene.blend --python addon/register.py -E STBVH -f 1 -o ... writes an image."""
     simple_scene(res=(24, 16), samples=2)

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import addon_testlib as lib
+import blender_versions as bv
 
 FRAME = 10
 
@@ -302,8 +303,8 @@ def test_hair_curves_move_as_line_segments(scene):
 def test_geometry_nodes_instances_move_with_their_instancer(scene):
     """Instance on Points (geometry nodes): one track per instance, each on its own arc."""
     ng = bpy.data.node_groups.new("Scatter", "GeometryNodeTree")
-    ng.inputs.new("NodeSocketGeometry", "Geometry")
-    ng.outputs.new("NodeSocketGeometry", "Geometry")
+    bv.add_group_socket(ng, "INPUT", "NodeSocketGeometry", "Geometry")
+    bv.add_group_socket(ng, "OUTPUT", "NodeSocketGeometry", "Geometry")
     gin, gout = ng.nodes.new("NodeGroupInput"), ng.nodes.new("NodeGroupOutput")
     iop = ng.nodes.new("GeometryNodeInstanceOnPoints")
     cube = ng.nodes.new("GeometryNodeMeshCube")

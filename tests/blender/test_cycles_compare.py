@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 import addon_testlib as lib
+import blender_versions as bv
 import stbvh
 
 RES = (64, 48)
@@ -170,11 +171,9 @@ def add_smooth_sphere(scene, center=(1.6, -1.2, 0.7), radius=0.7, color=(0.9, 0.
     ob.location = center
     scene.collection.objects.link(ob)
     bpy.context.view_layer.update()
-    me.calc_normals_split()
-    me.calc_loop_triangles()
+    normals = bv.loop_triangle_normals(me)
     verts = np.array([v.co for v in me.vertices], np.float32) + np.array(center, np.float32)
     tris = np.array([t.vertices[:] for t in me.loop_triangles])
-    normals = np.array([[n[:] for n in t.split_normals] for t in me.loop_triangles], np.float32)
     return verts, tris, normals, color
 
 

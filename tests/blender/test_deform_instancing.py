@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 import addon_testlib as lib
+import blender_versions as bv
 from test_addon_engine import needs_renderer
 from test_shading_vs_cycles import _render, bound, compare_with_cycles, tile_rmse
 
@@ -30,7 +31,7 @@ def flat_shaded(ob):
     me = ob.data
     if me.has_custom_normals:
         me.normals_split_custom_set([(0.0, 0.0, 0.0)] * len(me.loops))
-    me.use_auto_smooth = False
+    bv.turn_off_auto_smooth(me)
     me.polygons.foreach_set("use_smooth", np.zeros(len(me.polygons), dtype=bool))
     me.update()
 

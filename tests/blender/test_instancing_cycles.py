@@ -16,6 +16,7 @@ import bpy
 import numpy as np
 
 import addon_testlib as lib
+import blender_versions as bv
 from test_addon_engine import needs_renderer
 from test_instancing import add_sun, particle_scene, scatter_scene
 from test_materials_cycles import MEAN_SIGMAS
@@ -79,8 +80,8 @@ def scatter_nodes(material):
     """Instance on Points of a 0.25 cube (with `material`) on the points of the object's geometry, each
     turned by its index."""
     ng = bpy.data.node_groups.new("Scatter", "GeometryNodeTree")
-    ng.inputs.new("NodeSocketGeometry", "Geometry")
-    ng.outputs.new("NodeSocketGeometry", "Geometry")
+    bv.add_group_socket(ng, "INPUT", "NodeSocketGeometry", "Geometry")
+    bv.add_group_socket(ng, "OUTPUT", "NodeSocketGeometry", "Geometry")
     gin, gout = ng.nodes.new("NodeGroupInput"), ng.nodes.new("NodeGroupOutput")
     iop = ng.nodes.new("GeometryNodeInstanceOnPoints")
     cube = ng.nodes.new("GeometryNodeMeshCube")

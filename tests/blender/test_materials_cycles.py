@@ -29,6 +29,7 @@ import numpy as np
 import pytest
 
 import addon_testlib as lib
+import blender_versions as bv
 from test_addon_engine import load_pixels, needs_renderer, render_exr
 
 RES = (64, 48)
@@ -90,7 +91,7 @@ def principled(name, **inputs):
     def build(nodes, links, out):
         p = nodes.new("ShaderNodeBsdfPrincipled")
         for k, v in inputs.items():
-            p.inputs[k].default_value = (*v, 1.0) if isinstance(v, tuple) else v
+            bv.set_principled(p, k, v)
         links.new(p.outputs["BSDF"], out.inputs["Surface"])
     return _material(name, build)
 
@@ -212,7 +213,7 @@ def test_unsupported_and_linked_nodes_are_reported():
     def build(nodes, links, out):
         p = nodes.new("ShaderNodeBsdfPrincipled")
         p.distribution = "MULTI_GGX"
-        p.inputs["Subsurface"].default_value = 0.3
+        bv.principled_input(p, "Subsurface").default_value = 0.3
         tex = nodes.new("ShaderNodeTexNoise")
         links.new(tex.outputs["Fac"], p.inputs["Roughness"])
         v = nodes.new("ShaderNodeBsdfVelvet")
@@ -259,7 +260,7 @@ def textured(name, image, target="Base Color", alpha_to=None, **inputs):
     def build(nodes, links, out):
         p = nodes.new("ShaderNodeBsdfPrincipled")
         for k, v in inputs.items():
-            p.inputs[k].default_value = (*v, 1.0) if isinstance(v, tuple) else v
+            bv.set_principled(p, k, v)
         t = nodes.new("ShaderNodeTexImage")
         t.image = image
         t.interpolation = "Closest"
@@ -369,7 +370,7 @@ def test_hdri_world_with_a_sun_spot(tmp_path):
     bg.inputs["Strength"].default_value = 0.8
     env = nt.nodes.new("ShaderNodeTexEnvironment")
     env.image = bpy.data.images.load(path)
-    env.image.colorspace_settings.name = "Linear"
+    env.image.colorspace_settings.name = bv.linear_colorspace()
     mapping = nt.nodes.new("ShaderNodeMapping")
     mapping.inputs["Rotation"].default_value = (0.0, 0.0, math.radians(40))
     coord = nt.nodes.new("ShaderNodeTexCoord")

@@ -22,6 +22,7 @@ import bpy
 import numpy as np
 
 import addon_testlib as lib
+import blender_versions as bv
 from test_addon_engine import needs_renderer
 
 
@@ -57,7 +58,7 @@ def hair_ball(sc, children=True, count=160, length=0.45):
     ps = add_fur(ball, count, length, radius_scale=0.04, tip_radius=0.25, shape=0.3, close_tip=False)
     if children:
         ps.child_type = "SIMPLE"
-        ps.child_nbr = ps.rendered_child_count = 2
+        bv.set_child_count(ps, 2, 2)
         ps.child_radius = 0.1
     return ball
 
@@ -70,7 +71,7 @@ def hair_patch(sc, count=220, length=0.5):
     patch.name = "Patch"
     ps = add_fur(patch, count, length, radius_scale=0.03, tip_radius=0.0, shape=0.0, close_tip=True)
     ps.child_type = "INTERPOLATED"
-    ps.child_nbr = ps.rendered_child_count = 2
+    bv.set_child_count(ps, 2, 2)
     return patch
 
 

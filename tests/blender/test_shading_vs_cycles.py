@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 
 import addon_testlib as lib
+import blender_versions as bv
 from test_addon_engine import load_pixels, needs_renderer
 from test_addon_gltf import import_gltf
 
@@ -129,7 +130,7 @@ def cesium_man(custom_normals=False):
         for ob in sc.objects:
             if ob.type == "MESH" and ob.data.has_custom_normals:
                 ob.data.normals_split_custom_set([(0.0, 0.0, 0.0)] * len(ob.data.loops))
-                ob.data.use_auto_smooth = False
+                bv.turn_off_auto_smooth(ob.data)
     sc.frame_set(10)
     return sc
 
@@ -147,7 +148,7 @@ def test_smooth_model_matches_cycles(tmp_path):
 @needs_renderer
 def test_custom_normals_match_cycles(tmp_path):
     sc = cesium_man(custom_normals=True)
-    assert any(ob.type == "MESH" and ob.data.has_custom_normals and ob.data.use_auto_smooth
+    assert any(ob.type == "MESH" and bv.custom_normals_in_use(ob.data)
                for ob in sc.objects)
     sc.render.use_motion_blur = False
     err, noise, _, _ = compare_with_cycles(sc, tmp_path, "cesium_man_custom_normals")
@@ -180,7 +181,7 @@ def test_flat_shaded_model_matches_cycles(tmp_path):
     me = body.data
     if me.has_custom_normals:
         me.normals_split_custom_set([(0.0, 0.0, 0.0)] * len(me.loops))
-    me.use_auto_smooth = False
+    bv.turn_off_auto_smooth(me)
     me.polygons.foreach_set("use_smooth", np.zeros(len(me.polygons), dtype=bool))
     me.update()
     err, noise, _, _ = compare_with_cycles(sc, tmp_path, "cesium_man_flat")

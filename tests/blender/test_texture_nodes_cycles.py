@@ -26,6 +26,7 @@ import numpy as np
 import pytest
 
 import addon_testlib as lib
+import blender_versions as bv
 from test_addon_engine import needs_renderer, render_exr
 from test_materials_cycles import SAMPLES, _cycles, _material, checker_image  # Cycles renders SAMPLES too
 
@@ -65,7 +66,7 @@ def height_image(tmpdir, n=32):
 
 def _principled(nodes, links, out, **inputs):
     p = nodes.new("ShaderNodeBsdfPrincipled")
-    p.inputs["Specular"].default_value = 0.0
+    bv.principled_input(p, "Specular").default_value = 0.0
     p.inputs["Roughness"].default_value = 0.8
     for k, v in inputs.items():
         p.inputs[k].default_value = v

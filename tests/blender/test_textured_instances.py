@@ -15,6 +15,7 @@ import bpy
 import numpy as np
 
 import addon_testlib as lib
+import blender_versions as bv
 from test_addon_engine import needs_renderer
 from test_instancing import add_sun, export
 from test_instancing_cycles import check_against_cycles
@@ -29,7 +30,7 @@ def textured_material(tmpdir):
     m.use_nodes = True
     nodes, links = m.node_tree.nodes, m.node_tree.links
     p = nodes["Principled BSDF"]
-    p.inputs["Specular"].default_value = 0.0
+    bv.principled_input(p, "Specular").default_value = 0.0
     p.inputs["Roughness"].default_value = 0.8
     tex = nodes.new("ShaderNodeTexImage")
     tex.image = checker_image("ti_checker")

@@ -25,6 +25,8 @@ def _blender():
 
 @pytest.fixture(scope="module")
 def tour(tmp_path_factory):
+    if lib.BPY_MODULE:
+        pytest.skip("the bpy module has no window; the window tests run in Debian's Blender 3.4")
     for tool in ("xvfb-run", "xauth", "import"):
         if shutil.which(tool) is None:
             pytest.skip("%s is not installed (Debian packages xvfb, xauth, imagemagick)" % tool)

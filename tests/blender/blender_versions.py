@@ -1,0 +1,85 @@
+"""The Blender-version differences the tests themselves meet when they build scenes (3.4 against 4.x/5.x).
+
+The add-on's own differences live in ``stbvh_render.compat``; these are the test scenes' (socket names,
+removed mesh settings, renamed properties). Each helper names the versions that differ.
+"""
+
+import bpy
+import numpy as np
+
+VERSION = tuple(bpy.app.version)
+#: Principled BSDF v2 (4.0+): Subsurface Weight, Specular IOR Level, Coat, Sheen Weight, Emission Color.
+PRINCIPLED_V2 = VERSION >= (4, 0, 0)
+#: 4.1 removed Mesh.use_auto_smooth and calc_normals_split (custom normals always apply; corner_normals).
+NO_AUTO_SMOOTH = VERSION >= (4, 1, 0)
+
+# Principled v1 input names and their v2 names (4.0 renamed them; the values keep their meaning for these
+# tests: both engines read the same node, so a comparison holds in either version).
+_PRINCIPLED_V2_NAMES = {
+    "Specular": "Specular IOR Level",
+    "Subsurface": "Subsurface Weight",
+    "Emission": "Emission Color",
+    "Clearcoat": "Coat Weight",
+    "Clearcoat Roughness": "Coat Roughness",
+    "Clearcoat Normal": "Coat Normal",
+    "Sheen": "Sheen Weight",
+    "Transmission": "Transmission Weight",
+}
+
+
+def principled_input(node, name):
+    """The Principled BSDF input a 3.x name means, in this Blender (e.g. "Specular" -> "Specular IOR Level")."""
+    if PRINCIPLED_V2:
+        name = _PRINCIPLED_V2_NAMES.get(name, name)
+    return node.inputs[name]
+
+
+def set_principled(node, name, value):
+    """Set a Principled BSDF input by its 3.x name; an RGB tuple gets alpha 1 where the socket is RGBA."""
+    sock = principled_input(node, name)
+    if isinstance(value, tuple) and len(value) == 3 and len(sock.default_value) == 4:
+        value = (*value, 1.0)
+    sock.default_value = value
+
+
+def turn_off_auto_smooth(mesh):
+    """3.x: auto smooth off (face and vertex normals only, custom normals ignored). 4.1+ has no auto smooth:
+    smooth faces are smooth unless an edge is marked sharp, so nothing is needed."""
+    if not NO_AUTO_SMOOTH:
+        mesh.use_auto_smooth = False
+
+
+def custom_normals_in_use(mesh):
+    """Whether the custom split normals shade the mesh: 3.x needs auto smooth on; 4.1+ always uses them."""
+    return bool(mesh.has_custom_normals and (NO_AUTO_SMOOTH or mesh.use_auto_smooth))
+
+
+def loop_triangle_normals(mesh):
+    """Split normals per loop triangle corner, float32 [T,3,3] (3.x computes them with calc_normals_split;
+    4.1+ computes them on demand)."""
+    if not NO_AUTO_SMOOTH:
+        mesh.calc_normals_split()
+    mesh.calc_loop_triangles()
+    return np.array([[n[:] for n in t.split_normals] for t in mesh.loop_triangles], np.float32)
+
+
+def add_group_socket(tree, in_out, socket_type, name):
+    """A node group's input or output socket: ``tree.inputs/outputs.new`` in 3.x, ``tree.interface.new_socket``
+    in 4.0+."""
+    if hasattr(tree, "interface"):
+        return tree.interface.new_socket(name, in_out=in_out, socket_type=socket_type)
+    return (tree.inputs if in_out == "INPUT" else tree.outputs).new(socket_type, name)
+
+
+def linear_colorspace():
+    """The scene-linear Rec.709 colour space's name: "Linear" in 3.x, "Linear Rec.709" in 4.0+."""
+    return "Linear Rec.709" if VERSION >= (4, 0, 0) else "Linear"
+
+
+def set_child_count(settings, display, render):
+    """Particle children per parent in the viewport and in renders (4.0 renamed child_nbr to child_percent)."""
+    if hasattr(settings, "child_percent"):
+        settings.child_percent = display
+    else:
+        settings.child_nbr = display
+    settings.rendered_child_count = render
