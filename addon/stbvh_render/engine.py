@@ -17,7 +17,7 @@ import traceback
 import bpy
 import numpy as np
 
-from . import export, material, motion
+from . import compat, export, material, motion
 
 #: The last render's outcome: error (str or None), reports [(level, msg)],
 #: steps {object: n}, stats dict, status ("finished", "cancelled", "error").
@@ -490,11 +490,8 @@ def _write_passes(result, images):
     passes = result.layers[0].passes
     if len(passes) == 1 and "Combined" in images:
         flat = np.ascontiguousarray(images["Combined"], dtype=np.float32).reshape(-1)
-        try:
-            passes.foreach_set("rect", flat)
+        if compat.write_combined_rect(passes, flat):
             return
-        except Exception:  # noqa: BLE001 - other layouts (4.x): per-pass fallback below
-            pass
     for p in passes:
         img = images.get(p.name)
         if img is None:
@@ -521,11 +518,10 @@ def _fail_frame(engine, message):
     """Report a failed frame: the Info editor and console (report), and the render's own error
     (error_set), which ``blender -b`` prints and the render window shows."""
     _report(engine, "ERROR", message)
-    if engine is not None and hasattr(engine, "error_set"):
-        try:
-            engine.error_set(message)
-        except Exception:  # noqa: BLE001 - reporting must never fail a render
-            pass
+    try:
+        compat.engine_error_set(engine, message)
+    except Exception:  # noqa: BLE001 - reporting must never fail a render
+        pass
 
 
 def render(engine, depsgraph):

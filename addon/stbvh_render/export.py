@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from . import material
+from . import compat, material
 
 GREY = (0.8, 0.8, 0.8)
 
@@ -63,13 +63,6 @@ class MeshArrays:
                                                          self.slots)
 
 
-def _to_mesh(ob, depsgraph):
-    try:
-        return ob.to_mesh(preserve_all_data_layers=False, depsgraph=depsgraph)
-    except TypeError:  # older signature
-        return ob.to_mesh()
-
-
 def _slots(ob):
     """The material of each slot (None for an empty slot); the datablocks themselves, so that
     materials of linked libraries ("Name [lib.blend]") are found."""
@@ -106,7 +99,7 @@ def curves_vertices(ob):
 def _with_mesh(ob, depsgraph, read):
     """``read(mesh)`` on the evaluated mesh of ``ob`` (freed afterwards); None if it has no mesh."""
     try:
-        me = _to_mesh(ob, depsgraph)
+        me = compat.to_mesh(ob, depsgraph)
     except RuntimeError:
         return None
     if me is None:
@@ -126,7 +119,7 @@ def _vertex_array(me):
 
 def _is_smooth(me):
     """Whether any face of the mesh is smooth-shaded or it has custom split normals."""
-    if getattr(me, "has_custom_normals", False):
+    if compat.has_custom_normals(me):
         return True
     n = len(me.polygons)
     if n == 0:
@@ -139,8 +132,7 @@ def _is_smooth(me):
 def _corner_normals(me):
     """Object-space split normals per triangle corner float32 [T,3,3], or None if every face is flat.
 
-    Blender 4.1+ has ``mesh.corner_normals``; 3.4 computes them with ``calc_normals_split``
-    (auto smooth and custom normals honoured) into ``loops[].normal``.
+    (:func:`compat.corner_normals`: ``mesh.corner_normals`` in 4.1+, ``calc_normals_split`` before.)
     """
     if not _is_smooth(me):
         return None
@@ -148,11 +140,7 @@ def _corner_normals(me):
     loops = np.empty(nt * 3, dtype=np.int32)
     me.loop_triangles.foreach_get("loops", loops)
     normals = np.empty(nl * 3, dtype=np.float32)
-    if hasattr(me, "corner_normals"):
-        me.corner_normals.foreach_get("vector", normals)
-    else:
-        me.calc_normals_split()
-        me.loops.foreach_get("normal", normals)
+    compat.corner_normals(me, normals)
     return normals.reshape(nl, 3)[loops].reshape(nt, 3, 3)
 
 
@@ -176,31 +164,22 @@ def _corner_uvs(me):
 def _corner_colors(me, loops, nt):
     """{colour attribute name: float32 [T,3,4]} (linear), '' = the render colour attribute."""
     out = {}
-    attrs = getattr(me, "color_attributes", None)
-    if attrs is not None:
-        for a in attrs:
-            n = len(a.data)
-            px = np.empty(n * 4, dtype=np.float32)
-            a.data.foreach_get("color", px)
-            px = px.reshape(n, 4)
-            if a.domain == "CORNER":
-                out[a.name] = px[loops].reshape(nt, 3, 4)
-            elif a.domain == "POINT":
-                tri = np.empty(nt * 3, dtype=np.int32)
-                me.loop_triangles.foreach_get("vertices", tri)
-                out[a.name] = px[tri].reshape(nt, 3, 4)
-        idx = getattr(attrs, "render_color_index", -1)
-        if 0 <= idx < len(attrs) and attrs[idx].name in out:
-            out[""] = out[attrs[idx].name]
-        elif out:
-            out[""] = next(iter(out.values()))
-    elif getattr(me, "vertex_colors", None):
-        for layer in me.vertex_colors:
-            px = np.empty(len(me.loops) * 4, dtype=np.float32)
-            layer.data.foreach_get("color", px)
-            out[layer.name] = px.reshape(-1, 4)[loops].reshape(nt, 3, 4)
-            if layer.active_render:
-                out[""] = out[layer.name]
+    layers, render = compat.color_layers(me)
+    for name, domain, data in layers:
+        n = len(data)
+        px = np.empty(n * 4, dtype=np.float32)
+        data.foreach_get("color", px)
+        px = px.reshape(n, 4)
+        if domain == "CORNER":
+            out[name] = px[loops].reshape(nt, 3, 4)
+        elif domain == "POINT":
+            tri = np.empty(nt * 3, dtype=np.int32)
+            me.loop_triangles.foreach_get("vertices", tri)
+            out[name] = px[tri].reshape(nt, 3, 4)
+    if render is not None and render in out:
+        out[""] = out[render]
+    elif out:
+        out[""] = next(iter(out.values()))
     return out
 
 
@@ -273,18 +252,13 @@ def corner_attributes(mesh, layout, keys, matrix, warn):
     return out
 
 
-def _triangulate(me):
-    if hasattr(me, "calc_loop_triangles"):  # implicit in 4.x
-        me.calc_loop_triangles()
-
-
 def mesh_arrays(ob, depsgraph):
     """MeshArrays of an evaluated object (None if it has no mesh)."""
     if ob.type == "CURVES":
         return curves_arrays(ob)
 
     def read(me):
-        _triangulate(me)
+        compat.ensure_loop_triangles(me)
         nt = len(me.loop_triangles)
         tris = np.empty(nt * 3, dtype=np.int32)
         me.loop_triangles.foreach_get("vertices", tris)
@@ -298,7 +272,7 @@ def mesh_arrays(ob, depsgraph):
         tangents, errors = _corner_tangents(me, material.tangent_uv_maps(_slots(ob)), loops, nt, render_uv)
         for e in errors:
             print("STBVH WARNING: %s: %s; Normal Map nodes use the shading normal" % (ob.name, e))
-        texspace = (tuple(me.texspace_location), tuple(me.texspace_size)) if hasattr(me, "texspace_location") else None
+        texspace = compat.texture_space(me)
         return MeshArrays(_vertex_array(me), tris.reshape(nt, 3), mat, _slots(ob),
                           corner_normals=normals, corner_uvs=uvs, render_uv=render_uv,
                           corner_colors=_corner_colors(me, loops, nt), corner_tangents=tangents, texspace=texspace)
@@ -317,7 +291,7 @@ def mesh_step(ob, depsgraph, normals=False):
     def read(me):
         if not normals:
             return _vertex_array(me), None
-        _triangulate(me)
+        compat.ensure_loop_triangles(me)
         return _vertex_array(me), _corner_normals(me)
 
     return _with_mesh(ob, depsgraph, read)
@@ -383,11 +357,11 @@ def lights(depsgraph, report=None):
             "name": ob.original.name_full,
             "type": la.type,
             "color": tuple(float(c) * t for c, t in zip(la.color, tint)),
-            "energy": float(la.energy),
+            "energy": float(la.energy) * 2.0 ** compat.light_exposure(la),
             "position": tuple(float(x) for x in m[:3, 3]),
             "direction": tuple(float(x) for x in (direction / n if n > 0 else (0, 0, -1))),
             "matrix": m,
-            "visible_camera": bool(getattr(ob, "visible_camera", False)),
+            "visible_camera": compat.light_visible_camera(ob),
         }
         if la.type == "SUN":
             d["angle"] = float(la.angle)
@@ -404,7 +378,7 @@ def lights(depsgraph, report=None):
             d["size"] = (sx, sy)
             d["axis_u"] = tuple(float(x) for x in rot[:, 0] * sx)
             d["axis_v"] = tuple(float(x) for x in rot[:, 1] * sy)
-            d["spread"] = min(math.pi, float(getattr(la, "spread", math.pi)))  # float32 pi > pi
+            d["spread"] = min(math.pi, compat.light_spread(la, math.pi))  # float32 pi > pi
         out.append(d)
     return out
 
@@ -495,7 +469,7 @@ def camera_dof(cam_ob, cam_matrix):
     if target is not None:
         m = np.array(target.matrix_world, dtype=np.float64).reshape(4, 4)
         point = m[:3, 3]
-        bone = getattr(dof, "focus_subtarget", "")
+        bone = compat.focus_subtarget(dof)
         if bone and target.type == "ARMATURE" and target.pose is not None and bone in target.pose.bones:
             point = (m @ np.array(target.pose.bones[bone].matrix, dtype=np.float64).reshape(4, 4))[:3, 3]
         view = cam_matrix[:3, 2] / max(np.linalg.norm(cam_matrix[:3, 2]), 1e-30)

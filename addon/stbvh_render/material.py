@@ -11,7 +11,7 @@ import os
 import shutil
 import tempfile
 
-from . import texture_nodes
+from . import compat, texture_nodes
 
 GREY = (0.8, 0.8, 0.8)
 
@@ -68,7 +68,7 @@ def linked_node(sock):
     if sock is None or not sock.is_linked:
         return None
     link = sock.links[0]
-    if getattr(link, "is_muted", False):
+    if compat.link_is_muted(link):
         return None
     node = link.from_node
     while node is not None and node.type == "REROUTE" and node.inputs[0].is_linked:

@@ -54,7 +54,7 @@ import time
 
 import numpy as np
 
-from . import export, hair, transform_fit
+from . import compat, export, hair, transform_fit
 
 #: Sample times are compared after rounding to this many decimals.
 TIME_DECIMALS = 9
@@ -100,19 +100,14 @@ class Shutter:
 
 
 def shutter_position(scene):
-    """Shutter position START/CENTER/END: ``render`` in 4.x, ``scene.cycles`` in 3.4."""
-    pos = getattr(scene.render, "motion_blur_position", None)
-    if pos is None:
-        cycles = getattr(scene, "cycles", None)
-        pos = getattr(cycles, "motion_blur_position", None) if cycles is not None else None
-    return pos or "CENTER"
+    """Shutter position START/CENTER/END (:func:`compat.shutter_position`)."""
+    return compat.shutter_position(scene)
 
 
 def shutter_from_scene(scene, view_layer=None):
     """The :class:`Shutter` of Blender's own motion blur settings."""
     enabled = bool(scene.render.use_motion_blur)
-    if view_layer is not None and hasattr(view_layer, "use_motion_blur"):
-        enabled = enabled and bool(view_layer.use_motion_blur)
+    enabled = enabled and compat.view_layer_motion_blur(view_layer)
     frame = scene.frame_current + scene.frame_subframe
     return Shutter(frame, scene.render.motion_blur_shutter, shutter_position(scene), enabled)
 
@@ -758,7 +753,7 @@ def ray_visibility(ob):
     """The renderer's visibility mask of an evaluated object from Blender's ray visibility (3.0+):
     camera, shadow, and indirect (diffuse, glossy or transmission); 0 = seen by no ray."""
     def flag(name):
-        return bool(getattr(ob, name, True))
+        return compat.object_ray_visibility(ob, name)
     mask = VISIBLE_CAMERA if flag("visible_camera") else 0
     mask |= VISIBLE_SHADOW if flag("visible_shadow") else 0
     if flag("visible_diffuse") or flag("visible_glossy") or flag("visible_transmission"):

@@ -11,6 +11,8 @@ fills those channels per triangle corner.
 
 import math
 
+from . import compat
+
 REGISTERS = 32
 
 # Socket types -> value kinds.
@@ -283,7 +285,7 @@ def _mix(b, node, out):
         c1 = b.socket(_input(node, "A_Color"), "color")
         c2 = b.socket(_input(node, "B_Color"), "color")
         return b.emit("mix", sub=blend, a=fac, b=c1, c=c2, clamp=bool(node.clamp_result)), "color"
-    if dt == "VECTOR" and getattr(node, "factor_mode", "UNIFORM") != "UNIFORM":
+    if dt == "VECTOR" and compat.mix_factor_mode(node) != "UNIFORM":
         b.warn(node, "a non-uniform factor is not supported; its x is used")
     kind = "float" if dt == "FLOAT" else "vector"
     suffix = "Float" if dt == "FLOAT" else "Vector"
@@ -303,14 +305,14 @@ def _invert(b, node, out):
 
 
 def _separate(b, node, out):
-    if getattr(node, "mode", "RGB") != "RGB":
+    if compat.color_node_mode(node) != "RGB":
         b.warn(node, "mode %s is not supported; RGB channels are used" % node.mode)
     v = b.socket(node.inputs[0], "vector" if node.type == "SEPXYZ" else "color")
     return b.emit("separate", a=v, sub=_out_index(node, out)), "float"
 
 
 def _combine(b, node, out):
-    if getattr(node, "mode", "RGB") != "RGB":
+    if compat.color_node_mode(node) != "RGB":
         b.warn(node, "mode %s is not supported; the inputs are read as RGB" % node.mode)
     r, g, bl = (b.socket(node.inputs[i], "float") for i in range(3))
     return b.emit("combine", a=r, b=g, c=bl), "vector" if node.type == "COMBXYZ" else "color"

@@ -7,7 +7,7 @@ Blender's built-in panels (Output, View Layer, Object, mesh data, ...) are enabl
 
 import bpy
 
-from . import motion
+from . import compat, motion
 
 
 class STBVHPanel:
@@ -86,11 +86,9 @@ class STBVH_PT_motion_blur(STBVHPanel, bpy.types.Panel):
         rd = scene.render
         col = layout.column()
         col.active = rd.use_motion_blur
-        # the shutter position lives on render (4.x) or scene.cycles (3.4)
-        if hasattr(rd, "motion_blur_position"):
-            col.prop(rd, "motion_blur_position", text="Position")
-        elif hasattr(scene, "cycles") and hasattr(scene.cycles, "motion_blur_position"):
-            col.prop(scene.cycles, "motion_blur_position", text="Position")
+        position = compat.shutter_position_owner(scene)  # render (4.x) or scene.cycles (3.4)
+        if position is not None:
+            col.prop(position, "motion_blur_position", text="Position")
         col.prop(rd, "motion_blur_shutter")
         col.prop(scene.stbvh, "default_steps")
         col.prop(scene.stbvh, "override_steps")
