@@ -21,9 +21,10 @@ if not hasattr(bpy.types.Scene, "stbvh"):
     import stbvh_render
     stbvh_render.register()
 from stbvh_render import engine  # noqa: E402
+from stbvh_render import dump as addon_dump  # noqa: E402
 
 try:
-    info = engine.dump_scene(scene, bpy.context.evaluated_depsgraph_get(), out)
+    info = addon_dump.dump_scene(scene, bpy.context.evaluated_depsgraph_get(), out)
 except engine.RenderError as e:
     print("STBVH dump failed:", e)
     sys.exit(1)

@@ -18,13 +18,13 @@ bl_info = {
 
 if "bpy" in locals():
     import importlib
-    for _m in ("properties", "export", "motion", "engine", "ui", "builtin_panels", "operators"):
+    for _m in ("properties", "engine", "ui", "operators"):
         if _m in locals():
             importlib.reload(locals()[_m])
 
 import bpy  # noqa: E402
 
-from . import builtin_panels, operators, properties, ui  # noqa: E402
+from . import operators, properties, ui  # noqa: E402
 
 
 class STBVHRenderEngine(bpy.types.RenderEngine):
@@ -54,13 +54,11 @@ def register():
     properties.register()
     bpy.utils.register_class(STBVHRenderEngine)
     ui.register()
-    builtin_panels.register()
     operators.register()
 
 
 def unregister():
     operators.unregister()
-    builtin_panels.unregister()
     ui.unregister()
     bpy.utils.unregister_class(STBVHRenderEngine)
     properties.unregister()

@@ -15,11 +15,11 @@ class STBVH_OT_dump_scene(bpy.types.Operator, ExportHelper):
     filter_glob: StringProperty(default="*.npz", options={"HIDDEN"})
 
     def execute(self, context):
-        from . import engine
+        from . import dump, errors
         try:
-            info = engine.dump_scene(context.scene, context.evaluated_depsgraph_get(), self.filepath,
+            info = dump.dump_scene(context.scene, context.evaluated_depsgraph_get(), self.filepath,
                                      report=lambda lv, m: self.report({lv}, m))
-        except engine.RenderError as e:
+        except errors.RenderError as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
         except Exception as e:  # noqa: BLE001 - never crash Blender

@@ -6,8 +6,8 @@ deforming prototype plus per-copy transforms against every copy baked in world s
 The skinned CesiumMan (../shared/scenes, 4,672 triangles) walking, its armature and mesh in one collection,
 instanced N times (default 1,000) by empties on a grid, every second copy moving; the scene default steps
 (3 vertex steps, 3 transform samples). Both exports run the add-on's sampler and exporter
-(engine.export_frame); "baked" switches off the split of deforming meshes (motion.SPLIT_DEFORMATION), so every
-copy becomes its own world-space mesh with 3 steps, as before. The builds (engine.build_accel: prototypes and
+(engine.export_frame); "baked" switches off the split of deforming meshes (motion_tracks.SPLIT_DEFORMATION), so every
+copy becomes its own world-space mesh with 3 steps, as before. The builds (addon_native.build_accel: prototypes and
 top level) alternate R times (default 3); medians. Bytes are the accel's own stats.
 """
 
@@ -24,7 +24,11 @@ sys.path.insert(0, os.path.join(ROOT, "tests", "blender"))
 sys.path.insert(0, os.path.join(ROOT, "build", "python"))
 
 import addon_testlib as lib  # noqa: E402
-from stbvh_render import engine, motion  # noqa: E402
+from stbvh_render import engine  # noqa: E402
+from stbvh_render import dump as addon_dump  # noqa: E402
+from stbvh_render import native as addon_native  # noqa: E402
+from stbvh_render.motion import tracks as motion_tracks  # noqa: E402
+from stbvh_render.sync import scene as sync_scene  # noqa: E402
 from test_shading_vs_cycles import cesium_man  # noqa: E402
 
 args = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
@@ -53,17 +57,17 @@ def crowd(n):
 
 
 def export(sc, split):
-    motion.SPLIT_DEFORMATION = split
+    motion_tracks.SPLIT_DEFORMATION = split
     try:
         t0 = time.perf_counter()
-        ex = engine.export_frame(bpy.context.evaluated_depsgraph_get(), engine.scene_frame_setter(sc))
+        ex = engine.export_frame(bpy.context.evaluated_depsgraph_get(), addon_dump.scene_frame_setter(sc))
         return ex, time.perf_counter() - t0
     finally:
-        motion.SPLIT_DEFORMATION = True
+        motion_tracks.SPLIT_DEFORMATION = True
 
 
 def main():
-    stbvh = engine.import_stbvh()
+    stbvh = addon_native.import_stbvh()
     sc = crowd(COPIES)
     modes = {}
     for name, split in (("instanced", True), ("baked", False)):
@@ -72,7 +76,7 @@ def main():
     for _ in range(REPEAT):
         for name, m in modes.items():
             t0 = time.perf_counter()
-            accel = engine.build_accel(stbvh, m["ex"])
+            accel = addon_native.build_accel(stbvh, m["ex"])
             m["build"].append(time.perf_counter() - t0)
             m["stats"] = dict(accel.stats)
             del accel
@@ -91,12 +95,12 @@ def main():
         a, b = inst["stats"][key], baked["stats"][key]
         print("| %s | {:,} | {:,} | %s |".format(a, b) % (label, "%.4f" % (a / b) if b else ""))
     a, b = float(np.median(inst["build"])), float(np.median(baked["build"]))
-    print("| build seconds (engine.build_accel, median) | %.3f | %.3f | %.4f |" % (a, b, a / b))
+    print("| build seconds (addon_native.build_accel, median) | %.3f | %.3f | %.4f |" % (a, b, a / b))
     print("| sampling + export seconds (export_frame, once) | %.2f | %.2f | %.4f |" % (
         inst["export"], baked["export"], inst["export"] / baked["export"]))
     print("builds: instanced %s, baked %s" % (["%.3f" % x for x in inst["build"]],
                                               ["%.3f" % x for x in baked["build"]]))
-    print(engine.steps_summary(inst["ex"]))
+    print(sync_scene.steps_summary(inst["ex"]))
 
 
 main()

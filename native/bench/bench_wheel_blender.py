@@ -32,6 +32,8 @@ import addon_testlib as lib  # noqa: E402
 import test_instancing as wheel  # noqa: E402
 import test_shading_vs_cycles as cmp  # noqa: E402
 from stbvh_render import engine  # noqa: E402
+from stbvh_render import native as addon_native  # noqa: E402
+from stbvh_render.sync import objects as sync_objects  # noqa: E402
 
 args = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
 SPP = int(args[args.index("--spp") + 1]) if "--spp" in args else 64
@@ -87,20 +89,20 @@ def wheel_scene():
 
 def rotor_figures(make_scene, title):
     """The table of one rotor scene: the spinning objects baked, as transforms, Auto, and Cycles."""
-    real = engine.is_rigid_instance
+    real = sync_objects.is_rigid_instance
     sc, spinners, band = make_scene()
 
     def each(fn):
         for ob in spinners:
             fn(ob)
-    engine.is_rigid_instance = lambda tr: False
+    sync_objects.is_rigid_instance = lambda tr: False
     each(lambda ob: lib.fixed(ob, 129))
     ref, _, _ = render(sc, "STBVH", "ref129", 4 * SPP)
     rows = []
     for n in (2, 9, 33):
         each(lambda ob: lib.fixed(ob, n))
         rows.append(("STBVH vertex baking, %d steps" % n,) + render(sc, "STBVH", "bake%d" % n, SPP))
-    engine.is_rigid_instance = real
+    sync_objects.is_rigid_instance = real
     each(lambda ob: setattr(ob.stbvh, "steps_mode", "DEFAULT"))
     rows.append(("STBVH transform motion, 3 samples (default)",) + render(sc, "STBVH", "transform3", SPP))
 
@@ -157,7 +159,7 @@ def sync_figures(n):
                 phases.setdefault(name, []).append(time.perf_counter() - t0)
         return wrapper
 
-    real_export, real_build = engine.export_frame, engine.build_accel
+    real_export, real_build = engine.export_frame, addon_native.build_accel
 
     def export(*a, **kw):
         ex = real_export(*a, **kw)
@@ -165,7 +167,7 @@ def sync_figures(n):
             phases.setdefault("sampling", []).append(ex.settings["sampling_seconds"])
         return ex
     engine.export_frame = timed("export", export)
-    engine.build_accel = timed("build", real_build)
+    addon_native.build_accel = timed("build", real_build)
     # Where each engine's own code starts and ends inside bpy.ops.render.render: STBVH's render(), Cycles'
     # update() (engine.reset) and render(); the rest is Blender's (render depsgraph, result, post-processing).
     import cycles.engine as cycles_engine
@@ -203,7 +205,7 @@ def sync_figures(n):
                 st = engine.LAST.get("stats", {})
                 native["build_native"].append(st.get("accel", {}).get("build_seconds", float("nan")))
                 native["render"].append(st.get("render_seconds", float("nan")))
-    engine.export_frame, engine.build_accel, engine.render = real_export, real_build, real_render
+    engine.export_frame, addon_native.build_accel, engine.render = real_export, real_build, real_render
     cycles_engine.reset, cycles_engine.render = real_reset, real_cycles_render
     st = engine.LAST.get("stats", {})
     med = {k: float(np.median(v)) for k, v in list(out.items()) + list(phases.items()) + list(native.items())}

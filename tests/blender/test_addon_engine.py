@@ -21,9 +21,15 @@ def _engine():
     return engine
 
 
+def _native():
+    """The add-on's native-scene module (the one that imports ``stbvh``)."""
+    from stbvh_render import native
+    return native
+
+
 def renderer_ready():
     try:
-        stbvh = _engine().import_stbvh()
+        stbvh = _native().import_stbvh()
     except Exception:  # noqa: BLE001
         return False
     try:
@@ -103,8 +109,9 @@ def test_no_camera_is_reported(tmp_path):
     err = run_render()
     assert err is not None and "camera" in err
     engine = _engine()
+    from stbvh_render import dump as addon_dump
     with pytest.raises(engine.RenderError, match="no active camera"):
-        engine.export_frame(bpy.context.evaluated_depsgraph_get(), engine.scene_frame_setter(sc))
+        engine.export_frame(bpy.context.evaluated_depsgraph_get(), addon_dump.scene_frame_setter(sc))
     with pytest.raises(RuntimeError, match="no active camera"):  # the operator's ERROR report
         bpy.ops.stbvh.dump_scene(filepath=str(tmp_path / "x.npz"))
     assert not (tmp_path / "x.npz").exists()
@@ -115,7 +122,7 @@ def test_missing_native_module_is_reported(monkeypatch):
 
     def broken():
         raise engine.RenderError("The STBVH native module is not installed (test)")
-    monkeypatch.setattr(engine, "import_stbvh", broken)
+    monkeypatch.setattr(_native(), "import_stbvh", broken)
     simple_scene()
     run_render()
     assert engine.LAST["status"] == "error"
@@ -293,8 +300,7 @@ def test_scene_dump_renders_the_same_outside_blender(tmp_path):
     dump = str(tmp_path / "scene.npz")
     assert bpy.ops.stbvh.dump_scene(filepath=dump) == {"FINISHED"}
     assert sc.frame_current == 3
-    engine = _engine()
-    stbvh = engine.import_stbvh()
+    stbvh = _native().import_stbvh()
     import importlib
     rd = importlib.import_module(stbvh.__name__ + ".render_dump")
     d = rd.load_dump(dump)

@@ -279,7 +279,8 @@ def test_auto_tolerance_in_pixels_scales_with_distance(scene):
         ob.stbvh.auto_tolerance_unit = "PIXELS"
     scene.frame_set(FRAME)
     from stbvh_render import engine
-    ex = engine.export_frame(bpy.context.evaluated_depsgraph_get(), engine.scene_frame_setter(scene))
+    from stbvh_render import dump as addon_dump
+    ex = engine.export_frame(bpy.context.evaluated_depsgraph_get(), addon_dump.scene_frame_setter(scene))
     assert ex.steps["Near"] > ex.steps["Far"] >= 1
 
 
@@ -334,7 +335,7 @@ def test_geometry_nodes_instances_move_with_their_instancer(scene):
 def test_auto_dense_samples_stay_within_the_memory_budget():
     """Deforming Auto objects hold every dense sample while sampling: over the budget, the dense grid is
     coarsened (largest mesh first) and the user is told."""
-    from stbvh_render import motion
+    from stbvh_render.motion import auto as motion_auto
     sc = lib.fresh_scene()
     lib.add_camera(sc)
     big = lib.add_grid(sc, "Big", x=60, y=60)
@@ -345,12 +346,12 @@ def test_auto_dense_samples_stay_within_the_memory_budget():
     sc.frame_set(1)
     dg = bpy.context.evaluated_depsgraph_get()
     budget = big.data.vertices.__len__() * 12 * 10  # room for about 10 samples of the big mesh
-    old = motion.AUTO_DENSE_BUDGET
-    motion.AUTO_DENSE_BUDGET = budget
+    old = motion_auto.AUTO_DENSE_BUDGET
+    motion_auto.AUTO_DENSE_BUDGET = budget
     try:
         res, tracks = lib.sample(sc)
     finally:
-        motion.AUTO_DENSE_BUDGET = old
+        motion_auto.AUTO_DENSE_BUDGET = old
     assert tracks["Big"].plan.steps == 9 and tracks["Small"].plan.steps == 33
     assert any("Big" in w and "dense samples" in w for w in res.warnings), res.warnings
     assert tracks["Big"].chosen_steps <= 9

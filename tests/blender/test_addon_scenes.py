@@ -8,7 +8,8 @@ import addon_testlib as lib
 
 def export(scene):
     from stbvh_render import engine
-    return engine.export_frame(bpy.context.evaluated_depsgraph_get(), engine.scene_frame_setter(scene))
+    from stbvh_render import dump as addon_dump
+    return engine.export_frame(bpy.context.evaluated_depsgraph_get(), addon_dump.scene_frame_setter(scene))
 
 
 @pytest.fixture

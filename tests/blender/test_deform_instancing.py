@@ -54,7 +54,8 @@ def travelling_walker(radius=1.0, turn=TURN):
 
 def export(sc):
     from stbvh_render import engine
-    return engine.export_frame(bpy.context.evaluated_depsgraph_get(), engine.scene_frame_setter(sc))
+    from stbvh_render import dump as addon_dump
+    return engine.export_frame(bpy.context.evaluated_depsgraph_get(), addon_dump.scene_frame_setter(sc))
 
 
 def test_travelling_walker_is_a_deforming_prototype_with_transform_motion():
@@ -72,12 +73,13 @@ def test_travelling_walker_is_a_deforming_prototype_with_transform_motion():
 
 
 def test_auto_needs_fewer_vertex_steps_split_than_baked(monkeypatch):
-    from stbvh_render import motion
+    from stbvh_render.motion import tracks as motion_tracks
+
     sc, body = travelling_walker()
     lib.auto(body, 0.005, dense=49)
     _, tracks = lib.sample(sc)
     split = tracks[body.name].split
-    monkeypatch.setattr(motion, "SPLIT_DEFORMATION", False)
+    monkeypatch.setattr(motion_tracks, "SPLIT_DEFORMATION", False)
     _, tracks = lib.sample(sc)
     baked = tracks[body.name]
     assert baked.split is None
@@ -93,7 +95,8 @@ def test_travelling_walker_at_auto_renders_as_the_dense_baked_reference(tmp_path
     when Auto measured chords): the image of 33 world-space steps. Three
     samples (vertex baking, or transform motion, whose decomposed interpolation lerps the translation: the
     chord of the pivot's arc, as in Cycles) are far off it."""
-    from stbvh_render import engine, motion
+    from stbvh_render import engine
+    from stbvh_render.motion import tracks as motion_tracks
     sc, body = travelling_walker()
     lib.auto(body, 0.005, dense=49)
     ours = _render(sc, "STBVH", str(tmp_path / "walker_auto.exr"), seed=0)
@@ -102,7 +105,7 @@ def test_travelling_walker_at_auto_renders_as_the_dense_baked_reference(tmp_path
     assert (st["prototypes"], st["instances"]) == (1, 1) and 3 < st["transform_samples"] <= 9, st
     assert st["prototype_bytes"] > 2 * len(body.data.vertices) * 12 and st["instance_bytes"] > 4 * 48, st
     ours1 = _render(sc, "STBVH", str(tmp_path / "walker_auto1.exr"), seed=1)
-    monkeypatch.setattr(motion, "SPLIT_DEFORMATION", False)
+    monkeypatch.setattr(motion_tracks, "SPLIT_DEFORMATION", False)
     lib.fixed(body, 3)
     baked3 = _render(sc, "STBVH", str(tmp_path / "walker_baked3.exr"), seed=0)
     lib.fixed(body, 33)
@@ -153,7 +156,8 @@ def test_collection_instances_of_a_walker_share_one_deforming_prototype():
     assert {g["instance"]["prototype"] for g in copies} == {0}
     assert sorted(g["steps"] for g in copies) == [1, 1, 1, 3, 3, 3]  # the moving half has transform samples
     from stbvh_render import engine
-    assert "1 prototypes, 6 instances, 12 transform samples" in engine.steps_summary(ex)
+    from stbvh_render.sync import scene as sync_scene
+    assert "1 prototypes, 6 instances, 12 transform samples" in sync_scene.steps_summary(ex)
 
 
 @needs_renderer

@@ -53,6 +53,7 @@ def test_emissive_copies_export_as_instances_of_one_prototype():
 @needs_renderer
 def test_emissive_instances_light_the_floor_as_the_baked_copies(tmp_path, monkeypatch):
     from stbvh_render import engine
+    from stbvh_render.sync import objects as sync_objects
     sc = glowing_scatter_scene()
     for ob in sc.objects:  # static: baked copies at 3 vertex steps would cut the spinning ones' arcs
         ob.animation_data_clear()
@@ -60,7 +61,7 @@ def test_emissive_instances_light_the_floor_as_the_baked_copies(tmp_path, monkey
     ours = _render(sc, "STBVH", str(tmp_path / "glow_instanced0.exr"), seed=0)
     stats = dict(engine.LAST["stats"]["accel"])
     ours1 = _render(sc, "STBVH", str(tmp_path / "glow_instanced1.exr"), seed=1)
-    monkeypatch.setattr(engine, "is_rigid_instance", lambda tr: False)
+    monkeypatch.setattr(sync_objects, "is_rigid_instance", lambda tr: False)
     baked = _render(sc, "STBVH", str(tmp_path / "glow_baked0.exr"), seed=0)
     baked1 = _render(sc, "STBVH", str(tmp_path / "glow_baked1.exr"), seed=1)
     assert stats["instances"] == 6 and stats["prototypes"] == 1, stats

@@ -10,8 +10,9 @@ import addon_testlib as lib
 
 def export(scene, reports=None):
     from stbvh_render import engine
+    from stbvh_render import dump as addon_dump
     out = [] if reports is None else reports
-    return engine.export_frame(bpy.context.evaluated_depsgraph_get(), engine.scene_frame_setter(scene),
+    return engine.export_frame(bpy.context.evaluated_depsgraph_get(), addon_dump.scene_frame_setter(scene),
                                report=lambda level, msg: out.append((level, msg)))
 
 
@@ -123,14 +124,17 @@ def test_ray_visibility_becomes_the_geometry_mask():
 
 
 def test_rolling_shutter_from_cycles_settings_reaches_the_renderer():
-    from stbvh_render import engine, export as ex_mod, motion
+    from stbvh_render import engine
+    from stbvh_render import native as addon_native
+    from stbvh_render.motion import times as motion_times
+    from stbvh_render.sync import scene as sync_scene
     sc = scene_with_cube()
-    assert motion.rolling_shutter_owner(sc) == sc.cycles  # the Cycles add-on is enabled here
+    assert motion_times.rolling_shutter_owner(sc) == sc.cycles  # the Cycles add-on is enabled here
     sc.cycles.rolling_shutter_type = "TOP"
     sc.cycles.rolling_shutter_duration = 0.25
     ex = export(sc)
-    ex.settings.update(engine._settings(sc))
-    _, _, _, settings = ex_mod.renderer_inputs(ex)
+    ex.settings.update(sync_scene.render_settings(sc))
+    _, _, _, settings = addon_native.renderer_inputs(ex)
     assert settings["rolling_shutter"] == "TOP" and settings["rolling_shutter_duration"] == 0.25
     sc.render.use_motion_blur = False  # no shutter, no rolling shutter
     ex = export(sc)
@@ -140,6 +144,6 @@ def test_rolling_shutter_from_cycles_settings_reaches_the_renderer():
 
 def test_rolling_shutter_without_cycles_uses_the_own_setting():
     from types import SimpleNamespace
-    from stbvh_render import motion
+    from stbvh_render.motion import times as motion_times
     own = SimpleNamespace(rolling_shutter_type="TOP", rolling_shutter_duration=0.4)
-    assert motion.rolling_shutter(SimpleNamespace(stbvh=own)) == ("TOP", 0.4)
+    assert motion_times.rolling_shutter(SimpleNamespace(stbvh=own)) == ("TOP", 0.4)

@@ -63,7 +63,8 @@ def wheel_scene(turn_per_frame=math.radians(300), floor=True):
 
 def export(sc):
     from stbvh_render import engine
-    return engine.export_frame(bpy.context.evaluated_depsgraph_get(), engine.scene_frame_setter(sc))
+    from stbvh_render import dump as addon_dump
+    return engine.export_frame(bpy.context.evaluated_depsgraph_get(), addon_dump.scene_frame_setter(sc))
 
 
 def test_spinning_rigid_wheel_exports_as_one_instance_with_three_transform_samples():
@@ -105,8 +106,9 @@ def test_spinning_wheel_at_defaults_matches_cycles(tmp_path):
 def test_vertex_baking_at_three_steps_would_not_match(tmp_path, monkeypatch):
     """The comparison above can fail: the same wheel baked at 3 vertex steps (chords) is far off Cycles."""
     from stbvh_render import engine
+    from stbvh_render.sync import objects as sync_objects
     sc = wheel_scene()
-    monkeypatch.setattr(engine, "is_rigid_instance", lambda tr: False)
+    monkeypatch.setattr(sync_objects, "is_rigid_instance", lambda tr: False)
     err, noise, _, _ = compare_with_cycles(sc, tmp_path, "spinning_wheel_baked")
     assert err > 2 * bound(noise), (err, noise)
 
@@ -136,11 +138,12 @@ def test_collection_instances_share_one_prototype():
 @needs_renderer
 def test_collection_instances_render_as_the_baked_copies(tmp_path, monkeypatch):
     from stbvh_render import engine
+    from stbvh_render.sync import objects as sync_objects
     sc = scatter_scene()
     ours = _render(sc, "STBVH", str(tmp_path / "scatter_instanced.exr"), seed=0)
     stats = dict(engine.LAST["stats"]["accel"])
     ours1 = _render(sc, "STBVH", str(tmp_path / "scatter_instanced1.exr"), seed=1)
-    monkeypatch.setattr(engine, "is_rigid_instance", lambda tr: False)
+    monkeypatch.setattr(sync_objects, "is_rigid_instance", lambda tr: False)
     baked = _render(sc, "STBVH", str(tmp_path / "scatter_baked.exr"), seed=0)
     assert stats["instances"] == 24 and stats["prototypes"] == 1
     noise = tile_rmse(ours, ours1)
@@ -179,10 +182,11 @@ def test_particle_instances_share_one_prototype():
 @needs_renderer
 def test_particle_instances_render_as_the_baked_copies(tmp_path, monkeypatch):
     from stbvh_render import engine
+    from stbvh_render.sync import objects as sync_objects
     sc = particle_scene()
     ours = _render(sc, "STBVH", str(tmp_path / "particles_instanced.exr"), seed=0)
     ours1 = _render(sc, "STBVH", str(tmp_path / "particles_instanced1.exr"), seed=1)
-    monkeypatch.setattr(engine, "is_rigid_instance", lambda tr: False)
+    monkeypatch.setattr(sync_objects, "is_rigid_instance", lambda tr: False)
     baked = _render(sc, "STBVH", str(tmp_path / "particles_baked.exr"), seed=0)
     noise, err = tile_rmse(ours, ours1), tile_rmse(ours, baked)
     print("particles: instanced vs baked tile RMSE %.6f, seed-to-seed %.6f" % (err, noise))

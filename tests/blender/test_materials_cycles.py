@@ -206,7 +206,7 @@ def test_mix_diffuse_glossy(tmp_path):
 
 
 def test_unsupported_and_linked_nodes_are_reported():
-    from stbvh_render import material
+    from stbvh_render.sync import material as sync_material
     lib.fresh_scene()
 
     def build(nodes, links, out):
@@ -222,7 +222,7 @@ def test_unsupported_and_linked_nodes_are_reported():
         links.new(m.outputs["Shader"], out.inputs["Surface"])
     mat = _material("Odd", build)
     reports = []
-    closures = material.translate(mat, lambda level, msg: reports.append((level, msg)))
+    closures = sync_material.translate(mat, lambda level, msg: reports.append((level, msg)))
     text = "\n".join(m for _, m in reports)
     print(text)
     assert [c["type"] for c in closures] == ["principled", "diffuse"]
@@ -331,9 +331,9 @@ def test_textured_animated_milk_truck_with_motion_blur(tmp_path):
     sc.render.motion_blur_shutter = 0.5
     sc.frame_set(12)
     reports = []
-    from stbvh_render import material
+    from stbvh_render.sync import material as sync_material
     for m in bpy.data.materials:
-        material.translate(m, lambda level, msg: reports.append(msg), material.ImageTable())
+        sync_material.translate(m, lambda level, msg: reports.append(msg), sync_material.ImageTable())
     print("\n".join(reports))
     sc.render.engine = "STBVH"  # the glTF import leaves the scene's engine at Eevee
     compare("milk_truck", sc, tmp_path)
@@ -379,7 +379,8 @@ def test_hdri_world_with_a_sun_spot(tmp_path):
     add_floor(sc, principled("Floor", **{"Base Color": (0.6, 0.6, 0.6), "Roughness": 0.7, "Specular": 0.2}))
     add_sphere(sc, principled("Metal", **{"Base Color": (0.9, 0.8, 0.6), "Metallic": 1.0, "Roughness": 0.35}))
     reports = []
-    from stbvh_render import material
-    col, envd = material.world_light(sc.world, lambda level, msg: reports.append(msg), material.ImageTable())
+    from stbvh_render.sync import material as sync_material
+    from stbvh_render.sync import world as sync_world
+    col, envd = sync_world.world_light(sc.world, lambda level, msg: reports.append(msg), sync_material.ImageTable())
     assert envd is not None and not reports, (envd, reports)
     compare("hdri_world", sc, tmp_path)

@@ -75,7 +75,8 @@ def hair_patch(sc, count=220, length=0.5):
 
 
 def test_hair_exports_strands_radii_and_material_as_cycles():
-    from stbvh_render import hair, motion
+    from stbvh_render.motion import sampler as motion_sampler
+    from stbvh_render.sync import hair as sync_hair
     sc = lib.fresh_scene((32, 24))
     lib.add_camera(sc, location=(0, -4, 1), look_at=(0, 0, 0.6))
     ball = hair_ball(sc)
@@ -104,7 +105,7 @@ def test_hair_exports_strands_radii_and_material_as_cycles():
     assert set(tr.mesh.material_index) == {1} and tr.mesh.slots[1].name == "Fur"
     assert "Ball" in tracks  # the emitter itself is still rendered
     assert not any("hair" in w for w in res.warnings)
-    assert motion.GEOMETRY_TYPES and hair.hair_systems(ev, render=False) == ["Fur"]
+    assert motion_sampler.GEOMETRY_TYPES and sync_hair.hair_systems(ev, render=False) == ["Fur"]
 
 
 def test_hidden_emitter_keeps_its_hair_and_hair_moves_with_it():
@@ -207,6 +208,7 @@ def test_spinning_hair_patch_matches_cycles_and_baked_chords_would_not(tmp_path,
     from test_addon_engine import load_pixels, render_exr
     from test_materials_cycles import compare
     from stbvh_render import engine
+    from stbvh_render.sync import objects as sync_objects
     sc, patch = patch_scene()
     sc.render.use_motion_blur = True
     lib.key_linear(patch, "rotation_euler", [(1, 0.0), (11, 10 * math.radians(300))], index=2)
@@ -214,7 +216,7 @@ def test_spinning_hair_patch_matches_cycles_and_baked_chords_would_not(tmp_path,
     figures = compare("hair_spin", sc, tmp_path)
     st = engine.LAST["stats"]["accel"]
     assert st["prototypes"] == 2 and st["instances"] == 2, st  # the patch and its hair
-    monkeypatch.setattr(engine, "is_rigid_instance", lambda tr: False)
+    monkeypatch.setattr(sync_objects, "is_rigid_instance", lambda tr: False)
     baked = render_exr(sc, str(tmp_path / "hair_spin_baked.exr"))[..., :3].astype(np.float64)
     ref = load_pixels(str(tmp_path / "hair_spin_cycles0.exr"))[..., :3].astype(np.float64)
     rmse_baked = float(np.sqrt(((baked - ref) ** 2).mean()))

@@ -11,7 +11,7 @@ import bpy
 import pytest
 
 import addon_testlib as lib
-from test_addon_engine import _engine, needs_renderer, run_render, simple_scene
+from test_addon_engine import _engine, _native, needs_renderer, run_render, simple_scene
 
 
 def _render_to(sc, path):
@@ -129,7 +129,8 @@ def test_esc_in_every_phase(tmp_path, phase):
 def test_exception_in_the_middle_of_a_progressive_render(tmp_path, monkeypatch):
     """The renderer raises after its first progressive pass. Cycles has no such path (a C++ crash kills Blender)."""
     engine = _engine()
-    stbvh = engine.import_stbvh()
+    addon_native = _native()
+    stbvh = addon_native.import_stbvh()
     real = stbvh.rendering.render_full
 
     def failing(accel, camera, materials, lights, settings, progress=None, **kw):
@@ -158,7 +159,8 @@ def test_scene_over_the_memory_limit_is_refused(tmp_path, monkeypatch):
     """Memory Limit (render setting) below the estimate: MemoryError with estimate and limit, reported.
     Cycles has no limit: an oversized scene is killed by the OOM killer (Blender and unsaved work lost)."""
     engine = _engine()
-    monkeypatch.setattr(engine, "memory_limit_bytes", lambda percent: 1000)
+    addon_native = _native()
+    monkeypatch.setattr(addon_native, "memory_limit_bytes", lambda percent: 1000)
     sc = simple_scene()
     out = tmp_path / "mem.png"
     err = _render_to(sc, out)
@@ -176,7 +178,8 @@ def test_film_over_the_memory_limit_is_refused(tmp_path, monkeypatch):
     """A small scene (a few KiB to build) at 1024 x 1024: the film alone (48 MiB: 4 floats x 3 copies per pixel)
     exceeds an 8 MiB limit, refused before any pixel is allocated and nothing written. Cycles has no limit."""
     engine = _engine()
-    monkeypatch.setattr(engine, "memory_limit_bytes", lambda percent: 8 << 20)
+    addon_native = _native()
+    monkeypatch.setattr(addon_native, "memory_limit_bytes", lambda percent: 8 << 20)
     sc = simple_scene(res=(1024, 1024), samples=1)
     out = tmp_path / "film.png"
     err = _render_to(sc, out)

@@ -191,7 +191,8 @@ def test_smooth_normals_are_exported_per_step():
     """The export gives corner normals for the smooth model at every deforming step, flat meshes none."""
     sc = cesium_man()
     from stbvh_render import engine
-    ex = engine.export_frame(bpy.context.evaluated_depsgraph_get(), engine.scene_frame_setter(sc))
+    from stbvh_render import dump as addon_dump
+    ex = engine.export_frame(bpy.context.evaluated_depsgraph_get(), addon_dump.scene_frame_setter(sc))
     g = next(g for g in ex.geometries if g["normals"] is not None)
     n = g["normals"]
     assert n.shape == (g["steps"], len(g["triangles"]), 3, 3), n.shape
@@ -239,7 +240,8 @@ def test_depth_of_field_matches_cycles(tmp_path):
 def test_focus_object_distance_along_the_view_axis():
     sc = dof_scene()
     from stbvh_render import engine
-    ex = engine.export_frame(bpy.context.evaluated_depsgraph_get(), engine.scene_frame_setter(sc))
+    from stbvh_render import dump as addon_dump
+    ex = engine.export_frame(bpy.context.evaluated_depsgraph_get(), addon_dump.scene_frame_setter(sc))
     dof = ex.camera["dof"]
     cam = np.array(sc.camera.matrix_world)
     target = np.array(bpy.data.objects["Box1"].matrix_world)[:3, 3]

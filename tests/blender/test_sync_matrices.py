@@ -1,4 +1,4 @@
-"""Scene sync without per-object Python: the matrices of all objects read at once (motion.object_matrices)
+"""Scene sync without per-object Python: the matrices of all objects read at once (motion_sampler.object_matrices)
 are each object's matrix_world, and a sampled scene of many moving objects gets the same tracks as before."""
 
 import math
@@ -10,7 +10,7 @@ import addon_testlib as lib
 
 
 def test_object_matrices_are_the_objects_world_matrices():
-    from stbvh_render import motion
+    from stbvh_render.motion import sampler as motion_sampler
     sc = lib.fresh_scene()
     lib.add_camera(sc)
     for i in range(5):
@@ -18,12 +18,12 @@ def test_object_matrices_are_the_objects_world_matrices():
         ob.rotation_euler = (0.3 * i, 0.7, -0.2 * i)
         ob.scale = (1.0 + i, 0.5, 2.0)
     dg = bpy.context.evaluated_depsgraph_get()
-    names = motion.object_names(dg)
-    mats = motion.object_matrices(dg, names)
+    names = motion_sampler.object_names(dg)
+    mats = motion_sampler.object_matrices(dg, names)
     assert mats.shape == (len(names), 4, 4)
     for ob in dg.objects:
         np.testing.assert_array_equal(mats[names.index(ob.name_full)], np.array(ob.matrix_world))
-    assert motion.object_matrices(dg, names[::-1]) is None  # another order: refused, not misread
+    assert motion_sampler.object_matrices(dg, names[::-1]) is None  # another order: refused, not misread
 
 
 def test_moving_objects_record_their_matrix_at_every_step():

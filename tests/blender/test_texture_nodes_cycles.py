@@ -297,9 +297,9 @@ def test_texture_nodes_grid_against_cycles(tmp_path):
     from stbvh_render import engine
     sc, names = grid_scene(tmp_path)
     reports = []
-    from stbvh_render import material
+    from stbvh_render.sync import material as sync_material
     for mat in bpy.data.materials:
-        material.translate(mat, lambda level, msg: reports.append(msg), material.ImageTable())
+        sync_material.translate(mat, lambda level, msg: reports.append(msg), sync_material.ImageTable())
     print("reports:", reports)
     assert not reports, reports  # every node of the grid is translated, nothing approximated
     imgs = []

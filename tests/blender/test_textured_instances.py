@@ -137,6 +137,7 @@ def test_textured_collection_instances_match_cycles(tmp_path):
 @needs_renderer
 def test_static_textured_instances_render_as_the_baked_copies(tmp_path, monkeypatch):
     from stbvh_render import engine
+    from stbvh_render.sync import objects as sync_objects
     sc = textured_scatter_scene(tmp_path)
     for ob in sc.objects:
         ob.animation_data_clear()
@@ -144,7 +145,7 @@ def test_static_textured_instances_render_as_the_baked_copies(tmp_path, monkeypa
     ours = _render(sc, "STBVH", str(tmp_path / "ti_instanced.exr"), seed=0)
     stats = dict(engine.LAST["stats"]["accel"])
     ours1 = _render(sc, "STBVH", str(tmp_path / "ti_instanced1.exr"), seed=1)
-    monkeypatch.setattr(engine, "is_rigid_instance", lambda tr: False)
+    monkeypatch.setattr(sync_objects, "is_rigid_instance", lambda tr: False)
     baked = _render(sc, "STBVH", str(tmp_path / "ti_baked.exr"), seed=0)
     assert stats["instances"] == 12 and stats["prototypes"] == 1, stats
     noise = tile_rmse(ours, ours1)

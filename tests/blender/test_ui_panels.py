@@ -132,7 +132,7 @@ def test_panel_shown(census, tab, panel):
 
 
 def test_excluded_builtins_are_not_shown_and_cycles_sets_untouched(census):
-    from stbvh_render import builtin_panels
+    from stbvh_render.ui import builtin_panels
     ours = census[1]
     shown = {n for names in ours.values() for n in names}
     for name in builtin_panels.EXCLUDED:

@@ -1,4 +1,4 @@
-"""The add-on's model of instance transform interpolation (addon/stbvh_render/transform_fit.py, which Auto
+"""The add-on's model of instance transform interpolation (addon/stbvh_render/motion/transform_fit.py, which Auto
 steps measure) against the renderer itself: a ray aimed at where the model puts an object-space point at
 time t must hit the instanced triangle at that point's barycentrics. Plus the fits Auto relies on: uniform
 rotation is exact with 2 samples, non-uniform rotation is not."""
@@ -14,7 +14,7 @@ import stbvh
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 _spec = importlib.util.spec_from_file_location(
-    "transform_fit", os.path.join(HERE, "..", "..", "addon", "stbvh_render", "transform_fit.py"))
+    "transform_fit", os.path.join(HERE, "..", "..", "addon", "stbvh_render", "motion", "transform_fit.py"))
 tf = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(tf)  # numpy only: no bpy needed
 

@@ -22,7 +22,7 @@ the previous point; such points repeat the previous point here too.
 
 import numpy as np
 
-from .export import MeshArrays
+from .mesh import MeshArrays
 
 
 def hair_systems(ob, render):

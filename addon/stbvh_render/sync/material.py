@@ -1,19 +1,22 @@
-"""Blender materials and worlds -> the renderer's closure lists (``stbvh.render`` materials format).
+"""Blender materials -> the renderer's closure lists (``stbvh.render`` materials format).
 
 Table-driven: ``SHADERS`` maps each supported shader node to a closure type and its sockets to the
 closure's keys; Mix Shader and Add Shader fold into closure weights. Anything the renderer does not
 take is reported (material, node, input) through ``report(level, message)`` and the socket's
-default value is used; a material is reported once per render. Kept apart from the mesh export
-(export.py), as Cycles' blender/ sync code keeps shaders apart from geometry.
+default value is used; a material is reported once per render. Kept apart from the mesh sync
+(mesh.py), as Cycles' blender/ sync code keeps shaders (shader.cpp) apart from geometry.
+
+:func:`translate` syncs ONE material (the viewport's update of a changed material);
+:class:`MaterialTable` is the render's table of them, with the image table they share.
 """
 
 import os
 import shutil
 import tempfile
 
-from . import compat, texture_nodes
+from . import nodes
+from . import texture_nodes
 
-GREY = (0.8, 0.8, 0.8)
 
 # Closure keys that a node graph may drive (texture programs, run per shading point in the renderer),
 # with the kind of value they take.
@@ -21,8 +24,10 @@ TEXTURABLE = {"color": "color", "base_color": "color", "roughness": "float", "me
               "specular": "float", "alpha": "float", "transmission": "float", "subsurface_color": "color",
               "emission": "color", "emission_strength": "float", "strength": "float"}
 
+
 _FILE_EXT = {"PNG": ".png", "JPEG": ".jpg", "OPEN_EXR": ".exr", "OPEN_EXR_MULTILAYER": ".exr", "TARGA": ".tga",
              "TARGA_RAW": ".tga", "TIFF": ".tif", "HDR": ".hdr", "BMP": ".bmp", "WEBP": ".webp"}
+
 
 # node type -> (closure type, {socket name: closure key})
 SHADERS = {
@@ -43,6 +48,7 @@ SHADERS = {
     }),
 }
 
+
 # (node type, socket) -> (value that is exact, what the renderer does otherwise): approximations
 # that are reported when the input is not at that value.
 APPROXIMATED = {
@@ -55,42 +61,14 @@ APPROXIMATED = {
     ("BSDF_GLOSSY", "Anisotropy"): (0.0, "anisotropy is ignored (isotropic GGX)"),
 }
 
+
 # Inputs that are never used, whatever their value; reported only when linked ("Normal" is used).
 IGNORED_LINKED = {"Clearcoat Normal", "Tangent", "Weight", "Subsurface Radius", "Subsurface IOR",
                   "Subsurface Anisotropy", "Anisotropic Rotation"}
 
+
 # Distributions rendered as single-scatter GGX; others besides GGX/sharp are reported.
 _EXACT_DISTRIBUTIONS = {"GGX", "SHARP"}
-
-
-def linked_node(sock):
-    """The node feeding a socket, through reroutes (None if unlinked or muted links only)."""
-    if sock is None or not sock.is_linked:
-        return None
-    link = sock.links[0]
-    if compat.link_is_muted(link):
-        return None
-    node = link.from_node
-    while node is not None and node.type == "REROUTE" and node.inputs[0].is_linked:
-        node = node.inputs[0].links[0].from_node
-    return node
-
-
-def socket_value(sock):
-    v = sock.default_value
-    try:
-        return tuple(float(x) for x in v)[:3]
-    except TypeError:
-        return float(v)
-
-
-def output_node(tree, output_type):
-    """The active output node of a tree for Cycles-like engines (ALL or CYCLES target)."""
-    outs = [n for n in tree.nodes if n.type == output_type]
-    for n in outs:
-        if getattr(n, "is_active_output", False) and getattr(n, "target", "ALL") in ("ALL", "CYCLES"):
-            return n
-    return outs[0] if outs else None
 
 
 class _Translator:
@@ -107,15 +85,15 @@ class _Translator:
 
     def value(self, node, sock):
         """A socket's value; a linked input is reported and its default used."""
-        src = linked_node(sock)
+        src = nodes.linked_node(sock)
         if src is not None:
             self.warn(node, "input '%s' is linked to a %s node, which STBVH does not evaluate yet; "
                             "its default value is used" % (sock.name, src.bl_idname))
-        return socket_value(sock)
+        return nodes.socket_value(sock)
 
     def program(self, sock, want):
         """The texture program of a linked input (None if unlinked or it cannot be compiled; reported)."""
-        if linked_node(sock) is None or self.images is None:
+        if nodes.linked_node(sock) is None or self.images is None:
             return None
         prog, keys = texture_nodes.compile_input(sock, want, self.warn, self.images, self.layout)
         if prog is not None:
@@ -123,7 +101,7 @@ class _Translator:
         return prog
 
     def shader(self, sock, weight, factors=()):
-        node = linked_node(sock)
+        node = nodes.linked_node(sock)
         if node is None or weight <= 0.0:
             return
         if node.type == "MIX_SHADER":
@@ -132,7 +110,7 @@ class _Translator:
                 self.shader(node.inputs[1], weight, factors + ({**prog, "invert": True},))
                 self.shader(node.inputs[2], weight, factors + ({**prog, "invert": False},))
                 return
-            fac = self.value(node, node.inputs["Fac"]) if self.images is None else socket_value(node.inputs["Fac"])
+            fac = self.value(node, node.inputs["Fac"]) if self.images is None else nodes.socket_value(node.inputs["Fac"])
             fac = min(max(float(fac), 0.0), 1.0)
             self.shader(node.inputs[1], weight * (1.0 - fac), factors)
             self.shader(node.inputs[2], weight * fac, factors)
@@ -143,7 +121,7 @@ class _Translator:
             self.closure(node, weight, factors)
         else:
             colour = node.inputs.get("Color")
-            col = socket_value(colour) if colour is not None and hasattr(colour, "default_value") else GREY
+            col = nodes.socket_value(colour) if colour is not None and hasattr(colour, "default_value") else nodes.GREY
             self.warn(node, "%s is not supported; rendered as a Diffuse BSDF of its colour" % node.bl_idname)
             self.closures.append({"type": "diffuse", "color": col, "weight": weight, "name": node.name,
                                   "factors": list(factors)})
@@ -155,7 +133,7 @@ class _Translator:
             c["factors"] = list(factors)
         for sock in node.inputs:
             key = sockets.get(sock.name)
-            if sock.name == "Normal" and getattr(sock, "enabled", True) and linked_node(sock) is not None:
+            if sock.name == "Normal" and getattr(sock, "enabled", True) and nodes.linked_node(sock) is not None:
                 prog = self.program(sock, "vector")
                 if prog is None and self.images is None:
                     self.warn(node, "input 'Normal' is linked but not used here (default used)")
@@ -164,7 +142,7 @@ class _Translator:
                     self.normals.append((node.name, prog))
                 continue
             if key is None:
-                if sock.name in IGNORED_LINKED and linked_node(sock) is not None:
+                if sock.name in IGNORED_LINKED and nodes.linked_node(sock) is not None:
                     self.warn(node, "input '%s' is linked but not used by STBVH (default used)" % sock.name)
                     continue
                 if (node.type, sock.name) in APPROXIMATED and hasattr(sock, "default_value"):
@@ -172,9 +150,9 @@ class _Translator:
                 continue
             if not hasattr(sock, "default_value"):
                 continue
-            if key in TEXTURABLE and self.images is not None and linked_node(sock) is not None:
+            if key in TEXTURABLE and self.images is not None and nodes.linked_node(sock) is not None:
                 prog = self.program(sock, TEXTURABLE[key])
-                c[key] = prog if prog is not None else socket_value(sock)
+                c[key] = prog if prog is not None else nodes.socket_value(sock)
                 continue
             v = self.value(node, sock)
             if (node.type, sock.name) in APPROXIMATED:
@@ -278,18 +256,18 @@ def translate(mat, report, images=None, attributes=None, layout=None):
     ``attributes``: a set that receives the corner attribute keys (kind, name) its texture programs
     read (("uv", "") = the mesh's render UV map); ``layout``: the render's AttributeLayout."""
     if mat is None:
-        return [{"type": "diffuse", "color": GREY}]
+        return [{"type": "diffuse", "color": nodes.GREY}]
     name = mat.name_full
     if not mat.use_nodes or mat.node_tree is None:
         return [{"type": "diffuse", "color": tuple(float(c) for c in mat.diffuse_color[:3])}]
     t = _Translator(name, report, images, layout)
-    out = output_node(mat.node_tree, "OUTPUT_MATERIAL")
+    out = nodes.output_node(mat.node_tree, "OUTPUT_MATERIAL")
     if out is None:
         report("WARNING", "Material '%s' has no Material Output node; rendered black" % name)
         return []
     for extra in ("Volume", "Displacement"):
         sock = out.inputs.get(extra)
-        if linked_node(sock) is not None:
+        if nodes.linked_node(sock) is not None:
             t.warn(out, "input '%s' is linked; STBVH renders surfaces only (ignored)" % extra)
     t.shader(out.inputs["Surface"], 1.0)
     if len({repr(p) for _, p in t.normals}) > 1:
@@ -314,13 +292,13 @@ def summary(closures):
             col, s = val("color", (1.0, 1.0, 1.0)), val("strength", 1.0)
             emit = [e + w * x * s for e, x in zip(emit, col)]
         elif c["type"] == "principled":
-            col = val("base_color", GREY)
+            col = val("base_color", nodes.GREY)
             base = [b + w * x for b, x in zip(base, col)]
             e, s = val("emission", (0.0, 0.0, 0.0)), val("emission_strength", 1.0)
             alpha = val("alpha", 1.0)
             emit = [a + w * (alpha[0] if isinstance(alpha, tuple) else alpha) * x * s for a, x in zip(emit, e)]
         elif c["type"] != "transparent":
-            base = [b + w * x for b, x in zip(base, val("color", GREY))]
+            base = [b + w * x for b, x in zip(base, val("color", nodes.GREY))]
     return tuple(base), tuple(emit)
 
 
@@ -385,85 +363,6 @@ class MaterialTable:
         lut = np.array([self.get(m) for m in mesh.slots], dtype=np.int32)
         idx = np.clip(mesh.material_index, 0, len(lut) - 1)
         return lut[idx]
-
-
-def _mapping_rotation(node, warn):
-    """3x3 rotation (row-major lists) that a Mapping node applies to directions: Euler XYZ, as
-    Blender's Mapping (Point / Vector / Texture / Normal types; location and scale reported)."""
-    if node.vector_type not in ("POINT", "VECTOR", "TEXTURE"):
-        warn("Mapping type %s is not supported; no rotation is used" % node.vector_type)
-        return None
-    sock = node.inputs.get("Rotation")
-    rx, ry, rz = (float(a) for a in sock.default_value) if sock is not None else (0.0, 0.0, 0.0)
-    if sock is not None and sock.is_linked:
-        warn("input 'Rotation' of the Mapping node is linked; its default value is used")
-    for name, neutral in (("Location", 0.0), ("Scale", 1.0)):
-        s = node.inputs.get(name)
-        if s is not None and node.vector_type == "POINT" and any(abs(v - neutral) > 1e-6 for v in s.default_value):
-            warn("Mapping %s is ignored for the world (directions only take its rotation)" % name)
-
-    R = texture_nodes.euler_matrix(rx, ry, rz)
-    if node.vector_type == "TEXTURE":  # the inverse transform
-        R = [list(r) for r in zip(*R)]
-    return R
-
-
-def world_light(world, report=None, images=None):
-    """(colour × strength, environment dict or None) of the world's Background. An Environment
-    Texture (equirectangular, optionally through a Mapping node's rotation) into its Color becomes
-    the renderer's environment; everything else linked is reported and its default used."""
-    report = report or (lambda level, msg: print("STBVH %s: %s" % (level, msg)))
-    if world is None:
-        return (0.0, 0.0, 0.0), None
-    if not world.use_nodes or world.node_tree is None:
-        return tuple(float(c) for c in world.color[:3]), None
-    out = output_node(world.node_tree, "OUTPUT_WORLD")
-    bg = linked_node(out.inputs.get("Surface")) if out is not None else None
-    if bg is None:
-        return (0.0, 0.0, 0.0), None
-
-    def warn(node, what):
-        report("WARNING", "World '%s', node '%s': %s" % (world.name, node.name, what))
-    if bg.type != "BACKGROUND":
-        warn(bg, "%s is not supported as a world shader; the world is black" % bg.bl_idname)
-        return (0.0, 0.0, 0.0), None
-    t = _Translator(world.name, report)
-    t.warn = warn
-    strength = t.value(bg, bg.inputs["Strength"])
-    src = linked_node(bg.inputs["Color"])
-    if src is not None and src.type == "TEX_ENVIRONMENT" and images is not None and src.image is not None:
-        if src.projection != "EQUIRECTANGULAR":
-            warn(src, "projection %s is not supported; the world colour default is used" % src.projection)
-        else:
-            R = None
-            vec = linked_node(src.inputs.get("Vector"))
-            if vec is not None and vec.type == "MAPPING":
-                R = _mapping_rotation(vec, lambda what: warn(vec, what))
-                if linked_node(vec.inputs.get("Vector")) is not None and \
-                        linked_node(vec.inputs["Vector"]).type != "TEX_COORD":
-                    warn(vec, "input 'Vector' is linked to a %s node; Generated coordinates are used"
-                         % linked_node(vec.inputs["Vector"]).bl_idname)
-            elif vec is not None and vec.type != "TEX_COORD":
-                warn(src, "input 'Vector' is linked to a %s node, which STBVH does not evaluate; the view "
-                          "direction is used" % vec.bl_idname)
-            index = images.add(src, lambda what: warn(src, what))
-            if index is not None:
-                tex = images.textures[index]
-                env = {"path": tex["path"], "colorspace": tex["colorspace"], "interpolation": tex["interpolation"]}
-                if R is not None:
-                    env["rotation"] = R
-                return (strength, strength, strength), env
-    if src is not None and src.type == "TEX_SKY":
-        warn(src, "Sky Texture is not supported; the Background colour default is used")
-        col = socket_value(bg.inputs["Color"])
-    else:
-        col = t.value(bg, bg.inputs["Color"])
-    return tuple(c * strength for c in col[:3]), None
-
-
-def world_color(world, report=None):
-    """Background colour × strength of the world (black without a world); see world_light."""
-    return world_light(world, report)[0]
 
 
 def tangent_uv_maps(materials):

@@ -11,7 +11,8 @@ fills those channels per triangle corner.
 
 import math
 
-from . import compat
+from .. import compat
+from .nodes import linked_node
 
 REGISTERS = 32
 
@@ -97,7 +98,6 @@ class ProgramBuilder:
 
     def socket(self, sock, want):
         """Register holding input socket `sock` as `want` ("color", "float", "vector")."""
-        from .material import linked_node
         src = linked_node(sock)
         if src is None:
             if not hasattr(sock, "default_value"):

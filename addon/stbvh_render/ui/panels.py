@@ -7,7 +7,9 @@ Blender's built-in panels (Output, View Layer, Object, mesh data, ...) are enabl
 
 import bpy
 
-from . import compat, motion
+from .. import compat
+from ..motion import sampler as motion_sampler
+from ..motion import times as motion_times
 
 
 class STBVHPanel:
@@ -93,7 +95,7 @@ class STBVH_PT_motion_blur(STBVHPanel, bpy.types.Panel):
         col.prop(scene.stbvh, "default_steps")
         col.prop(scene.stbvh, "override_steps")
         col.prop(scene.stbvh, "instance_rigid")
-        sh = motion.shutter_from_scene(scene)
+        sh = motion_times.shutter_from_scene(scene)
         col.label(text="Shutter: frames %.3f to %.3f" % (sh.frame_of(0.0), sh.frame_of(1.0)))
 
 
@@ -126,7 +128,7 @@ class STBVH_PT_rolling_shutter(STBVHPanel, bpy.types.Panel):
     def draw(self, context):
         layout = self.layout
         layout.use_property_split = True
-        owner = motion.rolling_shutter_owner(context.scene)
+        owner = motion_times.rolling_shutter_owner(context.scene)
         col = layout.column()
         col.active = context.scene.render.use_motion_blur
         col.prop(owner, "rolling_shutter_type", text="Type")
@@ -402,7 +404,7 @@ class STBVH_OBJECT_PT_visibility(STBVHPanel, bpy.types.Panel):
         if ob.instance_type != "NONE" or len(getattr(ob, "particle_systems", ())):
             col = layout.column(heading="Instancer")
             col.prop(ob, "show_instancer_for_render", text="Render")
-        if ob.type in motion.GEOMETRY_TYPES:
+        if ob.type in motion_sampler.GEOMETRY_TYPES:
             col = layout.column(heading="Ray Visibility")
             col.prop(ob, "visible_camera", text="Camera")
             col.prop(ob, "visible_shadow", text="Shadow")
@@ -416,7 +418,7 @@ class STBVH_PT_object_motion(STBVHPanel, bpy.types.Panel):
     def poll(cls, context):
         ob = context.object
         return (_poll(cls, context) and ob is not None
-                and ob.type in (motion.GEOMETRY_TYPES | {"CAMERA", "EMPTY"}))
+                and ob.type in (motion_sampler.GEOMETRY_TYPES | {"CAMERA", "EMPTY"}))
 
     def draw_header(self, context):
         self.layout.prop(context.object.stbvh, "use_motion_blur", text="")

@@ -1,0 +1,181 @@
+"""The exported scene -> the native ``stbvh`` scene and the renderer's arguments.
+
+The only module of the add-on that imports ``stbvh`` (:func:`import_stbvh`). :func:`renderer_inputs` is
+the one function that knows the dict layout ``stbvh.render`` takes (native/python/stbvh/rendering.py);
+:func:`build_accel` builds the STBVH of an :class:`sync.scene.ExportedScene`.
+"""
+
+import math
+import os
+
+import numpy as np
+
+from . import errors
+
+
+def import_stbvh():
+    """The native module: the build's ``stbvh`` on sys.path, else the copy bundled in the add-on."""
+    try:
+        import stbvh  # noqa: F401
+        return stbvh
+    except ImportError as e:
+        on_path = e  # a broken module on sys.path (e.g. built for another Python) says why here
+    try:
+        from . import stbvh as bundled
+        return bundled
+    except ImportError as e:
+        raise errors.RenderError("The STBVH native module is not installed or does not load (stbvh on sys.path: %s; "
+                          "bundled copy: %s). Build the project (make build) or install the add-on zip."
+                          % (on_path, e)) from e
+
+
+def write_exr(path, pixels):
+    """Write float pixels [h, w, c] to an EXR file (the material sync's writer for packed and generated
+    images)."""
+    import_stbvh().write_image(path, pixels)
+
+
+def memory_limit_bytes(percent):
+    """Scene.build's memory_limit for a share of physical memory (0 % = no limit)."""
+    if percent <= 0:
+        return 0
+    return int(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") * percent / 100)
+
+
+def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, memory_limit=None):
+    """The native scene of an ExportedScene, built; ``progress(fraction)`` returning False cancels
+    (raises ``stbvh.Cancelled``); ``memory_limit`` as Scene.build's (None = its default)."""
+    sc = stbvh.Scene()
+    kw = {} if memory_limit is None else {"memory_limit": memory_limit}
+    prototypes = [None] * len(ex.prototypes)  # each built once, on first use, shared by its instances
+    # Progress over all builds, weighted by primitives: the prototypes first, then the top level.
+    total = max(1, sum(len(p["triangles"]) for p in ex.prototypes) + len(ex.geometries))
+    done = [0]
+
+    def part(size):
+        if progress is None:
+            return None
+        return lambda f: progress(min(1.0, (done[0] + float(f) * size) / total))
+
+    geoms = ex.geometries
+    i = 0
+    while i < len(geoms):
+        g = geoms[i]
+        i += 1
+        inst = g.get("instance")
+        if inst is not None:
+            pid = inst["prototype"]
+            if prototypes[pid] is None:
+                p = ex.prototypes[pid]
+                ps = stbvh.Scene()
+                if p.get("type") == "curves":
+                    ps.add_curves(p["positions"], p["triangles"], p["radii"], materials=p["materials"],
+                                  visibility=p.get("visibility", stbvh.VISIBLE_ALL))
+                else:
+                    ps.add_triangles(p["positions"], p["triangles"], materials=p["materials"],
+                                     normals=p["normals"], uvs=p.get("uvs"), attributes=p.get("attributes"),
+                                     visibility=p.get("visibility", stbvh.VISIBLE_ALL))
+                prototypes[pid] = ps.build(method=method, width=width, threads=threads,
+                                           progress=part(len(p["triangles"])), **kw)
+                done[0] += len(p["triangles"])
+            # A run of instances of this prototype with as many samples over the same range: one native call.
+            run = [inst["matrices"]]
+            while i < len(geoms) and "instance" in geoms[i] and geoms[i]["instance"]["prototype"] == pid \
+                    and geoms[i]["instance"]["matrices"].shape == run[0].shape \
+                    and geoms[i]["time_range"] == g["time_range"]:
+                run.append(geoms[i]["instance"]["matrices"])
+                i += 1
+            if len(run) == 1:
+                sc.add_instance(prototypes[pid], run[0], time_range=g["time_range"])
+            else:
+                sc.add_instances(prototypes[pid], np.stack(run), time_range=g["time_range"])
+        elif g.get("type") == "curves":
+            sc.add_curves(g["positions"], g["triangles"], g["radii"], time_range=g["time_range"],
+                          materials=g["materials"], visibility=g.get("visibility", stbvh.VISIBLE_ALL))
+        else:
+            sc.add_triangles(g["positions"], g["triangles"], time_range=g["time_range"],
+                             materials=g["materials"], visibility=g.get("visibility", stbvh.VISIBLE_ALL))
+    return sc.build(method=method, width=width, threads=threads, progress=part(total - done[0]), **kw)
+
+
+def corner_uvs(ex):
+    """The renderer's ``uvs`` argument: {geometry id: corner UVs} of meshes with a UV map."""
+    return {gid: g["uvs"] for gid, g in enumerate(ex.geometries) if g.get("uvs") is not None}
+
+
+def corner_attributes(ex):
+    """The renderer's ``attributes`` argument: {geometry id: float32 [T,3,C]} of textured meshes."""
+    return {gid: g["attributes"] for gid, g in enumerate(ex.geometries) if g.get("attributes") is not None}
+
+
+def corner_normals(ex):
+    """The renderer's ``normals`` argument: {geometry id: world corner normals} of smooth meshes."""
+    return {gid: g["normals"] for gid, g in enumerate(ex.geometries)
+            if "instance" not in g and g.get("normals") is not None}  # instances: their prototype's own
+
+
+def renderer_inputs(ex):
+    """(camera, materials, lights, settings) in the format of ``stbvh.render``.
+
+    The single place that knows the renderer's dict layout (the module
+    docstring of native/python/stbvh/rendering.py).
+    """
+    cam = ex.camera
+    camera = {
+        "type": "orthographic" if cam["type"] == "ORTHO" else "perspective",
+        "transforms": np.asarray(cam["matrices"], dtype=np.float32),
+        "lens_mm": cam["lens"],
+        "sensor_width": cam["sensor_width"],
+        "sensor_height": cam["sensor_height"],
+        "sensor_fit": cam["blender_sensor_fit"],
+        "shift_x": cam["shift"][0], "shift_y": cam["shift"][1],
+        "clip_start": cam["clip"][0], "clip_end": cam["clip"][1],
+        "ortho_scale": cam["ortho_scale"],
+        "width": int(cam["width"]), "height": int(cam["height"]),
+        "pixel_aspect_x": cam["pixel_aspect"][0], "pixel_aspect_y": cam["pixel_aspect"][1],
+    }
+    camera.update(cam.get("dof", {}))
+    materials = {
+        "base_color": np.array([m["base_color"] for m in ex.materials], np.float32).reshape(-1, 3),
+        "emission": np.array([m["emission"] for m in ex.materials], np.float32).reshape(-1, 3),
+        "closures": [m["closures"] for m in ex.materials],
+        "textures": list(getattr(ex, "textures", [])),
+    }
+    lights = []
+    env = getattr(ex, "environment", None)
+    if any(c > 0.0 for c in ex.world):
+        lights.append({"type": "world", "color": [float(c) for c in ex.world], "strength": 1.0,
+                       **({"environment": env} if env else {})})
+    for la in ex.lights:
+        d = {"type": la["type"].lower(), "name": la["name"],
+             "color": [float(c) for c in la["color"]], "energy": la["energy"],
+             "matrix": np.asarray(la["matrix"], np.float64).tolist(),
+             "visible_camera": bool(la.get("visible_camera", False)) and la["type"] != "SUN"}
+        if la["type"] == "SUN":
+            d["angle"] = la["angle"]
+        elif la["type"] in ("POINT", "SPOT"):
+            d["radius"] = la["radius"]
+            if la["type"] == "SPOT":
+                d["spot_size"] = la["spot_size"]
+                d["spot_blend"] = la["spot_blend"]
+        elif la["type"] == "AREA":
+            d["shape"] = la["shape"]
+            d["size"], d["size_y"] = la["size"]
+            d["spread"] = la.get("spread", math.pi)
+        lights.append(d)
+    s = ex.settings
+    settings = {
+        "samples": int(s.get("samples", 16)), "seed": int(s.get("seed", 0)),
+        "threads": int(s.get("threads", 0)), "max_bounces": int(s.get("max_bounces", 4)),
+        **{k: int(s[k]) for k in ("diffuse_bounces", "glossy_bounces", "transmission_bounces",
+                                  "transparent_bounces") if k in s},
+        "filter": s.get("filter", "blackman_harris"), "filter_width": float(s.get("filter_width", 1.5)),
+        "shutter_curve": s.get("shutter_curve"),
+        "film_transparent": bool(s.get("film_transparent", False)),
+        "aovs": bool(s.get("aovs", False)),
+        "texture_differentials": bool(s.get("texture_differentials", True)),
+        "pass_seconds": float(s.get("pass_seconds", 0.25)),
+        "rolling_shutter": s.get("rolling_shutter", "NONE"),
+        "rolling_shutter_duration": float(s.get("rolling_shutter_duration", 0.1)),
+    }
+    return camera, materials, lights, settings
