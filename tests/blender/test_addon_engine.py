@@ -215,7 +215,7 @@ def test_cli_render_writes_image(tmp_path):
     simple_scene(res=(24, 16), samples=2)
     blend = str(tmp_path / "scene.blend")
     bpy.ops.wm.save_as_mainfile(filepath=blend, copy=True, check_existing=False)
-    stbvh = _engine().import_stbvh()
+    stbvh = _native().import_stbvh()
     env = dict(os.environ)
     env["STBVH_PYTHON_DIR"] = os.path.dirname(os.path.dirname(os.path.abspath(stbvh.__file__)))
     out = str(tmp_path / "out_####")
