@@ -18,20 +18,22 @@ bl_info = {
 
 if "bpy" in locals():
     import importlib
-    for _m in ("properties", "engine", "ui", "operators"):
+    for _m in ("properties", "engine", "viewport", "ui", "operators"):
         if _m in locals():
             importlib.reload(locals()[_m])
 
 import bpy  # noqa: E402
 
-from . import operators, properties, ui  # noqa: E402
+from . import compat, operators, properties, ui  # noqa: E402
 
 
 class STBVHRenderEngine(bpy.types.RenderEngine):
-    """Final renders (F12 and -E STBVH); the viewport stays with EEVEE.
+    """Final renders (F12 and -E STBVH) and the Rendered viewport (``viewport.py``); Material Preview
+    shading stays with EEVEE (``bl_use_eevee_viewport``).
 
     No material preview renders (``bl_use_preview`` off); Blender's Shader Editor edits the
-    material, world and light node trees (``bl_use_shading_nodes_custom`` off).
+    material, world and light node trees (``bl_use_shading_nodes_custom`` off). Viewport, preview and
+    final renders are separate instances: the viewport's state lives on its own instance.
     """
 
     bl_idname = "STBVH"
@@ -41,6 +43,14 @@ class STBVHRenderEngine(bpy.types.RenderEngine):
     bl_use_eevee_viewport = True
     bl_use_shading_nodes_custom = False
 
+    def __init__(self, *args, **kwargs):
+        compat.init_render_engine(self, bpy.types.RenderEngine, args, kwargs)
+        self._stbvh_view = None
+
+    def __del__(self):
+        from . import viewport
+        viewport.free(self)
+
     def render(self, depsgraph):
         from . import engine
         engine.render(self, depsgraph)
@@ -48,6 +58,14 @@ class STBVHRenderEngine(bpy.types.RenderEngine):
     def update_render_passes(self, scene=None, renderlayer=None):
         from . import engine
         engine.update_render_passes(self, scene, renderlayer)
+
+    def view_update(self, context, depsgraph):
+        from . import viewport
+        viewport.view_update(self, context, depsgraph)
+
+    def view_draw(self, context, depsgraph):
+        from . import viewport
+        viewport.view_draw(self, context, depsgraph)
 
 
 def register():
@@ -58,6 +76,8 @@ def register():
 
 
 def unregister():
+    from . import viewport
+    viewport.free_all()
     operators.unregister()
     ui.unregister()
     bpy.utils.unregister_class(STBVHRenderEngine)

@@ -28,6 +28,14 @@ class STBVHSceneSettings(bpy.types.PropertyGroup):
 
     samples: IntProperty(name="Samples", description="Samples per pixel",
                          default=16, min=1, soft_max=4096)
+    viewport_samples: IntProperty(
+        name="Viewport Samples", default=1024, min=1, soft_max=16384,
+        description="Samples per pixel of the Rendered viewport, refined progressively (Cycles' default: 1024)")
+    viewport_motion_blur: BoolProperty(
+        name="Viewport Motion Blur", default=False,
+        description="Preview the shutter in the Rendered viewport: every object sampled over the shutter as in "
+                    "a final render (slower to restart after an edit); off shows the shutter centre, as Cycles' "
+                    "viewport does")
     max_bounces: IntProperty(name="Max Bounces", description="Maximum number of indirect bounces",
                              default=4, min=0, soft_max=32)
     seed: IntProperty(name="Seed", description="Seed of the sample pattern", default=0, min=0)

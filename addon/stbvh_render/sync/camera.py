@@ -114,3 +114,55 @@ def pixel_size_fn(cam, cam_matrix):
         p = inv[:3, :3] @ np.asarray(point, float) + inv[:3, 3]
         return per_unit * max(1e-6, -p[2])
     return size
+
+
+def view_camera(window_matrix, view_matrix, width, height, clip_start, clip_end, ortho_back=0.0):
+    """The camera of a 3D viewport region: camera params (as :func:`camera_params`, sensor fit HORIZONTAL,
+    square pixels) plus ``"matrix"`` (camera to world, float64 [4, 4]).
+
+    ``window_matrix`` and ``view_matrix`` are the region's ``RegionView3D.window_matrix`` and ``view_matrix``
+    (row-major 4x4), which cover perspective, orthographic and camera view (zoom and offset included), as
+    Cycles' ``blender_camera_from_view`` derives them. The frustum centre at unit distance is
+    (M[0][2] / M[0][0], M[1][2] / M[1][1]) for a perspective matrix and (-M[0][3] / M[0][0], -M[1][3] / M[1][1])
+    in world units for an orthographic one. A free orthographic view also sees what lies behind the view
+    point (Blender draws -clip_end/2 .. clip_end/2): the caller moves its camera back by ``ortho_back``
+    (clip_end / 2) and passes the clip range from there (0, clip_end).
+    Raises ValueError for a degenerate matrix or size.
+    """
+    P = np.asarray(window_matrix, dtype=np.float64).reshape(4, 4)
+    V = np.asarray(view_matrix, dtype=np.float64).reshape(4, 4)
+    width, height = int(width), int(height)
+    if width < 1 or height < 1:
+        raise ValueError("view size must be positive, got %d x %d" % (width, height))
+    if not (np.isfinite(P).all() and np.isfinite(V).all()) or P[0, 0] == 0.0 or P[1, 1] == 0.0:
+        raise ValueError("degenerate viewport matrices")
+    try:
+        matrix = np.linalg.inv(V)
+    except np.linalg.LinAlgError as e:
+        raise ValueError("the view matrix is not invertible") from e
+    ortho = abs(P[3, 3] - 1.0) < 1e-6 and abs(P[3, 2]) < 1e-9
+    if ortho:
+        ortho_scale = 2.0 / P[0, 0]
+        cx, cy = -P[0, 3] / P[0, 0], -P[1, 3] / P[1, 1]
+        shift = (cx / ortho_scale, cy / ortho_scale)
+        axis = matrix[:3, 2] / max(np.linalg.norm(matrix[:3, 2]), 1e-30)
+        matrix[:3, 3] += axis * float(ortho_back)  # camera +Z points away from the view direction
+        lens, half = 50.0, 0.5 * ortho_scale
+    else:
+        half = 1.0 / P[0, 0]  # tan of the half field of view across
+        cx, cy = P[0, 2] / P[0, 0], P[1, 2] / P[1, 1]
+        shift = (cx / (2.0 * half), cy / (2.0 * half))
+        lens, ortho_scale = 18.0 / half, 2.0 * half
+    ycor = height / width
+    dx, dy = shift[0] * 2.0 * half, shift[1] * 2.0 * half
+    window = (-half + dx, half + dx, -half * ycor + dy, half * ycor + dy)
+    return {
+        "type": "ORTHO" if ortho else "PERSP",
+        "width": width, "height": height, "window": window,
+        "lens": float(lens), "sensor_fit": "HORIZONTAL", "sensor": 36.0, "blender_sensor_fit": "HORIZONTAL",
+        "sensor_width": 36.0, "sensor_height": 36.0 * ycor, "pixel_aspect": (1.0, 1.0),
+        "ortho_scale": float(ortho_scale), "shift": (float(shift[0]), float(shift[1])),
+        "clip": (float(clip_start), float(clip_end)), "fov_x": 0.0 if ortho else 2.0 * math.atan(half),
+        "fov_y": 0.0 if ortho else 2.0 * math.atan(half * ycor),
+        "matrix": matrix,
+    }

@@ -72,7 +72,8 @@ def no_cyclic_gc():
 
 
 def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
-                 is_cancelled=None, stats=None, progress=None, write_exr=None, on_cleanup=None):
+                 is_cancelled=None, stats=None, progress=None, write_exr=None, on_cleanup=None, view=None,
+                 motion_blur=True):
     """Sample and export the current frame of ``depsgraph``: an :class:`ExportedScene`.
 
     frame_set(frame, subframe) re-evaluates the depsgraph (RenderEngine.frame_set
@@ -83,19 +84,24 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
     (the caller does, after the render); on errors and cancels they are removed here, and
     ``on_cleanup(directory)`` is told which directory was removed. ``write_exr(path, pixels)`` writes those
     files (the native module's ``write_image``; the sync does not import it).
+
+    ``view`` (a :func:`sync.camera.view_camera` dict) renders a viewport's view instead of the scene
+    camera (which then need not exist); ``motion_blur=False`` samples the shutter centre only.
     """
     with no_cyclic_gc():
         return _export_with_temp_images(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats,
-                                        progress, write_exr, on_cleanup or (lambda directory: None))
+                                        progress, write_exr, on_cleanup or (lambda directory: None), view,
+                                        motion_blur)
 
 
 def _export_with_temp_images(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats, progress,
-                             write_exr, on_cleanup):
+                             write_exr, on_cleanup, view, motion_blur):
     """:func:`_export_frame` with the material table whose temporary image files are removed on failure."""
     report = report or (lambda level, msg: print("STBVH %s: %s" % (level, msg)))
     mats = material.MaterialTable(report, write_exr=write_exr)
     try:
-        ex = _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats, progress, mats)
+        ex = _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats, progress, mats,
+                           view, motion_blur)
     except BaseException:
         on_cleanup(mats.cleanup())
         raise
@@ -106,18 +112,31 @@ def _export_with_temp_images(depsgraph, frame_set, report, camera_model_matrix, 
     return ex
 
 
-def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats, progress, mats):
+def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats, progress, mats,
+                  view=None, motion_blur=True):
     scene = depsgraph.scene
     cam_ob = scene.camera
-    if cam_ob is None:
+    if view is not None:
+        cam_ob = None  # the viewport's own view (in camera view, the caller built it from the camera)
+    elif cam_ob is None:
         raise errors.RenderError("Scene '%s' has no active camera" % scene.name)
-    if cam_ob.type != "CAMERA":
+    elif cam_ob.type != "CAMERA":
         raise errors.RenderError("Active camera '%s' is not a camera object" % cam_ob.name)
     shutter = motion_times.shutter_from_scene(scene, depsgraph.view_layer)
+    if not motion_blur:
+        shutter.enabled = False
     ex = ExportedScene()
 
     def on_centre(dg):
         sc = dg.scene
+        if view is not None:
+            ex.camera = {k: v for k, v in view.items() if k != "matrix"}
+            ex.camera_centre_matrix = np.asarray(view["matrix"], dtype=np.float64)
+            if "dof" in view:
+                ex.camera["dof"] = view["dof"]
+            ex.lights = light_sync.lights(dg, report)
+            ex.world, ex.environment = world_sync.world_light(sc.world, report, mats.images)
+            return None
         cam_eval = cam_ob.original.evaluated_get(dg)
         ex.camera = camera_sync.camera_params(sc, cam_eval)
         if ex.camera["type"] not in ("PERSP", "ORTHO"):
@@ -168,6 +187,11 @@ def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelle
     ex.materials = mats.params
     ex.textures = mats.textures
     cam = res.camera
+    if cam is None:  # a viewport's view: one matrix over the shutter
+        ex.camera["matrices"] = ex.camera_centre_matrix[None].astype(np.float64)
+        ex.camera["times"] = np.array([0.5], dtype=np.float64)
+        ex.camera_steps = 1
+        return ex
     ex.camera["matrices"] = np.stack(cam.matrices).astype(np.float64)
     ex.camera["times"] = np.asarray(cam.times, dtype=np.float64)
     ex.camera_steps = cam.chosen_steps

@@ -63,6 +63,7 @@ class STBVH_PT_render(STBVHPanel, bpy.types.Panel):
         s = context.scene.stbvh
         col = layout.column()
         col.prop(s, "samples")
+        col.prop(s, "viewport_samples")
         col.prop(s, "max_bounces")
         col.prop(s, "seed")
         col.prop(s, "texture_differentials")
@@ -95,6 +96,7 @@ class STBVH_PT_motion_blur(STBVHPanel, bpy.types.Panel):
         col.prop(scene.stbvh, "default_steps")
         col.prop(scene.stbvh, "override_steps")
         col.prop(scene.stbvh, "instance_rigid")
+        col.prop(scene.stbvh, "viewport_motion_blur")
         sh = motion_times.shutter_from_scene(scene)
         col.label(text="Shutter: frames %.3f to %.3f" % (sh.frame_of(0.0), sh.frame_of(1.0)))
 

@@ -1,0 +1,375 @@
+"""The Rendered viewport: ``view_update`` syncs on the main thread, a render thread refines the image
+progressively, ``view_draw`` only uploads and draws the latest image.
+
+As Cycles' ``BlenderSession`` serves viewport renders with the same ``BlenderSync`` as final ones, the
+viewport syncs through ``sync.scene.export_frame`` with the view's own camera
+(``sync.camera.view_camera``). The :class:`RenderThread` holds no Blender data: the exported scene is numpy
+arrays and dicts, so deleting objects, undo or a new file never leave it reading freed memory; it builds the
+native scene and calls ``stbvh.rendering.render_full``, whose passes release the GIL, and keeps every
+partial image. ``view_draw`` compares the view (view and window matrices, perspective, region size) and
+restarts the render with the new camera on the same native scene (no re-sync, no rebuild); it draws the
+scene-linear float image (RGBA32F, no clamp to half float) with ``gpu_extras.presets.draw_texture_2d``;
+Blender applies the display transform. While a render runs, ``view_draw`` tags the next redraw.
+
+The render thread is stopped and joined before a new sync replaces its scene, when the engine is freed
+(``free``, from ``RenderEngine.__del__``) and when the add-on is unregistered. Nothing here raises into
+Blender: errors are printed and shown as the viewport's status.
+
+Viewport Motion Blur samples the shutter as a final render does. Sampling sets the scene's frame, which
+must not happen inside ``view_update`` (Blender is drawing): the viewport first shows the shutter centre,
+then a one-shot ``bpy.app.timers`` callback samples the shutter between redraws and restarts the render
+with it; the depsgraph update its own frame changes cause is skipped.
+"""
+
+import threading
+import traceback
+import weakref
+
+import numpy as np
+
+from . import native
+from .sync import camera as camera_sync
+from .sync import scene as scene_sync
+
+#: Seconds a render pass may take before the thread looks at its stop flag (the restart latency).
+PASS_SECONDS = 0.1
+#: Seconds ``stop`` waits for the thread; a thread still in a native call after that is left to finish on its
+#: own (it holds no Blender data) rather than hang Blender.
+JOIN_SECONDS = 10.0
+
+#: Every live viewport state, so that unregistering the add-on stops their threads.
+_STATES = weakref.WeakSet()
+
+
+def _report(level, message):
+    print("STBVH viewport %s: %s" % (level, message))
+
+
+class RenderThread:
+    """One progressive render of one exported scene and camera on a Python thread.
+
+    ``accel`` reuses a native scene already built for the same exported scene (a camera change);
+    None builds it on the thread. :meth:`latest` returns the newest image (float32 [H, W, 4], rows
+    bottom-up as ``gpu`` textures want them), its version and the samples done.
+    """
+
+    def __init__(self, ex, camera, settings, accel=None):
+        self.ex = ex
+        self.camera = camera
+        self.settings = settings
+        self.accel = accel
+        self.error = None
+        self.finished = False
+        self._stop = threading.Event()
+        self._lock = threading.Lock()
+        self._image = None
+        self._version = 0
+        self._fraction = 0.0
+        self._thread = threading.Thread(target=self._run, name="STBVH viewport render", daemon=True)
+
+    def start(self):
+        self._thread.start()
+        return self
+
+    @property
+    def running(self):
+        return self._thread.is_alive()
+
+    def stop(self):
+        """Ask the thread to stop and join it (at most :data:`JOIN_SECONDS`); True if it ended."""
+        self._stop.set()
+        if self._thread.is_alive() and self._thread is not threading.current_thread():
+            self._thread.join(JOIN_SECONDS)
+        return not self._thread.is_alive()
+
+    def latest(self):
+        """(version, image or None, fraction of the samples done)."""
+        with self._lock:
+            return self._version, self._image, self._fraction
+
+    def _keep(self, fraction, image):
+        img = np.ascontiguousarray(np.asarray(image, dtype=np.float32)[::-1])  # top-down -> bottom-up
+        with self._lock:
+            self._image = img
+            self._version += 1
+            self._fraction = float(fraction)
+
+    def _progress(self, fraction, partial=None):
+        if partial is not None:
+            self._keep(fraction, partial)
+        return not self._stop.is_set()
+
+    def _run(self):
+        try:
+            stbvh = native.import_stbvh()
+            try:
+                if self.accel is None:
+                    self.accel = native.build_accel(stbvh, self.ex, progress=lambda f: not self._stop.is_set())
+                if self._stop.is_set():
+                    return
+                camera, materials, lights, settings = native.renderer_inputs(self.ex)
+                camera = dict(camera, **self.camera)
+                settings.update(self.settings)
+                out = stbvh.rendering.render_full(
+                    self.accel, camera, materials, lights, settings, progress=self._progress,
+                    normals=native.corner_normals(self.ex), uvs=native.corner_uvs(self.ex),
+                    attributes=native.corner_attributes(self.ex))
+                if not self._stop.is_set():
+                    self._keep(1.0, out["combined"])
+            except stbvh.Cancelled:
+                pass
+        except Exception as e:  # noqa: BLE001 - shown as the viewport's status, never raised into Blender
+            self.error = "%s: %s" % (type(e).__name__, e)
+            traceback.print_exc()
+        finally:
+            self.finished = True
+
+
+class ViewState:
+    """What one viewport engine instance keeps: the exported scene, its render thread, the view it renders,
+    the uploaded texture. Pure Python (the render thread and timers may hold it, never the engine)."""
+
+    def __init__(self):
+        self.ex = None
+        self.thread = None
+        self.view_key = None
+        self.view = None
+        self.settings = None
+        self.texture = None
+        self.texture_version = None
+        self.size = None
+        self.error = None
+        self.skip_updates = 0       # depsgraph updates our own frame changes caused (motion blur sampling)
+        self.motion_pending = False
+        _STATES.add(self)
+
+    def stop(self):
+        """Stop and join the render thread (the scene it renders may go away after this)."""
+        t, self.thread = self.thread, None
+        if t is not None and not t.stop():
+            _report("WARNING", "the render thread did not stop within %.0f s; left to finish" % JOIN_SECONDS)
+        return t
+
+    def free(self):
+        """Stop the thread, remove the exported scene's temporary files, drop the texture."""
+        self.stop()
+        if self.ex is not None:
+            try:
+                self.ex.cleanup()
+            except Exception:  # noqa: BLE001
+                pass
+        self.ex = None
+        self.texture = None
+
+    def start(self, accel=None):
+        """(Re)start the render of the exported scene with the current view."""
+        if self.ex is None or self.view is None:
+            return
+        cam = {k: v for k, v in native.renderer_inputs(_camera_only(self.ex, self.view))[0].items()}
+        self.thread = RenderThread(self.ex, cam, self.settings, accel).start()
+
+
+def _camera_only(ex, view):
+    """A shallow copy of ``ex`` whose camera is the view's (for :func:`native.renderer_inputs`)."""
+    class _Ex:
+        pass
+    out = _Ex()
+    out.__dict__.update(ex.__dict__)
+    out.camera = dict({k: v for k, v in view.items() if k != "matrix"},
+                      matrices=np.asarray(view["matrix"], np.float64)[None], times=np.array([0.5]))
+    return out
+
+
+def state_of(engine):
+    """The engine's :class:`ViewState` (made on first use)."""
+    state = getattr(engine, "_stbvh_view", None)
+    if state is None:
+        state = ViewState()
+        engine._stbvh_view = state
+    return state
+
+
+# ---------------------------------------------------------------------------
+# The view
+# ---------------------------------------------------------------------------
+
+def view_key(context):
+    """What restarts the render when it changes: the view and window matrices, the perspective, the region
+    size (navigation calls only ``view_draw``, which compares it)."""
+    region, rv3d = context.region, context.region_data
+    return (tuple(tuple(r) for r in rv3d.view_matrix), tuple(tuple(r) for r in rv3d.window_matrix),
+            rv3d.view_perspective, region.width, region.height)
+
+
+def view_of(engine, context, scene):
+    """The view's camera dict (:func:`sync.camera.view_camera`) at the engine's preview pixel size."""
+    region, rv3d, space = context.region, context.region_data, context.space_data
+    px = max(1, int(engine.get_preview_pixel_size(scene)))
+    w, h = max(1, region.width // px), max(1, region.height // px)
+    if rv3d.view_perspective == "CAMERA" and scene.camera is not None and scene.camera.type == "CAMERA":
+        cam = scene.camera.data
+        return camera_sync.view_camera(rv3d.window_matrix, rv3d.view_matrix, w, h, cam.clip_start, cam.clip_end)
+    if rv3d.is_perspective:
+        return camera_sync.view_camera(rv3d.window_matrix, rv3d.view_matrix, w, h, space.clip_start,
+                                       space.clip_end)
+    return camera_sync.view_camera(rv3d.window_matrix, rv3d.view_matrix, w, h, 0.0, space.clip_end,
+                                   ortho_back=0.5 * space.clip_end)
+
+
+def viewport_settings(scene):
+    """The renderer settings of a viewport render: the scene's, Viewport Samples, short passes, no AOVs."""
+    s = scene_sync.render_settings(scene, None)
+    s["samples"] = int(scene.stbvh.viewport_samples)
+    s["pass_seconds"] = PASS_SECONDS
+    s["aovs"] = False
+    s["memory_limit"] = native.memory_limit_bytes(int(scene.stbvh.memory_limit))
+    return s
+
+
+# ---------------------------------------------------------------------------
+# view_update: what changed
+# ---------------------------------------------------------------------------
+
+#: ID types whose updates never change the image.
+_IGNORED = {"Screen", "WindowManager", "WorkSpace", "Window", "Brush", "Palette", "Text"}
+
+
+def needs_sync(depsgraph):
+    """Whether ``depsgraph.updates`` holds a change that alters the image: geometry, transform or shading of
+    an object, or any update of a material, world, light, image, node tree, collection or the scene."""
+    for u in depsgraph.updates:
+        kind = type(u.id).__name__
+        if kind in _IGNORED:
+            continue
+        if kind == "Object" and not (u.is_updated_geometry or u.is_updated_transform or u.is_updated_shading):
+            continue  # selection
+        return True
+    return False
+
+
+def _no_frame_set(frame, subframe=0.0):
+    raise RuntimeError("the viewport sync must not change the frame")
+
+
+def sync(state, depsgraph, motion_blur=False, frame_set=_no_frame_set):
+    """Export the depsgraph with the state's view (the thread stopped first) and start the render."""
+    old = state.stop()
+    scene = depsgraph.scene
+    ex = scene_sync.export_frame(depsgraph, frame_set, report=_report, write_exr=native.write_exr,
+                                 view=state.view, motion_blur=motion_blur)
+    if state.ex is not None:
+        state.ex.cleanup()
+    del old
+    state.ex = ex
+    state.settings = viewport_settings(scene)
+    state.error = None
+    state.start()
+
+
+def view_update(engine, context, depsgraph):
+    """RenderEngine.view_update: a full sync the first time and after changes that alter the image."""
+    state = state_of(engine)
+    try:
+        scene = depsgraph.scene
+        first = state.ex is None
+        if not first and state.skip_updates > 0:
+            state.skip_updates -= 1  # the frame changes of our own motion sampling
+            return
+        if not first and not needs_sync(depsgraph):
+            return
+        state.view = view_of(engine, context, scene)
+        state.view_key = view_key(context)
+        sync(state, depsgraph)
+        if scene.stbvh.viewport_motion_blur and scene.render.use_motion_blur:
+            _schedule_motion(state)
+    except Exception as e:  # noqa: BLE001 - a viewport error must never reach Blender
+        state.stop()
+        state.error = "%s: %s" % (type(e).__name__, e)
+        traceback.print_exc()
+
+
+def _schedule_motion(state):
+    """Sample the shutter between redraws (a one-shot timer), then restart the render with it."""
+    import bpy
+    if state.motion_pending:
+        return
+    state.motion_pending = True
+
+    def run():
+        state.motion_pending = False
+        if state.view is None or state not in _STATES:
+            return None
+        try:
+            scene = bpy.context.scene
+            depsgraph = bpy.context.evaluated_depsgraph_get()
+            before = scene.frame_current, scene.frame_subframe
+
+            def frame_set(frame, subframe=0.0):
+                scene.frame_set(int(frame), subframe=float(subframe))
+            state.skip_updates = 1
+            sync(state, depsgraph, motion_blur=True, frame_set=frame_set)
+            if (scene.frame_current, scene.frame_subframe) != before:
+                scene.frame_set(before[0], subframe=before[1])
+        except Exception as e:  # noqa: BLE001
+            state.error = "%s: %s" % (type(e).__name__, e)
+            traceback.print_exc()
+        return None
+    bpy.app.timers.register(run, first_interval=0.05)
+
+
+# ---------------------------------------------------------------------------
+# view_draw: restart on navigation, upload, draw
+# ---------------------------------------------------------------------------
+
+def view_draw(engine, context, depsgraph):
+    """RenderEngine.view_draw: restart on a view change, draw the newest image, tag a redraw while it runs."""
+    state = state_of(engine)
+    try:
+        key = view_key(context)
+        if state.ex is not None and key != state.view_key:
+            t = state.stop()
+            state.view = view_of(engine, context, depsgraph.scene)
+            state.view_key = key
+            state.start(accel=t.accel if t is not None else None)  # same scene: no rebuild
+        t = state.thread
+        if t is not None:
+            version, image, _ = t.latest()
+            if image is not None:
+                _draw(state, context, version, image)
+            if t.error:
+                state.error = t.error
+            if t.running:
+                engine.tag_redraw()
+    except Exception as e:  # noqa: BLE001 - drop the image, never Blender
+        state.error = "%s: %s" % (type(e).__name__, e)
+        traceback.print_exc()
+
+
+def _draw(state, context, version, image):
+    import gpu
+    from gpu_extras.presets import draw_texture_2d
+    h, w = image.shape[:2]
+    if state.texture is None or state.texture_version != version or state.size != (w, h):
+        buf = gpu.types.Buffer("FLOAT", w * h * 4, image.reshape(-1))
+        state.texture = gpu.types.GPUTexture((w, h), format="RGBA32F", data=buf)
+        state.texture_version = version
+        state.size = (w, h)
+    gpu.state.blend_set("ALPHA_PREMULT")
+    draw_texture_2d(state.texture, (0, 0), context.region.width, context.region.height)
+    gpu.state.blend_set("NONE")
+
+
+def free(engine):
+    """RenderEngine.__del__: stop and join the render thread, drop the scene (ReferenceError tolerated)."""
+    try:
+        state = getattr(engine, "_stbvh_view", None)
+    except ReferenceError:
+        return
+    if state is not None:
+        state.free()
+
+
+def free_all():
+    """Stop every viewport render (unregistering the add-on)."""
+    for state in list(_STATES):
+        state.free()

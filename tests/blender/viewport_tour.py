@@ -1,0 +1,192 @@
+"""Runs inside a real Blender window (under Xvfb, started by test_viewport_window.py), never in -b.
+
+    blender --factory-startup start.blend --python viewport_tour.py -- OUT_DIR
+
+A floor lit only by a red emissive plane (no lamps, black world), the 3D view in camera view with
+shading Rendered and STBVH chosen. Steps, one timer each, with a screenshot (ImageMagick ``import``):
+solid shading first (grey), Rendered (must turn red), a camera-view zoom (navigation: the render restarts
+with the new view), the emitter deleted while it renders, a new object added, the engine switched to
+EEVEE while it renders (the viewport engine freed: its thread joined), then quit. Writes OUT_DIR/tour.json
+with the 3D view's mean screenshot colour per step, the render threads alive, the samples reached and
+every exception.
+"""
+
+import json
+import os
+import subprocess
+import sys
+import threading
+import time
+import traceback
+
+import bpy
+
+OUT = sys.argv[sys.argv.index("--") + 1]
+RESULT = {"errors": [], "steps": {}}
+
+
+def shot(name):
+    path = os.path.join(OUT, name + ".png")
+    subprocess.run(["import", "-window", "root", path], check=False)
+    return path
+
+
+def view3d():
+    area = max((a for a in bpy.context.screen.areas if a.type == "VIEW_3D"), key=lambda a: a.width * a.height)
+    region = next(r for r in area.regions if r.type == "WINDOW")
+    return area, region, area.spaces.active
+
+
+def region_mean(path, region):
+    """Mean RGB (0..255) of the 3D view's window region in a root-window screenshot (via ImageMagick)."""
+    win_h = bpy.context.window.height
+    x, y = region.x, win_h - (region.y + region.height)  # screenshot rows are top-down
+    crop = "%dx%d+%d+%d" % (region.width - 40, region.height - 80, x + 20, y + 40)  # off the headers/gizmos
+    out = subprocess.run(["convert", path, "-crop", crop, "+repage", "-resize", "1x1!", "-depth", "8",
+                          "txt:-"], capture_output=True, text=True).stdout
+    for line in out.splitlines():
+        if line.startswith("0,0:"):
+            rgb = line.split("(")[1].split(")")[0].split(",")[:3]
+            return [float(c) for c in rgb]
+    return None
+
+
+def render_threads():
+    return [t.name for t in threading.enumerate() if t.name == "STBVH viewport render"]
+
+
+def states():
+    from stbvh_render import viewport
+    return list(viewport._STATES)
+
+
+def redraw():
+    for a in bpy.context.screen.areas:
+        a.tag_redraw()
+    bpy.ops.wm.redraw_timer(type="DRAW_WIN_SWAP", iterations=1)
+
+
+def record(name):
+    area, region, space = view3d()
+    redraw()
+    path = shot(name)
+    st = states()
+    samples = []
+    for s in st:
+        if s.thread is not None:
+            version, image, fraction = s.thread.latest()
+            samples.append({"version": version, "fraction": fraction, "error": s.thread.error or s.error,
+                            "image_mean": None if image is None else [float(v) for v in image[..., :3].mean((0, 1))]})
+        else:
+            samples.append({"version": None, "error": s.error})
+    RESULT["steps"][name] = {"mean": region_mean(path, region), "shading": space.shading.type,
+                             "engine": bpy.context.scene.render.engine, "threads": render_threads(),
+                             "states": samples, "time": time.time()}
+
+
+def guarded(f):
+    def run():
+        try:
+            f()
+            redraw()
+        except Exception:  # noqa: BLE001 - recorded, the test fails on it
+            RESULT["errors"].append(traceback.format_exc())
+        return None
+    return run
+
+
+def build_scene():
+    sc = bpy.context.scene
+    for ob in list(bpy.data.objects):
+        if ob.type != "CAMERA":
+            bpy.data.objects.remove(ob)
+    cam = sc.camera
+    cam.location = (0.0, -6.0, 3.0)
+    cam.rotation_euler = (1.1, 0.0, 0.0)
+    bpy.ops.mesh.primitive_plane_add(size=20.0, location=(0, 0, 0))
+    floor = bpy.context.object
+    floor.name = "Floor"
+    white = bpy.data.materials.new("White")
+    white.use_nodes = True
+    white.node_tree.nodes["Principled BSDF"].inputs["Base Color"].default_value = (0.8, 0.8, 0.8, 1.0)
+    floor.data.materials.append(white)
+    bpy.ops.mesh.primitive_plane_add(size=4.0, location=(0, 0, 2.5))
+    emitter = bpy.context.object
+    emitter.name = "RedLight"
+    emitter.rotation_euler = (3.14159, 0.0, 0.0)  # facing down
+    red = bpy.data.materials.new("RedEmission")
+    red.use_nodes = True
+    nt = red.node_tree
+    for n in list(nt.nodes):
+        nt.nodes.remove(n)
+    em = nt.nodes.new("ShaderNodeEmission")
+    em.inputs["Color"].default_value = (1.0, 0.0, 0.0, 1.0)
+    em.inputs["Strength"].default_value = 8.0
+    out = nt.nodes.new("ShaderNodeOutputMaterial")
+    nt.links.new(em.outputs[0], out.inputs["Surface"])
+    emitter.data.materials.append(red)
+    if sc.world is None:
+        sc.world = bpy.data.worlds.new("World")
+    sc.world.use_nodes = False
+    sc.world.color = (0.0, 0.0, 0.0)
+    sc.stbvh.viewport_samples = 64
+    sc.render.engine = "STBVH"
+    area, region, space = view3d()
+    space.region_3d.view_perspective = "CAMERA"
+    space.shading.type = "SOLID"
+    space.overlay.show_overlays = False
+
+
+def rendered():
+    area, region, space = view3d()
+    space.shading.type = "RENDERED"
+    RESULT["rendered_at"] = time.time()
+
+
+def zoom():
+    area, region, space = view3d()
+    RESULT["keys_before_zoom"] = [repr(s.view_key) for s in states()]
+    space.region_3d.view_camera_zoom = 20.0
+    area.tag_redraw()
+
+
+def after_zoom():
+    RESULT["keys_after_zoom"] = [repr(s.view_key) for s in states()]
+
+
+def delete_emitter():
+    bpy.data.objects.remove(bpy.data.objects["RedLight"])
+
+
+def add_object():
+    bpy.ops.mesh.primitive_uv_sphere_add(location=(0, 0, 1))
+
+
+def switch_engine():
+    bpy.context.scene.render.engine = "BLENDER_EEVEE"
+
+
+def finish():
+    with open(os.path.join(OUT, "tour.json"), "w") as f:
+        json.dump(RESULT, f, indent=1)
+    bpy.ops.wm.quit_blender()
+    return None
+
+
+bpy.ops.preferences.addon_enable(module="stbvh_render")
+# (seconds after the previous step, step): one chained timer, so that a slow window start does not bunch them
+plan = [(2.0, guarded(build_scene)), (1.5, guarded(lambda: record("solid"))),
+        (0.5, guarded(rendered)), (8.0, guarded(lambda: record("rendered"))),
+        (0.5, guarded(zoom)), (1.0, guarded(after_zoom)), (4.0, guarded(lambda: record("zoomed"))),
+        (0.5, guarded(delete_emitter)), (5.0, guarded(lambda: record("deleted"))),
+        (0.5, guarded(add_object)), (0.5, guarded(switch_engine)), (3.0, guarded(lambda: record("eevee"))),
+        (1.0, finish)]
+
+
+def runner():
+    delay, step = plan.pop(0)
+    step()
+    return plan[0][0] if plan else None
+
+
+bpy.app.timers.register(runner, first_interval=plan[0][0])
