@@ -45,7 +45,6 @@ class STBVHRenderEngine(bpy.types.RenderEngine):
 
     def __init__(self, *args, **kwargs):
         compat.init_render_engine(self, bpy.types.RenderEngine, args, kwargs)
-        self._stbvh_view = None
 
     def __del__(self):
         from . import viewport

@@ -21,6 +21,7 @@ then a one-shot ``bpy.app.timers`` callback samples the shutter between redraws 
 with it; the depsgraph update its own frame changes cause is skipped.
 """
 
+import atexit
 import threading
 import traceback
 import weakref
@@ -39,10 +40,20 @@ JOIN_SECONDS = 10.0
 
 #: Every live viewport state, so that unregistering the add-on stops their threads.
 _STATES = weakref.WeakSet()
+#: Every render thread not yet ended (a state collected without ``free`` still stops its own; at exit all are
+#: joined).
+_THREADS = weakref.WeakSet()
+#: id(engine) -> its ViewState. Kept here, not on the engine: in ``__del__`` Blender has already invalidated
+#: the engine's RNA pointer, so its attributes raise ReferenceError; ``id()`` still works.
+_BY_ENGINE = {}
 
 
 def _report(level, message):
     print("STBVH viewport %s: %s" % (level, message))
+
+
+#: Render threads started and ended (tests compare them: none may be left running).
+COUNTS = {"started": 0, "ended": 0}
 
 
 class RenderThread:
@@ -68,6 +79,8 @@ class RenderThread:
         self._thread = threading.Thread(target=self._run, name="STBVH viewport render", daemon=True)
 
     def start(self):
+        COUNTS["started"] += 1
+        _THREADS.add(self)
         self._thread.start()
         return self
 
@@ -123,6 +136,8 @@ class RenderThread:
             traceback.print_exc()
         finally:
             self.finished = True
+            COUNTS["ended"] += 1
+            _THREADS.discard(self)
 
 
 class ViewState:
@@ -139,8 +154,11 @@ class ViewState:
         self.texture_version = None
         self.size = None
         self.error = None
-        self.skip_updates = 0       # depsgraph updates our own frame changes caused (motion blur sampling)
+        self.centre = None          # centre_signature() after a motion sync: our own frame changes' updates
         self.motion_pending = False
+        self.last_sync = None       # "full", "motion" or "materials": what the last update did (tests)
+        self.busy = False           # a sync is running: Blender may call view_update inside our frame_set
+        self.syncs = 0
         _STATES.add(self)
 
     def stop(self):
@@ -149,6 +167,11 @@ class ViewState:
         if t is not None and not t.stop():
             _report("WARNING", "the render thread did not stop within %.0f s; left to finish" % JOIN_SECONDS)
         return t
+
+    def __del__(self):
+        t = self.thread
+        if t is not None:
+            t._stop.set()  # collected without free(): the thread ends at its next pass
 
     def free(self):
         """Stop the thread, remove the exported scene's temporary files, drop the texture."""
@@ -162,7 +185,8 @@ class ViewState:
         self.texture = None
 
     def start(self, accel=None):
-        """(Re)start the render of the exported scene with the current view."""
+        """(Re)start the render of the exported scene with the current view (a running one stopped first)."""
+        self.stop()
         if self.ex is None or self.view is None:
             return
         cam = {k: v for k, v in native.renderer_inputs(_camera_only(self.ex, self.view))[0].items()}
@@ -182,10 +206,9 @@ def _camera_only(ex, view):
 
 def state_of(engine):
     """The engine's :class:`ViewState` (made on first use)."""
-    state = getattr(engine, "_stbvh_view", None)
+    state = _BY_ENGINE.get(id(engine))
     if state is None:
-        state = ViewState()
-        engine._stbvh_view = state
+        state = _BY_ENGINE[id(engine)] = ViewState()
     return state
 
 
@@ -247,6 +270,39 @@ def needs_sync(depsgraph):
     return False
 
 
+def changed_materials(depsgraph, table):
+    """The edited materials when an update changes nothing but materials the table holds (node trees and the
+    shading of objects using them may be listed too); None when anything else changed."""
+    if table is None:
+        return None
+    out = []
+    for u in depsgraph.updates:
+        kind = type(u.id).__name__
+        if kind in _IGNORED or kind == "ShaderNodeTree":
+            continue
+        if kind == "Object" and not (u.is_updated_geometry or u.is_updated_transform):
+            continue
+        if kind == "Material" and u.id.original.name_full in table.index:
+            out.append(u.id.original)
+            continue
+        return None
+    return out or None
+
+
+def resync_materials(state, materials):
+    """Translate the edited materials again and restart on the same native scene; False if one of them
+    changed its corner attributes (a full sync is needed)."""
+    table = state.ex.material_table
+    if not all(table.update(m) for m in materials):
+        return False
+    t = state.stop()
+    state.ex.materials = table.params
+    state.ex.textures = table.textures
+    state.last_sync = "materials"
+    state.start(accel=t.accel if t is not None else None)
+    return True
+
+
 def _no_frame_set(frame, subframe=0.0):
     raise RuntimeError("the viewport sync must not change the frame")
 
@@ -255,28 +311,40 @@ def sync(state, depsgraph, motion_blur=False, frame_set=_no_frame_set):
     """Export the depsgraph with the state's view (the thread stopped first) and start the render."""
     old = state.stop()
     scene = depsgraph.scene
-    ex = scene_sync.export_frame(depsgraph, frame_set, report=_report, write_exr=native.write_exr,
-                                 view=state.view, motion_blur=motion_blur)
+    state.busy = True
+    try:
+        ex = scene_sync.export_frame(depsgraph, frame_set, report=_report, write_exr=native.write_exr,
+                                     view=state.view, motion_blur=motion_blur)
+    finally:
+        state.busy = False
     if state.ex is not None:
         state.ex.cleanup()
     del old
     state.ex = ex
     state.settings = viewport_settings(scene)
     state.error = None
+    state.last_sync = "motion" if motion_blur else "full"
+    state.centre = None
+    state.syncs += 1
     state.start()
 
 
 def view_update(engine, context, depsgraph):
     """RenderEngine.view_update: a full sync the first time and after changes that alter the image."""
     state = state_of(engine)
+    if state.busy:
+        return  # called from inside our own sync's frame_set (motion blur sampling): nothing to do
     try:
         scene = depsgraph.scene
         first = state.ex is None
-        if not first and state.skip_updates > 0:
-            state.skip_updates -= 1  # the frame changes of our own motion sampling
-            return
+        if not first and own_frame_changes(state, depsgraph):
+            return  # the updates our own motion sampling caused: the centre is what was synced
         if not first and not needs_sync(depsgraph):
             return
+        if not first:
+            materials = changed_materials(depsgraph, state.ex.material_table)
+            if materials and resync_materials(state, materials):
+                return
         state.view = view_of(engine, context, scene)
         state.view_key = view_key(context)
         sync(state, depsgraph)
@@ -286,6 +354,50 @@ def view_update(engine, context, depsgraph):
         state.stop()
         state.error = "%s: %s" % (type(e).__name__, e)
         traceback.print_exc()
+
+
+def _object_signature(ob):
+    """What an evaluated object looks like at the current frame: its world matrix and, for meshes, the bytes of
+    its vertex positions (a cheap digest)."""
+    m = np.array(ob.matrix_world, dtype=np.float64).tobytes()
+    verts = b""
+    data = getattr(ob, "data", None)
+    if ob.type == "MESH" and data is not None:
+        co = np.empty(len(data.vertices) * 3, dtype=np.float32)
+        data.vertices.foreach_get("co", co)
+        verts = co.tobytes()
+    return hash((m, verts))
+
+
+def centre_signature(depsgraph):
+    """(frame, {object name: signature}) of the depsgraph at the shutter centre, after a motion sync."""
+    sc = depsgraph.scene
+    return (sc.frame_current, sc.frame_subframe,
+            {ob.name_full: _object_signature(ob) for ob in depsgraph.objects})
+
+
+def own_frame_changes(state, depsgraph):
+    """Whether the pending updates only replay the frame changes of our own motion sampling: the frame and
+    every updated object are as they were synced (then nothing needs a sync). Anything else (a material, a
+    world, an object that really changed) is not ours."""
+    centre = state.centre
+    if centre is None:
+        return False
+    sc = depsgraph.scene
+    if (sc.frame_current, sc.frame_subframe) != centre[:2]:
+        return False
+    for u in depsgraph.updates:
+        kind = type(u.id).__name__
+        if kind in _IGNORED or kind in ("Scene", "Action"):
+            continue
+        if kind == "Object":
+            ob = u.id
+            if centre[2].get(ob.name_full) == _object_signature(ob):
+                continue
+        elif kind in ("Mesh", "Curve", "Armature") and not u.is_updated_shading:
+            continue  # their objects are compared above
+        return False
+    return True
 
 
 def _schedule_motion(state):
@@ -306,10 +418,10 @@ def _schedule_motion(state):
 
             def frame_set(frame, subframe=0.0):
                 scene.frame_set(int(frame), subframe=float(subframe))
-            state.skip_updates = 1
             sync(state, depsgraph, motion_blur=True, frame_set=frame_set)
             if (scene.frame_current, scene.frame_subframe) != before:
                 scene.frame_set(before[0], subframe=before[1])
+            state.centre = centre_signature(depsgraph)
         except Exception as e:  # noqa: BLE001
             state.error = "%s: %s" % (type(e).__name__, e)
             traceback.print_exc()
@@ -326,16 +438,15 @@ def view_draw(engine, context, depsgraph):
     state = state_of(engine)
     try:
         key = view_key(context)
-        if state.ex is not None and key != state.view_key:
+        if state.ex is not None and key != state.view_key and not state.busy:
             t = state.stop()
             state.view = view_of(engine, context, depsgraph.scene)
             state.view_key = key
             state.start(accel=t.accel if t is not None else None)  # same scene: no rebuild
         t = state.thread
+        version, image = (None, None) if t is None else t.latest()[:2]
+        _draw(state, context, (id(t), version), image)  # the previous image until the new render has one
         if t is not None:
-            version, image, _ = t.latest()
-            if image is not None:
-                _draw(state, context, version, image)
             if t.error:
                 state.error = t.error
             if t.running:
@@ -346,30 +457,38 @@ def view_draw(engine, context, depsgraph):
 
 
 def _draw(state, context, version, image):
+    """Upload ``image`` (when new) and draw the texture over the region; nothing before the first image."""
     import gpu
     from gpu_extras.presets import draw_texture_2d
-    h, w = image.shape[:2]
-    if state.texture is None or state.texture_version != version or state.size != (w, h):
+    if image is not None and (state.texture is None or state.texture_version != version):
+        h, w = image.shape[:2]
         buf = gpu.types.Buffer("FLOAT", w * h * 4, image.reshape(-1))
         state.texture = gpu.types.GPUTexture((w, h), format="RGBA32F", data=buf)
         state.texture_version = version
         state.size = (w, h)
+    if state.texture is None:
+        return
     gpu.state.blend_set("ALPHA_PREMULT")
     draw_texture_2d(state.texture, (0, 0), context.region.width, context.region.height)
     gpu.state.blend_set("NONE")
 
 
 def free(engine):
-    """RenderEngine.__del__: stop and join the render thread, drop the scene (ReferenceError tolerated)."""
-    try:
-        state = getattr(engine, "_stbvh_view", None)
-    except ReferenceError:
-        return
+    """RenderEngine.__del__: stop and join the render thread, drop the scene (by ``id``: the engine's own
+    attributes raise ReferenceError by now)."""
+    state = _BY_ENGINE.pop(id(engine), None)
     if state is not None:
         state.free()
 
 
 def free_all():
-    """Stop every viewport render (unregistering the add-on)."""
+    """Stop every viewport render (unregistering the add-on, and at exit: a render thread still inside the
+    native renderer when Python finalizes would abort Blender)."""
     for state in list(_STATES):
         state.free()
+    _BY_ENGINE.clear()
+    for t in list(_THREADS):
+        t.stop()
+
+
+atexit.register(free_all)

@@ -65,6 +65,7 @@ def tour(tmp_path_factory):
 def test_no_errors(tour):
     assert not tour["errors"], tour["errors"]
     assert "Traceback" not in tour["log"], tour["log"][-3000:]
+    assert "did not stop" not in tour["log"], tour["log"][-3000:]
 
 
 def test_solid_shading_is_grey(tour):
@@ -87,18 +88,39 @@ def test_zoom_restarts_with_the_new_view(tour):
     assert r > 2.0 * g + 5, step
 
 
+def test_first_image_arrives(tour):
+    print("first viewport image %.2f s after switching to Rendered" % tour["first_image_seconds"])
+    assert tour["first_image_seconds"] is not None and tour["first_image_seconds"] < 30, tour
+
+
+def test_material_edit_retranslates_that_material_alone(tour):
+    after = tour["after_recolour"]
+    assert [a["syncs"] for a in after] == tour["syncs_before_recolour"], after  # no full sync
+    assert [a["last_sync"] for a in after] == ["materials"], after
+    r, g, b = tour["steps"]["green"]["mean"]
+    assert g > 25 and g > 2.0 * r + 5 and g > 2.0 * b + 5, tour["steps"]["green"]
+
+
+def test_viewport_motion_blur_samples_the_shutter(tour):
+    after = tour["after_motion"]
+    assert [a["last_sync"] for a in after] == ["motion"], after
+    assert after[0]["times"] >= 3 and after[0]["error"] is None, after  # the moving emitter's steps
+    assert tour["frame_after_motion"] == tour["frame_before_motion"], tour  # the frame restored
+
+
 def test_deleting_the_emitter_while_rendering(tour):
     step = tour["steps"]["deleted"]
     assert all(s.get("error") is None for s in step["states"]), step
     r, g, b = step["mean"]
-    red = tour["steps"]["rendered"]["mean"][0]
-    assert r < 0.5 * red, (step, red)  # the red light is gone from the image
+    green = tour["steps"]["green"]["mean"][1]
+    assert g < 0.5 * green, (step, green)  # the (green by now) light is gone from the image
 
 
 def test_switching_engine_stops_the_render_thread(tour):
     step = tour["steps"]["eevee"]
     assert step["engine"] == "BLENDER_EEVEE"
     assert step["threads"] == [], step  # joined when the viewport engine was freed
+    assert step["counts"]["started"] == step["counts"]["ended"] > 0, step
 
 
 def test_blender_quits(tour):

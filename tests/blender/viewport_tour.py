@@ -5,7 +5,8 @@
 A floor lit only by a red emissive plane (no lamps, black world), the 3D view in camera view with
 shading Rendered and STBVH chosen. Steps, one timer each, with a screenshot (ImageMagick ``import``):
 solid shading first (grey), Rendered (must turn red), a camera-view zoom (navigation: the render restarts
-with the new view), the emitter deleted while it renders, a new object added, the engine switched to
+with the new view), the emitter's material turned green (re-translated alone), Viewport Motion Blur on with
+the emitter moving, the emitter deleted while it renders, a new object added, the engine switched to
 EEVEE while it renders (the viewport engine freed: its thread joined), then quit. Writes OUT_DIR/tour.json
 with the 3D view's mean screenshot colour per step, the render threads alive, the samples reached and
 every exception.
@@ -79,7 +80,9 @@ def record(name):
                             "image_mean": None if image is None else [float(v) for v in image[..., :3].mean((0, 1))]})
         else:
             samples.append({"version": None, "error": s.error})
-    RESULT["steps"][name] = {"mean": region_mean(path, region), "shading": space.shading.type,
+    from stbvh_render import viewport
+    RESULT["steps"][name] = {"counts": dict(viewport.COUNTS), "mean": region_mean(path, region),
+                             "shading": space.shading.type,
                              "engine": bpy.context.scene.render.engine, "threads": render_threads(),
                              "states": samples, "time": time.time()}
 
@@ -137,10 +140,59 @@ def build_scene():
     space.overlay.show_overlays = False
 
 
+def first_image_poller(key, t0):
+    """Record in RESULT[key] the seconds from t0 until the viewport's render thread has its first image."""
+    def poll():
+        for s in states():
+            if s.thread is not None and s.thread.latest()[0] > 0:
+                RESULT[key] = time.time() - t0
+                return None
+        if time.time() - t0 > 60:
+            RESULT[key] = None
+            return None
+        return 0.05
+    bpy.app.timers.register(poll, first_interval=0.05)
+
+
 def rendered():
     area, region, space = view3d()
     space.shading.type = "RENDERED"
     RESULT["rendered_at"] = time.time()
+    first_image_poller("first_image_seconds", time.time())
+
+
+def recolour():
+    """A material edit: the emitter turns green (the viewport re-translates that material alone)."""
+    RESULT["syncs_before_recolour"] = [s.syncs for s in states()]
+    nt = bpy.data.materials["RedEmission"].node_tree
+    nt.nodes["Emission"].inputs["Color"].default_value = (0.0, 1.0, 0.0, 1.0)
+
+
+def after_recolour():
+    RESULT["after_recolour"] = [{"last_sync": s.last_sync, "syncs": s.syncs} for s in states()]
+
+
+def motion_blur():
+    """Viewport Motion Blur on, the emitter moving over the shutter."""
+    sc = bpy.context.scene
+    em = bpy.data.objects["RedLight"]
+    em.location.x = -2.0
+    em.keyframe_insert("location", index=0, frame=1)
+    em.location.x = 2.0
+    em.keyframe_insert("location", index=0, frame=2)
+    sc.frame_set(1)
+    sc.render.use_motion_blur = True
+    sc.render.motion_blur_shutter = 1.0
+    sc.stbvh.viewport_motion_blur = True
+    RESULT["frame_before_motion"] = sc.frame_current
+
+
+def after_motion_blur():
+    sc = bpy.context.scene
+    RESULT["after_motion"] = [{"last_sync": s.last_sync, "syncs": s.syncs, "error": s.error,
+                               "times": None if s.ex is None else len(s.ex.sample_times),
+                               "steps": None if s.ex is None else dict(s.ex.steps)} for s in states()]
+    RESULT["frame_after_motion"] = sc.frame_current
 
 
 def zoom():
@@ -178,6 +230,8 @@ bpy.ops.preferences.addon_enable(module="stbvh_render")
 plan = [(2.0, guarded(build_scene)), (1.5, guarded(lambda: record("solid"))),
         (0.5, guarded(rendered)), (8.0, guarded(lambda: record("rendered"))),
         (0.5, guarded(zoom)), (1.0, guarded(after_zoom)), (4.0, guarded(lambda: record("zoomed"))),
+        (0.5, guarded(recolour)), (4.0, guarded(after_recolour)), (0.5, guarded(lambda: record("green"))),
+        (0.5, guarded(motion_blur)), (6.0, guarded(after_motion_blur)), (0.5, guarded(lambda: record("motion"))),
         (0.5, guarded(delete_emitter)), (5.0, guarded(lambda: record("deleted"))),
         (0.5, guarded(add_object)), (0.5, guarded(switch_engine)), (3.0, guarded(lambda: record("eevee"))),
         (1.0, finish)]

@@ -355,6 +355,20 @@ class MaterialTable:
             self.index[key] = i
         return i
 
+    def update(self, mat):
+        """Translate ONE changed material again in place (the viewport's material edit): True if done, False
+        if the table does not hold it or its corner attributes or texture programs changed (the meshes'
+        corner layout depends on them: the caller syncs the scene again)."""
+        i = self.index.get(mat.name_full)
+        if i is None:
+            return False
+        entry = self._entry(mat)
+        old = self.params[i]
+        if entry["attributes"] != old["attributes"] or entry["programs"] != old["programs"]:
+            return False
+        self.params[i] = entry
+        return True
+
     def triangle_materials(self, mesh):
         """Global material index per triangle of a MeshArrays."""
         import numpy as np

@@ -39,6 +39,7 @@ class ExportedScene:
         self.warnings = []
         self.textures = []     # the renderer's texture dicts (material.ImageTable)
         self.environment = None  # the world's environment dict (world_sync.world_light)
+        self.material_table = None  # the material.MaterialTable the materials came from
 
 
 def film_settings(scene):
@@ -186,6 +187,7 @@ def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelle
     objects.sync_tracks(ex, res.tracks, mats, report, instance_rigid)
     ex.materials = mats.params
     ex.textures = mats.textures
+    ex.material_table = mats  # the viewport re-translates one edited material through it
     cam = res.camera
     if cam is None:  # a viewport's view: one matrix over the shutter
         ex.camera["matrices"] = ex.camera_centre_matrix[None].astype(np.float64)
