@@ -176,7 +176,7 @@ def _render_exported(engine, depsgraph, ex, stats):
     memory_limit = native.memory_limit_bytes(int(getattr(s, "memory_limit", 50)))
     try:
         accel = native.build_accel(stbvh, ex, method=s.bvh_method, width=int(s.bvh_width), threads=int(s.threads),
-                            progress=build_progress, memory_limit=memory_limit)
+                                   progress=build_progress, memory_limit=memory_limit)
     except stbvh.Cancelled:
         LAST["status"] = "cancelled"
         stats("Cancelled", summary)

@@ -140,14 +140,13 @@ def auto(ob, tol, dense=49):
 
 def sample(scene, **kw):
     """Run the add-on's sampler outside render() (scene.frame_set re-evaluates)."""
-    from stbvh_render import engine
     from stbvh_render import dump as addon_dump
     from stbvh_render.motion import sampler as motion_sampler
     from stbvh_render.motion import times as motion_times
     dg = bpy.context.evaluated_depsgraph_get()
     shutter = motion_times.shutter_from_scene(scene)
     res = motion_sampler.sample_scene(dg, addon_dump.scene_frame_setter(scene), shutter,
-                              camera_object=scene.camera, **kw)
+                                      camera_object=scene.camera, **kw)
     return res, {t.name: t for t in res.tracks}
 
 

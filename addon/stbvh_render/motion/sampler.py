@@ -234,7 +234,8 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
         # -- centre: what exists, its topology, lights and materials ---------
         centre_frame = shutter.frame_of(0.5)
         if motion_times.split_frame(centre_frame) != motion_times.split_frame(restore[0] + restore[1]):
-            frame_set(*motion_times.split_frame(centre_frame))  # else the depsgraph is evaluated there already (as Cycles)
+            # (at the current frame the depsgraph is evaluated there already, as Cycles)
+            frame_set(*motion_times.split_frame(centre_frame))
             moved[0] = True
         res.frames.append(centre_frame)
         tracks = {}
@@ -296,7 +297,7 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
             cam_eval = cam_orig.evaluated_get(depsgraph)
             cam_plan = motion_plan.plan_for(cam_orig, scene, shutter)
             cam_track = motion_tracks.CameraTrack(cam_orig.name_full, cam_plan,
-                                    camera_matrix(cam_eval, camera_model_matrix))
+                                                  camera_matrix(cam_eval, camera_model_matrix))
         if on_centre is not None:
             res.centre = on_centre(depsgraph)
 

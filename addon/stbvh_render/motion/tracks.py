@@ -201,7 +201,7 @@ class Track:
         def error(n):
             if n == 1:
                 return motion_auto.piecewise_error(np.stack([_apply(m, corners) for m in matrices]), 1,
-                                       _apply(self.centre_matrix, corners))
+                                                   _apply(self.centre_matrix, corners))
             return transform_fit.decomposed_error(matrices, n, corners, decomposed)
         return motion_auto.fewest_steps(len(matrices), error, tol)
 

@@ -29,8 +29,10 @@ class ExportedScene:
         self.cleanup = lambda: None  # removes the temporary image files (sync.scene.export_frame)
         self.geometries = []   # dicts: name, positions [S,V,3] f32, triangles [T,3] i32, materials [T] i32, steps
         #                        (rigid meshes: objects.InstanceGeometry with "instance": prototype, matrices)
-        self.prototypes = []   # object-space meshes shared by instances: positions [1,V,3], triangles, normals, materials
-        self.materials = []    # material.MaterialTable entries (name, closures, base_color, emission), index = global id
+        self.prototypes = []   # object-space meshes shared by instances: positions [1,V,3], triangles, normals,
+        #                        materials
+        self.materials = []    # material.MaterialTable entries (name, closures, base_color, emission),
+        #                        index = global id
         self.lights = []
         self.world = (0.0, 0.0, 0.0)
         self.camera = None     # camera_params dict + "matrices" [S,4,4] camera-to-world, "times"
@@ -169,9 +171,9 @@ def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelle
         return instance_rigid and objects.is_rigid_instance(tr)
 
     res = motion_sampler.sample_scene(depsgraph, frame_set, shutter, camera_object=cam_ob,
-                              on_centre=on_centre, camera_model_matrix=camera_model_matrix,
-                              is_cancelled=is_cancelled, pixel_size=pixel_size,
-                              progress=sampling_progress, instanced=instanced)
+                                      on_centre=on_centre, camera_model_matrix=camera_model_matrix,
+                                      is_cancelled=is_cancelled, pixel_size=pixel_size,
+                                      progress=sampling_progress, instanced=instanced)
     if res.cancelled:
         return None
     for w in res.warnings:
