@@ -5,6 +5,14 @@ import os
 import sys
 
 import bpy
+import pytest
+
+#: True inside PyPI's bpy module (the official Blender as a Python module): it has no executable to start
+#: and no window, so the tests that launch `blender` or open a window run in Debian's Blender only.
+BPY_MODULE = not bpy.app.binary_path
+#: Marks a test that starts a Blender executable or needs a window.
+needs_executable = pytest.mark.skipif(
+    BPY_MODULE, reason="the bpy module has no Blender executable or window; runs in Debian's Blender 3.4")
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 ADDON_DIR = os.path.join(ROOT, "addon")
@@ -140,11 +148,13 @@ def auto(ob, tol, dense=49):
 
 def sample(scene, **kw):
     """Run the add-on's sampler outside render() (scene.frame_set re-evaluates)."""
-    from stbvh_render import engine, motion
+    from stbvh_render import dump as addon_dump
+    from stbvh_render.motion import sampler as motion_sampler
+    from stbvh_render.motion import times as motion_times
     dg = bpy.context.evaluated_depsgraph_get()
-    shutter = motion.shutter_from_scene(scene)
-    res = motion.sample_scene(dg, engine.scene_frame_setter(scene), shutter,
-                              camera_object=scene.camera, **kw)
+    shutter = motion_times.shutter_from_scene(scene)
+    res = motion_sampler.sample_scene(dg, addon_dump.scene_frame_setter(scene), shutter,
+                                      camera_object=scene.camera, **kw)
     return res, {t.name: t for t in res.tracks}
 
 

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import addon_testlib as lib
+import blender_versions as bv
 
 FRAME = 10
 
@@ -279,7 +280,8 @@ def test_auto_tolerance_in_pixels_scales_with_distance(scene):
         ob.stbvh.auto_tolerance_unit = "PIXELS"
     scene.frame_set(FRAME)
     from stbvh_render import engine
-    ex = engine.export_frame(bpy.context.evaluated_depsgraph_get(), engine.scene_frame_setter(scene))
+    from stbvh_render import dump as addon_dump
+    ex = engine.export_frame(bpy.context.evaluated_depsgraph_get(), addon_dump.scene_frame_setter(scene))
     assert ex.steps["Near"] > ex.steps["Far"] >= 1
 
 
@@ -302,8 +304,8 @@ def test_hair_curves_move_as_line_segments(scene):
 def test_geometry_nodes_instances_move_with_their_instancer(scene):
     """Instance on Points (geometry nodes): one track per instance, each on its own arc."""
     ng = bpy.data.node_groups.new("Scatter", "GeometryNodeTree")
-    ng.inputs.new("NodeSocketGeometry", "Geometry")
-    ng.outputs.new("NodeSocketGeometry", "Geometry")
+    bv.add_group_socket(ng, "INPUT", "NodeSocketGeometry", "Geometry")
+    bv.add_group_socket(ng, "OUTPUT", "NodeSocketGeometry", "Geometry")
     gin, gout = ng.nodes.new("NodeGroupInput"), ng.nodes.new("NodeGroupOutput")
     iop = ng.nodes.new("GeometryNodeInstanceOnPoints")
     cube = ng.nodes.new("GeometryNodeMeshCube")
@@ -334,7 +336,7 @@ def test_geometry_nodes_instances_move_with_their_instancer(scene):
 def test_auto_dense_samples_stay_within_the_memory_budget():
     """Deforming Auto objects hold every dense sample while sampling: over the budget, the dense grid is
     coarsened (largest mesh first) and the user is told."""
-    from stbvh_render import motion
+    from stbvh_render.motion import auto as motion_auto
     sc = lib.fresh_scene()
     lib.add_camera(sc)
     big = lib.add_grid(sc, "Big", x=60, y=60)
@@ -345,12 +347,12 @@ def test_auto_dense_samples_stay_within_the_memory_budget():
     sc.frame_set(1)
     dg = bpy.context.evaluated_depsgraph_get()
     budget = big.data.vertices.__len__() * 12 * 10  # room for about 10 samples of the big mesh
-    old = motion.AUTO_DENSE_BUDGET
-    motion.AUTO_DENSE_BUDGET = budget
+    old = motion_auto.AUTO_DENSE_BUDGET
+    motion_auto.AUTO_DENSE_BUDGET = budget
     try:
         res, tracks = lib.sample(sc)
     finally:
-        motion.AUTO_DENSE_BUDGET = old
+        motion_auto.AUTO_DENSE_BUDGET = old
     assert tracks["Big"].plan.steps == 9 and tracks["Small"].plan.steps == 33
     assert any("Big" in w and "dense samples" in w for w in res.warnings), res.warnings
     assert tracks["Big"].chosen_steps <= 9

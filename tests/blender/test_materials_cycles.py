@@ -29,6 +29,7 @@ import numpy as np
 import pytest
 
 import addon_testlib as lib
+import blender_versions as bv
 from test_addon_engine import load_pixels, needs_renderer, render_exr
 
 RES = (64, 48)
@@ -90,7 +91,7 @@ def principled(name, **inputs):
     def build(nodes, links, out):
         p = nodes.new("ShaderNodeBsdfPrincipled")
         for k, v in inputs.items():
-            p.inputs[k].default_value = (*v, 1.0) if isinstance(v, tuple) else v
+            bv.set_principled(p, k, v)
         links.new(p.outputs["BSDF"], out.inputs["Surface"])
     return _material(name, build)
 
@@ -206,13 +207,13 @@ def test_mix_diffuse_glossy(tmp_path):
 
 
 def test_unsupported_and_linked_nodes_are_reported():
-    from stbvh_render import material
+    from stbvh_render.sync import material as sync_material
     lib.fresh_scene()
 
     def build(nodes, links, out):
         p = nodes.new("ShaderNodeBsdfPrincipled")
         p.distribution = "MULTI_GGX"
-        p.inputs["Subsurface"].default_value = 0.3
+        bv.principled_input(p, "Subsurface").default_value = 0.3
         tex = nodes.new("ShaderNodeTexNoise")
         links.new(tex.outputs["Fac"], p.inputs["Roughness"])
         v = nodes.new("ShaderNodeBsdfVelvet")
@@ -222,7 +223,7 @@ def test_unsupported_and_linked_nodes_are_reported():
         links.new(m.outputs["Shader"], out.inputs["Surface"])
     mat = _material("Odd", build)
     reports = []
-    closures = material.translate(mat, lambda level, msg: reports.append((level, msg)))
+    closures = sync_material.translate(mat, lambda level, msg: reports.append((level, msg)))
     text = "\n".join(m for _, m in reports)
     print(text)
     assert [c["type"] for c in closures] == ["principled", "diffuse"]
@@ -259,7 +260,7 @@ def textured(name, image, target="Base Color", alpha_to=None, **inputs):
     def build(nodes, links, out):
         p = nodes.new("ShaderNodeBsdfPrincipled")
         for k, v in inputs.items():
-            p.inputs[k].default_value = (*v, 1.0) if isinstance(v, tuple) else v
+            bv.set_principled(p, k, v)
         t = nodes.new("ShaderNodeTexImage")
         t.image = image
         t.interpolation = "Closest"
@@ -331,9 +332,9 @@ def test_textured_animated_milk_truck_with_motion_blur(tmp_path):
     sc.render.motion_blur_shutter = 0.5
     sc.frame_set(12)
     reports = []
-    from stbvh_render import material
+    from stbvh_render.sync import material as sync_material
     for m in bpy.data.materials:
-        material.translate(m, lambda level, msg: reports.append(msg), material.ImageTable())
+        sync_material.translate(m, lambda level, msg: reports.append(msg), sync_material.ImageTable())
     print("\n".join(reports))
     sc.render.engine = "STBVH"  # the glTF import leaves the scene's engine at Eevee
     compare("milk_truck", sc, tmp_path)
@@ -369,7 +370,7 @@ def test_hdri_world_with_a_sun_spot(tmp_path):
     bg.inputs["Strength"].default_value = 0.8
     env = nt.nodes.new("ShaderNodeTexEnvironment")
     env.image = bpy.data.images.load(path)
-    env.image.colorspace_settings.name = "Linear"
+    env.image.colorspace_settings.name = bv.linear_colorspace()
     mapping = nt.nodes.new("ShaderNodeMapping")
     mapping.inputs["Rotation"].default_value = (0.0, 0.0, math.radians(40))
     coord = nt.nodes.new("ShaderNodeTexCoord")
@@ -379,7 +380,8 @@ def test_hdri_world_with_a_sun_spot(tmp_path):
     add_floor(sc, principled("Floor", **{"Base Color": (0.6, 0.6, 0.6), "Roughness": 0.7, "Specular": 0.2}))
     add_sphere(sc, principled("Metal", **{"Base Color": (0.9, 0.8, 0.6), "Metallic": 1.0, "Roughness": 0.35}))
     reports = []
-    from stbvh_render import material
-    col, envd = material.world_light(sc.world, lambda level, msg: reports.append(msg), material.ImageTable())
+    from stbvh_render.sync import material as sync_material
+    from stbvh_render.sync import world as sync_world
+    col, envd = sync_world.world_light(sc.world, lambda level, msg: reports.append(msg), sync_material.ImageTable())
     assert envd is not None and not reports, (envd, reports)
     compare("hdri_world", sc, tmp_path)

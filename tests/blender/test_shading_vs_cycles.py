@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 
 import addon_testlib as lib
+import blender_versions as bv
 from test_addon_engine import load_pixels, needs_renderer
 from test_addon_gltf import import_gltf
 
@@ -129,7 +130,7 @@ def cesium_man(custom_normals=False):
         for ob in sc.objects:
             if ob.type == "MESH" and ob.data.has_custom_normals:
                 ob.data.normals_split_custom_set([(0.0, 0.0, 0.0)] * len(ob.data.loops))
-                ob.data.use_auto_smooth = False
+                bv.turn_off_auto_smooth(ob.data)
     sc.frame_set(10)
     return sc
 
@@ -147,7 +148,7 @@ def test_smooth_model_matches_cycles(tmp_path):
 @needs_renderer
 def test_custom_normals_match_cycles(tmp_path):
     sc = cesium_man(custom_normals=True)
-    assert any(ob.type == "MESH" and ob.data.has_custom_normals and ob.data.use_auto_smooth
+    assert any(ob.type == "MESH" and bv.custom_normals_in_use(ob.data)
                for ob in sc.objects)
     sc.render.use_motion_blur = False
     err, noise, _, _ = compare_with_cycles(sc, tmp_path, "cesium_man_custom_normals")
@@ -180,7 +181,7 @@ def test_flat_shaded_model_matches_cycles(tmp_path):
     me = body.data
     if me.has_custom_normals:
         me.normals_split_custom_set([(0.0, 0.0, 0.0)] * len(me.loops))
-    me.use_auto_smooth = False
+    bv.turn_off_auto_smooth(me)
     me.polygons.foreach_set("use_smooth", np.zeros(len(me.polygons), dtype=bool))
     me.update()
     err, noise, _, _ = compare_with_cycles(sc, tmp_path, "cesium_man_flat")
@@ -191,7 +192,8 @@ def test_smooth_normals_are_exported_per_step():
     """The export gives corner normals for the smooth model at every deforming step, flat meshes none."""
     sc = cesium_man()
     from stbvh_render import engine
-    ex = engine.export_frame(bpy.context.evaluated_depsgraph_get(), engine.scene_frame_setter(sc))
+    from stbvh_render import dump as addon_dump
+    ex = engine.export_frame(bpy.context.evaluated_depsgraph_get(), addon_dump.scene_frame_setter(sc))
     g = next(g for g in ex.geometries if g["normals"] is not None)
     n = g["normals"]
     assert n.shape == (g["steps"], len(g["triangles"]), 3, 3), n.shape
@@ -239,7 +241,8 @@ def test_depth_of_field_matches_cycles(tmp_path):
 def test_focus_object_distance_along_the_view_axis():
     sc = dof_scene()
     from stbvh_render import engine
-    ex = engine.export_frame(bpy.context.evaluated_depsgraph_get(), engine.scene_frame_setter(sc))
+    from stbvh_render import dump as addon_dump
+    ex = engine.export_frame(bpy.context.evaluated_depsgraph_get(), addon_dump.scene_frame_setter(sc))
     dof = ex.camera["dof"]
     cam = np.array(sc.camera.matrix_world)
     target = np.array(bpy.data.objects["Box1"].matrix_world)[:3, 3]
