@@ -50,17 +50,25 @@ include(cmake/sanitizers.cmake)
 include(cmake/fuzzing.cmake)
 
 # Dependencies (Debian packages; `make deps` installs them) -------------------------------------
-find_package(TBB REQUIRED)
+# STBVH_SELF_CONTAINED: static OpenImageIO, image libraries and TBB from STBVH_DEPS_PREFIX instead, for the
+# Blender extension (cmake/self_contained.cmake; `make build-ext`).
+option(STBVH_SELF_CONTAINED "Link OIIO, its image libraries and TBB statically from STBVH_DEPS_PREFIX, hide them" OFF)
+set(STBVH_DEPS_PREFIX "" CACHE PATH "Prefix of native/deps/build_static_deps.sh (STBVH_SELF_CONTAINED)")
 find_package(Python COMPONENTS Interpreter Development.Module NumPy REQUIRED)
 find_package(pybind11 CONFIG REQUIRED)
-# Debian's OpenImageIO CMake package names /usr/include/opencv4, which only exists with OpenCV installed:
-# link the library directly instead.
-find_path(OIIO_INCLUDE_DIR OpenImageIO/imageio.h REQUIRED)
-find_library(OIIO_LIBRARY OpenImageIO REQUIRED)
-find_library(OIIO_UTIL_LIBRARY OpenImageIO_Util REQUIRED)
-add_library(oiio INTERFACE)
-target_include_directories(oiio INTERFACE ${OIIO_INCLUDE_DIR})
-target_link_libraries(oiio INTERFACE ${OIIO_LIBRARY} ${OIIO_UTIL_LIBRARY})
+if(STBVH_SELF_CONTAINED)
+  include(cmake/self_contained.cmake)
+else()
+  find_package(TBB REQUIRED)
+  # Debian's OpenImageIO CMake package names /usr/include/opencv4, which only exists with OpenCV installed:
+  # link the library directly instead.
+  find_path(OIIO_INCLUDE_DIR OpenImageIO/imageio.h REQUIRED)
+  find_library(OIIO_LIBRARY OpenImageIO REQUIRED)
+  find_library(OIIO_UTIL_LIBRARY OpenImageIO_Util REQUIRED)
+  add_library(oiio INTERFACE)
+  target_include_directories(oiio INTERFACE ${OIIO_INCLUDE_DIR})
+  target_link_libraries(oiio INTERFACE ${OIIO_LIBRARY} ${OIIO_UTIL_LIBRARY})
+endif()
 
 add_subdirectory(native)
 

@@ -69,9 +69,23 @@ quick:
 addon-zip: build
 	$(PY) addon/install_module.py $(BUILD) --zip stbvh_render.zip
 
-# The Blender 4.2+ extension (issue 19): stbvh_render-<version>.zip, the module as a wheel (addon/build_extension.py).
-extension: build
-	$(PY) addon/build_extension.py $(BUILD)
+# The Blender 4.2+ extension (issue 19): stbvh_render-<version>.zip with the self-contained module as a wheel
+# (addon/build_extension.py). build-ext: native/deps/build_static_deps.sh fills DEPS_PREFIX once per machine and
+# version of the script (outside the checkout, so a fresh clone, as CI's, finds it; its .done stamps make later
+# runs return at once), then the module targets are built against it in EXT_BUILD (STBVH_SELF_CONTAINED).
+EXT_BUILD ?= build-ext
+# the key: the script's lines but its comments
+DEPS_KEY := $(shell grep -v '^ *\#' native/deps/build_static_deps.sh | sha256sum | cut -c1-12)
+DEPS_PREFIX ?= $(HOME)/.cache/stbvh/static-deps-$(DEPS_KEY)
+EXT_TARGETS := _native_baseline _native_avx2 _cpu
+build-ext: deps
+	JOBS=$(JOBS) native/deps/build_static_deps.sh $(DEPS_PREFIX)
+	cmake -S . -B $(EXT_BUILD) -DCMAKE_BUILD_TYPE=Release -DPython_EXECUTABLE=$(PY) -DSTBVH_SELF_CONTAINED=ON \
+	  -DSTBVH_DEPS_PREFIX=$(DEPS_PREFIX) -DSTBVH_TESTS=OFF -DSTBVH_BENCH=OFF >/dev/null
+	cmake --build $(EXT_BUILD) -j $(JOBS) --target $(EXT_TARGETS)
+
+extension: build-ext
+	$(PY) addon/build_extension.py $(EXT_BUILD)
 
 clean:
 	rm -rf $(BUILD)

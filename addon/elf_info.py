@@ -27,7 +27,7 @@ def needed(path):
 
 
 def dynamic_symbols(path):
-    """``objdump -T`` rows of ``path`` as (defined, version, name): defined is False for imports (*UND*)."""
+    """``objdump -T`` rows of ``path`` as (defined, version, name, weak): defined is False for imports (*UND*)."""
     rows = []
     for line in _run(["objdump", "-T", "-w", path]).splitlines():
         parts = line.split()
@@ -40,20 +40,29 @@ def dynamic_symbols(path):
             continue
         name = rest[-1]
         version = rest[-2].strip("()") if len(rest) >= 2 else ""
-        rows.append((parts[i] != "*UND*", version, name))
+        rows.append((parts[i] != "*UND*", version, name, "w" in "".join(parts[1:i])))
     return rows
 
 
 def exports(path):
     """Names of the symbols ``path`` defines in its dynamic symbol table (what other objects can bind to)."""
-    return sorted({name for defined, _v, name in dynamic_symbols(path) if defined})
+    return sorted({name for defined, _v, name, _w in dynamic_symbols(path) if defined})
+
+
+def unbound_imports(path, allowed_prefixes=("Py", "_Py")):
+    """Imports of ``path`` that no versioned system library provides: strong, unversioned, undefined symbols
+    outside the Python C API. Each would be looked up in whatever the process has loaded (Blender's
+    libraries), or fail the import."""
+    return sorted(name for defined, version, name, weak in dynamic_symbols(path)
+                  if not defined and not weak and not version.startswith(("GLIBC", "GCC", "CXXABI"))
+                  and not name.startswith(allowed_prefixes))
 
 
 def required_versions(path, prefix="GLIBC"):
     """The ``prefix``_x.y versions (GLIBC, GLIBCXX, CXXABI, GCC) that the imports of ``path`` need, as sorted
     tuples of ints, each with the names bound to it: {(2, 14): ["memcpy"], ...}."""
     out = {}
-    for defined, version, name in dynamic_symbols(path):
+    for defined, version, name, _weak in dynamic_symbols(path):
         m = _VERSION.search(version)
         if defined or not m or m.group(1) != prefix:
             continue

@@ -21,7 +21,7 @@ LOG="$WORK/build.log"
 start=$(date +%s)
 
 # Build tools and header-only libraries OpenImageIO needs at compile time (fmt and robin-map are header-only;
-# Boost's thread library is only looked for by OpenImageIO's CMake and not linked, see below).
+# Boost.Thread's static archive is linked into the module: OIIO's texture system uses thread_specific_ptr).
 need=""
 for p in cmake g++ dpkg-dev libfmt-dev robin-map-dev libboost-dev libboost-thread1.74-dev; do
   dpkg-query -W -f='${Status}\n' "$p" 2>/dev/null | grep -q 'install ok installed' || need="$need $p"
@@ -113,8 +113,9 @@ cmake_build tbb "$tbb" -DTBB_TEST=OFF -DTBB_EXAMPLES=OFF -DTBB_STRICT=OFF -DTBBM
   -DTBB_DISABLE_HWLOC_AUTOMATIC_SEARCH=ON
 
 oiio=$(fetch openimageio/trixie 'OpenImageIO-*')
-# Boost.Thread serves only Sysutil::physical_concurrency(): the standard library's count replaces it, so the
-# archive needs no Boost library (Boost's headers only).
+# C++17: std::filesystem instead of Boost.Filesystem (with C++14 OIIO wants libboost_filesystem). Boost.Thread
+# serves Sysutil::physical_concurrency() (the standard library's count replaces it) and thread_specific_ptr in
+# the texture system (the module links Debian's static libboost_thread.a for that: cmake/self_contained.cmake).
 sed -i -e 's/boost::thread::physical_concurrency()/std::thread::hardware_concurrency()/' \
        -e 's|^#    include <boost/thread.hpp>|#    include <thread>|' "$oiio/src/libutil/sysutil.cpp"
 plugins_off=""
@@ -123,7 +124,7 @@ for p in BMP CINEON DDS DPX FITS ICO IFF PNM PSD RLA SGI SOFTIMAGE TARGA ZFILE N
   plugins_off="$plugins_off -DENABLE_$p=OFF"
 done
 # shellcheck disable=SC2086
-cmake_build openimageio "$oiio" -DOpenImageIO_NAMESPACE=OpenImageIO_stbvh -DOIIO_BUILD_TOOLS=OFF \
+cmake_build openimageio "$oiio" -DOIIO_NAMESPACE=OpenImageIO_stbvh -DCMAKE_CXX_STANDARD=17 -DOIIO_BUILD_TOOLS=OFF \
   -DOIIO_BUILD_TESTS=OFF -DUSE_PYTHON=OFF -DUSE_QT=OFF -DBUILD_DOCS=OFF -DINSTALL_DOCS=OFF -DINSTALL_FONTS=OFF \
   -DEMBEDPLUGINS=ON -DLINKSTATIC=ON -DOIIO_DISABLE_BOOST_STACKTRACE=ON -DUSE_CCACHE=OFF -DSTOP_ON_WARNING=OFF \
   -DBUILD_MISSING_DEPS=OFF -DBUILD_MISSING_FMT=OFF -DBUILD_MISSING_ROBINMAP=OFF -DBoost_USE_STATIC_LIBS=ON \
