@@ -8,7 +8,8 @@ DEBS := g++ cmake make libtbb-dev pybind11-dev libopenimageio-dev openimageio-to
         libbenchmark-dev python3-dev python3-numpy python3-pytest python3-matplotlib blender libembree-dev \
         xvfb xauth imagemagick clang-14 libclang-rt-14-dev dpkg-dev
 
-.PHONY: deps build test test-native test-python test-blender demo bench quick addon-zip extension build-ext clean \
+.PHONY: deps build test test-native test-python test-blender demo bench quick addon-zip extension build-ext \
+        test-clean-system clean \
         test-sanitize test-asan test-tsan build-asan build-tsan build-tbb-tsan build-fuzz test-fuzz fuzz
 
 # `./dev bench quick` runs the goals `bench` and `quick`: `quick` only selects the small report run.
@@ -26,8 +27,10 @@ build: deps
 	cmake --build $(BUILD) -j $(JOBS)
 	$(PY) addon/install_module.py $(BUILD)
 
-test: build
-	$(MAKE) --no-print-directory test-native test-python test-blender test-fuzz
+# `extension` first: test-python then checks the self-contained module's ELF files, the bpy 4.5 run installs the
+# extension (tests/blender/test_extension.py), test-clean-system runs it in a Debian 12 chroot without OIIO or TBB.
+test: build extension
+	$(MAKE) --no-print-directory test-native test-python test-blender test-fuzz test-clean-system
 
 test-native:
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
@@ -86,6 +89,14 @@ build-ext: deps
 
 extension: build-ext
 	$(PY) addon/build_extension.py $(EXT_BUILD)
+
+# The extension on a clean Debian 12 (debootstrap minbase, no OIIO/TBB/Blender; Python 3.11 + PyPI's bpy 4.5), the
+# chroot cached in $(EXT_BUILD)/chroot: the demo (then Cycles in the same process, then the demo again) and the
+# textured CesiumMilkTruck equal the development build's renders. Root only (chroot, mount).
+test-clean-system: extension
+	STBVH_BPY45_PYTHON=$$(tests/blender/bpy_venv.sh 4.5 $(BUILD)/venv-bpy45 | tail -1) \
+	  $(PY) tests/clean_system/clean_system.py stbvh_render-$$($(PY) -c 'import sys; sys.path.insert(0, "addon"); import build_extension; print(build_extension.addon_version())').zip \
+	  --root $(EXT_BUILD)/chroot/bookworm
 
 clean:
 	rm -rf $(BUILD)

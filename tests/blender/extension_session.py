@@ -7,8 +7,9 @@ With --zip: validates the zip with the checks of ``blender --command extension v
 bl_pkg/cli/blender_ext.py, from the running Blender), installs it with ``bpy.ops.extensions.package_install_files``
 into the user repository ``user_default`` (under BLENDER_USER_EXTENSIONS, which the caller points at a temporary
 directory) and enables it, as Preferences -> Get Extensions -> Install from Disk does. Then (both modes) builds the
-demo scene (blend_scenes/scene_lib.build_demo), renders it with STBVH to OUT/render.exr, reads the EXR back into
-OUT/render.npy and prints one line ``SESSION {json}`` with what happened (where ``stbvh`` was imported from, the
+demo scene (blend_scenes/scene_lib.build_demo) or a glTF model (--model), renders it with STBVH to OUT/render.exr,
+reads the EXR back into OUT/render.npy (--then-cycles: then Cycles writes OUT/cycles.exr through Blender's own
+OpenImageIO in the same process, and STBVH renders again: must equal the first) and prints one line ``SESSION {json}`` with what happened (where ``stbvh`` was imported from, the
 add-on module, the render status, times). Run by tests/blender/test_extension.py.
 """
 import argparse
@@ -86,6 +87,8 @@ def diffuse_materials():
         out = next(n for n in nt.nodes if n.type == "OUTPUT_MATERIAL")
         diffuse = nt.nodes.new("ShaderNodeBsdfDiffuse")
         diffuse.inputs["Color"].default_value = bsdf.inputs["Base Color"].default_value
+        if bsdf.inputs["Base Color"].is_linked:   # an image texture (glTF models): keep it
+            nt.links.new(bsdf.inputs["Base Color"].links[0].from_socket, diffuse.inputs["Color"])
         shader = diffuse.outputs["BSDF"]
         strength = bsdf.inputs["Emission Strength"].default_value
         key = "Emission Color" if "Emission Color" in bsdf.inputs else "Emission"
@@ -101,19 +104,43 @@ def diffuse_materials():
         nt.links.new(shader, out.inputs["Surface"])
 
 
-def render_demo(out_dir, res, samples, seed, frame, diffuse=False):
-    """Build the demo scene, render it to OUT/render.exr and OUT/render.npy; returns the render's seconds."""
+def build_model(path, res, samples, frame):
+    """A glTF model (CesiumMilkTruck: textured) with a camera, a sun, a world, as bench_e2e_blender does."""
+    from mathutils import Vector
     sys.path.insert(0, os.path.join(ROOT, "blend_scenes"))
     import scene_lib
-    scene = scene_lib.build_demo(res=res, samples=samples, frame=frame)
-    if diffuse:
-        diffuse_materials()
+    scene = scene_lib.empty_scene()
+    assert bpy.ops.import_scene.gltf(filepath=path) == {"FINISHED"}
+    for ob in [o for o in scene.objects if o.type == "CAMERA"]:
+        bpy.data.objects.remove(ob, do_unlink=True)
+    scene.frame_set(frame)
+    dg = bpy.context.evaluated_depsgraph_get()
+    pts = [ob.evaluated_get(dg).matrix_world @ Vector(c) for ob in scene.objects if ob.type == "MESH"
+           for c in ob.evaluated_get(dg).bound_box]
+    lo = Vector([min(p[i] for p in pts) for i in range(3)])
+    hi = Vector([max(p[i] for p in pts) for i in range(3)])
+    centre, radius = (lo + hi) / 2, (hi - lo).length / 2
+    cam = scene_lib.camera(tuple(centre + Vector((0.9, -2.2, 0.8)).normalized() * radius * 2.6), tuple(centre))
+    scene.camera = cam
+    scene_lib.light("SUN", (0, 0, 10), 3.0, rotation=(0.6, 0.2, 0.8), name="Sun")
+    scene_lib.world((0.3, 0.35, 0.4), 1.0)
+    scene_lib.render_settings(scene, res=res, samples=samples, frame=frame)
+    return scene
+
+
+def render_stbvh(scene, out_dir, name, seed):
+    """Render with STBVH to OUT/NAME.exr and OUT/NAME.npy; returns the render's seconds."""
+    scene.render.engine = "STBVH"
     scene.stbvh.seed = seed
     scene.render.threads_mode, scene.render.threads = "FIXED", 2
     scene.stbvh.threads = 2
+    return _render(scene, out_dir, name)
+
+
+def _render(scene, out_dir, name):
     fmt = scene.render.image_settings
     fmt.file_format, fmt.color_depth, fmt.exr_codec = "OPEN_EXR", "32", "ZIP"
-    scene.render.filepath = os.path.join(out_dir, "render.exr")
+    scene.render.filepath = os.path.join(out_dir, name + ".exr")
     t0 = time.perf_counter()
     bpy.ops.render.render(write_still=True)
     seconds = time.perf_counter() - t0
@@ -122,7 +149,16 @@ def render_demo(out_dir, res, samples, seed, frame, diffuse=False):
     w, h = img.size
     px = np.empty(w * h * 4, np.float32)
     img.pixels.foreach_get(px)
-    np.save(os.path.join(out_dir, "render.npy"), px.reshape(h, w, 4))
+    np.save(os.path.join(out_dir, name + ".npy"), px.reshape(h, w, 4))
+    bpy.data.images.remove(img)
+    return seconds
+
+
+def render_cycles(scene, out_dir):
+    """Cycles in the same process, writing its EXR through Blender's own OpenImageIO and OpenEXR."""
+    scene.render.engine = "CYCLES"
+    scene.cycles.device, scene.cycles.samples = "CPU", 4
+    seconds = _render(scene, out_dir, "cycles")
     return seconds
 
 
@@ -135,7 +171,10 @@ def main(argv):
     ap.add_argument("--samples", type=int, default=8)
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--frame", type=int, default=12)
-    ap.add_argument("--diffuse", action="store_true", help="Diffuse BSDFs for the demo's Principled BSDFs")
+    ap.add_argument("--diffuse", action="store_true", help="Diffuse BSDFs for the scene's Principled BSDFs")
+    ap.add_argument("--model", help="a glTF model to render instead of the demo scene")
+    ap.add_argument("--then-cycles", action="store_true",
+                    help="then render with Cycles (EXR through Blender's OIIO) and STBVH again: must be equal")
     args = ap.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
     info = {"blender": bpy.app.version_string, "python": sys.version.split()[0]}
@@ -154,14 +193,29 @@ def main(argv):
     import stbvh
     info["import_seconds"] = time.perf_counter() - t0
     info["stbvh_file"] = stbvh.__file__
-    info["render_seconds"] = render_demo(args.out, tuple(args.res), args.samples, args.seed, args.frame,
-                                         args.diffuse)
+    if args.model:
+        scene = build_model(os.path.abspath(args.model), tuple(args.res), args.samples, args.frame)
+    else:
+        sys.path.insert(0, os.path.join(ROOT, "blend_scenes"))
+        import scene_lib
+        scene = scene_lib.build_demo(res=tuple(args.res), samples=args.samples, frame=args.frame)
+    if args.diffuse:
+        diffuse_materials()
+    info["render_seconds"] = render_stbvh(scene, args.out, "render", args.seed)
+    if args.then_cycles:
+        import numpy as np
+        info["cycles_seconds"] = render_cycles(scene, args.out)
+        render_stbvh(scene, args.out, "render_again", args.seed)
+        first, again = (np.load(os.path.join(args.out, n + ".npy")) for n in ("render", "render_again"))
+        info["again_max_abs_diff"] = float(np.abs(first - again).max())
+        info["cycles_mean"] = float(np.load(os.path.join(args.out, "cycles.npy"))[..., :3].mean())
     engine = sys.modules[info["addon"] + ".engine"]
     info["status"] = engine.LAST.get("status")
     info["error"] = engine.LAST.get("error")
     info["steps"] = engine.LAST.get("steps")
     print("SESSION " + json.dumps(info, default=str), flush=True)
-    return 0 if info["status"] == "finished" else 1
+    ok = info["status"] == "finished" and info.get("again_max_abs_diff", 0.0) == 0.0
+    return 0 if ok else 1
 
 
 if __name__ == "__main__":
