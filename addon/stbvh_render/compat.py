@@ -267,6 +267,15 @@ def engine_error_set(engine, message):
     return True
 
 
+def write_pass_rect(render_pass, pixels):
+    """Write one render pass from float32 pixels [w*h, channels]: 3.4's ``rect.foreach_set`` takes that
+    shape; 4.x takes only the flat [w*h*channels] buffer."""
+    try:
+        render_pass.rect.foreach_set(pixels)
+    except TypeError:  # 4.x: "expected sequence size w*h*channels"
+        render_pass.rect.foreach_set(pixels.reshape(-1))
+
+
 def write_combined_rect(passes, flat):
     """Write a render layer's single Combined pass from a flat float32 buffer in one call; False if this
     version refuses the flat layout (3.4 takes ``passes.foreach_set("rect", flat)``; later versions may

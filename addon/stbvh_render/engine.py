@@ -70,7 +70,7 @@ def _write_passes(result, images):
     """Write bottom-up float32 images {pass name: [h, w, channels]} into the result.
 
     Combined alone: one ``passes.foreach_set("rect", flat)`` (the fast path of 3.4);
-    with more passes, each pass's own ``rect.foreach_set`` (shape [w*h, channels]).
+    with more passes, each pass's own ``rect.foreach_set`` (:func:`compat.write_pass_rect`).
     """
     passes = result.layers[0].passes
     if len(passes) == 1 and "Combined" in images:
@@ -82,7 +82,7 @@ def _write_passes(result, images):
         if img is None:
             continue
         arr = np.ascontiguousarray(img, dtype=np.float32).reshape(-1, p.channels)
-        p.rect.foreach_set(arr)
+        compat.write_pass_rect(p, arr)
 
 
 def _pass_images(out, crop):

@@ -83,3 +83,9 @@ def set_child_count(settings, display, render):
     else:
         settings.child_nbr = display
     settings.rendered_child_count = render
+
+
+def glass_distribution(roughness):
+    """A Glass BSDF's distribution for a roughness: 3.x has a Sharp distribution for 0; 4.0 removed it (GGX at
+    roughness 0 is sharp)."""
+    return "GGX" if roughness > 0 or VERSION >= (4, 0, 0) else "SHARP"

@@ -51,6 +51,7 @@ def inner(args):
         sys.path.insert(0, p)
     if HERE not in sys.path:
         sys.path.insert(0, HERE)
+    import bpy
     import pytest
 
     if not _has_path_arg(args):
@@ -61,6 +62,10 @@ def inner(args):
         print("tests/blender/run.py: no tests collected: counted as a failure", file=sys.stderr)
     sys.stdout.flush()
     sys.stderr.flush()
+    if not bpy.app.binary_path:
+        # PyPI's bpy module (4.5) hangs in its exit handlers (a static GlobalState's destructor waits on its
+        # own delayed-close thread), so the process leaves without them.
+        os._exit(code)
     sys.exit(code)
 
 

@@ -135,7 +135,8 @@ def walker_crowd(n=6):
     body = next(ob for ob in sc.objects if ob.type == "MESH")
     coll = bpy.data.collections.new("Walker")
     for ob in [o for o in sc.objects if o.type in ("MESH", "ARMATURE")]:
-        sc.collection.objects.unlink(ob)
+        for c in ob.users_collection:  # the glTF importer's collection (4.x) or the scene's
+            c.objects.unlink(ob)
         coll.objects.link(ob)
     for i in range(n):
         e = bpy.data.objects.new("Copy%d" % i, None)

@@ -99,7 +99,7 @@ def principled(name, **inputs):
 def glass(name, roughness, ior=1.45):
     def build(nodes, links, out):
         g = nodes.new("ShaderNodeBsdfGlass")
-        g.distribution = "GGX" if roughness > 0 else "SHARP"
+        g.distribution = bv.glass_distribution(roughness)
         g.inputs["Roughness"].default_value = roughness
         g.inputs["IOR"].default_value = ior
         links.new(g.outputs["BSDF"], out.inputs["Surface"])
