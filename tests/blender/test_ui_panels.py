@@ -88,6 +88,17 @@ CYCLES_ONLY = {
     "CYCLES_MATERIAL_PT_settings_surface": "pass index, MIS and transparent-shadow settings are not read",
     "CYCLES_MATERIAL_PT_settings_volume": "no volumes",
     "CYCLES_LIGHT_PT_preview": "no preview renders (bl_use_preview is off)",
+    # Blender 4.x
+    "CYCLES_RENDER_PT_sampling_lights": "4.x: no light tree and no light threshold (lights sampled by power)",
+    "CYCLES_RENDER_PT_sampling_advanced_sample_subset": "4.x: one sampler (Sobol-Owen), no sample subsets",
+    "CYCLES_RENDER_PT_performance_compositor": "4.x: the compositor's device and precision (Blender's own "
+                                               "settings, shown in Cycles' performance panel only)",
+    "CYCLES_RENDER_PT_performance_compositor_denoise_settings": "4.x: the compositor's denoise node settings",
+    "OBJECT_PT_shading": "4.x: light linking, shadow linking and shadow terminator are not rendered",
+    "OBJECT_PT_light_linking": "4.x: light linking is not rendered (every light lights every object)",
+    "OBJECT_PT_shadow_linking": "4.x: shadow linking is not rendered (every object shadows every light)",
+    "OBJECT_PT_shadow_terminator": "4.x: no shadow terminator offsets (Cycles and EEVEE only)",
+    "CYCLES_LIGHT_PT_settings": "4.x: per-light max bounces, MIS and shadow caustics switches are not read",
 }
 
 
@@ -124,7 +135,8 @@ def test_every_cycles_panel_has_a_counterpart(census):
     ("material", "STBVH_MATERIAL_PT_context"), ("material", "STBVH_MATERIAL_PT_surface"),
     ("light data", "STBVH_LIGHT_PT_light"), ("light data", "STBVH_LIGHT_PT_nodes"),
     ("camera data", "DATA_PT_lens"), ("camera data", "STBVH_CAMERA_PT_dof"),
-    ("object", "STBVH_OBJECT_PT_visibility"), ("mesh data", "DATA_PT_normals"),
+    ("object", "STBVH_OBJECT_PT_visibility"),
+    *([("mesh data", "DATA_PT_normals")] if bpy.app.version < (4, 1, 0) else []),  # 4.1 removed auto smooth
     ("mesh data", "DATA_PT_uv_texture"), ("mesh data", "DATA_PT_shape_keys"),
 ])
 def test_panel_shown(census, tab, panel):
@@ -137,7 +149,8 @@ def test_excluded_builtins_are_not_shown_and_cycles_sets_untouched(census):
     shown = {n for names in ours.values() for n in names}
     for name in builtin_panels.EXCLUDED:
         assert name not in shown, name
-        assert "STBVH" not in getattr(bpy.types, name).COMPAT_ENGINES, name
+        panel = getattr(bpy.types, name, None)  # some exist in one Blender version only
+        assert "STBVH" not in getattr(panel, "COMPAT_ENGINES", ()), name
     cycles_set = bpy.types.CYCLES_RENDER_PT_sampling.COMPAT_ENGINES
     assert "STBVH" not in cycles_set
 
@@ -158,6 +171,6 @@ def test_unregister_removes_the_engine_from_builtin_panels():
 def test_shader_editor_flag():
     """The engine lets Blender's Shader Editor edit its node trees (the window test checks the editor)."""
     lib.ensure_addon()
-    engine = next(c for c in bpy.types.RenderEngine.__subclasses__() if c.bl_idname == "STBVH")
+    engine = next(c for c in bpy.types.RenderEngine.__subclasses__() if getattr(c, "bl_idname", "") == "STBVH")
     assert engine.bl_use_shading_nodes_custom is False
     assert engine.bl_use_preview is False  # stated in the README

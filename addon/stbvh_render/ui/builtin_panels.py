@@ -11,7 +11,8 @@ import bpy
 
 ENGINE = "STBVH"
 
-#: Built-in panels STBVH does not show, with the reason (the closing note and the tests list them).
+#: Built-in panels STBVH does not show, with the reason (the closing note and the tests list them). A name
+#: missing from a Blender version is simply absent there.
 EXCLUDED = {
     "DATA_PT_light": "draws only the light type for BLENDER_RENDER; STBVH_LIGHT_PT_light draws type and settings",
     "DATA_PT_area": "area shape and size are in STBVH_LIGHT_PT_light, as Cycles does",
@@ -19,6 +20,8 @@ EXCLUDED = {
     "DATA_PT_falloff_curve": "custom light falloff curves are not rendered (inverse-square only, as Cycles)",
     "DATA_PT_preview": "no material/light preview renders (bl_use_preview is off)",
     "NODE_DATA_PT_light": "node-editor copy of DATA_PT_light",
+    "OBJECT_PT_shading": "4.x: the parent of the Light Linking, Shadow Linking and Shadow Terminator panels; "
+                         "STBVH renders none of them (every light lights and shadows every object)",
     "OBJECT_PT_visibility": "offers Holdout, which STBVH does not render; STBVH_OBJECT_PT_visibility has the "
                             "ray visibility STBVH honours",
 }
