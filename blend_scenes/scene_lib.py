@@ -148,12 +148,22 @@ def bm_grid(x=20, y=20, size=2.0):
     return bm
 
 
+def action_fcurves(id_data):
+    """The F-curves animating a datablock: ``action.fcurves`` up to 4.x; 5.0's layered actions keep them in
+    the channel bag of the datablock's action slot."""
+    anim = id_data.animation_data
+    if hasattr(anim.action, "fcurves"):
+        return anim.action.fcurves
+    from bpy_extras import anim_utils
+    return anim_utils.action_get_channelbag_for_slot(anim.action, anim.action_slot).fcurves
+
+
 def linear_keys(ob, path, frames_values, index=-1):
     """Keyframes with LINEAR interpolation (and linear extrapolation)."""
     for frame, value in frames_values:
         setattr(ob, path, value) if index < 0 else getattr(ob, path).__setitem__(index, value)
         ob.keyframe_insert(path, index=index, frame=frame)
-    for fc in ob.animation_data.action.fcurves:
+    for fc in action_fcurves(ob):
         if fc.data_path == path:
             fc.extrapolation = "LINEAR"
             for k in fc.keyframe_points:

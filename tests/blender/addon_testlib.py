@@ -122,17 +122,8 @@ def add_grid(scene, name="Grid", x=10, y=10, size=1.0):
 
 def key_linear(ob, path, keys, index=-1):
     """Keyframes (frame, value) with LINEAR interpolation and extrapolation."""
-    for frame, value in keys:
-        if index < 0:
-            setattr(ob, path, value)
-        else:
-            getattr(ob, path)[index] = value
-        ob.keyframe_insert(path, index=index, frame=frame)
-    for fc in ob.animation_data.action.fcurves:
-        if fc.data_path == path:
-            fc.extrapolation = "LINEAR"
-            for k in fc.keyframe_points:
-                k.interpolation = "LINEAR"
+    import scene_lib
+    scene_lib.linear_keys(ob, path, keys, index)
 
 
 def fixed(ob, n):

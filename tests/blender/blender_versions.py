@@ -89,3 +89,10 @@ def glass_distribution(roughness):
     """A Glass BSDF's distribution for a roughness: 3.x has a Sharp distribution for 0; 4.0 removed it (GGX at
     roughness 0 is sharp)."""
     return "GGX" if roughness > 0 or VERSION >= (4, 0, 0) else "SHARP"
+
+
+def use_multilayer_exr(image_settings):
+    """Write multilayer OpenEXR: file format OPEN_EXR_MULTILAYER; 5.0 first wants the multilayer media type."""
+    if hasattr(image_settings, "media_type"):
+        image_settings.media_type = "MULTI_LAYER_IMAGE"
+    image_settings.file_format = "OPEN_EXR_MULTILAYER"

@@ -14,8 +14,10 @@ import time
 
 import bpy
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:0] = [HERE, os.path.join(HERE, "..", "..", "blend_scenes")]
 import blender_versions as bv  # noqa: E402
+import scene_lib  # noqa: E402
 
 
 def fresh_scene():
@@ -55,14 +57,14 @@ def fresh_scene():
 def nan_camera_lens(sc):
     cam = sc.camera.data
     cam.keyframe_insert("lens", frame=1)
-    cam.animation_data.action.fcurves[0].keyframe_points[0].co[1] = float("nan")
+    scene_lib.action_fcurves(cam)[0].keyframe_points[0].co[1] = float("nan")
     sc.frame_set(1)
 
 
 def nan_light_energy(sc):
     sun = bpy.data.objects["Sun"].data
     sun.keyframe_insert("energy", frame=1)
-    sun.animation_data.action.fcurves[0].keyframe_points[0].co[1] = float("nan")
+    scene_lib.action_fcurves(sun)[0].keyframe_points[0].co[1] = float("nan")
     sc.frame_set(1)
 
 
@@ -100,7 +102,7 @@ def nan_displace_strength(sc):
     mod = lamp.modifiers.new("Displace", "DISPLACE")
     mod.strength = 1.0
     mod.keyframe_insert("strength", frame=1)
-    lamp.animation_data.action.fcurves[0].keyframe_points[0].co[1] = float("nan")
+    scene_lib.action_fcurves(lamp)[0].keyframe_points[0].co[1] = float("nan")
     sc.frame_set(1)
 
 

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import addon_testlib as lib
+import blender_versions as bv
 
 
 def _engine():
@@ -233,7 +234,7 @@ def test_cli_render_writes_image(tmp_path):
 def test_view_layers_get_one_result_each(tmp_path):
     sc = simple_scene(res=(16, 12), samples=1)
     sc.view_layers.new("Second")
-    sc.render.image_settings.file_format = "OPEN_EXR_MULTILAYER"
+    bv.use_multilayer_exr(sc.render.image_settings)
     path = str(tmp_path / "layers.exr")
     sc.render.filepath = path
     run_render(write_still=True)

@@ -11,6 +11,7 @@ import bpy
 import pytest
 
 import addon_testlib as lib
+import scene_lib
 from test_addon_engine import _engine, _native, needs_renderer, run_render, simple_scene
 
 
@@ -35,7 +36,7 @@ def test_nan_in_animated_camera_lens_is_reported(tmp_path):
     cam = sc.camera.data
     cam.lens = 35.0
     cam.keyframe_insert("lens", frame=1)
-    cam.animation_data.action.fcurves[0].keyframe_points[0].co[1] = float("nan")
+    scene_lib.action_fcurves(cam)[0].keyframe_points[0].co[1] = float("nan")
     sc.frame_set(1)
     out = tmp_path / "nan_cam.png"
     err = _render_to(sc, out)
@@ -52,7 +53,7 @@ def test_nan_in_animated_light_energy_is_reported(tmp_path):
     sc = simple_scene()
     sun = bpy.data.objects["Sun"].data
     sun.keyframe_insert("energy", frame=1)
-    sun.animation_data.action.fcurves[0].keyframe_points[0].co[1] = float("nan")
+    scene_lib.action_fcurves(sun)[0].keyframe_points[0].co[1] = float("nan")
     sc.frame_set(1)
     out = tmp_path / "nan_light.png"
     err = _render_to(sc, out)
