@@ -43,6 +43,16 @@ SHADERS = {
     }),
 }
 
+# Blender 4.x's Principled BSDF (v2; told apart by its "Coat Weight" socket) -> Cycles 4's closure.
+PRINCIPLED_V2 = ("principled_v2", {
+    "Base Color": "base_color", "Metallic": "metallic", "Roughness": "roughness", "IOR": "ior", "Alpha": "alpha",
+    "Subsurface Weight": "subsurface_weight", "Specular IOR Level": "specular", "Specular Tint": "specular_tint",
+    "Transmission Weight": "transmission", "Coat Weight": "coat_weight", "Coat Roughness": "coat_roughness",
+    "Coat IOR": "coat_ior", "Coat Tint": "coat_tint", "Sheen Weight": "sheen_weight",
+    "Sheen Roughness": "sheen_roughness", "Sheen Tint": "sheen_tint", "Emission Color": "emission",
+    "Emission Strength": "emission_strength",
+})
+
 # (node type, socket) -> (value that is exact, what the renderer does otherwise): approximations
 # that are reported when the input is not at that value.
 APPROXIMATED = {
@@ -53,11 +63,18 @@ APPROXIMATED = {
     ("BSDF_PRINCIPLED", "Clearcoat"): (0.0, None),       # supported: GGX clearcoat
     ("BSDF_PRINCIPLED", "Anisotropic"): (0.0, "anisotropy is ignored (isotropic GGX)"),
     ("BSDF_GLOSSY", "Anisotropy"): (0.0, "anisotropy is ignored (isotropic GGX)"),
+    # Principled v2 (Blender 4.x)
+    ("BSDF_PRINCIPLED", "Subsurface Weight"): (0.0, "random-walk subsurface scattering is approximated by a "
+                                                    "Lambert diffuse of the base colour"),
+    ("BSDF_PRINCIPLED", "Transmission Weight"): (0.0, "transmission is approximated by single-scatter GGX glass "
+                                                      "split by the Fresnel at the shading normal"),
+    ("BSDF_PRINCIPLED", "Diffuse Roughness"): (0.0, "Oren-Nayar diffuse roughness is rendered as Lambert (0)"),
+    ("BSDF_PRINCIPLED", "Thin Film Thickness"): (0.0, "thin-film iridescence is not rendered (ignored)"),
 }
 
 # Inputs that are never used, whatever their value; reported only when linked ("Normal" is used).
 IGNORED_LINKED = {"Clearcoat Normal", "Tangent", "Weight", "Subsurface Radius", "Subsurface IOR",
-                  "Subsurface Anisotropy", "Anisotropic Rotation"}
+                  "Subsurface Anisotropy", "Anisotropic Rotation", "Coat Normal", "Subsurface Scale", "Thin Film IOR"}
 
 # Distributions rendered as single-scatter GGX; others besides GGX/sharp are reported.
 _EXACT_DISTRIBUTIONS = {"GGX", "SHARP"}
@@ -150,6 +167,8 @@ class _Translator:
 
     def closure(self, node, weight, factors=()):
         typ, sockets = SHADERS[node.type]
+        if node.type == "BSDF_PRINCIPLED" and node.inputs.get("Coat Weight") is not None:
+            typ, sockets = PRINCIPLED_V2
         c = {"type": typ, "weight": weight, "name": node.name}
         if factors:
             c["factors"] = list(factors)
@@ -181,7 +200,9 @@ class _Translator:
                 self.check_approximation(node, sock, v)
             c[key] = v
         dist = getattr(node, "distribution", None)
-        if dist is not None and dist not in _EXACT_DISTRIBUTIONS:
+        if typ == "principled_v2":
+            c["distribution"] = dist  # GGX and Multiscatter GGX are both rendered as Cycles 4 does
+        elif dist is not None and dist not in _EXACT_DISTRIBUTIONS:
             what = ("Multiscatter GGX is approximated by single-scatter GGX (darker at high roughness: "
                     "about 0.3%% at roughness 0.2, 18-22%% at 0.6 for a white metal; tests/native/test_bsdf.cpp)" if dist.startswith("MULTI")
                     else "the %s distribution is rendered as GGX" % dist)
@@ -313,7 +334,7 @@ def summary(closures):
         if c["type"] == "emission":
             col, s = val("color", (1.0, 1.0, 1.0)), val("strength", 1.0)
             emit = [e + w * x * s for e, x in zip(emit, col)]
-        elif c["type"] == "principled":
+        elif c["type"] in ("principled", "principled_v2"):
             col = val("base_color", GREY)
             base = [b + w * x for b, x in zip(base, col)]
             e, s = val("emission", (0.0, 0.0, 0.0)), val("emission_strength", 1.0)

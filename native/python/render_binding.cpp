@@ -128,7 +128,7 @@ void read_closures(const py::object& obj, render::MaterialTable& t) {
             const py::dict d = h.cast<py::dict>();
             render::ClosureDesc c;
             const int kind = get<int>(d, "kind");
-            if (kind < 0 || kind > int(render::ClosureKind::Principled)) fail("closure kind out of range");
+            if (kind < 0 || kind > int(render::ClosureKind::PrincipledV2)) fail("closure kind out of range");
             c.kind = render::ClosureKind(kind);
             c.weight = vec3(d, "weight");
             c.color = vec3(d, "color");
@@ -148,6 +148,12 @@ void read_closures(const py::object& obj, render::MaterialTable& t) {
             c.clearcoat_roughness = get<float>(d, "clearcoat_roughness");
             c.subsurface = get<float>(d, "subsurface");
             c.subsurface_color = vec3(d, "subsurface_color");
+            c.specular_tint_color = vec3(d, "specular_tint_color");
+            c.sheen_tint_color = vec3(d, "sheen_tint_color");
+            c.sheen_roughness = get<float>(d, "sheen_roughness");
+            c.coat_ior = get<float>(d, "coat_ior");
+            c.coat_tint = vec3(d, "coat_tint");
+            c.multiscatter = get<bool>(d, "multiscatter");
             for (const auto& in : get<std::vector<std::vector<float>>>(d, "inputs")) {
                 if (in.size() < 2) fail("closure inputs must be [param, out register, ops...]");
                 render::TextureInput ti;

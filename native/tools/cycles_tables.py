@@ -8,7 +8,7 @@ layering weights use (`bsdf_microfacet_estimate_albedo`), and the microfiber she
 wheel from PyPI ships (`bpy/__init__.so`), so they are exactly the ones Cycles 4.5 renders with:
 
     /work/main/build/venv-bpy45/bin/python -m pip show bpy        # 4.5.x
-    /usr/bin/python3 native/tools/cycles_tables.py /work/main/build/venv-bpy45/lib/python3.11/site-packages/bpy/__init__.so
+    /work/main/build/venv-bpy45/bin/python native/tools/cycles_tables.py /work/main/build/venv-bpy45/lib/python3.11/site-packages/bpy/__init__.so
 
 Provenance against the source: the extracted values were compared by eye with Blender's
 intern/cycles/scene/shader.tables (blender/blender commit 09cf4924cc65): ggx_E's first and last rows,

@@ -8,6 +8,7 @@
 #include <random>
 #include <vector>
 
+#include "stbvh/render/microfacet_energy.h"
 #include "stbvh/render/principled.h"
 #include "stbvh/render/shader.h"
 
@@ -386,5 +387,61 @@ TEST(Bsdf, MixtureOfLobes) {
         const Furnace gl = furnace(of_lobe(reflection(0.3f)), wo, 100000, 13);
         EXPECT_NEAR(mix.sampled, 0.3 + 0.7 * gl.sampled, 4 * (mix.sampled_err + gl.sampled_err) + 2e-3);
         EXPECT_LT(chi2_zscore(of_point(sp), wo, 200000, 14), 4.5);
+    }
+}
+
+// Principled BSDF v2 (Cycles 4.5): a white metal with Multiscatter GGX keeps all its energy (the
+// lobe's albedo E times 1 / E), with GGX it keeps E (Cycles' table); the sheen LTC lobe integrates
+// to 1 and its samples follow its pdf; a coat over a white base never creates energy; lobes sample
+// as they evaluate.
+TEST(Bsdf, PrincipledV2EnergyAndLayers) {
+    auto v2 = [](auto set) {
+        ClosureDesc c;
+        c.kind = ClosureKind::PrincipledV2;
+        c.color = Vec3f(1.0f);
+        c.ior = 1.5f;
+        c.strength = 0.0f;
+        c.emission = Vec3f(1.0f);
+        set(c);
+        Material m;
+        m.closures.push_back(c);
+        return m;
+    };
+    for (float r : {0.3f, 0.6f, 1.0f})
+        for (float a : {0.0f, 60.0f}) {
+            const Vec3f wo = dir_from_angle(a);
+            const Material ms = v2([r](ClosureDesc& c) { c.metallic = 1.0f; c.roughness = r; });
+            const Material ss = v2([r](ClosureDesc& c) { c.metallic = 1.0f; c.roughness = r; c.multiscatter = false; });
+            const Furnace fm = furnace(of_point(shade(ms, wo.z, false)), wo, 100000, 21);
+            const Furnace fs = furnace(of_point(shade(ss, wo.z, false)), wo, 100000, 22);
+            const double E = ggx_albedo(r * r, wo.z);
+            std::printf("v2 white metal roughness %.1f theta %2.0f: multiscatter %.4f, GGX %.4f (table E %.4f)\n", r,
+                        a, fm.sampled, fs.sampled, E);
+            EXPECT_NEAR(fm.sampled, 1.0, 4 * fm.sampled_err + 0.01);
+            EXPECT_NEAR(fs.sampled, E, 4 * fs.sampled_err + 0.01);
+            EXPECT_NEAR(fm.sampled, fm.uniform, 4 * (fm.sampled_err + fm.uniform_err) + 3e-3);
+            EXPECT_LT(chi2_zscore(of_point(shade(ms, wo.z, false)), wo, 200000, 23), 4.5);
+        }
+    for (float r : {0.1f, 0.5f, 1.0f})
+        for (float a : {0.0f, 45.0f, 80.0f}) {
+            const Vec3f wo = dir_from_angle(a);
+            Lobe s;
+            s.type = LobeType::SheenV2;
+            float albedo = 0.0f;
+            ASSERT_TRUE(SheenBsdf::setup(r, wo.z, s.sheen, albedo));
+            const Furnace f = furnace(of_lobe(s), wo, 100000, 24);
+            EXPECT_NEAR(f.uniform, 1.0, 4 * f.uniform_err + 0.01) << r << " " << a;
+            EXPECT_NEAR(f.sampled, 1.0, 1e-4);
+            EXPECT_GT(albedo, 0.0f);
+            EXPECT_LT(chi2_zscore(of_lobe(s), wo, 200000, 25), 4.5);
+        }
+    for (float a : {0.0f, 60.0f}) {
+        const Vec3f wo = dir_from_angle(a);
+        const Material coat = v2([](ClosureDesc& c) { c.clearcoat = 1.0f; c.clearcoat_roughness = 0.2f; c.roughness = 0.4f; });
+        const Furnace f = furnace(of_point(shade(coat, wo.z, false)), wo, 100000, 26);
+        std::printf("v2 coated white dielectric theta %2.0f: albedo %.4f\n", a, f.sampled);
+        EXPECT_LE(f.sampled, 1.0 + 4 * f.sampled_err + 0.01);
+        EXPECT_GT(f.sampled, 0.9);
+        EXPECT_LT(chi2_zscore(of_point(shade(coat, wo.z, false)), wo, 200000, 27), 4.5);
     }
 }

@@ -4,7 +4,8 @@
 import numpy as np
 
 # Must match ClosureKind in native/include/stbvh/render/material.h.
-KINDS = {"diffuse": 0, "glossy": 1, "glass": 2, "refraction": 3, "transparent": 4, "emission": 5, "principled": 6}
+KINDS = {"diffuse": 0, "glossy": 1, "glass": 2, "refraction": 3, "transparent": 4, "emission": 5, "principled": 6,
+         "principled_v2": 7}
 
 # Accepted keys per closure type -> (renderer field, default). Colours are 3 floats.
 _COLOR = ("color", (0.8, 0.8, 0.8))
@@ -24,14 +25,31 @@ PARAMS = {
         "clearcoat": ("clearcoat", 0.0), "clearcoat_roughness": ("clearcoat_roughness", 0.03),
         "subsurface": ("subsurface", 0.0), "subsurface_color": ("subsurface_color", (0.8, 0.8, 0.8)),
     },
+    # Blender 4.x's Principled BSDF (Cycles 4's closure); defaults are Blender 4.5's socket defaults.
+    "principled_v2": {
+        "base_color": _COLOR, "metallic": ("metallic", 0.0), "roughness": ("roughness", 0.5), "ior": ("ior", 1.5),
+        "alpha": ("alpha", 1.0), "subsurface_weight": ("subsurface", 0.0),
+        "specular_ior_level": ("specular", 0.5), "specular_tint": ("specular_tint_color", (1.0, 1.0, 1.0)),
+        "transmission_weight": ("transmission", 0.0),
+        "coat_weight": ("clearcoat", 0.0), "coat_roughness": ("clearcoat_roughness", 0.03),
+        "coat_ior": ("coat_ior", 1.5), "coat_tint": ("coat_tint", (1.0, 1.0, 1.0)),
+        "sheen_weight": ("sheen", 0.0), "sheen_roughness": ("sheen_roughness", 0.5),
+        "sheen_tint": ("sheen_tint_color", (1.0, 1.0, 1.0)),
+        "emission_color": ("emission", (1.0, 1.0, 1.0)), "emission_strength": ("strength", 0.0),
+    },
 }
+
+# Principled v2 distributions (Blender's enum) -> multiscatter.
+DISTRIBUTIONS_V2 = {"MULTI_GGX": True, "GGX": False}
 
 # Renderer fields and their neutral values (fields a closure type does not use).
 _FIELDS = {"weight": (1.0, 1.0, 1.0), "color": (0.8, 0.8, 0.8), "roughness": 0.5, "ior": 1.45, "strength": 1.0,
            "metallic": 0.0, "specular": 0.5, "specular_tint": 0.0, "transmission": 0.0,
            "transmission_roughness": 0.0, "emission": (0.0, 0.0, 0.0), "alpha": 1.0, "sheen": 0.0,
            "sheen_tint": 0.5, "clearcoat": 0.0, "clearcoat_roughness": 0.03, "subsurface": 0.0,
-           "subsurface_color": (0.8, 0.8, 0.8)}
+           "subsurface_color": (0.8, 0.8, 0.8), "specular_tint_color": (1.0, 1.0, 1.0),
+           "sheen_tint_color": (1.0, 1.0, 1.0), "sheen_roughness": 0.5, "coat_ior": 1.5, "coat_tint": (1.0, 1.0, 1.0),
+           "multiscatter": True}
 
 
 # Renderer fields a texture program may drive -> ClosureParam (material.h).
@@ -224,6 +242,12 @@ def normalize_closure(c, name, textures=()):
     out["kind"] = KINDS[typ]
     out["weight"] = _rgb(c.get("weight", 1.0), f"{name}['weight']")
     out["inputs"], out["factors"] = [], []
+    if typ == "principled_v2":
+        dist = c.get("distribution", "MULTI_GGX")
+        if dist not in DISTRIBUTIONS_V2:
+            _fail(f"{name}['distribution'] must be one of {sorted(DISTRIBUTIONS_V2)} for a principled_v2 closure, "
+                  f"got {dist!r}")
+        out["multiscatter"] = DISTRIBUTIONS_V2[dist]
     for j, f in enumerate(c.get("factors") or []):
         fname = f"{name}['factors'][{j}]"
         if not isinstance(f, dict) or ("texture" not in f and "program" not in f):
@@ -246,9 +270,10 @@ def normalize_closure(c, name, textures=()):
         else:
             out[field] = _scalar(value, f"{name}['{key}']")
             if field in ("roughness", "metallic", "transmission", "alpha", "specular_tint", "sheen_tint",
-                         "transmission_roughness", "clearcoat_roughness", "subsurface") and not 0 <= out[field] <= 1:
+                         "transmission_roughness", "clearcoat_roughness", "subsurface", "sheen_roughness") \
+                    and not 0 <= out[field] <= 1:
                 _fail(f"{name}['{key}'] must be in [0, 1], got {out[field]}")
-            if field in ("ior",) and not out[field] > 0:
+            if field in ("ior", "coat_ior") and not out[field] > 0:
                 _fail(f"{name}['{key}'] must be > 0, got {out[field]}")
             if field in ("specular", "sheen", "clearcoat", "strength") and out[field] < 0:
                 _fail(f"{name}['{key}'] must be >= 0, got {out[field]}")

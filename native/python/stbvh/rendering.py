@@ -65,6 +65,14 @@ Add Shader adds closures with weight 1), optional ``"name"`` and ``"distribution
   transmission, GGX clearcoat, sheen, emission, Alpha as a mixed-in Transparent BSDF). Approximated:
   Multiscatter GGX (single-scatter GGX is used; it is darker at high roughness, see
   ``tests/native/test_bsdf.cpp``) and subsurface (its colour is blended into the diffuse colour).
+* ``{"type": "principled_v2", "base_color": 0.8, "metallic": 0, "roughness": 0.5, "ior": 1.5, "alpha": 1,
+  "subsurface_weight": 0, "specular_ior_level": 0.5, "specular_tint": 1, "transmission_weight": 0,
+  "coat_weight": 0, "coat_roughness": 0.03, "coat_ior": 1.5, "coat_tint": 1, "sheen_weight": 0,
+  "sheen_roughness": 0.5, "sheen_tint": 1, "emission_color": 1, "emission_strength": 0,
+  "distribution": "MULTI_GGX" | "GGX"}``: Cycles 4.5's Principled BSDF v2, layered as Cycles does
+  (sheen, coat, emission, F82 metal, transmission, generalized-Schlick specular, Lambert diffuse),
+  with Multiscatter GGX's energy preservation. Approximated: transmission (single-scatter glass
+  split by the Fresnel at the shading normal) and subsurface (Lambert of the base colour).
 
 Image textures (``"textures"``: a list of ``{"path": str, "colorspace": "sRGB" | "Non-Color"
 (default sRGB; anything but sRGB reads values as stored), "interpolation": "Linear" | "Closest" |

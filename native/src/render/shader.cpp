@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "stbvh/render/principled.h"
+#include "stbvh/render/principled_v2.h"
 
 namespace stbvh::render {
 
@@ -42,13 +43,17 @@ Vec3f closure_emission(const std::vector<ClosureDesc>& closures) {
         if (varies) continue;
         if (c.kind == ClosureKind::Emission) e += c.weight * max(c.color, Vec3f(0.0f)) * c.strength;
         if (c.kind == ClosureKind::Principled) e += c.weight * saturate(c.alpha) * max(c.emission, Vec3f(0.0f)) * c.strength;
+        // Principled v2: emission under a sheen or coat layer depends on the view (BSDF sampling only).
+        if (c.kind == ClosureKind::PrincipledV2 && !principled_v2_layered(c))
+            e += c.weight * saturate(c.alpha) * max(c.emission, Vec3f(0.0f)) * c.strength;
     }
     return max(e, Vec3f(0.0f));
 }
 
 void ShadedPoint::add(const Lobe& l) {
     Lobe x = l;
-    if (x.type != LobeType::Reflection || !x.reflection.principled) x.sample_weight = std::fabs(average(x.weight));
+    if (!x.explicit_sample_weight && (x.type != LobeType::Reflection || !x.reflection.principled))
+        x.sample_weight = std::fabs(average(x.weight));
     if (!(x.sample_weight >= kCutoff) || count >= kMaxLobes) return;
     if (x.type != LobeType::Transparent) albedo += x.weight;
     lobes[size_t(count++)] = x;
@@ -183,6 +188,7 @@ ShadedPoint shade(const Material& m, float cos_no, bool backfacing) {
             }
             case ClosureKind::Emission: sp.emission += c.weight * col * c.strength; break;
             case ClosureKind::Principled: add_principled(c, cos_no, backfacing, sp); break;
+            case ClosureKind::PrincipledV2: add_principled_v2(c, cos_no, backfacing, sp); break;
         }
     }
     return sp;

@@ -100,7 +100,8 @@ class Integrator {
                 bool alpha_tex = false;
                 for (const TextureInput& in : c.inputs) alpha_tex |= in.param == ClosureParam::Alpha;
                 any_transparent_ |= c.kind == ClosureKind::Transparent ||
-                                    (c.kind == ClosureKind::Principled && (c.alpha < 1.0f || alpha_tex));
+                                    ((c.kind == ClosureKind::Principled || c.kind == ClosureKind::PrincipledV2) &&
+                                     (c.alpha < 1.0f || alpha_tex));
             }
     }
 

@@ -8,12 +8,13 @@
 #include "stbvh/render/bsdf_microfacet_reflection.h"
 #include "stbvh/render/bsdf_microfacet_refraction.h"
 #include "stbvh/render/bsdf_principled_diffuse.h"
+#include "stbvh/render/bsdf_sheen.h"
 #include "stbvh/render/bsdf_transparent.h"
 
 namespace stbvh::render {
 
 /// Lobe types.
-enum class LobeType : uint8_t { Lambert, PrincipledDiffuse, Sheen, Reflection, Refraction, Transparent };
+enum class LobeType : uint8_t { Lambert, PrincipledDiffuse, Sheen, Reflection, Refraction, Transparent, SheenV2 };
 
 /// Bounce classes (Cycles' diffuse / glossy / transmission / transparent bounce limits).
 enum class BounceClass : uint8_t { Diffuse, Glossy, Transmission, Transparent };
@@ -23,9 +24,11 @@ struct Lobe {
     LobeType type = LobeType::Lambert;
     Vec3f weight{1.0f};           ///< closure weight (colour × mix factors)
     float sample_weight = 1.0f;   ///< probability weight for picking this lobe (Cycles: |average(weight)|, × Fresnel estimate for principled specular)
+    bool explicit_sample_weight = false;  ///< sample_weight was set by the closure (Principled v2), not from the weight
     PrincipledDiffuseBsdf diffuse;
     MicrofacetReflectionBsdf reflection;
     MicrofacetRefractionBsdf refraction;
+    SheenBsdf sheen;  ///< SheenV2 (Cycles 4 microfiber)
 
     /// True for single-direction lobes (mirror, smooth refraction, transparent).
     bool delta() const {
@@ -35,7 +38,8 @@ struct Lobe {
     /// Bounce class of a sample of this lobe.
     BounceClass bounce_class() const {
         switch (type) {
-            case LobeType::Lambert: case LobeType::PrincipledDiffuse: case LobeType::Sheen: return BounceClass::Diffuse;
+            case LobeType::Lambert: case LobeType::PrincipledDiffuse: case LobeType::Sheen: case LobeType::SheenV2:
+                return BounceClass::Diffuse;
             case LobeType::Reflection: return BounceClass::Glossy;
             case LobeType::Refraction: return BounceClass::Transmission;
             default: return BounceClass::Transparent;
@@ -49,6 +53,7 @@ struct Lobe {
             case LobeType::Sheen: return PrincipledSheenBsdf{}.eval(wo, wi);
             case LobeType::Reflection: return reflection.eval(wo, wi);
             case LobeType::Refraction: return refraction.eval(wo, wi);
+            case LobeType::SheenV2: return sheen.eval(wo, wi);
             default: return {};
         }
     }
@@ -60,6 +65,7 @@ struct Lobe {
             case LobeType::Sheen: return PrincipledSheenBsdf{}.sample(wo, u, s);
             case LobeType::Reflection: return reflection.sample(wo, u, s);
             case LobeType::Refraction: return refraction.sample(wo, u, s);
+            case LobeType::SheenV2: return sheen.sample(wo, u, s);
             default: return TransparentBsdf{}.sample(wo, u, s);
         }
     }

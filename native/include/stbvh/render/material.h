@@ -1,7 +1,7 @@
 #pragma once
 /// \file Materials as a flat list of closures (Cycles' shader closures after Mix / Add Shader are
-/// folded into weights): Diffuse, Glossy, Glass, Refraction, Transparent, Emission and Cycles 3.4's
-/// Principled BSDF, each with its parameters. `shade` (shader.h) turns a material into lobes at a
+/// folded into weights): Diffuse, Glossy, Glass, Refraction, Transparent, Emission, Cycles 3.4's
+/// Principled BSDF (v1) and Cycles 4's Principled BSDF (v2), each with its parameters. `shade` (shader.h) turns a material into lobes at a
 /// shading point. The old two-colour form (a Lambertian base colour and an emission) is the
 /// material with no closures.
 
@@ -14,7 +14,7 @@
 namespace stbvh::render {
 
 /// Closure kinds (Blender's shader nodes).
-enum class ClosureKind : uint8_t { Diffuse, Glossy, Glass, Refraction, Transparent, Emission, Principled };
+enum class ClosureKind : uint8_t { Diffuse, Glossy, Glass, Refraction, Transparent, Emission, Principled, PrincipledV2 };
 
 /// Closure parameters that a texture program may drive (per shading point). Scalars take the
 /// program's x; Normal is a world-space normal that replaces the shading normal.
@@ -53,6 +53,15 @@ struct ClosureDesc {
     float clearcoat = 0.0f, clearcoat_roughness = 0.03f;
     float subsurface = 0.0f;         ///< approximated: the diffuse colour blends to subsurface_color
     Vec3f subsurface_color{0.8f};
+    // Principled v2 (Blender 4.x). It reuses: color = Base Color, specular = Specular IOR Level,
+    // sheen = Sheen Weight, clearcoat / clearcoat_roughness = Coat Weight / Roughness, subsurface =
+    // Subsurface Weight, transmission = Transmission Weight, emission × strength = Emission.
+    Vec3f specular_tint_color{1.0f};  ///< v2 Specular Tint (colour)
+    Vec3f sheen_tint_color{1.0f};     ///< v2 Sheen Tint (colour)
+    float sheen_roughness = 0.5f;     ///< v2 Sheen Roughness
+    float coat_ior = 1.5f;            ///< v2 Coat IOR
+    Vec3f coat_tint{1.0f};            ///< v2 Coat Tint
+    bool multiscatter = true;         ///< v2 distribution Multiscatter GGX (false: GGX)
     std::vector<TextureInput> inputs;    ///< parameters computed per shading point (replace the constants)
     std::vector<WeightFactor> factors;   ///< Mix Shader factors computed per shading point
 };

@@ -28,6 +28,14 @@ inline float ggx_G1(Vec3f w, float alpha) {
     return 2.0f / (1.0f + std::sqrt(1.0f + alpha * alpha * t2));
 }
 
+/// Smith Λ of a direction (Cycles 4's height-correlated G = 1 / (1 + Λo + Λi); G1 = 1 / (1 + Λ)).
+inline float ggx_lambda(Vec3f w, float alpha) {
+    const float c2 = w.z * w.z;
+    if (!(c2 > 0.0f)) return 0.0f;
+    const float t2 = std::max(0.0f, 1.0f / c2 - 1.0f);
+    return 0.5f * (std::sqrt(1.0f + alpha * alpha * t2) - 1.0f);
+}
+
 /// Sample a visible microfacet normal for the view direction wo (wo.z > 0). Pdf of m:
 /// G1(wo)·max(0, wo·m)·D(m) / wo.z.
 inline Vec3f ggx_sample_visible_normal(Vec3f wo, float alpha, Sample2 u) {
