@@ -19,7 +19,9 @@ GREY = (0.8, 0.8, 0.8)
 # with the kind of value they take.
 TEXTURABLE = {"color": "color", "base_color": "color", "roughness": "float", "metallic": "float",
               "specular": "float", "alpha": "float", "transmission": "float", "subsurface_color": "color",
-              "emission": "color", "emission_strength": "float", "strength": "float"}
+              "emission": "color", "emission_strength": "float", "strength": "float",
+              # Principled v2
+              "specular_ior_level": "float", "transmission_weight": "float", "emission_color": "color"}
 
 _FILE_EXT = {"PNG": ".png", "JPEG": ".jpg", "OPEN_EXR": ".exr", "OPEN_EXR_MULTILAYER": ".exr", "TARGA": ".tga",
              "TARGA_RAW": ".tga", "TIFF": ".tif", "HDR": ".hdr", "BMP": ".bmp", "WEBP": ".webp"}
@@ -46,10 +48,10 @@ SHADERS = {
 # Blender 4.x's Principled BSDF (v2; told apart by its "Coat Weight" socket) -> Cycles 4's closure.
 PRINCIPLED_V2 = ("principled_v2", {
     "Base Color": "base_color", "Metallic": "metallic", "Roughness": "roughness", "IOR": "ior", "Alpha": "alpha",
-    "Subsurface Weight": "subsurface_weight", "Specular IOR Level": "specular", "Specular Tint": "specular_tint",
-    "Transmission Weight": "transmission", "Coat Weight": "coat_weight", "Coat Roughness": "coat_roughness",
+    "Subsurface Weight": "subsurface_weight", "Specular IOR Level": "specular_ior_level",
+    "Specular Tint": "specular_tint", "Transmission Weight": "transmission_weight", "Coat Weight": "coat_weight", "Coat Roughness": "coat_roughness",
     "Coat IOR": "coat_ior", "Coat Tint": "coat_tint", "Sheen Weight": "sheen_weight",
-    "Sheen Roughness": "sheen_roughness", "Sheen Tint": "sheen_tint", "Emission Color": "emission",
+    "Sheen Roughness": "sheen_roughness", "Sheen Tint": "sheen_tint", "Emission Color": "emission_color",
     "Emission Strength": "emission_strength",
 })
 
@@ -337,7 +339,8 @@ def summary(closures):
         elif c["type"] in ("principled", "principled_v2"):
             col = val("base_color", GREY)
             base = [b + w * x for b, x in zip(base, col)]
-            e, s = val("emission", (0.0, 0.0, 0.0)), val("emission_strength", 1.0)
+            e = val("emission_color" if c["type"] == "principled_v2" else "emission", (0.0, 0.0, 0.0))
+            s = val("emission_strength", 1.0)
             alpha = val("alpha", 1.0)
             emit = [a + w * (alpha[0] if isinstance(alpha, tuple) else alpha) * x * s for a, x in zip(emit, e)]
         elif c["type"] != "transparent":

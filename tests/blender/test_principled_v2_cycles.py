@@ -55,18 +55,19 @@ def _v2(name, distribution="MULTI_GGX", **inputs):
     return mc._material(name, build)
 
 
-def _sphere_scene(mat):
-    sc = mc._scene()
+def _sphere_scene(make_material):
+    sc = mc._scene()  # a fresh file: materials are made after it
     mc.add_floor(sc, _floor_material())
-    mc.add_sphere(sc, mat, location=(0.0, 0.0, 0.9), radius=0.9)
+    mc.add_sphere(sc, make_material(), location=(0.0, 0.0, 0.9), radius=0.9)
     return sc
 
 
-def _render_and_compare(name, mat, tmp_path):
+def _render_and_compare(name, make_material, tmp_path):
+    """Scene with the sphere material ``make_material()``, compared with Cycles; figures + our reports."""
     from stbvh_render import engine
-    sc = _sphere_scene(mat)
+    sc = _sphere_scene(make_material)
     figures = mc.compare(name, sc, tmp_path)
-    figures["reports"] = [m for _, m in engine.LAST["reports"]]
+    figures["reports"] = [m for level, m in engine.LAST["reports"] if level != "INFO"]  # INFO: the step summary
     print("principled v2:", json.dumps({"scene": name, "reports": figures["reports"]}))
     return figures
 
@@ -74,8 +75,8 @@ def _render_and_compare(name, mat, tmp_path):
 @needs_renderer
 def test_multiscatter_vs_single_scatter_rough_white_metal(tmp_path):
     inputs = {"Base Color": (0.95, 0.95, 0.95), "Metallic": 1.0, "Roughness": 0.8}
-    ms = _render_and_compare("v2_metal_multi_ggx", _v2("MetalMS", "MULTI_GGX", **inputs), tmp_path)
-    ss = _render_and_compare("v2_metal_ggx", _v2("MetalSS", "GGX", **inputs), tmp_path)
+    ms = _render_and_compare("v2_metal_multi_ggx", lambda: _v2("MetalMS", "MULTI_GGX", **inputs), tmp_path)
+    ss = _render_and_compare("v2_metal_ggx", lambda: _v2("MetalSS", "GGX", **inputs), tmp_path)
     # The energy Multiscatter GGX returns, as a ratio of image means (the floor dilutes it; the same
     # pixels in both engines).
     ratio_cycles = np.array(ms["cycles_mean"]) / np.array(ss["cycles_mean"])
@@ -93,7 +94,7 @@ def test_multiscatter_vs_single_scatter_rough_white_metal(tmp_path):
 @needs_renderer
 @pytest.mark.parametrize("tint", [(1.0, 1.0, 1.0), (0.6, 0.8, 1.0)])
 def test_coat_over_red_base(tmp_path, tint):
-    mat = _v2("Coat", **{"Base Color": (0.8, 0.05, 0.04), "Roughness": 0.6, "Coat Weight": 1.0,
+    mat = lambda: _v2("Coat", **{"Base Color": (0.8, 0.05, 0.04), "Roughness": 0.6, "Coat Weight": 1.0,
                          "Coat Roughness": 0.08, "Coat IOR": 1.6, "Coat Tint": tint})
     f = _render_and_compare("v2_coat_tint" if tint != (1.0, 1.0, 1.0) else "v2_coat", mat, tmp_path)
     assert not f["reports"], f["reports"]
@@ -101,7 +102,7 @@ def test_coat_over_red_base(tmp_path, tint):
 
 @needs_renderer
 def test_sheen_on_dark_fabric(tmp_path):
-    mat = _v2("Fabric", **{"Base Color": (0.04, 0.02, 0.06), "Roughness": 0.9, "Sheen Weight": 1.0,
+    mat = lambda: _v2("Fabric", **{"Base Color": (0.04, 0.02, 0.06), "Roughness": 0.9, "Sheen Weight": 1.0,
                            "Sheen Roughness": 0.3, "Sheen Tint": (1.0, 0.85, 0.7)})
     f = _render_and_compare("v2_sheen", mat, tmp_path)
     assert not f["reports"], f["reports"]
@@ -109,7 +110,7 @@ def test_sheen_on_dark_fabric(tmp_path):
 
 @needs_renderer
 def test_specular_ior_level_and_tint(tmp_path):
-    mat = _v2("Specular", **{"Base Color": (0.05, 0.08, 0.1), "Roughness": 0.3, "Specular IOR Level": 0.9,
+    mat = lambda: _v2("Specular", **{"Base Color": (0.05, 0.08, 0.1), "Roughness": 0.3, "Specular IOR Level": 0.9,
                              "Specular Tint": (1.0, 0.55, 0.25)})
     f = _render_and_compare("v2_specular", mat, tmp_path)
     assert not f["reports"], f["reports"]
@@ -117,8 +118,10 @@ def test_specular_ior_level_and_tint(tmp_path):
 
 @needs_renderer
 def test_default_principled_renders_without_report(tmp_path):
-    mat = bpy.data.materials.new("Default")
-    mat.use_nodes = True  # Blender's default node tree: a default Principled BSDF into the output
-    assert mat.node_tree.nodes["Principled BSDF"].distribution == "MULTI_GGX"
-    f = _render_and_compare("v2_default", mat, tmp_path)
+    def default():
+        mat = bpy.data.materials.new("Default")
+        mat.use_nodes = True  # Blender's default node tree: a default Principled BSDF into the output
+        assert mat.node_tree.nodes["Principled BSDF"].distribution == "MULTI_GGX"
+        return mat
+    f = _render_and_compare("v2_default", default, tmp_path)
     assert not f["reports"], f["reports"]
