@@ -5,14 +5,15 @@ whose Principled BSDF is v1).
 Each scene is rendered and compared as tests/blender/test_materials_cycles.py does (its `compare`:
 ours against Cycles seed 0 within 2x Cycles' own seed-to-seed RMSE, and each channel's image mean
 within 3 standard deviations of the seed-to-seed difference), under that file's world, sun and
-bounce limits, with a Diffuse BSDF floor:
+bounce limits, with a Diffuse BSDF floor and a sharp sun (see _sphere_scene):
 - Multiscatter GGX against GGX on a rough white metal sphere: both distributions are compared, and
   the brightening Multiscatter brings (the ratio of the two image means) must show in Cycles and
   agree with ours;
 - a coat over a red base (with and without Coat Tint);
 - sheen on a dark fabric sphere;
 - Specular IOR Level and a coloured Specular Tint on a dark dielectric;
-- the default Principled BSDF, which must also render without any report.
+- the default Principled BSDF, which must also render without any report;
+- a Diffuse BSDF sphere, the control for the scene's lighting.
 Figures are printed per scene.
 """
 
@@ -57,6 +58,10 @@ def _v2(name, distribution="MULTI_GGX", **inputs):
 
 def _sphere_scene(make_material):
     sc = mc._scene()  # a fresh file: materials are made after it
+    # A sharp sun: Cycles 4.5's soft (8°) sun gives 0.16% more light than STBVH's (Cycles 3.4's) in this
+    # scene, with or without the sphere (measured: a Diffuse sphere, world off); that belongs to the
+    # light conventions, not to the BSDF compared here.
+    bpy.data.objects["Sun"].data.angle = 0.0
     mc.add_floor(sc, _floor_material())
     mc.add_sphere(sc, make_material(), location=(0.0, 0.0, 0.9), radius=0.9)
     return sc
@@ -124,4 +129,17 @@ def test_default_principled_renders_without_report(tmp_path):
         assert mat.node_tree.nodes["Principled BSDF"].distribution == "MULTI_GGX"
         return mat
     f = _render_and_compare("v2_default", default, tmp_path)
+    assert not f["reports"], f["reports"]
+
+
+@needs_renderer
+def test_control_diffuse_sphere(tmp_path):
+    """The same scene with a Diffuse BSDF sphere: what the world, sun and floor alone give."""
+    def diffuse():
+        def build(nodes, links, out):
+            d = nodes.new("ShaderNodeBsdfDiffuse")
+            d.inputs["Color"].default_value = (0.04, 0.02, 0.06, 1.0)
+            links.new(d.outputs["BSDF"], out.inputs["Surface"])
+        return mc._material("Control", build)
+    f = _render_and_compare("v2_control_diffuse", diffuse, tmp_path)
     assert not f["reports"], f["reports"]
