@@ -103,6 +103,9 @@ def test_mix_weights_scale_closures():
     ({"type": "glossy", "roughness": 2.0}, r"\[0\]\[0\]\['roughness'\] must be in \[0, 1\]"),
     ({"type": "diffuse", "colour": 1.0}, r"unknown keys \['colour'\]"),
     ({"type": "principled", "base_color": [1, 2]}, r"\['base_color'\] must be 3 numbers"),
+    ({"type": "principled_v2", "distribution": "BECKMANN"}, r"\['distribution'\] must be one of \['GGX', 'MULTI_GGX'\]"),
+    ({"type": "principled_v2", "sheen_roughness": 2.0}, r"\['sheen_roughness'\] must be in \[0, 1\]"),
+    ({"type": "principled_v2", "specular": 0.5}, r"unknown keys \['specular'\] for a principled_v2"),
 ])
 def test_bad_closures_raise_value_error(bad, match):
     acc = planes_accel([0.0])
@@ -226,3 +229,17 @@ def test_textured_scene_dump_round_trip(tmp_path):
     direct = stbvh.render(s.build(), cam, mats, WORLD, settings, uvs={0: uvs})
     assert np.array_equal(from_dump, direct)
     assert from_dump[..., 0].max() > 0.5  # the texture was read
+
+
+@pytest.mark.parametrize("distribution, expected, tol", [("MULTI_GGX", 1.0, 0.01), ("GGX", 0.5552, 0.01)])
+def test_principled_v2_white_metal_furnace(distribution, expected, tol):
+    # A white Principled v2 metal plane (roughness 0.8) in a uniform white world, seen head-on: with
+    # Multiscatter GGX Cycles 4.5 preserves all the energy (pixel 1); with GGX the pixel is the
+    # single-scatter albedo E(0.8, 1) of Cycles' table_ggx_E (row cos = 1, between roughness columns
+    # 24 and 25: 0.592102 + 0.8 * (0.546006 - 0.592102) = 0.5552).
+    acc = planes_accel([0.0])
+    metal = [{"type": "principled_v2", "base_color": 1.0, "metallic": 1.0, "roughness": 0.8,
+              "distribution": distribution}]
+    img = render(acc, ortho_down(8, 1.0), WORLD, [metal], samples=256)
+    mean = img[..., :3].mean()
+    assert abs(mean - expected) < tol, mean
