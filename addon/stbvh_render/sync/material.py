@@ -14,6 +14,7 @@ import os
 import shutil
 import tempfile
 
+from .. import compat
 from . import nodes
 from . import texture_nodes
 
@@ -22,7 +23,9 @@ from . import texture_nodes
 # with the kind of value they take.
 TEXTURABLE = {"color": "color", "base_color": "color", "roughness": "float", "metallic": "float",
               "specular": "float", "alpha": "float", "transmission": "float", "subsurface_color": "color",
-              "emission": "color", "emission_strength": "float", "strength": "float"}
+              "emission": "color", "emission_strength": "float", "strength": "float",
+              # Principled v2
+              "specular_ior_level": "float", "transmission_weight": "float", "emission_color": "color"}
 
 
 _FILE_EXT = {"PNG": ".png", "JPEG": ".jpg", "OPEN_EXR": ".exr", "OPEN_EXR_MULTILAYER": ".exr", "TARGA": ".tga",
@@ -48,6 +51,15 @@ SHADERS = {
     }),
 }
 
+# Blender 4.x's Principled BSDF (v2: compat.is_principled_v2) -> Cycles 4's closure.
+PRINCIPLED_V2 = ("principled_v2", {
+    "Base Color": "base_color", "Metallic": "metallic", "Roughness": "roughness", "IOR": "ior", "Alpha": "alpha",
+    "Subsurface Weight": "subsurface_weight", "Specular IOR Level": "specular_ior_level",
+    "Specular Tint": "specular_tint", "Transmission Weight": "transmission_weight", "Coat Weight": "coat_weight", "Coat Roughness": "coat_roughness",
+    "Coat IOR": "coat_ior", "Coat Tint": "coat_tint", "Sheen Weight": "sheen_weight",
+    "Sheen Roughness": "sheen_roughness", "Sheen Tint": "sheen_tint", "Emission Color": "emission_color",
+    "Emission Strength": "emission_strength",
+})
 
 # (node type, socket) -> (value that is exact, what the renderer does otherwise): approximations
 # that are reported when the input is not at that value.
@@ -59,12 +71,19 @@ APPROXIMATED = {
     ("BSDF_PRINCIPLED", "Clearcoat"): (0.0, None),       # supported: GGX clearcoat
     ("BSDF_PRINCIPLED", "Anisotropic"): (0.0, "anisotropy is ignored (isotropic GGX)"),
     ("BSDF_GLOSSY", "Anisotropy"): (0.0, "anisotropy is ignored (isotropic GGX)"),
+    # Principled v2 (Blender 4.x)
+    ("BSDF_PRINCIPLED", "Subsurface Weight"): (0.0, "random-walk subsurface scattering is approximated by a "
+                                                    "Lambert diffuse of the base colour"),
+    ("BSDF_PRINCIPLED", "Transmission Weight"): (0.0, "transmission is approximated by single-scatter GGX glass "
+                                                      "split by the Fresnel at the shading normal"),
+    ("BSDF_PRINCIPLED", "Diffuse Roughness"): (0.0, "Oren-Nayar diffuse roughness is rendered as Lambert (0)"),
+    ("BSDF_PRINCIPLED", "Thin Film Thickness"): (0.0, "thin-film iridescence is not rendered (ignored)"),
 }
 
 
 # Inputs that are never used, whatever their value; reported only when linked ("Normal" is used).
 IGNORED_LINKED = {"Clearcoat Normal", "Tangent", "Weight", "Subsurface Radius", "Subsurface IOR",
-                  "Subsurface Anisotropy", "Anisotropic Rotation"}
+                  "Subsurface Anisotropy", "Anisotropic Rotation", "Coat Normal", "Subsurface Scale", "Thin Film IOR"}
 
 
 # Distributions rendered as single-scatter GGX; others besides GGX/sharp are reported.
@@ -128,6 +147,8 @@ class _Translator:
 
     def closure(self, node, weight, factors=()):
         typ, sockets = SHADERS[node.type]
+        if node.type == "BSDF_PRINCIPLED" and compat.is_principled_v2():
+            typ, sockets = PRINCIPLED_V2
         c = {"type": typ, "weight": weight, "name": node.name}
         if factors:
             c["factors"] = list(factors)
@@ -159,7 +180,9 @@ class _Translator:
                 self.check_approximation(node, sock, v)
             c[key] = v
         dist = getattr(node, "distribution", None)
-        if dist is not None and dist not in _EXACT_DISTRIBUTIONS:
+        if typ == "principled_v2":
+            c["distribution"] = dist  # GGX and Multiscatter GGX are both rendered as Cycles 4 does
+        elif dist is not None and dist not in _EXACT_DISTRIBUTIONS:
             what = ("Multiscatter GGX is approximated by single-scatter GGX (darker at high roughness: "
                     "about 0.3%% at roughness 0.2, 18-22%% at 0.6 for a white metal; tests/native/test_bsdf.cpp)" if dist.startswith("MULTI")
                     else "the %s distribution is rendered as GGX" % dist)
@@ -291,10 +314,11 @@ def summary(closures):
         if c["type"] == "emission":
             col, s = val("color", (1.0, 1.0, 1.0)), val("strength", 1.0)
             emit = [e + w * x * s for e, x in zip(emit, col)]
-        elif c["type"] == "principled":
+        elif c["type"] in ("principled", "principled_v2"):
             col = val("base_color", nodes.GREY)
             base = [b + w * x for b, x in zip(base, col)]
-            e, s = val("emission", (0.0, 0.0, 0.0)), val("emission_strength", 1.0)
+            e = val("emission_color" if c["type"] == "principled_v2" else "emission", (0.0, 0.0, 0.0))
+            s = val("emission_strength", 1.0)
             alpha = val("alpha", 1.0)
             emit = [a + w * (alpha[0] if isinstance(alpha, tuple) else alpha) * x * s for a, x in zip(emit, e)]
         elif c["type"] != "transparent":
