@@ -99,6 +99,9 @@ CYCLES_ONLY = {
     "OBJECT_PT_shadow_linking": "4.x: shadow linking is not rendered (every object shadows every light)",
     "OBJECT_PT_shadow_terminator": "4.x: no shadow terminator offsets (Cycles and EEVEE only)",
     "CYCLES_LIGHT_PT_settings": "4.x: per-light max bounces, MIS and shadow caustics switches are not read",
+    # Blender 5.0
+    "CYCLES_RENDER_PT_subdivision": "5.0: no adaptive subdivision (meshes render at their evaluated resolution)",
+    "VIEWLAYER_PT_override": "5.0: view layer material and sample overrides are not honoured",
 }
 
 
