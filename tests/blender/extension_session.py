@@ -75,35 +75,6 @@ def register_dev(addon_dir):
     return "stbvh_render"
 
 
-def diffuse_materials():
-    """Every Principled BSDF replaced by a Diffuse BSDF of its base colour (plus an Emission of its emission
-    colour and strength, through an Add Shader, where it emits): the add-on on main reads 3.x's Principled
-    inputs only, and 4.x's (Specular Tint a colour) fail its checks; the Principled v2 work changes that."""
-    for mat in bpy.data.materials:
-        nt = mat.node_tree if mat.use_nodes else None
-        bsdf = nt.nodes.get("Principled BSDF") if nt else None
-        if bsdf is None:
-            continue
-        out = next(n for n in nt.nodes if n.type == "OUTPUT_MATERIAL")
-        diffuse = nt.nodes.new("ShaderNodeBsdfDiffuse")
-        diffuse.inputs["Color"].default_value = bsdf.inputs["Base Color"].default_value
-        if bsdf.inputs["Base Color"].is_linked:   # an image texture (glTF models): keep it
-            nt.links.new(bsdf.inputs["Base Color"].links[0].from_socket, diffuse.inputs["Color"])
-        shader = diffuse.outputs["BSDF"]
-        strength = bsdf.inputs["Emission Strength"].default_value
-        key = "Emission Color" if "Emission Color" in bsdf.inputs else "Emission"
-        if strength > 0 and max(bsdf.inputs[key].default_value[:3]) > 0:
-            em = nt.nodes.new("ShaderNodeEmission")
-            em.inputs["Color"].default_value = bsdf.inputs[key].default_value
-            em.inputs["Strength"].default_value = strength
-            add = nt.nodes.new("ShaderNodeAddShader")
-            nt.links.new(shader, add.inputs[0])
-            nt.links.new(em.outputs["Emission"], add.inputs[1])
-            shader = add.outputs["Shader"]
-        nt.nodes.remove(bsdf)
-        nt.links.new(shader, out.inputs["Surface"])
-
-
 def build_model(path, res, samples, frame):
     """A glTF model (CesiumMilkTruck: textured) with a camera, a sun, a world, as bench_e2e_blender does."""
     from mathutils import Vector
@@ -171,7 +142,6 @@ def main(argv):
     ap.add_argument("--samples", type=int, default=8)
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--frame", type=int, default=12)
-    ap.add_argument("--diffuse", action="store_true", help="Diffuse BSDFs for the scene's Principled BSDFs")
     ap.add_argument("--model", help="a glTF model to render instead of the demo scene")
     ap.add_argument("--then-cycles", action="store_true",
                     help="then render with Cycles (EXR through Blender's OIIO) and STBVH again: must be equal")
@@ -199,8 +169,6 @@ def main(argv):
         sys.path.insert(0, os.path.join(ROOT, "blend_scenes"))
         import scene_lib
         scene = scene_lib.build_demo(res=tuple(args.res), samples=args.samples, frame=args.frame)
-    if args.diffuse:
-        diffuse_materials()
     info["render_seconds"] = render_stbvh(scene, args.out, "render", args.seed)
     if args.then_cycles:
         import numpy as np

@@ -22,9 +22,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 SESSION = os.path.join(HERE, "extension_session.py")
 HAS_EXTENSIONS = bpy.app.version >= (4, 2, 0)
-#: The demo scene's settings in both sessions. --diffuse: Diffuse BSDFs in place of the demo's Principled BSDFs,
-#: whose Blender 4.x inputs the add-on does not read yet (extension_session.diffuse_materials).
-DEMO = ["--res", "96", "54", "--samples", "8", "--seed", "7", "--frame", "12", "--diffuse"]
+#: The demo scene's settings in both sessions.
+DEMO = ["--res", "96", "54", "--samples", "8", "--seed", "7", "--frame", "12"]
 SKIP_REASON = "Blender %s has no extension system (4.2+): test_extension.py runs in bpy 4.5" % (
     bpy.app.version_string)
 

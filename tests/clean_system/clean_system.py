@@ -32,7 +32,7 @@ BPY_RUNTIME_DEBS = ["python3.11-venv", "libx11-6", "libxrender1", "libxxf86vm1",
                     "libdbus-1-3"]
 CHROOT = shutil.which("chroot") or "/usr/sbin/chroot"
 FORBIDDEN = ("libOpenImageIO", "libtbb", "libOpenEXR", "libembree")
-DEMO = ["--res", "96", "54", "--samples", "8", "--seed", "7", "--frame", "12", "--diffuse"]
+DEMO = ["--res", "96", "54", "--samples", "8", "--seed", "7", "--frame", "12"]
 TRUCK = "CesiumMilkTruck.glb"   # ../shared/scenes: textured (base colour images packed in the .glb)
 
 
@@ -40,7 +40,7 @@ def scenes(model_dir):
     """(name, session arguments) of the scenes rendered in the chroot and on the host."""
     return [("demo", DEMO + ["--then-cycles"]),
             ("truck", ["--model", os.path.join(model_dir, TRUCK), "--res", "96", "72", "--samples", "8",
-                       "--seed", "7", "--frame", "12", "--diffuse"])]
+                       "--seed", "7", "--frame", "12"])]
 
 
 def run(cmd, **kw):
