@@ -30,7 +30,9 @@ import numpy as np
 
 from . import native
 from .sync import camera as camera_sync
+from .sync import light as light_sync
 from .sync import scene as scene_sync
+from .sync import world as world_sync
 
 #: Seconds a render pass may take before the thread looks at its stop flag (the restart latency).
 PASS_SECONDS = 0.1
@@ -156,7 +158,7 @@ class ViewState:
         self.error = None
         self.centre = None          # centre_signature() after a motion sync: our own frame changes' updates
         self.motion_pending = False
-        self.last_sync = None       # "full", "motion" or "materials": what the last update did (tests)
+        self.last_sync = None       # "full", "motion", "materials" or "lights": what the last update did
         self.busy = False           # a sync is running: Blender may call view_update inside our frame_set
         self.syncs = 0
         _STATES.add(self)
@@ -303,6 +305,39 @@ def resync_materials(state, materials):
     return True
 
 
+def lights_only(depsgraph):
+    """Whether the updates change nothing but lights and the world (their data, node trees, the light
+    objects' transforms): the native scene stays, the lights are read again."""
+    any_update = False
+    for u in depsgraph.updates:
+        kind = type(u.id).__name__
+        if kind in _IGNORED or kind == "ShaderNodeTree":
+            continue
+        if kind in ("Light", "World") or (kind == "Object" and u.id.type == "LIGHT"):
+            any_update = True
+            continue
+        if kind == "Object" and not (u.is_updated_geometry or u.is_updated_transform or u.is_updated_shading):
+            continue
+        if kind == "Scene" and not any(type(v.id).__name__ not in ("Light", "World", "Object", "Scene",
+                                                                    "ShaderNodeTree") for v in depsgraph.updates):
+            continue  # the scene is listed with its world
+        return False
+    return any_update
+
+
+def resync_lights(state, depsgraph):
+    """Read the lights and the world again and restart on the same native scene."""
+    table = state.ex.material_table
+    t = state.stop()
+    state.ex.lights = light_sync.lights(depsgraph, _report)
+    state.ex.world, state.ex.environment = world_sync.world_light(
+        depsgraph.scene.world, _report, table.images if table is not None else None)
+    if table is not None:
+        state.ex.textures = table.textures
+    state.last_sync = "lights"
+    state.start(accel=t.accel if t is not None else None)
+
+
 def _no_frame_set(frame, subframe=0.0):
     raise RuntimeError("the viewport sync must not change the frame")
 
@@ -344,6 +379,9 @@ def view_update(engine, context, depsgraph):
         if not first:
             materials = changed_materials(depsgraph, state.ex.material_table)
             if materials and resync_materials(state, materials):
+                return
+            if lights_only(depsgraph) and not (scene.stbvh.viewport_motion_blur and scene.render.use_motion_blur):
+                resync_lights(state, depsgraph)  # (moving lights keep the full motion sync)
                 return
         state.view = view_of(engine, context, scene)
         state.view_key = view_key(context)

@@ -101,6 +101,14 @@ def test_material_edit_retranslates_that_material_alone(tour):
     assert g > 25 and g > 2.0 * r + 5 and g > 2.0 * b + 5, tour["steps"]["green"]
 
 
+def test_world_edit_rereads_the_lights_only(tour):
+    after = tour["after_world"]
+    assert [a["syncs"] for a in after] == tour["syncs_before_world"], after  # no full sync
+    assert [a["last_sync"] for a in after] == ["lights"], after
+    r, g, b = tour["steps"]["blue"]["mean"]
+    assert b > tour["steps"]["green"]["mean"][2] + 10, tour["steps"]["blue"]  # the blue world shows
+
+
 def test_viewport_motion_blur_samples_the_shutter(tour):
     after = tour["after_motion"]
     assert [a["last_sync"] for a in after] == ["motion"], after

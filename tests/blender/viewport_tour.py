@@ -172,6 +172,16 @@ def after_recolour():
     RESULT["after_recolour"] = [{"last_sync": s.last_sync, "syncs": s.syncs} for s in states()]
 
 
+def blue_world():
+    """A world edit: a dim blue world (the lights and world are read again, the BVH stays)."""
+    RESULT["syncs_before_world"] = [s.syncs for s in states()]
+    bpy.context.scene.world.color = (0.0, 0.0, 0.3)
+
+
+def after_world():
+    RESULT["after_world"] = [{"last_sync": s.last_sync, "syncs": s.syncs} for s in states()]
+
+
 def motion_blur():
     """Viewport Motion Blur on, the emitter moving over the shutter."""
     sc = bpy.context.scene
@@ -231,6 +241,7 @@ plan = [(2.0, guarded(build_scene)), (1.5, guarded(lambda: record("solid"))),
         (0.5, guarded(rendered)), (8.0, guarded(lambda: record("rendered"))),
         (0.5, guarded(zoom)), (1.0, guarded(after_zoom)), (4.0, guarded(lambda: record("zoomed"))),
         (0.5, guarded(recolour)), (4.0, guarded(after_recolour)), (0.5, guarded(lambda: record("green"))),
+        (0.5, guarded(blue_world)), (3.0, guarded(after_world)), (0.5, guarded(lambda: record("blue"))),
         (0.5, guarded(motion_blur)), (6.0, guarded(after_motion_blur)), (0.5, guarded(lambda: record("motion"))),
         (0.5, guarded(delete_emitter)), (5.0, guarded(lambda: record("deleted"))),
         (0.5, guarded(add_object)), (0.5, guarded(switch_engine)), (3.0, guarded(lambda: record("eevee"))),
