@@ -198,12 +198,14 @@ class _Translator:
 class ImageTable:
     """The images a render reads, deduplicated, as the renderer's texture dicts. Packed images are
     written to a temporary file once; generated images are read through ``image.pixels`` once and
-    written with ``write_exr(path, pixels [H, W, 4] top-down)``."""
+    written with ``write_exr(path, pixels [H, W, 4] top-down)``. An image file that does not exist is
+    :meth:`missing` (rendered magenta, as Cycles)."""
 
     def __init__(self, write_exr=None):
         self.textures = []
         self._index = {}
         self._files = {}
+        self._missing = set()  # name_full of images whose file does not exist
         self._write_exr = write_exr
         self._tmp = None
 
@@ -237,7 +239,9 @@ class ImageTable:
             import bpy
             path = bpy.path.abspath(image.filepath, library=image.library)
             if not os.path.isfile(path):
-                warn("image '%s' file '%s' does not exist; the input's default value is used" % (image.name, path))
+                warn("image '%s' file '%s' does not exist; it renders magenta (1, 0, 1), as in Cycles"
+                     % (image.name, path))
+                self._missing.add(key)
                 path = None
         elif image.source == "GENERATED" and self._write_exr is not None:
             import numpy as np
@@ -251,8 +255,12 @@ class ImageTable:
         self._files[key] = path
         return path
 
+    def missing(self, image):
+        """Whether ``image`` (after :meth:`add`) is a file that does not exist: Cycles shows it magenta."""
+        return image is not None and image.name_full in self._missing
+
     def add(self, node, warn):
-        """Texture index of an Image Texture node (None if its image cannot be read)."""
+        """Texture index of an Image Texture node (None if its image cannot be read; see :meth:`missing`)."""
         image = node.image
         path = self._file(image, warn)
         if path is None:
@@ -453,6 +461,8 @@ def world_light(world, report=None, images=None):
                 if R is not None:
                     env["rotation"] = R
                 return (strength, strength, strength), env
+            if images.missing(src.image):  # a file that does not exist: a magenta world, as Cycles
+                return tuple(c * strength for c in texture_nodes.MISSING_IMAGE_COLOR), None
     if src is not None and src.type == "TEX_SKY":
         warn(src, "Sky Texture is not supported; the Background colour default is used")
         col = socket_value(bg.inputs["Color"])

@@ -322,6 +322,11 @@ def _value(b, node, out):
 
 # -- images, normals --------------------------------------------------------------------------------
 
+#: What Cycles renders for an image it cannot load (TEX_IMAGE_MISSING_R/G/B/A in its kernel): magenta, alpha 1.
+MISSING_IMAGE_COLOR = (1.0, 0.0, 1.0)
+MISSING_IMAGE_ALPHA = 1.0
+
+
 def _image(b, node, out):
     if node.image is None or b.images is None:
         b.warn(node, "Image Texture without an image (or images are not read here); black is used")
@@ -333,6 +338,10 @@ def _image(b, node, out):
         lambda: b.socket(vec, "vector") if vec is not None and vec.is_linked else b.attribute("uv"))
     index = b.images.add(node, lambda what: b.warn(node, what))
     if index is None:
+        if b.images.missing(node.image):  # a file that does not exist: magenta, as Cycles
+            if out.name == "Alpha":
+                return b.const(MISSING_IMAGE_ALPHA), "float"
+            return b.const(MISSING_IMAGE_COLOR), "color"
         return b.const(0.0), "color"
     dst = b.reg(2)
     b.emit("image", dst=dst, a=coord, texture=index, count=count)
