@@ -19,6 +19,16 @@ import numpy as np
 
 from . import export, material, motion
 
+
+def _shadow_terminator_geometry_offset(ob):
+    """A Blender-version difference: an object's Shadow Terminator Geometry Offset is
+    ``Object.shadow_terminator_geometry_offset`` in 4.x and Cycles' ``ob.cycles.shadow_terminator_geometry_offset``
+    in 3.4 (Cycles' default 0.1 when neither exists, e.g. with the Cycles add-on disabled)."""
+    value = getattr(ob, "shadow_terminator_geometry_offset", None)
+    if value is None:
+        value = getattr(getattr(ob, "cycles", None), "shadow_terminator_geometry_offset", 0.1)
+    return float(value)
+
 #: The last render's outcome: error (str or None), reports [(level, msg)],
 #: steps {object: n}, stats dict, status ("finished", "cancelled", "error").
 LAST = {}
@@ -186,6 +196,7 @@ def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelle
         ex.settings["rolling_shutter"], ex.settings["rolling_shutter_duration"] = motion.rolling_shutter(scene)
     ex.sample_times = list(res.times)
     ex.frames = list(res.frames)
+    ex.settings["shadow_terminator_geometry_offset"] = terminator_offset(depsgraph, report)
 
     prototype_of = {}  # prototype key -> index in ex.prototypes: one prototype per distinct (deforming) mesh
     meshes = {id(tr.mesh): tr.mesh for tr in res.tracks}  # distinct meshes: the checks below once each
@@ -258,6 +269,22 @@ def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelle
     ex.camera["times"] = np.asarray(cam.times, dtype=np.float64)
     ex.camera_steps = cam.chosen_steps
     return ex
+
+
+def terminator_offset(depsgraph, report):
+    """The renderer's one shadow terminator geometry offset (Cycles' per-object setting, which lifts the shadow rays
+    of smooth and custom-normal triangles near the terminator): that of the visible meshes; where they differ, the
+    largest, with a warning."""
+    values = {}
+    for ob in depsgraph.objects:
+        if ob.type == "MESH":
+            values.setdefault(round(_shadow_terminator_geometry_offset(ob), 6), ob.name)
+    if not values:
+        return 0.1
+    if len(values) > 1:
+        report("WARNING", "objects have different Shadow Terminator Geometry Offsets (%s); STBVH uses one for all, "
+                          "the largest" % ", ".join("%s %g" % (n, v) for v, n in sorted(values.items())))
+    return min(max(max(values), 0.0), 1.0)
 
 
 def textured_corners(tr, mats, attr_keys, report, tangent_matrix=None):

@@ -34,9 +34,28 @@ def skinned_model(tmp_path, roundtrip=False, meshes=4):
     if roundtrip:
         skinned_hard_surface.roundtrip(sc, os.path.join(str(tmp_path), "skinned_hard_surface.glb"))
     grey_everything(sc)
-    light_and_frame(sc)
+    cam = light_and_frame(sc)
+    frame_deformed(sc, cam)
     sc.render.use_motion_blur = False
     return sc
+
+
+def frame_deformed(sc, cam):
+    """Aim ``cam`` (from the front, -Y, slightly above) so that the posed meshes fill the frame (the objects'
+    bound boxes are those of the rest pose)."""
+    from mathutils import Vector
+    dg = bpy.context.evaluated_depsgraph_get()
+    pts = []
+    for ob in _meshes(sc):
+        ev = ob.evaluated_get(dg)
+        me = ev.to_mesh()
+        pts += [ev.matrix_world @ v.co for v in me.vertices]
+        ev.to_mesh_clear()
+    lo = Vector([min(p[i] for p in pts) for i in range(3)])
+    hi = Vector([max(p[i] for p in pts) for i in range(3)])
+    centre, size = (lo + hi) / 2, max(hi - lo)
+    cam.location = centre + Vector((0.3 * size, -2.4 * size, 0.3 * size))
+    cam.rotation_euler = (centre - cam.location).to_track_quat("-Z", "Y").to_euler()
 
 
 def _meshes(sc):

@@ -217,7 +217,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         c.width = variant == 1 ? 4 : 8;
         c.threads = 1;
         c.max_leaf_size = in.ConsumeIntegralInRange<int>(1, 16);
-        c.min_leaf_size = std::min(c.min_leaf_size, c.max_leaf_size);
+        // The w8 tree keeps the old min_leaf_size of 1 (a leaf per primitive: the most box tests, where pruning
+        // against a closest hit shows; regressions/scene_rays/tiny_triangles_tie), the others the default.
+        c.min_leaf_size = std::min(variant == 0 ? 1 : c.min_leaf_size, c.max_leaf_size);
         accels.push_back(build_accel(scene, c));
     }
     const int rays = in.ConsumeIntegralInRange<int>(1, 64);

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -258,6 +259,49 @@ TEST(Robustness, HugeTriangleWithCancellingDepths) {
         EXPECT_NEAR(hit.t, exact[i], 1e-6 * exact[i]) << "ray " << i;  // the float T / det was off by ~1e3
     }
     EXPECT_EQ(hits, 200u);
+}
+
+TEST(Robustness, TieAtASharedCornerFarFromTheOtherCorners) {
+    // The fuzz finding tests/fuzz/regressions/scene_rays/tiny_triangles_tie, reduced: two triangles share the edge
+    // from B, 4.9e-4 in front of the ray origin, to A, 130 away, and the ray passes through B. Both compute the same
+    // t = 0x1.fffac6p-12, 1.9e-8 short of the exact 2^-11 (the watertight t is accurate to ulps of the far corners'
+    // depth), so brute force keeps the smaller id. With a leaf each (min_leaf_size 1, as before issue 12's default of
+    // 4), the STBVH met prim 1 first and pruned prim 0's box, whose exact entry 2^-11 lies beyond that t (tie_margin).
+    const Vec3f A(0x1p-47f, -0x1.0941d4p-7f, 0x1.35359p+1f), B(-0x1.395e4p-53f, -0x1.d72166p-61f, -0x1.ffffc2p+6f),
+        C(0x1p-47f, 0x1.5b14p-48f, 0x1.4f1718p-48f), D(-0x1.5d823p-48f, 0x1.fc0d8p-57f, 0x1.ffff5cp-48f);
+    Ray ray;
+    ray.org = Vec3f(-0x1.fc0cp-12f, -0x1.ffff5cp-12f, -0x1.00002p+7f);
+    ray.dir = Vec3f(0x1.fc0cp-1f, 0x1.ffff5cp-1f, 1.0f);
+    ray.tfar = 0x1.ffff2ep-11f;
+    for (bool swap : {false, true}) {
+        MotionGeometry g;
+        g.steps = 1;
+        g.positions = swap ? std::vector<Vec3f>{D, B, A, A, B, C} : std::vector<Vec3f>{A, B, C, D, B, A};
+        g.indices = {0, 1, 2, 3, 4, 5};
+        g.num_vertices = 6;
+        g.num_prims = 2;
+        g.finalize();
+        auto scene = std::make_shared<Scene>();
+        scene->geometries.push_back(std::move(g));
+        std::shared_ptr<const Scene> shared = scene;
+        Hit expect;
+        ASSERT_TRUE(build_accel(shared, BuildConfig{BuildMethod::Brute})->intersect(ray, expect));
+        EXPECT_EQ(expect.prim_id, 0u);
+        EXPECT_EQ(expect.t, 0x1.fffac6p-12f);
+        for (int min_leaf : {1, 4})
+            for (int w : {4, 8}) {
+                BuildConfig cfg;
+                cfg.width = w;
+                cfg.min_leaf_size = min_leaf;
+                cfg.max_leaf_size = std::max(min_leaf, 1);
+                Hit got;
+                ASSERT_TRUE(build_accel(shared, cfg)->intersect(ray, got));
+                EXPECT_EQ(got.prim_id, expect.prim_id) << "swap " << swap << " min_leaf " << min_leaf << " w" << w;
+                EXPECT_EQ(got.t, expect.t);
+                EXPECT_EQ(got.u, expect.u);
+                EXPECT_EQ(got.v, expect.v);
+            }
+    }
 }
 
 }  // namespace

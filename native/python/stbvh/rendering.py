@@ -138,6 +138,8 @@ settings
   ``"clamp_direct"``: 0.0, ``"clamp_indirect"``: 0.0 (Cycles' sample clamps; 0 = off. Note that
   Cycles' own default for clamp_indirect is 10),
   ``"film_transparent"``: False (True: the world is not seen by camera rays, alpha = coverage),
+  ``"shadow_terminator_geometry_offset"``: 0.0 (0 to 1; Cycles' object setting of that name, 0.1 by default
+  there: shadow rays of triangles with corner normals near the terminator start from the smooth surface),
   ``"aovs"``: False (True: ``render`` returns a dict, see below),
   ``"rolling_shutter"``: False | True | ``"NONE"`` | ``"TOP"`` (Cycles' rolling shutter: rows are read
   out top to bottom; ``time = (t - ½)·d + (t_rs - ½)(1 - d) + ½`` with ``t_rs = 1 - row_from_bottom / H``),
@@ -232,6 +234,7 @@ _SETTINGS_DEFAULTS = {
     "clamp_direct": 0.0,
     "clamp_indirect": 0.0,
     "film_transparent": False,
+    "shadow_terminator_geometry_offset": 0.0,
     "aovs": False,
     "texture_differentials": True,
     "pass_seconds": 0.25,
@@ -577,6 +580,8 @@ def normalize_settings(settings):
     s["filter_width"] = _number(s["filter_width"], "settings['filter_width']", 0.01, 64.0)  # Blender's range
     for k in ("clamp_direct", "clamp_indirect"):
         s[k] = _number(s[k], f"settings['{k}']", 0.0)
+    s["shadow_terminator_geometry_offset"] = _number(
+        s["shadow_terminator_geometry_offset"], "settings['shadow_terminator_geometry_offset']", 0.0, 1.0)
     s["pass_seconds"] = _number(s["pass_seconds"], "settings['pass_seconds']", 0.0, exclusive_min=True)
     for k in ("film_transparent", "aovs", "texture_differentials"):
         s[k] = _bool(s[k], f"settings['{k}']")

@@ -33,6 +33,22 @@ Vec3f transform_normal(const AffineTransform& world_to_instance, Vec3f n, Vec3f 
 
 }  // namespace
 
+Vec3f Integrator::terminator_lift(const SurfaceHit& sh, Vec3f L, bool below) const {
+    const float cutoff = settings_.terminator_offset;
+    if (!(cutoff > 0.0f) || !sh.smooth) return Vec3f(0.0f);
+    const Vec3f Ng = below ? -sh.N : sh.N;  // the geometric normal of the light's side, as the shading normal says
+    const float NL = std::fabs(dot(sh.Ns, L)), NgL = dot(Ng, L);
+    const float amount = terminator_amount(NL, NgL, cutoff);
+    if (!(amount > 0.0f)) return Vec3f(0.0f);
+    const SmoothTriangle& t = sh.corners;
+    const float w[3] = {1.0f - sh.b1 - sh.b2, sh.b1, sh.b2};
+    Vec3f n = t.n[0] * w[0] + t.n[1] * w[1] + t.n[2] * w[2];     // not normalized, as Cycles
+    if (sh.instanced) n = sh.world_to_instance.transposed_vector(n);  // the normal transform, scale kept
+    const float h = terminator_height(t, w, dot(n, Ng) > 0.0f);
+    const Vec3f lift = n * (h * amount);
+    return is_finite(lift) ? lift : Vec3f(0.0f);
+}
+
 /// A hit on an instance: the surface of the prototype in instance space (its materials and corner normals),
 /// moved to world space with the instance's transform at the ray time (normals by the inverse transpose).
 SurfaceHit instance_surface_at(const Scene& scene, const Ray& ray, const Hit& hit) {
@@ -55,6 +71,8 @@ SurfaceHit instance_surface_at(const Scene& scene, const Ray& ray, const Hit& hi
     s.grad_b1 = ir.world_to_instance.transposed_vector(s.grad_b1);
     s.grad_b2 = ir.world_to_instance.transposed_vector(s.grad_b2);
     s.to_world = to_world;
+    s.instanced = true;
+    s.world_to_instance = ir.world_to_instance;
     s.area = s.triangle && std::isfinite(area) ? area : 0.0f;  // emissive ones are lights, as top-level ones
     s.offset = std::max(s.offset * std::max(1.0f, inst.samples[0].scale_norm()), ray_epsilon(reduce_max(abs(s.P))));
     return s;
@@ -110,9 +128,14 @@ SurfaceHit surface_at(const Scene& scene, const Ray& ray, const Hit& hit, const 
                 return lerp(ndata[size_t(seg.index) * P * 3 + base + c], ndata[size_t(seg.index + 1) * P * 3 + base + c],
                             seg.fraction);
             };
-            const Vec3f ns = corner(0) * (1.0f - b1 - b2) + corner(1) * b1 + corner(2) * b2;
+            const Vec3f n0 = corner(0), n1 = corner(1), n2 = corner(2);
+            const Vec3f ns = n0 * (1.0f - b1 - b2) + n1 * b1 + n2 * b2;
             const float nl = length(ns);
-            if (nl > 0.0f && std::isfinite(nl)) s.Ns = dot(s.Ng, ray.dir) < 0.0f ? ns / nl : -ns / nl;
+            if (nl > 0.0f && std::isfinite(nl)) {
+                s.Ns = dot(s.Ng, ray.dir) < 0.0f ? ns / nl : -ns / nl;
+                s.smooth = true;
+                s.corners = SmoothTriangle{{p0, p1, p2}, {n0, n1, n2}};
+            }
         }
         return s;
     } else {
@@ -376,7 +399,7 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
             Vec3f P = P_above;
             if (!pk.is_triangle) {
                 ok = sample_light(lights[pk.index], P, u_l, ls);
-                if (ok && dot(sh.N, ls.wi) < 0.0f) ok = sample_light(lights[pk.index], P = P_below, u_l, ls);
+                if (ok && dot(sh.Ns, ls.wi) < 0.0f) ok = sample_light(lights[pk.index], P = P_below, u_l, ls);
             } else {
                 Vec3f a, b, c;
                 uint32_t mid = 0;
@@ -386,7 +409,7 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
                     const float su = std::sqrt(u_l.x);
                     const float b0 = 1.0f - su, b1 = u_l.y * su;
                     const Vec3f q = a * b0 + b * b1 + c * (1.0f - b0 - b1);
-                    if (dot(q - sh.P, sh.N) < 0.0f) P = P_below;
+                    if (dot(q - sh.P, sh.Ns) < 0.0f) P = P_below;
                     const Vec3f d = q - P;
                     const float dist = length(d);
                     if (len > 0.0f && dist > 0.0f) {
@@ -401,13 +424,15 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
                 }
             }
             if (ok && pk.pmf > 0.0f && ls.pdf > 0.0f && reduce_max(ls.Li) > 0.0f) {
-                const bool below = dot(sh.N, ls.wi) < 0.0f;
+                // As Cycles, the shading normal tells reflection from transmission (a facet turned slightly away
+                // from a light that its smooth or custom normals face is lit through its reflection lobes), and
+                // only lobes of that side are evaluated.
+                const bool below = dot(sh.Ns, ls.wi) < 0.0f;
                 const Vec3f wi = frame.to_local(ls.wi);
-                // Lobes on the geometric side of the light only (shading normals can disagree).
                 BsdfEval e = (below == (wi.z < 0.0f)) ? sp.eval(wo, wi) : BsdfEval{};
                 if (reduce_max(e.value) > 0.0f) {
                     Ray shadow;
-                    shadow.org = P;
+                    shadow.org = P + terminator_lift(sh, ls.wi, below);
                     shadow.dir = ls.wi;
                     shadow.tnear = 0.0f;
                     shadow.tfar = std::isfinite(ls.dist) ? ls.dist * (1.0f - 1e-4f) - sh.offset

@@ -14,6 +14,7 @@
 #include "stbvh/render/camera.h"
 #include "stbvh/render/light_set.h"
 #include "stbvh/render/material.h"
+#include "stbvh/render/shadow_terminator.h"
 #include "stbvh/render/sampler.h"
 #include "stbvh/render/shader.h"
 
@@ -29,6 +30,9 @@ struct IntegratorSettings {
     float clamp_direct = 0.0f;    ///< Cycles `sample_clamp_direct` (0 = off)
     float clamp_indirect = 0.0f;  ///< Cycles `sample_clamp_indirect` (0 = off; Cycles' own default is 10)
     bool film_transparent = false;///< camera rays that miss give RGBA 0 instead of the world
+    /// Cycles' shadow terminator geometry offset (shadow_terminator.h; 0 = off, Cycles' object default is 0.1):
+    /// shadow rays of triangles with corner normals start from the smooth surface near the terminator.
+    float terminator_offset = 0.0f;
     int rr_min_bounce = 3;        ///< Russian roulette from this bounce on
 };
 
@@ -78,6 +82,10 @@ struct SurfaceHit {
     float b1 = 0, b2 = 0;  ///< barycentrics of P (triangles): P = (1 - b1 - b2)·p0 + b1·p1 + b2·p2
     Vec3f grad_b1, grad_b2;  ///< world-space gradients of b1 and b2 in the triangle's plane
     AffineTransform to_world;  ///< instance hits: the instance's transform at the ray time (else identity)
+    bool smooth = false;       ///< a triangle with corner normals: `corners` holds it (the shadow terminator offset)
+    SmoothTriangle corners;    ///< its corners and corner normals at the ray time, in its own (prototype's) space
+    bool instanced = false;    ///< `world_to_instance` maps world to the corners' space (normals go by its transpose)
+    AffineTransform world_to_instance;
 };
 
 /// Compute position and normals of a hit, interpolating the hit primitive's vertices (and corner
@@ -114,6 +122,9 @@ class Integrator {
     /// Transmittance of a shadow segment: 0 or 1 with opaque materials only, else the product of
     /// the transparency of the surfaces it crosses (Cycles' transparent shadows).
     Vec3f shadow_transmittance(Ray shadow, float offset) const;
+    /// The shadow terminator offset of a shadow ray toward L from `sh` (zero unless enabled and `sh.smooth`);
+    /// `below`: the light is below the shading normal.
+    Vec3f terminator_lift(const SurfaceHit& sh, Vec3f L, bool below) const;
     /// The texture-program context of a triangle hit with a pixel footprint (dPdx, dPdy).
     ShadingContext context_at(const Hit& hit, const SurfaceHit& sh, Vec3f dPdx, Vec3f dPdy) const;
     /// The lobes of the surface at a hit; `ctx` (may be null) feeds the material's texture programs.

@@ -3,6 +3,8 @@
 /// tree never knows what a primitive is. Children are visited near to far.
 
 #include <algorithm>
+#include <cfloat>
+#include <cmath>
 #include <cstdint>
 
 #include "stbvh/bvh/bvh.h"
@@ -57,6 +59,29 @@ STBVH_INLINE uint32_t intersect_inner(const Bvh<N>& bvh, NodeRef ref, const Node
     }
 }
 
+/// Ulps of the largest corner depth by which a triangle's computed distance may fall short of its exact one.
+inline constexpr float kTieSlackUlps = 8.0f;
+
+/// Absolute slack added to the closest distance when boxes are pruned against it. The watertight test's t is
+/// accurate to a few ulps of the depths of the triangle's corners, not of t: a hit near a corner that is close to
+/// the origin, on a triangle whose other corners are far (tests/fuzz/regressions/scene_rays/tiny_triangles_tie: t
+/// = 4.9e-4, corners 130 away), comes out up to ~1e-8 short. A neighbour sharing that edge gets the same t, but its
+/// box's exact entry lies beyond it; pruned there, the BVH would keep whichever of the two it met first, while
+/// brute force keeps the smaller id (prim_intersector.h `closer`). With this slack every box within the error of
+/// the hit is still visited, so ties meet the same id tie-break as in brute force. It is kTieSlackUlps ulps of the
+/// largest distance from the origin to the tree's root bounds, in units of the ray direction's largest component;
+/// 0 for an empty or non-finite tree.
+template <int N>
+inline float tie_margin(const Bvh<N>& bvh, const Ray& ray) {
+    float m = 0.0f;
+    for (const BBox3f* b : {&bvh.root_bounds.bounds0, &bvh.root_bounds.bounds1})
+        for (int a = 0; a < 3; ++a)
+            m = std::max({m, std::fabs(b->lower[a] - ray.org[a]), std::fabs(b->upper[a] - ray.org[a])});
+    const float d = std::max({std::fabs(ray.dir.x), std::fabs(ray.dir.y), std::fabs(ray.dir.z)});
+    const float margin = kTieSlackUlps * FLT_EPSILON * m / d;
+    return margin < INFINITY ? margin : 0.0f;  // also 0 for NaN
+}
+
 /// Does nothing with the inner nodes a traversal tests (benchmarks pass a counter instead).
 struct NoNodeVisit {
     void operator()(NodeRef) const {}
@@ -69,6 +94,7 @@ template <int N, class LeafFn, class NodeVisit = NoNodeVisit>
 inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf, NodeVisit&& visit = NodeVisit{}) {
     if (bvh.root.is_empty() || !bvh.root_range.contains_time(ray.time)) return;
     const NodeRay<N> nr(ray);
+    const float margin = tie_margin(bvh, ray);
     float tfar = ray.tfar;
     StackEntry stack[kStackSize<N>];
     int sp = 0;
@@ -77,8 +103,9 @@ inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf, N
     while (sp > 0) {
         const StackEntry e = stack[--sp];
         // Boxes are tested against tfar rounded up: a hit at exactly tfar (tnear == tfar, or a tie with the
-        // closest hit so far) may lie on a box face whose computed entry distance rounds above it.
-        const float box_far = tfar * kRobustFar;
+        // closest hit so far) may lie on a box face whose computed entry distance rounds above it; and the closest
+        // hit's t may itself be short by its triangle's error (tie_margin). tfar = inf stays inf.
+        const float box_far = tfar * kRobustFar + margin;
         if (e.dist > box_far) continue;
         NodeRef ref{e.bits};
         while (ref.is_inner()) {
