@@ -58,6 +58,23 @@ def frame_deformed(sc, cam):
     cam.rotation_euler = (centre - cam.location).to_track_quat("-Z", "Y").to_euler()
 
 
+def corner_normal_tilt(ob):
+    """Mean angle in degrees between the evaluated mesh's corner normals and their faces' normals."""
+    dg = bpy.context.evaluated_depsgraph_get()
+    ev = ob.evaluated_get(dg)
+    me = ev.to_mesh()
+    try:
+        if hasattr(me, "calc_normals_split"):  # Blender < 4.1: loops[].normal after this; 4.1+: corner_normals
+            me.calc_normals_split()
+        corner = [tuple(c.vector) for c in me.corner_normals] if hasattr(me, "corner_normals") else \
+            [tuple(l.normal) for l in me.loops]
+        angles = [np.degrees(np.arccos(np.clip(np.dot(corner[li], tuple(p.normal)), -1.0, 1.0)))
+                  for p in me.polygons for li in p.loop_indices]
+    finally:
+        ev.to_mesh_clear()
+    return float(np.mean(angles))
+
+
 def _meshes(sc):
     return [ob for ob in sc.objects if ob.type == "MESH"]
 
@@ -68,6 +85,8 @@ def test_skinned_custom_normals_match_cycles(tmp_path, roundtrip):
     sc = skinned_model(tmp_path, roundtrip)
     obs = _meshes(sc)
     assert len(obs) >= 3 and all(ob.data.has_custom_normals for ob in obs)
+    for ob in obs:  # the property: Blender's own (evaluated) corner normals are far off the flat faces
+        assert corner_normal_tilt(ob) > 30.0, (ob.name, corner_normal_tilt(ob))
     rigs = {m.object.name for ob in obs for m in ob.modifiers if m.type == "ARMATURE"}
     assert len(rigs) == 1, rigs  # several meshes on ONE armature
     err, noise, ours, ref = compare_with_cycles(sc, tmp_path, "skinned_custom_normals_%s" % (
@@ -78,11 +97,6 @@ def test_skinned_custom_normals_match_cycles(tmp_path, roundtrip):
         "glTF" if roundtrip else "built", WORST_TILE, off, diff.shape[0] * diff.shape[1]))
     assert err <= bound(noise), (err, noise)
     assert worst <= WORST_TILE, worst
-    # the custom normals matter: the same model with them cleared is far from Cycles' render of them
-    for ob in obs:
-        ob.data.normals_split_custom_set([(0.0, 0.0, 0.0)] * len(ob.data.loops))
-    cleared = _render(sc, "STBVH", str(tmp_path / "cleared.exr"))
-    assert tile_rmse(cleared, ref) > 3 * bound(noise), (tile_rmse(cleared, ref), noise)
 
 
 @needs_renderer

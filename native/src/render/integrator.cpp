@@ -43,7 +43,7 @@ Vec3f Integrator::terminator_lift(const SurfaceHit& sh, Vec3f L, bool below) con
     const SmoothTriangle& t = sh.corners;
     const float w[3] = {1.0f - sh.b1 - sh.b2, sh.b1, sh.b2};
     Vec3f n = t.n[0] * w[0] + t.n[1] * w[1] + t.n[2] * w[2];     // not normalized, as Cycles
-    if (sh.instanced) n = sh.world_to_instance.transposed_vector(n);  // the normal transform, scale kept
+    if (sh.instanced) n = sh.to_world.vector(n);  // to world as a direction (scale kept), as Cycles
     const float h = terminator_height(t, w, dot(n, Ng) > 0.0f);
     const Vec3f lift = n * (h * amount);
     return is_finite(lift) ? lift : Vec3f(0.0f);
@@ -72,7 +72,6 @@ SurfaceHit instance_surface_at(const Scene& scene, const Ray& ray, const Hit& hi
     s.grad_b2 = ir.world_to_instance.transposed_vector(s.grad_b2);
     s.to_world = to_world;
     s.instanced = true;
-    s.world_to_instance = ir.world_to_instance;
     s.area = s.triangle && std::isfinite(area) ? area : 0.0f;  // emissive ones are lights, as top-level ones
     s.offset = std::max(s.offset * std::max(1.0f, inst.samples[0].scale_norm()), ray_epsilon(reduce_max(abs(s.P))));
     return s;

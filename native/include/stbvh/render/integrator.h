@@ -84,8 +84,7 @@ struct SurfaceHit {
     AffineTransform to_world;  ///< instance hits: the instance's transform at the ray time (else identity)
     bool smooth = false;       ///< a triangle with corner normals: `corners` holds it (the shadow terminator offset)
     SmoothTriangle corners;    ///< its corners and corner normals at the ray time, in its own (prototype's) space
-    bool instanced = false;    ///< `world_to_instance` maps world to the corners' space (normals go by its transpose)
-    AffineTransform world_to_instance;
+    bool instanced = false;    ///< an instance hit: `to_world` maps the corners' space to world
 };
 
 /// Compute position and normals of a hit, interpolating the hit primitive's vertices (and corner
