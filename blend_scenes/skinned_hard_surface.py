@@ -135,6 +135,8 @@ def roundtrip(scene, path):
     for ob in [o for o in scene.objects if o.type in ("MESH", "ARMATURE")]:
         bpy.data.objects.remove(ob, do_unlink=True)
     assert bpy.ops.import_scene.gltf(filepath=path) == {"FINISHED"}
+    for ob in [o for o in scene.objects if o.type == "MESH" and not any(m.type == "ARMATURE" for m in o.modifiers)]:
+        bpy.data.objects.remove(ob, do_unlink=True)  # helpers, e.g. 4.x's bone-shape Icosphere: not the model
     bpy.context.view_layer.update()
     return [o for o in scene.objects if o.type == "MESH"]
 

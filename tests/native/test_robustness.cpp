@@ -276,7 +276,8 @@ TEST(Robustness, TieAtASharedCornerFarFromTheOtherCorners) {
     for (bool swap : {false, true}) {
         MotionGeometry g;
         g.steps = 1;
-        g.positions = swap ? std::vector<Vec3f>{D, B, A, A, B, C} : std::vector<Vec3f>{A, B, C, D, B, A};
+        if (swap) g.positions = {D, B, A, A, B, C};
+        else g.positions = {A, B, C, D, B, A};
         g.indices = {0, 1, 2, 3, 4, 5};
         g.num_vertices = 6;
         g.num_prims = 2;
