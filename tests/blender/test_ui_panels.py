@@ -77,9 +77,11 @@ CYCLES_ONLY = {
     "CYCLES_WORLD_PT_settings_light_group": "no light groups",
     "CYCLES_WORLD_PT_volume": "no volumes",
     "CYCLES_OBJECT_PT_lightgroup": "no light groups",
-    "CYCLES_OBJECT_PT_shading": "no shadow terminator offset or GI approximation",
+    "CYCLES_OBJECT_PT_shading": "no GI approximation; of the shadow terminator only the Geometry Offset is read",
     "CYCLES_OBJECT_PT_shading_gi_approximation": "no GI approximation",
-    "CYCLES_OBJECT_PT_shading_shadow_terminator": "no shadow terminator offset",
+    "CYCLES_OBJECT_PT_shading_shadow_terminator": "the Geometry Offset is read (one value for the scene, the "
+                                                   "largest, with a warning) but drawn only by Cycles; no "
+                                                   "Shading Normal offset",
     "CYCLES_OBJECT_PT_visibility_culling": "no camera or distance culling",
     "CYCLES_MATERIAL_PT_preview": "no preview renders (bl_use_preview is off)",
     "CYCLES_MATERIAL_PT_displacement": "no displacement",
@@ -97,7 +99,8 @@ CYCLES_ONLY = {
     "OBJECT_PT_shading": "4.x: light linking, shadow linking and shadow terminator are not rendered",
     "OBJECT_PT_light_linking": "4.x: light linking is not rendered (every light lights every object)",
     "OBJECT_PT_shadow_linking": "4.x: shadow linking is not rendered (every object shadows every light)",
-    "OBJECT_PT_shadow_terminator": "4.x: no shadow terminator offsets (Cycles and EEVEE only)",
+    "OBJECT_PT_shadow_terminator": "4.x: the Geometry Offset is read (one value for the scene, the largest, with "
+                                   "a warning); the panel polls for Cycles and EEVEE only",
     "CYCLES_LIGHT_PT_settings": "4.x: per-light max bounces, MIS and shadow caustics switches are not read",
     # Blender 5.0
     "CYCLES_RENDER_PT_subdivision": "5.0: no adaptive subdivision (meshes render at their evaluated resolution)",

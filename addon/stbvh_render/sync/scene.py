@@ -185,6 +185,7 @@ def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelle
         ex.settings["rolling_shutter"], ex.settings["rolling_shutter_duration"] = motion_times.rolling_shutter(scene)
     ex.sample_times = list(res.times)
     ex.frames = list(res.frames)
+    ex.settings["shadow_terminator_geometry_offset"] = objects.terminator_offset(depsgraph, report)
 
     objects.sync_tracks(ex, res.tracks, mats, report, instance_rigid)
     ex.materials = mats.params

@@ -75,6 +75,8 @@ def world_light(world, report=None, images=None):
                 if R is not None:
                     env["rotation"] = R
                 return (strength, strength, strength), env
+            if images.missing(src.image):  # a file that does not exist: a magenta world, as Cycles
+                return tuple(c * strength for c in texture_nodes.MISSING_IMAGE_COLOR), None
     if src is not None and src.type == "TEX_SKY":
         warn(src, "Sky Texture is not supported; the Background colour default is used")
         col = nodes.socket_value(bg.inputs["Color"])
