@@ -39,17 +39,15 @@ test-python:
 	$(PY) -m pytest -q tests/python
 
 # The Blender suite runs in every target: Debian's Blender 3.4 (with its windows under Xvfb), then the official
-# Blender 4.5 LTS as PyPI's bpy module (Cycles 4.5 the reference), then bpy 5.0 for the render and material tests
-# (`-m "not window"` there leaves out nothing else; BLENDER_TARGETS picks a subset, e.g. BLENDER_TARGETS=4.5).
+# Blender 4.5 LTS and 5.0 as PyPI's bpy module (Cycles 4.5 / 5.0 the references; the window tests skip there with
+# their reason). BLENDER_TARGETS picks a subset, e.g. `make test-blender BLENDER_TARGETS=4.5`.
 BLENDER_TARGETS ?= 3.4 4.5 5.0
-BPY_5_0_TESTS := -k "cycles or material or texture or shading or gltf or scenes or register"
 test-blender:
 	@for v in $(BLENDER_TARGETS); do \
 	  echo "== Blender $$v"; \
-	  if [ $$v = 3.4 ]; then $(PY) tests/blender/run.py -q || exit 1; continue; fi; \
+	  if [ $$v = 3.4 ]; then $(PY) tests/blender/run.py -q -rs || exit 1; continue; fi; \
 	  py=$$(tests/blender/bpy_venv.sh $$v $(BUILD)/venv-bpy$$(echo $$v | tr -d .) | tail -1) || exit 1; \
-	  extra=$$( [ $$v = 5.0 ] && echo '$(BPY_5_0_TESTS)' ); \
-	  eval $$py tests/blender/run.py -q $$extra || exit 1; \
+	  $$py tests/blender/run.py -q -rs || exit 1; \
 	done
 
 demo: build

@@ -23,6 +23,9 @@ import bpy
 import numpy as np
 from mathutils import Matrix, Vector
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import scene_lib  # noqa: E402
+
 TILT = math.radians(40.0)
 POSE_FRAME = 11  # the bones swing linearly through their pose, reached at this frame
 
@@ -92,7 +95,7 @@ def build(scene, meshes=4, bones=3):
         for frame, f in ((POSE_FRAME - 10, 0.5), (POSE_FRAME + 10, 1.5)):  # the pose itself at POSE_FRAME
             pb.rotation_euler = pose * f
             pb.keyframe_insert("rotation_euler", frame=frame)
-        for fc in rig.animation_data.action.fcurves:
+        for fc in scene_lib.action_fcurves(rig):
             for k in fc.keyframe_points:
                 k.interpolation = "LINEAR"
     scene.frame_set(POSE_FRAME)
@@ -143,7 +146,6 @@ def roundtrip(scene, path):
 
 if __name__ == "__main__":
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-    import scene_lib  # noqa: E402
     out, opts = scene_lib.parse_args({"meshes": 4, "roundtrip": 0})
     scene_lib.register_addon()
     sc = scene_lib.empty_scene("SkinnedHardSurface")

@@ -96,3 +96,28 @@ def use_multilayer_exr(image_settings):
     if hasattr(image_settings, "media_type"):
         image_settings.media_type = "MULTI_LAYER_IMAGE"
     image_settings.file_format = "OPEN_EXR_MULTILAYER"
+
+
+def diffuse_material(name, color):
+    """A material of one Diffuse BSDF of `color` (5.0 deprecated node-less materials; this works in all)."""
+    mat = bpy.data.materials.new(name)
+    if not mat.node_tree:
+        mat.use_nodes = True
+    nodes = mat.node_tree.nodes
+    for n in list(nodes):
+        nodes.remove(n)
+    bsdf, out = nodes.new("ShaderNodeBsdfDiffuse"), nodes.new("ShaderNodeOutputMaterial")
+    bsdf.inputs["Color"].default_value = (*color, 1.0)
+    mat.node_tree.links.new(bsdf.outputs["BSDF"], out.inputs["Surface"])
+    return mat
+
+
+def plain_world(name, color, strength=1.0):
+    """A world of one Background of `color` (5.0 deprecated node-less worlds; this works in all)."""
+    world = bpy.data.worlds.new(name)
+    if not world.node_tree:
+        world.use_nodes = True
+    bg = next(n for n in world.node_tree.nodes if n.type == "BACKGROUND")
+    bg.inputs["Color"].default_value = (*color, 1.0)
+    bg.inputs["Strength"].default_value = strength
+    return world

@@ -250,13 +250,8 @@ def test_hair_curves_render(tmp_path):
     hair = lib.hair_object(sc, count=30)
     rad = hair.data.attributes.new("radius", "FLOAT", "POINT")
     rad.data.foreach_set("value", np.full(len(hair.data.points), 0.05, np.float32))
-    hair.data.materials.append(bpy.data.materials.new("Black"))
-    hair.data.materials[0].diffuse_color = (0, 0, 0, 1)
-    hair.data.materials[0].use_nodes = False
-    world = bpy.data.worlds.new("W")
-    world.use_nodes = False
-    world.color = (1, 1, 1)
-    sc.world = world
+    hair.data.materials.append(bv.diffuse_material("Black", (0, 0, 0)))
+    sc.world = bv.plain_world("W", (1, 1, 1))
     sc.stbvh.samples = 4
     px = render_exr(sc, str(tmp_path / "hair.exr"))
     last = _engine().LAST
