@@ -179,9 +179,31 @@ def light_exposure(la):
 
 
 def light_normalize(la):
-    """Whether an area light's power is normalised by its size (``Light.normalize``, 4.2+; False makes a
-    larger light emit more); 3.4 always normalises (True)."""
+    """Whether a light's power is normalised by its size (``Light.normalize``, 4.2+; False makes a larger
+    light emit more); 3.4 always normalises (True)."""
     return bool(getattr(la, "normalize", True))
+
+
+def light_convention():
+    """The light model of the running Blender's Cycles, as STBVH's light dicts name it: ``"cycles-3.4"``
+    for Blender 3.x (spot x cos, area radiance P/(4A), the sun a disk of tan(angle/2)), ``"cycles-4"``
+    for 4.0+ (spot without the cos, area P/(piA), the sun a cone normalised to its strength, sphere
+    point lights); stbvh/rendering.py's docstring has the formulas."""
+    return "cycles-4" if blender_version() >= (4, 0, 0) else "cycles-3.4"
+
+
+def light_is_sphere(la):
+    """Whether a point/spot light is a sphere (Cycles 4.x ``is_sphere``: ``Light.use_soft_falloff`` off,
+    4.0+); False in 3.4, which has only the disk that faces the shading point."""
+    return la.type in ("POINT", "SPOT") and not bool(getattr(la, "use_soft_falloff", True))
+
+
+def light_temperature_color(la):
+    """The light's blackbody tint (``Light.use_temperature`` and ``temperature_color``, 4.5+; Cycles
+    multiplies the colour by it); (1, 1, 1) where it is off or does not exist."""
+    if not bool(getattr(la, "use_temperature", False)):
+        return (1.0, 1.0, 1.0)
+    return tuple(float(c) for c in la.temperature_color)[:3]
 
 
 # ---------------------------------------------------------------------------

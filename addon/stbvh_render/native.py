@@ -151,6 +151,9 @@ def renderer_inputs(ex):
              "color": [float(c) for c in la["color"]], "energy": la["energy"],
              "matrix": np.asarray(la["matrix"], np.float64).tolist(),
              "visible_camera": bool(la.get("visible_camera", False)) and la["type"] != "SUN"}
+        for key in ("convention", "normalize", "sphere"):  # Cycles' light model (3.4 or 4.x)
+            if key in la:
+                d[key] = la[key]
         if la["type"] == "SUN":
             d["angle"] = la["angle"]
         elif la["type"] in ("POINT", "SPOT"):

@@ -19,7 +19,7 @@ namespace {
 using FloatArray = py::array_t<float, py::array::c_style | py::array::forcecast>;
 
 /// Floats per packed light row (layout documented in rendering.py, `_LIGHT_FIELDS`).
-constexpr int kLightRow = 22;
+constexpr int kLightRow = 25;
 
 [[noreturn]] void fail(const std::string& msg) { throw py::value_error(msg); }
 
@@ -270,6 +270,9 @@ std::vector<render::Light> read_lights(const FloatArray& rows) {
         l.angle = r[19];
         l.spread = r[20];
         l.visible_camera = r[21] != 0.0f;
+        l.cycles4 = r[22] != 0.0f;
+        l.sphere = r[23] != 0.0f;
+        l.normalize = r[24] != 0.0f;
         out.push_back(l);
     }
     return out;

@@ -96,3 +96,16 @@ def use_multilayer_exr(image_settings):
     if hasattr(image_settings, "media_type"):
         image_settings.media_type = "MULTI_LAYER_IMAGE"
     image_settings.file_format = "OPEN_EXR_MULTILAYER"
+
+
+def light_model(light):
+    """The light-dict keys of STBVH's renderer that say which Cycles light model to follow, for a Blender
+    light in this Blender: 3.x is Cycles 3.4's (the renderer's default, no keys); 4.0+ is Cycles 4.x's
+    ("convention": "cycles-4", with Normalize (4.2+) and, for point and spot lights, the sphere that Soft
+    Falloff off (4.0+) makes). The add-on's own version of this is stbvh_render.compat.light_convention."""
+    if VERSION < (4, 0, 0):
+        return {}
+    d = {"convention": "cycles-4", "normalize": bool(getattr(light, "normalize", True))}
+    if light.type in ("POINT", "SPOT"):
+        d["sphere"] = not bool(getattr(light, "use_soft_falloff", True))
+    return d

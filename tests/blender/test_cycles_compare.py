@@ -223,6 +223,7 @@ def stbvh_inputs(scene, emitter=False, extra=()):
             d.update(type="spot", radius=l.shadow_soft_size, spot_size=l.spot_size, spot_blend=l.spot_blend)
         elif l.type == "AREA":
             d.update(type="area", shape=l.shape, size=l.size, size_y=l.size_y, spread=l.spread)
+        d.update(bv.light_model(l))  # Cycles 3.4's light model in 3.x, 4.x's in 4.0+
         lights.append(d)
     materials = {"base_color": np.array(base, np.float32), "emission": np.array(emit, np.float32)}
     settings = {"samples": SAMPLES, "max_bounces": MAX_BOUNCES, "seed": 1, "filter": "blackman_harris",

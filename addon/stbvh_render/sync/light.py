@@ -56,20 +56,28 @@ def light_params(ob, matrix_world, report=None):
     rot = m[:3, :3]
     direction = -rot[:, 2]
     n = np.linalg.norm(direction)
+    temperature = compat.light_temperature_color(la)
+    convention = compat.light_convention()
     d = {
         "name": ob.original.name_full,
         "type": la.type,
-        "color": tuple(float(c) * t for c, t in zip(la.color, tint)),
+        "color": tuple(float(c) * t * k for c, t, k in zip(la.color, tint, temperature)),
         "energy": float(la.energy) * 2.0 ** compat.light_exposure(la),
         "position": tuple(float(x) for x in m[:3, 3]),
         "direction": tuple(float(x) for x in (direction / n if n > 0 else (0, 0, -1))),
         "matrix": m,
         "visible_camera": compat.light_visible_camera(ob),
+        # Cycles' light model of this Blender (3.4 or 4.x) and its 4.x settings
+        "convention": convention,
     }
+    if convention != "cycles-3.4":
+        d["normalize"] = compat.light_normalize(la)
     if la.type == "SUN":
         d["angle"] = float(la.angle)
     elif la.type in ("POINT", "SPOT"):
         d["radius"] = float(la.shadow_soft_size)
+        if convention != "cycles-3.4":
+            d["sphere"] = compat.light_is_sphere(la)
         if la.type == "SPOT":
             d["spot_size"] = float(la.spot_size)
             d["spot_blend"] = float(la.spot_blend)

@@ -127,9 +127,19 @@ lights). Without a matrix: ``"position"`` [3], ``"direction"`` [3] (where the li
 and for area lights an optional ``"axis_x"`` [3] (local X, default any perpendicular). ``"color"``
 defaults to white; ``"energy"`` defaults to 10 W (sun: 1 W/m²), as ``bpy.data.lights.new`` makes them
 (``"strength"`` is accepted as an alias of ``"energy"``). Every light dict may carry a ``"name"``
-(informational). Radiometry (Cycles 3.4): point/spot radiance P/(4π·πr²) on a disk facing the
-shading point (irradiance P·cosθ/(4π(d²+r²))), spot × cos α × smoothstep (3.4 keeps the cosine), area
-one-sided radiance P/(4A), sun irradiance S.
+(informational). Radiometry: ``"convention"`` (sun, point, spot, area) is ``"cycles-3.4"`` (the default;
+Blender 3.x) or ``"cycles-4"`` (Blender 4.0+), the light model of that Cycles:
+
+* point/spot: radiance P/(4π·πr²) on a disk facing the shading point (irradiance P·cosθ/(4π(d²+r²)));
+  in ``cycles-4`` with ``"sphere": True`` (Blender's Soft Falloff off) a sphere of radius r and the same
+  radiance (irradiance P·cosθ/(4πd²) while it is above the horizon).
+* spot: × cos α × smoothstep in ``cycles-3.4`` (3.4 keeps the cosine), × smoothstep in ``cycles-4``.
+* area: one-sided radiance P/(4A) in ``cycles-3.4``, P/(πA) in ``cycles-4`` (the power emitted is P).
+* sun: ``cycles-3.4`` samples a disk of tan(angle/2) at unit distance (normal irradiance
+  S·(2/R²)(√(1+R²)−1)); ``cycles-4`` a cone of half angle angle/2 and radiance S/(π sin²(angle/2)), whose
+  normal irradiance is exactly S.
+* ``"normalize": False`` (``cycles-4`` only; Blender 4.2+): the power is not divided by the light's area
+  (point/spot 4πr², 4 for r = 0; area A; sun π sin²(angle/2)).
 
 settings
 --------
@@ -201,7 +211,7 @@ __all__ = ["render", "render_full", "write_image", "read_image", "normalize_came
 _PI_F32 = float(np.float32(math.pi)) * (1 + 1e-6)
 
 # Packed light row (must match kLightRow in render_binding.cpp).
-_LIGHT_FIELDS = 22
+_LIGHT_FIELDS = 25
 _LIGHT_TYPES = {"point": 0, "spot": 1, "sun": 2, "area_rect": 3, "area_ellipse": 4, "world": 5}
 
 _CAMERA_DEFAULTS = {
@@ -250,13 +260,17 @@ _SETTINGS_DEFAULTS = {
 
 _LIGHT_KEYS = {
     "world": {"type", "color", "strength", "name", "environment"},
-    "sun": {"type", "color", "energy", "strength", "angle", "matrix", "direction", "visible_camera", "name"},
-    "point": {"type", "color", "energy", "radius", "matrix", "position", "visible_camera", "name"},
+    "sun": {"type", "color", "energy", "strength", "angle", "matrix", "direction", "visible_camera", "name",
+            "convention", "normalize"},
+    "point": {"type", "color", "energy", "radius", "matrix", "position", "visible_camera", "name",
+              "convention", "normalize", "sphere"},
     "spot": {"type", "color", "energy", "radius", "matrix", "position", "direction", "spot_size",
-             "spot_blend", "visible_camera", "name"},
+             "spot_blend", "visible_camera", "name", "convention", "normalize", "sphere"},
     "area": {"type", "color", "energy", "shape", "size", "size_y", "spread", "matrix", "position",
-             "direction", "axis_x", "visible_camera", "name"},
+             "direction", "axis_x", "visible_camera", "name", "convention", "normalize"},
 }
+# The light conventions: Cycles 3.4's (Blender 3.x) and Cycles 4.x's (Blender 4.0+); see the module doc.
+LIGHT_CONVENTIONS = ("cycles-3.4", "cycles-4")
 
 
 def _fail(msg):
@@ -456,6 +470,14 @@ def normalize_lights(lights):
         d["energy"] = _number(l.get("energy", l.get("strength", 10.0 if typ != "sun" else 1.0)),
                               f"{name}['energy']", 0.0)
         d["visible_camera"] = _bool(l.get("visible_camera", False), f"{name}['visible_camera']")
+        d["convention"] = l.get("convention", "cycles-3.4")
+        if d["convention"] not in LIGHT_CONVENTIONS:
+            _fail(f"{name}['convention'] must be one of {', '.join(LIGHT_CONVENTIONS)}, got {d['convention']!r}")
+        d["normalize"] = _bool(l.get("normalize", True), f"{name}['normalize']")
+        d["sphere"] = _bool(l.get("sphere", False), f"{name}['sphere']")
+        if d["convention"] == "cycles-3.4" and (d["sphere"] or not d["normalize"]):
+            _fail(f"{name}: 'sphere' and 'normalize': False are Cycles 4.x settings (Blender 4.0+ Soft Falloff "
+                  f"off, 4.2+ Normalize off); give 'convention': 'cycles-4' with them")
         # Placement.
         if typ != "sun":
             if m is not None:
@@ -564,6 +586,9 @@ def pack_lights(lights):
         r[18] = d.get("spot_blend", 0.0)
         r[19] = d.get("angle", 0.0)
         r[21] = 1.0 if d.get("visible_camera", False) else 0.0
+        r[22] = 1.0 if d.get("convention", "cycles-3.4") == "cycles-4" else 0.0
+        r[23] = 1.0 if d.get("sphere", False) else 0.0
+        r[24] = 1.0 if d.get("normalize", True) else 0.0
     return rows
 
 

@@ -1,9 +1,18 @@
 #pragma once
-/// \file Analytic lights in Blender's units (Cycles 3.4 `kernel/light/light.h`, `scene/light.cpp`):
-/// point and spot (power P in W, a disk of `radius` that faces the shading point, radiance
-/// P / (4π·πr²)), sun (irradiance S in W/m², a disk of tan(angle/2) at unit distance), area
-/// (power P, square/rectangle/disk/ellipse, one-sided along the light's -Z, radiance P / (4A)),
-/// and the uniform world background (radiance colour × strength).
+/// \file Analytic lights in Blender's units, in the conventions of Cycles 3.4 (`kernel/light/light.h`,
+/// `scene/light.cpp`) or, with `cycles4`, of Cycles 4.x (Blender 4.0+; `kernel/light/point.h`, `spot.h`,
+/// `area.h`, `distant.h`; `scene/light.cpp` at 4.5):
+/// - point and spot: power P in W, a disk of `radius` that faces the shading point, radiance
+///   P / (4π·πr²); in 4.x also a sphere of that radius (`sphere`, Blender's Soft Falloff off) of the
+///   same radiance. The spot factor is cos α × smoothstep in 3.4, smoothstep alone in 4.x.
+/// - sun: irradiance S in W/m². 3.4: directions through a disk of tan(angle/2) at unit distance
+///   (normal irradiance S·(2/R²)(√(1+R²)−1)); 4.x: a uniform cone of half angle angle/2 and radiance
+///   S / (π sin²(angle/2)), so the normal irradiance is exactly S.
+/// - area: power P, square/rectangle/disk/ellipse, one-sided along the light's -Z; radiance P / (4A)
+///   in 3.4, P / (πA) in 4.x (the emitted power is then P); the spread factor is the same.
+/// - 4.x `normalize` off (Blender 4.2+): the power is not divided by the light's area (point/spot 4πr²,
+///   area A, sun π sin²(angle/2)).
+/// - the uniform world background (radiance colour × strength).
 
 #include "stbvh/render/environment.h"
 #include <algorithm>
@@ -31,6 +40,9 @@ struct Light {
     float angle = 0.0f;             ///< sun: angular diameter in radians
     float spread = float(M_PI);     ///< area: spread in radians
     bool visible_camera = false;    ///< seen directly by camera rays (Blender's default for new lights is off)
+    bool cycles4 = false;           ///< Cycles 4.x conventions (Blender 4.0+) rather than Cycles 3.4's (file doc)
+    bool sphere = false;            ///< point/spot, 4.x only: a sphere of `radius` (Soft Falloff off), not a disk
+    bool normalize = true;          ///< 4.x only: power divided by the light's area (Blender 4.2+ `normalize`)
     const EnvironmentMap* env = nullptr;  ///< world: an environment map (radiance = env × strength), owned by the renderer
 
     // Derived by finalize().
@@ -39,27 +51,43 @@ struct Light {
     float spot_cos = -1.0f;   ///< cos(spot_size / 2)
     float spot_smooth = 0.0f; ///< (1 - spot_cos) * spot_blend
     float sun_tan = 0.0f;     ///< tan(angle / 2)
+    float sun_half = 0.0f;    ///< 4.x sun: half angle, angle / 2
+    float sun_omc = 0.0f;     ///< 4.x sun: 1 - cos(angle / 2) of its cone
     float spread_tan_a = 0.0f, spread_norm = 1.0f;  ///< spread: tan(a) and the normalization of the falloff
 
     /// Compute the derived fields.
     void finalize() {
         constexpr float pi = float(M_PI);
+        if (!cycles4) sphere = false, normalize = true;  // 3.4 has neither
+        if (!(radius > 0.0f)) sphere = false;
         switch (type) {
             case LightType::Point:
-            case LightType::Spot:
+            case LightType::Spot: {
                 area = pi * radius * radius;
-                radiance = radius > 0.0f ? strength * (1.0f / (4.0f * pi * area)) : strength * (1.0f / (4.0f * pi));
+                // 3.4: 1 / (4π·πr²); 4.x: 1 / (π · sphere area 4πr²), the same (4 for radius 0: 1 / (4π)).
+                const float norm = !normalize ? 1.0f : radius > 0.0f ? 4.0f * area : 4.0f;
+                radiance = strength * (1.0f / (pi * norm));
                 spot_cos = type == LightType::Spot ? std::cos(0.5f * spot_size) : -1.0f;
                 spot_smooth = (1.0f - spot_cos) * spot_blend;
                 break;
+            }
             case LightType::Sun:
                 sun_tan = std::tan(0.5f * angle);
-                radiance = sun_tan > 0.0f ? strength * (1.0f / (pi * sun_tan * sun_tan)) : strength;
+                if (cycles4) {
+                    sun_half = 0.5f * angle;
+                    const float s = std::sin(0.5f * sun_half);
+                    sun_omc = 2.0f * s * s;
+                    const float sin_half = std::sin(sun_half);
+                    radiance = sun_half > 0.0f && normalize ? strength * (1.0f / (pi * sin_half * sin_half)) : strength;
+                } else {
+                    radiance = sun_tan > 0.0f ? strength * (1.0f / (pi * sun_tan * sun_tan)) : strength;
+                }
                 break;
             case LightType::AreaRect:
             case LightType::AreaEllipse: {
                 area = length(axis_u) * length(axis_v) * (type == LightType::AreaEllipse ? pi * 0.25f : 1.0f);
-                radiance = area > 0.0f ? strength * (1.0f / (4.0f * area)) : Vec3f(0.0f);
+                if (cycles4) radiance = area > 0.0f ? strength * (1.0f / (pi * (normalize ? area : 1.0f))) : Vec3f(0.0f);
+                else radiance = area > 0.0f ? strength * (1.0f / (4.0f * area)) : Vec3f(0.0f);
                 const float a = 0.5f * (pi - std::max(spread, pi / 180.0f));
                 spread_tan_a = std::tan(a);
                 spread_norm = 2.0f / (2.0f + (2.0f * a - pi) * spread_tan_a);
@@ -79,17 +107,21 @@ struct Light {
         return ((type == LightType::Point || type == LightType::Spot) && !(radius > 0.0f)) ||
                (type == LightType::Sun && !(sun_tan > 0.0f));
     }
-    /// Spot attenuation for the direction from the light to the shading point (3.4 keeps the cosine).
+    /// True for a 4.x sphere point/spot light.
+    bool is_sphere() const { return sphere && (type == LightType::Point || type == LightType::Spot); }
+    /// Spot attenuation for the direction from the light to the shading point (3.4 keeps the cosine,
+    /// 4.x has the smoothstep alone).
     float spot_factor(Vec3f light_to_point) const {
         if (type != LightType::Spot) return 1.0f;
         const float c = dot(direction, light_to_point);
         if (c <= spot_cos) return 0.0f;
         const float t = c - spot_cos;
+        const float scale = cycles4 ? 1.0f : c;
         if (spot_smooth > 0.0f && t < spot_smooth) {
             const float x = t / spot_smooth;
-            return c * x * x * (3.0f - 2.0f * x);
+            return scale * x * x * (3.0f - 2.0f * x);
         }
-        return c;
+        return scale;
     }
     /// Area-light spread factor for the cosine between the light normal and the emitted direction.
     float spread_factor(float cos_psi) const {
@@ -127,6 +159,57 @@ inline void concentric_disk(Sample2 u, float& dx, float& dy) {
     else { r = oy; th = float(M_PI / 2) - float(M_PI / 4) * (ox / oy); }
     dx = r * std::cos(th);
     dy = r * std::sin(th);
+}
+
+/// 1 - cos θ for sin²θ = s2 (θ < π/2), without the cancellation of 1 - √(1 - s2).
+inline float sin_sqr_to_one_minus_cos(float s2) { return s2 / (1.0f + std::sqrt(std::max(0.0f, 1.0f - s2))); }
+
+/// Uniform direction in the cone around unit `w` whose half angle θ has 1 - cos θ = `omc`
+/// (solid-angle pdf 1 / (2π·omc)).
+inline Vec3f sample_cone(Vec3f w, float omc, Sample2 u) {
+    Vec3f t, b;
+    make_basis(w, t, b);
+    const float x = u.x * omc;  // 1 - cos of the sampled angle
+    const float sin_t = std::sqrt(std::max(0.0f, x * (2.0f - x)));
+    const float phi = 2.0f * float(M_PI) * u.y;
+    return normalize(w * (1.0f - x) + (t * std::cos(phi) + b * std::sin(phi)) * sin_t);
+}
+
+/// Solid-angle pdf with which `sample_light` picks a direction towards a 4.x sphere light seen from
+/// a point at squared distance d2 from its centre: uniform over the visible cone outside, uniform over
+/// all directions inside (Cycles samples the cosine hemisphere there; both are unbiased).
+inline float sphere_light_pdf(float d2, float r2) {
+    return d2 > r2 ? float(0.5 / M_PI) / sin_sqr_to_one_minus_cos(r2 / d2) : float(0.25 / M_PI);
+}
+
+/// Sample a 4.x sphere point/spot light (Cycles 4.x `point_light_sample`, `spot_light_sample`): the
+/// spot factor applies from outside the sphere only.
+inline bool sample_sphere_light(const Light& l, Vec3f p, Sample2 u, LightSample& s) {
+    const Vec3f to_c = l.position - p;
+    const float d2 = dot(to_c, to_c), r2 = l.radius * l.radius;
+    const float d = std::sqrt(d2);
+    if (!(d > 0.0f)) return false;
+    const Vec3f w = to_c / d;
+    float f = 1.0f;
+    if (d2 > r2) {
+        s.wi = sample_cone(w, sin_sqr_to_one_minus_cos(r2 / d2), u);
+        f = l.spot_factor(-s.wi);
+    } else {
+        const float z = 1.0f - 2.0f * u.x;
+        const float rr = std::sqrt(std::max(0.0f, 1.0f - z * z));
+        const float phi = 2.0f * float(M_PI) * u.y;
+        s.wi = {rr * std::cos(phi), rr * std::sin(phi), z};
+    }
+    if (!(f > 0.0f)) return false;
+    const float cos_t = dot(s.wi, w);
+    const Vec3f c = cross(s.wi, w);
+    const float h = std::sqrt(std::max(0.0f, r2 - d2 * dot(c, c)));  // law of cosines
+    s.dist = d2 > r2 ? d * cos_t - h : d * cos_t + h;
+    if (!(s.dist > 0.0f)) return false;
+    s.Li = l.radiance * f;
+    s.pdf = sphere_light_pdf(d2, r2);
+    s.delta = false;
+    return true;
 }
 
 /// Part of a rectangle light that can reach p through its spread (Cycles 3.4
@@ -216,6 +299,7 @@ inline bool sample_light(const Light& l, Vec3f p, Sample2 u, LightSample& s) {
     switch (l.type) {
         case LightType::Point:
         case LightType::Spot: {
+            if (l.is_sphere()) return sample_sphere_light(l, p, u, s);
             Vec3f q = l.position;
             Vec3f to_p = p - l.position;
             const float d0 = length(to_p);
@@ -251,7 +335,12 @@ inline bool sample_light(const Light& l, Vec3f p, Sample2 u, LightSample& s) {
         case LightType::Sun: {
             const Vec3f towards = -l.direction;
             s.dist = std::numeric_limits<float>::infinity();
-            if (l.sun_tan > 0.0f) {
+            if (l.cycles4 && l.sun_half > 0.0f) {  // 4.x: a uniform cone of constant radiance
+                s.wi = sample_cone(towards, l.sun_omc, u);
+                s.Li = l.radiance;
+                s.pdf = float(0.5 / M_PI) / l.sun_omc;
+                s.delta = false;
+            } else if (l.sun_tan > 0.0f) {
                 Vec3f t, b;
                 make_basis(towards, t, b);
                 float dx, dy;
@@ -338,6 +427,23 @@ struct LightHit {
 /// Intersect a ray (unit direction) with a finite light (point/spot disk facing the origin, area
 /// front side) within (tmin, tmax). Distant lights and delta lights are never hit.
 inline bool intersect_light(const Light& l, const Ray& ray, float tmin, float tmax, LightHit& h) {
+    if (l.is_sphere()) {
+        const Vec3f oc = ray.org - l.position;
+        const float b = dot(oc, ray.dir), r2 = l.radius * l.radius, d2 = dot(oc, oc);
+        const Vec3f perp = oc - ray.dir * b;
+        const float disc = r2 - dot(perp, perp);
+        if (!(disc >= 0.0f)) return false;
+        const float sq = std::sqrt(disc);
+        float t = -b - sq;
+        if (!(t > tmin)) t = -b + sq;
+        if (!(t > tmin && t < tmax)) return false;
+        const float f = d2 > r2 ? l.spot_factor(-ray.dir) : 1.0f;
+        if (!(f > 0.0f)) return false;
+        h.t = t;
+        h.Le = l.radiance * f;
+        h.pdf = sphere_light_pdf(d2, r2);
+        return true;
+    }
     if (l.type == LightType::Point || l.type == LightType::Spot) {
         if (!(l.radius > 0.0f)) return false;
         const Vec3f to_o = ray.org - l.position;
@@ -395,6 +501,14 @@ inline bool eval_distant_light(const Light& l, Vec3f dir, LightHit& h) {
         h.t = std::numeric_limits<float>::infinity();
         h.Le = l.env ? l.env->radiance(dir) * l.radiance : l.radiance;
         h.pdf = l.env ? l.env->pdf(dir) : float(1.0 / (4.0 * M_PI));
+        return true;
+    }
+    if (l.type == LightType::Sun && l.cycles4 && l.sun_half > 0.0f) {
+        const float c = dot(dir, -l.direction);
+        if (!(std::atan2(length(cross(dir, -l.direction)), c) <= l.sun_half)) return false;
+        h.t = std::numeric_limits<float>::infinity();
+        h.Le = l.radiance;
+        h.pdf = float(0.5 / M_PI) / l.sun_omc;
         return true;
     }
     if (l.type == LightType::Sun && l.sun_tan > 0.0f) {
