@@ -19,7 +19,7 @@ namespace {
 using FloatArray = py::array_t<float, py::array::c_style | py::array::forcecast>;
 
 /// Floats per packed light row (layout documented in rendering.py, `_LIGHT_FIELDS`).
-constexpr int kLightRow = 25;
+constexpr int kLightRow = 34;
 
 [[noreturn]] void fail(const std::string& msg) { throw py::value_error(msg); }
 
@@ -273,6 +273,9 @@ std::vector<render::Light> read_lights(const FloatArray& rows) {
         l.cycles4 = r[22] != 0.0f;
         l.sphere = r[23] != 0.0f;
         l.normalize = r[24] != 0.0f;
+        for (int k = 0; k < 9; ++k) l.spot_inverse[k] = r[25 + k];
+        for (float x : l.spot_inverse)
+            if (!std::isfinite(x)) fail("lights[" + std::to_string(i) + "]: the spot's inverse matrix must be finite");
         out.push_back(l);
     }
     return out;

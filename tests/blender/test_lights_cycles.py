@@ -39,6 +39,9 @@ CASES = {
              (-1.0, -1.2, 2.8), (30, 0, -40), None),
     "spot_sphere": ("SPOT", {"energy": 500.0, "shadow_soft_size": 0.4, "spot_size": math.radians(70),
                              "spot_blend": 0.3, "use_soft_falloff": False}, (-1.0, -1.2, 2.8), (30, 0, -40), (4, 0, 0)),
+    # 4.x measures the cone in the light's frame: a non-uniformly scaled spot is elliptical (3.4: round)
+    "spot_scaled": ("SPOT", {"energy": 500.0, "shadow_soft_size": 0.1, "spot_size": math.radians(70),
+                             "spot_blend": 0.3}, (-1.0, -1.2, 2.8), (30, 0, -40), None),
     "area_square": ("AREA", {"energy": 150.0, "shape": "SQUARE", "size": 1.0}, (0.0, -0.5, 2.5), (15, 0, 0), None),
     "area_disk": ("AREA", {"energy": 150.0, "shape": "DISK", "size": 1.2}, (0.5, 0.0, 2.5), (0, 20, 0), None),
     "area_rect_spread": ("AREA", {"energy": 150.0, "shape": "RECTANGLE", "size": 2.0, "size_y": 0.6,
@@ -55,6 +58,7 @@ CASES = {
     "sun_8deg": ("SUN", {"energy": 3.0, "angle": math.radians(8.0)}, (0, 0, 5), (35, 0, 30), None),
     "sun_30deg": ("SUN", {"energy": 3.0, "angle": math.radians(30.0)}, (0, 0, 5), (35, 0, 30), None),
 }
+SCALES = {"spot_scaled": (1.0, 0.45, 0.8)}  # object scale of the light, (1, 1, 1) otherwise
 
 
 def _diffuse(name, color):
@@ -70,7 +74,7 @@ def _diffuse(name, color):
     return mat
 
 
-def _scene(kind, props, location, rotation):
+def _scene(kind, props, location, rotation, scale=(1.0, 1.0, 1.0)):
     sc = lib.fresh_scene(RES)
     sc.render.use_motion_blur = False
     sc.render.filter_size = 1.5
@@ -96,6 +100,7 @@ def _scene(kind, props, location, rotation):
     ob = bpy.data.objects.new("Light", la)
     ob.location = location
     ob.rotation_euler = [math.radians(a) for a in rotation]
+    ob.scale = scale
     sc.collection.objects.link(ob)
     lib.add_camera(sc, location=(0.0, -5.5, 3.5), look_at=(0.0, 0.0, 0.4), lens=32)
     return sc
@@ -144,4 +149,4 @@ def test_one_light_matches_cycles(tmp_path, name):
         reason = "%s needs Blender %s+ (this is %s)" % (name, ".".join(map(str, needs)), bpy.app.version_string)
         print("test_lights_cycles: skipped:", reason)
         pytest.skip(reason)
-    _compare(name, _scene(kind, props, location, rotation), tmp_path)
+    _compare(name, _scene(kind, props, location, rotation, SCALES.get(name, (1.0, 1.0, 1.0))), tmp_path)

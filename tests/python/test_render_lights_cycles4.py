@@ -68,6 +68,26 @@ def test_spot_light_has_no_cosine_in_4x():
         assert abs(got / (E * factor / math.pi) - 1) < 0.003, (light.get("convention"), got)
 
 
+def test_scaled_spot_cone_is_measured_in_the_light_frame():
+    # 4.x: the cone is measured through the inverse of the light's matrix. Scale (1, 0.5, 1): 45 degrees off
+    # the axis along local Y the local cosine is 0.707 / |(0, 1.414, -0.707)| = 0.447, outside a 120-degree
+    # cone (cos 60 = 0.5): black; along X it stays inside. 3.4 ignores the scale (both lit).
+    acc = plane_accel()
+    P, h = 200.0, 2.0
+    m = np.diag([1.0, 0.5, 1.0, 1.0])  # local -Z points down
+    m[:3, 3] = (0, 0, h)
+    spot = {"type": "spot", "energy": P, "radius": 0.0, "matrix": m, "spot_size": math.radians(120),
+            "spot_blend": 0.0}
+    E = P / (4 * math.pi) * (h / math.sqrt(2 * h * h)) / (2 * h * h) / math.pi
+    for conv, lit_y in (("cycles-4", False), ("cycles-3.4", True)):
+        light = dict(spot, convention=conv)
+        on_x = render(acc, ortho_down(4, 0.02, x=h), [light], samples=16)[..., 0].mean()
+        on_y = render(acc, ortho_down(4, 0.02, y=h), [light], samples=16)[..., 0].mean()
+        factor = 1.0 if conv == "cycles-4" else math.cos(math.pi / 4)
+        assert abs(on_x / (E * factor) - 1) < 0.003, (conv, on_x)
+        assert (abs(on_y / (E * factor) - 1) < 0.003) if lit_y else on_y == 0.0, (conv, on_y)
+
+
 def test_sphere_point_light_irradiance():
     # A sphere of radius r fully above the horizon lights like a point: E = P cos(theta) / (4 pi d^2),
     # where 3.4's disk (and 4.x's Soft Falloff) gives P cos(theta) / (4 pi (d^2 + r^2)).

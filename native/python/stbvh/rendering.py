@@ -133,7 +133,9 @@ Blender 3.x) or ``"cycles-4"`` (Blender 4.0+), the light model of that Cycles:
 * point/spot: radiance P/(4π·πr²) on a disk facing the shading point (irradiance P·cosθ/(4π(d²+r²)));
   in ``cycles-4`` with ``"sphere": True`` (Blender's Soft Falloff off) a sphere of radius r and the same
   radiance (irradiance P·cosθ/(4πd²) while it is above the horizon).
-* spot: × cos α × smoothstep in ``cycles-3.4`` (3.4 keeps the cosine), × smoothstep in ``cycles-4``.
+* spot: × cos α × smoothstep in ``cycles-3.4`` (3.4 keeps the cosine), × smoothstep in ``cycles-4``,
+  where α is measured in the frame of ``"matrix"`` (its inverse maps the direction; a non-uniformly scaled
+  spot has an elliptical cone; a singular matrix: the round cone). 3.4 ignores the scale.
 * area: one-sided radiance P/(4A) in ``cycles-3.4``, P/(πA) in ``cycles-4`` (the power emitted is P).
 * sun: ``cycles-3.4`` samples a disk of tan(angle/2) at unit distance (normal irradiance
   S·(2/R²)(√(1+R²)−1)); ``cycles-4`` a cone of half angle angle/2 and radiance S/(π sin²(angle/2)), whose
@@ -211,7 +213,7 @@ __all__ = ["render", "render_full", "write_image", "read_image", "normalize_came
 _PI_F32 = float(np.float32(math.pi)) * (1 + 1e-6)
 
 # Packed light row (must match kLightRow in render_binding.cpp).
-_LIGHT_FIELDS = 25
+_LIGHT_FIELDS = 34
 _LIGHT_TYPES = {"point": 0, "spot": 1, "sun": 2, "area_rect": 3, "area_ellipse": 4, "world": 5}
 
 _CAMERA_DEFAULTS = {
@@ -496,6 +498,13 @@ def normalize_lights(lights):
                 if not np.linalg.norm(z) > 0:
                     _fail(f"{name}['matrix'] has a zero Z axis")
                 d["direction"] = -z / np.linalg.norm(z)
+                if typ == "spot" and d["convention"] == "cycles-4":
+                    # Cycles 4.x measures the cone in the light's local frame: a scaled spot is elliptical
+                    lin = m[:3, :3]
+                    if abs(np.linalg.det(lin)) > 1e-12 * max(1.0, float(np.abs(lin).max())) ** 3:
+                        inv = np.linalg.inv(lin)
+                        if np.all(np.isfinite(inv)) and np.abs(inv).max() < 1e30:
+                            d["spot_inverse"] = inv
             elif "direction" in l:
                 d["direction"] = _unit(l["direction"], f"{name}['direction']")
             else:
@@ -589,6 +598,8 @@ def pack_lights(lights):
         r[22] = 1.0 if d.get("convention", "cycles-3.4") == "cycles-4" else 0.0
         r[23] = 1.0 if d.get("sphere", False) else 0.0
         r[24] = 1.0 if d.get("normalize", True) else 0.0
+        if "spot_inverse" in d:
+            r[25:34] = d["spot_inverse"].ravel()
     return rows
 
 

@@ -43,6 +43,10 @@ struct Light {
     bool cycles4 = false;           ///< Cycles 4.x conventions (Blender 4.0+) rather than Cycles 3.4's (file doc)
     bool sphere = false;            ///< point/spot, 4.x only: a sphere of `radius` (Soft Falloff off), not a disk
     bool normalize = true;          ///< 4.x only: power divided by the light's area (Blender 4.2+ `normalize`)
+    /// 4.x spot: the inverse of the light object's 3x3 matrix (row-major), through which Cycles 4.x measures
+    /// the cone (`spot_light_to_local`), so a non-uniform scale makes it elliptical; all zero: not given
+    /// (the cone is round about `direction`, as in 3.4, which ignores the scale).
+    float spot_inverse[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
     const EnvironmentMap* env = nullptr;  ///< world: an environment map (radiance = env × strength), owned by the renderer
 
     // Derived by finalize().
@@ -54,6 +58,7 @@ struct Light {
     float sun_half = 0.0f;    ///< 4.x sun: half angle, angle / 2
     float sun_omc = 0.0f;     ///< 4.x sun: 1 - cos(angle / 2) of its cone
     float spread_tan_a = 0.0f, spread_norm = 1.0f;  ///< spread: tan(a) and the normalization of the falloff
+    bool spot_scaled = false;  ///< 4.x spot: `spot_inverse` is given
 
     /// Compute the derived fields.
     void finalize() {
@@ -68,6 +73,8 @@ struct Light {
                 const float norm = !normalize ? 1.0f : radius > 0.0f ? 4.0f * area : 4.0f;
                 radiance = strength * (1.0f / (pi * norm));
                 spot_cos = type == LightType::Spot ? std::cos(0.5f * spot_size) : -1.0f;
+                spot_scaled = false;
+                for (float x : spot_inverse) spot_scaled = spot_scaled || x != 0.0f;
                 spot_smooth = (1.0f - spot_cos) * spot_blend;
                 break;
             }
@@ -113,7 +120,15 @@ struct Light {
     /// 4.x has the smoothstep alone).
     float spot_factor(Vec3f light_to_point) const {
         if (type != LightType::Spot) return 1.0f;
-        const float c = dot(direction, light_to_point);
+        float c = dot(direction, light_to_point);
+        if (cycles4 && spot_scaled) {  // the cosine in the light's local frame, its -Z the axis
+            const float* m = spot_inverse;
+            const Vec3f v = light_to_point;
+            const Vec3f lv{m[0] * v.x + m[1] * v.y + m[2] * v.z, m[3] * v.x + m[4] * v.y + m[5] * v.z,
+                           m[6] * v.x + m[7] * v.y + m[8] * v.z};
+            const float len = length(lv);
+            c = len > 0.0f ? -lv.z / len : -1.0f;
+        }
         if (c <= spot_cos) return 0.0f;
         const float t = c - spot_cos;
         const float scale = cycles4 ? 1.0f : c;
