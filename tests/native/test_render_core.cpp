@@ -276,3 +276,52 @@ TEST(RenderLights, SampledDirectionsHitTheLightWithTheSamePdf) {
         EXPECT_GT(checked, 16) << "light " << li;
     }
 }
+
+TEST(RenderLights, Cycles4LightsSampleAndHitWithTheSamePdf) {
+    // The Cycles 4.x model: sphere point and spot lights (outside and inside the sphere), a scaled spot,
+    // the sun's cone. MIS needs sample_light and intersect_light / eval_distant_light to agree.
+    std::vector<Light> ls(6);
+    ls[0].type = LightType::Point; ls[0].radius = 0.4f; ls[0].position = {0.5f, 0.2f, 2.0f};
+    ls[1].type = LightType::Spot; ls[1].radius = 0.3f; ls[1].position = {0.0f, 0.0f, 2.5f};
+    ls[1].direction = normalize(Vec3f(0.1f, 0.0f, -1.0f)); ls[1].spot_size = 1.2f; ls[1].spot_blend = 0.5f;
+    ls[2] = ls[0]; ls[2].position = {0.2f, -0.1f, 0.1f};  // the shading point is inside this sphere
+    ls[3] = ls[1]; ls[3].sphere = false;
+    const float inv[9] = {1, 0, 0, 0, 2, 0, 0, 0, 1};  // the inverse of scale (1, 0.5, 1)
+    std::copy(inv, inv + 9, ls[3].spot_inverse);
+    ls[4].type = LightType::Sun; ls[4].direction = normalize(Vec3f(0.3f, 0.1f, -1.0f)); ls[4].angle = 0.3f;
+    ls[5] = ls[4]; ls[5].angle = 0.0092f;  // Blender's default 0.526 degrees
+    for (size_t li = 0; li < ls.size(); ++li) {
+        Light& l = ls[li];
+        l.cycles4 = true;
+        if (l.type != LightType::Sun && li != 3) l.sphere = true;
+        l.strength = Vec3f(5.0f);
+        l.finalize();
+        PixelSampler smp(7);
+        int checked = 0;
+        for (uint32_t i = 0; i < 64; ++i) {
+            const Vec3f p(0.1f, -0.2f, 0.0f);
+            LightSample s;
+            if (!sample_light(l, p, smp.get2(i, 0), s)) continue;
+            LightHit h;
+            Ray r;
+            r.org = p; r.dir = s.wi;
+            const bool hit = l.type == LightType::Sun ? eval_distant_light(l, s.wi, h)
+                                                      : intersect_light(l, r, 0.0f, 1e30f, h);
+            ASSERT_TRUE(hit) << "light " << li << " sample " << i;
+            EXPECT_NEAR(h.pdf, s.pdf, 2e-3f * s.pdf) << "light " << li;
+            EXPECT_NEAR(h.Le.x, s.Li.x, 2e-3f * s.Li.x) << "light " << li;
+            if (l.type != LightType::Sun) {
+                EXPECT_NEAR(h.t, s.dist, 1e-3f * s.dist) << "light " << li;
+            }
+            ++checked;
+        }
+        EXPECT_GT(checked, 16) << "light " << li;
+    }
+    // The sun's normal irradiance is its strength; a sphere's is P / (4 pi d^2) (no + r^2).
+    EXPECT_NEAR(irradiance(ls[4], {0, 0, 0}, -ls[4].direction), 5.0, 2e-4);
+    Light pt;
+    pt.type = LightType::Point; pt.strength = Vec3f(100.0f); pt.radius = 0.5f; pt.position = {0, 0, 2};
+    pt.cycles4 = true; pt.sphere = true;
+    pt.finalize();
+    EXPECT_NEAR(irradiance(pt, {0, 0, 0}, {0, 0, 1}), 100.0 / (4 * M_PI * 4), 1e-3);
+}

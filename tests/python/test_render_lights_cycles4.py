@@ -123,6 +123,7 @@ def test_sphere_light_seen_by_camera_and_from_inside():
 
 @pytest.mark.parametrize("bad,msg", [
     ({"convention": "cycles-5"}, "convention"),
+    ({"convention": ["cycles-4"]}, "convention"),
     ({"sphere": True}, "cycles-4"),
     ({"normalize": False}, "cycles-4"),
     ({"sphere": "yes", "convention": "cycles-4"}, "sphere"),

@@ -473,7 +473,7 @@ def normalize_lights(lights):
                               f"{name}['energy']", 0.0)
         d["visible_camera"] = _bool(l.get("visible_camera", False), f"{name}['visible_camera']")
         d["convention"] = l.get("convention", "cycles-3.4")
-        if d["convention"] not in LIGHT_CONVENTIONS:
+        if not isinstance(d["convention"], str) or d["convention"] not in LIGHT_CONVENTIONS:
             _fail(f"{name}['convention'] must be one of {', '.join(LIGHT_CONVENTIONS)}, got {d['convention']!r}")
         d["normalize"] = _bool(l.get("normalize", True), f"{name}['normalize']")
         d["sphere"] = _bool(l.get("sphere", False), f"{name}['sphere']")
