@@ -207,6 +207,15 @@ def mix_factor_mode(node):
     return getattr(node, "factor_mode", "UNIFORM")
 
 
+def bump_filter_width(node):
+    """The Bump node's filter width: the fraction of the ray differential its height is offset by for the
+    finite differences. 4.3+ has a "Filter Width" input (default 0.1; Cycles evaluates the height at
+    P + width·dP and divides by it, ``svm_node_set_bump``/``svm_node_bump_P_dx``); 3.x has none and offsets
+    by the whole differential (1.0)."""
+    sock = node.inputs.get("Filter Width")
+    return float(sock.default_value) if sock is not None else 1.0
+
+
 #: Node types that are the same node in the versions (legacy 3.x type, 3.3+ type).
 SEPARATE_COLOR_TYPES = ("SEPRGB", "SEPARATE_COLOR")
 COMBINE_COLOR_TYPES = ("COMBRGB", "COMBINE_COLOR")

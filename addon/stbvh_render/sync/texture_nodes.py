@@ -355,8 +355,12 @@ def _bump(b, node, out):
     strength = b.socket(node.inputs["Strength"], "float")
     distance = b.socket(node.inputs["Distance"], "float")
     nin = b.socket(node.inputs["Normal"], "vector") if node.inputs["Normal"].is_linked else None
+    width = compat.bump_filter_width(node)
+    if not width > 0.0:  # Cycles: no offset, no gradient, the input normal
+        return (nin if nin is not None else b.emit("normal")), "vector"
     height, count = b.rerun_window(lambda: b.socket(node.inputs["Height"], "float"))
-    return b.emit("bump", a=strength, b=distance, c=nin, sub=height, count=count, clamp=bool(node.invert)), "vector"
+    return b.emit("bump", a=strength, b=distance, c=nin, sub=height, count=count, clamp=bool(node.invert),
+                  value=[width]), "vector"
 
 
 NODES = {

@@ -160,7 +160,8 @@ def normalize_program(prog, name, textures):
     "clamp": bool (bump: invert), "texture" (image) or "index" (attribute channel offset, -1 = the
     default UV map; normal_map: offset of tangent xyz and sign), "count": ops before this one re-run
     at the moved shading point (image: coordinate derivatives; bump: the height), "value": up to 12
-    floats (const: the colour; transform: 3x3 row-major, then the translation)}."""
+    floats (const: the colour; transform: 3x3 row-major, then the translation; bump: the filter width,
+    absent = 1, the whole differential)}."""
     ops = prog.get("program")
     if not isinstance(ops, (list, tuple)) or not ops:
         _fail(f"{name}['program'] must be a non-empty list of op dicts")

@@ -164,7 +164,10 @@ void run_ops(const TextureOp* ops, size_t n, const ShadingContext& ctx, const Te
             case TexOpCode::Bump: {
                 // Cycles' svm_node_set_bump: heights at P, P + dPdx, P + dPdy.
                 const Vec3f n_in = op.c >= 0 ? c : ctx.N;
-                const Vec3f dx = ctx.bump_dx, dy = ctx.bump_dy;
+                // Filter width f0 (Cycles 4.3+): heights at P + w·dP; the gradient is the same up to w
+                // (Cycles scales |det| by w instead: the same direction). f0 <= 0: 1, the 3.x offset.
+                const float w = op.f[0] > 0.0f ? op.f[0] : 1.0f;
+                const Vec3f dx = ctx.bump_dx * w, dy = ctx.bump_dy * w;
                 const float hc = R.get(op.sub).x;
                 const float hx = rerun_moved(ops, i, ctx, textures, R, dx).get(op.sub).x;
                 const float hy = rerun_moved(ops, i, ctx, textures, R, dy).get(op.sub).x;

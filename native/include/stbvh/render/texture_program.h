@@ -39,7 +39,8 @@ enum class TexOpCode : uint8_t {
     NormalMap,   ///< dst = tangent-space normal map of colour a, strength b.x; tangent = attribute
                  ///< channels [index, index + 3), bitangent sign = channel index + 3
     Bump,        ///< dst = bumped normal: height = register `sub` after re-running the `count` ops
-                 ///< before it; strength a.x, distance b.x, normal c (c < 0: shading normal); clamp = invert
+                 ///< before it; strength a.x, distance b.x, normal c (c < 0: shading normal); clamp = invert;
+                 ///< f0 = filter width (heights at P + f0·dP; f0 <= 0: 1, the 3.x offset)
 };
 
 /// Math node operations (Cycles' NodeMathType order is not needed: the add-on maps names).
