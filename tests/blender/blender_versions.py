@@ -27,6 +27,10 @@ _PRINCIPLED_V2_NAMES = {
 }
 
 
+#: The sheen-like BSDF node: 3.x's Velvet BSDF; 4.0 replaced it by the Sheen BSDF (same idname family).
+SHEEN_BSDF_NODE = "ShaderNodeBsdfSheen" if VERSION >= (4, 0, 0) else "ShaderNodeBsdfVelvet"
+
+
 def principled_input(node, name):
     """The Principled BSDF input a 3.x name means, in this Blender (e.g. "Specular" -> "Specular IOR Level")."""
     if PRINCIPLED_V2:

@@ -132,9 +132,12 @@ def walker_crowd(n=6):
     """n collection instances (empties) of the walker's collection (armature + mesh), half of them moving."""
     from test_shading_vs_cycles import cesium_man
     sc = cesium_man()
-    body = next(ob for ob in sc.objects if ob.type == "MESH")
+    # 4.x's glTF importer adds a bone-shape mesh ("Icosphere", the bones' custom_shape, in a hidden
+    # collection): a display helper, not part of the walker.
+    shapes = {b.custom_shape for a in sc.objects if a.type == "ARMATURE" for b in a.pose.bones}
+    body = next(ob for ob in sc.objects if ob.type == "MESH" and ob not in shapes)
     coll = bpy.data.collections.new("Walker")
-    for ob in [o for o in sc.objects if o.type in ("MESH", "ARMATURE")]:
+    for ob in [o for o in sc.objects if o.type in ("MESH", "ARMATURE") and o not in shapes]:
         for c in ob.users_collection:  # the glTF importer's collection (4.x) or the scene's
             c.objects.unlink(ob)
         coll.objects.link(ob)

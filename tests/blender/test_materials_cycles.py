@@ -216,7 +216,7 @@ def test_unsupported_and_linked_nodes_are_reported():
         bv.principled_input(p, "Subsurface").default_value = 0.3
         tex = nodes.new("ShaderNodeTexNoise")
         links.new(tex.outputs["Fac"], p.inputs["Roughness"])
-        v = nodes.new("ShaderNodeBsdfVelvet")
+        v = nodes.new(bv.SHEEN_BSDF_NODE)
         m = nodes.new("ShaderNodeAddShader")
         links.new(p.outputs["BSDF"], m.inputs[0])
         links.new(v.outputs["BSDF"], m.inputs[1])
@@ -226,11 +226,13 @@ def test_unsupported_and_linked_nodes_are_reported():
     closures = sync_material.translate(mat, lambda level, msg: reports.append((level, msg)))
     text = "\n".join(m for _, m in reports)
     print(text)
-    assert [c["type"] for c in closures] == ["principled", "diffuse"]
+    # 4.0+: Principled v2 (its own closure; multiscatter GGX rendered, not approximated); Subsurface Weight.
+    assert [c["type"] for c in closures] == ["principled_v2" if bv.PRINCIPLED_V2 else "principled", "diffuse"]
     assert "Material 'Odd', node 'Principled BSDF': input 'Roughness' is linked to a ShaderNodeTexNoise" in text
-    assert "Multiscatter GGX is approximated" in text
-    assert "input 'Subsurface' = 0.3" in text
-    assert "ShaderNodeBsdfVelvet is not supported" in text
+    assert ("Multiscatter GGX is approximated" in text) != bv.PRINCIPLED_V2
+    subsurface = bv.principled_input(mat.node_tree.nodes["Principled BSDF"], "Subsurface").name
+    assert "input '%s' = 0.3" % subsurface in text
+    assert "%s is not supported" % bv.SHEEN_BSDF_NODE in text
     assert all(level == "WARNING" for level, _ in reports)
     assert closures[0]["roughness"] == pytest.approx(0.5)  # the socket's default
 
