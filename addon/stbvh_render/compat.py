@@ -207,6 +207,14 @@ def mix_factor_mode(node):
     return getattr(node, "factor_mode", "UNIFORM")
 
 
+def tilts_diffuse_normals():
+    """Whether Cycles tilts the shading normal of diffuse closures where the view's mirror direction would
+    go below the surface: 3.x applies ``ensure_valid_reflection`` to every closure's normal (bumped, normal
+    mapped or smooth); 4.0+ only to specular ones (``maybe_ensure_valid_specular_reflection`` in
+    ``svm/closure.h``; diffuse keeps ``N``)."""
+    return blender_version() < (4, 0, 0)
+
+
 def bump_filter_width(node):
     """The Bump node's filter width: the fraction of the ray differential its height is offset by for the
     finite differences. 4.3+ has a "Filter Width" input (default 0.1; Cycles evaluates the height at

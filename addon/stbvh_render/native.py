@@ -172,6 +172,7 @@ def renderer_inputs(ex):
         "filter": s.get("filter", "blackman_harris"), "filter_width": float(s.get("filter_width", 1.5)),
         "shutter_curve": s.get("shutter_curve"),
         "film_transparent": bool(s.get("film_transparent", False)),
+        "tilt_diffuse_normals": bool(s.get("tilt_diffuse_normals", True)),
         "aovs": bool(s.get("aovs", False)),
         "texture_differentials": bool(s.get("texture_differentials", True)),
         "pass_seconds": float(s.get("pass_seconds", 0.25)),

@@ -376,6 +376,7 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
     s.integrator.clamp_direct = get<float>(settings, "clamp_direct");
     s.integrator.clamp_indirect = get<float>(settings, "clamp_indirect");
     s.integrator.film_transparent = get<bool>(settings, "film_transparent");
+    s.integrator.tilt_diffuse_normals = get<bool>(settings, "tilt_diffuse_normals");
     const double pass_seconds = get<double>(settings, "pass_seconds");
     s.rolling_shutter = get<bool>(settings, "rolling_shutter");
     s.rolling_shutter_duration = get<float>(settings, "rolling_shutter_duration");

@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from .. import errors
+from .. import compat, errors
 from ..motion import sampler as motion_sampler
 from ..motion import times as motion_times
 from . import camera as camera_sync
@@ -235,6 +235,7 @@ def render_settings(scene, view_layer=None):
         if cy is not None and hasattr(cy, theirs):
             out[ours] = int(getattr(cy, theirs))
     out.update(film_settings(scene))
+    out["tilt_diffuse_normals"] = compat.tilts_diffuse_normals()
     if view_layer is not None:
         out["aovs"] = bool(view_layer.use_pass_z or view_layer.use_pass_normal)
     return out

@@ -146,6 +146,8 @@ settings
   ``"clamp_direct"``: 0.0, ``"clamp_indirect"``: 0.0 (Cycles' sample clamps; 0 = off. Note that
   Cycles' own default for clamp_indirect is 10),
   ``"film_transparent"``: False (True: the world is not seen by camera rays, alpha = coverage),
+  ``"tilt_diffuse_normals"``: True (Cycles 3.x: every closure's shading normal is tilted where the view's
+  mirror direction would go below the surface; False: Cycles 4.x, diffuse-only points keep it),
   ``"aovs"``: False (True: ``render`` returns a dict, see below),
   ``"rolling_shutter"``: False | True | ``"NONE"`` | ``"TOP"`` (Cycles' rolling shutter: rows are read
   out top to bottom; ``time = (t - ½)·d + (t_rs - ½)(1 - d) + ½`` with ``t_rs = 1 - row_from_bottom / H``),
@@ -240,6 +242,7 @@ _SETTINGS_DEFAULTS = {
     "clamp_direct": 0.0,
     "clamp_indirect": 0.0,
     "film_transparent": False,
+    "tilt_diffuse_normals": True,
     "aovs": False,
     "texture_differentials": True,
     "pass_seconds": 0.25,
@@ -586,7 +589,7 @@ def normalize_settings(settings):
     for k in ("clamp_direct", "clamp_indirect"):
         s[k] = _number(s[k], f"settings['{k}']", 0.0)
     s["pass_seconds"] = _number(s["pass_seconds"], "settings['pass_seconds']", 0.0, exclusive_min=True)
-    for k in ("film_transparent", "aovs", "texture_differentials"):
+    for k in ("film_transparent", "tilt_diffuse_normals", "aovs", "texture_differentials"):
         s[k] = _bool(s[k], f"settings['{k}']")
     rs = s["rolling_shutter"]
     if isinstance(rs, str):

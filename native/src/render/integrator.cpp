@@ -322,9 +322,18 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
                 mapped = true;
             }
         }
-        const ShadingFrame frame(sh.triangle ? ensure_valid_reflection(sh.N, wo_world, sh.Ns) : sh.Ns);
-        const Vec3f wo = frame.to_local(wo_world);
-        ShadedPoint sp = shade_hit(sh, programs ? &ctx : nullptr, std::max(wo.z, 0.0f), dot(sh.Ng, ray.dir) > 0.0f);
+        const Vec3f valid_n = sh.triangle ? ensure_valid_reflection(sh.N, wo_world, sh.Ns) : sh.Ns;
+        ShadingFrame frame(valid_n);
+        Vec3f wo = frame.to_local(wo_world);
+        const bool back = dot(sh.Ng, ray.dir) > 0.0f;
+        ShadedPoint sp = shade_hit(sh, programs ? &ctx : nullptr, std::max(wo.z, 0.0f), back);
+        if (!settings_.tilt_diffuse_normals && sp.all_diffuse() &&
+            (valid_n.x != sh.Ns.x || valid_n.y != sh.Ns.y || valid_n.z != sh.Ns.z)) {
+            // Cycles 4.x: diffuse closures keep the untilted normal (only specular ones are tilted).
+            frame = ShadingFrame(sh.Ns);
+            wo = frame.to_local(wo_world);
+            sp = shade_hit(sh, programs ? &ctx : nullptr, std::max(wo.z, 0.0f), back);
+        }
         if (mapped) {
             sp.bumped = true;
             sp.unbumped = frame.to_local(unmapped_normal);

@@ -60,6 +60,14 @@ void ShadedPoint::add(const Lobe& l) {
     sample_weight_sum += x.sample_weight;
 }
 
+bool ShadedPoint::all_diffuse() const {
+    for (int i = 0; i < count; ++i) {
+        const BounceClass c = lobes[size_t(i)].bounce_class();
+        if (c != BounceClass::Diffuse && c != BounceClass::Transparent) return false;
+    }
+    return true;
+}
+
 float bump_shadowing_term(Vec3f n0, Vec3f wi) {
     const float cos_ni = wi.z;
     if (cos_ni < 0.0f) n0 = -n0;

@@ -30,6 +30,11 @@ struct IntegratorSettings {
     float clamp_indirect = 0.0f;  ///< Cycles `sample_clamp_indirect` (0 = off; Cycles' own default is 10)
     bool film_transparent = false;///< camera rays that miss give RGBA 0 instead of the world
     int rr_min_bounce = 3;        ///< Russian roulette from this bounce on
+    /// Cycles 3.x tilts the shading normal of every closure where the view's mirror direction would go
+    /// below the surface (`ensure_valid_reflection`); Cycles 4.x only the specular ones
+    /// (`maybe_ensure_valid_specular_reflection`): false shades a point whose lobes are all diffuse
+    /// with the untilted (bumped / smooth) normal.
+    bool tilt_diffuse_normals = true;
 };
 
 /// What one camera sample returns.

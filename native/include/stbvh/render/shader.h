@@ -26,6 +26,9 @@ struct ShadedPoint {
     bool bumped = false;
     Vec3f unbumped{0.0f, 0.0f, 1.0f};
 
+    /// Whether every lobe is a diffuse reflection (Lambert, Principled diffuse, sheen) or transparent:
+    /// the closures Cycles 4.x leaves the normal of untilted.
+    bool all_diffuse() const;
     /// Append a lobe (ignored when its weight is below Cycles' cutoff 1e-5 or when full).
     void add(const Lobe& l);
     /// Value (f·|cos θi|, weighted) and mixture pdf of the non-delta lobes. `transmission` selects
