@@ -284,6 +284,16 @@ def engine_error_set(engine, message):
     return True
 
 
+def shadow_terminator_geometry_offset(ob):
+    """An object's Shadow Terminator Geometry Offset: ``Object.shadow_terminator_geometry_offset`` in 4.x,
+    Cycles' ``ob.cycles.shadow_terminator_geometry_offset`` in 3.4 (Cycles' default 0.1 where neither exists,
+    e.g. with the Cycles add-on disabled)."""
+    value = getattr(ob, "shadow_terminator_geometry_offset", None)
+    if value is None:
+        value = getattr(getattr(ob, "cycles", None), "shadow_terminator_geometry_offset", 0.1)
+    return float(value)
+
+
 def write_pass_rect(render_pass, pixels):
     """Write one render pass from float32 pixels [w*h, channels]: 3.4's ``rect.foreach_set`` takes that
     shape; 4.x takes only the flat [w*h*channels] buffer."""

@@ -10,8 +10,25 @@ import hashlib
 
 import numpy as np
 
+from .. import compat
 from ..motion import times as motion_times
 from . import mesh as mesh_sync
+
+
+def terminator_offset(depsgraph, report):
+    """The renderer's one shadow terminator geometry offset (Cycles' per-object setting, which lifts the shadow
+    rays of smooth and custom-normal triangles near the terminator): that of the visible meshes; where they
+    differ, the largest, with a warning."""
+    values = {}
+    for ob in depsgraph.objects:
+        if ob.type == "MESH":
+            values.setdefault(round(compat.shadow_terminator_geometry_offset(ob), 6), ob.name)
+    if not values:
+        return 0.1
+    if len(values) > 1:
+        report("WARNING", "objects have different Shadow Terminator Geometry Offsets (%s); STBVH uses one for "
+                          "all, the largest" % ", ".join("%s %g" % (n, v) for v, n in sorted(values.items())))
+    return min(max(max(values), 0.0), 1.0)
 
 
 def textured_corners(tr, mats, attr_keys, report, tangent_matrix=None):
