@@ -215,6 +215,15 @@ def tilts_diffuse_normals():
     return blender_version() < (4, 0, 0)
 
 
+def microfacet_bump_shadowing():
+    """Whether Cycles shades diffuse closures under a Normal Map / Bump with the microfacet-based bump
+    shadowing term (Conty Estevez et al. 2019, ``bump_shadowing_term(sd, sc, I, is_eval)`` in
+    ``kernel/closure/bsdf.h``): measured in 4.5 (a tilted normal under a uniform world renders 0.6799, the
+    term's integral 0.6799; Chiang's gives 0.6463); 3.x uses Chiang et al. 2019's term. 4.0-4.4 are not
+    measured and are taken as 4.5."""
+    return blender_version() >= (4, 0, 0)
+
+
 def bump_filter_width(node):
     """The Bump node's filter width: the fraction of the ray differential its height is offset by for the
     finite differences. 4.3+ has a "Filter Width" input (default 0.1; Cycles evaluates the height at

@@ -173,6 +173,7 @@ def renderer_inputs(ex):
         "shutter_curve": s.get("shutter_curve"),
         "film_transparent": bool(s.get("film_transparent", False)),
         "tilt_diffuse_normals": bool(s.get("tilt_diffuse_normals", True)),
+        "microfacet_bump_shadowing": bool(s.get("microfacet_bump_shadowing", False)),
         "shadow_terminator_geometry_offset": float(s.get("shadow_terminator_geometry_offset", 0.0)),
         "aovs": bool(s.get("aovs", False)),
         "texture_differentials": bool(s.get("texture_differentials", True)),

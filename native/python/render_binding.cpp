@@ -377,6 +377,7 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
     s.integrator.clamp_indirect = get<float>(settings, "clamp_indirect");
     s.integrator.film_transparent = get<bool>(settings, "film_transparent");
     s.integrator.tilt_diffuse_normals = get<bool>(settings, "tilt_diffuse_normals");
+    s.integrator.microfacet_bump_shadowing = get<bool>(settings, "microfacet_bump_shadowing");
     s.integrator.terminator_offset = get<float>(settings, "shadow_terminator_geometry_offset");
     const double pass_seconds = get<double>(settings, "pass_seconds");
     s.rolling_shutter = get<bool>(settings, "rolling_shutter");

@@ -237,6 +237,7 @@ def render_settings(scene, view_layer=None):
             out[ours] = int(getattr(cy, theirs))
     out.update(film_settings(scene))
     out["tilt_diffuse_normals"] = compat.tilts_diffuse_normals()
+    out["microfacet_bump_shadowing"] = compat.microfacet_bump_shadowing()
     if view_layer is not None:
         out["aovs"] = bool(view_layer.use_pass_z or view_layer.use_pass_normal)
     return out

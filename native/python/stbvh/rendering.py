@@ -148,6 +148,8 @@ settings
   ``"film_transparent"``: False (True: the world is not seen by camera rays, alpha = coverage),
   ``"tilt_diffuse_normals"``: True (Cycles 3.x: every closure's shading normal is tilted where the view's
   mirror direction would go below the surface; False: Cycles 4.x, diffuse-only points keep it),
+  ``"microfacet_bump_shadowing"``: False (diffuse lobes under a Normal Map / Bump are shadowed by Cycles 3.x's
+  term, Chiang et al. 2019; True: Cycles 4.5's microfacet-based one, Conty Estevez et al. 2019),
   ``"shadow_terminator_geometry_offset"``: 0.0 (0 to 1; Cycles' object setting of that name, 0.1 by default
   there: shadow rays of triangles with corner normals near the terminator start from the smooth surface),
   ``"aovs"``: False (True: ``render`` returns a dict, see below),
@@ -245,6 +247,7 @@ _SETTINGS_DEFAULTS = {
     "clamp_indirect": 0.0,
     "film_transparent": False,
     "tilt_diffuse_normals": True,
+    "microfacet_bump_shadowing": False,
     "shadow_terminator_geometry_offset": 0.0,
     "aovs": False,
     "texture_differentials": True,
@@ -594,7 +597,8 @@ def normalize_settings(settings):
     s["shadow_terminator_geometry_offset"] = _number(
         s["shadow_terminator_geometry_offset"], "settings['shadow_terminator_geometry_offset']", 0.0, 1.0)
     s["pass_seconds"] = _number(s["pass_seconds"], "settings['pass_seconds']", 0.0, exclusive_min=True)
-    for k in ("film_transparent", "tilt_diffuse_normals", "aovs", "texture_differentials"):
+    for k in ("film_transparent", "tilt_diffuse_normals", "microfacet_bump_shadowing", "aovs",
+              "texture_differentials"):
         s[k] = _bool(s[k], f"settings['{k}']")
     rs = s["rolling_shutter"]
     if isinstance(rs, str):

@@ -359,6 +359,7 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
         if (mapped) {
             sp.bumped = true;
             sp.unbumped = frame.to_local(unmapped_normal);
+            sp.microfacet_bump_shadowing = settings_.microfacet_bump_shadowing;
         }
         if (vertex == 0) {
             out.hit = true;

@@ -79,10 +79,23 @@ float bump_shadowing_term(Vec3f n0, Vec3f wi) {
     return -g2 * g + g2 + g;
 }
 
+float microfacet_bump_shadowing_term(Vec3f n0, Vec3f wi) {
+    const float cos_ns_i = dot(n0, wi), cos_ns_n = n0.z, cos_n_i = wi.z;
+    if (cos_ns_i * cos_ns_n * cos_n_i < 0.0f) return 0.0f;
+    const float cos_i = std::fabs(cos_ns_i), cos_d = std::fabs(cos_ns_n);
+    if (cos_d >= 1.0f || cos_i >= 1.0f) return 1.0f;
+    if (cos_i < 1e-6f) return 0.0f;
+    const float alpha2 = std::min(std::max(0.125f * (1.0f / (cos_d * cos_d) - 1.0f), 0.0f), 1.0f);
+    const float x = alpha2 * (1.0f / (cos_i * cos_i) - 1.0f);  // α² tan²θi
+    return 2.0f / (1.0f + std::sqrt(1.0f + x));                // 1 / (1 + Λ), Λ = (√(1 + x) − 1) / 2
+}
+
 BsdfEval ShadedPoint::eval(Vec3f wo, Vec3f wi) const {
     BsdfEval out;
     if (!(sample_weight_sum > 0.0f)) return out;
-    const float shadowing = bumped ? bump_shadowing_term(unbumped, wi) : 1.0f;
+    const float shadowing = !bumped ? 1.0f
+                            : microfacet_bump_shadowing ? microfacet_bump_shadowing_term(unbumped, wi)
+                                                        : bump_shadowing_term(unbumped, wi);
     for (int i = 0; i < count; ++i) {
         const Lobe& l = lobes[size_t(i)];
         if (l.delta()) continue;

@@ -39,6 +39,9 @@ struct IntegratorSettings {
     /// (`maybe_ensure_valid_specular_reflection`): false shades a point whose lobes are all diffuse
     /// with the untilted (bumped / smooth) normal.
     bool tilt_diffuse_normals = true;
+    /// Diffuse lobes under a Normal Map / Bump take Cycles 4.5's microfacet-based bump shadowing term
+    /// (Conty Estevez et al. 2019) instead of 3.x's (Chiang et al. 2019).
+    bool microfacet_bump_shadowing = false;
 };
 
 /// What one camera sample returns.

@@ -25,6 +25,9 @@ struct ShadedPoint {
     /// Diffuse lobes then take Cycles' bump shadowing term (Chiang et al. 2019, bsdf.h).
     bool bumped = false;
     Vec3f unbumped{0.0f, 0.0f, 1.0f};
+    /// Which term: Cycles 3.x's (Chiang et al. 2019) or, when set, Cycles 4.5's microfacet-based one
+    /// (Conty Estevez et al. 2019).
+    bool microfacet_bump_shadowing = false;
 
     /// Whether every lobe is a diffuse reflection (Lambert, Principled diffuse, sheen) or transparent:
     /// the closures Cycles 4.x leaves the normal of untilted.
@@ -43,6 +46,11 @@ struct ShadedPoint {
 /// Cycles' bump_shadowing_term: the factor of diffuse lobes for light from wi (local frame of the
 /// mapped normal) when the unmapped shading normal is n0 (same frame).
 float bump_shadowing_term(Vec3f n0, Vec3f wi);
+/// Cycles 4.5's bump_shadowing_term for diffuse closures ("A Microfacet-Based Shadowing Function to Solve
+/// the Bump Terminator Problem", Conty Estevez et al.): 0 where wi and the mapped normal lie on opposite
+/// sides of the unmapped one n0, else GGX G1 at |n0·wi| with α² = min(tan²(n0, N) / 8, 1). Same frame
+/// as bump_shadowing_term (the mapped normal is +z).
+float microfacet_bump_shadowing_term(Vec3f n0, Vec3f wi);
 
 /// Evaluate a material at a shading point. `cos_no` = cosine between the shading normal and the
 /// direction to the viewer; `backfacing` = the viewer is behind the geometric front side (glass
