@@ -27,13 +27,6 @@ from test_shading_vs_cycles import _render, _tile_means, bound, compare_with_cyc
 WORST_TILE = 0.05  # the issue's "tiles off by > 0.05": none may be
 
 
-def cycles_tilts_diffuse_normals():
-    """A Blender-version difference: Cycles 3.4 applies ensure_valid_reflection to the shading normal of every
-    closure (svm/closure.h), as STBVH does; 4.x only to specular ones with bump correction
-    (maybe_ensure_valid_specular_reflection), so a diffuse normal facing away from the camera stays as it is there."""
-    return bpy.app.version < (4, 0, 0)
-
-
 def skinned_model(tmp_path, roundtrip=False, meshes=4):
     """The test model, grey, under a sun, framed from the front; motion blur off."""
     sc = lib.fresh_scene()
@@ -87,12 +80,9 @@ def _meshes(sc):
 
 
 @needs_renderer
-# bpy 4.5, the glTF model: tile RMSE 0.00104 against a bound of 0.00100, worst tile 0.012, the same before and after
-# the shadow terminator offset; the tiles that differ most lie on edge-on faces whose custom normal faces away from
-# the camera (N.V = -0.06), which STBVH tilts as 3.4 does and Cycles 4.x does not (cycles_tilts_diffuse_normals).
-@pytest.mark.parametrize("roundtrip", [False, pytest.param(True, marks=pytest.mark.xfail(
-    not cycles_tilts_diffuse_normals(), strict=False,
-    reason="Cycles 4.x does not tilt diffuse shading normals that face away from the camera"))], ids=["built", "gltf"])
+# The glTF model has edge-on faces whose custom normal faces away from the camera (N.V = -0.06): Cycles 3.4 tilts
+# such a diffuse normal (ensure_valid_reflection), 4.x does not, and STBVH follows each (compat.tilts_diffuse_normals).
+@pytest.mark.parametrize("roundtrip", [False, True], ids=["built", "gltf"])
 def test_skinned_custom_normals_match_cycles(tmp_path, roundtrip):
     sc = skinned_model(tmp_path, roundtrip)
     obs = _meshes(sc)
