@@ -229,6 +229,32 @@ def mix_factor_mode(node):
     return getattr(node, "factor_mode", "UNIFORM")
 
 
+def tilts_diffuse_normals():
+    """Whether Cycles tilts the shading normal of diffuse closures where the view's mirror direction would
+    go below the surface: 3.x applies ``ensure_valid_reflection`` to every closure's normal (bumped, normal
+    mapped or smooth); 4.0+ only to specular ones (``maybe_ensure_valid_specular_reflection`` in
+    ``svm/closure.h``; diffuse keeps ``N``)."""
+    return blender_version() < (4, 0, 0)
+
+
+def microfacet_bump_shadowing():
+    """Whether Cycles shades diffuse closures under a Normal Map / Bump with the microfacet-based bump
+    shadowing term (Conty Estevez et al. 2019, ``bump_shadowing_term(sd, sc, I, is_eval)`` in
+    ``kernel/closure/bsdf.h``): measured in 4.5 (a tilted normal under a uniform world renders 0.6799, the
+    term's integral 0.6799; Chiang's gives 0.6463); 3.x uses Chiang et al. 2019's term. 4.0-4.4 are not
+    measured and are taken as 4.5."""
+    return blender_version() >= (4, 0, 0)
+
+
+def bump_filter_width(node):
+    """The Bump node's filter width: the fraction of the ray differential its height is offset by for the
+    finite differences. 4.3+ has a "Filter Width" input (default 0.1; Cycles evaluates the height at
+    P + width·dP and divides by it, ``svm_node_set_bump``/``svm_node_bump_P_dx``); 3.x has none and offsets
+    by the whole differential (1.0)."""
+    sock = node.inputs.get("Filter Width")
+    return float(sock.default_value) if sock is not None else 1.0
+
+
 #: Node types that are the same node in the versions (legacy 3.x type, 3.3+ type).
 SEPARATE_COLOR_TYPES = ("SEPRGB", "SEPARATE_COLOR")
 COMBINE_COLOR_TYPES = ("COMBRGB", "COMBINE_COLOR")

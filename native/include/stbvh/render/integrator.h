@@ -34,6 +34,14 @@ struct IntegratorSettings {
     /// shadow rays of triangles with corner normals start from the smooth surface near the terminator.
     float terminator_offset = 0.0f;
     int rr_min_bounce = 3;        ///< Russian roulette from this bounce on
+    /// Cycles 3.x tilts the shading normal of every closure where the view's mirror direction would go
+    /// below the surface (`ensure_valid_reflection`); Cycles 4.x only the specular ones
+    /// (`maybe_ensure_valid_specular_reflection`): false shades a point whose lobes are all diffuse
+    /// with the untilted (bumped / smooth) normal.
+    bool tilt_diffuse_normals = true;
+    /// Diffuse lobes under a Normal Map / Bump take Cycles 4.5's microfacet-based bump shadowing term
+    /// (Conty Estevez et al. 2019) instead of 3.x's (Chiang et al. 2019).
+    bool microfacet_bump_shadowing = false;
 };
 
 /// What one camera sample returns.
