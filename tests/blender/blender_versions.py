@@ -12,11 +12,6 @@ VERSION = tuple(bpy.app.version)
 PRINCIPLED_V2 = VERSION >= (4, 0, 0)
 #: 4.1 removed Mesh.use_auto_smooth and calc_normals_split (custom normals always apply; corner_normals).
 NO_AUTO_SMOOTH = VERSION >= (4, 1, 0)
-#: Cycles 4.x normalises a soft sun (angle > 0) to an irradiance of exactly its strength (uniform cone sampling,
-#: L = S / (π sin²(θ/2)), scene/light.cpp Light::area); 3.4 gave S·(2/R²)(√(1 + R²) − 1) ≈ S(1 − R²/4),
-#: R = tan(θ/2), which STBVH follows: 0.12% less sunlight at the 8° sun of test_materials_cycles.py.
-#: (Another branch, lights45, follows 4.x; until then the affected comparisons xfail in 4.x.)
-SOFT_SUN_NORMALIZED = VERSION >= (4, 0, 0)
 #: Cycles 4.x samples rough GGX refraction with far less variance than 3.4 (a rough glass sphere on a textured
 #: floor: seed-to-seed RMSE 0.046 in 4.5, 0.074 in 3.4; STBVH 0.105 in both), so "RMSE within 2x Cycles'
 #: own noise" measures STBVH's noise there, not a bias.

@@ -167,17 +167,8 @@ def compare(name, sc, tmp_path):
     return figures
 
 
-#: The comparisons that measure the soft sun's normalisation in 4.x (bv.SOFT_SUN_NORMALIZED): they pass there
-#: with a sharp sun (angle 0; bpy 4.5, tex45 branch).
-SOFT_SUN_XFAIL = pytest.mark.xfail(
-    bv.SOFT_SUN_NORMALIZED, strict=False,
-    reason="Cycles 4.x normalises the 8-degree sun to exactly its strength; STBVH follows 3.4's 1 - R^2/4 "
-           "(0.12% less sunlight): bpy 4.5, image means off by 1-3x the 0.02-0.05% bound; within it with a "
-           "sharp sun")
-
-
 @needs_renderer
-@pytest.mark.parametrize("roughness", [0.2, pytest.param(0.6, marks=SOFT_SUN_XFAIL)])
+@pytest.mark.parametrize("roughness", [0.2, 0.6])
 def test_metal_sphere_on_glossy_floor(tmp_path, roughness):
     sc = _scene()
     add_floor(sc, principled("Floor", **{"Base Color": (0.4, 0.4, 0.45), "Roughness": 0.3, "Specular": 0.5}))
@@ -196,7 +187,6 @@ def test_glass_sphere_on_floor(tmp_path, roughness):
 
 
 @needs_renderer
-@SOFT_SUN_XFAIL
 def test_alpha_card_shadow(tmp_path):
     # A Principled card with Alpha 0.35 standing over the floor, casting a partial shadow.
     sc = _scene()
