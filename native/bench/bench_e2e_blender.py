@@ -32,6 +32,7 @@ for p in (os.path.join(ROOT, "blend_scenes"), os.path.join(ROOT, "addon"), os.pa
 
 import make_walker  # noqa: E402
 import scene_lib  # noqa: E402
+import shared_scenes  # noqa: E402
 
 args = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
 
@@ -60,7 +61,7 @@ def build_model_scene(name, res, frame):
     bpy.ops.wm.read_factory_settings(use_empty=True)
     scene_lib.register_addon()
     sc = bpy.context.scene
-    bpy.ops.import_scene.gltf(filepath=os.path.join(os.path.dirname(ROOT), "shared", "scenes", name))
+    bpy.ops.import_scene.gltf(filepath=os.path.join(shared_scenes.scenes_dir(), name))
     sc.frame_set(frame)
     dg = bpy.context.evaluated_depsgraph_get()
     pts = [ob.evaluated_get(dg).matrix_world @ Vector(c) for ob in sc.objects if ob.type == "MESH"

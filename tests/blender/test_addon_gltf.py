@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 import addon_testlib as lib
+import shared_scenes
 
-SCENES = os.path.join(os.path.dirname(lib.ROOT), "shared", "scenes")
+SCENES = shared_scenes.scenes_dir()
 FRAME = 10
 
 
