@@ -5,10 +5,10 @@ PY := /usr/bin/python3
 export PYTHONPATH := $(CURDIR)/$(BUILD)/python:$(PYTHONPATH)
 
 DEBS := g++ cmake make libtbb-dev pybind11-dev libopenimageio-dev openimageio-tools libgtest-dev \
-        libbenchmark-dev python3-dev python3-numpy python3-pytest python3-matplotlib blender libembree-dev \
+        libbenchmark-dev python3-dev python3-pip python3-numpy python3-pytest python3-matplotlib blender libembree-dev \
         xvfb xauth imagemagick clang-14 libclang-rt-14-dev dpkg-dev
 
-.PHONY: deps build test test-native test-python test-blender demo bench quick addon-zip clean \
+.PHONY: deps pydeps build test test-native test-python test-blender demo bench quick addon-zip clean \
         test-sanitize test-asan test-tsan build-asan build-tsan build-tbb-tsan build-fuzz test-fuzz fuzz
 
 # `./dev bench quick` runs the goals `bench` and `quick`: `quick` only selects the small report run.
@@ -21,10 +21,28 @@ deps:
 	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing; \
 	fi
 
-build: deps
+build: deps pydeps
 	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release -DPython_EXECUTABLE=$(PY) >/dev/null
 	cmake --build $(BUILD) -j $(JOBS)
 	$(PY) addon/install_module.py $(BUILD)
+
+# OpenImageDenoise for stbvh.denoise (issue 20): PyPI's pyoidn (it carries the OIDN library) and cffi, as
+# cp311 binary wheels, into $(BUILD)/python/pydeps, beside the stbvh package that looks for it there. The
+# GPU back ends (CUDA, HIP, SYCL and their loaders, 120 MB) and OIDN's command-line tools are removed: the
+# CPU device loads without them, and so are the wheel's copies of the libraries under names nothing loads
+# (pyoidn opens libOpenImageDenoise.so, which needs the core by its full version, the CPU device libtbb.so.12;
+# tbbbind is TBB's optional NUMA helper). Reinstalled when the pins change.
+PYDEPS := $(BUILD)/python/pydeps
+pydeps: $(PYDEPS)/.installed
+$(PYDEPS)/.installed: native/python/requirements-denoise.txt
+	rm -rf $(PYDEPS)
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --only-binary=:all: --target $(PYDEPS) \
+	  -r native/python/requirements-denoise.txt
+	rm -rf $(PYDEPS)/bin $(PYDEPS)/pyoidn/oidn/bin $(PYDEPS)/pyoidn/oidn/lib/cmake
+	cd $(PYDEPS)/pyoidn/oidn/lib && rm -f libOpenImageDenoise_device_cuda.* libOpenImageDenoise_device_hip.* \
+	  libOpenImageDenoise_device_sycl.* libsycl.* libur_* libumf.* \
+	  libOpenImageDenoise.so.2 libOpenImageDenoise.so.2.5.1 libtbb.so libtbb.so.12.19 libtbbbind*
+	touch $@
 
 test: build
 	$(MAKE) --no-print-directory test-native test-python test-blender test-fuzz

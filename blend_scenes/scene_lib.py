@@ -211,6 +211,7 @@ def render_settings(scene, res=(320, 180), samples=16, shutter=0.5, position="CE
                     frames=(1, 48), frame=1):
     r = scene.render
     r.engine = "STBVH"
+    scene.stbvh.use_denoising = False  # the demo and the bench report measure the renderer's own noise
     r.resolution_x, r.resolution_y = res
     r.resolution_percentage = 100
     r.use_motion_blur = True

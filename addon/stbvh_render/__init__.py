@@ -28,15 +28,15 @@ from . import builtin_panels, operators, properties, ui  # noqa: E402
 
 
 class STBVHRenderEngine(bpy.types.RenderEngine):
-    """Final renders (F12 and -E STBVH); the viewport stays with EEVEE.
-
-    No material preview renders (``bl_use_preview`` off); Blender's Shader Editor edits the
-    material, world and light node trees (``bl_use_shading_nodes_custom`` off).
+    """Final renders (F12 and -E STBVH) and the material, world and light previews
+    (``bl_use_preview``: ``is_preview`` renders of Blender's preview scene, few samples, no motion
+    blur); the viewport stays with EEVEE. Blender's Shader Editor edits the material, world and
+    light node trees (``bl_use_shading_nodes_custom`` off).
     """
 
     bl_idname = "STBVH"
     bl_label = "STBVH"
-    bl_use_preview = False
+    bl_use_preview = True
     bl_use_postprocess = True
     bl_use_eevee_viewport = True
     bl_use_shading_nodes_custom = False

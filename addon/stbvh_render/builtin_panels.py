@@ -17,7 +17,7 @@ EXCLUDED = {
     "DATA_PT_area": "area shape and size are in STBVH_LIGHT_PT_light, as Cycles does",
     "DATA_PT_spot": "its parent is EEVEE's light panel; the spot shape is in STBVH_LIGHT_PT_beam_shape",
     "DATA_PT_falloff_curve": "custom light falloff curves are not rendered (inverse-square only, as Cycles)",
-    "DATA_PT_preview": "no material/light preview renders (bl_use_preview is off)",
+    "DATA_PT_preview": "STBVH_LIGHT_PT_preview draws the light preview (closed by default, as Cycles')",
     "NODE_DATA_PT_light": "node-editor copy of DATA_PT_light",
     "OBJECT_PT_visibility": "offers Holdout, which STBVH does not render; STBVH_OBJECT_PT_visibility has the "
                             "ray visibility STBVH honours",

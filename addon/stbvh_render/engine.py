@@ -98,7 +98,7 @@ def no_cyclic_gc():
 
 
 def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
-                 is_cancelled=None, stats=None, progress=None):
+                 is_cancelled=None, stats=None, progress=None, motion_blur=True):
     """Sample and export the current frame of ``depsgraph``: an :class:`export.ExportedScene`.
 
     frame_set(frame, subframe) re-evaluates the depsgraph (RenderEngine.frame_set
@@ -107,18 +107,21 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
 
     Packed and generated images are written to temporary files: ``ex.cleanup()`` removes them
     (the caller does, after the render); on errors and cancels they are removed here.
+    ``motion_blur`` False exports the frame sharp whatever the scene says (material previews).
     """
     with no_cyclic_gc():
         return _export_with_temp_images(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats,
-                                        progress)
+                                        progress, motion_blur)
 
 
-def _export_with_temp_images(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats, progress):
+def _export_with_temp_images(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats, progress,
+                             motion_blur=True):
     """:func:`_export_frame` with the material table whose temporary image files are removed on failure."""
     report = report or (lambda level, msg: print("STBVH %s: %s" % (level, msg)))
     mats = material.MaterialTable(report, write_exr=lambda path, px: import_stbvh().write_image(path, px))
     try:
-        ex = _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats, progress, mats)
+        ex = _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats, progress, mats,
+                           motion_blur)
     except BaseException:
         LAST["temp_image_dir"] = mats.cleanup()
         raise
@@ -129,7 +132,8 @@ def _export_with_temp_images(depsgraph, frame_set, report, camera_model_matrix, 
     return ex
 
 
-def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats, progress, mats):
+def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats, progress, mats,
+                  motion_blur=True):
     scene = depsgraph.scene
     cam_ob = scene.camera
     if cam_ob is None:
@@ -137,6 +141,8 @@ def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelle
     if cam_ob.type != "CAMERA":
         raise RenderError("Active camera '%s' is not a camera object" % cam_ob.name)
     shutter = motion.shutter_from_scene(scene, depsgraph.view_layer)
+    if not motion_blur:
+        shutter.enabled = False
     ex = export.ExportedScene()
 
     def on_centre(dg):
@@ -386,20 +392,52 @@ def steps_summary(ex, limit=8):
 # The render
 # ---------------------------------------------------------------------------
 
+#: The per-class bounce limits the integrator honours: (renderer setting, Cycles' scene.cycles property).
+#: Cycles' Volume Bounces is not among them (no volumes).
+BOUNCE_LIMITS = (("diffuse_bounces", "diffuse_bounces"), ("glossy_bounces", "glossy_bounces"),
+                 ("transmission_bounces", "transmission_bounces"),
+                 ("transparent_bounces", "transparent_max_bounces"))
+#: Cycles' defaults for them (3.4 and 4.5 alike), used when the Cycles add-on is disabled.
+CYCLES_BOUNCE_DEFAULTS = {"diffuse_bounces": 4, "glossy_bounces": 4, "transmission_bounces": 12,
+                          "transparent_max_bounces": 8}
+
+
 def _settings(scene, view_layer=None):
     s = scene.stbvh
     out = {"samples": int(s.samples), "max_bounces": int(s.max_bounces), "seed": int(s.seed),
            "threads": int(s.threads), "texture_differentials": bool(s.texture_differentials)}
     cy = getattr(scene, "cycles", None)  # Cycles' per-class bounce limits, when its add-on is enabled
-    for ours, theirs in (("diffuse_bounces", "diffuse_bounces"), ("glossy_bounces", "glossy_bounces"),
-                         ("transmission_bounces", "transmission_bounces"),
-                         ("transparent_bounces", "transparent_max_bounces")):
+    for ours, theirs in BOUNCE_LIMITS:
         if cy is not None and hasattr(cy, theirs):
             out[ours] = int(getattr(cy, theirs))
+        else:  # without the Cycles add-on: Cycles' defaults
+            out[ours] = CYCLES_BOUNCE_DEFAULTS[theirs]
     out.update(export.film_settings(scene))
     if view_layer is not None:
         out["aovs"] = bool(view_layer.use_pass_z or view_layer.use_pass_normal)
+        out["denoising_features"] = bool(getattr(s, "use_denoising", False) or denoising_passes(view_layer))
     return out
+
+
+#: Samples of material, world and light previews. Blender's preview scene is its own (preview.blend), so
+#: the artist's scene.stbvh settings do not reach it; Cycles' preview renders also take theirs from it.
+PREVIEW_SAMPLES = 16
+#: Previews are denoised when OIDN loads, as Cycles' previews are.
+PREVIEW_DENOISE = True
+
+
+def preview_settings(settings):
+    """The render settings of an ``is_preview`` render: PREVIEW_SAMPLES samples, the Cycles bounces, the
+    denoising guides when PREVIEW_DENOISE, short progressive passes so a cancel (Blender restarting the
+    preview after an edit) stops the render quickly."""
+    return {"samples": PREVIEW_SAMPLES, "max_bounces": min(int(settings.get("max_bounces", 12)), 12),
+            "denoising_features": PREVIEW_DENOISE, "pass_seconds": 0.05}
+
+
+def denoising_passes(view_layer):
+    """True when the view layer asks for Cycles' Denoising Data passes (its own switch, when Cycles is enabled)."""
+    cy = getattr(view_layer, "cycles", None)
+    return bool(cy is not None and getattr(cy, "denoising_store_passes", False))
 
 
 def memory_limit_bytes(percent):
@@ -513,6 +551,9 @@ def _pass_images(out, crop):
             images["Depth"] = crop(d[..., None])
         if out.get("normal") is not None:
             images["Normal"] = crop(np.asarray(out["normal"], np.float32))
+        if out.get("denoising_albedo") is not None:
+            images["Denoising Albedo"] = crop(np.asarray(out["denoising_albedo"], np.float32))
+            images["Denoising Normal"] = crop(np.asarray(out["denoising_normal"], np.float32))
         return images
     return {"Combined": crop(np.asarray(out, np.float32))}
 
@@ -555,11 +596,13 @@ def _render(engine, depsgraph):
     def stats(phase, info=""):
         _stats(engine, phase, info)
 
+    preview = bool(getattr(engine, "is_preview", False))
+    LAST["preview"] = preview
     ex = export_frame(
         depsgraph, engine.frame_set, report=lambda lv, m: _report(engine, lv, m),
         camera_model_matrix=lambda ob: engine.camera_model_matrix(ob, use_spherical_stereo=False),
         is_cancelled=lambda: _test_break(engine), stats=stats,
-        progress=lambda f: engine.update_progress(0.1 * float(f)))
+        progress=lambda f: engine.update_progress(0.1 * float(f)), motion_blur=not preview)
     if ex is None:
         LAST["status"] = "cancelled"
         return
@@ -619,8 +662,12 @@ def _render_exported(engine, depsgraph, ex, stats):
     LAST["size"] = (w, h)
     LAST["region"] = (rx, ry, rw, rh)
     ex.settings.update(_settings(scene, view_layer))
+    preview = LAST.get("preview", False)
+    if preview:
+        ex.settings.update(preview_settings(ex.settings))
     camera, materials, lights, settings = export.renderer_inputs(ex)
     settings["memory_limit"] = memory_limit  # the film counts too (scene + tree + film)
+    LAST["stats"]["samples_target"] = settings["samples"]
     samples = settings["samples"]
     last_draw = [0.0]
     t_start = time.perf_counter()
@@ -653,7 +700,12 @@ def _render_exported(engine, depsgraph, ex, stats):
                                           attributes=corner_attributes(ex))
         cancelled = bool(out.get("stats", {}).get("cancelled", False)) or _test_break(engine)
         LAST["stats"]["render"] = dict(out.get("stats", {}))
+        if (PREVIEW_DENOISE if preview else s.use_denoising) and not cancelled:
+            out["combined"] = _denoised(engine, stbvh, out)
         images = _pass_images(out, crop)
+        if not denoising_passes(view_layer):
+            images.pop("Denoising Albedo", None)
+            images.pop("Denoising Normal", None)
         LAST["passes"] = sorted(images)
         if rw * rh <= 4096:  # small renders keep their pass images for tests
             LAST["pass_images"] = {k: v.copy() for k, v in images.items()}
@@ -673,13 +725,33 @@ def _render_exported(engine, depsgraph, ex, stats):
         _report(engine, "INFO", summary)
 
 
+def _denoised(engine, stbvh, out):
+    """The combined image denoised with OIDN (Render > Denoise); where OIDN cannot load or fails, a
+    warning and the noisy image."""
+    _stats(engine, "Denoising")
+    t0 = time.perf_counter()
+    try:
+        image = stbvh.denoise.denoise(out["combined"], out.get("denoising_albedo"), out.get("denoising_normal"))
+    except (stbvh.denoise.DenoiserUnavailable, ValueError) as e:
+        _report(engine, "WARNING", "Denoise is on, but the image was not denoised: %s" % e)
+        LAST["stats"]["denoised"] = False
+        return out["combined"]
+    LAST["stats"]["denoised"] = True
+    LAST["stats"]["denoise_seconds"] = time.perf_counter() - t0
+    return image
+
+
 def update_render_passes(engine, scene, view_layer):
-    """Declare the passes this engine writes: Combined, and Depth/Normal when the layer asks."""
+    """Declare the passes this engine writes: Combined, Depth/Normal and Cycles' Denoising Data when the
+    layer asks."""
     engine.register_pass(scene, view_layer, "Combined", 4, "RGBA", "COLOR")
     if view_layer.use_pass_z:
         engine.register_pass(scene, view_layer, "Depth", 1, "Z", "VALUE")
     if view_layer.use_pass_normal:
         engine.register_pass(scene, view_layer, "Normal", 3, "XYZ", "VECTOR")
+    if denoising_passes(view_layer):
+        engine.register_pass(scene, view_layer, "Denoising Normal", 3, "XYZ", "VECTOR")
+        engine.register_pass(scene, view_layer, "Denoising Albedo", 3, "RGB", "COLOR")
 
 
 # ---------------------------------------------------------------------------

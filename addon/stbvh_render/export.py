@@ -599,6 +599,7 @@ def renderer_inputs(ex):
         "shutter_curve": s.get("shutter_curve"),
         "film_transparent": bool(s.get("film_transparent", False)),
         "aovs": bool(s.get("aovs", False)),
+        "denoising_features": bool(s.get("denoising_features", False)),
         "texture_differentials": bool(s.get("texture_differentials", True)),
         "pass_seconds": float(s.get("pass_seconds", 0.25)),
         "rolling_shutter": s.get("rolling_shutter", "NONE"),

@@ -28,9 +28,14 @@ class STBVHSceneSettings(bpy.types.PropertyGroup):
 
     samples: IntProperty(name="Samples", description="Samples per pixel",
                          default=16, min=1, soft_max=4096)
-    max_bounces: IntProperty(name="Max Bounces", description="Maximum number of indirect bounces",
-                             default=4, min=0, soft_max=32)
+    max_bounces: IntProperty(name="Max Bounces", description="Total maximum number of bounces (Cycles' default: "
+                             "12); the per-type limits are Cycles' own settings",
+                             default=12, min=0, soft_max=32)
     seed: IntProperty(name="Seed", description="Seed of the sample pattern", default=0, min=0)
+    use_denoising: BoolProperty(
+        name="Denoise", default=True,
+        description="Denoise the final render with OpenImageDenoise, guided by the albedo and normal of the "
+                    "first hits, as Cycles does")
     texture_differentials: BoolProperty(
         name="Texture Filtering", default=True,
         description="Image textures are filtered over each pixel's footprint (ray differentials pick the "

@@ -61,7 +61,7 @@ class STBVH_PT_render(STBVHPanel, bpy.types.Panel):
         s = context.scene.stbvh
         col = layout.column()
         col.prop(s, "samples")
-        col.prop(s, "max_bounces")
+        col.prop(s, "use_denoising")
         col.prop(s, "seed")
         col.prop(s, "texture_differentials")
         col.prop(s, "threads")
@@ -69,6 +69,33 @@ class STBVH_PT_render(STBVHPanel, bpy.types.Panel):
         col.prop(s, "bvh_method")
         col.prop(s, "bvh_width")
         col.prop(s, "memory_limit")
+
+
+class STBVH_PT_max_bounces(STBVHPanel, bpy.types.Panel):
+    """Cycles' Light Paths > Max Bounces: the total is STBVH's own, the per-type limits are Cycles' settings
+    (engine.BOUNCE_LIMITS; no Volume: STBVH renders no volumes)."""
+
+    bl_label = "Max Bounces"
+    bl_context = "render"
+    bl_parent_id = "STBVH_PT_render"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        scene = context.scene
+        col = layout.column(align=True)
+        col.prop(scene.stbvh, "max_bounces", text="Total")
+        cy = getattr(scene, "cycles", None)
+        if cy is None or not hasattr(cy, "diffuse_bounces"):
+            layout.label(text="Diffuse 4, Glossy 4, Transmission 12, Transparent 8 (enable Cycles to edit)")
+            return
+        col = layout.column(align=True)
+        col.prop(cy, "diffuse_bounces", text="Diffuse")
+        col.prop(cy, "glossy_bounces", text="Glossy")
+        col.prop(cy, "transmission_bounces", text="Transmission")
+        col = layout.column(align=True)
+        col.prop(cy, "transparent_max_bounces", text="Transparent")
 
 
 class STBVH_PT_motion_blur(STBVHPanel, bpy.types.Panel):
@@ -178,6 +205,8 @@ class STBVH_VIEWLAYER_PT_passes(STBVHPanel, bpy.types.Panel):
         col.prop(vl, "use_pass_combined")
         col.prop(vl, "use_pass_z")
         col.prop(vl, "use_pass_normal")
+        if hasattr(vl, "cycles"):  # Cycles' own switch for its Denoising Albedo and Normal passes
+            col.prop(vl.cycles, "denoising_store_passes", text="Denoising Data")
 
 
 # ---------------------------------------------------------------------------
@@ -198,6 +227,52 @@ class STBVH_WORLD_PT_surface(STBVHPanel, bpy.types.Panel):
         world = context.world
         if not panel_node_draw(layout, world, "OUTPUT_WORLD", "Surface"):
             layout.prop(world, "color")
+
+
+class STBVH_WORLD_PT_preview(STBVHPanel, bpy.types.Panel):
+    """The world preview, rendered by STBVH (Cycles' CYCLES_WORLD_PT_preview)."""
+
+    bl_label = "Preview"
+    bl_context = "world"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    @classmethod
+    def poll(cls, context):
+        return context.world is not None and _poll(cls, context)
+
+    def draw(self, context):
+        self.layout.template_preview(context.world)
+
+
+class STBVH_MATERIAL_PT_preview(STBVHPanel, bpy.types.Panel):
+    """The material preview, rendered by STBVH (Cycles' CYCLES_MATERIAL_PT_preview)."""
+
+    bl_label = "Preview"
+    bl_context = "material"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    @classmethod
+    def poll(cls, context):
+        mat = context.material
+        return mat is not None and not mat.grease_pencil and _poll(cls, context)
+
+    def draw(self, context):
+        self.layout.template_preview(context.material)
+
+
+class STBVH_LIGHT_PT_preview(STBVHPanel, bpy.types.Panel):
+    """The light preview, rendered by STBVH (Cycles' CYCLES_LIGHT_PT_preview)."""
+
+    bl_label = "Preview"
+    bl_context = "data"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    @classmethod
+    def poll(cls, context):
+        return context.light is not None and _poll(cls, context)
+
+    def draw(self, context):
+        self.layout.template_preview(context.light)
 
 
 class STBVH_MATERIAL_PT_context(STBVHPanel, bpy.types.Panel):
@@ -443,9 +518,9 @@ class STBVH_PT_object_motion(STBVHPanel, bpy.types.Panel):
             col.prop(s, "use_deform_blur")
 
 
-classes = (STBVH_PT_render, STBVH_PT_motion_blur, STBVH_PT_motion_blur_curve, STBVH_PT_rolling_shutter, STBVH_PT_film, STBVH_PT_dump,
-           STBVH_VIEWLAYER_PT_passes, STBVH_WORLD_PT_surface, STBVH_MATERIAL_PT_context,
-           STBVH_MATERIAL_PT_surface, STBVH_LIGHT_PT_light, STBVH_LIGHT_PT_beam_shape, STBVH_LIGHT_PT_nodes,
+classes = (STBVH_PT_render, STBVH_PT_max_bounces, STBVH_PT_motion_blur, STBVH_PT_motion_blur_curve, STBVH_PT_rolling_shutter, STBVH_PT_film, STBVH_PT_dump,
+           STBVH_VIEWLAYER_PT_passes, STBVH_WORLD_PT_preview, STBVH_WORLD_PT_surface, STBVH_MATERIAL_PT_context,
+           STBVH_MATERIAL_PT_preview, STBVH_MATERIAL_PT_surface, STBVH_LIGHT_PT_preview, STBVH_LIGHT_PT_light, STBVH_LIGHT_PT_beam_shape, STBVH_LIGHT_PT_nodes,
            STBVH_CAMERA_PT_dof, STBVH_CAMERA_PT_dof_aperture, STBVH_OBJECT_PT_visibility,
            STBVH_PT_object_motion)
 

@@ -112,6 +112,7 @@ def main():
     c.device, c.samples, c.use_adaptive_sampling, c.use_denoising = "CPU", SPP, False, False
     c.max_bounces = BOUNCES
     scene.stbvh.samples, scene.stbvh.max_bounces = SPP, BOUNCES
+    scene.stbvh.use_denoising = False  # against Cycles without its denoiser
     from stbvh_render import engine
     runs = (("stbvh_default", "DEFAULT"), ("stbvh_unfiltered", "DEFAULT")) if MODEL else \
         (("stbvh_default", "DEFAULT"), ("stbvh_auto", "AUTO"))

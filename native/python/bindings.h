@@ -33,7 +33,7 @@ size_t read_memory_limit(const pybind11::object& value);
 /// exceed `limit` (0 = no limit).
 void check_build_memory(const Scene& scene, const BuildConfig& config, size_t limit);
 /// Raise MemoryError if a render's scene arrays + acceleration structure + film exceed `limit` (0 = no limit).
-void check_render_memory(const Accel& accel, int width, int height, bool aovs, size_t limit);
+void check_render_memory(const Accel& accel, int width, int height, bool aovs, bool denoising_features, size_t limit);
 /// Raise MemoryError naming `phase` (call with the GIL held, from a std::bad_alloc handler).
 [[noreturn]] void raise_out_of_memory(const std::string& phase);
 

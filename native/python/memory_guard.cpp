@@ -53,11 +53,11 @@ void check_build_memory(const Scene& scene, const BuildConfig& config, size_t li
     throw py::error_already_set();
 }
 
-void check_render_memory(const Accel& accel, int width, int height, bool aovs, size_t limit) {
+void check_render_memory(const Accel& accel, int width, int height, bool aovs, bool denoising_features, size_t limit) {
     if (limit == 0) return;
     const AccelStats& st = accel.stats();
     const size_t scene_bytes = estimate_scene_bytes(accel.scene()), tree = st.bytes + st.prototype_bytes;
-    const size_t film = estimate_film_bytes(width, height, aovs);
+    const size_t film = estimate_film_bytes(width, height, aovs, denoising_features);
     const size_t estimate = scene_bytes + tree + film;
     if (estimate <= limit) return;
     PyErr_SetString(PyExc_MemoryError,

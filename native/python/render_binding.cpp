@@ -361,6 +361,7 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
     s.filter = render::parse_filter_type(get<std::string>(settings, "filter"));
     s.filter_width = get<float>(settings, "filter_width");
     s.aovs = get<bool>(settings, "aovs");
+    s.integrator.denoising_features = get<bool>(settings, "denoising_features");
     s.texture_differentials = get<bool>(settings, "texture_differentials");
     s.integrator.max_bounces = get<int>(settings, "max_bounces");
     s.integrator.diffuse_bounces = get<int>(settings, "diffuse_bounces");
@@ -380,7 +381,7 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
 
     const py::object memory_limit = settings.contains("memory_limit") ? py::object(settings["memory_limit"]) : py::none();
     check_render_memory(*handle->accel, get<int>(cam, "width"), get<int>(cam, "height"), s.aovs,
-                        read_memory_limit(memory_limit));
+                        s.integrator.denoising_features, read_memory_limit(memory_limit));
     std::unique_ptr<render::Renderer> r;
     try {
         r = std::make_unique<render::Renderer>(handle->accel, std::move(camera), std::move(materials),
@@ -418,13 +419,17 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
             }
         }
     }
-    const render::RenderImages img = r->resolve(s.aovs);
+    const render::RenderImages img = r->resolve(s.aovs || s.integrator.denoising_features);
     py::dict out;
     out["combined"] = to_array(img.combined, H, W, 4);
     if (s.aovs) {
         out["depth"] = to_array(img.depth, H, W, 1);
         out["normal"] = to_array(img.normal, H, W, 3);
         out["albedo"] = to_array(img.albedo, H, W, 3);
+    }
+    if (s.integrator.denoising_features) {
+        out["denoising_albedo"] = to_array(img.denoising_albedo, H, W, 3);
+        out["denoising_normal"] = to_array(img.denoising_normal, H, W, 3);
     }
     py::dict stats;
     stats["samples"] = r->samples_done();
@@ -480,7 +485,8 @@ void bind_render(py::module_& m) {
           py::arg("closures") = py::none(), py::arg("textures") = py::none(), py::arg("uvs") = py::none(),
           py::arg("environment") = py::none(), py::arg("attributes") = py::none(),
           "Progressive path-traced render (use stbvh.render, which checks its arguments). Returns a dict:\n"
-          "combined float32 [H, W, 4] (rows top-down), optional depth/normal/albedo, stats.");
+          "combined float32 [H, W, 4] (rows top-down), optional depth/normal/albedo, denoising_albedo/denoising_normal,\n"
+          "stats.");
     m.def("write_image", &write_image_native, py::arg("path"), py::arg("image"),
           "Write float32 [H, W, C] (rows top-down) with OpenImageIO: float formats (.exr) keep linear values,\n"
           "8-bit formats (.png) get sRGB-encoded colour.");

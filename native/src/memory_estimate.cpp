@@ -28,8 +28,9 @@ size_t estimate_scene_bytes(const Scene& scene) {
     return bytes;
 }
 
-size_t estimate_film_bytes(int width, int height, bool aovs) {
-    return size_t(std::max(width, 0)) * size_t(std::max(height, 0)) * film_channels(aovs) * kFilmCopies * sizeof(float);
+size_t estimate_film_bytes(int width, int height, bool aovs, bool denoising_features) {
+    return size_t(std::max(width, 0)) * size_t(std::max(height, 0)) * film_channels(aovs, denoising_features) *
+           kFilmCopies * sizeof(float);
 }
 
 }  // namespace stbvh

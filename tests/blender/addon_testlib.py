@@ -29,6 +29,7 @@ def fresh_scene(res=(32, 24)):
     for ob in list(bpy.data.objects):
         bpy.data.objects.remove(ob, do_unlink=True)
     scene.render.engine = "STBVH"
+    scene.stbvh.use_denoising = False  # tests measure the renderer; the denoise tests switch it on
     scene.render.resolution_x, scene.render.resolution_y = res
     scene.render.resolution_percentage = 100
     scene.render.use_motion_blur = True

@@ -145,6 +145,7 @@ def compare(name, sc, tmp_path):
     c0 = _cycles(sc, 0, str(tmp_path / f"{name}_cycles0.exr"))
     c1 = _cycles(sc, 1, str(tmp_path / f"{name}_cycles1.exr"))
     sc.render.engine = "STBVH"
+    sc.stbvh.use_denoising = False  # the raw render against Cycles' (its denoiser off too)
     a, a1, r0, r1 = (x[..., :3].astype(np.float64) for x in (ours, ours1, c0, c1))
     def tiles(x):  # [H, W, 3] -> per-tile means [T, 3] of 8x8 tiles
         h, w = x.shape[0] // 8, x.shape[1] // 8
@@ -336,6 +337,7 @@ def test_textured_animated_milk_truck_with_motion_blur(tmp_path):
         material.translate(m, lambda level, msg: reports.append(msg), material.ImageTable())
     print("\n".join(reports))
     sc.render.engine = "STBVH"  # the glTF import leaves the scene's engine at Eevee
+    sc.stbvh.use_denoising = False
     compare("milk_truck", sc, tmp_path)
     ours = load_pixels(str(tmp_path / "milk_truck_stbvh.exr"))[..., :3]
     covered = float((np.abs(ours - np.array([0.35, 0.4, 0.5])).max(axis=2) > 0.02).mean())

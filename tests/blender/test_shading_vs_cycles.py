@@ -73,6 +73,7 @@ def compare_with_cycles(scene, tmp_path, name):
           "worst tile %.4f; mean %.4f vs %.4f" % (name, SAMPLES, err, n_c, n_s, bound(noise), worst,
                                                    ours[..., :3].mean(), ref[..., :3].mean()))
     scene.render.engine = "STBVH"
+    scene.stbvh.use_denoising = False
     return err, noise, ours, ref
 
 

@@ -310,6 +310,7 @@ def test_texture_nodes_grid_against_cycles(tmp_path):
     imgs = [imgs[0], imgs[1], _cycles(sc, 0, str(tmp_path / "grid_cycles0.exr")),
             _cycles(sc, 1, str(tmp_path / "grid_cycles1.exr"))]
     sc.render.engine = "STBVH"
+    sc.stbvh.use_denoising = False  # the raw render against Cycles' (its denoiser off too)
     failures = []
     for i, name in enumerate(names):
         f = _region_stats(imgs, i)
@@ -379,6 +380,7 @@ def test_tiled_floor_ray_differentials(tmp_path):
         out[diff] = runs
     c = [_cycles(sc, s, str(tmp_path / f"floor_cycles{s}.exr"))[..., :3].astype(np.float64) for s in (0, 1)]
     sc.render.engine = "STBVH"
+    sc.stbvh.use_denoising = False
     figures = {"samples": SAMPLES, "cycles_rmse_seeds": float(np.sqrt(((c[0] - c[1]) ** 2).mean()))}
 
     def tiles(x):

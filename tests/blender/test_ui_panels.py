@@ -16,7 +16,11 @@ EQUIVALENT = {
     "CYCLES_RENDER_PT_sampling": "STBVH_PT_render",
     "CYCLES_RENDER_PT_sampling_render": "STBVH_PT_render",
     "CYCLES_RENDER_PT_light_paths": "STBVH_PT_render",
-    "CYCLES_RENDER_PT_light_paths_max_bounces": "STBVH_PT_render",
+    "CYCLES_RENDER_PT_light_paths_max_bounces": "STBVH_PT_max_bounces",
+    "CYCLES_RENDER_PT_sampling_render_denoise": "STBVH_PT_render",
+    "CYCLES_WORLD_PT_preview": "STBVH_WORLD_PT_preview",
+    "CYCLES_MATERIAL_PT_preview": "STBVH_MATERIAL_PT_preview",
+    "CYCLES_LIGHT_PT_preview": "STBVH_LIGHT_PT_preview",
     "CYCLES_RENDER_PT_performance": "STBVH_PT_render",
     "CYCLES_RENDER_PT_performance_threads": "STBVH_PT_render",
     "CYCLES_RENDER_PT_motion_blur": "STBVH_PT_motion_blur",
@@ -46,7 +50,6 @@ EQUIVALENT = {
 CYCLES_ONLY = {
     "CYCLES_RENDER_PT_sampling_viewport": "the viewport stays with EEVEE",
     "CYCLES_RENDER_PT_sampling_viewport_denoise": "the viewport stays with EEVEE",
-    "CYCLES_RENDER_PT_sampling_render_denoise": "no denoiser",
     "CYCLES_RENDER_PT_sampling_advanced": "one sampler (Sobol-Owen); no adaptive sampling, no scrambling distance",
     "CYCLES_RENDER_PT_light_paths_caustics": "no caustics filter",
     "CYCLES_RENDER_PT_light_paths_clamping": "no sample clamping in the add-on (the renderer has it, off)",
@@ -69,7 +72,6 @@ CYCLES_ONLY = {
     "CYCLES_RENDER_PT_passes_crypto": "no Cryptomatte",
     "CYCLES_RENDER_PT_passes_aov": "no shader AOVs",
     "CYCLES_RENDER_PT_passes_lightgroups": "no light groups",
-    "CYCLES_WORLD_PT_preview": "no preview renders (bl_use_preview is off)",
     "CYCLES_WORLD_PT_ray_visibility": "the world is visible to every ray",
     "CYCLES_WORLD_PT_settings": "world sampling is automatic",
     "CYCLES_WORLD_PT_settings_surface": "world sampling is automatic",
@@ -81,13 +83,11 @@ CYCLES_ONLY = {
     "CYCLES_OBJECT_PT_shading_gi_approximation": "no GI approximation",
     "CYCLES_OBJECT_PT_shading_shadow_terminator": "no shadow terminator offset",
     "CYCLES_OBJECT_PT_visibility_culling": "no camera or distance culling",
-    "CYCLES_MATERIAL_PT_preview": "no preview renders (bl_use_preview is off)",
     "CYCLES_MATERIAL_PT_displacement": "no displacement",
     "CYCLES_MATERIAL_PT_volume": "no volumes",
     "CYCLES_MATERIAL_PT_settings": "pass index, MIS and transparent-shadow settings are not read",
     "CYCLES_MATERIAL_PT_settings_surface": "pass index, MIS and transparent-shadow settings are not read",
     "CYCLES_MATERIAL_PT_settings_volume": "no volumes",
-    "CYCLES_LIGHT_PT_preview": "no preview renders (bl_use_preview is off)",
 }
 
 
@@ -160,4 +160,4 @@ def test_shader_editor_flag():
     lib.ensure_addon()
     engine = next(c for c in bpy.types.RenderEngine.__subclasses__() if c.bl_idname == "STBVH")
     assert engine.bl_use_shading_nodes_custom is False
-    assert engine.bl_use_preview is False  # stated in the README
+    assert engine.bl_use_preview is True  # material, world and light previews (test_previews_window.py)

@@ -139,13 +139,15 @@ settings
   Cycles' own default for clamp_indirect is 10),
   ``"film_transparent"``: False (True: the world is not seen by camera rays, alpha = coverage),
   ``"aovs"``: False (True: ``render`` returns a dict, see below),
+  ``"denoising_features"``: False (True: ``render`` returns a dict with Cycles' Denoising Data, see below),
   ``"rolling_shutter"``: False | True | ``"NONE"`` | ``"TOP"`` (Cycles' rolling shutter: rows are read
   out top to bottom; ``time = (t - ½)·d + (t_rs - ½)(1 - d) + ½`` with ``t_rs = 1 - row_from_bottom / H``),
   ``"rolling_shutter_duration"``: 0.1 (Cycles' ``rolling_shutter_duration`` d in [0, 1]),
   ``"pass_seconds"``: 0.25 (target duration of one progressive pass; progress is called after each),
   ``"memory_limit"``: ``None`` (half of physical memory) | bytes (0 = no limit): a render whose film
-  (width x height x 4 floats, 12 with AOVs, x 3 copies) plus the scene's arrays and the acceleration
-  structure exceed it is refused with MemoryError giving the estimate and the limit
+  (width x height x 4 floats, 12 with AOVs, 6 more with the denoising features, x 3 copies) plus the
+  scene's arrays and the acceleration structure exceed it is refused with MemoryError giving the
+  estimate and the limit
 ``}``
 
 Return value
@@ -154,6 +156,12 @@ Return value
 returns a dict ``{"combined": [H, W, 4], "depth": [H, W] (mean planar camera depth of the
 samples that hit, inf where none did), "normal": [H, W, 3] (mean world-space normal of first hits,
 facing the camera; 0 for misses), "albedo": [H, W, 3] (mean first-hit albedo), "stats": {...}}``.
+With ``settings["denoising_features"] = True`` the dict also has Cycles' Denoising Data, the guides
+``stbvh.denoise`` gives OpenImageDenoise: ``"denoising_albedo"``: [H, W, 3] (mean over the samples of
+the diffuse-like albedo of the first surface that is not mostly specular, times the specular albedos
+in front of it, plus the emission and world seen on the way) and ``"denoising_normal"``: [H, W, 3]
+(mean shading normal of that surface in Cycles' camera space: x right, y up, z forward, the camera
+in the middle of the shutter; 0 where the path escaped).
 ``render_full`` always returns that dict (AOV entries only when ``aovs``); ``stats`` has
 ``samples`` (samples every pixel has), ``seconds``, ``rays``, ``mrays_per_second``, ``cancelled``, ``threads``
 (the concurrency used).
@@ -233,6 +241,7 @@ _SETTINGS_DEFAULTS = {
     "clamp_indirect": 0.0,
     "film_transparent": False,
     "aovs": False,
+    "denoising_features": False,
     "texture_differentials": True,
     "pass_seconds": 0.25,
     "rolling_shutter": False,
@@ -578,7 +587,7 @@ def normalize_settings(settings):
     for k in ("clamp_direct", "clamp_indirect"):
         s[k] = _number(s[k], f"settings['{k}']", 0.0)
     s["pass_seconds"] = _number(s["pass_seconds"], "settings['pass_seconds']", 0.0, exclusive_min=True)
-    for k in ("film_transparent", "aovs", "texture_differentials"):
+    for k in ("film_transparent", "aovs", "denoising_features", "texture_differentials"):
         s[k] = _bool(s[k], f"settings['{k}']")
     rs = s["rolling_shutter"]
     if isinstance(rs, str):
@@ -635,7 +644,7 @@ def render(accel, camera, materials, lights, settings, progress=None, normals=No
     See the module docstring for the dict formats (and `normals`).
     """
     out = render_full(accel, camera, materials, lights, settings, progress, normals, uvs, attributes)
-    if "depth" in out:
+    if "depth" in out or "denoising_albedo" in out:
         return out
     return out["combined"]
 

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "stbvh/render/denoising_features.h"
 #include "stbvh/render/light.h"
 #include "stbvh/render/shader.h"
 #include "stbvh/render/valid_reflection.h"
@@ -222,7 +223,18 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
             const float sum = std::fabs(c.x) + std::fabs(c.y) + std::fabs(c.z);
             if (sum > 3.0f * limit) c *= 3.0f * limit / sum;
         }
-        if (std::isfinite(c.x) && std::isfinite(c.y) && std::isfinite(c.z)) out.L += c;
+        if (!(std::isfinite(c.x) && std::isfinite(c.y) && std::isfinite(c.z))) return Vec3f(0.0f);
+        out.L += c;
+        return c;
+    };
+    // Denoising Data: looking for the first surface that is not mostly specular (Cycles'
+    // PATH_RAY_DENOISING_FEATURES) with the product of the specular albedos on the way.
+    bool features_pending = st.denoising_features;
+    Vec3f feature_throughput(1.0f);
+    // Emission and world reached while looking also go into the albedo feature, as Cycles does.
+    auto add_emitted = [&](Vec3f c, int bounce) {
+        const Vec3f added = add(c, bounce);
+        if (features_pending) out.feature_albedo += feature_throughput * added;
     };
 
     Ray ray = camera_ray;
@@ -257,7 +269,7 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
             if (camera && !l.visible_camera) continue;
             LightHit lh;
             if (!intersect_light(l, ray, ray.tnear, tmax, lh)) continue;
-            add(beta * lh.Le * mis_bsdf(lights_.light_pick_pdf(i) * lh.pdf), bounce - 1);
+            add_emitted(beta * lh.Le * mis_bsdf(lights_.light_pick_pdf(i) * lh.pdf), bounce - 1);
         }
 
         // ---- Escaped: world and sun disks ----
@@ -271,7 +283,7 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
                 }
                 LightHit lh;
                 if (!eval_distant_light(l, ray.dir, lh)) continue;
-                add(beta * lh.Le * mis_bsdf(lights_.light_pick_pdf(i) * lh.pdf), bounce - 1);
+                add_emitted(beta * lh.Le * mis_bsdf(lights_.light_pick_pdf(i) * lh.pdf), bounce - 1);
             }
             break;
         }
@@ -343,7 +355,17 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
                 if (p_tri > 0.0f && cos_l > 0.0f && sh.area > 0.0f)
                     w = mis_power(prev_pdf, p_tri * hit.t * hit.t / (sh.area * cos_l));
             }
-            add(beta * sp.emission * w, bounce - 1);
+            add_emitted(beta * sp.emission * w, bounce - 1);
+        }
+        if (features_pending) {
+            const DenoisingFeatureHit f = denoising_features_at(sp, std::max(wo.z, 0.0f));
+            if (f.write) {
+                if (f.has_closures) out.feature_normal = frame.n;
+                out.feature_albedo += feature_throughput * f.diffuse_albedo;
+                features_pending = false;
+            } else {
+                feature_throughput *= f.specular_albedo;
+            }
         }
         if (bounce > st.max_bounces || diffuse > st.diffuse_bounces || glossy > st.glossy_bounces ||
             transmission > st.transmission_bounces || transparent > st.transparent_bounces) {

@@ -32,6 +32,8 @@ struct Renderer::Impl {
     std::vector<float> depth;      // sums of planar depth of hitting samples
     std::vector<uint32_t> depth_n; // hitting samples
     std::vector<float> normal, albedo;
+    std::vector<float> feature_albedo, feature_normal;  // sums of Cycles' Denoising Data
+    Vec3f camera_x, camera_y, camera_z;  // Cycles' camera space (x right, y up, z forward) in world space
     std::vector<int> tile_samples;  // samples per pixel done in each tile
     int tiles_x = 1, tiles_y = 1;
 
@@ -115,6 +117,15 @@ Renderer::Renderer(std::shared_ptr<const Accel> accel, Camera camera, MaterialTa
         impl_->normal.assign(n * 3, 0.0f);
         impl_->albedo.assign(n * 3, 0.0f);
     }
+    if (settings_.integrator.denoising_features) {
+        impl_->feature_albedo.assign(n * 3, 0.0f);
+        impl_->feature_normal.assign(n * 3, 0.0f);
+        // Cycles' worldtocamera is the camera of the frame: here the middle of the shutter.
+        const Affine m = impl_->camera.transform_at(0.5f);
+        impl_->camera_x = normalize(m.column(0));
+        impl_->camera_y = normalize(m.column(1));
+        impl_->camera_z = -normalize(m.column(2));  // Blender cameras look down their -Z
+    }
 }
 
 Renderer::~Renderer() = default;
@@ -132,6 +143,7 @@ bool Renderer::render_pass(int count, double max_seconds) {
     const int tx = im.tiles_x, ntiles = im.tiles_x * im.tiles_y;
     const int s1 = round_end_;
     const bool aovs = settings_.aovs;
+    const bool features = settings_.integrator.denoising_features;
     const bool dof = im.camera.params().aperture_size > 0.0f;
     std::atomic<bool> started{false};
     im.arena.execute([&] {
@@ -188,6 +200,14 @@ bool Renderer::render_pass(int count, double max_seconds) {
                                     im.albedo[px * 3 + c] += ps.first_albedo[c];
                                 }
                             }
+                            if (features) {
+                                const Vec3f n = ps.feature_normal;
+                                const Vec3f nc(dot(n, im.camera_x), dot(n, im.camera_y), dot(n, im.camera_z));
+                                for (int c = 0; c < 3; ++c) {
+                                    im.feature_albedo[px * 3 + c] += ps.feature_albedo[c];
+                                    im.feature_normal[px * 3 + c] += nc[c];
+                                }
+                            }
                         }
                     }
                 }
@@ -236,6 +256,17 @@ RenderImages Renderer::resolve(bool with_aovs) const {
             for (int c = 0; c < 3; ++c) {
                 out.normal[i * 3 + c] = im.normal[i * 3 + c] * inv;
                 out.albedo[i * 3 + c] = im.albedo[i * 3 + c] * inv;
+            }
+        }
+    }
+    if (with_aovs && settings_.integrator.denoising_features) {
+        out.denoising_albedo.resize(n * 3);
+        out.denoising_normal.resize(n * 3);
+        for (size_t i = 0; i < n; ++i) {
+            const float inv = inv_samples(i);
+            for (int c = 0; c < 3; ++c) {
+                out.denoising_albedo[i * 3 + c] = im.feature_albedo[i * 3 + c] * inv;
+                out.denoising_normal[i * 3 + c] = im.feature_normal[i * 3 + c] * inv;
             }
         }
     }

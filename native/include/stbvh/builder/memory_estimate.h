@@ -24,12 +24,15 @@ size_t estimate_build_bytes(const Scene& scene, const BuildConfig& config);
 /// and resident during every build and render over the scene.
 size_t estimate_scene_bytes(const Scene& scene);
 
-/// Floats per pixel of a render's film: the sums (RGBA; with AOVs also depth, depth count, normal, albedo).
-inline constexpr size_t film_channels(bool aovs) { return aovs ? 12 : 4; }
+/// Floats per pixel of a render's film: the sums (RGBA; with AOVs also depth, depth count, normal, albedo;
+/// with the denoising features their albedo and normal).
+inline constexpr size_t film_channels(bool aovs, bool denoising_features = false) {
+    return (aovs ? 12 : 4) + (denoising_features ? 6 : 0);
+}
 /// Copies of the film alive at once: the sums, the resolved image and the array handed to Python.
 inline constexpr size_t kFilmCopies = 3;
 /// Bytes of a render's film: width * height * film_channels * kFilmCopies floats.
-size_t estimate_film_bytes(int width, int height, bool aovs);
+size_t estimate_film_bytes(int width, int height, bool aovs, bool denoising_features = false);
 
 /// Bytes per reference of estimate_build_bytes.
 inline constexpr size_t kEstimateBytesPerReference = 160;

@@ -30,6 +30,7 @@ struct IntegratorSettings {
     float clamp_indirect = 0.0f;  ///< Cycles `sample_clamp_indirect` (0 = off; Cycles' own default is 10)
     bool film_transparent = false;///< camera rays that miss give RGBA 0 instead of the world
     int rr_min_bounce = 3;        ///< Russian roulette from this bounce on
+    bool denoising_features = false;  ///< fill PathSample's Cycles Denoising Data (feature_albedo, feature_normal)
 };
 
 /// What one camera sample returns.
@@ -40,6 +41,13 @@ struct PathSample {
     Vec3f first_position;    ///< first hit position (when hit)
     Vec3f first_normal;      ///< first hit shading normal, facing the camera ray (when hit)
     Vec3f first_albedo;      ///< first hit diffuse albedo (when hit)
+    /// Cycles' Denoising Albedo (with IntegratorSettings::denoising_features): the diffuse-like albedo of
+    /// the first surface that is not mostly specular, times the specular albedos on the way to it,
+    /// plus the emission and world seen on that way (Cycles' film_write_emission_or_background_pass).
+    Vec3f feature_albedo;
+    /// Cycles' Denoising Normal before the camera transform: the world-space shading normal of that
+    /// surface (facing the ray); 0 when the path escaped or ended first, or the surface has no BSDF.
+    Vec3f feature_normal;
     uint32_t rays = 0;       ///< rays traced (closest hit + shadow)
 };
 

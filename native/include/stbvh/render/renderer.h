@@ -40,6 +40,11 @@ struct RenderImages {
     std::vector<float> depth;     ///< [h][w] mean planar camera depth of hitting samples (inf where none)
     std::vector<float> normal;    ///< [h][w][3] mean world-space normal of the first hits (facing the camera)
     std::vector<float> albedo;    ///< [h][w][3] mean first-hit albedo (0 for misses)
+    /// [h][w][3] Cycles' Denoising Albedo, mean over the samples (with integrator.denoising_features)
+    std::vector<float> denoising_albedo;
+    /// [h][w][3] Cycles' Denoising Normal, mean over the samples: camera space, x right, y up, z forward
+    /// (the camera in the middle of the shutter), so a surface facing the camera has z < 0
+    std::vector<float> denoising_normal;
 };
 
 /// A progressive render in progress.
@@ -65,7 +70,8 @@ class Renderer {
     double progress() const;
     /// Target samples per pixel.
     int samples_target() const { return settings_.samples; }
-    /// Resolve the film (mean of samples so far). `with_aovs` also fills the AOV images.
+    /// Resolve the film (mean of samples so far). `with_aovs` also fills the AOV images and the
+    /// denoising features (each when the settings asked for them).
     RenderImages resolve(bool with_aovs) const;
     /// Rays traced so far (camera, bounce and shadow rays).
     uint64_t rays_traced() const { return rays_.load(); }
