@@ -500,6 +500,9 @@ def camera_dof(cam_ob, cam_matrix):
             point = (m @ np.array(target.pose.bones[bone].matrix, dtype=np.float64).reshape(4, 4))[:3, 3]
         view = cam_matrix[:3, 2] / max(np.linalg.norm(cam_matrix[:3, 2]), 1e-30)
         out["focus_distance"] = float(abs(np.dot(view, cam_matrix[:3, 3] - point)))
+    # Blender allows a focus distance of 0 (the camera of its world and light preview scenes has it); the
+    # renderer needs > 0: a micrometre renders the same (with DOF on everything is out of focus, as Cycles)
+    out["focus_distance"] = max(out["focus_distance"], 1e-6)
     return out
 
 

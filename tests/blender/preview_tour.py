@@ -8,7 +8,9 @@ With STBVH chosen on the default scene and the cube's material red, it:
    closed) and lets Blender's preview job render it; screenshot ``material_red.png``;
 2. renders the icon previews of every material, world and light synchronously
    (``wm.previews_ensure``) and keeps their pixels;
-3. makes the material green and does both again (``material_green.png``);
+3. makes the material green, renders the icons again and takes ``material_green.png`` (the Material
+   tab's preview is not re-rendered by a colour set from Python: the test checks the icons for the
+   change), then renders the icons with Cycles for reference (``*_cycles.npy``);
 4. records every STBVH render (``is_preview``, samples, size, status, seconds) by wrapping
    ``stbvh_render.engine.render``, and how long window redraws take while a preview job runs
    (the UI must not block);
@@ -27,6 +29,7 @@ import bpy
 import numpy as np
 
 OUT = sys.argv[sys.argv.index("--") + 1]
+T0 = time.perf_counter()
 RESULT = {"errors": [], "renders": [], "icons": {}, "tab": {}, "redraw_ms": []}
 
 
@@ -62,12 +65,13 @@ def wrap_engine():
 
     def render(eng, depsgraph):
         t0 = time.perf_counter()
+        start = t0 - T0
         inner(eng, depsgraph)
         last = engine.LAST
         RESULT["renders"].append({
             "preview": bool(last.get("preview")), "status": last.get("status"), "error": last.get("error"),
             "size": last.get("size"), "samples": last.get("stats", {}).get("samples_target"),
-            "denoised": last.get("stats", {}).get("denoised"), "seconds": time.perf_counter() - t0,
+            "denoised": last.get("stats", {}).get("denoised"), "seconds": time.perf_counter() - t0, "start": start,
             "scene": depsgraph.scene.name, "motion_blur": depsgraph.scene.render.use_motion_blur,
             "reports": [m for lv, m in last.get("reports", []) if lv in ("WARNING", "ERROR")][:5]})
     engine.render = render
@@ -76,15 +80,29 @@ def wrap_engine():
 def set_colour(rgb):
     mat = bpy.data.materials["Material"]
     mat.node_tree.nodes["Principled BSDF"].inputs["Base Color"].default_value = (*rgb, 1.0)
+    mat.node_tree.update_tag()  # as an edit in the UI: the depsgraph re-evaluates, the previews are tagged
+    mat.update_tag()
+    for area in bpy.context.screen.areas:
+        area.tag_redraw()
+
+
+def cycles_icons():
+    """The same icons rendered by Cycles (the reference for the light preview's exposure)."""
+    bpy.context.scene.render.engine = "CYCLES"
+    bpy.ops.wm.previews_clear(id_type={"ALL"})
+    icon_pixels("cycles")
+    bpy.context.scene.render.engine = "STBVH"
 
 
 def open_preview_panel():
-    """STBVH_MATERIAL_PT_preview re-registered open (a test-side change of its default-closed state)."""
+    """STBVH_MATERIAL_PT_preview re-registered open (a test-side change of its default-closed state), and the
+    Surface panel after it, so the preview stays at the top of the tab."""
     from stbvh_render import ui
-    cls = ui.STBVH_MATERIAL_PT_preview
-    bpy.utils.unregister_class(cls)
-    cls.bl_options = set()
-    bpy.utils.register_class(cls)
+    for cls in (ui.STBVH_MATERIAL_PT_surface, ui.STBVH_MATERIAL_PT_preview):
+        bpy.utils.unregister_class(cls)
+    ui.STBVH_MATERIAL_PT_preview.bl_options = set()
+    for cls in (ui.STBVH_MATERIAL_PT_preview, ui.STBVH_MATERIAL_PT_surface):
+        bpy.utils.register_class(cls)
 
 
 def material_tab():
@@ -99,10 +117,14 @@ def material_tab():
 
 def measure_redraws():
     """Window redraws while Blender's preview job renders (the job runs beside the UI)."""
-    wm = bpy.context.window_manager
+    running = preview_job_running()
     RESULT["redraw_ms"].append(round(redraw(), 1))
-    RESULT.setdefault("job_running", []).append(bool(wm.is_interface_locked) if hasattr(wm, "is_interface_locked")
-                                                else None)
+    RESULT.setdefault("job_running", []).append(running)
+
+
+def measure_idle_redraws():
+    """Window redraws with no preview rendering (the baseline of measure_redraws: Xvfb draws in software)."""
+    RESULT.setdefault("idle_redraw_ms", []).append(round(redraw(), 1))
 
 
 def icon_pixels(tag):
@@ -114,7 +136,7 @@ def icon_pixels(tag):
         prv = idb.preview
         w, h = prv.image_size
         px = np.array(prv.image_pixels_float[:], np.float32).reshape(h, w, 4) if w * h else np.zeros((0, 0, 4))
-        np.save(os.path.join(OUT, "%s_%s.npy" % (coll.rna_type.identifier.lower(), tag)), px)
+        np.save(os.path.join(OUT, "%s_%s.npy" % (type(idb).__name__.lower(), tag)), px)
         RESULT["icons"]["%s/%s" % (name, tag)] = {"size": [w, h], "mean": px[..., :3].mean(axis=(0, 1)).tolist()
                                                   if px.size else None,
                                                   "std": float(px[..., :3].std()) if px.size else None}
@@ -131,16 +153,31 @@ bpy.context.scene.render.engine = "STBVH"
 guarded(wrap_engine)()
 guarded(open_preview_panel)()
 guarded(lambda: set_colour((0.8, 0.05, 0.05)))()
+def preview_job_running():
+    return bool(bpy.app.is_job_running("RENDER_PREVIEW"))
+
+
+def wait_for_previews():
+    """A step that repeats (0.5 s apart, at most 60 s) until Blender's preview job has finished."""
+    wait_for_previews.waited = getattr(wait_for_previews, "waited", 0) + 1
+    if preview_job_running() and wait_for_previews.waited < 120:
+        return "again"
+    wait_for_previews.waited = 0
+    return None
+
+
+# Fixed start times, far apart (the machine is slow and shared; the previous steps' renders must be done)
 steps = [
     (1.5, material_tab),
     (2.0, measure_redraws), (2.3, measure_redraws), (2.6, measure_redraws), (2.9, measure_redraws),
-    (7.0, lambda: shot("material_red")),
-    (7.5, lambda: icon_pixels("red")),
-    (9.0, lambda: set_colour((0.05, 0.7, 0.1))),
-    (9.2, redraw),
-    (14.0, lambda: shot("material_green")),
-    (14.5, lambda: icon_pixels("green")),
-    (16.0, finish),
+    (12.0, lambda: shot("material_red")),
+    (12.5, lambda: icon_pixels("red")),
+    (16.0, lambda: set_colour((0.05, 0.7, 0.1))),
+    (16.5, lambda: icon_pixels("green")),
+    (20.0, lambda: shot("material_green")),
+    (20.5, measure_idle_redraws), (20.8, measure_idle_redraws), (21.1, measure_idle_redraws),
+    (21.5, cycles_icons),
+    (25.0, finish),
 ]
 for t, f in steps:
     bpy.app.timers.register(guarded(lambda f=f: (f(), None)[1]), first_interval=t)
