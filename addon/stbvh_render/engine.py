@@ -11,6 +11,7 @@ import gc
 import hashlib
 import importlib
 import os
+import threading
 import time
 import traceback
 
@@ -569,8 +570,32 @@ def _fail_frame(engine, message):
             pass
 
 
+#: Preview renders one at a time: Blender's icon job, the Properties preview job and a synchronous
+#: wm.previews_ensure all render the one preview scene, and two exports of it at once free each other's
+#: evaluated meshes (a crash, seen under Xvfb). The wait releases the GIL; PREVIEW_WAIT_SECONDS bounds it.
+PREVIEW_LOCK = threading.Lock()
+PREVIEW_WAIT_SECONDS = 120.0
+
+
 def render(engine, depsgraph):
     """RenderEngine.render(): never raises; errors are reported and recorded in LAST."""
+    if not bool(getattr(engine, "is_preview", False)):
+        _render_guarded(engine, depsgraph)
+        return
+    if not PREVIEW_LOCK.acquire(timeout=PREVIEW_WAIT_SECONDS):
+        _reset_last()
+        LAST["status"] = "error"
+        LAST["error"] = "another preview render did not finish within %d s" % PREVIEW_WAIT_SECONDS
+        _fail_frame(engine, "STBVH: " + LAST["error"])
+        return
+    try:
+        _render_guarded(engine, depsgraph)
+    finally:
+        PREVIEW_LOCK.release()
+
+
+def _render_guarded(engine, depsgraph):
+    """render() of one frame: errors reported and recorded in LAST."""
     _reset_last()
     try:
         _render(engine, depsgraph)

@@ -30,6 +30,7 @@ def fresh_scene(res=(32, 24)):
         bpy.data.objects.remove(ob, do_unlink=True)
     scene.render.engine = "STBVH"
     scene.stbvh.use_denoising = False  # tests measure the renderer; the denoise tests switch it on
+    scene.stbvh.max_bounces = 4  # the default before issue 20 (now Cycles' 12): the tests' figures and times
     scene.render.resolution_x, scene.render.resolution_y = res
     scene.render.resolution_percentage = 100
     scene.render.use_motion_blur = True
