@@ -34,6 +34,9 @@ def _reset_last():
 _reset_last()
 
 
+#: The last preview render's outcome, in LAST's form (previews leave LAST to the final renders).
+LAST_PREVIEW = {}
+
 #: Test seam: a callable returning True makes the render behave as if Esc was pressed.
 TEST_BREAK = None
 
@@ -583,14 +586,19 @@ def render(engine, depsgraph):
         _render_guarded(engine, depsgraph)
         return
     if not PREVIEW_LOCK.acquire(timeout=PREVIEW_WAIT_SECONDS):
-        _reset_last()
-        LAST["status"] = "error"
-        LAST["error"] = "another preview render did not finish within %d s" % PREVIEW_WAIT_SECONDS
-        _fail_frame(engine, "STBVH: " + LAST["error"])
+        LAST_PREVIEW.clear()
+        LAST_PREVIEW.update(status="error", error="another preview render did not finish within %d s"
+                            % PREVIEW_WAIT_SECONDS)
+        _fail_frame(engine, "STBVH: " + LAST_PREVIEW["error"])
         return
+    final = dict(LAST)  # a preview (the Material tab re-renders at any time) leaves the final render's record
     try:
         _render_guarded(engine, depsgraph)
     finally:
+        LAST_PREVIEW.clear()
+        LAST_PREVIEW.update(LAST)
+        LAST.clear()
+        LAST.update(final)
         PREVIEW_LOCK.release()
 
 

@@ -26,8 +26,10 @@ TOLERANCE_UNITS = [
 class STBVHSceneSettings(bpy.types.PropertyGroup):
     """Render settings (Render properties → STBVH)."""
 
-    samples: IntProperty(name="Samples", description="Samples per pixel",
-                         default=16, min=1, soft_max=4096)
+    samples: IntProperty(name="Samples", description="Samples per pixel (the default, 128 with Denoise, takes "
+                                                     "about the time of Cycles' defaults; native/bench/"
+                                                     "bench_denoise_defaults.py)",
+                         default=128, min=1, soft_max=4096)
     max_bounces: IntProperty(name="Max Bounces", description="Total maximum number of bounces (Cycles' default: "
                              "12); the per-type limits are Cycles' own settings",
                              default=12, min=0, soft_max=32)

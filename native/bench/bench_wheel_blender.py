@@ -77,7 +77,7 @@ def truck_scene(turn_per_frame=math.radians(300)):
     sc.view_settings.view_transform = "Standard"
     sc.render.engine = "STBVH"
     sc.stbvh.use_denoising = False  # the renderer's own noise and time
-    sc.stbvh.max_bounces = 4  # the default the bench's figures were taken with (now Cycles' 12)
+    sc.stbvh.samples, sc.stbvh.max_bounces = 16, 4  # the defaults the bench's figures were taken with
     sc.frame_set(5)
     # the wheels fill the bottom 30% of the rows (Blender's rows are bottom-up)
     return sc, [bpy.data.objects["Wheels"], bpy.data.objects["Wheels.001"]], (0.0, 0.3)

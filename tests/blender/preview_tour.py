@@ -67,7 +67,7 @@ def wrap_engine():
         t0 = time.perf_counter()
         start = t0 - T0
         inner(eng, depsgraph)
-        last = engine.LAST
+        last = engine.LAST_PREVIEW if eng.is_preview else engine.LAST
         RESULT["renders"].append({
             "preview": bool(last.get("preview")), "status": last.get("status"), "error": last.get("error"),
             "size": last.get("size"), "samples": last.get("stats", {}).get("samples_target"),
