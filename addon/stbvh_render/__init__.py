@@ -28,17 +28,18 @@ from . import compat, operators, properties, ui  # noqa: E402
 
 
 class STBVHRenderEngine(bpy.types.RenderEngine):
-    """Final renders (F12 and -E STBVH) and the Rendered viewport (``viewport.py``); Material Preview
-    shading stays with EEVEE (``bl_use_eevee_viewport``).
+    """Final renders (F12 and -E STBVH), the Rendered viewport (``viewport.py``) and the material,
+    world and light previews (``bl_use_preview``: ``is_preview`` renders of Blender's preview scene,
+    few samples, no motion blur); Material Preview shading stays with EEVEE (``bl_use_eevee_viewport``).
 
-    No material preview renders (``bl_use_preview`` off); Blender's Shader Editor edits the
-    material, world and light node trees (``bl_use_shading_nodes_custom`` off). Viewport, preview and
-    final renders are separate instances: the viewport's state lives on its own instance.
+    Blender's Shader Editor edits the material, world and light node trees
+    (``bl_use_shading_nodes_custom`` off). Viewport, preview and final renders are separate
+    instances: the viewport's state lives on its own instance.
     """
 
     bl_idname = "STBVH"
     bl_label = "STBVH"
-    bl_use_preview = False
+    bl_use_preview = True
     bl_use_postprocess = True
     bl_use_eevee_viewport = True
     bl_use_shading_nodes_custom = False

@@ -224,18 +224,50 @@ def steps_summary(ex, limit=8):
     return line
 
 
+#: The per-class bounce limits the integrator honours: (renderer setting, Cycles' scene.cycles property).
+#: Cycles' Volume Bounces is not among them (no volumes).
+BOUNCE_LIMITS = (("diffuse_bounces", "diffuse_bounces"), ("glossy_bounces", "glossy_bounces"),
+                 ("transmission_bounces", "transmission_bounces"),
+                 ("transparent_bounces", "transparent_max_bounces"))
+#: Cycles' defaults for them (3.4 and 4.5 alike), used when the Cycles add-on is disabled.
+CYCLES_BOUNCE_DEFAULTS = {"diffuse_bounces": 4, "glossy_bounces": 4, "transmission_bounces": 12,
+                          "transparent_max_bounces": 8}
+
+
 def render_settings(scene, view_layer=None):
     """The render settings of the scene (STBVH's, Cycles' bounce limits, the film) for the renderer."""
     s = scene.stbvh
     out = {"samples": int(s.samples), "max_bounces": int(s.max_bounces), "seed": int(s.seed),
            "threads": int(s.threads), "texture_differentials": bool(s.texture_differentials)}
     cy = getattr(scene, "cycles", None)  # Cycles' per-class bounce limits, when its add-on is enabled
-    for ours, theirs in (("diffuse_bounces", "diffuse_bounces"), ("glossy_bounces", "glossy_bounces"),
-                         ("transmission_bounces", "transmission_bounces"),
-                         ("transparent_bounces", "transparent_max_bounces")):
+    for ours, theirs in BOUNCE_LIMITS:
         if cy is not None and hasattr(cy, theirs):
             out[ours] = int(getattr(cy, theirs))
+        else:  # without the Cycles add-on: Cycles' defaults
+            out[ours] = CYCLES_BOUNCE_DEFAULTS[theirs]
     out.update(film_settings(scene))
     if view_layer is not None:
         out["aovs"] = bool(view_layer.use_pass_z or view_layer.use_pass_normal)
+        out["denoising_features"] = bool(getattr(s, "use_denoising", False) or denoising_passes(view_layer))
     return out
+
+
+#: Samples of material, world and light previews. Blender's preview scene is its own (preview.blend), so
+#: the artist's scene.stbvh settings do not reach it; Cycles' preview renders also take theirs from it.
+PREVIEW_SAMPLES = 16
+#: Previews are denoised when OIDN loads, as Cycles' previews are.
+PREVIEW_DENOISE = True
+
+
+def preview_settings(settings):
+    """The render settings of an ``is_preview`` render: PREVIEW_SAMPLES samples, the Cycles bounces, the
+    denoising guides when PREVIEW_DENOISE, short progressive passes so a cancel (Blender restarting the
+    preview after an edit) stops the render quickly."""
+    return {"samples": PREVIEW_SAMPLES, "max_bounces": min(int(settings.get("max_bounces", 12)), 12),
+            "denoising_features": PREVIEW_DENOISE, "pass_seconds": 0.05}
+
+
+def denoising_passes(view_layer):
+    """True when the view layer asks for Cycles' Denoising Data passes (its own switch, when Cycles is enabled)."""
+    cy = getattr(view_layer, "cycles", None)
+    return bool(cy is not None and getattr(cy, "denoising_store_passes", False))
