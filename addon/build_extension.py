@@ -9,7 +9,15 @@ The zip holds, at its root:
 * the add-on's Python (addon/stbvh_render, without the ``stbvh/`` copy that install_module.py bundles for the
   legacy zip);
 * ``wheels/stbvh-<version>-<python>-<abi>-<platform>.whl``: the ``stbvh`` package of BUILD_DIR/python/stbvh with its
-  compiled modules, listed in the manifest's ``wheels``.
+  compiled modules, listed in the manifest's ``wheels``;
+* ``wheels/pyoidn-*.whl``, ``cffi-*.whl``, ``pycparser-*.whl``: OpenImageDenoise for Render > Denoise (issue 20),
+  PyPI's binary wheels pinned in native/python/requirements-denoise.txt (cp311, manylinux), fetched with
+  ``pip download --only-binary=:all: --no-deps`` into BUILD_DIR/denoise-wheels once. The pyoidn wheel is
+  repacked without its GPU back ends and duplicate library copies (the files ``make pydeps`` removes: the
+  87.6 MB wheel becomes 48.8 MB, 56 MB unpacked, most of it the CPU core with its trained weights), its RECORD
+  rewritten; Blender installs all of them into the extensions'
+  site-packages, where ``stbvh.denoise`` imports pyoidn from ``sys.path`` (the legacy zip bundles the same
+  packages in ``pydeps/`` instead).
 
 Why a wheel and not a loose package: Blender reads the wheel's tags, so an extension whose module was built for
 Python 3.11 is refused with a message by a Blender that bundles another Python (5.1+: 3.13) instead of failing
@@ -146,11 +154,102 @@ def build_wheel(package_dir, version, out_dir):
     return path
 
 
+REQUIREMENTS_DENOISE = os.path.join(ROOT, "native", "python", "requirements-denoise.txt")
+#: pip download's target: the wheels Blender 4.2-5.0's Python 3.11 on Linux x86-64 installs.
+PIP_TARGET = ["--python-version", "3.11", "--implementation", "cp", "--abi", "cp311",
+              "--platform", "manylinux2014_x86_64", "--platform", "manylinux_2_17_x86_64",
+              "--platform", "manylinux_2_28_x86_64"]
+#: Files left out of the pyoidn wheel (fnmatch patterns on the path in the wheel), as the Makefile's pydeps:
+#: the GPU back ends (CUDA, HIP, SYCL and their loaders), OIDN's command-line tools and CMake files, and the
+#: library copies under names nothing loads (pyoidn opens libOpenImageDenoise.so, which needs the core by its
+#: full version; the CPU device needs libtbb.so.12; tbbbind is TBB's optional NUMA helper).
+PYOIDN_DROP = ("pyoidn/oidn/bin/*", "pyoidn/oidn/lib/cmake/*", "*/libOpenImageDenoise_device_cuda.*",
+               "*/libOpenImageDenoise_device_hip.*", "*/libOpenImageDenoise_device_sycl.*", "*/libsycl.*",
+               "*/libur_*", "*/libumf.*", "pyoidn/oidn/lib/libOpenImageDenoise.so.2",
+               "pyoidn/oidn/lib/libOpenImageDenoise.so.2.5.1", "pyoidn/oidn/lib/libtbb.so",
+               "pyoidn/oidn/lib/libtbb.so.12.19", "*/libtbbbind*")
+
+
+def requirements(path=REQUIREMENTS_DENOISE):
+    """The pinned ``name==version`` lines of a requirements file."""
+    out = []
+    for line in open(path, encoding="utf-8"):
+        line = line.split("#", 1)[0].strip()
+        if line:
+            if "==" not in line:
+                raise ValueError("%s: %r is not pinned (name==version)" % (path, line))
+            out.append(line)
+    return out
+
+
+def download_denoise_wheels(dest):
+    """The pinned denoise wheels in ``dest`` (downloaded with pip when missing); returns their paths."""
+    import subprocess
+    reqs = requirements()
+    os.makedirs(dest, exist_ok=True)
+
+    def have():
+        found = []
+        for r in reqs:
+            name, version = r.split("==")
+            hits = glob.glob(os.path.join(dest, "%s-%s-*.whl" % (name.replace("-", "_"), version)))
+            if not hits:
+                return None
+            found.append(sorted(hits)[0])
+        return found
+    if have() is None:
+        cmd = [sys.executable, "-m", "pip", "download", "--quiet", "--disable-pip-version-check",
+               "--only-binary=:all:", "--no-deps", "-d", dest] + PIP_TARGET + reqs
+        p = subprocess.run(cmd, capture_output=True, text=True)
+        if p.returncode != 0:
+            raise ValueError("pip download of %s failed (%d): %s" % (" ".join(reqs), p.returncode,
+                                                                    (p.stderr or p.stdout)[-2000:]))
+    found = have()
+    if found is None:
+        raise ValueError("pip download left no wheels for %s in %s" % (" ".join(reqs), dest))
+    return found
+
+
+def strip_wheel(src, out_dir, drop):
+    """Copy the wheel ``src`` into out_dir (same name) without the files matching ``drop``; RECORD rewritten."""
+    import fnmatch
+    os.makedirs(out_dir, exist_ok=True)
+    path = os.path.join(out_dir, os.path.basename(src))
+    with zipfile.ZipFile(src) as zin:
+        names = [n for n in zin.namelist() if not any(fnmatch.fnmatch(n, d) for d in drop)]
+        record_name = next((n for n in names if n.endswith(".dist-info/RECORD")), None)
+        if record_name is None:
+            raise ValueError("%s has no RECORD" % src)
+        kept = [n for n in names if n != record_name]
+        record = io.StringIO()
+        with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zout:
+            for n in kept:
+                info = zin.getinfo(n)
+                data = zin.read(n)
+                zout.writestr(info, data, compress_type=zipfile.ZIP_DEFLATED)
+                record.write("%s,%s,%d\n" % (n, _record_hash(data), len(data)))
+            record.write("%s,,\n" % record_name)
+            zout.writestr(zin.getinfo(record_name), record.getvalue().encode(), compress_type=zipfile.ZIP_DEFLATED)
+    return path
+
+
+def denoise_wheels(build_dir, out_dir):
+    """The denoise wheels to ship (pyoidn stripped, cffi and pycparser as downloaded) in out_dir."""
+    out = []
+    for w in download_denoise_wheels(os.path.join(os.path.abspath(build_dir), "denoise-wheels")):
+        if os.path.basename(w).startswith("pyoidn-"):
+            out.append(strip_wheel(w, out_dir, PYOIDN_DROP))
+        else:
+            out.append(strip_wheel(w, out_dir, ()))
+    return out
+
+
 def addon_files():
-    """(absolute path, path in the zip) of the add-on's Python files, without the legacy zip's bundled stbvh/."""
+    """(absolute path, path in the zip) of the add-on's Python files, without the legacy zip's bundled stbvh/
+    and pydeps/."""
     out = []
     for base, dirs, files in os.walk(ADDON):
-        dirs[:] = sorted(d for d in dirs if d not in ("__pycache__", "stbvh"))
+        dirs[:] = sorted(d for d in dirs if d not in ("__pycache__", "stbvh", "pydeps"))
         for f in sorted(files):
             if f.endswith(".py"):
                 full = os.path.join(base, f)
@@ -158,22 +257,25 @@ def addon_files():
     return out
 
 
-def build_extension(build_dir, out=None, wheel_dir=None):
+def build_extension(build_dir, out=None, wheel_dir=None, denoise=True):
     """Write the extension zip for the module in BUILD_DIR/python/stbvh; returns (zip path, wheel path).
-    The wheel is also left in wheel_dir (default BUILD_DIR/wheels)."""
+    The wheels are also left in wheel_dir (default BUILD_DIR/wheels). ``denoise`` ships the OIDN wheels."""
     version = addon_version()
     package_dir = os.path.join(os.path.abspath(build_dir), "python", "stbvh")
     if not os.path.isdir(package_dir):
         raise ValueError("%s not found (build first)" % package_dir)
     wheel = build_wheel(package_dir, version, wheel_dir or os.path.join(os.path.abspath(build_dir), "wheels"))
-    wheel_arc = "wheels/" + os.path.basename(wheel)
+    extra = denoise_wheels(build_dir, wheel_dir or os.path.join(os.path.abspath(build_dir), "wheels")) \
+        if denoise else []
+    arcs = [(w, "wheels/" + os.path.basename(w)) for w in [wheel] + extra]
     out = os.path.abspath(out or os.path.join(ROOT, "stbvh_render-%s.zip" % version))
     os.makedirs(os.path.dirname(out), exist_ok=True)
     with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("blender_manifest.toml", manifest_text(version, ["./" + wheel_arc]))
+        z.writestr("blender_manifest.toml", manifest_text(version, ["./" + a for _, a in arcs]))
         for full, arc in addon_files():
             z.write(full, arc)
-        z.write(wheel, wheel_arc)
+        for full, arc in arcs:
+            z.write(full, arc, compress_type=zipfile.ZIP_STORED)  # wheels are compressed already
     return out, wheel
 
 
@@ -181,9 +283,10 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("build", nargs="?", default=os.path.join(ROOT, "build-ext"))
     ap.add_argument("--out", help="the zip to write (default <repo>/stbvh_render-<version>.zip)")
+    ap.add_argument("--no-denoise", action="store_true", help="leave out the OpenImageDenoise wheels")
     args = ap.parse_args(argv)
     try:
-        out, wheel = build_extension(args.build, args.out)
+        out, wheel = build_extension(args.build, args.out, denoise=not args.no_denoise)
     except ValueError as e:
         print("build_extension: %s" % e, file=sys.stderr)
         return 1

@@ -133,6 +133,25 @@ def render_cycles(scene, out_dir):
     return seconds
 
 
+def denoise_session(scene, out_dir, seed, engine):
+    """Render again with Render > Denoise on to OUT/denoised.npy: where pyoidn was imported from, whether the
+    image was denoised, the warnings."""
+    import stbvh
+    out = {"denoise_unavailable": stbvh.denoise.unavailable_reason()}
+    pyoidn = sys.modules.get("pyoidn")
+    out["pyoidn_file"] = getattr(pyoidn, "__file__", None)
+    out["cffi_backend_file"] = getattr(sys.modules.get("_cffi_backend"), "__file__", None)
+    scene.stbvh.use_denoising = True
+    try:
+        out["denoise_render_seconds"] = render_stbvh(scene, out_dir, "denoised", seed)
+    finally:
+        scene.stbvh.use_denoising = False
+    out["denoised"] = engine.LAST.get("stats", {}).get("denoised")
+    out["denoise_seconds"] = engine.LAST.get("stats", {}).get("denoise_seconds")
+    out["denoise_warnings"] = [m for lv, m in engine.LAST.get("reports", []) if lv == "WARNING"]
+    return out
+
+
 def main(argv):
     ap = argparse.ArgumentParser()
     ap.add_argument("--zip")
@@ -143,6 +162,8 @@ def main(argv):
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--frame", type=int, default=12)
     ap.add_argument("--model", help="a glTF model to render instead of the demo scene")
+    ap.add_argument("--denoise", action="store_true",
+                    help="then render again with Render > Denoise on (OUT/denoised.npy): OIDN from the install")
     ap.add_argument("--then-cycles", action="store_true",
                     help="then render with Cycles (EXR through Blender's OIIO) and STBVH again: must be equal")
     args = ap.parse_args(argv)
@@ -178,6 +199,8 @@ def main(argv):
         info["again_max_abs_diff"] = float(np.abs(first - again).max())
         info["cycles_mean"] = float(np.load(os.path.join(args.out, "cycles.npy"))[..., :3].mean())
     engine = sys.modules[info["addon"] + ".engine"]
+    if args.denoise:
+        info.update(denoise_session(scene, args.out, args.seed, engine))
     info["status"] = engine.LAST.get("status")
     info["error"] = engine.LAST.get("error")
     info["steps"] = engine.LAST.get("steps")

@@ -13,6 +13,7 @@ import json
 import os
 import subprocess
 import sys
+import zipfile
 
 import bpy
 import numpy as np
@@ -73,11 +74,11 @@ def extension_run(tmp_path_factory):
            "BLENDER_USER_EXTENSIONS": str(user / "extensions")}
     out = tmp / "render"
     out.mkdir()
-    info = _session(["--zip", zip_path], str(out), env, drop_pythonpath=True)
+    info = _session(["--zip", zip_path, "--denoise"], str(out), env, drop_pythonpath=True)
     sys.__stderr__.write("test_extension: module from %s, wheel %s, zip %d bytes; %s\n" % (
         build_dir, os.path.basename(wheel), os.path.getsize(zip_path),
         {k: info[k] for k in ("install_seconds", "import_seconds", "render_seconds")}))
-    return {"info": info, "user": str(user), "out": str(out), "build_dir": build_dir}
+    return {"info": info, "user": str(user), "out": str(out), "build_dir": build_dir, "zip": zip_path}
 
 
 def test_extension_validates_installs_and_renders(extension_run):
@@ -106,3 +107,26 @@ def test_extension_render_equals_development_build(extension_run, tmp_path):
     sys.__stderr__.write("test_extension: dev module %s, extension module from %s: max |diff| %g\n" % (
         dev_python, extension_run["build_dir"], float(np.abs(dev - ext).max())))
     np.testing.assert_array_equal(ext, dev)
+
+
+def test_extension_denoises_with_its_own_oidn(extension_run):
+    """Render > Denoise in the extension install: pyoidn (and cffi) come from the wheels Blender installed in the
+    user's extension site-packages, the render is denoised with no warning, and denoising changes the image."""
+    info = extension_run["info"]
+    with zipfile.ZipFile(extension_run["zip"]) as z:
+        wheels = sorted(n for n in z.namelist() if n.startswith("wheels/"))
+    sys.__stderr__.write("test_extension: zip %d bytes, wheels %s; denoise: %s\n" % (
+        os.path.getsize(extension_run["zip"]), [w[7:] for w in wheels],
+        {k: info.get(k) for k in ("denoised", "denoise_seconds", "pyoidn_file", "denoise_unavailable",
+                                  "denoise_warnings")}))
+    assert any(w.startswith("wheels/pyoidn-") for w in wheels), wheels
+    assert info["denoise_unavailable"] is None, info["denoise_unavailable"]
+    assert info["denoised"] is True, info["denoise_warnings"]
+    assert not info["denoise_warnings"], info["denoise_warnings"]
+    assert info["pyoidn_file"].startswith(extension_run["user"]), info["pyoidn_file"]
+    noisy = np.load(os.path.join(extension_run["out"], "render.npy"))
+    clean = np.load(os.path.join(extension_run["out"], "denoised.npy"))
+    assert clean.shape == noisy.shape and np.isfinite(clean).all()
+    assert float(np.abs(clean - noisy)[..., :3].mean()) > 1e-3  # OIDN ran: the 8-sample image changed
+    # denoising keeps the exposure: the mean within 5 % of the noisy one
+    assert abs(float(clean[..., :3].mean()) / float(noisy[..., :3].mean()) - 1.0) < 0.05

@@ -34,9 +34,10 @@ def module_name(path, root=ADDON):
 
 
 def modules(root=ADDON):
-    """{module name: path} of every .py file of the add-on (the bundled ``stbvh`` copy excluded)."""
+    """{module name: path} of every .py file of the add-on (the bundled ``stbvh`` and ``pydeps`` copies
+    excluded)."""
     return {module_name(p, root): p for p in sorted(root.rglob("*.py"))
-            if "stbvh" not in p.relative_to(root).parts[:-1] and "__pycache__" not in p.parts}
+            if not {"stbvh", "pydeps"} & set(p.relative_to(root).parts[:-1]) and "__pycache__" not in p.parts}
 
 
 def imports(name, path, known):
