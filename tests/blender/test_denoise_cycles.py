@@ -36,7 +36,8 @@ def _engine():
 
 
 def _denoise_module():
-    return _engine().import_stbvh().denoise
+    from stbvh_render import native
+    return native.import_stbvh().denoise
 
 
 def oidn_loads():
