@@ -179,9 +179,31 @@ def light_exposure(la):
 
 
 def light_normalize(la):
-    """Whether an area light's power is normalised by its size (``Light.normalize``, 4.2+; False makes a
-    larger light emit more); 3.4 always normalises (True)."""
+    """Whether a light's power is normalised by its size (``Light.normalize``, 4.2+; False makes a larger
+    light emit more); 3.4 always normalises (True)."""
     return bool(getattr(la, "normalize", True))
+
+
+def light_convention():
+    """The light model of the running Blender's Cycles, as STBVH's light dicts name it: ``"cycles-3.4"``
+    for Blender 3.x (spot x cos, area radiance P/(4A), the sun a disk of tan(angle/2)), ``"cycles-4"``
+    for 4.0+ (spot without the cos, area P/(piA), the sun a cone normalised to its strength, sphere
+    point lights); stbvh/rendering.py's docstring has the formulas."""
+    return "cycles-4" if blender_version() >= (4, 0, 0) else "cycles-3.4"
+
+
+def light_is_sphere(la):
+    """Whether a point/spot light is a sphere (Cycles 4.x ``is_sphere``: ``Light.use_soft_falloff`` off,
+    4.0+); False in 3.4, which has only the disk that faces the shading point."""
+    return la.type in ("POINT", "SPOT") and not bool(getattr(la, "use_soft_falloff", True))
+
+
+def light_temperature_color(la):
+    """The light's blackbody tint (``Light.use_temperature`` and ``temperature_color``, 4.5+; Cycles
+    multiplies the colour by it); (1, 1, 1) where it is off or does not exist."""
+    if not bool(getattr(la, "use_temperature", False)):
+        return (1.0, 1.0, 1.0)
+    return tuple(float(c) for c in la.temperature_color)[:3]
 
 
 # ---------------------------------------------------------------------------
@@ -205,6 +227,32 @@ def mix_factor_mode(node):
     """The factor mode of a Mix node (``ShaderNodeMix``, 3.4+, type ``MIX``; UNIFORM or NON_UNIFORM for
     vectors); the legacy ``MIX_RGB`` node has none (UNIFORM)."""
     return getattr(node, "factor_mode", "UNIFORM")
+
+
+def tilts_diffuse_normals():
+    """Whether Cycles tilts the shading normal of diffuse closures where the view's mirror direction would
+    go below the surface: 3.x applies ``ensure_valid_reflection`` to every closure's normal (bumped, normal
+    mapped or smooth); 4.0+ only to specular ones (``maybe_ensure_valid_specular_reflection`` in
+    ``svm/closure.h``; diffuse keeps ``N``)."""
+    return blender_version() < (4, 0, 0)
+
+
+def microfacet_bump_shadowing():
+    """Whether Cycles shades diffuse closures under a Normal Map / Bump with the microfacet-based bump
+    shadowing term (Conty Estevez et al. 2019, ``bump_shadowing_term(sd, sc, I, is_eval)`` in
+    ``kernel/closure/bsdf.h``): measured in 4.5 (a tilted normal under a uniform world renders 0.6799, the
+    term's integral 0.6799; Chiang's gives 0.6463); 3.x uses Chiang et al. 2019's term. 4.0-4.4 are not
+    measured and are taken as 4.5."""
+    return blender_version() >= (4, 0, 0)
+
+
+def bump_filter_width(node):
+    """The Bump node's filter width: the fraction of the ray differential its height is offset by for the
+    finite differences. 4.3+ has a "Filter Width" input (default 0.1; Cycles evaluates the height at
+    P + width·dP and divides by it, ``svm_node_set_bump``/``svm_node_bump_P_dx``); 3.x has none and offsets
+    by the whole differential (1.0)."""
+    sock = node.inputs.get("Filter Width")
+    return float(sock.default_value) if sock is not None else 1.0
 
 
 #: Node types that are the same node in the versions (legacy 3.x type, 3.3+ type).

@@ -151,6 +151,9 @@ def renderer_inputs(ex):
              "color": [float(c) for c in la["color"]], "energy": la["energy"],
              "matrix": np.asarray(la["matrix"], np.float64).tolist(),
              "visible_camera": bool(la.get("visible_camera", False)) and la["type"] != "SUN"}
+        for key in ("convention", "normalize", "sphere"):  # Cycles' light model (3.4 or 4.x)
+            if key in la:
+                d[key] = la[key]
         if la["type"] == "SUN":
             d["angle"] = la["angle"]
         elif la["type"] in ("POINT", "SPOT"):
@@ -172,6 +175,8 @@ def renderer_inputs(ex):
         "filter": s.get("filter", "blackman_harris"), "filter_width": float(s.get("filter_width", 1.5)),
         "shutter_curve": s.get("shutter_curve"),
         "film_transparent": bool(s.get("film_transparent", False)),
+        "tilt_diffuse_normals": bool(s.get("tilt_diffuse_normals", True)),
+        "microfacet_bump_shadowing": bool(s.get("microfacet_bump_shadowing", False)),
         "shadow_terminator_geometry_offset": float(s.get("shadow_terminator_geometry_offset", 0.0)),
         "aovs": bool(s.get("aovs", False)),
         "denoising_features": bool(s.get("denoising_features", False)),

@@ -19,7 +19,7 @@ namespace {
 using FloatArray = py::array_t<float, py::array::c_style | py::array::forcecast>;
 
 /// Floats per packed light row (layout documented in rendering.py, `_LIGHT_FIELDS`).
-constexpr int kLightRow = 22;
+constexpr int kLightRow = 34;
 
 [[noreturn]] void fail(const std::string& msg) { throw py::value_error(msg); }
 
@@ -270,6 +270,12 @@ std::vector<render::Light> read_lights(const FloatArray& rows) {
         l.angle = r[19];
         l.spread = r[20];
         l.visible_camera = r[21] != 0.0f;
+        l.cycles4 = r[22] != 0.0f;
+        l.sphere = r[23] != 0.0f;
+        l.normalize = r[24] != 0.0f;
+        for (int k = 0; k < 9; ++k) l.spot_inverse[k] = r[25 + k];
+        for (float x : l.spot_inverse)
+            if (!std::isfinite(x)) fail("lights[" + std::to_string(i) + "]: the spot's inverse matrix must be finite");
         out.push_back(l);
     }
     return out;
@@ -377,6 +383,8 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
     s.integrator.clamp_direct = get<float>(settings, "clamp_direct");
     s.integrator.clamp_indirect = get<float>(settings, "clamp_indirect");
     s.integrator.film_transparent = get<bool>(settings, "film_transparent");
+    s.integrator.tilt_diffuse_normals = get<bool>(settings, "tilt_diffuse_normals");
+    s.integrator.microfacet_bump_shadowing = get<bool>(settings, "microfacet_bump_shadowing");
     s.integrator.terminator_offset = get<float>(settings, "shadow_terminator_geometry_offset");
     const double pass_seconds = get<double>(settings, "pass_seconds");
     s.rolling_shutter = get<bool>(settings, "rolling_shutter");

@@ -12,6 +12,10 @@ VERSION = tuple(bpy.app.version)
 PRINCIPLED_V2 = VERSION >= (4, 0, 0)
 #: 4.1 removed Mesh.use_auto_smooth and calc_normals_split (custom normals always apply; corner_normals).
 NO_AUTO_SMOOTH = VERSION >= (4, 1, 0)
+#: Cycles 4.x samples rough GGX refraction with far less variance than 3.4 (a rough glass sphere on a textured
+#: floor: seed-to-seed RMSE 0.046 in 4.5, 0.074 in 3.4; STBVH 0.105 in both), so "RMSE within 2x Cycles'
+#: own noise" measures STBVH's noise there, not a bias.
+LOW_NOISE_ROUGH_REFRACTION = VERSION >= (4, 0, 0)
 
 # Principled v1 input names and their v2 names (4.0 renamed them; the values keep their meaning for these
 # tests: both engines read the same node, so a comparison holds in either version).
@@ -25,6 +29,10 @@ _PRINCIPLED_V2_NAMES = {
     "Sheen": "Sheen Weight",
     "Transmission": "Transmission Weight",
 }
+
+
+#: The sheen-like BSDF node: 3.x's Velvet BSDF; 4.0 replaced it by the Sheen BSDF (same idname family).
+SHEEN_BSDF_NODE = "ShaderNodeBsdfSheen" if VERSION >= (4, 0, 0) else "ShaderNodeBsdfVelvet"
 
 
 def principled_input(node, name):
@@ -96,3 +104,70 @@ def use_multilayer_exr(image_settings):
     if hasattr(image_settings, "media_type"):
         image_settings.media_type = "MULTI_LAYER_IMAGE"
     image_settings.file_format = "OPEN_EXR_MULTILAYER"
+
+
+def diffuse_material(name, color):
+    """A material of one Diffuse BSDF of `color` (5.0 deprecated node-less materials; this works in all)."""
+    mat = bpy.data.materials.new(name)
+    if not mat.node_tree:
+        mat.use_nodes = True
+    nodes = mat.node_tree.nodes
+    for n in list(nodes):
+        nodes.remove(n)
+    bsdf, out = nodes.new("ShaderNodeBsdfDiffuse"), nodes.new("ShaderNodeOutputMaterial")
+    bsdf.inputs["Color"].default_value = (*color, 1.0)
+    mat.node_tree.links.new(bsdf.outputs["BSDF"], out.inputs["Surface"])
+    return mat
+
+
+def plain_world(name, color, strength=1.0):
+    """A world of one Background of `color` (5.0 deprecated node-less worlds; this works in all)."""
+    world = bpy.data.worlds.new(name)
+    if not world.node_tree:
+        world.use_nodes = True
+    bg = next(n for n in world.node_tree.nodes if n.type == "BACKGROUND")
+    bg.inputs["Color"].default_value = (*color, 1.0)
+    bg.inputs["Strength"].default_value = strength
+    return world
+
+
+def light_model(light):
+    """The light-dict keys of STBVH's renderer that say which Cycles light model to follow, for a Blender
+    light in this Blender: 3.x is Cycles 3.4's (the renderer's default, no keys); 4.0+ is Cycles 4.x's
+    ("convention": "cycles-4", with Normalize (4.2+) and, for point and spot lights, the sphere that Soft
+    Falloff off (4.0+) makes). The add-on's own version of this is stbvh_render.compat.light_convention."""
+    if VERSION < (4, 0, 0):
+        return {}
+    d = {"convention": "cycles-4", "normalize": bool(getattr(light, "normalize", True))}
+    if light.type in ("POINT", "SPOT"):
+        d["sphere"] = not bool(getattr(light, "use_soft_falloff", True))
+    return d
+
+
+def composite_pass(scene, pass_name):
+    """Route the Render Layers' ``pass_name`` to the compositor's output; returns a function that undoes it.
+    3.4/4.x: the scene's own node tree (use_nodes) into a Composite node; 5.0 removed Scene.node_tree and the
+    Composite node: a compositor node group (scene.compositing_node_group) into its Group Output."""
+    if hasattr(scene, "compositing_node_group"):
+        tree = bpy.data.node_groups.new("STBVH test composite", "CompositorNodeTree")
+        tree.interface.new_socket("Image", in_out="OUTPUT", socket_type="NodeSocketColor")
+        rl = tree.nodes.new("CompositorNodeRLayers")
+        out = tree.nodes.new("NodeGroupOutput")
+        tree.links.new(rl.outputs[pass_name], out.inputs[0])
+        previous = scene.compositing_node_group
+        scene.compositing_node_group = tree
+
+        def undo():
+            scene.compositing_node_group = previous
+            bpy.data.node_groups.remove(tree)
+        return undo
+    scene.use_nodes = True
+    nt = scene.node_tree
+    nt.nodes.clear()
+    rl = nt.nodes.new("CompositorNodeRLayers")
+    comp = nt.nodes.new("CompositorNodeComposite")
+    nt.links.new(rl.outputs[pass_name], comp.inputs["Image"])
+
+    def undo():
+        scene.use_nodes = False
+    return undo

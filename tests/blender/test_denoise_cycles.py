@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 
 import addon_testlib as lib
+import blender_versions
 import scene_lib
 
 RES = (64, 48)
@@ -234,17 +235,12 @@ def cycles_pass(sc, path, pass_name, samples):
     """A Cycles pass through the compositor (Render Layers -> Composite), as float EXR."""
     c = lib.cycles_recipe(sc, samples, 0)
     c.use_denoising = False
-    sc.use_nodes = True
-    nt = sc.node_tree
-    nt.nodes.clear()
-    rl = nt.nodes.new("CompositorNodeRLayers")
-    comp = nt.nodes.new("CompositorNodeComposite")
-    nt.links.new(rl.outputs[pass_name], comp.inputs["Image"])
+    undo = blender_versions.composite_pass(sc, pass_name)
     sc.render.use_compositing = True
     try:
         return render_exr(sc, path)
     finally:
-        sc.use_nodes = False
+        undo()
 
 
 def test_denoising_passes_against_cycles(scene, tmp_path):

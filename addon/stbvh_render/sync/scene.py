@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from .. import errors
+from .. import compat, errors
 from ..motion import sampler as motion_sampler
 from ..motion import times as motion_times
 from . import camera as camera_sync
@@ -246,6 +246,8 @@ def render_settings(scene, view_layer=None):
         else:  # without the Cycles add-on: Cycles' defaults
             out[ours] = CYCLES_BOUNCE_DEFAULTS[theirs]
     out.update(film_settings(scene))
+    out["tilt_diffuse_normals"] = compat.tilts_diffuse_normals()
+    out["microfacet_bump_shadowing"] = compat.microfacet_bump_shadowing()
     if view_layer is not None:
         out["aovs"] = bool(view_layer.use_pass_z or view_layer.use_pass_normal)
         out["denoising_features"] = bool(getattr(s, "use_denoising", False) or denoising_passes(view_layer))

@@ -127,9 +127,21 @@ lights). Without a matrix: ``"position"`` [3], ``"direction"`` [3] (where the li
 and for area lights an optional ``"axis_x"`` [3] (local X, default any perpendicular). ``"color"``
 defaults to white; ``"energy"`` defaults to 10 W (sun: 1 W/m²), as ``bpy.data.lights.new`` makes them
 (``"strength"`` is accepted as an alias of ``"energy"``). Every light dict may carry a ``"name"``
-(informational). Radiometry (Cycles 3.4): point/spot radiance P/(4π·πr²) on a disk facing the
-shading point (irradiance P·cosθ/(4π(d²+r²))), spot × cos α × smoothstep (3.4 keeps the cosine), area
-one-sided radiance P/(4A), sun irradiance S.
+(informational). Radiometry: ``"convention"`` (sun, point, spot, area) is ``"cycles-3.4"`` (the default;
+Blender 3.x) or ``"cycles-4"`` (Blender 4.0+), the light model of that Cycles:
+
+* point/spot: radiance P/(4π·πr²) on a disk facing the shading point (irradiance P·cosθ/(4π(d²+r²)));
+  in ``cycles-4`` with ``"sphere": True`` (Blender's Soft Falloff off) a sphere of radius r and the same
+  radiance (irradiance P·cosθ/(4πd²) while it is above the horizon).
+* spot: × cos α × smoothstep in ``cycles-3.4`` (3.4 keeps the cosine), × smoothstep in ``cycles-4``,
+  where α is measured in the frame of ``"matrix"`` (its inverse maps the direction; a non-uniformly scaled
+  spot has an elliptical cone; a singular matrix: the round cone). 3.4 ignores the scale.
+* area: one-sided radiance P/(4A) in ``cycles-3.4``, P/(πA) in ``cycles-4`` (the power emitted is P).
+* sun: ``cycles-3.4`` samples a disk of tan(angle/2) at unit distance (normal irradiance
+  S·(2/R²)(√(1+R²)−1)); ``cycles-4`` a cone of half angle angle/2 and radiance S/(π sin²(angle/2)), whose
+  normal irradiance is exactly S.
+* ``"normalize": False`` (``cycles-4`` only; Blender 4.2+): the power is not divided by the light's area
+  (point/spot 4πr², 4 for r = 0; area A; sun π sin²(angle/2)).
 
 settings
 --------
@@ -146,6 +158,10 @@ settings
   ``"clamp_direct"``: 0.0, ``"clamp_indirect"``: 0.0 (Cycles' sample clamps; 0 = off. Note that
   Cycles' own default for clamp_indirect is 10),
   ``"film_transparent"``: False (True: the world is not seen by camera rays, alpha = coverage),
+  ``"tilt_diffuse_normals"``: True (Cycles 3.x: every closure's shading normal is tilted where the view's
+  mirror direction would go below the surface; False: Cycles 4.x, diffuse-only points keep it),
+  ``"microfacet_bump_shadowing"``: False (diffuse lobes under a Normal Map / Bump are shadowed by Cycles 3.x's
+  term, Chiang et al. 2019; True: Cycles 4.5's microfacet-based one, Conty Estevez et al. 2019),
   ``"shadow_terminator_geometry_offset"``: 0.0 (0 to 1; Cycles' object setting of that name, 0.1 by default
   there: shadow rays of triangles with corner normals near the terminator start from the smooth surface),
   ``"aovs"``: False (True: ``render`` returns a dict, see below),
@@ -211,7 +227,7 @@ __all__ = ["render", "render_full", "write_image", "read_image", "normalize_came
 _PI_F32 = float(np.float32(math.pi)) * (1 + 1e-6)
 
 # Packed light row (must match kLightRow in render_binding.cpp).
-_LIGHT_FIELDS = 22
+_LIGHT_FIELDS = 34
 _LIGHT_TYPES = {"point": 0, "spot": 1, "sun": 2, "area_rect": 3, "area_ellipse": 4, "world": 5}
 
 _CAMERA_DEFAULTS = {
@@ -250,6 +266,8 @@ _SETTINGS_DEFAULTS = {
     "clamp_direct": 0.0,
     "clamp_indirect": 0.0,
     "film_transparent": False,
+    "tilt_diffuse_normals": True,
+    "microfacet_bump_shadowing": False,
     "shadow_terminator_geometry_offset": 0.0,
     "aovs": False,
     "denoising_features": False,
@@ -262,13 +280,17 @@ _SETTINGS_DEFAULTS = {
 
 _LIGHT_KEYS = {
     "world": {"type", "color", "strength", "name", "environment"},
-    "sun": {"type", "color", "energy", "strength", "angle", "matrix", "direction", "visible_camera", "name"},
-    "point": {"type", "color", "energy", "radius", "matrix", "position", "visible_camera", "name"},
+    "sun": {"type", "color", "energy", "strength", "angle", "matrix", "direction", "visible_camera", "name",
+            "convention", "normalize"},
+    "point": {"type", "color", "energy", "radius", "matrix", "position", "visible_camera", "name",
+              "convention", "normalize", "sphere"},
     "spot": {"type", "color", "energy", "radius", "matrix", "position", "direction", "spot_size",
-             "spot_blend", "visible_camera", "name"},
+             "spot_blend", "visible_camera", "name", "convention", "normalize", "sphere"},
     "area": {"type", "color", "energy", "shape", "size", "size_y", "spread", "matrix", "position",
-             "direction", "axis_x", "visible_camera", "name"},
+             "direction", "axis_x", "visible_camera", "name", "convention", "normalize"},
 }
+# The light conventions: Cycles 3.4's (Blender 3.x) and Cycles 4.x's (Blender 4.0+); see the module doc.
+LIGHT_CONVENTIONS = ("cycles-3.4", "cycles-4")
 
 
 def _fail(msg):
@@ -468,6 +490,14 @@ def normalize_lights(lights):
         d["energy"] = _number(l.get("energy", l.get("strength", 10.0 if typ != "sun" else 1.0)),
                               f"{name}['energy']", 0.0)
         d["visible_camera"] = _bool(l.get("visible_camera", False), f"{name}['visible_camera']")
+        d["convention"] = l.get("convention", "cycles-3.4")
+        if not isinstance(d["convention"], str) or d["convention"] not in LIGHT_CONVENTIONS:
+            _fail(f"{name}['convention'] must be one of {', '.join(LIGHT_CONVENTIONS)}, got {d['convention']!r}")
+        d["normalize"] = _bool(l.get("normalize", True), f"{name}['normalize']")
+        d["sphere"] = _bool(l.get("sphere", False), f"{name}['sphere']")
+        if d["convention"] == "cycles-3.4" and (d["sphere"] or not d["normalize"]):
+            _fail(f"{name}: 'sphere' and 'normalize': False are Cycles 4.x settings (Blender 4.0+ Soft Falloff "
+                  f"off, 4.2+ Normalize off); give 'convention': 'cycles-4' with them")
         # Placement.
         if typ != "sun":
             if m is not None:
@@ -486,6 +516,13 @@ def normalize_lights(lights):
                 if not np.linalg.norm(z) > 0:
                     _fail(f"{name}['matrix'] has a zero Z axis")
                 d["direction"] = -z / np.linalg.norm(z)
+                if typ == "spot" and d["convention"] == "cycles-4":
+                    # Cycles 4.x measures the cone in the light's local frame: a scaled spot is elliptical
+                    lin = m[:3, :3]
+                    if abs(np.linalg.det(lin)) > 1e-12 * max(1.0, float(np.abs(lin).max())) ** 3:
+                        inv = np.linalg.inv(lin)
+                        if np.all(np.isfinite(inv)) and np.abs(inv).max() < 1e30:
+                            d["spot_inverse"] = inv
             elif "direction" in l:
                 d["direction"] = _unit(l["direction"], f"{name}['direction']")
             else:
@@ -576,6 +613,11 @@ def pack_lights(lights):
         r[18] = d.get("spot_blend", 0.0)
         r[19] = d.get("angle", 0.0)
         r[21] = 1.0 if d.get("visible_camera", False) else 0.0
+        r[22] = 1.0 if d.get("convention", "cycles-3.4") == "cycles-4" else 0.0
+        r[23] = 1.0 if d.get("sphere", False) else 0.0
+        r[24] = 1.0 if d.get("normalize", True) else 0.0
+        if "spot_inverse" in d:
+            r[25:34] = d["spot_inverse"].ravel()
     return rows
 
 
@@ -600,7 +642,8 @@ def normalize_settings(settings):
     s["shadow_terminator_geometry_offset"] = _number(
         s["shadow_terminator_geometry_offset"], "settings['shadow_terminator_geometry_offset']", 0.0, 1.0)
     s["pass_seconds"] = _number(s["pass_seconds"], "settings['pass_seconds']", 0.0, exclusive_min=True)
-    for k in ("film_transparent", "aovs", "denoising_features", "texture_differentials"):
+    for k in ("film_transparent", "tilt_diffuse_normals", "microfacet_bump_shadowing", "aovs",
+              "denoising_features", "texture_differentials"):
         s[k] = _bool(s[k], f"settings['{k}']")
     rs = s["rolling_shutter"]
     if isinstance(rs, str):
