@@ -5,6 +5,7 @@ Blender swallows exceptions raised inside ``RenderEngine.render()``, so every er
 ``sync.scene`` (depsgraph -> exported scene) and ``native`` (exported scene -> native scene, render).
 """
 
+import threading
 import time
 import traceback
 
@@ -27,6 +28,9 @@ def _reset_last():
     LAST.update({"error": None, "reports": [], "steps": {}, "stats": {}, "status": None,
                  "times": [], "frames": [], "camera_steps": None, "size": None})
 
+
+#: The last preview render's outcome, in LAST's form (previews leave LAST to the final renders).
+LAST_PREVIEW = {}
 
 #: Test seam: a callable returning True makes the render behave as if Esc was pressed.
 TEST_BREAK = None
@@ -56,14 +60,15 @@ def _stats(engine, phase, info=""):
 
 
 def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None, is_cancelled=None, stats=None,
-                 progress=None):
+                 progress=None, motion_blur=True):
     """:func:`sync.scene.export_frame` with the native module's image writer; the temporary image directory
-    removed on a failure or cancel is recorded in :data:`LAST` (``temp_image_dir``)."""
+    removed on a failure or cancel is recorded in :data:`LAST` (``temp_image_dir``). ``motion_blur`` False
+    exports the frame sharp whatever the scene says (material previews)."""
     def on_cleanup(directory):
         LAST["temp_image_dir"] = directory
     return scene_sync.export_frame(depsgraph, frame_set, report=report, camera_model_matrix=camera_model_matrix,
                                    is_cancelled=is_cancelled, stats=stats, progress=progress,
-                                   write_exr=native.write_exr, on_cleanup=on_cleanup)
+                                   write_exr=native.write_exr, on_cleanup=on_cleanup, motion_blur=motion_blur)
 
 
 def _write_passes(result, images):
@@ -95,6 +100,9 @@ def _pass_images(out, crop):
             images["Depth"] = crop(d[..., None])
         if out.get("normal") is not None:
             images["Normal"] = crop(np.asarray(out["normal"], np.float32))
+        if out.get("denoising_albedo") is not None:
+            images["Denoising Albedo"] = crop(np.asarray(out["denoising_albedo"], np.float32))
+            images["Denoising Normal"] = crop(np.asarray(out["denoising_normal"], np.float32))
         return images
     return {"Combined": crop(np.asarray(out, np.float32))}
 
@@ -109,8 +117,37 @@ def _fail_frame(engine, message):
         pass
 
 
+#: Preview renders one at a time: Blender's icon job, the Properties preview job and a synchronous
+#: wm.previews_ensure all render the one preview scene, and two exports of it at once free each other's
+#: evaluated meshes (a crash, seen under Xvfb). The wait releases the GIL; PREVIEW_WAIT_SECONDS bounds it.
+PREVIEW_LOCK = threading.Lock()
+PREVIEW_WAIT_SECONDS = 120.0
+
+
 def render(engine, depsgraph):
     """RenderEngine.render(): never raises; errors are reported and recorded in LAST."""
+    if not bool(getattr(engine, "is_preview", False)):
+        _render_guarded(engine, depsgraph)
+        return
+    if not PREVIEW_LOCK.acquire(timeout=PREVIEW_WAIT_SECONDS):
+        LAST_PREVIEW.clear()
+        LAST_PREVIEW.update(status="error", error="another preview render did not finish within %d s"
+                            % PREVIEW_WAIT_SECONDS)
+        _fail_frame(engine, "STBVH: " + LAST_PREVIEW["error"])
+        return
+    final = dict(LAST)  # a preview (the Material tab re-renders at any time) leaves the final render's record
+    try:
+        _render_guarded(engine, depsgraph)
+    finally:
+        LAST_PREVIEW.clear()
+        LAST_PREVIEW.update(LAST)
+        LAST.clear()
+        LAST.update(final)
+        PREVIEW_LOCK.release()
+
+
+def _render_guarded(engine, depsgraph):
+    """render() of one frame: errors reported and recorded in LAST."""
     _reset_last()
     try:
         _render(engine, depsgraph)
@@ -136,11 +173,13 @@ def _render(engine, depsgraph):
     def stats(phase, info=""):
         _stats(engine, phase, info)
 
+    preview = bool(getattr(engine, "is_preview", False))
+    LAST["preview"] = preview
     ex = export_frame(
         depsgraph, engine.frame_set, report=lambda lv, m: _report(engine, lv, m),
         camera_model_matrix=lambda ob: engine.camera_model_matrix(ob, use_spherical_stereo=False),
         is_cancelled=lambda: _test_break(engine), stats=stats,
-        progress=lambda f: engine.update_progress(0.1 * float(f)))
+        progress=lambda f: engine.update_progress(0.1 * float(f)), motion_blur=not preview)
     if ex is None:
         LAST["status"] = "cancelled"
         return
@@ -200,8 +239,12 @@ def _render_exported(engine, depsgraph, ex, stats):
     LAST["size"] = (w, h)
     LAST["region"] = (rx, ry, rw, rh)
     ex.settings.update(scene_sync.render_settings(scene, view_layer))
+    preview = LAST.get("preview", False)
+    if preview:
+        ex.settings.update(scene_sync.preview_settings(ex.settings))
     camera, materials, lights, settings = native.renderer_inputs(ex)
     settings["memory_limit"] = memory_limit  # the film counts too (scene + tree + film)
+    LAST["stats"]["samples_target"] = settings["samples"]
     samples = settings["samples"]
     last_draw = [0.0]
     t_start = time.perf_counter()
@@ -234,7 +277,12 @@ def _render_exported(engine, depsgraph, ex, stats):
                                           attributes=native.corner_attributes(ex))
         cancelled = bool(out.get("stats", {}).get("cancelled", False)) or _test_break(engine)
         LAST["stats"]["render"] = dict(out.get("stats", {}))
+        if (scene_sync.PREVIEW_DENOISE if preview else s.use_denoising) and not cancelled:
+            out["combined"] = _denoised(engine, stbvh, out)
         images = _pass_images(out, crop)
+        if not scene_sync.denoising_passes(view_layer):
+            images.pop("Denoising Albedo", None)
+            images.pop("Denoising Normal", None)
         LAST["passes"] = sorted(images)
         if rw * rh <= 4096:  # small renders keep their pass images for tests
             LAST["pass_images"] = {k: v.copy() for k, v in images.items()}
@@ -254,10 +302,30 @@ def _render_exported(engine, depsgraph, ex, stats):
         _report(engine, "INFO", summary)
 
 
+def _denoised(engine, stbvh, out):
+    """The combined image denoised with OIDN (Render > Denoise); where OIDN cannot load or fails, a
+    warning and the noisy image."""
+    _stats(engine, "Denoising")
+    t0 = time.perf_counter()
+    try:
+        image = stbvh.denoise.denoise(out["combined"], out.get("denoising_albedo"), out.get("denoising_normal"))
+    except (stbvh.denoise.DenoiserUnavailable, ValueError) as e:
+        _report(engine, "WARNING", "Denoise is on, but the image was not denoised: %s" % e)
+        LAST["stats"]["denoised"] = False
+        return out["combined"]
+    LAST["stats"]["denoised"] = True
+    LAST["stats"]["denoise_seconds"] = time.perf_counter() - t0
+    return image
+
+
 def update_render_passes(engine, scene, view_layer):
-    """Declare the passes this engine writes: Combined, and Depth/Normal when the layer asks."""
+    """Declare the passes this engine writes: Combined, Depth/Normal and Cycles' Denoising Data when the
+    layer asks."""
     engine.register_pass(scene, view_layer, "Combined", 4, "RGBA", "COLOR")
     if view_layer.use_pass_z:
         engine.register_pass(scene, view_layer, "Depth", 1, "Z", "VALUE")
     if view_layer.use_pass_normal:
         engine.register_pass(scene, view_layer, "Normal", 3, "XYZ", "VECTOR")
+    if scene_sync.denoising_passes(view_layer):
+        engine.register_pass(scene, view_layer, "Denoising Normal", 3, "XYZ", "VECTOR")
+        engine.register_pass(scene, view_layer, "Denoising Albedo", 3, "RGB", "COLOR")

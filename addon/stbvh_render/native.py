@@ -179,6 +179,7 @@ def renderer_inputs(ex):
         "microfacet_bump_shadowing": bool(s.get("microfacet_bump_shadowing", False)),
         "shadow_terminator_geometry_offset": float(s.get("shadow_terminator_geometry_offset", 0.0)),
         "aovs": bool(s.get("aovs", False)),
+        "denoising_features": bool(s.get("denoising_features", False)),
         "texture_differentials": bool(s.get("texture_differentials", True)),
         "pass_seconds": float(s.get("pass_seconds", 0.25)),
         "rolling_shutter": s.get("rolling_shutter", "NONE"),

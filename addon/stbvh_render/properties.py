@@ -26,8 +26,10 @@ TOLERANCE_UNITS = [
 class STBVHSceneSettings(bpy.types.PropertyGroup):
     """Render settings (Render properties → STBVH)."""
 
-    samples: IntProperty(name="Samples", description="Samples per pixel",
-                         default=16, min=1, soft_max=4096)
+    samples: IntProperty(name="Samples", description="Samples per pixel (the default, 128 with Denoise, takes "
+                                                     "about the time of Cycles' defaults; native/bench/"
+                                                     "bench_denoise_defaults.py)",
+                         default=128, min=1, soft_max=4096)
     viewport_samples: IntProperty(
         name="Viewport Samples", default=1024, min=1, soft_max=16384,
         description="Samples per pixel of the Rendered viewport, refined progressively (Cycles' default: 1024)")
@@ -36,9 +38,14 @@ class STBVHSceneSettings(bpy.types.PropertyGroup):
         description="Preview the shutter in the Rendered viewport: every object sampled over the shutter as in "
                     "a final render (slower to restart after an edit); off shows the shutter centre, as Cycles' "
                     "viewport does")
-    max_bounces: IntProperty(name="Max Bounces", description="Maximum number of indirect bounces",
-                             default=4, min=0, soft_max=32)
+    max_bounces: IntProperty(name="Max Bounces", description="Total maximum number of bounces (Cycles' default: "
+                             "12); the per-type limits are Cycles' own settings",
+                             default=12, min=0, soft_max=32)
     seed: IntProperty(name="Seed", description="Seed of the sample pattern", default=0, min=0)
+    use_denoising: BoolProperty(
+        name="Denoise", default=True,
+        description="Denoise the final render with OpenImageDenoise, guided by the albedo and normal of the "
+                    "first hits, as Cycles does")
     texture_differentials: BoolProperty(
         name="Texture Filtering", default=True,
         description="Image textures are filtered over each pixel's footprint (ray differentials pick the "

@@ -142,3 +142,32 @@ def light_model(light):
     if light.type in ("POINT", "SPOT"):
         d["sphere"] = not bool(getattr(light, "use_soft_falloff", True))
     return d
+
+
+def composite_pass(scene, pass_name):
+    """Route the Render Layers' ``pass_name`` to the compositor's output; returns a function that undoes it.
+    3.4/4.x: the scene's own node tree (use_nodes) into a Composite node; 5.0 removed Scene.node_tree and the
+    Composite node: a compositor node group (scene.compositing_node_group) into its Group Output."""
+    if hasattr(scene, "compositing_node_group"):
+        tree = bpy.data.node_groups.new("STBVH test composite", "CompositorNodeTree")
+        tree.interface.new_socket("Image", in_out="OUTPUT", socket_type="NodeSocketColor")
+        rl = tree.nodes.new("CompositorNodeRLayers")
+        out = tree.nodes.new("NodeGroupOutput")
+        tree.links.new(rl.outputs[pass_name], out.inputs[0])
+        previous = scene.compositing_node_group
+        scene.compositing_node_group = tree
+
+        def undo():
+            scene.compositing_node_group = previous
+            bpy.data.node_groups.remove(tree)
+        return undo
+    scene.use_nodes = True
+    nt = scene.node_tree
+    nt.nodes.clear()
+    rl = nt.nodes.new("CompositorNodeRLayers")
+    comp = nt.nodes.new("CompositorNodeComposite")
+    nt.links.new(rl.outputs[pass_name], comp.inputs["Image"])
+
+    def undo():
+        scene.use_nodes = False
+    return undo

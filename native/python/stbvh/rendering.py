@@ -165,13 +165,15 @@ settings
   ``"shadow_terminator_geometry_offset"``: 0.0 (0 to 1; Cycles' object setting of that name, 0.1 by default
   there: shadow rays of triangles with corner normals near the terminator start from the smooth surface),
   ``"aovs"``: False (True: ``render`` returns a dict, see below),
+  ``"denoising_features"``: False (True: ``render`` returns a dict with Cycles' Denoising Data, see below),
   ``"rolling_shutter"``: False | True | ``"NONE"`` | ``"TOP"`` (Cycles' rolling shutter: rows are read
   out top to bottom; ``time = (t - ½)·d + (t_rs - ½)(1 - d) + ½`` with ``t_rs = 1 - row_from_bottom / H``),
   ``"rolling_shutter_duration"``: 0.1 (Cycles' ``rolling_shutter_duration`` d in [0, 1]),
   ``"pass_seconds"``: 0.25 (target duration of one progressive pass; progress is called after each),
   ``"memory_limit"``: ``None`` (half of physical memory) | bytes (0 = no limit): a render whose film
-  (width x height x 4 floats, 12 with AOVs, x 3 copies) plus the scene's arrays and the acceleration
-  structure exceed it is refused with MemoryError giving the estimate and the limit
+  (width x height x 4 floats, 12 with AOVs, 6 more with the denoising features, x 3 copies) plus the
+  scene's arrays and the acceleration structure exceed it is refused with MemoryError giving the
+  estimate and the limit
 ``}``
 
 Return value
@@ -180,6 +182,12 @@ Return value
 returns a dict ``{"combined": [H, W, 4], "depth": [H, W] (mean planar camera depth of the
 samples that hit, inf where none did), "normal": [H, W, 3] (mean world-space normal of first hits,
 facing the camera; 0 for misses), "albedo": [H, W, 3] (mean first-hit albedo), "stats": {...}}``.
+With ``settings["denoising_features"] = True`` the dict also has Cycles' Denoising Data, the guides
+``stbvh.denoise`` gives OpenImageDenoise: ``"denoising_albedo"``: [H, W, 3] (mean over the samples of
+the diffuse-like albedo of the first surface that is not mostly specular, times the specular albedos
+in front of it, plus the emission and world seen on the way) and ``"denoising_normal"``: [H, W, 3]
+(mean shading normal of that surface in Cycles' camera space: x right, y up, z forward, the camera
+in the middle of the shutter; 0 where the path escaped).
 ``render_full`` always returns that dict (AOV entries only when ``aovs``); ``stats`` has
 ``samples`` (samples every pixel has), ``seconds``, ``rays``, ``mrays_per_second``, ``cancelled``, ``threads``
 (the concurrency used).
@@ -262,6 +270,7 @@ _SETTINGS_DEFAULTS = {
     "microfacet_bump_shadowing": False,
     "shadow_terminator_geometry_offset": 0.0,
     "aovs": False,
+    "denoising_features": False,
     "texture_differentials": True,
     "pass_seconds": 0.25,
     "rolling_shutter": False,
@@ -634,7 +643,7 @@ def normalize_settings(settings):
         s["shadow_terminator_geometry_offset"], "settings['shadow_terminator_geometry_offset']", 0.0, 1.0)
     s["pass_seconds"] = _number(s["pass_seconds"], "settings['pass_seconds']", 0.0, exclusive_min=True)
     for k in ("film_transparent", "tilt_diffuse_normals", "microfacet_bump_shadowing", "aovs",
-              "texture_differentials"):
+              "denoising_features", "texture_differentials"):
         s[k] = _bool(s[k], f"settings['{k}']")
     rs = s["rolling_shutter"]
     if isinstance(rs, str):
@@ -691,7 +700,7 @@ def render(accel, camera, materials, lights, settings, progress=None, normals=No
     See the module docstring for the dict formats (and `normals`).
     """
     out = render_full(accel, camera, materials, lights, settings, progress, normals, uvs, attributes)
-    if "depth" in out:
+    if "depth" in out or "denoising_albedo" in out:
         return out
     return out["combined"]
 
