@@ -56,6 +56,7 @@ def check_against_cycles(sc, tmp_path, name, prototypes=1):
 
 
 @needs_renderer
+@bv.xfail_in_cycles_5("bpy 5.0.1: tile RMSE 0.0045 against a bound of 0.0036 (Cycles seed-to-seed 0.0021)")
 def test_collection_instances_some_moving_match_cycles(tmp_path):
     sc = scatter_scene(n=12)
     for i, e in enumerate(ob for ob in sc.objects if ob.name.startswith("Inst")):

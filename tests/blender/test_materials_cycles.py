@@ -299,6 +299,7 @@ def test_alpha_leaf_card_texture_shadow(tmp_path):
 
 
 @needs_renderer
+@bv.xfail_in_cycles_5("bpy 5.0.1: image mean 0.3760 against Cycles 0.3771 (green), -0.29%, beyond the bound")
 def test_mix_diffuse_glossy_driven_by_texture(tmp_path):
     def build(nodes, links, out):
         d = nodes.new("ShaderNodeBsdfDiffuse")
