@@ -231,50 +231,53 @@ class STBVH_WORLD_PT_surface(STBVHPanel, bpy.types.Panel):
             layout.prop(world, "color")
 
 
-class STBVH_WORLD_PT_preview(STBVHPanel, bpy.types.Panel):
-    """The world preview, rendered by STBVH (Cycles' CYCLES_WORLD_PT_preview)."""
+class _PreviewPanel(STBVHPanel):
+    """A preview of the context's datablock, rendered by STBVH (as Cycles' preview panels)."""
 
     bl_label = "Preview"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    @staticmethod
+    def datablock(context):
+        raise NotImplementedError
+
+    @classmethod
+    def poll(cls, context):
+        return cls.datablock(context) is not None and _poll(cls, context)
+
+    def draw(self, context):
+        self.layout.template_preview(self.datablock(context))
+
+
+class STBVH_WORLD_PT_preview(_PreviewPanel, bpy.types.Panel):
+    """The world preview (Cycles' CYCLES_WORLD_PT_preview)."""
+
     bl_context = "world"
-    bl_options = {"DEFAULT_CLOSED"}
 
-    @classmethod
-    def poll(cls, context):
-        return context.world is not None and _poll(cls, context)
-
-    def draw(self, context):
-        self.layout.template_preview(context.world)
+    @staticmethod
+    def datablock(context):
+        return context.world
 
 
-class STBVH_MATERIAL_PT_preview(STBVHPanel, bpy.types.Panel):
-    """The material preview, rendered by STBVH (Cycles' CYCLES_MATERIAL_PT_preview)."""
+class STBVH_MATERIAL_PT_preview(_PreviewPanel, bpy.types.Panel):
+    """The material preview (Cycles' CYCLES_MATERIAL_PT_preview); none for grease pencil materials."""
 
-    bl_label = "Preview"
     bl_context = "material"
-    bl_options = {"DEFAULT_CLOSED"}
 
-    @classmethod
-    def poll(cls, context):
+    @staticmethod
+    def datablock(context):
         mat = context.material
-        return mat is not None and not mat.grease_pencil and _poll(cls, context)
-
-    def draw(self, context):
-        self.layout.template_preview(context.material)
+        return None if mat is None or mat.grease_pencil else mat
 
 
-class STBVH_LIGHT_PT_preview(STBVHPanel, bpy.types.Panel):
-    """The light preview, rendered by STBVH (Cycles' CYCLES_LIGHT_PT_preview)."""
+class STBVH_LIGHT_PT_preview(_PreviewPanel, bpy.types.Panel):
+    """The light preview (Cycles' CYCLES_LIGHT_PT_preview)."""
 
-    bl_label = "Preview"
     bl_context = "data"
-    bl_options = {"DEFAULT_CLOSED"}
 
-    @classmethod
-    def poll(cls, context):
-        return context.light is not None and _poll(cls, context)
-
-    def draw(self, context):
-        self.layout.template_preview(context.light)
+    @staticmethod
+    def datablock(context):
+        return context.light
 
 
 class STBVH_MATERIAL_PT_context(STBVHPanel, bpy.types.Panel):
