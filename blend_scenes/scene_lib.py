@@ -158,6 +158,15 @@ def action_fcurves(id_data):
     return anim_utils.action_get_channelbag_for_slot(anim.action, anim.action_slot).fcurves
 
 
+def all_fcurves(action):
+    """Every F-curve of an action: ``action.fcurves`` up to 4.x; in 5.0's layered actions, those of every
+    channel bag of every strip."""
+    if hasattr(action, "fcurves"):
+        return list(action.fcurves)
+    return [fc for layer in action.layers for strip in layer.strips for bag in strip.channelbags
+            for fc in bag.fcurves]
+
+
 def linear_keys(ob, path, frames_values, index=-1):
     """Keyframes with LINEAR interpolation (and linear extrapolation)."""
     for frame, value in frames_values:
