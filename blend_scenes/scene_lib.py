@@ -344,6 +344,52 @@ def build_rotor(res=(160, 120), samples=8, frame=5):
     return scene
 
 
+def build_spinner(res=(160, 120), samples=8, frame=5, turns=3.0):
+    """The rotor's three blades skinned to one armature bone that turns `turns` times per frame: a rigid
+    motion delivered as deformation (both engines bake it per step; Cycles interpolates the vertices linearly
+    between its motion steps, so it needs many of them), on a static mast."""
+    scene = empty_scene("Spinner")
+    bm = bmesh.new()
+    for k in range(3):
+        geom = bmesh.ops.create_cube(bm, size=1.0)
+        bmesh.ops.transform(bm, verts=geom["verts"], matrix=Matrix.Rotation(k * 2 * math.pi / 3, 4, "Z") @
+                            Matrix.Translation((0.9, 0, 0)) @ Matrix.Diagonal((1.6, 0.18, 0.03, 1)))
+    rotor = mesh_object("Rotor", bm, [material("Blade", (0.85, 0.85, 0.9))])
+    rotor.location = (0, 0, 2.0)
+    arm = bpy.data.armatures.new("SpinRig")
+    rig = bpy.data.objects.new("SpinRig", arm)
+    scene.collection.objects.link(rig)
+    rig.location = (0, 0, 2.0)
+    bpy.context.view_layer.objects.active = rig
+    bpy.ops.object.mode_set(mode="EDIT")
+    bone = arm.edit_bones.new("Spin")
+    bone.head, bone.tail = (0, 0, 0), (0, 0, 0.5)  # bone Y = world Z: turning about Y spins the blades
+    bpy.ops.object.mode_set(mode="OBJECT")
+    group = rotor.vertex_groups.new(name="Spin")
+    group.add(list(range(len(rotor.data.vertices))), 1.0, "REPLACE")
+    mod = rotor.modifiers.new("Rig", "ARMATURE")
+    mod.object = rig
+    pb = rig.pose.bones["Spin"]
+    pb.rotation_mode = "XYZ"
+    for f in (0, 48):
+        pb.rotation_euler = (0, f * turns * 2 * math.pi, 0)
+        pb.keyframe_insert("rotation_euler", index=1, frame=f)
+    for fc in action_fcurves(rig):
+        fc.extrapolation = "LINEAR"
+        for k in fc.keyframe_points:
+            k.interpolation = "LINEAR"
+    set_steps(rotor, "AUTO", tolerance=0.01, dense=129)
+    mast = bm_cylinder(0.1, 2.0, 12, Matrix.Translation((0, 0, 1.0)))
+    bm_cylinder(0.15, 0.15, 16, Matrix.Translation((0, 0, 2.0)), bm=mast)
+    mesh_object("Mast", mast, [material("Hub", (0.2, 0.2, 0.25))])
+    mesh_object("Ground", bm_box((10, 10, 0.2), (0, 0, -0.1)), [material("Ground", (0.12, 0.2, 0.1))])
+    camera((0, -3.0, 4.0), (0, 0, 1.9), lens=35)
+    light("SUN", (0, 0, 10), 3.0, rotation=(math.radians(20), 0, 0), name="Sun")
+    world((0.4, 0.5, 0.7), 0.5)
+    render_settings(scene, res=res, samples=samples, frame=frame)
+    return scene
+
+
 def build_wave(res=(160, 120), samples=8, frame=10):
     """A flag (subdivided grid) deformed by a Wave modifier: deformation blur, 9 fixed steps."""
     scene = empty_scene("Wave")
@@ -421,6 +467,7 @@ def save(path):
 DEFAULTS = {
     "demo": {"res_x": 320, "res_y": 180, "samples": 64, "frame": 12},
     "rotor": {"res_x": 160, "res_y": 120, "samples": 8, "frame": 5},
+    "spinner": {"res_x": 160, "res_y": 120, "samples": 8, "frame": 5},
     "wave": {"res_x": 160, "res_y": 120, "samples": 8, "frame": 10},
     "crowd": {"res_x": 160, "res_y": 120, "samples": 8, "frame": 6},
 }

@@ -30,7 +30,8 @@ CYCLES_STEPS = [1, 2, 3, 4, 5]
 
 #: The scenes: (name, make script in blend_scenes/, frame, the model it needs from ../shared/scenes).
 SCENES = [("demo", "make_demo.py", 12, None), ("rotor", "make_rotor.py", 5, None),
-          ("walker", "make_walker.py", 20, "CesiumMan.glb"), ("crowd", "make_crowd.py", 6, None)]
+          ("walker", "make_walker.py", 20, "CesiumMan.glb"), ("crowd", "make_crowd.py", 6, None),
+          ("spinner", "make_spinner.py", 5, None)]
 
 #: The scene of the convergence curve and the crop grid.
 CURVE_SCENE = "rotor"
