@@ -367,6 +367,10 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
 
     render::RenderSettings s;
     s.samples = get<int>(settings, "samples");
+    s.adaptive_threshold = get<float>(settings, "adaptive_threshold");
+    s.adaptive_min_samples = get<int>(settings, "adaptive_min_samples");
+    s.adaptive_bright_linear = get<bool>(settings, "adaptive_bright_linear");
+    s.time_limit = get<double>(settings, "time_limit");
     s.seed = uint32_t(get<int64_t>(settings, "seed") & 0xFFFFFFFFLL);
     s.threads = get<int>(settings, "threads");
     if (s.threads == 0) s.threads = handle->threads;
@@ -409,7 +413,7 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
     }
     const int W = get<int>(cam, "width"), H = get<int>(cam, "height");
     bool cancelled = false;
-    while (r->samples_done() < s.samples) {
+    while (!r->finished()) {
         // Samples per round from the throughput so far; each call also stops after pass_seconds.
         int count = 1;
         const double done = r->progress() * s.samples;
@@ -437,6 +441,7 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
     const render::RenderImages img = r->resolve(s.aovs || s.integrator.denoising_features);
     py::dict out;
     out["combined"] = to_array(img.combined, H, W, 4);
+    out["sample_count"] = to_array(img.sample_count, H, W, 1);
     if (s.aovs) {
         out["depth"] = to_array(img.depth, H, W, 1);
         out["normal"] = to_array(img.normal, H, W, 3);
@@ -448,6 +453,9 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
     }
     py::dict stats;
     stats["samples"] = r->samples_done();
+    double total = 0.0;
+    for (float c : img.sample_count) total += c;
+    stats["mean_samples"] = img.sample_count.empty() ? 0.0 : total / double(img.sample_count.size());
     stats["seconds"] = r->seconds();
     stats["rays"] = r->rays_traced();
     stats["mrays_per_second"] = r->seconds() > 0 ? double(r->rays_traced()) / r->seconds() * 1e-6 : 0.0;

@@ -146,7 +146,18 @@ Blender 3.x) or ``"cycles-4"`` (Blender 4.0+), the light model of that Cycles:
 settings
 --------
 ``{``
-  ``"samples"``: 16 (per pixel), ``"seed"``: 0, ``"threads"``: 0 (0 = the accel's default: all),
+  ``"samples"``: 16 (per pixel; with adaptive sampling the most a pixel gets), ``"seed"``: 0,
+  ``"threads"``: 0 (0 = the accel's default: all),
+  ``"adaptive_threshold"``: 0.0 (Cycles' Noise Threshold, 0 to 1; > 0 turns Cycles' adaptive sampling on:
+  after ``adaptive_min_samples`` and then every 16 samples each pixel compares its mean with the mean of
+  half its samples, ``|I - A| / (1e-4 + sqrt(I))`` summed over RGB against 5 x the threshold, and stops
+  when below; the unconverged pixels wake their 8 neighbours. 0 = off: every pixel gets ``samples``.
+  Cycles' automatic threshold for 0, max(0.001, 1 / samples), is the caller's to compute),
+  ``"adaptive_min_samples"``: 0 (Cycles' Min Samples; 0 = automatic: ceil(16 / threshold^0.3), at least 4),
+  ``"adaptive_bright_linear"``: False (True: Cycles 4.x's test, a pixel with R+G+B >= 1 divides its error by
+  the intensity instead of its square root),
+  ``"time_limit"``: 0.0 (Cycles' Time Limit: seconds of rendering, 0 = none; the render stops between
+  tiles, so pixels may differ by one round of samples and the image depends on timing),
   ``"max_bounces"``: 4 (Cycles' meaning: N indirect bounces = at most N + 1 interactions),
   ``"diffuse_bounces"``, ``"glossy_bounces"``, ``"transmission_bounces"``: no limit besides
   max_bounces by default (Cycles' per-class limits, same counting), ``"transparent_bounces"``: 8
@@ -188,9 +199,11 @@ the diffuse-like albedo of the first surface that is not mostly specular, times 
 in front of it, plus the emission and world seen on the way) and ``"denoising_normal"``: [H, W, 3]
 (mean shading normal of that surface in Cycles' camera space: x right, y up, z forward, the camera
 in the middle of the shutter; 0 where the path escaped).
-``render_full`` always returns that dict (AOV entries only when ``aovs``); ``stats`` has
-``samples`` (samples every pixel has), ``seconds``, ``rays``, ``mrays_per_second``, ``cancelled``, ``threads``
-(the concurrency used).
+``render_full`` always returns that dict (AOV entries only when ``aovs``) with ``"sample_count"``: float32
+[H, W] (the samples each pixel got, Cycles' Sample Count pass; each pixel is its own samples' mean);
+``stats`` has ``samples`` (samples every pixel has; a pixel that converged counts as done),
+``mean_samples`` (mean of sample_count), ``seconds``, ``rays``, ``mrays_per_second``, ``cancelled``,
+``threads`` (the concurrency used).
 
 normals (optional keyword of render / render_full)
 --------------------------------------------------
@@ -210,7 +223,7 @@ whole image takes longer; ``fraction`` is the share of all pixel samples done an
 current mean (same layout as the result; tiles may differ by one round of samples). Returning
 ``False`` (any false value except ``None``) stops the render; the partial image is returned
 (``stats["cancelled"]``). Exceptions raised by ``progress`` propagate; Ctrl-C interrupts.
-The image for a given seed does not depend on threads, pass sizes or timing.
+The image for a given seed does not depend on threads, pass sizes or timing (unless a time_limit stops it).
 """
 
 import math
@@ -253,6 +266,10 @@ _CAMERA_DEFAULTS = {
 
 _SETTINGS_DEFAULTS = {
     "samples": 16,
+    "adaptive_threshold": 0.0,
+    "adaptive_min_samples": 0,
+    "adaptive_bright_linear": False,
+    "time_limit": 0.0,
     "seed": 0,
     "threads": 0,
     "max_bounces": 4,
@@ -630,6 +647,10 @@ def normalize_settings(settings):
     s.update(settings)
     s["samples"] = _number(s["samples"], "settings['samples']", 1, 1 << 24, integer=True)
     s["seed"] = _number(s["seed"], "settings['seed']", 0, (1 << 32) - 1, integer=True)
+    s["adaptive_threshold"] = _number(s["adaptive_threshold"], "settings['adaptive_threshold']", 0.0, 1.0)
+    s["adaptive_min_samples"] = _number(s["adaptive_min_samples"], "settings['adaptive_min_samples']", 0, 1 << 24,
+                                        integer=True)
+    s["time_limit"] = _number(s["time_limit"], "settings['time_limit']", 0.0, 1e9)
     s["threads"] = _number(s["threads"], "settings['threads']", 0, 4096, integer=True)
     s["max_bounces"] = _number(s["max_bounces"], "settings['max_bounces']", 0, 1024, integer=True)
     for k in ("diffuse_bounces", "glossy_bounces", "transmission_bounces", "transparent_bounces"):
@@ -643,7 +664,7 @@ def normalize_settings(settings):
         s["shadow_terminator_geometry_offset"], "settings['shadow_terminator_geometry_offset']", 0.0, 1.0)
     s["pass_seconds"] = _number(s["pass_seconds"], "settings['pass_seconds']", 0.0, exclusive_min=True)
     for k in ("film_transparent", "tilt_diffuse_normals", "microfacet_bump_shadowing", "aovs",
-              "denoising_features", "texture_differentials"):
+              "denoising_features", "texture_differentials", "adaptive_bright_linear"):
         s[k] = _bool(s[k], f"settings['{k}']")
     rs = s["rolling_shutter"]
     if isinstance(rs, str):

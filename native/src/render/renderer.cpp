@@ -34,8 +34,16 @@ struct Renderer::Impl {
     std::vector<float> normal, albedo;
     std::vector<float> feature_albedo, feature_normal;  // sums of Cycles' Denoising Data
     Vec3f camera_x, camera_y, camera_z;  // Cycles' camera space (x right, y up, z forward) in world space
-    std::vector<int> tile_samples;  // samples per pixel done in each tile
+    std::vector<int> tile_samples;  // samples per pixel done in each tile (the round count reached)
     int tiles_x = 1, tiles_y = 1;
+    // Adaptive sampling (only allocated when on).
+    AdaptiveSchedule adaptive;
+    std::vector<float> half;            // [n][3] twice the sum of each pixel's half samples (Cycles' aux buffer)
+    std::vector<int> pixel_samples;     // [n] samples each pixel got (Cycles' sample count pass)
+    std::vector<uint8_t> converged;     // [n] 1 = the pixel stopped (Cycles' aux buffer w)
+    std::vector<int> tile_active;       // unconverged pixels per tile, as of the last check
+    int last_check = 0;                 // sample count of the last check
+    bool all_converged = false;
 
     Impl(std::shared_ptr<const Accel> a, Camera cam, MaterialTable mats, std::vector<Light> ls,
          const RenderSettings& s, std::vector<CornerNormals> ns, TextureSet tex, std::vector<CornerAttributes> uv)
@@ -71,6 +79,12 @@ Renderer::Renderer(std::shared_ptr<const Accel> accel, Camera camera, MaterialTa
         throw std::invalid_argument("filter_width must be > 0, got " + std::to_string(settings_.filter_width));
     if (settings_.threads < 0) throw std::invalid_argument("threads must be >= 0");
     if (settings_.tile_size < 1) throw std::invalid_argument("tile_size must be >= 1");
+    if (!(settings_.adaptive_threshold >= 0.0f) || !std::isfinite(settings_.adaptive_threshold))
+        throw std::invalid_argument("adaptive_threshold must be >= 0, got " + std::to_string(settings_.adaptive_threshold));
+    if (settings_.adaptive_min_samples < 0)
+        throw std::invalid_argument("adaptive_min_samples must be >= 0, got " + std::to_string(settings_.adaptive_min_samples));
+    if (!(settings_.time_limit >= 0.0) || !std::isfinite(settings_.time_limit))
+        throw std::invalid_argument("time_limit must be >= 0 seconds, got " + std::to_string(settings_.time_limit));
     const CameraParams& cp = camera.params();
     if (cp.width < 1 || cp.height < 1) throw std::invalid_argument("camera width and height must be >= 1");
     const Scene& scene = accel->scene();
@@ -111,6 +125,18 @@ Renderer::Renderer(std::shared_ptr<const Accel> accel, Camera camera, MaterialTa
     impl_->tiles_x = (impl_->width + settings_.tile_size - 1) / settings_.tile_size;
     impl_->tiles_y = (impl_->height + settings_.tile_size - 1) / settings_.tile_size;
     impl_->tile_samples.assign(size_t(impl_->tiles_x) * impl_->tiles_y, 0);
+    impl_->adaptive = AdaptiveSchedule::from_settings(settings_.adaptive_threshold, settings_.adaptive_min_samples);
+    if (impl_->adaptive.use) {
+        impl_->half.assign(n * 3, 0.0f);
+        impl_->pixel_samples.assign(n, 0);
+        impl_->converged.assign(n, 0);
+        impl_->tile_active.resize(impl_->tile_samples.size());
+        for (int t = 0; t < int(impl_->tile_active.size()); ++t) {
+            const int x0 = (t % impl_->tiles_x) * settings_.tile_size, y0 = (t / impl_->tiles_x) * settings_.tile_size;
+            impl_->tile_active[t] = (std::min(impl_->width, x0 + settings_.tile_size) - x0) *
+                                    (std::min(impl_->height, y0 + settings_.tile_size) - y0);
+        }
+    }
     if (settings_.aovs) {
         impl_->depth.assign(n, 0.0f);
         impl_->depth_n.assign(n, 0u);
@@ -131,20 +157,29 @@ Renderer::Renderer(std::shared_ptr<const Accel> accel, Camera camera, MaterialTa
 Renderer::~Renderer() = default;
 
 bool Renderer::render_pass(int count, double max_seconds) {
-    if (samples_done_ >= settings_.samples) return true;
-    if (round_end_ <= samples_done_) round_end_ = std::min(settings_.samples, samples_done_ + std::max(count, 1));
+    Impl& im = *impl_;
+    if (settings_.time_limit > 0.0 && seconds_ >= settings_.time_limit) time_up_ = true;
+    if (finished()) return true;
+    // The round count every tile has reached (converged tiles included).
+    const int base = *std::min_element(im.tile_samples.begin(), im.tile_samples.end());
+    if (round_end_ <= base) {
+        round_end_ = std::min(settings_.samples, base + std::max(count, 1));
+        // A round never passes a check count: the whole image is checked at exactly that count.
+        if (im.adaptive.use) round_end_ = std::min(round_end_, im.adaptive.next_check(base));
+    }
+    if (settings_.time_limit > 0.0) max_seconds = std::min(max_seconds, settings_.time_limit - seconds_);
     const auto t0 = std::chrono::steady_clock::now();
     const auto deadline = std::isfinite(max_seconds) && max_seconds < 1e6
                               ? t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                          std::chrono::duration<double>(std::max(max_seconds, 0.0)))
                               : std::chrono::steady_clock::time_point::max();
-    Impl& im = *impl_;
     const int W = im.width, H = im.height, ts = settings_.tile_size;
     const int tx = im.tiles_x, ntiles = im.tiles_x * im.tiles_y;
     const int s1 = round_end_;
     const bool aovs = settings_.aovs;
     const bool features = settings_.integrator.denoising_features;
     const bool dof = im.camera.params().aperture_size > 0.0f;
+    const bool adaptive = im.adaptive.use;
     std::atomic<bool> started{false};
     im.arena.execute([&] {
         tbb::parallel_for(tbb::blocked_range<int>(0, ntiles, 1), [&](const tbb::blocked_range<int>& r) {
@@ -161,7 +196,16 @@ bool Renderer::render_pass(int count, double max_seconds) {
                         const size_t px = size_t(y) * W + x;
                         const PixelSampler sampler(PixelSampler::pixel_hash(uint32_t(x), uint32_t(y), settings_.seed));
                         float* acc = &im.rgba[px * 4];
-                        for (int s = s0; s < s1; ++s) {
+                        // Adaptive: a converged pixel stops; the others take this round's samples from
+                        // their own count on (a pixel woken by the dilation lags the round, as in Cycles).
+                        int p0 = s0, p1 = s1;
+                        if (adaptive) {
+                            if (im.converged[px]) continue;
+                            p0 = im.pixel_samples[px];
+                            p1 = p0 + (s1 - s0);
+                            im.pixel_samples[px] = p1;
+                        }
+                        for (int s = p0; s < p1; ++s) {
                             const Sample2 uf = sampler.get2(uint32_t(s), dims::kFilter);
                             const Sample2 ut = sampler.get2(uint32_t(s), dims::kTime);
                             float time = im.shutter.time(ut.x);
@@ -192,6 +236,10 @@ bool Renderer::render_pass(int count, double max_seconds) {
                             const PathSample ps = im.integrator.trace(ray, sampler, uint32_t(s), dp);
                             rays += ps.rays;
                             acc[0] += ps.L.x; acc[1] += ps.L.y; acc[2] += ps.L.z; acc[3] += ps.alpha;
+                            if (adaptive && adaptive_half_sample(uint32_t(s))) {
+                                float* h = &im.half[px * 3];
+                                h[0] += 2.0f * ps.L.x; h[1] += 2.0f * ps.L.y; h[2] += 2.0f * ps.L.z;
+                            }
                             if (aovs && ps.hit) {
                                 im.depth[px] += im.camera.depth(ps.first_position, time);
                                 im.depth_n[px] += 1;
@@ -216,17 +264,78 @@ bool Renderer::render_pass(int count, double max_seconds) {
             rays_.fetch_add(rays, std::memory_order_relaxed);
         });
     });
-    samples_done_ = *std::min_element(im.tile_samples.begin(), im.tile_samples.end());
+    const int reached = *std::min_element(im.tile_samples.begin(), im.tile_samples.end());
+    if (adaptive && reached == s1 && im.adaptive.check_after(s1) && im.last_check < s1) adaptive_check(s1);
+    samples_done_ = reached;
+    if (adaptive) {
+        samples_done_ = settings_.samples;  // a tile whose pixels all converged is done
+        for (size_t t = 0; t < im.tile_samples.size(); ++t)
+            if (im.tile_active[t] > 0) samples_done_ = std::min(samples_done_, im.tile_samples[t]);
+    }
     seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    return samples_done_ >= s1;
+    if (settings_.time_limit > 0.0 && seconds_ >= settings_.time_limit) time_up_ = true;
+    return reached >= s1;
+}
+
+void Renderer::adaptive_check(int count) {
+    Impl& im = *impl_;
+    const int W = im.width, H = im.height, ts = settings_.tile_size;
+    const size_t n = size_t(W) * H;
+    // Cycles' convergence check: a converged pixel stays so (no reset); the others are tested.
+    im.arena.execute([&] {
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 4096), [&](const tbb::blocked_range<size_t>& r) {
+            for (size_t px = r.begin(); px != r.end(); ++px)
+                if (!im.converged[px])
+                    im.converged[px] = adaptive_pixel_converged(&im.rgba[px * 4], &im.half[px * 3], im.pixel_samples[px],
+                                                                im.adaptive.threshold, settings_.adaptive_bright_linear);
+        });
+    });
+    adaptive_dilate(im.converged, W, H);
+    std::fill(im.tile_active.begin(), im.tile_active.end(), 0);
+    size_t active = 0;
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x)
+            if (!im.converged[size_t(y) * W + x]) {
+                ++im.tile_active[size_t(y / ts) * im.tiles_x + x / ts];
+                ++active;
+            }
+    im.last_check = count;
+    im.all_converged = active == 0;
+}
+
+bool Renderer::finished() const {
+    return samples_done_ >= settings_.samples || impl_->all_converged || time_up_;
+}
+
+size_t Renderer::active_pixels() const {
+    const Impl& im = *impl_;
+    if (finished()) return 0;
+    if (!im.adaptive.use) return size_t(im.width) * im.height;
+    size_t active = 0;
+    for (int a : im.tile_active) active += size_t(a);
+    return active;
 }
 
 int Renderer::concurrency() const { return impl_->arena.max_concurrency(); }
 
 double Renderer::progress() const {
+    const Impl& im = *impl_;
+    if (im.adaptive.use) {
+        if (finished()) return 1.0;
+        // A converged pixel counts as done; the others are at their tile's round.
+        const int ts = settings_.tile_size;
+        double done = 0.0;
+        for (int t = 0; t < int(im.tile_samples.size()); ++t) {
+            const int x0 = (t % im.tiles_x) * ts, y0 = (t / im.tiles_x) * ts;
+            const int pixels = (std::min(im.width, x0 + ts) - x0) * (std::min(im.height, y0 + ts) - y0);
+            done += double(pixels - im.tile_active[t]) * settings_.samples + double(im.tile_active[t]) * im.tile_samples[t];
+        }
+        return done / (double(im.width) * im.height * settings_.samples);
+    }
     double done = 0.0;
-    for (int t : impl_->tile_samples) done += t;
-    return done / (double(impl_->tile_samples.size()) * settings_.samples);
+    for (int t : im.tile_samples) done += t;
+    if (time_up_) return 1.0;
+    return done / (double(im.tile_samples.size()) * settings_.samples);
 }
 
 RenderImages Renderer::resolve(bool with_aovs) const {
@@ -237,11 +346,18 @@ RenderImages Renderer::resolve(bool with_aovs) const {
     const size_t n = size_t(im.width) * im.height;
     out.combined.resize(n * 4);
     const int ts = settings_.tile_size;
-    auto inv_samples = [&](size_t px) {
+    auto samples_of = [&](size_t px) {
+        if (im.adaptive.use) return im.pixel_samples[px];
         const int x = int(px % size_t(im.width)), y = int(px / size_t(im.width));
-        const int t = im.tile_samples[size_t(y / ts) * im.tiles_x + x / ts];
+        return im.tile_samples[size_t(y / ts) * im.tiles_x + x / ts];
+    };
+    // Each pixel is divided by its own sample count.
+    auto inv_samples = [&](size_t px) {
+        const int t = samples_of(px);
         return t > 0 ? 1.0f / float(t) : 0.0f;
     };
+    out.sample_count.resize(n);
+    for (size_t i = 0; i < n; ++i) out.sample_count[i] = float(samples_of(i));
     for (size_t i = 0; i < n; ++i) {
         const float inv = inv_samples(i);
         for (int c = 0; c < 4; ++c) out.combined[i * 4 + c] = im.rgba[i * 4 + c] * inv;
@@ -274,7 +390,7 @@ RenderImages Renderer::resolve(bool with_aovs) const {
 }
 
 void Renderer::render_all(const std::function<bool(float)>& progress) {
-    while (samples_done_ < settings_.samples) {
+    while (!finished()) {
         int count = 1;
         if (samples_done_ > 0 && seconds_ > 0.0) {
             const double per_sample = seconds_ / samples_done_;

@@ -2,6 +2,8 @@
 /// \file Progressive renderer: passes of a few samples per pixel over tiles in parallel (TBB, in a
 /// task arena of `threads`), accumulating into a film. Each pixel sums its samples in sample-index
 /// order, so the image for a seed does not depend on the thread count or the pass sizes.
+/// With an adaptive threshold, Cycles' adaptive sampling stops converged pixels: the whole image is
+/// checked after fixed sample counts (never at pass boundaries), so that guarantee still holds.
 
 #include <atomic>
 #include <cstdint>
@@ -10,6 +12,7 @@
 #include <memory>
 #include <vector>
 
+#include "stbvh/render/adaptive_sampling.h"
 #include "stbvh/render/camera.h"
 #include "stbvh/render/film_filter.h"
 #include "stbvh/render/integrator.h"
@@ -19,7 +22,14 @@ namespace stbvh::render {
 
 /// Everything that defines a render besides the acceleration structure.
 struct RenderSettings {
-    int samples = 16;                  ///< samples per pixel
+    int samples = 16;                  ///< samples per pixel (with adaptive sampling: the most a pixel gets)
+    /// Cycles' Noise Threshold (> 0: adaptive sampling on; 0 = off, every pixel gets `samples`)
+    float adaptive_threshold = 0.0f;
+    int adaptive_min_samples = 0;      ///< Cycles' Min Samples: 0 = automatic (ceil(16 / threshold^0.3)), at least 4
+    /// Cycles 4.x's error normalisation: a pixel with R+G+B >= 1 divides its error by the intensity,
+    /// not by its square root (false: Cycles 3.x, always the square root)
+    bool adaptive_bright_linear = false;
+    double time_limit = 0.0;           ///< Cycles' Time Limit: seconds of render passes, 0 = none
     uint32_t seed = 0;                 ///< sampler seed
     int threads = 0;                   ///< 0 = all hardware threads
     FilterType filter = FilterType::BlackmanHarris;
@@ -45,6 +55,7 @@ struct RenderImages {
     /// [h][w][3] Cycles' Denoising Normal, mean over the samples: camera space, x right, y up, z forward
     /// (the camera in the middle of the shutter), so a surface facing the camera has z < 0
     std::vector<float> denoising_normal;
+    std::vector<float> sample_count;  ///< [h][w] samples each pixel got (Cycles' Sample Count pass)
 };
 
 /// A progressive render in progress.
@@ -64,10 +75,17 @@ class Renderer {
     /// next call (at least one tile is always rendered), so a call returns promptly even when one
     /// sample of the whole image takes long. Returns true when that sample count is complete.
     bool render_pass(int count, double max_seconds = std::numeric_limits<double>::infinity());
-    /// Samples per pixel that every pixel has (the minimum over tiles).
+    /// Samples per pixel that every pixel has (the minimum over tiles; a tile whose pixels have all
+    /// converged counts as done: the target).
     int samples_done() const { return samples_done_; }
-    /// Fraction of all pixel samples of the target done so far.
+    /// True when nothing is left to render: every pixel has its target or has converged, or the
+    /// time limit has passed.
+    bool finished() const;
+    /// Fraction of all pixel samples of the target done so far (a converged pixel counts as done;
+    /// 1 once finished).
     double progress() const;
+    /// Pixels not yet converged (all of them without adaptive sampling, until the target is reached).
+    size_t active_pixels() const;
     /// Target samples per pixel.
     int samples_target() const { return settings_.samples; }
     /// Resolve the film (mean of samples so far). `with_aovs` also fills the AOV images and the
@@ -79,7 +97,7 @@ class Renderer {
     int concurrency() const;
     /// Seconds spent in render passes.
     double seconds() const { return seconds_; }
-    /// Render all remaining samples in passes; `progress(fraction)` after each pass may return
+    /// Render until finished() in passes; `progress(fraction)` after each pass may return
     /// false to stop. For C++ callers (tools, tests).
     void render_all(const std::function<bool(float)>& progress = {});
 
@@ -90,6 +108,9 @@ class Renderer {
     RenderSettings settings_;
     int samples_done_ = 0;
     int round_end_ = 0;  ///< sample count the current round of tiles is brought to
+    bool time_up_ = false;  ///< the time limit has passed
+    /// After a round reaching a check count: Cycles' convergence test and dilation over the image.
+    void adaptive_check(int count);
     std::atomic<uint64_t> rays_{0};
     double seconds_ = 0.0;
 };
