@@ -246,6 +246,15 @@ def microfacet_bump_shadowing():
     return blender_version() >= (4, 0, 0)
 
 
+def adaptive_bright_linear():
+    """Whether Cycles' adaptive sampling test divides the error of a pixel with R+G+B >= 1 by its intensity
+    (``film_adaptive_sampling_convergence_check`` in ``kernel/film/adaptive_sampling.h`` of 4.x) instead of
+    by the square root of it (3.x: always the square root), read in the kernel sources Blender ships
+    (``scripts/addons*/cycles/source/kernel/film/adaptive_sampling.h``) of 3.4 and 4.5; 4.0-4.4 are taken as 4.5.
+    (4.5 also scales by Cycles' Film Exposure, which STBVH does not have: 1 by default.)"""
+    return blender_version() >= (4, 0, 0)
+
+
 def bump_filter_width(node):
     """The Bump node's filter width: the fraction of the ray differential its height is offset by for the
     finite differences. 4.3+ has a "Filter Width" input (default 0.1; Cycles evaluates the height at

@@ -283,6 +283,9 @@ def _render_exported(engine, depsgraph, ex, stats):
         if not scene_sync.denoising_passes(view_layer):
             images.pop("Denoising Albedo", None)
             images.pop("Denoising Normal", None)
+        if scene_sync.sample_count_pass(view_layer) and out.get("sample_count") is not None:
+            # Cycles' Debug Sample Count: the samples each pixel got, divided by the maximum
+            images["Debug Sample Count"] = crop(np.asarray(out["sample_count"], np.float32)[..., None] / samples)
         LAST["passes"] = sorted(images)
         if rw * rh <= 4096:  # small renders keep their pass images for tests
             LAST["pass_images"] = {k: v.copy() for k, v in images.items()}
@@ -319,8 +322,8 @@ def _denoised(engine, stbvh, out):
 
 
 def update_render_passes(engine, scene, view_layer):
-    """Declare the passes this engine writes: Combined, Depth/Normal and Cycles' Denoising Data when the
-    layer asks."""
+    """Declare the passes this engine writes: Combined, Depth/Normal, Cycles' Denoising Data and Debug Sample
+    Count when the layer asks."""
     engine.register_pass(scene, view_layer, "Combined", 4, "RGBA", "COLOR")
     if view_layer.use_pass_z:
         engine.register_pass(scene, view_layer, "Depth", 1, "Z", "VALUE")
@@ -329,3 +332,5 @@ def update_render_passes(engine, scene, view_layer):
     if scene_sync.denoising_passes(view_layer):
         engine.register_pass(scene, view_layer, "Denoising Normal", 3, "XYZ", "VECTOR")
         engine.register_pass(scene, view_layer, "Denoising Albedo", 3, "RGB", "COLOR")
+    if scene_sync.sample_count_pass(view_layer):
+        engine.register_pass(scene, view_layer, "Debug Sample Count", 1, "X", "VALUE")

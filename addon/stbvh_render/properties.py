@@ -30,6 +30,21 @@ class STBVHSceneSettings(bpy.types.PropertyGroup):
                                                      "about the time of Cycles' defaults; native/bench/"
                                                      "bench_denoise_defaults.py)",
                          default=128, min=1, soft_max=4096)
+    use_adaptive_sampling: BoolProperty(
+        name="Use Adaptive Sampling", default=True,
+        description="Automatically reduce the number of samples per pixel based on estimated noise level "
+                    "(Cycles' adaptive sampling and default; final renders only for now)")
+    adaptive_threshold: FloatProperty(
+        name="Adaptive Sampling Threshold", default=0.01, min=0.0, max=1.0, soft_min=0.001, precision=4,
+        description="Noise level step to stop sampling at, lower values reduce noise at the cost of render time. "
+                    "Zero for automatic setting based on number of AA samples")
+    adaptive_min_samples: IntProperty(
+        name="Adaptive Min Samples", default=0, min=0, max=4096,
+        description="Minimum AA samples for adaptive sampling, to discover noisy features before stopping "
+                    "sampling. Zero for automatic setting based on noise threshold")
+    time_limit: FloatProperty(
+        name="Time Limit", default=0.0, min=0.0, step=100.0, unit="TIME_ABSOLUTE",
+        description="Limit the render time (excluding synchronization time). Zero disables the limit")
     viewport_samples: IntProperty(
         name="Viewport Samples", default=1024, min=1, soft_max=16384,
         description="Samples per pixel of the Rendered viewport, refined progressively (Cycles' default: 1024)")

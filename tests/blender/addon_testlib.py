@@ -39,6 +39,7 @@ def fresh_scene(res=(32, 24)):
     scene.render.engine = "STBVH"
     scene.stbvh.use_denoising = False  # tests measure the renderer; the denoise tests switch it on
     scene.stbvh.samples, scene.stbvh.max_bounces = 16, 4  # the defaults before issue 20: the tests' figures
+    scene.stbvh.use_adaptive_sampling = False  # fixed sample counts, as cycles_recipe (the adaptive tests switch it on)
     scene.render.resolution_x, scene.render.resolution_y = res
     scene.render.resolution_percentage = 100
     scene.render.use_motion_blur = True

@@ -14,7 +14,7 @@ import panel_census
 #: Cycles panels drawn by an STBVH panel of its own (same settings, or the subset STBVH reads).
 EQUIVALENT = {
     "CYCLES_RENDER_PT_sampling": "STBVH_PT_render",
-    "CYCLES_RENDER_PT_sampling_render": "STBVH_PT_render",
+    "CYCLES_RENDER_PT_sampling_render": "STBVH_PT_sampling",
     "CYCLES_RENDER_PT_light_paths": "STBVH_PT_render",
     "CYCLES_RENDER_PT_light_paths_max_bounces": "STBVH_PT_max_bounces",
     "CYCLES_RENDER_PT_sampling_render_denoise": "STBVH_PT_render",
@@ -50,7 +50,7 @@ EQUIVALENT = {
 CYCLES_ONLY = {
     "CYCLES_RENDER_PT_sampling_viewport": "the viewport stays with EEVEE",
     "CYCLES_RENDER_PT_sampling_viewport_denoise": "the viewport stays with EEVEE",
-    "CYCLES_RENDER_PT_sampling_advanced": "one sampler (Sobol-Owen); no adaptive sampling, no scrambling distance",
+    "CYCLES_RENDER_PT_sampling_advanced": "one sampler (Sobol-Owen); no scrambling distance, no adaptive threshold of its own",
     "CYCLES_RENDER_PT_light_paths_caustics": "no caustics filter",
     "CYCLES_RENDER_PT_light_paths_clamping": "no sample clamping in the add-on (the renderer has it, off)",
     "CYCLES_RENDER_PT_light_paths_fast_gi": "no fast GI approximation",

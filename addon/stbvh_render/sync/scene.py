@@ -239,6 +239,7 @@ def render_settings(scene, view_layer=None):
     s = scene.stbvh
     out = {"samples": int(s.samples), "max_bounces": int(s.max_bounces), "seed": int(s.seed),
            "threads": int(s.threads), "texture_differentials": bool(s.texture_differentials)}
+    out.update(adaptive_settings(s))
     cy = getattr(scene, "cycles", None)  # Cycles' per-class bounce limits, when its add-on is enabled
     for ours, theirs in BOUNCE_LIMITS:
         if cy is not None and hasattr(cy, theirs):
@@ -251,6 +252,24 @@ def render_settings(scene, view_layer=None):
     if view_layer is not None:
         out["aovs"] = bool(view_layer.use_pass_z or view_layer.use_pass_normal)
         out["denoising_features"] = bool(getattr(s, "use_denoising", False) or denoising_passes(view_layer))
+    return out
+
+
+def adaptive_settings(s):
+    """Cycles' adaptive sampling and time limit from ``scene.stbvh`` (the renderer's settings keys).
+
+    As Cycles' ``Integrator::get_adaptive_sampling``: a Noise Threshold of 0 is automatic,
+    max(0.001, 1 / samples); Min Samples 0 is automatic (the renderer computes it from the threshold).
+    """
+    out = {"adaptive_threshold": 0.0, "adaptive_min_samples": 0,
+           "adaptive_bright_linear": compat.adaptive_bright_linear(),
+           "time_limit": float(getattr(s, "time_limit", 0.0))}
+    if getattr(s, "use_adaptive_sampling", False):
+        threshold = float(s.adaptive_threshold)
+        if threshold <= 0.0:
+            threshold = max(0.001, 1.0 / max(int(s.samples), 1))
+        out["adaptive_threshold"] = threshold
+        out["adaptive_min_samples"] = int(s.adaptive_min_samples)
     return out
 
 
@@ -273,3 +292,9 @@ def denoising_passes(view_layer):
     """True when the view layer asks for Cycles' Denoising Data passes (its own switch, when Cycles is enabled)."""
     cy = getattr(view_layer, "cycles", None)
     return bool(cy is not None and getattr(cy, "denoising_store_passes", False))
+
+
+def sample_count_pass(view_layer):
+    """True when the view layer asks for Cycles' Debug Sample Count pass (samples per pixel / max samples)."""
+    cy = getattr(view_layer, "cycles", None)
+    return bool(cy is not None and getattr(cy, "pass_debug_sample_count", False))

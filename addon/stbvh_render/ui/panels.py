@@ -62,7 +62,6 @@ class STBVH_PT_render(STBVHPanel, bpy.types.Panel):
         layout.use_property_split = True
         s = context.scene.stbvh
         col = layout.column()
-        col.prop(s, "samples")
         col.prop(s, "use_denoising")
         col.prop(s, "viewport_samples")
         col.prop(s, "seed")
@@ -72,6 +71,36 @@ class STBVH_PT_render(STBVHPanel, bpy.types.Panel):
         col.prop(s, "bvh_method")
         col.prop(s, "bvh_width")
         col.prop(s, "memory_limit")
+
+
+class STBVH_PT_sampling(STBVHPanel, bpy.types.Panel):
+    """Cycles' Sampling > Render: Noise Threshold with its switch in the heading row, then Max Samples and
+    Min Samples (Samples when adaptive sampling is off) and Time Limit, as CYCLES_RENDER_PT_sampling_render
+    draws them."""
+
+    bl_label = "Sampling"
+    bl_context = "render"
+    bl_parent_id = "STBVH_PT_render"
+    bl_order = -1  # first under STBVH, as Cycles' Sampling panel is first
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        s = context.scene.stbvh
+        heading = layout.column(align=True, heading="Noise Threshold")
+        row = heading.row(align=True)
+        row.prop(s, "use_adaptive_sampling", text="")
+        sub = row.row()
+        sub.active = s.use_adaptive_sampling
+        sub.prop(s, "adaptive_threshold", text="")
+        col = layout.column(align=True)
+        if s.use_adaptive_sampling:
+            col.prop(s, "samples", text="Max Samples")
+            col.prop(s, "adaptive_min_samples", text="Min Samples")
+        else:
+            col.prop(s, "samples", text="Samples")
+        col.prop(s, "time_limit")
 
 
 class STBVH_PT_max_bounces(STBVHPanel, bpy.types.Panel):
@@ -209,6 +238,8 @@ class STBVH_VIEWLAYER_PT_passes(STBVHPanel, bpy.types.Panel):
         col.prop(vl, "use_pass_normal")
         if hasattr(vl, "cycles"):  # Cycles' own switch for its Denoising Albedo and Normal passes
             col.prop(vl.cycles, "denoising_store_passes", text="Denoising Data")
+            col = layout.column(heading="Debug", align=True)  # Cycles' samples per pixel / max samples
+            col.prop(vl.cycles, "pass_debug_sample_count", text="Sample Count")
 
 
 # ---------------------------------------------------------------------------
@@ -523,7 +554,7 @@ class STBVH_PT_object_motion(STBVHPanel, bpy.types.Panel):
             col.prop(s, "use_deform_blur")
 
 
-classes = (STBVH_PT_render, STBVH_PT_max_bounces, STBVH_PT_motion_blur, STBVH_PT_motion_blur_curve, STBVH_PT_rolling_shutter, STBVH_PT_film, STBVH_PT_dump,
+classes = (STBVH_PT_render, STBVH_PT_sampling, STBVH_PT_max_bounces, STBVH_PT_motion_blur, STBVH_PT_motion_blur_curve, STBVH_PT_rolling_shutter, STBVH_PT_film, STBVH_PT_dump,
            STBVH_VIEWLAYER_PT_passes, STBVH_WORLD_PT_preview, STBVH_WORLD_PT_surface, STBVH_MATERIAL_PT_context,
            STBVH_MATERIAL_PT_preview, STBVH_MATERIAL_PT_surface, STBVH_LIGHT_PT_preview, STBVH_LIGHT_PT_light, STBVH_LIGHT_PT_beam_shape, STBVH_LIGHT_PT_nodes,
            STBVH_CAMERA_PT_dof, STBVH_CAMERA_PT_dof_aperture, STBVH_OBJECT_PT_visibility,
