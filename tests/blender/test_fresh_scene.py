@@ -40,8 +40,10 @@ def test_default_scene_renders_to_exr(tmp_path):
 @needs_renderer
 def test_settings_saved_by_this_blender_reopen_and_render_the_same(tmp_path):
     sc = default_scene()
-    sc.stbvh.samples, sc.stbvh.seed, sc.stbvh.max_bounces = 6, 7, 3
+    sc.stbvh.seed, sc.stbvh.max_bounces = 7, 3
     sc.stbvh.use_denoising = False  # the renderer's own image, bit for bit
+    sc.stbvh.adaptive_threshold, sc.stbvh.adaptive_min_samples = 0.5, 4  # adaptive checks after 16 samples
+    sc.stbvh.samples = 40
     cube = bpy.data.objects["Cube"]
     cube.stbvh.steps_mode, cube.stbvh.steps = "FIXED", 5
     first = render_exr(sc, str(tmp_path / "first.exr"))
@@ -51,7 +53,9 @@ def test_settings_saved_by_this_blender_reopen_and_render_the_same(tmp_path):
     bpy.ops.wm.open_mainfile(filepath=blend)
     sc = bpy.context.scene
     assert sc.render.engine == "STBVH"
-    assert (sc.stbvh.samples, sc.stbvh.seed, sc.stbvh.max_bounces, sc.stbvh.use_denoising) == (6, 7, 3, False)
+    assert (sc.stbvh.samples, sc.stbvh.seed, sc.stbvh.max_bounces, sc.stbvh.use_denoising) == (40, 7, 3, False)
+    assert (sc.stbvh.use_adaptive_sampling, round(sc.stbvh.adaptive_threshold, 4), sc.stbvh.adaptive_min_samples,
+            sc.stbvh.time_limit) == (True, 0.5, 4, 0.0)
     assert (bpy.data.objects["Cube"].stbvh.steps_mode, bpy.data.objects["Cube"].stbvh.steps) == ("FIXED", 5)
     again = render_exr(sc, str(tmp_path / "again.exr"))
     assert os.path.exists(str(tmp_path / "again.exr"))

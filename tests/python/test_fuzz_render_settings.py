@@ -31,7 +31,8 @@ def _case(rng):
     cam.update({"use_dof": True, "focus_distance": 5.0, "aperture_fstop": 2.0, "clip_start": 0.1, "clip_end": 50.0})
     args = {"camera": cam, "materials": copy.deepcopy(MATS), "lights": copy.deepcopy(LIGHTS + EXTRA_LIGHTS),
             "settings": {"samples": 2, "seed": 1, "max_bounces": 2, "filter_width": 1.5, "clamp_direct": 0.0,
-                         "rolling_shutter": False, "rolling_shutter_duration": 0.1, "pass_seconds": 0.05}}
+                         "rolling_shutter": False, "rolling_shutter_duration": 0.1, "pass_seconds": 0.05,
+                         "adaptive_threshold": 0.05, "adaptive_min_samples": 0, "time_limit": 0.0}}
     for _ in range(rng.randint(1, 3)):
         which = rng.choice(NAMES)
         target = args[which]
