@@ -169,6 +169,10 @@ def renderer_inputs(ex):
     s = ex.settings
     settings = {
         "samples": int(s.get("samples", 16)), "seed": int(s.get("seed", 0)),
+        "adaptive_threshold": float(s.get("adaptive_threshold", 0.0)),
+        "adaptive_min_samples": int(s.get("adaptive_min_samples", 0)),
+        "adaptive_bright_linear": bool(s.get("adaptive_bright_linear", False)),
+        "time_limit": float(s.get("time_limit", 0.0)),
         "threads": int(s.get("threads", 0)), "max_bounces": int(s.get("max_bounces", 4)),
         **{k: int(s[k]) for k in ("diffuse_bounces", "glossy_bounces", "transmission_bounces",
                                   "transparent_bounces") if k in s},

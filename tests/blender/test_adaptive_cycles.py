@@ -146,6 +146,21 @@ def render(sc, engine, path, adaptive, samples, seed=0):
     return img, seconds, counts[..., 0] * samples
 
 
+def write_figures(name, figures):
+    """Keep the figures in build/test_adaptive_cycles_<Blender version>.json (printed output is captured)."""
+    import json
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    path = os.path.join(root, "build", "test_adaptive_cycles_%s.json" % bpy.app.version_string.split()[0])
+    data = {}
+    if os.path.exists(path):
+        with open(path) as fh:
+            data = json.load(fh)
+    data[name] = dict(figures, blender=bpy.app.version_string, res=RES, threshold=THRESHOLD, max=MAX, ref=REF)
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    with open(path, "w") as fh:
+        json.dump(data, fh, indent=1)
+
+
 def tiles(x, t=8):
     h, w = x.shape[0] // t, x.shape[1] // t
     return x[:h * t, :w * t].reshape(h, t, w, t, -1).mean(axis=(1, 3))
@@ -188,17 +203,21 @@ def test_sync_resolves_cycles_automatic_threshold():
     sc = lib.fresh_scene()
     s = sc.stbvh
     s.use_adaptive_sampling, s.samples, s.adaptive_threshold, s.adaptive_min_samples = True, 200, 0.0, 0
-    st = scene_sync.render_settings(sc)
+    vl = sc.view_layers[0]
+    st = scene_sync.render_settings(sc, vl)
     assert st["adaptive_threshold"] == pytest.approx(1.0 / 200) and st["adaptive_min_samples"] == 0
     s.samples = 4096  # max(0.001, 1 / samples)
-    assert scene_sync.render_settings(sc)["adaptive_threshold"] == pytest.approx(0.001)
+    assert scene_sync.render_settings(sc, vl)["adaptive_threshold"] == pytest.approx(0.001)
     s.adaptive_threshold, s.adaptive_min_samples, s.time_limit = 0.05, 32, 2.5
-    st = scene_sync.render_settings(sc)
+    st = scene_sync.render_settings(sc, vl)
     assert (st["adaptive_threshold"], st["adaptive_min_samples"], st["time_limit"]) == \
         (pytest.approx(0.05), 32, 2.5)
+    assert scene_sync.render_settings(sc, vl)["adaptive_bright_linear"] == (bpy.app.version >= (4, 0, 0))
+    # the Rendered viewport (no view layer) keeps fixed samples and no time limit for now
+    assert "adaptive_threshold" not in scene_sync.render_settings(sc, None)
+    assert "time_limit" not in scene_sync.render_settings(sc, None)
     s.use_adaptive_sampling = False
-    assert scene_sync.render_settings(sc)["adaptive_threshold"] == 0.0
-    assert scene_sync.render_settings(sc)["adaptive_bright_linear"] == (bpy.app.version >= (4, 0, 0))
+    assert scene_sync.render_settings(sc, vl)["adaptive_threshold"] == 0.0
 
 
 def test_time_limit_stops_the_render(tmp_path):
@@ -212,6 +231,7 @@ def test_time_limit_stops_the_render(tmp_path):
     r = last["stats"]["render"]
     print("\nTime Limit 1 s: %d samples in %.2f s of rendering (%.2f s for the whole frame)"
           % (r["samples"], r["seconds"], seconds), file=sys.stderr)
+    write_figures("time_limit", {"samples": r["samples"], "render_seconds": r["seconds"], "frame_seconds": seconds})
     assert 1.0 <= r["seconds"] < 1.6, r
     assert 0 < r["samples"] < 1 << 20, r
 
@@ -238,6 +258,7 @@ def test_adaptive_against_cycles(runs):
         "seconds_cycles": c_sec, "seconds_stbvh": s_sec,
     }
     f = {k: round(float(v), 5) for k, v in f.items()}
+    write_figures("against_cycles", f)
     print("\nAdaptive sampling vs Cycles (Blender %s, %dx%d, threshold %g, max %d, refs %d spp):\n  %s\n"
           "  time at equal quality: STBVH %.2f s, Cycles %.2f s (STBVH / Cycles %.2fx, whole frames incl. sync)"
           % (bpy.app.version_string, RES[0], RES[1], THRESHOLD, MAX, REF, f, s_sec, c_sec, s_sec / c_sec),

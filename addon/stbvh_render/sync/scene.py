@@ -235,11 +235,16 @@ CYCLES_BOUNCE_DEFAULTS = {"diffuse_bounces": 4, "glossy_bounces": 4, "transmissi
 
 
 def render_settings(scene, view_layer=None):
-    """The render settings of the scene (STBVH's, Cycles' bounce limits, the film) for the renderer."""
+    """The render settings of the scene (STBVH's, Cycles' bounce limits, the film) for the renderer.
+
+    ``view_layer``: the final render's layer (its passes; adaptive sampling and the time limit apply to final
+    renders only). None (the Rendered viewport) keeps a fixed sample count and no time limit: viewport
+    adaptive sampling, Cycles' separate viewport settings, is not built yet."""
     s = scene.stbvh
     out = {"samples": int(s.samples), "max_bounces": int(s.max_bounces), "seed": int(s.seed),
            "threads": int(s.threads), "texture_differentials": bool(s.texture_differentials)}
-    out.update(adaptive_settings(s))
+    if view_layer is not None:
+        out.update(adaptive_settings(s))
     cy = getattr(scene, "cycles", None)  # Cycles' per-class bounce limits, when its add-on is enabled
     for ours, theirs in BOUNCE_LIMITS:
         if cy is not None and hasattr(cy, theirs):
