@@ -8,8 +8,9 @@ Max Samples STBVH_ADAPTIVE_MAX, 1024 by default) and with fixed samples for a re
 
 - (a) the adaptive images' means (each engine's against the other's, and against the references);
 - (b) the per-pixel sample counts, Cycles' Debug Sample Count pass read through the compositor for both
-  engines: the mean samples per pixel and the mean in the bright and the dark region, within stated bounds,
-  and the share of pixels that stopped at the first check (Cycles' automatic Min Samples: 64 -> 80 samples);
+  engines: the mean samples per pixel, the means over the pixels Cycles stopped at its first check (flat) and
+  over the others (noisy), and the share of pixels that stopped at the first check (Cycles' automatic Min
+  Samples at 0.01: 64, first check after 80 samples), within stated bounds;
 - (c) the residual noise: each adaptive image's RMSE against its own engine's reference;
 - the render times at that equal quality (printed: each engine's time, and the ratio).
 
@@ -241,15 +242,15 @@ def test_adaptive_against_cycles(runs):
     c_img, c_sec, c_n = c["adaptive"]
     s_img, s_sec, s_n = s["adaptive"]
     ref = c["ref"]
-    lum = ref.mean(axis=2)
-    bright = lum > np.percentile(lum, 60)
-    dark = lum < np.percentile(lum, 25)
+    # The regions by Cycles' own decision: the pixels it stopped at the first check (flat) and the others (noisy)
+    flat = c_n <= FIRST_CHECK + 0.5
+    noisy = ~flat
     f = {
         "mean_cycles": c_img.mean(), "mean_stbvh": s_img.mean(), "mean_ref_cycles": ref.mean(),
         "mean_ref_stbvh": s["ref"].mean(),
         "spp_cycles": c_n.mean(), "spp_stbvh": s_n.mean(),
-        "spp_bright_cycles": c_n[bright].mean(), "spp_bright_stbvh": s_n[bright].mean(),
-        "spp_dark_cycles": c_n[dark].mean(), "spp_dark_stbvh": s_n[dark].mean(),
+        "spp_flat_cycles": c_n[flat].mean(), "spp_flat_stbvh": s_n[flat].mean(),
+        "spp_noisy_cycles": c_n[noisy].mean(), "spp_noisy_stbvh": s_n[noisy].mean(),
         "first_check_share_cycles": (c_n <= FIRST_CHECK + 0.5).mean(),
         "first_check_share_stbvh": (s_n <= FIRST_CHECK + 0.5).mean(),
         "max_share_cycles": (c_n >= MAX - 0.5).mean(), "max_share_stbvh": (s_n >= MAX - 0.5).mean(),
@@ -269,11 +270,14 @@ def test_adaptive_against_cycles(runs):
     # (a) the means agree (the references: within 1%; the adaptive images: within 2%)
     assert abs(f["mean_ref_stbvh"] / f["mean_ref_cycles"] - 1) < 0.01, f
     assert abs(f["mean_stbvh"] / f["mean_cycles"] - 1) < 0.02, f
-    # (b) the sample counts: the dark region gets several times the bright one's in both engines, and each
-    # engine's means agree with Cycles' within 35% (the per-sample noise of the two integrators differs)
-    assert f["spp_dark_cycles"] > 2 * f["spp_bright_cycles"], f
-    assert f["spp_dark_stbvh"] > 2 * f["spp_bright_stbvh"], f
-    for k in ("spp", "spp_bright", "spp_dark"):
+    # (b) the sample counts: where Cycles keeps sampling STBVH does too, several times the flat pixels' count;
+    # the means agree within 35% (the two integrators' per-sample noise differs a little), the share of pixels
+    # stopped at the first check within 0.05
+    assert noisy.mean() > 0.05, f  # the scene has a noisy part
+    assert f["spp_noisy_cycles"] > 2 * f["spp_flat_cycles"], f
+    assert f["spp_noisy_stbvh"] > 2 * f["spp_flat_stbvh"], f
+    for k in ("spp", "spp_noisy"):
         assert abs(f[k + "_stbvh"] / f[k + "_cycles"] - 1) < 0.35, (k, f)
+    assert abs(f["first_check_share_stbvh"] - f["first_check_share_cycles"]) < 0.05, f
     # (c) the residual noise against the engine's own reference: within 1.5x Cycles'
     assert f["rmse_stbvh"] < 1.5 * f["rmse_cycles"] + 0.002, f

@@ -1,0 +1,105 @@
+"""Render time and error of both engines at their defaults, with adaptive sampling (issue 21 item 5, issue 20's
+defaults): does STBVH with Cycles' Max Samples default (4096) stay comparable with Cycles?
+
+    /work/main/build/venv-bpy45/bin/python native/bench/bench_adaptive_defaults.py [RES_X RES_Y]
+    blender -b --factory-startup -noaudio --python native/bench/bench_adaptive_defaults.py -- [RES_X RES_Y]
+
+The scene of tests/blender/test_denoise_cycles.py (floor, red box, rough gold and chrome spheres, area light and
+world; 12 bounces), 160x120 by default. Rows, one after the other in one process:
+- Cycles at its defaults: adaptive sampling, Noise Threshold 0.01, Min Samples automatic, Max Samples 4096,
+  OpenImageDenoise when this Cycles has it (Blender 4.5; Debian's 3.4 has none: said in the row);
+- STBVH adaptive 0.01, Max Samples 4096, Denoise (what 4096 as the default would give);
+- STBVH 128 fixed samples, Denoise (the default before adaptive sampling);
+- both engines adaptive 0.01, Max 4096, no denoiser (equal quality: the noise threshold).
+Each against its own engine's 1024-spp undenoised reference (another seed): seconds (the whole F12 as the
+caller sees it), mean samples per pixel where known, RMSE of pixels and of 8x8 tiles. Writes
+build/bench_adaptive_defaults.json.
+"""
+
+import json
+import os
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(HERE))
+sys.path.insert(0, os.path.join(ROOT, "tests", "blender"))
+sys.path.insert(0, os.path.join(ROOT, "build", "python"))
+
+import bpy  # noqa: E402
+
+import test_denoise_cycles as t  # noqa: E402  (its scene and helpers)
+
+args = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
+RES = (int(args[0]), int(args[1])) if len(args) >= 2 else (160, 120)
+REF = int(os.environ.get("STBVH_BENCH_REF", "1024"))
+
+
+def timed(f, *a, **k):
+    t0 = time.perf_counter()
+    out = f(*a, **k)
+    return out, time.perf_counter() - t0
+
+
+def cycles_adaptive(sc, path, denoise):
+    c = t.lib.cycles_recipe(sc, 4096, 0)
+    c.use_adaptive_sampling = True
+    c.adaptive_threshold, c.adaptive_min_samples, c.time_limit = 0.01, 0, 0.0
+    c.use_denoising = denoise
+    if denoise:
+        c.denoiser, c.denoising_input_passes, c.denoising_prefilter = "OPENIMAGEDENOISE", "RGB_ALBEDO_NORMAL", "ACCURATE"
+    return t.render_exr(sc, path)
+
+
+def stbvh_run(sc, path, samples, denoise, adaptive):
+    from stbvh_render import engine
+    sc.render.engine = "STBVH"
+    s = sc.stbvh
+    s.samples, s.seed, s.use_denoising = samples, 0, denoise
+    s.use_adaptive_sampling = adaptive
+    s.adaptive_threshold, s.adaptive_min_samples, s.time_limit = 0.01, 0, 0.0
+    px = t.render_exr(sc, path)
+    assert engine.LAST["status"] == "finished", engine.LAST
+    return px, engine.LAST["stats"]["render"].get("mean_samples")
+
+
+def main():
+    out_dir = os.path.join(ROOT, "build", "bench_adaptive")
+    os.makedirs(out_dir, exist_ok=True)
+    sc = t.make_scene()
+    sc.render.resolution_x, sc.render.resolution_y = RES
+    oidn = t.cycles_has_oidn()
+    rows = []
+
+    def row(engine, setting, img, sec, ref, spp=None):
+        rows.append({"engine": engine, "setting": setting, "seconds": sec, "mean_spp": spp,
+                     "rmse": t.rmse(img, ref), "tile_rmse": t.tile_rmse(img, ref)})
+        print(rows[-1], flush=True)
+
+    ref_c, sec = timed(t.cycles_render, sc, os.path.join(out_dir, "c_ref.exr"), REF, False, seed=7)
+    print("Cycles reference %d spp: %.1f s" % (REF, sec), flush=True)
+    ref_s, sec = timed(t.stbvh_render, sc, os.path.join(out_dir, "s_ref.exr"), REF, False, seed=7)
+    print("STBVH reference %d spp: %.1f s" % (REF, sec), flush=True)
+    img, sec = timed(cycles_adaptive, sc, os.path.join(out_dir, "c_default.exr"), oidn)
+    row("cycles", "defaults (adaptive 0.01, max 4096%s)" % (", OIDN" if oidn else ", NO denoiser here"), img, sec,
+        ref_c)
+    (img, spp), sec = timed(stbvh_run, sc, os.path.join(out_dir, "s_ad_dn.exr"), 4096, True, True)
+    row("stbvh", "adaptive 0.01, max 4096, Denoise", img, sec, ref_s, spp)
+    (img, spp), sec = timed(stbvh_run, sc, os.path.join(out_dir, "s_128_dn.exr"), 128, True, False)
+    row("stbvh", "128 fixed, Denoise (the old default)", img, sec, ref_s, spp)
+    if oidn:
+        img, sec = timed(cycles_adaptive, sc, os.path.join(out_dir, "c_ad.exr"), False)
+        row("cycles", "adaptive 0.01, max 4096, no denoiser", img, sec, ref_c)
+    (img, spp), sec = timed(stbvh_run, sc, os.path.join(out_dir, "s_ad.exr"), 4096, False, True)
+    row("stbvh", "adaptive 0.01, max 4096, no denoiser", img, sec, ref_s, spp)
+    result = {"blender": bpy.app.version_string, "resolution": RES, "reference_spp": REF, "rows": rows}
+    with open(os.path.join(ROOT, "build", "bench_adaptive_defaults.json"), "w") as f:
+        json.dump(result, f, indent=1)
+    print("\n%-8s %-44s %8s %8s %8s %10s" % ("engine", "setting", "seconds", "spp", "RMSE", "tile RMSE"))
+    for r in rows:
+        print("%-8s %-44s %8.2f %8s %8.5f %10.5f" % (r["engine"], r["setting"], r["seconds"],
+                                                    "%.0f" % r["mean_spp"] if r["mean_spp"] else "-", r["rmse"],
+                                                    r["tile_rmse"]))
+
+
+main()
