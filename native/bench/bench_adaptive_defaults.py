@@ -9,11 +9,12 @@ world; 12 bounces), 160x120 by default. Rows, one after the other in one process
 - Cycles at its defaults: adaptive sampling, Noise Threshold 0.01, Min Samples automatic, Max Samples 4096,
   OpenImageDenoise when this Cycles has it (Blender 4.5; Debian's 3.4 has none: said in the row);
 - STBVH adaptive 0.01, Max Samples 4096, Denoise (what 4096 as the default would give);
+- STBVH adaptive 0.01, Max Samples 128, Denoise (the default: see the README);
 - STBVH 128 fixed samples, Denoise (the default before adaptive sampling);
 - both engines adaptive 0.01, Max 4096, no denoiser (equal quality: the noise threshold).
 Each against its own engine's 1024-spp undenoised reference (another seed): seconds (the whole F12 as the
 caller sees it), mean samples per pixel where known, RMSE of pixels and of 8x8 tiles. Writes
-build/bench_adaptive_defaults.json.
+build/bench_adaptive_defaults.json. STBVH_BENCH_REUSE=1 reuses the references of an earlier run.
 """
 
 import json
@@ -33,6 +34,19 @@ import test_denoise_cycles as t  # noqa: E402  (its scene and helpers)
 args = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
 RES = (int(args[0]), int(args[1])) if len(args) >= 2 else (160, 120)
 REF = int(os.environ.get("STBVH_BENCH_REF", "1024"))
+REUSE = os.environ.get("STBVH_BENCH_REUSE") == "1"  # reuse the references of an earlier run
+
+
+def load_exr(path):
+    import numpy as np
+    img = bpy.data.images.load(path, check_existing=False)
+    try:
+        w, h = img.size
+        px = np.empty(w * h * 4, np.float32)
+        img.pixels.foreach_get(px)
+        return px.reshape(h, w, 4)[..., :3].astype(np.float64)
+    finally:
+        bpy.data.images.remove(img)
 
 
 def timed(f, *a, **k):
@@ -60,6 +74,8 @@ def stbvh_run(sc, path, samples, denoise, adaptive):
     s.adaptive_threshold, s.adaptive_min_samples, s.time_limit = 0.01, 0, 0.0
     px = t.render_exr(sc, path)
     assert engine.LAST["status"] == "finished", engine.LAST
+    if denoise:
+        assert engine.LAST["stats"].get("denoised") is True, engine.LAST["reports"]
     return px, engine.LAST["stats"]["render"].get("mean_samples")
 
 
@@ -76,15 +92,23 @@ def main():
                      "rmse": t.rmse(img, ref), "tile_rmse": t.tile_rmse(img, ref)})
         print(rows[-1], flush=True)
 
-    ref_c, sec = timed(t.cycles_render, sc, os.path.join(out_dir, "c_ref.exr"), REF, False, seed=7)
-    print("Cycles reference %d spp: %.1f s" % (REF, sec), flush=True)
-    ref_s, sec = timed(t.stbvh_render, sc, os.path.join(out_dir, "s_ref.exr"), REF, False, seed=7)
-    print("STBVH reference %d spp: %.1f s" % (REF, sec), flush=True)
+    refs = {}
+    for engine, render in (("c", t.cycles_render), ("s", t.stbvh_render)):
+        path = os.path.join(out_dir, "%s_ref_%dx%d_%d.exr" % (engine, RES[0], RES[1], REF))
+        if REUSE and os.path.exists(path):  # the reference of an earlier run (same scene, size and samples)
+            refs[engine] = load_exr(path)
+            print("%s reference %d spp: reused %s" % (engine, REF, path), flush=True)
+            continue
+        refs[engine], sec = timed(render, sc, path, REF, False, seed=7)
+        print("%s reference %d spp: %.1f s" % (engine, REF, sec), flush=True)
+    ref_c, ref_s = refs["c"], refs["s"]
     img, sec = timed(cycles_adaptive, sc, os.path.join(out_dir, "c_default.exr"), oidn)
     row("cycles", "defaults (adaptive 0.01, max 4096%s)" % (", OIDN" if oidn else ", NO denoiser here"), img, sec,
         ref_c)
     (img, spp), sec = timed(stbvh_run, sc, os.path.join(out_dir, "s_ad_dn.exr"), 4096, True, True)
     row("stbvh", "adaptive 0.01, max 4096, Denoise", img, sec, ref_s, spp)
+    (img, spp), sec = timed(stbvh_run, sc, os.path.join(out_dir, "s_128_ad_dn.exr"), 128, True, True)
+    row("stbvh", "adaptive 0.01, max 128, Denoise (the default)", img, sec, ref_s, spp)
     (img, spp), sec = timed(stbvh_run, sc, os.path.join(out_dir, "s_128_dn.exr"), 128, True, False)
     row("stbvh", "128 fixed, Denoise (the old default)", img, sec, ref_s, spp)
     if oidn:
