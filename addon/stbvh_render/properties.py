@@ -26,9 +26,10 @@ TOLERANCE_UNITS = [
 class STBVHSceneSettings(bpy.types.PropertyGroup):
     """Render settings (Render properties → STBVH)."""
 
-    samples: IntProperty(name="Samples", description="Samples per pixel (the default, 128 with Denoise, takes "
-                                                     "about the time of Cycles' defaults; native/bench/"
-                                                     "bench_denoise_defaults.py)",
+    samples: IntProperty(name="Samples", description="Samples per pixel; with adaptive sampling the most a pixel "
+                                                     "gets (Max Samples). 128, not Cycles' 4096: STBVH at 4096 "
+                                                     "and 0.01 took about 3x Cycles' time at its defaults "
+                                                     "(native/bench/bench_adaptive_defaults.py)",
                          default=128, min=1, soft_max=4096)
     use_adaptive_sampling: BoolProperty(
         name="Use Adaptive Sampling", default=True,

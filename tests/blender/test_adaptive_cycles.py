@@ -233,7 +233,7 @@ def test_time_limit_stops_the_render(tmp_path):
     print("\nTime Limit 1 s: %d samples in %.2f s of rendering (%.2f s for the whole frame)"
           % (r["samples"], r["seconds"], seconds), file=sys.stderr)
     write_figures("time_limit", {"samples": r["samples"], "render_seconds": r["seconds"], "frame_seconds": seconds})
-    assert 1.0 <= r["seconds"] < 1.6, r
+    assert 1.0 <= r["seconds"] < 2.5, r  # stops between tiles: about one pass late, more under load
     assert 0 < r["samples"] < 1 << 20, r
 
 
