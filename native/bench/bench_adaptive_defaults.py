@@ -11,7 +11,8 @@ world; 12 bounces), 160x120 by default. Rows, one after the other in one process
 - STBVH adaptive 0.01, Max Samples 4096, Denoise (what 4096 as the default would give);
 - STBVH adaptive 0.01, Max Samples 128, Denoise (the default: see the README);
 - STBVH 128 fixed samples, Denoise (the default before adaptive sampling);
-- both engines adaptive 0.01, Max 4096, no denoiser (equal quality: the noise threshold).
+- both engines adaptive 0.01, Max 4096, no denoiser (equal quality: the noise threshold; Cycles' mean
+  samples per pixel from its Debug Sample Count pass, one more render).
 Each against its own engine's 1024-spp undenoised reference (another seed): seconds (the whole F12 as the
 caller sees it), mean samples per pixel where known, RMSE of pixels and of 8x8 tiles. Writes
 build/bench_adaptive_defaults.json. STBVH_BENCH_REUSE=1 reuses the references of an earlier run.
@@ -65,6 +66,22 @@ def cycles_adaptive(sc, path, denoise):
     return t.render_exr(sc, path)
 
 
+def cycles_mean_spp(sc, out_dir):
+    """Cycles' mean samples per pixel of the last adaptive settings: its Debug Sample Count pass (samples /
+    max samples) through the compositor, in one more render of the same seed."""
+    import blender_versions
+    vl = sc.view_layers[0]
+    vl.cycles.pass_debug_sample_count = True
+    undo = blender_versions.composite_pass(sc, "Debug Sample Count")
+    sc.render.use_compositing = True
+    try:
+        counts = t.render_exr(sc, os.path.join(out_dir, "c_count.exr"))
+    finally:
+        undo()
+        vl.cycles.pass_debug_sample_count = False
+    return float(counts[..., 0].mean() * sc.cycles.samples)
+
+
 def stbvh_run(sc, path, samples, denoise, adaptive):
     from stbvh_render import engine
     sc.render.engine = "STBVH"
@@ -111,9 +128,8 @@ def main():
     row("stbvh", "adaptive 0.01, max 128, Denoise (the default)", img, sec, ref_s, spp)
     (img, spp), sec = timed(stbvh_run, sc, os.path.join(out_dir, "s_128_dn.exr"), 128, True, False)
     row("stbvh", "128 fixed, Denoise (the old default)", img, sec, ref_s, spp)
-    if oidn:
-        img, sec = timed(cycles_adaptive, sc, os.path.join(out_dir, "c_ad.exr"), False)
-        row("cycles", "adaptive 0.01, max 4096, no denoiser", img, sec, ref_c)
+    img, sec = timed(cycles_adaptive, sc, os.path.join(out_dir, "c_ad.exr"), False)
+    row("cycles", "adaptive 0.01, max 4096, no denoiser", img, sec, ref_c, cycles_mean_spp(sc, out_dir))
     (img, spp), sec = timed(stbvh_run, sc, os.path.join(out_dir, "s_ad.exr"), 4096, False, True)
     row("stbvh", "adaptive 0.01, max 4096, no denoiser", img, sec, ref_s, spp)
     result = {"blender": bpy.app.version_string, "resolution": RES, "reference_spp": REF, "rows": rows}
