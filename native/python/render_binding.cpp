@@ -382,6 +382,10 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
     s.integrator.transparent_bounces = get<int>(settings, "transparent_bounces");
     s.integrator.clamp_direct = get<float>(settings, "clamp_direct");
     s.integrator.clamp_indirect = get<float>(settings, "clamp_indirect");
+    s.integrator.filter_glossy = get<float>(settings, "filter_glossy");
+    s.integrator.caustics_reflective = get<bool>(settings, "caustics_reflective");
+    s.integrator.caustics_refractive = get<bool>(settings, "caustics_refractive");
+    s.integrator.light_threshold = get<float>(settings, "light_threshold");
     s.integrator.film_transparent = get<bool>(settings, "film_transparent");
     s.integrator.tilt_diffuse_normals = get<bool>(settings, "tilt_diffuse_normals");
     s.integrator.microfacet_bump_shadowing = get<bool>(settings, "microfacet_bump_shadowing");

@@ -157,6 +157,13 @@ settings
   (linear between them; Blender's CurveMapping sampled), ``None`` = uniform,
   ``"clamp_direct"``: 0.0, ``"clamp_indirect"``: 0.0 (Cycles' sample clamps; 0 = off. Note that
   Cycles' own default for clamp_indirect is 10),
+  Cycles' Light Paths regularisation (off here; the add-on passes Cycles' settings, whose defaults are on):
+  ``"filter_glossy"``: 0.0 (Cycles' Filter Glossy ``blur_glossy``, 0 to 10, Cycles' default 1; 0 = off:
+  after bounces of small pdf p the glossy and refraction lobes get at least alpha ½·√(1 − p/filter_glossy)),
+  ``"caustics_reflective"``, ``"caustics_refractive"``: True (False: a surface reached by a diffuse bounce has
+  no glossy reflection / refraction lobes, as Cycles' switches),
+  ``"light_threshold"``: 0.0 (Cycles' ``light_sampling_threshold``, 0 to 1, default 0.01 there; 0 = off:
+  light samples whose unshadowed contribution c is below it are kept with probability max(c)/threshold),
   ``"film_transparent"``: False (True: the world is not seen by camera rays, alpha = coverage),
   ``"tilt_diffuse_normals"``: True (Cycles 3.x: every closure's shading normal is tilted where the view's
   mirror direction would go below the surface; False: Cycles 4.x, diffuse-only points keep it),
@@ -265,6 +272,10 @@ _SETTINGS_DEFAULTS = {
     "shutter_curve": None,
     "clamp_direct": 0.0,
     "clamp_indirect": 0.0,
+    "filter_glossy": 0.0,
+    "caustics_reflective": True,
+    "caustics_refractive": True,
+    "light_threshold": 0.0,
     "film_transparent": False,
     "tilt_diffuse_normals": True,
     "microfacet_bump_shadowing": False,
@@ -639,11 +650,13 @@ def normalize_settings(settings):
     s["filter_width"] = _number(s["filter_width"], "settings['filter_width']", 0.01, 64.0)  # Blender's range
     for k in ("clamp_direct", "clamp_indirect"):
         s[k] = _number(s[k], f"settings['{k}']", 0.0)
+    s["filter_glossy"] = _number(s["filter_glossy"], "settings['filter_glossy']", 0.0, 10.0)  # Blender's range
+    s["light_threshold"] = _number(s["light_threshold"], "settings['light_threshold']", 0.0, 1.0)
     s["shadow_terminator_geometry_offset"] = _number(
         s["shadow_terminator_geometry_offset"], "settings['shadow_terminator_geometry_offset']", 0.0, 1.0)
     s["pass_seconds"] = _number(s["pass_seconds"], "settings['pass_seconds']", 0.0, exclusive_min=True)
     for k in ("film_transparent", "tilt_diffuse_normals", "microfacet_bump_shadowing", "aovs",
-              "denoising_features", "texture_differentials"):
+              "denoising_features", "texture_differentials", "caustics_reflective", "caustics_refractive"):
         s[k] = _bool(s[k], f"settings['{k}']")
     rs = s["rolling_shutter"]
     if isinstance(rs, str):

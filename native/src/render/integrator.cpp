@@ -8,6 +8,7 @@
 
 #include "stbvh/render/denoising_features.h"
 #include "stbvh/render/light.h"
+#include "stbvh/render/light_paths.h"
 #include "stbvh/render/shader.h"
 #include "stbvh/render/valid_reflection.h"
 
@@ -198,10 +199,11 @@ ShadingContext Integrator::context_at(const Hit& hit, const SurfaceHit& sh, Vec3
     return ctx;
 }
 
-ShadedPoint Integrator::shade_hit(const SurfaceHit& sh, const ShadingContext* ctx, float cos_no, bool backfacing) const {
+ShadedPoint Integrator::shade_hit(const SurfaceHit& sh, const ShadingContext* ctx, float cos_no, bool backfacing,
+                                  bool drop_reflection, bool drop_refraction) const {
     const Material& m = materials_.get(sh.material);
-    if (!textures_ || !ctx || !m.textured()) return shade(m, cos_no, backfacing);
-    return shade(with_textures(m, *textures_, *ctx), cos_no, backfacing);
+    if (!textures_ || !ctx || !m.textured()) return shade(m, cos_no, backfacing, drop_reflection, drop_refraction);
+    return shade(with_textures(m, *textures_, *ctx), cos_no, backfacing, drop_reflection, drop_refraction);
 }
 
 Vec3f Integrator::shadow_transmittance(Ray shadow, float offset) const {
@@ -267,6 +269,10 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
     int bounce = 0;           // scattering events so far (transparent pass-throughs excluded)
     int diffuse = 0, glossy = 0, transmission = 0, transparent = 0;
     float camera_transparency = 0.0f;  // throughput of a camera path that escaped through transparent surfaces
+    // Light Paths regularisation (light_paths.h): the smallest BSDF pdf of the path (Filter Glossy) and
+    // whether the last non-transparent bounce was diffuse (the caustics switches).
+    float min_ray_pdf = std::numeric_limits<float>::max();
+    bool after_diffuse = false;
     // A light NEE never samples (light_pdf 0) is found by BSDF sampling alone: weight 1.
     auto mis_bsdf = [&](float light_pdf) {
         return camera || prev_delta || !(light_pdf > 0.0f) ? 1.0f : mis_power(prev_pdf, light_pdf);
@@ -360,14 +366,17 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
         ShadingFrame frame(valid_n);
         Vec3f wo = frame.to_local(wo_world);
         const bool back = dot(sh.Ng, ray.dir) > 0.0f;
-        ShadedPoint sp = shade_hit(sh, programs ? &ctx : nullptr, std::max(wo.z, 0.0f), back);
+        const bool drop_refl = after_diffuse && !st.caustics_reflective;
+        const bool drop_refr = after_diffuse && !st.caustics_refractive;
+        ShadedPoint sp = shade_hit(sh, programs ? &ctx : nullptr, std::max(wo.z, 0.0f), back, drop_refl, drop_refr);
         if (!settings_.tilt_diffuse_normals && sp.all_diffuse() &&
             (valid_n.x != sh.Ns.x || valid_n.y != sh.Ns.y || valid_n.z != sh.Ns.z)) {
             // Cycles 4.x: diffuse closures keep the untilted normal (only specular ones are tilted).
             frame = ShadingFrame(sh.Ns);
             wo = frame.to_local(wo_world);
-            sp = shade_hit(sh, programs ? &ctx : nullptr, std::max(wo.z, 0.0f), back);
+            sp = shade_hit(sh, programs ? &ctx : nullptr, std::max(wo.z, 0.0f), back, drop_refl, drop_refr);
         }
+        blur_lobes(sp, filter_glossy_alpha(st.filter_glossy, min_ray_pdf));  // Cycles' Filter Glossy
         if (mapped) {
             sp.bumped = true;
             sp.unbumped = frame.to_local(unmapped_normal);
@@ -461,6 +470,15 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
                 const bool below = dot(sh.Ns, ls.wi) < 0.0f;
                 const Vec3f wi = frame.to_local(ls.wi);
                 BsdfEval e = (below == (wi.z < 0.0f)) ? sp.eval(wo, wi) : BsdfEval{};
+                const float pdf_l = pk.pmf * ls.pdf;
+                const float w = ls.delta ? 1.0f : mis_power(pdf_l, e.pdf);
+                // Cycles' light threshold: a weak sample (BSDF x light / pdf x MIS, before the throughput and
+                // the shadow ray) survives by roulette.
+                const float keep = reduce_max(e.value) > 0.0f
+                                       ? light_keep_probability(e.value * ls.Li * (w / pdf_l), st.light_threshold)
+                                       : 0.0f;
+                if (keep < 1.0f && keep > 0.0f && !(sampler.get2(si, dims::kLightTerminate + vertex).x < keep))
+                    e.value = Vec3f(0.0f);
                 if (reduce_max(e.value) > 0.0f) {
                     Ray shadow;
                     shadow.org = P + terminator_lift(sh, ls.wi, below);
@@ -473,11 +491,7 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
                     ++out.rays;
                     if (shadow.tfar > 0.0f) {
                         const Vec3f T = shadow_transmittance(shadow, sh.offset);
-                        if (reduce_max(T) > 0.0f) {
-                            const float pdf_l = pk.pmf * ls.pdf;
-                            const float w = ls.delta ? 1.0f : mis_power(pdf_l, e.pdf);
-                            add(beta * T * e.value * ls.Li * (w / pdf_l), bounce);
-                        }
+                        if (reduce_max(T) > 0.0f) add(beta * T * e.value * ls.Li * (w / (pdf_l * keep)), bounce);
                     }
                 }
             }
@@ -506,6 +520,9 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
             continue;
         }
         camera = false;
+        // Filter Glossy's min_ray_pdf: a singular sample has Cycles' pdf 1e6 x its pick probability.
+        min_ray_pdf = std::min(min_ray_pdf, bs.delta ? kSingularPdf * lobe.sample_weight / sp.sample_weight_sum : bs.pdf);
+        after_diffuse = cls == BounceClass::Diffuse;
         prev_pdf = bs.pdf;
         prev_delta = bs.delta;
         ++bounce;

@@ -89,7 +89,7 @@ void add_principled_v2(const ClosureDesc& c, float cos_no, bool backfacing, Shad
                               : fresnel_dielectric_cos(mu, coat_ior);
         finish(l, Vec3f(est), true, mu, Vec3f(fresnel_dielectric_Fss(coat_ior)));
         sp.add(l);
-        w = closure_layering_weight(l.weight * est, w);
+        if (sp.keeps(LobeType::Reflection)) w = closure_layering_weight(l.weight * est, w);  // dropped coat: no dimming
         if (!is_one(coat_tint)) {
             const float cos_nt = std::sqrt(std::max(0.0f, 1.0f - (1.0f - mu * mu) / (coat_ior * coat_ior)));
             const Vec3f t = pow3(coat_tint, 1.0f / cos_nt);
@@ -150,7 +150,7 @@ void add_principled_v2(const ClosureDesc& c, float cos_no, bool backfacing, Shad
         const float s = saturate(F0r < 1.0f ? (fresnel_dielectric_Fss(eta) - F0r) / (1.0f - F0r) : 0.0f);
         finish(l, est, ms, mu, mix_white(l.reflection.f0, s));
         sp.add(l);
-        w = closure_layering_weight(l.weight * est, w);
+        if (sp.keeps(LobeType::Reflection)) w = closure_layering_weight(l.weight * est, w);  // as the coat's
     }
 
     // Subsurface (approximated by Lambert of the base colour) and diffuse.

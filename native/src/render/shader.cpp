@@ -54,7 +54,7 @@ void ShadedPoint::add(const Lobe& l) {
     Lobe x = l;
     if (!x.explicit_sample_weight && (x.type != LobeType::Reflection || !x.reflection.principled))
         x.sample_weight = std::fabs(average(x.weight));
-    if (!(x.sample_weight >= kCutoff) || count >= kMaxLobes) return;
+    if (!(x.sample_weight >= kCutoff) || count >= kMaxLobes || !keeps(x.type)) return;
     if (x.type != LobeType::Transparent) albedo += x.weight;
     lobes[size_t(count++)] = x;
     sample_weight_sum += x.sample_weight;
@@ -167,8 +167,10 @@ Vec3f material_normal(const Material& m, const TextureSet& textures, const Shadi
     return ctx.N;
 }
 
-ShadedPoint shade(const Material& m, float cos_no, bool backfacing) {
+ShadedPoint shade(const Material& m, float cos_no, bool backfacing, bool drop_reflection, bool drop_refraction) {
     ShadedPoint sp;
+    sp.drop_reflection = drop_reflection;
+    sp.drop_refraction = drop_refraction;
     if (m.closures.empty()) {  // the two-colour form
         Lobe d;
         d.weight = m.base_color;

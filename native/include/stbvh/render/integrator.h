@@ -29,6 +29,14 @@ struct IntegratorSettings {
     int transparent_bounces = 8;        ///< Cycles' transparent_max_bounces (pass-throughs, counted apart)
     float clamp_direct = 0.0f;    ///< Cycles `sample_clamp_direct` (0 = off)
     float clamp_indirect = 0.0f;  ///< Cycles `sample_clamp_indirect` (0 = off; Cycles' own default is 10)
+    /// Cycles' Light Paths regularisation (light_paths.h). Filter Glossy (`blur_glossy`; 0 = off, Cycles'
+    /// default is 1): microfacet lobes after low-pdf bounces are blurred.
+    float filter_glossy = 0.0f;
+    bool caustics_reflective = true;  ///< Cycles' `caustics_reflective`: false drops glossy reflection after a diffuse bounce
+    bool caustics_refractive = true;  ///< Cycles' `caustics_refractive`: false drops refraction after a diffuse bounce
+    /// Cycles' `light_sampling_threshold` (0 = off; Cycles' default 0.01, which 4.x ignores with its light tree):
+    /// light samples weaker than it are terminated by roulette.
+    float light_threshold = 0.0f;
     bool film_transparent = false;///< camera rays that miss give RGBA 0 instead of the world
     /// Cycles' shadow terminator geometry offset (shadow_terminator.h; 0 = off, Cycles' object default is 0.1):
     /// shadow rays of triangles with corner normals start from the smooth surface near the terminator.
@@ -144,7 +152,9 @@ class Integrator {
     /// The texture-program context of a triangle hit with a pixel footprint (dPdx, dPdy).
     ShadingContext context_at(const Hit& hit, const SurfaceHit& sh, Vec3f dPdx, Vec3f dPdy) const;
     /// The lobes of the surface at a hit; `ctx` (may be null) feeds the material's texture programs.
-    ShadedPoint shade_hit(const SurfaceHit& sh, const ShadingContext* ctx, float cos_no, bool backfacing) const;
+    /// `drop_reflection` / `drop_refraction`: the caustics switches at this surface (shade()).
+    ShadedPoint shade_hit(const SurfaceHit& sh, const ShadingContext* ctx, float cos_no, bool backfacing,
+                          bool drop_reflection = false, bool drop_refraction = false) const;
 
     const Accel& accel_;
     const MaterialTable& materials_;

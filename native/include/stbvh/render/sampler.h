@@ -128,6 +128,9 @@ inline constexpr uint32_t kTime = 1;        ///< shutter time (x), spare (y)
 inline constexpr uint32_t kLens = 2;        ///< point on the aperture (depth of field)
 inline constexpr uint32_t kBounceBase = 3;  ///< first pair of bounce 0
 inline constexpr uint32_t kPerBounce = 3;   ///< pairs per bounce: RR, light pick + point, BSDF
+/// Light threshold roulette of bounce v: pair kLightTerminate + v (x), apart from the others so that
+/// turning the threshold on leaves every other decision's samples as they were.
+inline constexpr uint32_t kLightTerminate = 1u << 20;
 }  // namespace dims
 
 }  // namespace stbvh::render

@@ -28,12 +28,21 @@ struct ShadedPoint {
     /// Which term: Cycles 3.x's (Chiang et al. 2019) or, when set, Cycles 4.5's microfacet-based one
     /// (Conty Estevez et al. 2019).
     bool microfacet_bump_shadowing = false;
+    /// Cycles' caustics switches at a surface reached by a diffuse bounce (light_paths.h): add() drops
+    /// the glossy reflection lobes / the refraction lobes, and layers under a dropped one are not dimmed.
+    bool drop_reflection = false;
+    bool drop_refraction = false;
 
     /// Whether every lobe is a diffuse reflection (Lambert, Principled diffuse, sheen) or transparent:
     /// the closures Cycles 4.x leaves the normal of untilted.
     bool all_diffuse() const;
-    /// Append a lobe (ignored when its weight is below Cycles' cutoff 1e-5 or when full).
+    /// Append a lobe (ignored when its weight is below Cycles' cutoff 1e-5, when full, or dropped by
+    /// drop_reflection / drop_refraction).
     void add(const Lobe& l);
+    /// False when add() drops lobes of this type (the caustics switches).
+    bool keeps(LobeType t) const {
+        return !((t == LobeType::Reflection && drop_reflection) || (t == LobeType::Refraction && drop_refraction));
+    }
     /// Value (f·|cos θi|, weighted) and mixture pdf of the non-delta lobes. `transmission` selects
     /// the lobes on wi's side (refraction below, the others above).
     BsdfEval eval(Vec3f wo, Vec3f wi) const;
@@ -54,8 +63,10 @@ float microfacet_bump_shadowing_term(Vec3f n0, Vec3f wi);
 
 /// Evaluate a material at a shading point. `cos_no` = cosine between the shading normal and the
 /// direction to the viewer; `backfacing` = the viewer is behind the geometric front side (glass
-/// and principled transmission then use 1 / IOR).
-ShadedPoint shade(const Material& m, float cos_no, bool backfacing);
+/// and principled transmission then use 1 / IOR). `drop_reflection` / `drop_refraction`: Cycles' caustics
+/// switches (ShadedPoint::drop_*).
+ShadedPoint shade(const Material& m, float cos_no, bool backfacing, bool drop_reflection = false,
+                  bool drop_refraction = false);
 
 /// The material with its per-shading-point parameters and factors computed at `ctx` (Normal inputs
 /// are skipped; see material_normal).
