@@ -237,6 +237,23 @@ def tilts_diffuse_normals():
     return blender_version() < (4, 0, 0)
 
 
+def light_sampling_threshold(cy):
+    """Cycles' effective Light Threshold of the scene's Cycles settings ``cy``: 3.4 uses
+    ``light_sampling_threshold`` as it is; 3.5+ (the light tree) ignores it while ``use_light_tree`` is on (its
+    default) and otherwise compares against the exposed image (threshold / ``film_exposure``;
+    ``scene/integrator.cpp`` ``light_inv_rr_threshold``). Without Cycles' settings (``cy`` None: its add-on
+    disabled), Cycles' defaults: 0.01 in 3.4, off (the light tree) in 3.5+."""
+    if cy is None or not hasattr(cy, "light_sampling_threshold"):
+        return 0.01 if blender_version() < (3, 5, 0) else 0.0
+    t = float(cy.light_sampling_threshold)
+    if not hasattr(cy, "use_light_tree"):
+        return t
+    if cy.use_light_tree:
+        return 0.0
+    exposure = float(getattr(cy, "film_exposure", 1.0))
+    return t / exposure if exposure > 0.0 else 0.0
+
+
 def microfacet_bump_shadowing():
     """Whether Cycles shades diffuse closures under a Normal Map / Bump with the microfacet-based bump
     shadowing term (Conty Estevez et al. 2019, ``bump_shadowing_term(sd, sc, I, is_eval)`` in

@@ -188,6 +188,8 @@ class _Translator:
                     else "the %s distribution is rendered as GGX" % dist)
             self.warn(node, what)
             c["distribution"] = dist
+        elif dist == "SHARP":
+            c["distribution"] = dist  # 3.x: roughness 0, and Filter Glossy leaves it sharp
         self.closures.append(c)
 
     def check_approximation(self, node, sock, v):

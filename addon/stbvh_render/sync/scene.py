@@ -234,6 +234,29 @@ CYCLES_BOUNCE_DEFAULTS = {"diffuse_bounces": 4, "glossy_bounces": 4, "transmissi
                           "transparent_max_bounces": 8}
 
 
+#: Cycles' Light Paths settings the integrator honours: (renderer setting, Cycles' scene.cycles property,
+#: Cycles' default, used when the Cycles add-on is disabled; 3.4 and 4.5 alike). The light threshold goes
+#: through compat.light_sampling_threshold (4.x's light tree turns it off).
+LIGHT_PATHS = (("filter_glossy", "blur_glossy", 1.0), ("caustics_reflective", "caustics_reflective", True),
+               ("caustics_refractive", "caustics_refractive", True),
+               ("light_threshold", "light_sampling_threshold", 0.01),
+               ("clamp_direct", "sample_clamp_direct", 0.0), ("clamp_indirect", "sample_clamp_indirect", 10.0))
+
+
+def light_path_settings(cy):
+    """The renderer's Light Paths settings (LIGHT_PATHS) from the scene's Cycles settings ``cy``, or Cycles'
+    defaults where ``cy`` is None or lacks one (Cycles' add-on disabled)."""
+    out = {}
+    for ours, theirs, default in LIGHT_PATHS:
+        if ours == "light_threshold":
+            out[ours] = compat.light_sampling_threshold(cy)
+        elif cy is None or not hasattr(cy, theirs):
+            out[ours] = default
+        else:
+            out[ours] = type(default)(getattr(cy, theirs))
+    return out
+
+
 def render_settings(scene, view_layer=None):
     """The render settings of the scene (STBVH's, Cycles' bounce limits, the film) for the renderer."""
     s = scene.stbvh
@@ -245,6 +268,7 @@ def render_settings(scene, view_layer=None):
             out[ours] = int(getattr(cy, theirs))
         else:  # without the Cycles add-on: Cycles' defaults
             out[ours] = CYCLES_BOUNCE_DEFAULTS[theirs]
+    out.update(light_path_settings(cy))
     out.update(film_settings(scene))
     out["tilt_diffuse_normals"] = compat.tilts_diffuse_normals()
     out["microfacet_bump_shadowing"] = compat.microfacet_bump_shadowing()

@@ -101,6 +101,61 @@ class STBVH_PT_max_bounces(STBVHPanel, bpy.types.Panel):
         col.prop(cy, "transparent_max_bounces", text="Transparent")
 
 
+def _cycles_settings(scene, prop):
+    """The scene's Cycles settings when the Cycles add-on is enabled (they have `prop`), else None."""
+    cy = getattr(scene, "cycles", None)
+    return cy if cy is not None and hasattr(cy, prop) else None
+
+
+class STBVH_PT_clamping(STBVHPanel, bpy.types.Panel):
+    """Cycles' Light Paths > Clamping: Cycles' own settings (sync.scene.LIGHT_PATHS)."""
+
+    bl_label = "Clamping"
+    bl_context = "render"
+    bl_parent_id = "STBVH_PT_render"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        cy = _cycles_settings(context.scene, "sample_clamp_indirect")
+        if cy is None:
+            layout.label(text="Direct Light 0 (off), Indirect Light 10 (enable Cycles to edit)")
+            return
+        col = layout.column(align=True)
+        col.prop(cy, "sample_clamp_direct", text="Direct Light")
+        col.prop(cy, "sample_clamp_indirect", text="Indirect Light")
+
+
+class STBVH_PT_caustics(STBVHPanel, bpy.types.Panel):
+    """Cycles' Light Paths > Caustics (Filter Glossy, Reflective, Refractive) and its Light Threshold: Cycles'
+    own settings (sync.scene.LIGHT_PATHS)."""
+
+    bl_label = "Caustics"
+    bl_context = "render"
+    bl_parent_id = "STBVH_PT_render"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        cy = _cycles_settings(context.scene, "blur_glossy")
+        if cy is None:
+            layout.label(text="Filter Glossy 1, Reflective and Refractive on (enable Cycles to edit)")
+            return
+        col = layout.column()
+        col.prop(cy, "blur_glossy", text="Filter Glossy")
+        col = layout.column(heading="Caustics", align=True)
+        col.prop(cy, "caustics_reflective", text="Reflective")
+        col.prop(cy, "caustics_refractive", text="Refractive")
+        col = layout.column()
+        col.prop(cy, "light_sampling_threshold", text="Light Threshold")
+        if cy.light_sampling_threshold > 0.0 and compat.light_sampling_threshold(cy) == 0.0:
+            col.label(text="Off while Cycles' Light Tree is on (as in Cycles)")
+
+
 class STBVH_PT_motion_blur(STBVHPanel, bpy.types.Panel):
     bl_label = "Motion Blur"
     bl_context = "render"
@@ -523,7 +578,7 @@ class STBVH_PT_object_motion(STBVHPanel, bpy.types.Panel):
             col.prop(s, "use_deform_blur")
 
 
-classes = (STBVH_PT_render, STBVH_PT_max_bounces, STBVH_PT_motion_blur, STBVH_PT_motion_blur_curve, STBVH_PT_rolling_shutter, STBVH_PT_film, STBVH_PT_dump,
+classes = (STBVH_PT_render, STBVH_PT_max_bounces, STBVH_PT_clamping, STBVH_PT_caustics, STBVH_PT_motion_blur, STBVH_PT_motion_blur_curve, STBVH_PT_rolling_shutter, STBVH_PT_film, STBVH_PT_dump,
            STBVH_VIEWLAYER_PT_passes, STBVH_WORLD_PT_preview, STBVH_WORLD_PT_surface, STBVH_MATERIAL_PT_context,
            STBVH_MATERIAL_PT_preview, STBVH_MATERIAL_PT_surface, STBVH_LIGHT_PT_preview, STBVH_LIGHT_PT_light, STBVH_LIGHT_PT_beam_shape, STBVH_LIGHT_PT_nodes,
            STBVH_CAMERA_PT_dof, STBVH_CAMERA_PT_dof_aperture, STBVH_OBJECT_PT_visibility,

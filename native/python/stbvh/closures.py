@@ -49,7 +49,7 @@ _FIELDS = {"weight": (1.0, 1.0, 1.0), "color": (0.8, 0.8, 0.8), "roughness": 0.5
            "sheen_tint": 0.5, "clearcoat": 0.0, "clearcoat_roughness": 0.03, "subsurface": 0.0,
            "subsurface_color": (0.8, 0.8, 0.8), "specular_tint_color": (1.0, 1.0, 1.0),
            "sheen_tint_color": (1.0, 1.0, 1.0), "sheen_roughness": 0.5, "coat_ior": 1.5, "coat_tint": (1.0, 1.0, 1.0),
-           "multiscatter": True}
+           "multiscatter": True, "sharp": False}
 
 
 # Renderer fields a texture program may drive -> ClosureParam (material.h).
@@ -249,6 +249,8 @@ def normalize_closure(c, name, textures=()):
             _fail(f"{name}['distribution'] must be one of {sorted(DISTRIBUTIONS_V2)} for a principled_v2 closure, "
                   f"got {dist!r}")
         out["multiscatter"] = DISTRIBUTIONS_V2[dist]
+    elif c.get("distribution") == "SHARP" and typ in ("glossy", "glass", "refraction"):
+        out["sharp"] = True  # Cycles 3.x's Sharp: a perfect mirror / refraction that Filter Glossy leaves
     for j, f in enumerate(c.get("factors") or []):
         fname = f"{name}['factors'][{j}]"
         if not isinstance(f, dict) or ("texture" not in f and "program" not in f):

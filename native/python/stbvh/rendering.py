@@ -50,7 +50,8 @@ each entry is a list of closure dicts (Blender's shader nodes after Mix / Add Sh
 into weights), or ``None`` / ``[]`` for the two-colour form above. Every closure has ``"type"``
 and ``"weight"`` (3 floats or one; default 1: the product of the Mix Shader factors above it,
 Add Shader adds closures with weight 1), optional ``"name"`` and ``"distribution"``
-(informational), and the inputs of its node (defaults shown; colours are 3 floats or one):
+(informational, except ``"SHARP"`` on glossy, glass and refraction: Cycles 3.x's Sharp, roughness 0 and left
+sharp by ``filter_glossy``; and principled_v2's, below), and the inputs of its node (defaults shown; colours are 3 floats or one):
 
 * ``{"type": "diffuse", "color": 0.8, "roughness": 0}`` (Lambert; Oren-Nayar roughness is ignored)
 * ``{"type": "glossy", "color": 0.8, "roughness": 0.5}`` (GGX, single scattering)

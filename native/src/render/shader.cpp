@@ -13,20 +13,22 @@ namespace {
 constexpr float kCutoff = 1e-5f;  // Cycles' CLOSURE_WEIGHT_CUTOFF
 inline float saturate(float x) { return std::clamp(x, 0.0f, 1.0f); }
 
-Lobe make_reflection(Vec3f weight, float roughness) {
+Lobe make_reflection(Vec3f weight, float roughness, bool sharp = false) {
     Lobe l;
     l.type = LobeType::Reflection;
     l.weight = weight;
-    const float r = saturate(roughness);
+    l.sharp = sharp;
+    const float r = sharp ? 0.0f : saturate(roughness);
     l.reflection.alpha = r * r;
     return l;
 }
 
-Lobe make_refraction(Vec3f weight, float roughness, float eta) {
+Lobe make_refraction(Vec3f weight, float roughness, float eta, bool sharp = false) {
     Lobe l;
     l.type = LobeType::Refraction;
     l.weight = weight;
-    const float r = saturate(roughness);
+    l.sharp = sharp;
+    const float r = sharp ? 0.0f : saturate(roughness);
     l.refraction.alpha = r * r;
     l.refraction.eta = eta;
     return l;
@@ -188,18 +190,18 @@ ShadedPoint shade(const Material& m, float cos_no, bool backfacing, bool drop_re
                 sp.add(d);
                 break;
             }
-            case ClosureKind::Glossy: sp.add(make_reflection(c.weight * col, c.roughness)); break;
+            case ClosureKind::Glossy: sp.add(make_reflection(c.weight * col, c.roughness, c.sharp)); break;
             case ClosureKind::Glass: {
                 const float ior = std::max(c.ior, 1e-5f);
                 const float eta = backfacing ? 1.0f / ior : ior;
                 const float F = fresnel_dielectric_cos(cos_no, eta);
-                sp.add(make_reflection(c.weight * col * F, c.roughness));
-                sp.add(make_refraction(c.weight * col * (1.0f - F), c.roughness, eta));
+                sp.add(make_reflection(c.weight * col * F, c.roughness, c.sharp));
+                sp.add(make_refraction(c.weight * col * (1.0f - F), c.roughness, eta, c.sharp));
                 break;
             }
             case ClosureKind::Refraction: {
                 const float ior = std::max(c.ior, 1e-5f);
-                sp.add(make_refraction(c.weight * col, c.roughness, backfacing ? 1.0f / ior : ior));
+                sp.add(make_refraction(c.weight * col, c.roughness, backfacing ? 1.0f / ior : ior, c.sharp));
                 break;
             }
             case ClosureKind::Transparent: {

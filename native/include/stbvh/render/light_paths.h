@@ -31,11 +31,13 @@ inline float filter_glossy_alpha(float filter_glossy, float min_ray_pdf) {
 }
 
 /// Cycles' bsdf_blur on every lobe: microfacet lobes (reflection, refraction) get alpha >= `alpha`
-/// (a singular one becomes rough); diffuse, sheen and transparent lobes are unchanged.
+/// (a singular one becomes rough); diffuse, sheen and transparent lobes and Cycles 3.x's Sharp ones
+/// (Lobe::sharp) are unchanged.
 inline void blur_lobes(ShadedPoint& sp, float alpha) {
     if (!(alpha > 0.0f)) return;
     for (int i = 0; i < sp.count; ++i) {
         Lobe& l = sp.lobes[size_t(i)];
+        if (l.sharp) continue;
         if (l.type == LobeType::Reflection) l.reflection.alpha = std::max(l.reflection.alpha, alpha);
         else if (l.type == LobeType::Refraction) l.refraction.alpha = std::max(l.refraction.alpha, alpha);
     }

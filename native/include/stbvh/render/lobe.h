@@ -25,6 +25,7 @@ struct Lobe {
     Vec3f weight{1.0f};           ///< closure weight (colour × mix factors)
     float sample_weight = 1.0f;   ///< probability weight for picking this lobe (Cycles: |average(weight)|, × Fresnel estimate for principled specular)
     bool explicit_sample_weight = false;  ///< sample_weight was set by the closure (Principled v2), not from the weight
+    bool sharp = false;           ///< Cycles 3.x's Sharp distribution: Filter Glossy leaves it singular (light_paths.h)
     PrincipledDiffuseBsdf diffuse;
     MicrofacetReflectionBsdf reflection;
     MicrofacetRefractionBsdf refraction;

@@ -62,6 +62,9 @@ struct ClosureDesc {
     float coat_ior = 1.5f;            ///< v2 Coat IOR
     Vec3f coat_tint{1.0f};            ///< v2 Coat Tint
     bool multiscatter = true;         ///< v2 distribution Multiscatter GGX (false: GGX)
+    /// Glossy / Glass / Refraction with Cycles 3.x's Sharp distribution: roughness 0 whatever the input, and
+    /// Filter Glossy does not blur it (3.x's REFLECTION / REFRACTION closures have no bsdf_blur).
+    bool sharp = false;
     std::vector<TextureInput> inputs;    ///< parameters computed per shading point (replace the constants)
     std::vector<WeightFactor> factors;   ///< Mix Shader factors computed per shading point
 };
