@@ -172,6 +172,9 @@ def renderer_inputs(ex):
         "threads": int(s.get("threads", 0)), "max_bounces": int(s.get("max_bounces", 4)),
         **{k: int(s[k]) for k in ("diffuse_bounces", "glossy_bounces", "transmission_bounces",
                                   "transparent_bounces") if k in s},
+        # Cycles' Light Paths regularisation (sync.scene.LIGHT_PATHS)
+        **{k: float(s[k]) for k in ("filter_glossy", "light_threshold", "clamp_direct", "clamp_indirect") if k in s},
+        **{k: bool(s[k]) for k in ("caustics_reflective", "caustics_refractive") if k in s},
         "filter": s.get("filter", "blackman_harris"), "filter_width": float(s.get("filter_width", 1.5)),
         "shutter_curve": s.get("shutter_curve"),
         "film_transparent": bool(s.get("film_transparent", False)),
