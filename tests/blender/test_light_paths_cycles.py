@@ -32,6 +32,12 @@ RES = (64, 48)
 SAMPLES = int(os.environ.get("STBVH_LP_SAMPLES", "512"))
 TILE_RMSE_FACTOR = 3.0  # tile RMSE against Cycles <= 3 x Cycles' seed-to-seed tile RMSE
 MEAN_SIGMAS = 3.0
+#: The sun's angle (degrees). Its disk seen directly in the sharp glass (camera, glass, sun: a direct
+#: contribution, which Cycles does not clamp by default) is a glint of radiance S / (pi tan^2(angle / 2)); at
+#: 2 degrees one hit of it among 128 samples makes a pixel of 30-100 in either engine at random places
+#: (measured), which no Light Paths tool regularises. 5 degrees keeps the caustics' fireflies (Filter Glossy's
+#: and the indirect clamp's work) without making the comparison a draw of glints.
+SUN_ANGLE = float(os.environ.get("STBVH_LP_SUN_ANGLE", "5.0"))
 
 #: Cycles' Light Paths defaults (3.4 and 4.5).
 DEFAULTS = {"blur_glossy": 1.0, "caustics_reflective": True, "caustics_refractive": True,
@@ -76,7 +82,7 @@ def _scene():
     sc.world = world
     sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", "SUN"))
     sun.data.energy = 4.0
-    sun.data.angle = math.radians(2.0)
+    sun.data.angle = math.radians(SUN_ANGLE)
     sun.rotation_euler = (math.radians(30), 0.0, math.radians(25))
     sc.collection.objects.link(sun)
     lib.add_camera(sc, location=(0.0, -5.5, 2.6), look_at=(0.0, 0.0, 0.5), lens=40)
@@ -159,6 +165,12 @@ def test_caustics_with_cycles_defaults(tmp_path):
                "pixel_rmse": float(np.sqrt(((a - c0) ** 2).mean())),
                "pixel_rmse_seeds_cycles": float(np.sqrt(((c0 - c1) ** 2).mean())),
                "stbvh_mean": a.reshape(-1, 3).mean(0).tolist(), "cycles_mean": c0.reshape(-1, 3).mean(0).tolist()}
+    # The same STBVH render without the tools (STBVH before issue 21: no Filter Glossy, no clamp, no threshold).
+    _apply(sc, dict(DEFAULTS, blur_glossy=0.0, sample_clamp_indirect=0.0, light_sampling_threshold=0.0))
+    sc.render.engine = "STBVH"
+    sc.stbvh.seed = 0
+    bare = render_exr(sc, str(tmp_path / "bare_stbvh0.exr"))[..., :3].astype(np.float64)
+    figures["tile_rmse_without_tools"] = _tile_rmse(bare, c0)
     print("light paths vs cycles:", json.dumps(figures))
     assert figures["tile_rmse"] <= TILE_RMSE_FACTOR * figures["tile_rmse_seeds_cycles"], figures
 
