@@ -45,6 +45,8 @@ def fresh_scene(res=(32, 24)):
     scene.render.motion_blur_shutter = 0.5
     set_position(scene, "CENTER")
     scene.frame_start, scene.frame_end = 1, 100
+    if hasattr(scene, "cycles"):  # the recipe's clamps off (cycles_recipe): STBVH reads them from scene.cycles too
+        scene.cycles.sample_clamp_direct = scene.cycles.sample_clamp_indirect = 0.0
     return scene
 
 

@@ -52,6 +52,7 @@ def _configure(sc):
     sc.view_settings.view_transform = "Standard"
     sc.view_settings.look = "None"
     c = sc.cycles
+    c.blur_glossy = 0.0  # both engines (STBVH reads scene.cycles): the recipe's Filter Glossy off
     c.max_bounces, c.diffuse_bounces, c.glossy_bounces = 12, 4, 4
     c.transmission_bounces, c.transparent_max_bounces = 12, 8
     sc.stbvh.max_bounces = 12
