@@ -124,6 +124,10 @@ def test_film_transparent_alpha_is_coverage(accel):
     (dict(settings={"filter": "mitchell"}), r"settings\['filter'\]"),
     (dict(settings={"sample": 3}), r"unknown key 'sample'"),
     (dict(settings={"shutter_curve": [1.0, -1.0]}), r"shutter_curve\[1\]"),
+    (dict(settings={"filter_glossy": -1.0}), r"settings\['filter_glossy'\]"),
+    (dict(settings={"filter_glossy": float("nan")}), r"settings\['filter_glossy'\]"),
+    (dict(settings={"light_threshold": 2.0}), r"settings\['light_threshold'\]"),
+    (dict(settings={"caustics_reflective": "no"}), r"settings\['caustics_reflective'\]"),
     (dict(accel="not an accel"), r"accel must be"),
 ])
 def test_bad_input_raises_value_error(accel, args, match):
