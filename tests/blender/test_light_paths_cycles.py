@@ -170,7 +170,10 @@ def test_caustics_with_cycles_defaults(tmp_path):
     sc.render.engine = "STBVH"
     sc.stbvh.seed = 0
     bare = render_exr(sc, str(tmp_path / "bare_stbvh0.exr"))[..., :3].astype(np.float64)
+    sc.stbvh.seed = 1
+    bare1 = render_exr(sc, str(tmp_path / "bare_stbvh1.exr"))[..., :3].astype(np.float64)
     figures["tile_rmse_without_tools"] = _tile_rmse(bare, c0)
+    figures["tile_rmse_seeds_stbvh_without_tools"] = _tile_rmse(bare, bare1)
     print("light paths vs cycles:", json.dumps(figures))
     assert figures["tile_rmse"] <= TILE_RMSE_FACTOR * figures["tile_rmse_seeds_cycles"], figures
 
