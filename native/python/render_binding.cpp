@@ -154,6 +154,7 @@ void read_closures(const py::object& obj, render::MaterialTable& t) {
             c.coat_ior = get<float>(d, "coat_ior");
             c.coat_tint = vec3(d, "coat_tint");
             c.multiscatter = get<bool>(d, "multiscatter");
+            c.sharp = get<bool>(d, "sharp");
             for (const auto& in : get<std::vector<std::vector<float>>>(d, "inputs")) {
                 if (in.size() < 2) fail("closure inputs must be [param, out register, ops...]");
                 render::TextureInput ti;
@@ -386,6 +387,10 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
     s.integrator.transparent_bounces = get<int>(settings, "transparent_bounces");
     s.integrator.clamp_direct = get<float>(settings, "clamp_direct");
     s.integrator.clamp_indirect = get<float>(settings, "clamp_indirect");
+    s.integrator.filter_glossy = get<float>(settings, "filter_glossy");
+    s.integrator.caustics_reflective = get<bool>(settings, "caustics_reflective");
+    s.integrator.caustics_refractive = get<bool>(settings, "caustics_refractive");
+    s.integrator.light_threshold = get<float>(settings, "light_threshold");
     s.integrator.film_transparent = get<bool>(settings, "film_transparent");
     s.integrator.tilt_diffuse_normals = get<bool>(settings, "tilt_diffuse_normals");
     s.integrator.microfacet_bump_shadowing = get<bool>(settings, "microfacet_bump_shadowing");
