@@ -4,11 +4,13 @@
 
 #include <pybind11/stl.h>
 
+#include <chrono>
 #include <cmath>
 #include <string>
 
 #include "bindings.h"
 #include "stbvh/render/image_io.h"
+#include "stbvh/render/linear_texture_copy.h"
 #include "stbvh/render/renderer.h"
 
 namespace py = pybind11;
@@ -345,7 +347,11 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
     read_closures(closures, materials);
     std::vector<render::Light> lights = read_lights(FloatArray::ensure(light_rows));
     std::vector<render::CornerNormals> normals = read_normals(normals_obj, handle->accel->scene());
+    const auto textures_t0 = std::chrono::steady_clock::now();
+    const render::LinearCopyTimes copies_before = render::linear_texture_copy_times();
     render::TextureSet textures = read_textures(textures_obj, get<bool>(settings, "texture_differentials"));
+    const double texture_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - textures_t0).count();
     std::vector<render::CornerAttributes> uvs = read_uvs(uvs_obj, handle->accel->scene());
     read_attributes(attributes_obj, handle->accel->scene(), uvs);
     std::shared_ptr<const render::EnvironmentMap> environment;
@@ -453,6 +459,18 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
     stats["mrays_per_second"] = r->seconds() > 0 ? double(r->rays_traced()) / r->seconds() * 1e-6 : 0.0;
     stats["cancelled"] = cancelled;
     stats["threads"] = r->concurrency();
+    stats["texture_seconds"] = texture_seconds;  // reading the images and finding or making their linear copies
+    const render::LinearCopyTimes copies = render::linear_texture_copy_times();
+    py::dict tex;
+    tex["key"] = copies.key - copies_before.key;
+    tex["find"] = copies.find - copies_before.find;
+    tex["decode"] = copies.decode - copies_before.decode;
+    tex["cell_means"] = copies.cell_means - copies_before.cell_means;
+    tex["make_texture"] = copies.make_texture - copies_before.make_texture;
+    tex["made"] = copies.made - copies_before.made;
+    tex["found_on_disk"] = copies.found_on_disk - copies_before.found_on_disk;
+    tex["found_in_process"] = copies.found_in_process - copies_before.found_in_process;
+    stats["texture_copies"] = tex;  // this render's linear copies (linear_texture_copy.h)
     out["stats"] = stats;
     return out;
 }

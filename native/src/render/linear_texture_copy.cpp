@@ -1,28 +1,38 @@
-// Linear copies of sRGB images, made once per process for each image content and options.
+// Linear copies of sRGB images: found in this process, else in the on-disk cache, else made (and stored there).
 #include "stbvh/render/linear_texture_copy.h"
 
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
+#include <OpenImageIO/imageio.h>
 
+#include <chrono>
 #include <filesystem>
-#include <fstream>
-#include <functional>
-#include <iterator>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <system_error>
-#include <tuple>
 #include <unistd.h>
 #include <vector>
 
+#include "stbvh/render/content_hash.h"
 #include "stbvh/render/srgb_cell_mean.h"
+#include "stbvh/render/texture_disk_cache.h"
 
 namespace stbvh::render {
 
 namespace {
 
+/// Bumped whenever the copy's texels or file layout change: older entries of the disk cache are then not found.
+constexpr int kFormatVersion = 1;
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
 /// Makes the copy of `path` at `out`; false if the image cannot be read or written.
-bool make_linear_copy(const std::string& path, const std::string& out, bool bilinear, bool periodic) {
+bool make_linear_copy(const std::string& path, const std::string& out, bool bilinear, bool periodic,
+                      LinearCopyTimes& times) {
+    auto t0 = std::chrono::steady_clock::now();
     OIIO::ImageBuf src(path);
     if (!src.read(0, 0, true, OIIO::TypeDesc::FLOAT)) return false;
     OIIO::ImageSpec spec = src.spec();
@@ -30,56 +40,97 @@ bool make_linear_copy(const std::string& path, const std::string& out, bool bili
     // read() with force and FLOAT gives local, contiguous float pixels: used in place, not copied
     const auto* enc = static_cast<const float*>(src.localpixels());
     if (W < 1 || H < 1 || C < 1 || !enc || spec.format != OIIO::TypeDesc::FLOAT) return false;
+    times.decode += seconds_since(t0);
+    t0 = std::chrono::steady_clock::now();
     std::vector<float> px = srgb_cell_means(enc, W, H, C, bilinear, periodic);
+    times.cell_means += seconds_since(t0);
+    t0 = std::chrono::steady_clock::now();
+    spec.extra_attribs.clear();  // the source's metadata (EXIF, ICC profile) is of no use in the copy
     OIIO::ImageBuf lin(spec, px.data());
     OIIO::ImageSpec config;
     config.set_format(OIIO::TypeDesc::HALF);  // 11 significant bits: finer than the 8-bit images it copies
     config.tile_width = config.tile_height = 64;
     config.attribute("maketx:filtername", "box");
-    config.attribute("compression", "none");  // a temporary file: zip would only cost time
+    config.attribute("compression", "none");  // read back by the tile cache: zip would cost time at every read
     config.attribute("maketx:hash", 0);       // nor is its SHA-1 fingerprint of use
-    if (!OIIO::ImageBufAlgo::make_texture(OIIO::ImageBufAlgo::MakeTxTexture, lin, out, config)) {
-        (void)OIIO::geterror();
-        return false;
-    }
-    return true;
+    const bool ok = OIIO::ImageBufAlgo::make_texture(OIIO::ImageBufAlgo::MakeTxTexture, lin, out, config);
+    if (!ok) (void)OIIO::geterror();
+    times.make_texture += seconds_since(t0);
+    return ok;
 }
 
-/// The copies made in this process by (size, hash of the bytes, bilinear, periodic) of the source; their
-/// files are removed at exit.
+/// The cache key of the copy: everything the copy's bytes depend on.
+std::string copy_key(const Hash128& content, size_t bytes, const std::string& path, bool bilinear, bool periodic) {
+    std::string header = "unreadable";
+    if (auto in = OIIO::ImageInput::open(path)) {
+        const OIIO::ImageSpec& s = in->spec();
+        header = std::to_string(s.width) + "x" + std::to_string(s.height) + "x" + std::to_string(s.nchannels) + " " +
+                 s.format.c_str();
+    } else {
+        (void)OIIO::geterror();
+    }
+    const std::string desc = "stbvh linear texture copy v" + std::to_string(kFormatVersion) + "; OIIO " +
+                             std::to_string(OIIO_VERSION) + "; content " + content.hex() + " " +
+                             std::to_string(bytes) + " bytes, " + header + "; sRGB; " +
+                             (bilinear ? "bilinear" : "closest") + (periodic ? " periodic" : " clamped") +
+                             "; cell means 4x4; half, tiles 64, box MIP, no compression";
+    return content_hash(desc.data(), desc.size()).hex();
+}
+
+/// The copies known to this process by key; files made outside the disk cache (disabled or unwritable) are
+/// removed at exit.
 class CopyCache {
    public:
     ~CopyCache() {
-        for (const auto& [key, file] : files_) {
+        for (const std::string& file : temporary_) {
             std::error_code ec;
             std::filesystem::remove(file, ec);
         }
     }
     std::string get(const std::string& path, bool bilinear, bool periodic) {
-        std::ifstream in(path, std::ios::binary);
-        if (!in) return "";
-        const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-        const Key key{bytes.size(), std::hash<std::string>{}(bytes), bilinear, periodic};
+        auto t0 = std::chrono::steady_clock::now();
+        Hash128 content;
+        size_t bytes = 0;
+        if (!file_content_hash(path, content, bytes)) return "";
+        const std::string key = copy_key(content, bytes, path, bilinear, periodic);
         std::lock_guard<std::mutex> lock(mutex_);
-        if (auto it = files_.find(key); it != files_.end() && std::filesystem::exists(it->second)) return it->second;
-        const std::string out = (std::filesystem::temp_directory_path() /
-                                 ("stbvh_linear_" + std::to_string(::getpid()) + "_" + std::to_string(made_) + ".exr"))
-                                    .string();
-        if (!make_linear_copy(path, out, bilinear, periodic)) return "";
-        ++made_;
+        times_.key += seconds_since(t0);
+        if (auto it = files_.find(key); it != files_.end() && std::filesystem::exists(it->second)) {
+            ++times_.found_in_process;
+            return it->second;
+        }
+        const TextureCacheConfig config = texture_cache_config();
+        t0 = std::chrono::steady_clock::now();
+        std::string out = texture_cache_find(config, key, "exr");
+        times_.find += seconds_since(t0);
+        if (!out.empty()) {
+            ++times_.found_on_disk;
+        } else {
+            out = texture_cache_store(config, key, "exr", [&](const std::string& tmp) {
+                return make_linear_copy(path, tmp, bilinear, periodic, times_);
+            });
+            if (out.empty()) {  // no usable cache folder: a file of this process
+                out = (std::filesystem::temp_directory_path() /
+                       ("stbvh_linear_" + std::to_string(::getpid()) + "_" + std::to_string(times_.made) + ".exr"))
+                          .string();
+                if (!make_linear_copy(path, out, bilinear, periodic, times_)) return "";
+                temporary_.push_back(out);
+            }
+            ++times_.made;
+        }
         files_[key] = out;
         return out;
     }
-    int made() {
+    LinearCopyTimes times() {
         std::lock_guard<std::mutex> lock(mutex_);
-        return made_;
+        return times_;
     }
 
    private:
-    using Key = std::tuple<size_t, size_t, bool, bool>;
     std::mutex mutex_;
-    std::map<Key, std::string> files_;
-    int made_ = 0;
+    std::map<std::string, std::string> files_;
+    std::vector<std::string> temporary_;
+    LinearCopyTimes times_;
 };
 
 CopyCache& cache() {
@@ -93,6 +144,8 @@ std::string linear_texture_copy(const std::string& path, bool bilinear, bool per
     return cache().get(path, bilinear, periodic);
 }
 
-int linear_texture_copies_made() { return cache().made(); }
+int linear_texture_copies_made() { return cache().times().made; }
+
+LinearCopyTimes linear_texture_copy_times() { return cache().times(); }
 
 }  // namespace stbvh::render
