@@ -2,7 +2,10 @@
 // the same bytes under another path, made anew when the image's bytes change.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -15,6 +18,10 @@
 using namespace stbvh::render;
 
 TEST(LinearTextureCopy, MadeOncePerImageContentAndOptions) {
+    // a disk cache of this run only: copies left by earlier runs would be found, not made
+    const std::string cache_dir = ::testing::TempDir() + "stbvh_texture_cache_" + std::to_string(::getpid());
+    std::filesystem::remove_all(cache_dir);
+    ::setenv("STBVH_TEXTURE_CACHE", cache_dir.c_str(), 1);
     const std::string a = ::testing::TempDir() + "copy_a.png", b = ::testing::TempDir() + "copy_b.png";
     write_uniform_png(a, 0.5f);
     std::filesystem::copy_file(a, b, std::filesystem::copy_options::overwrite_existing);
@@ -41,4 +48,7 @@ TEST(LinearTextureCopy, MadeOncePerImageContentAndOptions) {
     EXPECT_EQ(linear_texture_copies_made(), before + 3);
     EXPECT_EQ(v1, v2);
     EXPECT_NEAR(v1, srgb_to_linear(std::round(0.25f * 255.0f) / 255.0f), 2e-3);
+    EXPECT_EQ(ca.rfind(cache_dir, 0), 0u);  // the copies are entries of the disk cache
+    ::unsetenv("STBVH_TEXTURE_CACHE");
+    std::filesystem::remove_all(cache_dir);
 }

@@ -105,6 +105,12 @@ std::string texture_cache_store(const TextureCacheConfig& config, const std::str
         fs::remove(tmp, ec);
         return "";
     }
+    // another process may have stored the entry meanwhile (its bytes differ from ours in make_texture's time
+    // stamp only): keep that one, so that the folder holds one entry per key
+    if (std::string other = texture_cache_find(config, key, ext); !other.empty()) {
+        fs::remove(tmp, ec);
+        return other;
+    }
     const fs::path out = fs::path(config.dir) / (key + "-" + h.hex() + "." + ext);
     fs::rename(tmp, out, ec);  // atomic: a reader sees the whole file or none
     if (ec) {
