@@ -5,6 +5,7 @@
 #include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/imageio.h>
 
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <map>
@@ -89,36 +90,54 @@ class CopyCache {
     }
     std::string get(const std::string& path, bool bilinear, bool periodic) {
         auto t0 = std::chrono::steady_clock::now();
+        LinearCopyTimes t;  // this call's, added to the totals at the end
         Hash128 content;
         size_t bytes = 0;
         if (!file_content_hash(path, content, bytes)) return "";
         const std::string key = copy_key(content, bytes, path, bilinear, periodic);
-        std::lock_guard<std::mutex> lock(mutex_);
-        times_.key += seconds_since(t0);
-        if (auto it = files_.find(key); it != files_.end() && std::filesystem::exists(it->second)) {
-            ++times_.found_in_process;
-            return it->second;
+        t.key += seconds_since(t0);
+        std::shared_ptr<std::mutex> making;  // one thread makes a key's copy; others with that key wait for it
+        {
+            std::lock_guard<std::mutex> lock(mutex_);
+            auto& m = making_[key];
+            if (!m) m = std::make_shared<std::mutex>();
+            making = m;
+        }
+        std::lock_guard<std::mutex> key_lock(*making);
+        {
+            std::lock_guard<std::mutex> lock(mutex_);
+            times_.key += t.key;
+            if (auto it = files_.find(key); it != files_.end() && std::filesystem::exists(it->second)) {
+                ++times_.found_in_process;
+                return it->second;
+            }
         }
         const TextureCacheConfig config = texture_cache_config();
         t0 = std::chrono::steady_clock::now();
         std::string out = texture_cache_find(config, key, "exr");
-        times_.find += seconds_since(t0);
+        t.find += seconds_since(t0);
+        bool temporary = false;
         if (!out.empty()) {
-            ++times_.found_on_disk;
+            ++t.found_on_disk;
         } else {
             out = texture_cache_store(config, key, "exr", [&](const std::string& tmp) {
-                return make_linear_copy(path, tmp, bilinear, periodic, times_);
+                return make_linear_copy(path, tmp, bilinear, periodic, t);
             });
             if (out.empty()) {  // no usable cache folder: a file of this process
+                static std::atomic<int> serial{0};
                 out = (std::filesystem::temp_directory_path() /
-                       ("stbvh_linear_" + std::to_string(::getpid()) + "_" + std::to_string(times_.made) + ".exr"))
+                       ("stbvh_linear_" + std::to_string(::getpid()) + "_" + std::to_string(serial++) + ".exr"))
                           .string();
-                if (!make_linear_copy(path, out, bilinear, periodic, times_)) return "";
-                temporary_.push_back(out);
+                if (!make_linear_copy(path, out, bilinear, periodic, t)) out.clear();
+                temporary = !out.empty();
             }
-            ++times_.made;
+            t.made += !out.empty();
         }
-        files_[key] = out;
+        std::lock_guard<std::mutex> lock(mutex_);
+        times_.find += t.find, times_.decode += t.decode, times_.cell_means += t.cell_means;
+        times_.make_texture += t.make_texture, times_.made += t.made, times_.found_on_disk += t.found_on_disk;
+        if (temporary) temporary_.push_back(out);
+        if (!out.empty()) files_[key] = out;
         return out;
     }
     LinearCopyTimes times() {
@@ -129,6 +148,7 @@ class CopyCache {
    private:
     std::mutex mutex_;
     std::map<std::string, std::string> files_;
+    std::map<std::string, std::shared_ptr<std::mutex>> making_;
     std::vector<std::string> temporary_;
     LinearCopyTimes times_;
 };

@@ -2,6 +2,7 @@
 #include "stbvh/render/srgb_cell_mean.h"
 
 #include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
@@ -62,6 +63,7 @@ std::vector<float> srgb_cell_means(const float* encoded, int W, int H, int C, bo
     const int colour = C >= 3 ? 3 : 1;  // grey (and grey + alpha) images: channel 0
     auto wrap_x = [&](int x) { return periodic ? ((x % W) + W) % W : std::clamp(x, 0, W - 1); };
     auto wrap_y = [&](int y) { return periodic ? ((y % H) + H) % H : std::clamp(y, 0, H - 1); };
+    tbb::enumerable_thread_specific<std::vector<float>> scratch;
     tbb::parallel_for(tbb::blocked_range<int>(0, H, 16), [&](const tbb::blocked_range<int>& rows) {
         for (int y = rows.begin(); y < rows.end(); ++y) {
             if (!bilinear) {
@@ -72,25 +74,31 @@ std::vector<float> srgb_cell_means(const float* encoded, int W, int H, int C, bo
                     }
                 continue;
             }
-            // the three rows a cell's points interpolate between
+            // The 4 sample rows of this row's cells, interpolated vertically once per column (shared by the three
+            // cells each column is a neighbour of), for the columns -1 .. W (wrapped), per colour channel.
             const float* row[3];
             for (int k = 0; k < 3; ++k) row[k] = &encoded[size_t(wrap_y(y + k - 1)) * W * C];
-            for (int x = 0; x < W; ++x) {
-                const int xs[3] = {wrap_x(x - 1), x, wrap_x(x + 1)};
-                for (int c = 0; c < colour; ++c) {
-                    float e[3][3];  // the 3 x 3 encoded neighbourhood
-                    for (int j = 0; j < 3; ++j)
-                        for (int i = 0; i < 3; ++i) e[j][i] = row[j][size_t(xs[i]) * C + size_t(c)];
+            std::vector<float>& v = scratch.local();
+            v.resize(size_t(kSub) * size_t(W + 2));
+            for (int c = 0; c < colour; ++c) {
+                for (int j = 0; j < kSub; ++j) {
+                    const float* a = row[kFirst[j] + 1];
+                    const float* b = row[kFirst[j] + 2];
+                    const float ty = kWeight[j];
+                    float* vj = &v[size_t(j) * size_t(W + 2)];
+                    for (int x = -1; x <= W; ++x) {
+                        const size_t i = size_t(x < 0 || x >= W ? wrap_x(x) : x) * C + size_t(c);
+                        vj[x + 1] = (1 - ty) * a[i] + ty * b[i];
+                    }
+                }
+                for (int x = 0; x < W; ++x) {
                     double sum = 0.0;
                     for (int j = 0; j < kSub; ++j) {
-                        const int r = kFirst[j] + 1;
-                        const float ty = kWeight[j];
-                        float col[3];  // the encoded values interpolated down to this sample row
-                        for (int i = 0; i < 3; ++i) col[i] = (1 - ty) * e[r][i] + ty * e[r + 1][i];
+                        const float* vj = &v[size_t(j) * size_t(W + 2) + size_t(x)];  // columns x-1, x, x+1
                         for (int i = 0; i < kSub; ++i) {
                             const int q = kFirst[i] + 1;
                             const float tx = kWeight[i];
-                            sum += decode((1 - tx) * col[q] + tx * col[q + 1]);
+                            sum += decode((1 - tx) * vj[q] + tx * vj[q + 1]);
                         }
                     }
                     out[(size_t(y) * W + x) * C + size_t(c)] = float(sum / (kSub * kSub));

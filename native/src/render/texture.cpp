@@ -6,6 +6,7 @@
 #include "stbvh/render/texel_image.h"
 
 #include <OpenImageIO/texture.h>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
@@ -47,22 +48,30 @@ TextureSet::TextureSet(std::vector<TextureDesc> textures, float max_memory_mb, b
     impl_->ts->attribute("accept_untiled", 1);
     impl_->ts->attribute("accept_unmipped", 1);
     const float memory = std::max(0.0f, max_memory_mb) * 1024.0f * 1024.0f;
-    float memory_left = memory;
-    for (size_t i = 0; i < descs_.size(); ++i) {
-        impl_->linear.push_back(nullptr);
+    // The slow part, in parallel over the textures (a fresh process decodes every image; one without the linear
+    // copies in the disk cache makes them): the linear copies and the finest levels in memory.
+    std::vector<std::string> linear_paths(descs_.size());
+    std::vector<std::shared_ptr<const TexelImage>> images(descs_.size());
+    tbb::parallel_for(size_t(0), descs_.size(), [&](size_t i) {
         if (linear_mips && descs_[i].srgb) {
             const bool bilinear = descs_[i].interpolation != TextureInterpolation::Closest;
             const bool periodic =
                 descs_[i].extension == TextureExtension::Repeat || descs_[i].extension == TextureExtension::Mirror;
-            const std::string lin = linear_texture_copy(descs_[i].path, bilinear, periodic);
-            if (!lin.empty()) impl_->linear.back() = impl_->ts->get_texture_handle(OIIO::ustring(lin));
+            linear_paths[i] = linear_texture_copy(descs_[i].path, bilinear, periodic);
         }
+        if (TexelImage::serves(descs_[i].interpolation))
+            images[i] = TexelImage::read_shared(descs_[i].path, size_t(memory), size_t(memory));
+    });
+    float memory_left = memory;
+    for (size_t i = 0; i < descs_.size(); ++i) {
+        impl_->linear.push_back(nullptr);
+        if (!linear_paths[i].empty()) impl_->linear.back() = impl_->ts->get_texture_handle(OIIO::ustring(linear_paths[i]));
         const OIIO::ustring name(descs_[i].path);
         impl_->ts->invalidate(name);  // the file may have changed since an earlier render
-        // the finest level in memory too, within the memory budget (as much again as OIIO's tile cache)
-        auto image = TexelImage::serves(descs_[i].interpolation)
-                         ? TexelImage::read_shared(descs_[i].path, size_t(std::max(0.0f, memory_left)), size_t(memory))
-                         : nullptr;
+        // the finest level in memory too, within the memory budget (as much again as OIIO's tile cache), the
+        // textures in order
+        std::shared_ptr<const TexelImage> image = std::move(images[i]);
+        if (image && float(image->bytes()) > std::max(0.0f, memory_left)) image = nullptr;
         if (image) memory_left -= float(image->bytes());
         int channels = 0, res[2] = {1, 1};
         if (image) {  // OIIO opens the file only if a filtered lookup needs it
