@@ -9,6 +9,7 @@
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <utility>
 
 namespace stbvh::render {
 
@@ -31,6 +32,14 @@ class SrgbDecodeTable {
         if (!(c >= 0.0f && c <= 1.0f)) return srgb_to_linear(c);
         const float x = c * kSteps;
         const int i = int(x);
+        const float f = x - float(i);
+        return table_[size_t(i)] + f * (table_[size_t(i) + 1] - table_[size_t(i)]);
+    }
+
+    /// operator() for c known to be in [0, 1] (up to rounding above 1): no branch, so loops of it vectorize.
+    float unit(float c) const {
+        const float x = c * kSteps;
+        const int i = std::min(int(x), kSteps);
         const float f = x - float(i);
         return table_[size_t(i)] + f * (table_[size_t(i) + 1] - table_[size_t(i)]);
     }
@@ -63,7 +72,14 @@ std::vector<float> srgb_cell_means(const float* encoded, int W, int H, int C, bo
     const int colour = C >= 3 ? 3 : 1;  // grey (and grey + alpha) images: channel 0
     auto wrap_x = [&](int x) { return periodic ? ((x % W) + W) % W : std::clamp(x, 0, W - 1); };
     auto wrap_y = [&](int y) { return periodic ? ((y % H) + H) % H : std::clamp(y, 0, H - 1); };
-    tbb::enumerable_thread_specific<std::vector<float>> scratch;
+    // encoded colour values all in [0, 1] (8-bit images always): every sample point is too (a convex combination)
+    bool unit_range = true;
+    for (size_t k = 0; k < size_t(W) * H && unit_range; ++k)
+        for (int c = 0; c < colour; ++c) {
+            const float e = encoded[k * C + size_t(c)];
+            unit_range = unit_range && e >= 0.0f && e <= 1.0f;
+        }
+    tbb::enumerable_thread_specific<std::pair<std::vector<float>, std::vector<double>>> scratch;
     tbb::parallel_for(tbb::blocked_range<int>(0, H, 16), [&](const tbb::blocked_range<int>& rows) {
         for (int y = rows.begin(); y < rows.end(); ++y) {
             if (!bilinear) {
@@ -78,8 +94,9 @@ std::vector<float> srgb_cell_means(const float* encoded, int W, int H, int C, bo
             // cells each column is a neighbour of), for the columns -1 .. W (wrapped), per colour channel.
             const float* row[3];
             for (int k = 0; k < 3; ++k) row[k] = &encoded[size_t(wrap_y(y + k - 1)) * W * C];
-            std::vector<float>& v = scratch.local();
+            auto& [v, acc] = scratch.local();
             v.resize(size_t(kSub) * size_t(W + 2));
+            acc.resize(size_t(W));
             for (int c = 0; c < colour; ++c) {
                 for (int j = 0; j < kSub; ++j) {
                     const float* a = row[kFirst[j] + 1];
@@ -90,6 +107,19 @@ std::vector<float> srgb_cell_means(const float* encoded, int W, int H, int C, bo
                         const size_t i = size_t(x < 0 || x >= W ? wrap_x(x) : x) * C + size_t(c);
                         vj[x + 1] = (1 - ty) * a[i] + ty * b[i];
                     }
+                }
+                if (unit_range) {  // the same sums in the same order, a column at a time: vectorized
+                    std::fill(acc.begin(), acc.end(), 0.0);
+                    for (int j = 0; j < kSub; ++j) {
+                        const float* vj = &v[size_t(j) * size_t(W + 2)];
+                        for (int i = 0; i < kSub; ++i) {
+                            const float* p0 = vj + (kFirst[i] + 1);
+                            const float tx = kWeight[i];
+                            for (int x = 0; x < W; ++x) acc[size_t(x)] += decode.unit((1 - tx) * p0[x] + tx * p0[x + 1]);
+                        }
+                    }
+                    for (int x = 0; x < W; ++x) out[(size_t(y) * W + x) * C + size_t(c)] = float(acc[size_t(x)] / (kSub * kSub));
+                    continue;
                 }
                 for (int x = 0; x < W; ++x) {
                     double sum = 0.0;
