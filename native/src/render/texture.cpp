@@ -2,6 +2,7 @@
 #include "stbvh/render/texture.h"
 
 #include "stbvh/render/linear_texture_copy.h"
+#include "stbvh/render/mip_image.h"
 #include "stbvh/render/srgb_cell_mean.h"
 #include "stbvh/render/texel_image.h"
 
@@ -21,6 +22,7 @@ struct TextureSet::Impl {
     std::vector<OIIO::TextureSystem::TextureHandle*> linear;  // per texture: its linear copy (or null)
     std::vector<float> texels;  // per texture: the larger side of the finest level, in texels
     std::vector<std::shared_ptr<const TexelImage>> images;  // per texture: its finest level in memory (or null)
+    std::vector<std::shared_ptr<const MipImage>> mips;  // per texture: its linear copy in memory (or null)
     ~Impl() {
         if (ts) OIIO::TextureSystem::destroy(ts);  // the shared system stays alive for the process
     }
@@ -52,18 +54,23 @@ TextureSet::TextureSet(std::vector<TextureDesc> textures, float max_memory_mb, b
     // copies in the disk cache makes them): the linear copies and the finest levels in memory.
     std::vector<std::string> linear_paths(descs_.size());
     std::vector<std::shared_ptr<const TexelImage>> images(descs_.size());
+    std::vector<std::shared_ptr<const MipImage>> mips(descs_.size());
     tbb::parallel_for(size_t(0), descs_.size(), [&](size_t i) {
         if (linear_mips && descs_[i].srgb) {
             const bool bilinear = descs_[i].interpolation != TextureInterpolation::Closest;
             const bool periodic =
                 descs_[i].extension == TextureExtension::Repeat || descs_[i].extension == TextureExtension::Mirror;
             linear_paths[i] = linear_texture_copy(descs_[i].path, bilinear, periodic);
+            if (!linear_paths[i].empty()) mips[i] = MipImage::read_shared(linear_paths[i], size_t(memory));
         }
         if (TexelImage::serves(descs_[i].interpolation))
             images[i] = TexelImage::read_shared(descs_[i].path, size_t(memory), size_t(memory));
     });
-    float memory_left = memory;
+    float memory_left = memory, mip_memory_left = memory;  // the copies' levels: within the budget again
     for (size_t i = 0; i < descs_.size(); ++i) {
+        if (mips[i] && float(mips[i]->bytes()) > mip_memory_left) mips[i] = nullptr;  // OIIO's tile cache reads it
+        if (mips[i]) mip_memory_left -= float(mips[i]->bytes());
+        impl_->mips.push_back(std::move(mips[i]));
         impl_->linear.push_back(nullptr);
         if (!linear_paths[i].empty()) impl_->linear.back() = impl_->ts->get_texture_handle(OIIO::ustring(linear_paths[i]));
         const OIIO::ustring name(descs_[i].path);
@@ -121,13 +128,14 @@ TexelValue TextureSet::lookup(int index, float u, float v, float dudx, float dvd
     // footprint, else a point lookup: the finest level with the node's interpolation, from `memory` (the image's
     // texels, if held) or else OIIO (several times the cost per call).
     const bool no_footprint = dudx == 0.0f && dvdx == 0.0f && dudy == 0.0f && dvdy == 0.0f;
-    auto fetch = [&](OIIO::TextureSystem::TextureHandle* h, const TexelImage* memory, bool decode, bool filtered,
-                     TexelValue& t) {
+    auto fetch = [&](OIIO::TextureSystem::TextureHandle* h, const TexelImage* memory, const MipImage* mip,
+                     bool decode, bool filtered, TexelValue& t) {
         float rgba[4] = {0.0f, 0.0f, 0.0f, 1.0f};
         const float k = filtered ? 1.0f : 0.0f;
         // Blender's v runs up from the bottom row; OIIO's t runs down from the top row.
         const bool point = !filtered || no_footprint;
         if (!(point && memory && memory->lookup(u, 1.0f - v, d.interpolation, d.extension, n, rgba)) &&
+            !(filtered && mip && mip->lookup(u, 1.0f - v, dudx, -dvdx, dudy, -dvdy, d.extension, n, rgba)) &&
             !impl_->ts->texture(h, nullptr, opt, u, 1.0f - v, k * dudx, -k * dvdx, k * dudy, -k * dvdy, n, rgba)) {
             (void)impl_->ts->geterror();
             t.color = Vec3f(1.0f, 0.0f, 1.0f);  // Cycles' magenta for missing images
@@ -151,10 +159,11 @@ TexelValue TextureSet::lookup(int index, float u, float v, float dudx, float dvd
                          impl_->texels[size_t(index)];
         w_lin = fp > 0.0f ? std::clamp(std::log2(fp) + 1.0f, 0.0f, 1.0f) : 0.0f;
     }
-    if (w_lin < 1.0f) fetch(impl_->handles[size_t(index)], impl_->images[size_t(index)].get(), d.srgb, !lin, out);
+    if (w_lin < 1.0f)
+        fetch(impl_->handles[size_t(index)], impl_->images[size_t(index)].get(), nullptr, d.srgb, !lin, out);
     if (w_lin > 0.0f) {
         TexelValue l;
-        fetch(lin, nullptr, false, true, l);
+        fetch(lin, nullptr, impl_->mips[size_t(index)].get(), false, true, l);
         out.color = w_lin >= 1.0f ? l.color : lerp(out.color, l.color, w_lin);
         out.alpha = w_lin >= 1.0f ? l.alpha : lerp(out.alpha, l.alpha, w_lin);
     }
