@@ -3,6 +3,10 @@
 
 #include <OpenImageIO/imageio.h>
 
+#if defined(__F16C__)
+#include <immintrin.h>
+#endif
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -84,7 +88,8 @@ MipImage MipImage::read(const std::string& path, size_t max_bytes) {
         if (total > max_bytes) return im;
         Level l;
         l.width = s.width, l.height = s.height;
-        l.texels.resize(size_t(s.width) * size_t(s.height) * size_t(C));
+        // 4 halves of padding: the lookup loads 4 channels at a time (the 4th of RGB images is not used)
+        l.texels.resize(size_t(s.width) * size_t(s.height) * size_t(C) + 4);
         if (!in->read_image(0, level, 0, C, OIIO::TypeDesc::HALF, l.texels.data())) {
             (void)in->geterror();
             return im;
@@ -114,7 +119,7 @@ std::shared_ptr<const MipImage> MipImage::read_shared(const std::string& path, s
 
 size_t MipImage::bytes() const {
     size_t b = 0;
-    for (const Level& l : levels_) b += l.texels.size() * sizeof(uint16_t);
+    for (const Level& l : levels_) b += (l.texels.size() - 4) * sizeof(uint16_t);
     return b;
 }
 
@@ -126,15 +131,31 @@ void MipImage::bilinear(const Level& l, float s, float t, TextureExtension e, in
     const int x0 = wrap(int(x0f), l.width, e), x1 = wrap(int(x0f) + 1, l.width, e);
     const int y0 = wrap(int(y0f), l.height, e), y1 = wrap(int(y0f) + 1, l.height, e);
     const float w00 = (1 - ws) * (1 - wt) * w, w10 = ws * (1 - wt) * w, w01 = (1 - ws) * wt * w, w11 = ws * wt * w;
+#if defined(__F16C__)
+    __m128 sum = _mm_loadu_ps(acc);
+    auto add = [&](int x, int y, float wk) {
+        if (x < 0 || y < 0) return;  // Clip: black
+        const uint16_t* p = &l.texels[(size_t(y) * size_t(l.width) + size_t(x)) * size_t(channels_)];
+        const __m128 v = _mm_cvtph_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(p)));  // 4 halves
+        sum = _mm_add_ps(sum, _mm_mul_ps(_mm_set1_ps(wk), v));
+    };
+    (void)half;
+#else
     auto add = [&](int x, int y, float wk) {
         if (x < 0 || y < 0) return;  // Clip: black
         const uint16_t* p = &l.texels[(size_t(y) * size_t(l.width) + size_t(x)) * size_t(channels_)];
         for (int c = 0; c < m; ++c) acc[c] += wk * half[p[c]];
     };
+#endif
     add(x0, y0, w00);
     add(x1, y0, w10);
     add(x0, y1, w01);
     add(x1, y1, w11);
+#if defined(__F16C__)
+    float all[4];
+    _mm_storeu_ps(all, sum);
+    for (int c = 0; c < m; ++c) acc[c] = all[c];  // channels beyond m (the next texel's, for m < 4) dropped
+#endif
 }
 
 bool MipImage::lookup(float s, float t, float dsdx, float dtdx, float dsdy, float dtdy, TextureExtension extension,
