@@ -9,13 +9,15 @@ on a ground under a sun and a world, 160x120, 128 spp, no denoising, motion blur
 gets two more 2048x2048 sRGB JPEGs (the truck's own image turned and tinted, written here), so the frame reads
 three. Per repetition, alternated so machine load hits all alike: Cycles; STBVH with Texture Filtering on and an
 empty texture cache (cold: the linear copies are made); the same with the cache that run left (warm); STBVH with
-Texture Filtering off. Printed: medians and min-max of the render call's wall time, STBVH's texture set-up
+Texture Filtering off. Printed: medians and min-max of the render call's wall time and of the whole process's
+CPU seconds (steadier than wall time when other work loads the machine), STBVH's texture set-up
 seconds (``stats["texture_seconds"]``: reading the images, finding or making the linear copies), the load
 average, and time / Cycles.
 """
 
 import json
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -134,10 +136,15 @@ def _run(python, args, env):
         cmd = [python, "-c", code]
     else:
         cmd = ["blender", "-b", "--factory-startup", "-noaudio", "--python", __file__, "--", "--child"] + args
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     res = subprocess.run(["nice", "-n", "10"] + cmd, capture_output=True, text=True, env=env, timeout=900)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     for line in res.stdout.splitlines():
         if line.startswith("BENCH_RESULT "):
-            return json.loads(line[len("BENCH_RESULT "):])
+            out = json.loads(line[len("BENCH_RESULT "):])
+            # CPU seconds of the whole process (start, scene, render): steadier than wall time on a loaded machine
+            out["process_cpu"] = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+            return out
     raise RuntimeError("no result from %s:\n%s\n%s" % (cmd, res.stdout[-3000:], res.stderr[-3000:]))
 
 
@@ -158,6 +165,7 @@ def main(argv):
     env["STBVH_TEXTURE_CACHE"] = cache
     runs = {"cycles": [], "stbvh_cold": [], "stbvh_warm": [], "stbvh_unfiltered": []}
     tex = {k: [] for k in runs}
+    cpu = {k: [] for k in runs}
     loads = []
     try:
         for rep in range(reps):
@@ -168,10 +176,12 @@ def main(argv):
                 r = _run(python, [engine, "0" if key == "stbvh_unfiltered" else "1", str(spp), str(res[0]),
                                   str(res[1]), str(textures), work], env)
                 runs[key].append(r["seconds"])
+                cpu[key].append(r["process_cpu"])
                 if r.get("texture_seconds") is not None:
                     tex[key].append(r["texture_seconds"])
                 loads.append(os.getloadavg()[0])
-                print("rep %d %-16s %.2f s%s" % (rep, key, r["seconds"], "" if engine == "CYCLES" else
+                print("rep %d %-16s %.2f s, process CPU %.2f s%s" % (rep, key, r["seconds"], r["process_cpu"],
+                      "" if engine == "CYCLES" else
                       "  textures %.3f s, render phase %.2f s, copies %s" % (
                           r["texture_seconds"], r["render_seconds"], r["copies"])), flush=True)
     finally:
@@ -185,7 +195,10 @@ def main(argv):
         if tex[k]:
             mt = statistics.median(tex[k])
             t = "; textures %.3f s (%.3f-%.3f) = %.1f%% of the frame" % (mt, min(tex[k]), max(tex[k]), 100 * mt / med[k])
-        print("  %-16s %.2f s (%.2f-%.2f); time / Cycles %.2f%s" % (k, med[k], min(v), max(v), med[k] / med["cycles"], t))
+        mc = statistics.median(cpu[k])
+        print("  %-16s %.2f s (%.2f-%.2f); time / Cycles %.2f; process CPU %.2f s (%.2f-%.2f), / Cycles %.2f%s" % (
+            k, med[k], min(v), max(v), med[k] / med["cycles"], mc, min(cpu[k]), max(cpu[k]),
+            mc / statistics.median(cpu["cycles"]), t))
 
 
 if __name__ == "__main__" or (len(sys.argv) > 1 and "--child" in sys.argv):

@@ -86,7 +86,11 @@ factor. Textures are read at the UV of the ``uvs`` keyword of ``render`` (``{geo
 [P, 3, 2]}`` per triangle corner, Blender's UV convention, v up); geometries without UVs read
 (0, 0). sRGB is decoded after filtering. The MIP level follows the pixel footprint (camera ray
 differentials at the first hit, an isotropic footprint growing with the path length after it;
-``settings["texture_differentials"] = False`` reads the finest level).
+``settings["texture_differentials"] = False`` reads the finest level). sRGB images filtered that way read a
+linear MIP copy, made once per image content and kept in the on-disk texture cache (``STBVH_TEXTURE_CACHE``:
+its folder, or ``off``; ``STBVH_TEXTURE_CACHE_MB``: its size cap; default ``~/.cache/stbvh/textures``, 2048
+MiB); ``stats["texture_seconds"]`` is the time spent reading the images and finding or making the copies,
+``stats["texture_copies"]`` how (``made``, ``found_on_disk``, ``found_in_process``) and the time per phase.
 
 Texture programs: any of those inputs (and ``emission``, ``emission_strength`` / ``strength``, and
 ``"normal"``, a world-space shading normal) may instead be ``{"program": [op dicts], "out":

@@ -11,8 +11,9 @@
 #include <array>
 #include <cmath>
 #include <cstring>
-#include <map>
+#include <deque>
 #include <mutex>
+#include <utility>
 
 namespace stbvh::render {
 
@@ -104,16 +105,24 @@ MipImage MipImage::read(const std::string& path, size_t max_bytes) {
 
 std::shared_ptr<const MipImage> MipImage::read_shared(const std::string& path, size_t max_bytes) {
     static std::mutex mutex;
-    static std::map<std::string, std::weak_ptr<const MipImage>> kept;  // held while a TextureSet uses it
+    // the latest images read, up to max_bytes in all (oldest dropped first): the frames of an animation and
+    // re-renders in one process do not read them again
+    static std::deque<std::pair<std::string, std::shared_ptr<const MipImage>>> kept;
     {
         std::lock_guard<std::mutex> lock(mutex);
-        if (auto it = kept.find(path); it != kept.end())
-            if (auto p = it->second.lock(); p && p->bytes() <= max_bytes) return p;
+        for (const auto& [p, image] : kept)
+            if (p == path && image->bytes() <= max_bytes) return image;
     }
     auto image = std::make_shared<const MipImage>(read(path, max_bytes));
     if (!image->loaded()) return nullptr;
     std::lock_guard<std::mutex> lock(mutex);
-    kept[path] = image;
+    kept.emplace_back(path, image);
+    size_t total = 0;
+    for (const auto& e : kept) total += e.second->bytes();
+    while (total > max_bytes && !kept.empty()) {
+        total -= kept.front().second->bytes();
+        kept.pop_front();
+    }
     return image;
 }
 

@@ -24,7 +24,8 @@ class MipImage {
     /// not loaded otherwise (unreadable, too large, 3D, or no channels).
     static MipImage read(const std::string& path, size_t max_bytes);
     /// read(), or the same file read earlier in this process (by path: the files are linear copies, named by their
-    /// content). Null if not loaded. Thread-safe.
+    /// content); the process keeps the latest images read up to `max_bytes` in all. Null if not loaded.
+    /// Thread-safe.
     static std::shared_ptr<const MipImage> read_shared(const std::string& path, size_t max_bytes);
 
     /// False if nothing was read.
