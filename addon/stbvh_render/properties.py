@@ -47,9 +47,10 @@ class STBVHSceneSettings(bpy.types.PropertyGroup):
         description="Denoise the final render with OpenImageDenoise, guided by the albedo and normal of the "
                     "first hits, as Cycles does")
     texture_differentials: BoolProperty(
-        name="Texture Filtering", default=True,
+        name="Texture Filtering", default=False,
         description="Image textures are filtered over each pixel's footprint (ray differentials pick the "
-                    "MIP level); off reads the finest level, as Cycles does")
+                    "MIP level): less texture noise at the same samples, at a cost per lookup; off (the "
+                    "default) reads the finest level, as Cycles does")
     threads: IntProperty(name="Threads", description="Render and build threads (0 = all cores)",
                          default=0, min=0, soft_max=256)
     bvh_width: EnumProperty(name="BVH Width", description="Children per BVH node",

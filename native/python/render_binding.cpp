@@ -190,7 +190,9 @@ render::TextureSet read_textures(const py::object& obj, bool linear_mips) {
         descs.push_back(t);
     }
     try {
-        return render::TextureSet(std::move(descs), 256.0f, linear_mips);
+        // off: no linear copies and point lookups only (as Cycles); the renderer still carries the camera rays'
+        // differentials, which Bump nodes need for Cycles' offsets
+        return render::TextureSet(std::move(descs), 256.0f, linear_mips, linear_mips);
     } catch (const std::invalid_argument& e) {
         fail(std::string("materials ") + e.what());
     }
@@ -380,7 +382,8 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
     s.filter_width = get<float>(settings, "filter_width");
     s.aovs = get<bool>(settings, "aovs");
     s.integrator.denoising_features = get<bool>(settings, "denoising_features");
-    s.texture_differentials = get<bool>(settings, "texture_differentials");
+    s.texture_differentials = true;  // the differentials (Bump's offsets); "texture_differentials" filters the
+                                     // image lookups over them or not (read_textures)
     s.integrator.max_bounces = get<int>(settings, "max_bounces");
     s.integrator.diffuse_bounces = get<int>(settings, "diffuse_bounces");
     s.integrator.glossy_bounces = get<int>(settings, "glossy_bounces");

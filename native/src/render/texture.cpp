@@ -34,8 +34,8 @@ TextureSet::~TextureSet() = default;
 TextureSet::TextureSet(TextureSet&&) noexcept = default;
 TextureSet& TextureSet::operator=(TextureSet&&) noexcept = default;
 
-TextureSet::TextureSet(std::vector<TextureDesc> textures, float max_memory_mb, bool linear_mips)
-    : descs_(std::move(textures)) {
+TextureSet::TextureSet(std::vector<TextureDesc> textures, float max_memory_mb, bool linear_mips, bool footprints)
+    : descs_(std::move(textures)), footprints_(footprints) {
     if (descs_.empty()) return;
     impl_ = std::make_unique<Impl>();
     // The process-wide TextureSystem: per-thread state of a private one would outlive it in the
@@ -105,7 +105,8 @@ TexelValue TextureSet::lookup(int index, float u, float v, float dudx, float dvd
         out.color = Vec3f(0.0f);
         return out;
     }
-    if (!std::isfinite(dudx) || !std::isfinite(dvdx) || !std::isfinite(dudy) || !std::isfinite(dvdy)) dudx = dvdx = dudy = dvdy = 0.0f;
+    if (!footprints_ || !std::isfinite(dudx) || !std::isfinite(dvdx) || !std::isfinite(dudy) || !std::isfinite(dvdy))
+        dudx = dvdx = dudy = dvdy = 0.0f;
     const TextureDesc& d = descs_[size_t(index)];
     OIIO::TextureOpt opt;
     switch (d.extension) {

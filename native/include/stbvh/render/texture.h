@@ -39,7 +39,10 @@ class TextureSet {
     /// per process for each image content), whose texels are the cell means of Cycles' full-resolution
     /// reconstruction (bilinear in encoded values, then decoded), so MIP levels keep Cycles' mean;
     /// magnified lookups always interpolate encoded texels and decode after, as Cycles does.
-    explicit TextureSet(std::vector<TextureDesc> textures, float max_memory_mb = 256.0f, bool linear_mips = false);
+    /// `footprints` false: every lookup is a point lookup of the finest level (the UV derivatives are ignored), as
+    /// Cycles reads image textures, while the renderer may still carry ray differentials for Bump nodes.
+    explicit TextureSet(std::vector<TextureDesc> textures, float max_memory_mb = 256.0f, bool linear_mips = false,
+                        bool footprints = true);
     ~TextureSet();
     TextureSet(TextureSet&&) noexcept;
     TextureSet& operator=(TextureSet&&) noexcept;
@@ -56,6 +59,7 @@ class TextureSet {
     std::unique_ptr<Impl> impl_;
     std::vector<TextureDesc> descs_;
     std::vector<int> channels_;
+    bool footprints_ = true;
 };
 
 }  // namespace stbvh::render
