@@ -212,3 +212,19 @@ TEST(Texture, LinearMipsKeepTheMeanOfAnSrgbChecker) {
     const float t_enc = enc.lookup(0, 0.5f / N, 1.0f - 0.5f / N).color.x;
     EXPECT_NEAR(t_lin, t_enc, 1e-3);
 }
+
+// footprints = false (Texture Filtering off): the derivatives are ignored, every lookup reads the finest level.
+TEST(Texture, WithoutFootprintsEveryLookupIsAPointLookup) {
+    TextureDesc d;
+    d.path = write_test_image("tex_nofootprint", 16, 16);
+    d.srgb = false;
+    const TextureSet point({d}, 64.0f, false, false), filtered({d}, 64.0f, false, true);
+    for (float u : {0.1f, 0.37f, 0.8f}) {
+        const TexelValue a = point.lookup(0, u, 0.6f, 0.5f, 0.0f, 0.0f, 0.5f);  // a footprint of 8 texels
+        const TexelValue b = point.lookup(0, u, 0.6f);
+        const TexelValue c = filtered.lookup(0, u, 0.6f, 0.5f, 0.0f, 0.0f, 0.5f);
+        EXPECT_EQ(a.color.x, b.color.x);
+        EXPECT_EQ(a.alpha, b.alpha);
+        EXPECT_NE(a.alpha, c.alpha);  // filtered over the footprint: the alpha checker averaged
+    }
+}
