@@ -103,6 +103,8 @@ def _child(argv):
         out.update(texture_seconds=st.get("texture_seconds"), render_seconds=st.get("seconds"),
                    copies=st.get("texture_copies"))
     print("BENCH_RESULT " + json.dumps(out), flush=True)
+    sys.stderr.flush()
+    os._exit(0)  # bpy 4.5 as a module can hang at exit after a Cycles render (its threads): not measured anyway
 
 
 def _make_extra_images(folder):
