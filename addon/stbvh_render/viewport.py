@@ -44,6 +44,10 @@ PASS_SECONDS = 0.1
 #: own (it holds no Blender data) rather than hang Blender.
 JOIN_SECONDS = 10.0
 
+#: Edits that cost what they change (a material re-translated alone, transforms re-placing instances); False
+#: syncs the whole scene on every edit instead (the measurements' "before").
+FAST_EDITS = True
+
 #: Every live viewport state, so that unregistering the add-on stops their threads.
 _STATES = weakref.WeakSet()
 #: Every render thread not yet ended (a state collected without ``free`` still stops its own; at exit all are
@@ -503,14 +507,14 @@ def view_update(engine, context, depsgraph):
         if not first and not needs_sync(depsgraph):
             return
         if not first:
-            materials = changed_materials(depsgraph, state.ex.material_table)
+            materials = changed_materials(depsgraph, state.ex.material_table) if FAST_EDITS else None
             if materials and resync_materials(state, materials):
                 return
             motion = scene.stbvh.viewport_motion_blur and scene.render.use_motion_blur
             if lights_only(depsgraph) and not motion:
                 resync_lights(state, depsgraph)  # (moving lights keep the full motion sync)
                 return
-            if not motion and state.last_sync != "motion" and viewport_edits.transform_only(depsgraph) \
+            if FAST_EDITS and not motion and state.last_sync != "motion" and viewport_edits.transform_only(depsgraph) \
                     and replace_transforms(state, depsgraph):
                 return
         state.view, state.rect = view_of(engine, context, scene)

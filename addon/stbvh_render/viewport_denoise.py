@@ -1,7 +1,7 @@
 """Viewport Denoise: the Rendered viewport's image denoised with OpenImageDenoise on the render thread.
 
-Cycles' Render > Sampling > Viewport > Denoise (on by default) with its Start Sample: the noisy image is shown
-until the start sample, the denoised one after. The renderer hands its albedo and normal guides (Cycles'
+Cycles' Render > Sampling > Viewport > Denoise (on by default) with its Start Sample: the noisy image is shown,
+refining, until the first denoised one (made at the start sample) is ready, and denoised ones after. The renderer hands its albedo and normal guides (Cycles'
 Denoising Data) out only at the end of a render, so the viewport renders its samples in chunks (each with its
 own seed, an independent estimate) and keeps their sample-weighted mean; each chunk's end carries the guides.
 The first chunk ends at the start sample; the later ones are sized from the throughput so far to end about
@@ -58,7 +58,7 @@ def render_denoised(thread, stbvh, camera, materials, lights, settings, normals,
         base = done
 
         def progress(fraction, partial=None, n=n, base=base):
-            if partial is not None and (base < start or acc is None):  # noisy until the start sample
+            if partial is not None and thread.denoised == 0:  # noisy until the first denoised image
                 p = np.asarray(partial, np.float32)
                 mean = p if acc is None else (acc + p * (fraction * n)) / (base + fraction * n)
                 thread.keep((base + fraction * n) / total, mean)
@@ -83,7 +83,8 @@ def render_denoised(thread, stbvh, camera, materials, lights, settings, normals,
         rate = done / max(render_seconds, 1e-6)
         mean = (acc / done).astype(np.float32)
         if done < start or thread.denoise_error is not None:
-            thread.keep(done / total, mean)
+            if thread.denoised == 0:
+                thread.keep(done / total, mean)
             continue
         t1 = time.perf_counter()
         try:
