@@ -97,6 +97,7 @@ class RenderThread:
         self.denoised = 0           # images shown denoised
         self.denoise_seconds = []   # each OIDN call
         self.samples = 0            # samples done at full resolution
+        self.in_denoise = False     # inside an OIDN call (stop does not wait for it)
         self._t0 = None
         self._stop = threading.Event()
         self._lock = threading.Lock()
@@ -120,9 +121,14 @@ class RenderThread:
     def stopped(self):
         return self._stop.is_set()
 
-    def stop(self):
-        """Ask the thread to stop and join it (at most :data:`JOIN_SECONDS`); True if it ended."""
+    def stop(self, wait_denoise=False):
+        """Ask the thread to stop and join it (at most :data:`JOIN_SECONDS`); True if it ended. A thread
+        inside an OIDN call (seconds, not interruptible) is not waited for unless ``wait_denoise``: it holds
+        no Blender data and no scene state (it only reads its own arrays) and ends right after the call, so an
+        edit or a navigation never waits for a denoise."""
         self._stop.set()
+        if self.in_denoise and not wait_denoise:
+            return True
         if self._thread.is_alive() and self._thread is not threading.current_thread():
             self._thread.join(JOIN_SECONDS)
         return not self._thread.is_alive()
@@ -661,7 +667,7 @@ def free_all():
         state.free()
     _BY_ENGINE.clear()
     for t in list(_THREADS):
-        t.stop()
+        t.stop(wait_denoise=True)
 
 
 atexit.register(free_all)

@@ -1,13 +1,15 @@
 """Viewport Denoise: the Rendered viewport's image denoised with OpenImageDenoise on the render thread.
 
 Cycles' Render > Sampling > Viewport > Denoise (on by default) with its Start Sample: the noisy image is shown,
-refining, until the first denoised one (made at the start sample) is ready, and denoised ones after. The renderer hands its albedo and normal guides (Cycles'
-Denoising Data) out only at the end of a render, so the viewport renders its samples in chunks (each with its
-own seed, an independent estimate) and keeps their sample-weighted mean; each chunk's end carries the guides.
-The first chunk ends at the start sample; the later ones are sized from the throughput so far to end about
-every :func:`interval` seconds, at least :data:`MIN_INTERVAL`, and at least three times the last OIDN call,
-so that denoising never takes more than about a quarter of the render thread (it runs there, never on
-Blender's main thread). The prefilter is Cycles' viewport default, Fast: the guides go to OIDN as they are.
+refining, until the first denoised one (made at the start sample) is ready, and denoised ones after. The
+renderer hands its albedo and normal guides (Cycles' Denoising Data) out only at the end of a render, so the
+viewport renders its samples in chunks (each with its own seed, an independent estimate) and keeps their
+sample-weighted mean; each chunk's end carries the guides. The first chunk ends at the start sample; the
+later ones are sized from the throughput so far to end about every :func:`interval` seconds, at least
+:data:`MIN_INTERVAL`, and at least three times the last OIDN call, so that denoising never takes more than
+about a quarter of the render thread (it runs there, never on Blender's main thread; ``RenderThread.stop``
+does not wait for an OIDN call). The prefilter is Cycles' viewport default, Fast: the guides go to OIDN as
+they are.
 
 Where OIDN does not load, the thread shows the noisy image and says why (``RenderThread.denoise_error``, the
 viewport's status); nothing raises into Blender.
@@ -87,6 +89,10 @@ def render_denoised(thread, stbvh, camera, materials, lights, settings, normals,
                 thread.keep(done / total, mean)
             continue
         t1 = time.perf_counter()
+        thread.in_denoise = True  # before looking at the stop flag: stop() sets it before it reads this
+        if thread.stopped:
+            thread.in_denoise = False
+            return
         try:
             clean = stbvh.denoise.denoise(mean, (albedo / done).astype(np.float32),
                                           (normal / done).astype(np.float32), prefilter=prefilter)
@@ -95,6 +101,8 @@ def render_denoised(thread, stbvh, camera, materials, lights, settings, normals,
             print("STBVH viewport WARNING: %s" % thread.denoise_error)
             thread.keep(done / total, mean)
             continue
+        finally:
+            thread.in_denoise = False
         last_denoise = time.perf_counter() - t1
         thread.denoise_seconds.append(last_denoise)
         if thread.stopped:

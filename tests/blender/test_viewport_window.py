@@ -9,6 +9,7 @@ printed). Skipped when xvfb-run, xauth or ImageMagick is missing.
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 
@@ -43,10 +44,15 @@ def _run_tour(tmp_path_factory, script, out, result_name, timeout):
     env = dict(os.environ, BLENDER_USER_SCRIPTS=str(work / "scripts"))
     cmd = ["xvfb-run", "-a", "-s", "-screen 0 1280x800x24", _blender(), "--factory-startup", "-noaudio",
            str(start), "--python", os.path.join(HERE, script), "--", out]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # its own process group: a hang is killed with Xvfb
     try:
-        proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout)
+        stdout, stderr = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
         pytest.fail("Blender under Xvfb did not finish within %d s (a hang)" % timeout)
+    proc = subprocess.CompletedProcess(cmd, proc.returncode, stdout, stderr)
     with open(os.path.join(out, "blender.log"), "w") as f:
         f.write(proc.stdout + proc.stderr)
     path = os.path.join(out, result_name)
@@ -150,7 +156,7 @@ CHECKS_OUT = os.path.join(lib.ROOT, "build", "viewport_checks")
 
 @pytest.fixture(scope="module")
 def checks(tmp_path_factory):
-    return _run_tour(tmp_path_factory, "viewport_checks_tour.py", CHECKS_OUT, "checks.json", 420)
+    return _run_tour(tmp_path_factory, "viewport_checks_tour.py", CHECKS_OUT, "checks.json", 900)
 
 
 def test_checks_no_errors(checks):

@@ -247,10 +247,11 @@ plan += [(3.0, storm_end), (3.0, storm_after), (1.0, finish)]
 
 def runner():
     delay, step = plan.pop(0)
+    print("TOUR step %s at %.1f" % (getattr(step, "__name__", step), time.time()), flush=True)
     if step is finish:
         return finish()
     guarded(step)()
     return plan[0][0] if plan else None
 
 
-bpy.app.timers.register(runner, first_interval=plan[0][0])
+bpy.app.timers.register(runner, first_interval=plan[0][0], persistent=True)  # survives read_homefile

@@ -161,7 +161,7 @@ def grab(point):
     """Mean RGB (0..1) of the probe patch on the screen (ImageMagick ``import``, a PPM on stdout)."""
     x, y = point
     crop = "%dx%d+%d+%d" % (2 * PROBE, 2 * PROBE, x - PROBE, y - PROBE)
-    out = subprocess.run(["import", "-window", "root", "-crop", crop, "ppm:-"], capture_output=True,
+    out = subprocess.run(["import", "-window", "root", "-crop", crop, "-depth", "8", "ppm:-"], capture_output=True,
                          timeout=30).stdout
     parts = out.split(maxsplit=4)  # P6 W H MAX data
     w, h, mx = int(parts[1]), int(parts[2]), int(parts[3])
