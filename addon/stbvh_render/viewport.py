@@ -251,6 +251,7 @@ class ViewState:
         self.index = None           # viewport_edits.geometry_index of ex
         self.rect = None            # the rendered rectangle of the region (x, y, w, h): the render border
         self.denoise = None         # RenderThread's denoise argument (None: Viewport Denoise off)
+        self.started_at = None      # time.perf_counter() of the last (re)start (the timing tours read it)
         _STATES.add(self)
 
     def stop(self):
@@ -287,6 +288,7 @@ class ViewState:
         cam = {k: v for k, v in native.renderer_inputs(_camera_only(self.ex, self.view))[0].items()}
         self.thread = RenderThread(self.ex, cam, self.settings, accel, prototypes=self.prototypes,
                                    denoise=self.denoise).start()
+        self.started_at = time.perf_counter()
 
 
 def _camera_only(ex, view):

@@ -9,8 +9,9 @@ a grey world, in camera view with STBVH (Viewport Denoise off: the border check 
    (``syncs`` unchanged, ``edits["transform"]`` + 1) and the thread rebuilt only the top level;
 2. **border**: a render border in the camera frame; the viewport image over the border's rectangle and an
    F12 render with the same border (saved with ``save_render``) are written as PNGs for the test to compare;
-3. **storm**: 200 random edits while it renders (move, add, delete objects, material values, undo), then the
-   file closed (``wm.read_homefile``); the RSS before and after.
+3. **storm**: the file closed and the scene built again (the home file's first load paid), then 200 random
+   edits while it renders (move, add, delete objects, material values, undo), then the file closed
+   (``wm.read_homefile``); the RSS before the storm (rendering) and after the close.
 
 Writes OUT_DIR/checks.json and screenshots.
 """
@@ -239,8 +240,14 @@ def guarded(f):
 
 
 bpy.ops.preferences.addon_enable(module="stbvh_render")
+def close_file():
+    """Close the file once before the storm, so that the storm's own close is measured against a session
+    that has paid the first load of the home file (its UI and startup data) already."""
+    bpy.ops.wm.read_homefile()
+
+
 plan = [(2.0, build_scene), (10.0, before_move), (0.5, move), (3.0, after_move), (0.5, border),
-        (20.0, border_shot), (0.5, f12), (3.0, storm_start)]
+        (20.0, border_shot), (0.5, f12), (3.0, close_file), (3.0, build_scene), (10.0, storm_start)]
 plan += [(0.15, (lambda i=i: storm_edit(i))) for i in range(200)]
 plan += [(3.0, storm_end), (3.0, storm_after), (1.0, finish)]
 

@@ -18,6 +18,7 @@ and screenshots. Writes OUT_DIR/edit_tour_ENGINE[_slow].json.
 
 import json
 import os
+import re
 import subprocess
 import sys
 import threading
@@ -163,9 +164,9 @@ def grab(point):
     crop = "%dx%d+%d+%d" % (2 * PROBE, 2 * PROBE, x - PROBE, y - PROBE)
     out = subprocess.run(["import", "-window", "root", "-crop", crop, "-depth", "8", "ppm:-"], capture_output=True,
                          timeout=30).stdout
-    parts = out.split(maxsplit=4)  # P6 W H MAX data
-    w, h, mx = int(parts[1]), int(parts[2]), int(parts[3])
-    data = np.frombuffer(parts[4][:w * h * 3], np.uint8).reshape(-1, 3)
+    m = re.match(rb"P6\s+(\d+)\s+(\d+)\s+(\d+)\s", out)  # P6 W H MAX, one whitespace, the data
+    w, h, mx = int(m.group(1)), int(m.group(2)), int(m.group(3))
+    data = np.frombuffer(out[m.end():m.end() + w * h * 3], np.uint8).reshape(-1, 3)
     return data.mean(0) / float(mx)
 
 
@@ -198,6 +199,7 @@ def stbvh_state():
     for s in viewport._STATES:
         t = s.thread
         out.append({"syncs": s.syncs, "edits": dict(s.edits), "last_sync": s.last_sync, "error": s.error,
+                    "started_at": s.started_at,
                     "build_seconds": None if t is None else t.build_seconds,
                     "thread_first_image": None if t is None else t.first_image_seconds,
                     "samples": None if t is None else t.samples,
@@ -228,7 +230,8 @@ def move():
     target = view3d_utils.region_2d_to_location_3d(region, space.region_3d,
                                                    (SKY[0] * region.width, SKY[1] * region.height),
                                                    (0.0, 40.0, 4.0))
-    WATCH["transform"] = (time.perf_counter(), _screen_point(SKY), lambda rgb: not blue(rgb))
+    RESULT["transform_at"] = time.perf_counter()
+    WATCH["transform"] = (RESULT["transform_at"], _screen_point(SKY), lambda rgb: not blue(rgb))
     ob.location = target
     ob.scale = (6.0, 6.0, 6.0)
 
@@ -241,7 +244,8 @@ def after_transform():
 def recolour():
     def green(rgb):
         return rgb[1] > 0.2 and rgb[1] > 2.0 * rgb[0] + 0.05 and rgb[1] > 2.0 * rgb[2] + 0.05
-    WATCH["material"] = (time.perf_counter(), _screen_point(FLOOR), green)
+    RESULT["material_at"] = time.perf_counter()
+    WATCH["material"] = (RESULT["material_at"], _screen_point(FLOOR), green)
     bpy.data.materials["FloorMat"].node_tree.nodes["Principled BSDF"].inputs["Base Color"].default_value = \
         (0.0, 0.8, 0.0, 1.0)
 
