@@ -25,7 +25,7 @@ def _blender():
     return os.environ.get("BLENDER") or shutil.which("blender") or "/usr/bin/blender"
 
 
-def _run_tour(tmp_path_factory, script, out, result_name, timeout):
+def _run_tour(tmp_path_factory, script, out, result_name, timeout, args=()):
     """Run ``script`` in a real Blender window under Xvfb (a fresh start file, the add-on linked into user
     scripts); the JSON it writes to ``out``/``result_name``, plus "returncode" and "log"."""
     for tool in ("xvfb-run", "xauth", "import", "convert"):
@@ -43,7 +43,7 @@ def _run_tour(tmp_path_factory, script, out, result_name, timeout):
     os.makedirs(out)
     env = dict(os.environ, BLENDER_USER_SCRIPTS=str(work / "scripts"))
     cmd = ["xvfb-run", "-a", "-s", "-screen 0 1280x800x24", _blender(), "--factory-startup", "-noaudio",
-           str(start), "--python", os.path.join(HERE, script), "--", out]
+           str(start), "--python", os.path.join(HERE, script), "--", out] + list(args)
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)  # its own process group: a hang is killed with Xvfb
     try:

@@ -187,6 +187,12 @@ def watcher():
         time.sleep(0.05)
 
 
+def cleared(rgb):
+    """The region's clear colour (the theme's 3D view background, about 0.161 grey): what a screenshot taken
+    while llvmpipe is still drawing the region shows where the image is not drawn yet."""
+    return max(abs(c - 0.1615) for c in rgb) < 0.012
+
+
 def blue(rgb):
     return rgb[2] > 0.25 and rgb[2] > 2.0 * rgb[0] + 0.05 and rgb[2] > 1.5 * rgb[1] + 0.05
 
@@ -231,7 +237,7 @@ def move():
                                                    (SKY[0] * region.width, SKY[1] * region.height),
                                                    (0.0, 40.0, 4.0))
     RESULT["transform_at"] = time.perf_counter()
-    WATCH["transform"] = (RESULT["transform_at"], _screen_point(SKY), lambda rgb: not blue(rgb))
+    WATCH["transform"] = (RESULT["transform_at"], _screen_point(SKY), lambda rgb: not blue(rgb) and not cleared(rgb))
     ob.location = target
     ob.scale = (6.0, 6.0, 6.0)
 
