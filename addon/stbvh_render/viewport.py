@@ -75,8 +75,8 @@ class RenderThread:
     the newest image (float32 [H, W, 4], rows bottom-up as ``gpu`` textures want them), its version and the
     fraction of the samples done.
 
-    ``coarse``: the first passes at a lower resolution (Cycles' start resolution, :func:`coarse_sizes`), one
-    sample each, then the full one. ``denoise`` (None or {"start_sample", "prefilter"}): the viewport
+    ``coarse``: the first passes at a lower resolution (Cycles' start resolution divider, :func:`coarse_sizes`),
+    one sample each, then the full one. ``denoise`` (None or {"start_sample", "prefilter"}): the viewport
     denoised with OIDN after the start sample (:mod:`viewport_denoise` runs the samples in chunks whose
     ends carry the albedo and normal guides, and denoises on this thread at most every few seconds).
     """
@@ -154,7 +154,7 @@ class RenderThread:
         return not self._stop.is_set()
 
     def _coarse_passes(self, stbvh, camera, materials, lights, settings, normals, uvs, attributes):
-        """Cycles' start resolution: one sample at each coarse size, smallest first."""
+        """Cycles' start resolution divider: one sample at each coarse size, smallest first."""
         for w, h in coarse_sizes(camera["width"], camera["height"]) if self.coarse else ():
             if self._stop.is_set():
                 return
@@ -207,22 +207,23 @@ class RenderThread:
             _THREADS.discard(self)
 
 
-#: Cycles' Start Resolution (``preview_start_resolution``, default 64): the first pass has about this many
-#: pixels along its longer side.
-START_RESOLUTION = 64
+#: Cycles' start resolution divider (``RenderScheduler``'s ``default_start_resolution_divider_``, 8 x the
+#: pixel size; the pixel size is applied to the view already).
+START_DIVIDER = 8
+#: A coarse pass keeps at least this many pixels along its longer side.
+MIN_COARSE_SIDE = 16
 
 
-def coarse_sizes(width, height, start=START_RESOLUTION):
-    """The coarse passes before the full resolution, as Cycles' resolution divider: the divider starts at the
-    largest power of two that leaves at least ``start`` pixels along the longer side and halves down to 2
-    (the full size, divided by ``get_preview_pixel_size`` already, follows). Small views get none."""
+def coarse_sizes(width, height, start=START_DIVIDER):
+    """The coarse passes before the full resolution, as Cycles' resolution divider: ``start`` (8), then halved
+    down to 2 (the full size follows), skipping dividers that leave fewer than :data:`MIN_COARSE_SIDE` pixels
+    along the longer side."""
     longest = max(int(width), int(height))
-    divider = 1
-    while longest // (divider * 2) >= start:
-        divider *= 2
     out = []
+    divider = int(start)
     while divider >= 2:
-        out.append((max(1, int(width) // divider), max(1, int(height) // divider)))
+        if longest // divider >= MIN_COARSE_SIDE:
+            out.append((max(1, int(width) // divider), max(1, int(height) // divider)))
         divider //= 2
     return out
 

@@ -1,6 +1,6 @@
 """Viewport Denoise: the Rendered viewport's image denoised with OpenImageDenoise on the render thread.
 
-Cycles' Render > Sampling > Viewport > Denoise (on by default) with its Start Sample: the noisy image is shown,
+Cycles' Render > Sampling > Viewport > Denoise (off by default, as Cycles') with its Start Sample: the noisy image is shown,
 refining, until the first denoised one (made at the start sample) is ready, and denoised ones after. The
 renderer hands its albedo and normal guides (Cycles' Denoising Data) out only at the end of a render, so the
 viewport renders its samples in chunks (each with its own seed, an independent estimate) and keeps their

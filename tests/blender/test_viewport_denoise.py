@@ -52,7 +52,9 @@ def test_denoised_viewport_is_closer_to_the_reference():
         except stbvh.denoise.DenoiserUnavailable as e:
             pytest.skip("OIDN does not load here: %s" % e)
         settings = viewport.viewport_settings(sc)
-        assert viewport.denoise_of(sc) == {"start_sample": 1, "prefilter": False}  # on by default, as Cycles
+        assert viewport.denoise_of(sc) is None  # off by default, as Cycles' (3.4 and 4.5)
+        sc.stbvh.use_preview_denoising = True
+        assert viewport.denoise_of(sc) == {"start_sample": 1, "prefilter": False}  # Cycles' Start Sample, Fast
         ref = _render(ex, settings, 512, None, seed=7).latest()[1][..., :3]
         noisy_t = _render(ex, settings, 16, None)
         noisy = noisy_t.latest()[1][..., :3]
@@ -77,7 +79,8 @@ def test_chunks_end_at_the_start_sample_then_follow_the_interval():
     assert vd.next_chunk(1024, 1024, 4, 100.0, 0.0) == 0
 
 
-def test_coarse_sizes_follow_cycles_start_resolution():
+def test_coarse_sizes_follow_cycles_start_resolution_divider():
     from stbvh_render import viewport
-    assert viewport.coarse_sizes(1024, 600) == [(64, 37), (128, 75), (256, 150), (512, 300)]
-    assert viewport.coarse_sizes(100, 60) == []
+    assert viewport.coarse_sizes(1024, 600) == [(128, 75), (256, 150), (512, 300)]  # dividers 8, 4, 2
+    assert viewport.coarse_sizes(100, 60) == [(25, 15), (50, 30)]
+    assert viewport.coarse_sizes(20, 12) == []
