@@ -227,19 +227,23 @@ def before_transform():
 
 
 def move():
-    """Move one copy (the first mesh of the last row) onto the sky probe."""
+    """Move the largest copy (a truck body), scaled up, so that its bounding box centre lands on the sky probe."""
+    import mathutils
     sc = bpy.context.scene
-    ob = next(o for o in sc.objects if o.type == "MESH" and o.name != "Floor")
+    ob = max((o for o in sc.objects if o.type == "MESH" and o.name != "Floor"),
+             key=lambda o: o.dimensions[0] * o.dimensions[1] * o.dimensions[2])
     RESULT["moved"] = ob.name
     area, region, space = view3d()
     from bpy_extras import view3d_utils
     target = view3d_utils.region_2d_to_location_3d(region, space.region_3d,
                                                    (SKY[0] * region.width, SKY[1] * region.height),
                                                    (0.0, 40.0, 4.0))
+    centre = sum((mathutils.Vector(c) for c in ob.bound_box), mathutils.Vector()) / 8.0
+    m3 = ob.matrix_world.to_3x3() * 4.0  # (unparented: matrix_world is its own) after the scale below
     RESULT["transform_at"] = time.perf_counter()
     WATCH["transform"] = (RESULT["transform_at"], _screen_point(SKY), lambda rgb: not blue(rgb) and not cleared(rgb))
-    ob.location = target
-    ob.scale = (6.0, 6.0, 6.0)
+    ob.scale = ob.scale * 4.0
+    ob.location = target - m3 @ centre
 
 
 def after_transform():
