@@ -26,6 +26,7 @@ import time
 import traceback
 
 import bpy
+import mathutils
 import numpy as np
 
 ARGS = sys.argv[sys.argv.index("--") + 1:]
@@ -101,6 +102,7 @@ def build_scene():
             for o in meshes:
                 c = o.copy()
                 c.data = o.data.copy()  # single-user: a distinct mesh (prototype) per copy
+                c.data.transform(mathutils.Matrix.Scale(1.0 + 1e-4 * (copy + 1), 4))  # (not deduplicated)
                 c.location = (c.location[0] + x, c.location[1] + y, c.location[2])
                 coll.objects.link(c)
                 c.data.calc_loop_triangles()
