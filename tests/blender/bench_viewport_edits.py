@@ -1,5 +1,20 @@
-import sys, time, bpy, numpy as np
-sys.path.insert(0, "/work/wt-viewedit/addon"); sys.path.insert(0, "/work/wt-viewedit/blend_scenes")
+"""What a Rendered-viewport edit costs on the main and render threads, against a full sync: the 138k-triangle
+scene of viewport_edit_tour.py (12 distinct copies of CesiumMan, CesiumMilkTruck, RobotExpressive), exported
+as the viewport does (every mesh an instance), then per repetition: the export, the full build, one object
+moved (viewport_edits.replace_transforms) and the top-level build on the kept prototypes, a material update.
+
+    PYTHONPATH=build/python nice -n 10 blender -b --factory-startup -noaudio --python tests/blender/bench_viewport_edits.py
+"""
+import os
+import sys
+import time
+
+import bpy
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.join(ROOT, "addon"))
+sys.path.insert(0, os.path.join(ROOT, "blend_scenes"))
 for n in ("bool", "int", "float", "object"):
     if not hasattr(np, n): setattr(np, n, {"bool": bool, "int": int, "float": float, "object": object}[n])
 import shared_scenes, stbvh_render
@@ -48,4 +63,4 @@ for rep in range(3):
 tris = sum(len(p["triangles"]) for p in ex.prototypes)
 print("BENCH %d prototypes, %d instances, %d triangles, moved %s" % (len(ex.prototypes), len(ex.geometries), tris, moved))
 for k, v in T.items(): print("BENCH %-10s min %.3f s  all %s" % (k, min(v), ["%.3f" % x for x in v]))
-import os; print("BENCH load", os.getloadavg())
+print("BENCH load", os.getloadavg())
