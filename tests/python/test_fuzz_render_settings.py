@@ -106,3 +106,16 @@ def test_fuzzer_findings_give_a_value_error_naming_the_key(accel, where, key, va
     with pytest.raises(ValueError) as e:
         stbvh.render(accel, args["camera"], args["materials"], args["lights"], args["settings"])
     assert named in str(e.value), str(e.value)
+
+
+@pytest.mark.parametrize("adaptive", [0.0, 0.05])
+def test_absurd_world_strength_over_many_samples_stays_finite(accel, adaptive):
+    """Seed 41092's finding: a world of strength 1e38 (a float32 the validation accepts) at the default 16
+    samples summed past float's range in the film (inf pixels) before contributions were bounded."""
+    lights = copy.deepcopy(LIGHTS)
+    lights[0]["strength"] = np.float32(1e38)
+    assert lights[0]["type"] == "world"
+    img = stbvh.render(accel, camera(8, 6), copy.deepcopy(MATS), lights,
+                       {"samples": 16, "adaptive_threshold": adaptive})
+    img = img["combined"] if isinstance(img, dict) else img
+    assert np.isfinite(img).all() and img[..., :3].max() > 1e29

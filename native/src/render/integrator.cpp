@@ -248,6 +248,10 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
             if (sum > 3.0f * limit) c *= 3.0f * limit / sum;
         }
         if (!(std::isfinite(c.x) && std::isfinite(c.y) && std::isfinite(c.z))) return Vec3f(0.0f);
+        // A bound far above any real radiance, so that the film's sums (and adaptive sampling's doubled
+        // half sums) of any sample count stay finite when an input is absurd (a world strength of 1e38).
+        constexpr float kMaxContribution = 1e30f;
+        for (int k = 0; k < 3; ++k) c[k] = std::clamp(c[k], -kMaxContribution, kMaxContribution);
         out.L += c;
         return c;
     };
