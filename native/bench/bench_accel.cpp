@@ -19,6 +19,10 @@
 ///                    [--spatial-node-overlap F] [--spatial-min-refs M] (BuildConfig::spatial_node_overlap, spatial_min_refs)
 ///                    [--spatial-ab (also stbvh w8 without spatial splits, traced in the same interleaved runs)]
 ///                    [--embree-high (also Embree at RTC_BUILD_QUALITY_HIGH, its spatial split BVH, traced alike)]
+///                    [--no-ray-kinds (skip the static scenes' ray-kind table)]
+/// Static scenes (every geometry one step) also get a ray-kind table: Embree and stbvh w8 (and w4) trace, one thread,
+/// interleaved in one run (thread CPU time, 2,000-ray slices), four kinds of rays: from surfaces, camera rays, from outside aimed in, and from random
+/// points of the bounds (interior, empty space), so no ray kind is measured alone.
 /// Scenes: static_tori, static_soup, static_slivers, mixed230k, sphere{1,3}turn_{outside,centre}, circle, mixed300k, crowd (by
 /// default) and herd (a real glTF model; with --all or --scene herd); the paper-like scenes of paper_scenes.h
 /// (paper_character, paper_translate, paper_rotate05, paper_rotate2, paper_crowd, paper_train; with --all, --scene
@@ -27,6 +31,7 @@
 /// (single) or of all hardware threads; builds use all threads.
 
 #include <embree3/rtcore.h>
+#include <time.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
@@ -168,6 +173,92 @@ std::vector<double> trace_interleaved(const std::vector<IntersectFn>& fns, const
     return seconds;
 }
 
+double thread_seconds() {
+    timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
+
+/// Thread CPU seconds per method for tracing `rays` on this thread, the methods taking turns slice by slice (2,000
+/// rays); time the thread was descheduled on a loaded machine is not counted. Hits of method m go to (*hits)[m].
+std::vector<double> trace_thread_interleaved(const std::vector<IntersectFn>& fns, const std::vector<Ray>& rays,
+                                             std::vector<std::vector<Hit>>* hits) {
+    std::vector<double> seconds(fns.size(), 0.0);
+    for (size_t m = 0; m < fns.size(); ++m)  // warm-up
+        for (size_t i = 0; i < std::min<size_t>(rays.size(), 2000); ++i) {
+            Hit h;
+            fns[m](rays[i], h);
+        }
+    for (size_t b = 0; b < rays.size(); b += 2000) {
+        const size_t e = std::min(rays.size(), b + 2000);
+        for (size_t m = 0; m < fns.size(); ++m) {
+            const double t0 = thread_seconds();
+            for (size_t i = b; i < e; ++i) {
+                Hit h;
+                if (!fns[m](rays[i], h)) h = Hit{};
+                if (hits) (*hits)[m][i] = h;
+            }
+            seconds[m] += thread_seconds() - t0;
+        }
+    }
+    return seconds;
+}
+
+/// One row of the ray-kind table: one scene, one kind of rays, Embree against stbvh w8 and w4.
+struct KindRow {
+    std::string scene, kind;
+    size_t rays = 0;
+    double embree = 0, w8 = 0, w4 = 0;        ///< one-thread Mrays/s, medians over runs
+    double w8_e = 0, w8_lo = 0, w8_hi = 0;    ///< w8 / Embree throughput: median, min, max over runs
+    double w4_e = 0;                          ///< w4 / Embree, median
+    double hit = 0;                           ///< fraction of rays Embree hits
+};
+
+/// The four ray kinds of a static scene (`n` rays each): surface starts, camera rays, from outside aimed in, and
+/// from random points of the bounds; `fns` = {Embree, stbvh w8, stbvh w4} trace them on this thread, interleaved
+/// by slices, timed in thread CPU time, every kind in every run, `runs` times.
+std::vector<KindRow> trace_ray_kinds(const std::string& scene_name, const Scene& scene, const std::vector<IntersectFn>& fns, size_t n,
+                                     int runs) {
+    struct Kind { const char* name; std::vector<Ray> rays; };
+    std::vector<Kind> kinds;
+    kinds.push_back({"surface", bench::make_surface_rays(scene, 12345, n)});
+    kinds.push_back({"camera", bench::make_camera_rays(scene, 777, n)});
+    kinds.push_back({"outside", bench::make_volume_rays(scene, bench::RayOrigin::Outside, 4242, n)});
+    kinds.push_back({"interior", bench::make_volume_rays(scene, bench::RayOrigin::Interior, 2424, n)});
+    std::vector<KindRow> rows(kinds.size());
+    std::vector<std::vector<double>> e(kinds.size()), w8(kinds.size()), w4(kinds.size()), r8(kinds.size()), r4(kinds.size());
+    for (int run = 0; run < runs; ++run)
+        for (size_t k = 0; k < kinds.size(); ++k) {
+            std::vector<std::vector<Hit>> hits(fns.size(), std::vector<Hit>(kinds[k].rays.size()));
+            const std::vector<double> s = trace_thread_interleaved(fns, kinds[k].rays, run == 0 ? &hits : nullptr);
+            const double m = double(kinds[k].rays.size()) / 1e6;
+            e[k].push_back(m / s[0]), w8[k].push_back(m / s[1]), w4[k].push_back(m / s[2]);
+            r8[k].push_back(s[0] / s[1]), r4[k].push_back(s[0] / s[2]);
+            if (run == 0) {
+                size_t h = 0;
+                for (const Hit& x : hits[0]) h += x.valid();
+                rows[k].hit = double(h) / double(std::max<size_t>(1, kinds[k].rays.size()));
+            }
+        }
+    for (size_t k = 0; k < kinds.size(); ++k) {
+        KindRow& r = rows[k];
+        r.scene = scene_name, r.kind = kinds[k].name, r.rays = kinds[k].rays.size();
+        r.embree = median(e[k]), r.w8 = median(w8[k]), r.w4 = median(w4[k]);
+        r.w8_e = median(r8[k]), r.w4_e = median(r4[k]);
+        r.w8_lo = *std::min_element(r8[k].begin(), r8[k].end()), r.w8_hi = *std::max_element(r8[k].begin(), r8[k].end());
+    }
+    return rows;
+}
+
+void print_kind_rows(const std::vector<KindRow>& rows) {
+    std::printf("| scene | rays | count | Embree hits %% | embree3 Mrays/s | stbvh w8 Mrays/s | **w8 / Embree** (min-max) | w4 / Embree |\n");
+    std::printf("|---|---|---:|---:|---:|---:|---:|---:|\n");
+    for (const KindRow& r : rows)
+        std::printf("| %s | %s | %zu | %.1f | %.3f | %.3f | **%.3f** (%.3f-%.3f) | %.3f |\n", r.scene.c_str(), r.kind.c_str(), r.rays,
+                    100.0 * r.hit, r.embree, r.w8, r.w8_e, r.w8_lo, r.w8_hi, r.w4_e);
+    std::printf("\n");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -175,7 +266,8 @@ int main(int argc, char** argv) {
     float traversal_cost = -1.0f;  // < 0: BuildConfig's default
     int repeat = 1, runs = 1, kway = -1, min_leaf_size = -1;  // < 0: BuildConfig's default
     bool markdown = false, st_build = false, all_threads_runs = true, inline_static = true,
-         inline_two_step = true, paper_segments = false, spatial = true, spatial_ab = false, embree_high = false, sequential = false;
+         inline_two_step = true, paper_segments = false, spatial = true, spatial_ab = false, embree_high = false, sequential = false,
+         ray_kinds = true;
     float spatial_budget = -1.0f, spatial_node_overlap = -1.0f;
     int spatial_min_refs = -1;
     std::vector<std::string> only;
@@ -202,13 +294,14 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[i], "--no-spatial")) spatial = false;
         else if (!std::strcmp(argv[i], "--spatial-ab")) spatial_ab = true;
         else if (!std::strcmp(argv[i], "--embree-high")) embree_high = true;
+        else if (!std::strcmp(argv[i], "--no-ray-kinds")) ray_kinds = false;
         else if (!std::strcmp(argv[i], "--spatial-budget") && i + 1 < argc) spatial_budget = float(std::atof(argv[++i]));
         else if (!std::strcmp(argv[i], "--spatial-node-overlap") && i + 1 < argc) spatial_node_overlap = float(std::atof(argv[++i]));
         else if (!std::strcmp(argv[i], "--spatial-min-refs") && i + 1 < argc) spatial_min_refs = std::atoi(argv[++i]);
         else {
             std::fprintf(stderr, "usage: %s [--rays N] [--scene NAME]... [--all] [--paper] [--gltf PATH] [--repeat K] [--runs R] [--markdown] "
                          "[--st-build] [--no-all-threads] [--traversal-cost C_T] [--kway K] [--no-inline] [--no-inline-two-step] [--paper-segments] [--sequential] [--min-leaf-size M]\n"
-                         "       [--no-spatial] [--spatial-budget B] [--spatial-node-overlap F] [--spatial-min-refs M] [--spatial-ab] [--embree-high]\n", argv[0]);
+                         "       [--no-spatial] [--spatial-budget B] [--spatial-node-overlap F] [--spatial-min-refs M] [--spatial-ab] [--embree-high] [--no-ray-kinds]\n", argv[0]);
             return 2;
         }
     }
@@ -249,6 +342,7 @@ int main(int argc, char** argv) {
     struct Summary { std::string scene; double w8_e_st, w8_e_mt, w8_e_cam, w4_e_st, w8_ps_st, w8_ps_cam, bytes_e, bytes_ps, build_e, build1_e, sah; };
     std::vector<Summary> summary;
     struct AbSummary { std::string scene; double st, mt, cam, off_e, bytes, build, sah_on, sah_off; };
+    std::vector<KindRow> kind_rows;
     std::vector<AbSummary> ab_summary;
     for (const Maker& maker : makers) {
         if (only.empty() ? !(maker.by_default || all) : std::find(only.begin(), only.end(), maker.name) == only.end()) continue;
@@ -448,6 +542,15 @@ int main(int argc, char** argv) {
                         "one thread %.3f; bytes w8 / embree high %.3f; build embree high / embree %.3f\n\n",
                         median(r_hi), median(r_hi_cam), median(r_hi_e), double(w8.bytes) / double(hr.bytes), hr.build_s / e.build_s);
         }
+        if (ray_kinds && scene.max_segments() == 1 && scene.instances.empty()) {
+            bool all_static = true;
+            for (const auto& g : scene.geometries) all_static &= g.steps == 1;
+            if (all_static) {
+                const std::vector<KindRow> k = trace_ray_kinds(bs.name, scene, {fns[0], fns[2], fns[1]}, scene_rays, runs);
+                print_kind_rows(k);
+                kind_rows.insert(kind_rows.end(), k.begin(), k.end());
+            }
+        }
         summary.push_back({bs.name, median(r_w8_e), median(r_w8_e_mt), median(r_w8_e_cam), median(r_w4_e), median(r_w8_ps),
                            median(r_w8_ps_cam), double(w8.bytes) / double(e.bytes), double(w8.bytes) / double(ps.bytes),
                            w8.build_s / e.build_s, st_build ? stbvh_build1 / embree_build1 : -1.0, w8.sah});
@@ -470,6 +573,10 @@ int main(int argc, char** argv) {
         if (s.build1_e >= 0) std::snprintf(b1, sizeof b1, "%.2f", s.build1_e); else std::snprintf(b1, sizeof b1, "-");
         std::printf("| %s | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.2f | %s | %.2f |\n", s.scene.c_str(), s.w8_e_st,
                     s.w8_e_mt, s.w8_e_cam, s.w4_e_st, s.w8_ps_st, s.w8_ps_cam, s.bytes_e, s.bytes_ps, s.build_e, b1, s.sah);
+    }
+    if (!kind_rows.empty()) {
+        std::printf("\n== static scenes by ray kind: throughput / Embree's, one thread (thread CPU time), median of %d runs (min-max)\n\n", runs);
+        print_kind_rows(kind_rows);
     }
     if (spatial_ab) {
         std::printf("\n== spatial splits A/B: stbvh w8 (default, spatial splits) against w8 without (medians of %d runs)\n\n", runs);

@@ -38,6 +38,7 @@ enum class RayOrigin {
     Surface,  ///< at a random point of a random primitive (rays from inside the scene)
     Outside,  ///< on a sphere three scene radii around the scene, aimed at a random point of its bounds
     Centre,   ///< at the centre of the scene's bounds, uniform directions
+    Interior, ///< at a uniformly random point of the scene's bounds, uniform directions (rays from empty space inside)
 };
 
 /// A named benchmark scene.
@@ -606,7 +607,8 @@ inline BenchScene circle_scene(uint32_t seed = 7) {
             RayOrigin::Outside};
 }
 
-/// Rays from outside the scene (`Outside`) or from its centre (`Centre`), uniform random times.
+/// Rays from outside the scene (`Outside`), from its centre (`Centre`) or from random points of its bounds
+/// (`Interior`), uniform random times.
 inline std::vector<Ray> make_volume_rays(const Scene& scene, RayOrigin origin, uint32_t seed, size_t n) {
     std::mt19937 rng(seed);
     const BBox3f b = test::scene_bounds(scene);
@@ -617,6 +619,10 @@ inline std::vector<Ray> make_volume_rays(const Scene& scene, RayOrigin origin, u
         r.time = test::uniform(rng, 0.0f, 1.0f);
         if (origin == RayOrigin::Centre) {
             r.org = c;
+            r.dir = test::random_unit(rng);
+        } else if (origin == RayOrigin::Interior) {
+            r.org = Vec3f(test::uniform(rng, b.lower.x, b.upper.x), test::uniform(rng, b.lower.y, b.upper.y),
+                          test::uniform(rng, b.lower.z, b.upper.z));
             r.dir = test::random_unit(rng);
         } else {
             r.org = c + test::random_unit(rng) * (3.0f * radius);

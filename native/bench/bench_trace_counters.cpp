@@ -4,9 +4,11 @@
 /// (CLOCK_THREAD_CPUTIME_ID: time the thread was descheduled on a loaded machine is not counted), with the rays
 /// cut into slices of 2,000 that every method traces in turn, median of `--runs` passes.
 ///
-/// Usage: bench_trace_counters [--rays N (default 100000)] [--runs R (default 5)] [--camera] [--scene NAME]...
+/// Usage: bench_trace_counters [--rays N (default 100000)] [--runs R (default 5)] [--camera | --outside | --interior]
+///                             [--scene NAME]...
 /// Scenes: static_tori, static_soup, mixed230k, mixed300k, crowd, sphere{1,3}turn_{outside,centre} (default: all
-/// of them but mixed230k and mixed300k). Rays as bench_accel's: incoherent (or camera rays with --camera).
+/// of them but mixed230k and mixed300k). Rays as bench_accel's: incoherent from the scene's own origin (or camera rays
+/// with --camera, rays from outside aimed in with --outside, from random points of the bounds with --interior).
 #include <time.h>
 
 #include <algorithm>
@@ -100,14 +102,19 @@ int main(int argc, char** argv) {
     size_t num_rays = 100000;
     int runs = 5;
     bool camera = false;
+    bool embree_stats = false;  // Embree's own tree statistics (device config verbose=2) after its build
+    int volume = -1;  // >= 0: a bench::RayOrigin for every scene
     std::vector<std::string> only;
     for (int i = 1; i < argc; ++i) {
         if (!std::strcmp(argv[i], "--rays") && i + 1 < argc) num_rays = std::strtoull(argv[++i], nullptr, 10);
         else if (!std::strcmp(argv[i], "--runs") && i + 1 < argc) runs = std::max(1, std::atoi(argv[++i]));
         else if (!std::strcmp(argv[i], "--camera")) camera = true;
+        else if (!std::strcmp(argv[i], "--embree-stats")) embree_stats = true;
+        else if (!std::strcmp(argv[i], "--outside")) volume = int(bench::RayOrigin::Outside);
+        else if (!std::strcmp(argv[i], "--interior")) volume = int(bench::RayOrigin::Interior);
         else if (!std::strcmp(argv[i], "--scene") && i + 1 < argc) only.push_back(argv[++i]);
         else {
-            std::fprintf(stderr, "usage: %s [--rays N] [--runs R] [--camera] [--scene NAME]...\n", argv[0]);
+            std::fprintf(stderr, "usage: %s [--rays N] [--runs R] [--camera | --outside | --interior] [--embree-stats] [--scene NAME]...\n", argv[0]);
             return 2;
         }
     }
@@ -115,6 +122,7 @@ int main(int argc, char** argv) {
     const std::vector<Maker> makers = {
         {"static_tori", [] { return bench::static_tori_scene(); }, true},
         {"static_soup", [] { return bench::static_soup_scene(); }, true},
+        {"static_slivers", [] { return bench::static_slivers_scene(); }, false},
         {"mixed230k", [] { return bench::mixed230k_scene(); }, false},
         {"mixed300k", [] { return bench::mixed_scene(); }, false},
         {"crowd", [] { return bench::crowd_scene(); }, true},
@@ -123,12 +131,13 @@ int main(int argc, char** argv) {
         {"sphere3turn_outside", [] { return bench::spinning_sphere_scene(3.0f, bench::RayOrigin::Outside); }, true},
         {"sphere3turn_centre", [] { return bench::spinning_sphere_scene(3.0f, bench::RayOrigin::Centre); }, true}};
     std::printf("bench_trace_counters: %zu %s rays per scene, one thread, thread CPU time, median of %d passes\n", num_rays,
-                camera ? "camera" : "incoherent", runs);
+                camera ? "camera" : volume == int(bench::RayOrigin::Outside) ? "outside" : volume == int(bench::RayOrigin::Interior) ? "interior" : "incoherent", runs);
     for (const Maker& m : makers) {
         if (only.empty() ? !m.by_default : std::find(only.begin(), only.end(), m.name) == only.end()) continue;
         const bench::BenchScene bs = m.make();
         const Scene& scene = *bs.scene;
         const std::vector<Ray> rays = camera ? bench::make_camera_rays(scene, 777, num_rays)
+                                      : volume >= 0 ? bench::make_volume_rays(scene, bench::RayOrigin(volume), 12345, num_rays)
                                       : bs.origin == bench::RayOrigin::Surface ? bench::make_surface_rays(scene, 12345, num_rays)
                                                                                : bench::make_volume_rays(scene, bs.origin, 12345, num_rays);
         const double n = double(rays.size());
@@ -137,7 +146,7 @@ int main(int argc, char** argv) {
         print_counts("per_segment w8", count(scene, build_trees(scene, BuildMethod::PerSegment), rays), n);
 
         bench::EmbreePeerOptions eo;
-        eo.device_config = "threads=1";
+        eo.device_config = embree_stats ? "threads=1,verbose=2" : "threads=1";
         const bench::EmbreePeer embree(bs.scene, eo);
         BuildConfig st, ps;
         ps.method = BuildMethod::PerSegment;
