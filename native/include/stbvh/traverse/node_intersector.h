@@ -15,6 +15,7 @@
 
 #include "stbvh/bvh/node.h"
 #include "stbvh/math/ray.h"
+#include "stbvh/util/inline.h"
 
 namespace stbvh {
 
@@ -50,7 +51,7 @@ struct NodeRay {
     /// such rays take the subtract-then-multiply form.
     bool exact_axis = false;
 
-    explicit NodeRay(const Ray& r) : tnear(r.tnear), tfar(r.tfar), time(r.time) {
+    STBVH_INLINE explicit NodeRay(const Ray& r) : tnear(r.tnear), tfar(r.tfar), time(r.time) {
         for (int a = 0; a < 3; ++a) {
             float d = r.dir[a];
             // Tiny components are clamped (as Embree does); an exact 0 keeps rdir = +-inf: a slab the ray runs

@@ -24,34 +24,32 @@ struct StackEntry {
     float dist;
 };
 
-/// Ask for all cache lines of a child (node or leaf list) ahead of its test (traversal is bound by fetches).
-template <int N>
-STBVH_INLINE void prefetch_node(const Bvh<N>& bvh, NodeRef ref) {
-    if (ref.is_empty()) return;
-    const unsigned char* p = bvh.base() + (ref.is_inner() ? ref.index() : ref.leaf_first()) * kTreeUnit;
-    const uintptr_t end = uintptr_t(p) + (ref.is_inner() ? Bvh<N>::node_bytes(ref) : Bvh<N>::leaf_bytes(ref));
-    for (uintptr_t line = uintptr_t(p) & ~uintptr_t(63); line < end; line += 64)  // leaf lists start on 16 bytes
-        __builtin_prefetch(reinterpret_cast<const void*>(line), 0, 3);
+/// Ask for the first cache line of a stacked child (node or leaf list) ahead of its test. Only the first: the
+/// line loop over a child's whole size cost coherent (camera) rays more than it saved incoherent ones, and the
+/// first line alone was faster for both (RESULTS.md, issue 21). `base` is the tree's memory (Bvh::base()).
+STBVH_INLINE void prefetch_first_line(const unsigned char* base, NodeRef ref) {
+    __builtin_prefetch(base + (ref.is_inner() ? ref.index() : ref.leaf_first()) * kTreeUnit, 0, 3);
 }
 
-/// Hit mask of inner node `ref` of any kind, with one switch on its kind: finds the node in its array, tests it
-/// and points `children` at its child refs; `dist` receives entry distances.
+/// Hit mask of inner node `ref` of any kind, with one switch on its kind: finds the node in the tree's memory
+/// `base` (Bvh::base()), tests it and points `children` at its child refs; `dist` receives entry distances.
 template <int N>
-STBVH_INLINE uint32_t intersect_inner(const Bvh<N>& bvh, NodeRef ref, const NodeRay<N>& nr, float tfar, float* dist,
+STBVH_INLINE uint32_t intersect_inner(const unsigned char* base, NodeRef ref, const NodeRay<N>& nr, float tfar, float* dist,
                                       const NodeRef*& children) {
+    const unsigned char* p = base + ref.index() * kTreeUnit;
     switch (ref.kind()) {
         case NodeRef::Static: {
-            const StaticNode<N>& node = bvh.static_node(ref);
+            const StaticNode<N>& node = *reinterpret_cast<const StaticNode<N>*>(p);
             children = node.child;
             return intersect_node<N, false>(node, nr, tfar, dist);
         }
         case NodeRef::Spatial: {
-            const SpatialNode<N>& node = bvh.spatial(ref);
+            const SpatialNode<N>& node = *reinterpret_cast<const SpatialNode<N>*>(p);
             children = node.child;
             return intersect_node<N, true>(node, nr, tfar, dist);
         }
         default: {
-            const TemporalNode<N>& node = bvh.temporal(ref);
+            const TemporalNode<N>& node = *reinterpret_cast<const TemporalNode<N>*>(p);
             children = node.child;
             const uint32_t tm = time_mask(node, nr.time);
             return tm ? intersect_node<N, true>(node, nr, tfar, dist) & tm : 0u;
@@ -72,11 +70,15 @@ inline constexpr float kTieSlackUlps = 8.0f;
 /// largest distance from the origin to the tree's root bounds, in units of the ray direction's largest component;
 /// 0 for an empty or non-finite tree.
 template <int N>
-inline float tie_margin(const Bvh<N>& bvh, const Ray& ray) {
+STBVH_INLINE float tie_margin(const Bvh<N>& bvh, const Ray& ray) {
+    // |x - org| is convex in x, so its largest value over the corners of both root boxes is at the lower or upper
+    // end of their union: the same value as taking every corner.
+    const BBox3f& b0 = bvh.root_bounds.bounds0;
+    const BBox3f& b1 = bvh.root_bounds.bounds1;
     float m = 0.0f;
-    for (const BBox3f* b : {&bvh.root_bounds.bounds0, &bvh.root_bounds.bounds1})
-        for (int a = 0; a < 3; ++a)
-            m = std::max({m, std::fabs(b->lower[a] - ray.org[a]), std::fabs(b->upper[a] - ray.org[a])});
+    for (int a = 0; a < 3; ++a)
+        m = std::max({m, std::fabs(std::min(b0.lower[a], b1.lower[a]) - ray.org[a]),
+                      std::fabs(std::max(b0.upper[a], b1.upper[a]) - ray.org[a])});
     const float d = std::max({std::fabs(ray.dir.x), std::fabs(ray.dir.y), std::fabs(ray.dir.z)});
     const float margin = kTieSlackUlps * FLT_EPSILON * m / d;
     return margin < INFINITY ? margin : 0.0f;  // also 0 for NaN
@@ -95,45 +97,64 @@ inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf, N
     if (bvh.root.is_empty() || !bvh.root_range.contains_time(ray.time)) return;
     const NodeRay<N> nr(ray);
     const float margin = tie_margin(bvh, ray);
+    const unsigned char* const base = bvh.base();
     float tfar = ray.tfar;
+    // Boxes are tested against tfar rounded up: a hit at exactly tfar (tnear == tfar, or a tie with the closest
+    // hit so far) may lie on a box face whose computed entry distance rounds above it; and the closest hit's t may
+    // itself be short by its triangle's error (tie_margin). tfar = inf stays inf. Updated after every leaf.
+    float box_far = tfar * kRobustFar + margin;
     StackEntry stack[kStackSize<N>];
     int sp = 0;
     stack[sp++] = {bvh.root.bits, ray.tnear};
     alignas(32) float dist[N];
     while (sp > 0) {
         const StackEntry e = stack[--sp];
-        // Boxes are tested against tfar rounded up: a hit at exactly tfar (tnear == tfar, or a tie with the
-        // closest hit so far) may lie on a box face whose computed entry distance rounds above it; and the closest
-        // hit's t may itself be short by its triangle's error (tie_margin). tfar = inf stays inf.
-        const float box_far = tfar * kRobustFar + margin;
         if (e.dist > box_far) continue;
         NodeRef ref{e.bits};
         while (ref.is_inner()) {
             const NodeRef* children;
             visit(ref);
-            uint32_t mask = intersect_inner(bvh, ref, nr, box_far, dist, children);
+            uint32_t mask = intersect_inner(base, ref, nr, box_far, dist, children);
             if (!mask) { ref = NodeRef::empty(); break; }
-            int first = __builtin_ctz(mask);
+            const int first = __builtin_ctz(mask);
             mask &= mask - 1;
-            if (!mask) { ref = children[first]; prefetch_node(bvh, ref); continue; }
-            // Several hits: sort by distance, push all but the nearest (farthest first).
-            StackEntry hits[N];
-            int n = 0;
-            hits[n++] = {children[first].bits, dist[first]};
-            prefetch_node(bvh, children[first]);
+            // One hit: go down at once (its lines are loaded by the next test anyway; no prefetch).
+            if (!mask) { ref = children[first]; continue; }
+            const int second = __builtin_ctz(mask);
+            mask &= mask - 1;
+            const StackEntry a{children[first].bits, dist[first]}, b{children[second].bits, dist[second]};
+            if (!mask) {  // two hits, the common case: push the farther (ties: the lower slot is nearer), go down the nearer
+                const bool swap = b.dist < a.dist;
+                const StackEntry& near = swap ? b : a;
+                const StackEntry& far = swap ? a : b;
+                stack[sp++] = far;
+                prefetch_first_line(base, NodeRef{far.bits});
+                ref = NodeRef{near.bits};
+                continue;
+            }
+            // Three or more: push all, sort the pushed entries farthest first (insertion sort; among equal distances
+            // the lower slot ends nearer the top), pop the nearest.
+            const int bottom = sp;
+            stack[sp++] = a;
+            prefetch_first_line(base, NodeRef{a.bits});
+            auto insert = [&](const StackEntry h) {
+                int j = sp++;
+                while (j > bottom && stack[j - 1].dist <= h.dist) { stack[j] = stack[j - 1]; --j; }
+                stack[j] = h;
+                prefetch_first_line(base, NodeRef{h.bits});
+            };
+            insert(b);
             while (mask) {
                 const int i = __builtin_ctz(mask);
                 mask &= mask - 1;
-                const StackEntry h{children[i].bits, dist[i]};
-                prefetch_node(bvh, children[i]);
-                int j = n++;
-                while (j > 0 && hits[j - 1].dist > h.dist) { hits[j] = hits[j - 1]; --j; }
-                hits[j] = h;
+                insert({children[i].bits, dist[i]});
             }
-            for (int k = n - 1; k >= 1; --k) stack[sp++] = hits[k];
-            ref = NodeRef{hits[0].bits};
+            ref = NodeRef{stack[--sp].bits};
         }
-        if (ref.is_leaf()) tfar = leaf(ref, tfar);
+        if (ref.is_leaf()) {
+            tfar = leaf(ref, tfar);
+            box_far = tfar * kRobustFar + margin;
+        }
     }
 }
 
@@ -142,6 +163,7 @@ template <int N, class LeafFn>
 inline bool traverse_any(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf) {
     if (bvh.root.is_empty() || !bvh.root_range.contains_time(ray.time)) return false;
     const NodeRay<N> nr(ray);
+    const unsigned char* const base = bvh.base();
     uint64_t stack[kStackSize<N>];
     int sp = 0;
     stack[sp++] = bvh.root.bits;
@@ -150,7 +172,7 @@ inline bool traverse_any(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf) {
         const NodeRef ref{stack[--sp]};
         if (ref.is_inner()) {
             const NodeRef* children;
-            uint32_t mask = intersect_inner(bvh, ref, nr, ray.tfar * kRobustFar, dist, children);  // see traverse_closest
+            uint32_t mask = intersect_inner(base, ref, nr, ray.tfar * kRobustFar, dist, children);  // see traverse_closest
             while (mask) {
                 const int i = __builtin_ctz(mask);
                 mask &= mask - 1;
