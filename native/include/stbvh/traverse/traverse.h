@@ -24,11 +24,22 @@ struct StackEntry {
     float dist;
 };
 
-/// Ask for the first cache line of a stacked child (node or leaf list) ahead of its test. Only the first: the
-/// line loop over a child's whole size cost coherent (camera) rays more than it saved incoherent ones, and the
-/// first line alone was faster for both (RESULTS.md, issue 21). `base` is the tree's memory (Bvh::base()).
-STBVH_INLINE void prefetch_first_line(const unsigned char* base, NodeRef ref) {
-    __builtin_prefetch(base + (ref.is_inner() ? ref.index() : ref.leaf_first()) * kTreeUnit, 0, 3);
+/// Ask for the cache lines of a stacked child (node or leaf list) ahead of its test. Static nodes and inline
+/// static-triangle blocks get their first line only: the loop over all their lines cost coherent (camera) rays
+/// more than it saved incoherent ones, and the first line alone was faster for both on static scenes. Moving
+/// nodes (spatial, spatial-temporal: 7-8 lines at width 8) and the other leaf lists get all their lines, which
+/// incoherent rays through moving scenes need (RESULTS.md, issue 21). `base` is the tree's memory (Bvh::base()).
+template <int N>
+STBVH_INLINE void prefetch_stacked(const unsigned char* base, NodeRef ref) {
+    const NodeRef::Kind kind = ref.kind();
+    const unsigned char* p = base + (ref.is_inner() ? ref.index() : ref.leaf_first()) * kTreeUnit;
+    __builtin_prefetch(p, 0, 3);
+    if (kind == NodeRef::Static || kind == NodeRef::LeafTriangles || kind == NodeRef::Empty) return;
+    const size_t bytes = kind == NodeRef::Spatial ? sizeof(SpatialNode<N>)
+                         : kind == NodeRef::Temporal ? sizeof(TemporalNode<N>) : Bvh<N>::leaf_bytes(ref);
+    const uintptr_t end = uintptr_t(p) + bytes;
+    for (uintptr_t line = (uintptr_t(p) & ~uintptr_t(63)) + 64; line < end; line += 64)  // leaf lists start on 16 bytes
+        __builtin_prefetch(reinterpret_cast<const void*>(line), 0, 3);
 }
 
 /// Hit mask of inner node `ref` of any kind, with one switch on its kind: finds the node in the tree's memory
@@ -128,7 +139,7 @@ inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf, N
                 const StackEntry& near = swap ? b : a;
                 const StackEntry& far = swap ? a : b;
                 stack[sp++] = far;
-                prefetch_first_line(base, NodeRef{far.bits});
+                prefetch_stacked<N>(base, NodeRef{far.bits});
                 ref = NodeRef{near.bits};
                 continue;
             }
@@ -136,12 +147,12 @@ inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf, N
             // the lower slot ends nearer the top), pop the nearest.
             const int bottom = sp;
             stack[sp++] = a;
-            prefetch_first_line(base, NodeRef{a.bits});
+            prefetch_stacked<N>(base, NodeRef{a.bits});
             auto insert = [&](const StackEntry h) {
                 int j = sp++;
                 while (j > bottom && stack[j - 1].dist <= h.dist) { stack[j] = stack[j - 1]; --j; }
                 stack[j] = h;
-                prefetch_first_line(base, NodeRef{h.bits});
+                prefetch_stacked<N>(base, NodeRef{h.bits});
             };
             insert(b);
             while (mask) {
