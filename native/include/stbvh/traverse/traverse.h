@@ -24,19 +24,18 @@ struct StackEntry {
     float dist;
 };
 
-/// Ask for the cache lines of a stacked child (node or leaf list) ahead of its test. Static nodes and inline
-/// static-triangle blocks get their first line only: the loop over all their lines cost coherent (camera) rays
-/// more than it saved incoherent ones, and the first line alone was faster for both on static scenes. Moving
-/// nodes (spatial, spatial-temporal: 7-8 lines at width 8) and the other leaf lists get all their lines, which
-/// incoherent rays through moving scenes need (RESULTS.md, issue 21). `base` is the tree's memory (Bvh::base()).
+/// Ask for all cache lines of a stacked child (node or leaf list) ahead of its test, once it is pushed: the child a
+/// ray descends into at once (one hit; the nearer of two) is not prefetched, its test loads it right away. A
+/// first-line-only prefetch of static nodes and static blocks was 3-5% faster for camera rays but 5% slower for
+/// surface rays through mixed230k (RESULTS.md, issue 21). `base` is the tree's memory (Bvh::base()).
 template <int N>
 STBVH_INLINE void prefetch_stacked(const unsigned char* base, NodeRef ref) {
     const NodeRef::Kind kind = ref.kind();
     const unsigned char* p = base + (ref.is_inner() ? ref.index() : ref.leaf_first()) * kTreeUnit;
     __builtin_prefetch(p, 0, 3);
-    if (kind == NodeRef::Static || kind == NodeRef::LeafTriangles || kind == NodeRef::Empty) return;
-    const size_t bytes = kind == NodeRef::Spatial ? sizeof(SpatialNode<N>)
-                         : kind == NodeRef::Temporal ? sizeof(TemporalNode<N>) : Bvh<N>::leaf_bytes(ref);
+    if (kind == NodeRef::Empty) return;
+    const size_t bytes = kind == NodeRef::Spatial ? sizeof(SpatialNode<N>) : kind == NodeRef::Temporal ? sizeof(TemporalNode<N>)
+                         : kind == NodeRef::Static ? sizeof(StaticNode<N>) : Bvh<N>::leaf_bytes(ref);
     const uintptr_t end = uintptr_t(p) + bytes;
     for (uintptr_t line = (uintptr_t(p) & ~uintptr_t(63)) + 64; line < end; line += 64)  // leaf lists start on 16 bytes
         __builtin_prefetch(reinterpret_cast<const void*>(line), 0, 3);
