@@ -37,12 +37,17 @@ int main(int argc, char** argv) {
         MemoryCounter counter;
         MbsahBuilder<8> builder(scene, cfg, counter);
         const Bvh<8> bvh = builder.build(TimeRange(0, 1));
+        // The old version traces its own copy of the tree: sharing one would let whichever traces second find the
+        // slice's nodes in cache (identical code measured 1.02-1.15x "faster" that way on incoherent rays).
+        Bvh<8> bvh_old;
+        bvh_old.memory.assign(bvh.memory.begin(), bvh.memory.end());
+        bvh_old.counts = bvh.counts, bvh_old.root = bvh.root, bvh_old.root_bounds = bvh.root_bounds, bvh_old.root_range = bvh.root_range;
         bench::EmbreePeerOptions eo; eo.device_config = "threads=1";
         const bench::EmbreePeer embree(bs.scene, eo);
         auto f_new = [&](const Ray& ray, Hit& hit) { LeafIntersector leaf(scene, bvh.base(), ray); hit = Hit{};
             traverse_closest(bvh, ray, [&](NodeRef ref, float) { return leaf.closest(ref, hit); }); return hit.valid(); };
-        auto f_old = [&](const Ray& ray, Hit& hit) { LeafIntersector leaf(scene, bvh.base(), ray); hit = Hit{};
-            old::traverse_closest_old(bvh, ray, [&](NodeRef ref, float) { return leaf.closest(ref, hit); }); return hit.valid(); };
+        auto f_old = [&](const Ray& ray, Hit& hit) { LeafIntersector leaf(scene, bvh_old.base(), ray); hit = Hit{};
+            old::traverse_closest_old(bvh_old, ray, [&](NodeRef ref, float) { return leaf.closest(ref, hit); }); return hit.valid(); };
         std::vector<std::function<bool(const Ray&, Hit&)>> fns = {[&](const Ray& r, Hit& h) { return embree.intersect(r, h); }, f_old, f_new};
         const char* kinds[] = {"surface", "camera", "outside", "interior"};
         const char* only = getenv("KIND");
