@@ -24,10 +24,9 @@ struct StackEntry {
     float dist;
 };
 
-/// Ask for all cache lines of a stacked child (node or leaf list) ahead of its test, once it is pushed: the child a
-/// ray descends into at once (one hit; the nearer of two) is not prefetched, its test loads it right away. A
-/// first-line-only prefetch of static nodes and static blocks was 3-5% faster for camera rays but 5% slower for
-/// surface rays through mixed230k (RESULTS.md, issue 21). `base` is the tree's memory (Bvh::base()).
+/// Ask for all cache lines of a hit child (node or leaf list) ahead of its test, the child descended into too
+/// (without that, incoherent rays were 2-5% slower; camera rays 1% faster). A first-line-only prefetch of static
+/// nodes and static blocks cost mixed230k surface rays 5% (RESULTS.md, issue 21). `base` is Bvh::base().
 template <int N>
 STBVH_INLINE void prefetch_stacked(const unsigned char* base, NodeRef ref) {
     const NodeRef::Kind kind = ref.kind();
@@ -129,7 +128,7 @@ inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf, N
             const int first = __builtin_ctz(mask);
             mask &= mask - 1;
             // One hit: go down at once (its lines are loaded by the next test anyway; no prefetch).
-            if (!mask) { ref = children[first]; continue; }
+            if (!mask) { ref = children[first]; prefetch_stacked<N>(base, ref); continue; }
             const int second = __builtin_ctz(mask);
             mask &= mask - 1;
             const StackEntry a{children[first].bits, dist[first]}, b{children[second].bits, dist[second]};
@@ -140,6 +139,7 @@ inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf, N
                 stack[sp++] = far;
                 prefetch_stacked<N>(base, NodeRef{far.bits});
                 ref = NodeRef{near.bits};
+                prefetch_stacked<N>(base, ref);
                 continue;
             }
             // Three or more: push all, sort the pushed entries farthest first (insertion sort; among equal distances
