@@ -103,6 +103,12 @@ class STBVH_PT_sampling(STBVHPanel, bpy.types.Panel):
         col.prop(s, "time_limit")
 
 
+def _cycles_settings(scene, prop):
+    """The scene's Cycles settings when the Cycles add-on is enabled (they have `prop`), else None."""
+    cy = getattr(scene, "cycles", None)
+    return cy if cy is not None and hasattr(cy, prop) else None
+
+
 class STBVH_PT_max_bounces(STBVHPanel, bpy.types.Panel):
     """Cycles' Light Paths > Max Bounces: the total is STBVH's own, the per-type limits are Cycles' settings
     (sync.scene.BOUNCE_LIMITS; no Volume: STBVH renders no volumes)."""
@@ -118,8 +124,8 @@ class STBVH_PT_max_bounces(STBVHPanel, bpy.types.Panel):
         scene = context.scene
         col = layout.column(align=True)
         col.prop(scene.stbvh, "max_bounces", text="Total")
-        cy = getattr(scene, "cycles", None)
-        if cy is None or not hasattr(cy, "diffuse_bounces"):
+        cy = _cycles_settings(scene, "diffuse_bounces")
+        if cy is None:
             layout.label(text="Diffuse 4, Glossy 4, Transmission 12, Transparent 8 (enable Cycles to edit)")
             return
         col = layout.column(align=True)
@@ -128,12 +134,6 @@ class STBVH_PT_max_bounces(STBVHPanel, bpy.types.Panel):
         col.prop(cy, "transmission_bounces", text="Transmission")
         col = layout.column(align=True)
         col.prop(cy, "transparent_max_bounces", text="Transparent")
-
-
-def _cycles_settings(scene, prop):
-    """The scene's Cycles settings when the Cycles add-on is enabled (they have `prop`), else None."""
-    cy = getattr(scene, "cycles", None)
-    return cy if cy is not None and hasattr(cy, prop) else None
 
 
 class STBVH_PT_clamping(STBVHPanel, bpy.types.Panel):
