@@ -42,14 +42,23 @@ def memory_limit_bytes(percent):
     return int(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") * percent / 100)
 
 
-def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, memory_limit=None):
+def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, memory_limit=None,
+                prototype_accels=None):
     """The native scene of an ExportedScene, built; ``progress(fraction)`` returning False cancels
-    (raises ``stbvh.Cancelled``); ``memory_limit`` as Scene.build's (None = its default)."""
+    (raises ``stbvh.Cancelled``); ``memory_limit`` as Scene.build's (None = its default).
+
+    ``prototype_accels``: a list with one entry per ``ex.prototypes`` (None or the prototype's built Accel),
+    reused and filled in place. A second build with the same list and new instance matrices builds only the
+    top level of the two-level STBVH (the viewport's transform edits); the prototypes' BVHs are kept."""
     sc = stbvh.Scene()
     kw = {} if memory_limit is None else {"memory_limit": memory_limit}
-    prototypes = [None] * len(ex.prototypes)  # each built once, on first use, shared by its instances
+    prototypes = prototype_accels if prototype_accels is not None else [None] * len(ex.prototypes)
+    if len(prototypes) != len(ex.prototypes):
+        raise ValueError("prototype_accels has %d entries for %d prototypes" % (len(prototypes), len(ex.prototypes)))
+    # each built once, on first use, shared by its instances
     # Progress over all builds, weighted by primitives: the prototypes first, then the top level.
-    total = max(1, sum(len(p["triangles"]) for p in ex.prototypes) + len(ex.geometries))
+    total = max(1, sum(len(p["triangles"]) for p, a in zip(ex.prototypes, prototypes) if a is None)
+                + len(ex.geometries))
     done = [0]
 
     def part(size):

@@ -49,6 +49,14 @@ class STBVHSceneSettings(bpy.types.PropertyGroup):
     viewport_samples: IntProperty(
         name="Viewport Samples", default=1024, min=1, soft_max=16384,
         description="Samples per pixel of the Rendered viewport, refined progressively (Cycles' default: 1024)")
+    use_preview_denoising: BoolProperty(
+        name="Viewport Denoise", default=False,
+        description="Denoise the Rendered viewport with OpenImageDenoise after the start sample, guided by the "
+                    "albedo and normal of the first hits (Cycles' Viewport > Denoise, off by default in Cycles "
+                    "3.4 and 4.5 alike)")
+    preview_denoising_start_sample: IntProperty(
+        name="Start Sample", default=1, min=1, soft_max=4096,
+        description="The viewport is shown denoised from this sample on (Cycles' default: 1)")
     viewport_motion_blur: BoolProperty(
         name="Viewport Motion Blur", default=False,
         description="Preview the shutter in the Rendered viewport: every object sampled over the shutter as in "

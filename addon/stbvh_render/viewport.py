@@ -23,12 +23,16 @@ with it; the depsgraph update its own frame changes cause is skipped.
 
 import atexit
 import threading
+import time
 import traceback
 import weakref
 
 import numpy as np
 
 from . import native
+from . import viewport_border
+from . import viewport_denoise
+from . import viewport_edits
 from .sync import camera as camera_sync
 from .sync import light as light_sync
 from .sync import scene as scene_sync
@@ -39,6 +43,10 @@ PASS_SECONDS = 0.1
 #: Seconds ``stop`` waits for the thread; a thread still in a native call after that is left to finish on its
 #: own (it holds no Blender data) rather than hang Blender.
 JOIN_SECONDS = 10.0
+
+#: Edits that cost what they change (a material re-translated alone, transforms re-placing instances); False
+#: syncs the whole scene on every edit instead (the measurements' "before").
+FAST_EDITS = True
 
 #: Every live viewport state, so that unregistering the add-on stops their threads.
 _STATES = weakref.WeakSet()
@@ -62,17 +70,35 @@ class RenderThread:
     """One progressive render of one exported scene and camera on a Python thread.
 
     ``accel`` reuses a native scene already built for the same exported scene (a camera change);
-    None builds it on the thread. :meth:`latest` returns the newest image (float32 [H, W, 4], rows
-    bottom-up as ``gpu`` textures want them), its version and the samples done.
+    None builds it on the thread, reusing the prototypes' BVHs in ``prototypes`` (a list filled in place,
+    see ``native.build_accel``): after a transform edit only the top level is built. :meth:`latest` returns
+    the newest image (float32 [H, W, 4], rows bottom-up as ``gpu`` textures want them), its version and the
+    fraction of the samples done.
+
+    ``coarse``: the first passes at a lower resolution (Cycles' start resolution divider, :func:`coarse_sizes`),
+    one sample each, then the full one. ``denoise`` (None or {"start_sample", "prefilter"}): the viewport
+    denoised with OIDN after the start sample (:mod:`viewport_denoise` runs the samples in chunks whose
+    ends carry the albedo and normal guides, and denoises on this thread at most every few seconds).
     """
 
-    def __init__(self, ex, camera, settings, accel=None):
+    def __init__(self, ex, camera, settings, accel=None, prototypes=None, coarse=True, denoise=None):
         self.ex = ex
         self.camera = camera
         self.settings = settings
         self.accel = accel
+        self.prototypes = prototypes
+        self.coarse = coarse
+        self.denoise = denoise
         self.error = None
+        self.denoise_error = None
         self.finished = False
+        self.build_seconds = None   # the BVH build of this thread (0 when the accel was reused)
+        self.first_image_seconds = None
+        self.denoised = 0           # images shown denoised
+        self.denoise_seconds = []   # each OIDN call
+        self.samples = 0            # samples done at full resolution
+        self.in_denoise = False     # inside an OIDN call (stop does not wait for it)
+        self._t0 = None
         self._stop = threading.Event()
         self._lock = threading.Lock()
         self._image = None
@@ -83,6 +109,7 @@ class RenderThread:
     def start(self):
         COUNTS["started"] += 1
         _THREADS.add(self)
+        self._t0 = time.perf_counter()
         self._thread.start()
         return self
 
@@ -90,9 +117,18 @@ class RenderThread:
     def running(self):
         return self._thread.is_alive()
 
-    def stop(self):
-        """Ask the thread to stop and join it (at most :data:`JOIN_SECONDS`); True if it ended."""
+    @property
+    def stopped(self):
+        return self._stop.is_set()
+
+    def stop(self, wait_denoise=False):
+        """Ask the thread to stop and join it (at most :data:`JOIN_SECONDS`); True if it ended. A thread
+        inside an OIDN call (seconds, not interruptible) is not waited for unless ``wait_denoise``: it holds
+        no Blender data and no scene state (it only reads its own arrays) and ends right after the call, so an
+        edit or a navigation never waits for a denoise."""
         self._stop.set()
+        if self.in_denoise and not wait_denoise:
+            return True
         if self._thread.is_alive() and self._thread is not threading.current_thread():
             self._thread.join(JOIN_SECONDS)
         return not self._thread.is_alive()
@@ -102,35 +138,64 @@ class RenderThread:
         with self._lock:
             return self._version, self._image, self._fraction
 
-    def _keep(self, fraction, image):
+    def keep(self, fraction, image):
+        """Publish a top-down float image (any size: ``view_draw`` stretches it over the view)."""
         img = np.ascontiguousarray(np.asarray(image, dtype=np.float32)[::-1])  # top-down -> bottom-up
         with self._lock:
             self._image = img
             self._version += 1
             self._fraction = float(fraction)
+            if self.first_image_seconds is None:
+                self.first_image_seconds = time.perf_counter() - self._t0
 
     def _progress(self, fraction, partial=None):
         if partial is not None:
-            self._keep(fraction, partial)
+            self.keep(fraction, partial)
         return not self._stop.is_set()
+
+    def _coarse_passes(self, stbvh, camera, materials, lights, settings, normals, uvs, attributes):
+        """Cycles' start resolution divider: one sample at each coarse size, smallest first."""
+        for w, h in coarse_sizes(camera["width"], camera["height"]) if self.coarse else ():
+            if self._stop.is_set():
+                return
+            out = stbvh.rendering.render_full(
+                self.accel, dict(camera, width=w, height=h), materials, lights,
+                dict(settings, samples=1, aovs=False, denoising_features=False), progress=None,
+                normals=normals, uvs=uvs, attributes=attributes)
+            if not self._stop.is_set():
+                self.keep(0.0, out["combined"])
 
     def _run(self):
         try:
             stbvh = native.import_stbvh()
             try:
                 if self.accel is None:
-                    self.accel = native.build_accel(stbvh, self.ex, progress=lambda f: not self._stop.is_set())
+                    t0 = time.perf_counter()
+                    self.accel = native.build_accel(stbvh, self.ex, progress=lambda f: not self._stop.is_set(),
+                                                    prototype_accels=self.prototypes)
+                    self.build_seconds = time.perf_counter() - t0
+                else:
+                    self.build_seconds = 0.0
                 if self._stop.is_set():
                     return
                 camera, materials, lights, settings = native.renderer_inputs(self.ex)
                 camera = dict(camera, **self.camera)
                 settings.update(self.settings)
+                normals, uvs = native.corner_normals(self.ex), native.corner_uvs(self.ex)
+                attributes = native.corner_attributes(self.ex)
+                self._coarse_passes(stbvh, camera, materials, lights, settings, normals, uvs, attributes)
+                if self._stop.is_set():
+                    return
+                if self.denoise is not None:
+                    viewport_denoise.render_denoised(self, stbvh, camera, materials, lights, settings,
+                                                     normals, uvs, attributes)
+                    return
                 out = stbvh.rendering.render_full(
                     self.accel, camera, materials, lights, settings, progress=self._progress,
-                    normals=native.corner_normals(self.ex), uvs=native.corner_uvs(self.ex),
-                    attributes=native.corner_attributes(self.ex))
+                    normals=normals, uvs=uvs, attributes=attributes)
+                self.samples = int(out["stats"]["samples"])
                 if not self._stop.is_set():
-                    self._keep(1.0, out["combined"])
+                    self.keep(1.0, out["combined"])
             except stbvh.Cancelled:
                 pass
         except Exception as e:  # noqa: BLE001 - shown as the viewport's status, never raised into Blender
@@ -140,6 +205,27 @@ class RenderThread:
             self.finished = True
             COUNTS["ended"] += 1
             _THREADS.discard(self)
+
+
+#: Cycles' start resolution divider (``RenderScheduler``'s ``default_start_resolution_divider_``, 8 x the
+#: pixel size; the pixel size is applied to the view already).
+START_DIVIDER = 8
+#: A coarse pass keeps at least this many pixels along its longer side.
+MIN_COARSE_SIDE = 16
+
+
+def coarse_sizes(width, height, start=START_DIVIDER):
+    """The coarse passes before the full resolution, as Cycles' resolution divider: ``start`` (8), then halved
+    down to 2 (the full size follows), skipping dividers that leave fewer than :data:`MIN_COARSE_SIDE` pixels
+    along the longer side."""
+    longest = max(int(width), int(height))
+    out = []
+    divider = int(start)
+    while divider >= 2:
+        if longest // divider >= MIN_COARSE_SIDE:
+            out.append((max(1, int(width) // divider), max(1, int(height) // divider)))
+        divider //= 2
+    return out
 
 
 class ViewState:
@@ -160,7 +246,13 @@ class ViewState:
         self.motion_pending = False
         self.last_sync = None       # "full", "motion", "materials" or "lights": what the last update did
         self.busy = False           # a sync is running: Blender may call view_update inside our frame_set
-        self.syncs = 0
+        self.syncs = 0              # full exports of the scene
+        self.edits = {"transform": 0, "materials": 0, "lights": 0}  # updates applied without a full export
+        self.prototypes = None      # the prototypes' built BVHs (native.build_accel), kept across edits
+        self.index = None           # viewport_edits.geometry_index of ex
+        self.rect = None            # the rendered rectangle of the region (x, y, w, h): the render border
+        self.denoise = None         # RenderThread's denoise argument (None: Viewport Denoise off)
+        self.started_at = None      # time.perf_counter() of the last (re)start (the timing tours read it)
         _STATES.add(self)
 
     def stop(self):
@@ -184,15 +276,20 @@ class ViewState:
             except Exception:  # noqa: BLE001
                 pass
         self.ex = None
+        self.prototypes = None
+        self.index = None
         self.texture = None
 
     def start(self, accel=None):
-        """(Re)start the render of the exported scene with the current view (a running one stopped first)."""
+        """(Re)start the render of the exported scene with the current view (a running one stopped first);
+        ``accel`` None builds the top level again on the kept prototypes."""
         self.stop()
         if self.ex is None or self.view is None:
             return
         cam = {k: v for k, v in native.renderer_inputs(_camera_only(self.ex, self.view))[0].items()}
-        self.thread = RenderThread(self.ex, cam, self.settings, accel).start()
+        self.thread = RenderThread(self.ex, cam, self.settings, accel, prototypes=self.prototypes,
+                                   denoise=self.denoise).start()
+        self.started_at = time.perf_counter()
 
 
 def _camera_only(ex, view):
@@ -220,25 +317,43 @@ def state_of(engine):
 
 def view_key(context):
     """What restarts the render when it changes: the view and window matrices, the perspective, the region
-    size (navigation calls only ``view_draw``, which compares it)."""
+    size, the render border (navigation calls only ``view_draw``, which compares it)."""
     region, rv3d = context.region, context.region_data
     return (tuple(tuple(r) for r in rv3d.view_matrix), tuple(tuple(r) for r in rv3d.window_matrix),
-            rv3d.view_perspective, region.width, region.height)
+            rv3d.view_perspective, region.width, region.height,
+            viewport_border.border_key(context, context.scene))
 
 
 def view_of(engine, context, scene):
-    """The view's camera dict (:func:`sync.camera.view_camera`) at the engine's preview pixel size."""
+    """(camera dict, rect): the camera (:func:`sync.camera.view_camera`) of the rendered rectangle ``rect``
+    (x, y, w, h in region pixels: the render border, else the whole region) at the engine's preview pixel
+    size."""
     region, rv3d, space = context.region, context.region_data, context.space_data
+    rect = viewport_border.border_rect(context, scene)
+    window = rv3d.window_matrix
+    full = (0, 0, region.width, region.height)
+    if rect is not None:
+        window = viewport_border.sub_window(window, region.width, region.height, rect)
+    x, y, rw, rh = rect or full
     px = max(1, int(engine.get_preview_pixel_size(scene)))
-    w, h = max(1, region.width // px), max(1, region.height // px)
+    w, h = max(1, rw // px), max(1, rh // px)
     if rv3d.view_perspective == "CAMERA" and scene.camera is not None and scene.camera.type == "CAMERA":
         cam = scene.camera.data
-        return camera_sync.view_camera(rv3d.window_matrix, rv3d.view_matrix, w, h, cam.clip_start, cam.clip_end)
-    if rv3d.is_perspective:
-        return camera_sync.view_camera(rv3d.window_matrix, rv3d.view_matrix, w, h, space.clip_start,
-                                       space.clip_end)
-    return camera_sync.view_camera(rv3d.window_matrix, rv3d.view_matrix, w, h, 0.0, space.clip_end,
-                                   ortho_back=0.5 * space.clip_end)
+        view = camera_sync.view_camera(window, rv3d.view_matrix, w, h, cam.clip_start, cam.clip_end)
+    elif rv3d.is_perspective:
+        view = camera_sync.view_camera(window, rv3d.view_matrix, w, h, space.clip_start, space.clip_end)
+    else:
+        view = camera_sync.view_camera(window, rv3d.view_matrix, w, h, 0.0, space.clip_end,
+                                       ortho_back=0.5 * space.clip_end)
+    return view, rect or full
+
+
+def denoise_of(scene):
+    """RenderThread's ``denoise`` argument: Viewport Denoise and its Start Sample, or None when off."""
+    s = scene.stbvh
+    if not getattr(s, "use_preview_denoising", False):
+        return None
+    return {"start_sample": int(getattr(s, "preview_denoising_start_sample", 1)), "prefilter": False}
 
 
 def viewport_settings(scene):
@@ -301,6 +416,7 @@ def resync_materials(state, materials):
     state.ex.materials = table.params
     state.ex.textures = table.textures
     state.last_sync = "materials"
+    state.edits["materials"] += 1
     state.start(accel=t.accel if t is not None else None)
     return True
 
@@ -335,7 +451,27 @@ def resync_lights(state, depsgraph):
     if table is not None:
         state.ex.textures = table.textures
     state.last_sync = "lights"
+    state.edits["lights"] += 1
     state.start(accel=t.accel if t is not None else None)
+
+
+def replace_transforms(state, depsgraph):
+    """A transform-only edit: the moved objects' instances re-placed (baked ones moved alone), the lights
+    read again when one moved, and the render restarted on the kept prototypes (only the top level of the
+    STBVH is built). False when the export cannot be moved in place (a full sync follows)."""
+    t = state.stop()
+    moved = viewport_edits.replace_transforms(state.ex, depsgraph, state.index)
+    if moved is None:
+        return False
+    if any(type(u.id).__name__ == "Object" and u.id.type == "LIGHT" for u in depsgraph.updates):
+        state.ex.lights = light_sync.lights(depsgraph, _report)
+    elif moved == (0, 0):  # a camera, an empty: nothing in the image moved
+        state.start(accel=t.accel if t is not None else None)
+        return True
+    state.last_sync = "transform"
+    state.edits["transform"] += 1
+    state.start()  # the top level is built again on the thread, the prototypes are kept
+    return True
 
 
 def _no_frame_set(frame, subframe=0.0):
@@ -349,14 +485,17 @@ def sync(state, depsgraph, motion_blur=False, frame_set=_no_frame_set):
     state.busy = True
     try:
         ex = scene_sync.export_frame(depsgraph, frame_set, report=_report, write_exr=native.write_exr,
-                                     view=state.view, motion_blur=motion_blur)
+                                     view=state.view, motion_blur=motion_blur, instance_all=not motion_blur)
     finally:
         state.busy = False
     if state.ex is not None:
         state.ex.cleanup()
     del old
     state.ex = ex
+    state.prototypes = [None] * len(ex.prototypes)
+    state.index = viewport_edits.geometry_index(ex)
     state.settings = viewport_settings(scene)
+    state.denoise = denoise_of(scene)
     state.error = None
     state.last_sync = "motion" if motion_blur else "full"
     state.centre = None
@@ -377,13 +516,17 @@ def view_update(engine, context, depsgraph):
         if not first and not needs_sync(depsgraph):
             return
         if not first:
-            materials = changed_materials(depsgraph, state.ex.material_table)
+            materials = changed_materials(depsgraph, state.ex.material_table) if FAST_EDITS else None
             if materials and resync_materials(state, materials):
                 return
-            if lights_only(depsgraph) and not (scene.stbvh.viewport_motion_blur and scene.render.use_motion_blur):
+            motion = scene.stbvh.viewport_motion_blur and scene.render.use_motion_blur
+            if lights_only(depsgraph) and not motion:
                 resync_lights(state, depsgraph)  # (moving lights keep the full motion sync)
                 return
-        state.view = view_of(engine, context, scene)
+            if FAST_EDITS and not motion and state.last_sync != "motion" and viewport_edits.transform_only(depsgraph) \
+                    and replace_transforms(state, depsgraph):
+                return
+        state.view, state.rect = view_of(engine, context, scene)
         state.view_key = view_key(context)
         sync(state, depsgraph)
         if scene.stbvh.viewport_motion_blur and scene.render.use_motion_blur:
@@ -478,15 +621,15 @@ def view_draw(engine, context, depsgraph):
         key = view_key(context)
         if state.ex is not None and key != state.view_key and not state.busy:
             t = state.stop()
-            state.view = view_of(engine, context, depsgraph.scene)
+            state.view, state.rect = view_of(engine, context, depsgraph.scene)
             state.view_key = key
             state.start(accel=t.accel if t is not None else None)  # same scene: no rebuild
         t = state.thread
         version, image = (None, None) if t is None else t.latest()[:2]
         _draw(state, context, (id(t), version), image)  # the previous image until the new render has one
         if t is not None:
-            if t.error:
-                state.error = t.error
+            if t.error or t.denoise_error:
+                state.error = t.error or t.denoise_error
             if t.running:
                 engine.tag_redraw()
     except Exception as e:  # noqa: BLE001 - drop the image, never Blender
@@ -506,8 +649,9 @@ def _draw(state, context, version, image):
         state.size = (w, h)
     if state.texture is None:
         return
+    x, y, w, h = state.rect or (0, 0, context.region.width, context.region.height)
     gpu.state.blend_set("ALPHA_PREMULT")
-    draw_texture_2d(state.texture, (0, 0), context.region.width, context.region.height)
+    draw_texture_2d(state.texture, (x, y), w, h)
     gpu.state.blend_set("NONE")
 
 
@@ -526,7 +670,7 @@ def free_all():
         state.free()
     _BY_ENGINE.clear()
     for t in list(_THREADS):
-        t.stop()
+        t.stop(wait_denoise=True)
 
 
 atexit.register(free_all)

@@ -9,6 +9,7 @@ printed). Skipped when xvfb-run, xauth or ImageMagick is missing.
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 
@@ -24,8 +25,9 @@ def _blender():
     return os.environ.get("BLENDER") or shutil.which("blender") or "/usr/bin/blender"
 
 
-@pytest.fixture(scope="module")
-def tour(tmp_path_factory):
+def _run_tour(tmp_path_factory, script, out, result_name, timeout, args=()):
+    """Run ``script`` in a real Blender window under Xvfb (a fresh start file, the add-on linked into user
+    scripts); the JSON it writes to ``out``/``result_name``, plus "returncode" and "log"."""
     for tool in ("xvfb-run", "xauth", "import", "convert"):
         if shutil.which(tool) is None:
             pytest.skip("%s is not installed (Debian packages xvfb, xauth, imagemagick)" % tool)
@@ -37,29 +39,39 @@ def tour(tmp_path_factory):
     subprocess.run([_blender(), "-b", "--factory-startup", "-noaudio", "--python-expr",
                     "import bpy; bpy.ops.wm.save_as_mainfile(filepath=%r)" % str(start)],
                    check=True, capture_output=True, timeout=120)
-    shutil.rmtree(OUT, ignore_errors=True)
-    os.makedirs(OUT)
+    shutil.rmtree(out, ignore_errors=True)
+    os.makedirs(out)
     env = dict(os.environ, BLENDER_USER_SCRIPTS=str(work / "scripts"))
     cmd = ["xvfb-run", "-a", "-s", "-screen 0 1280x800x24", _blender(), "--factory-startup", "-noaudio",
-           str(start), "--python", os.path.join(HERE, "viewport_tour.py"), "--", OUT]
+           str(start), "--python", os.path.join(HERE, script), "--", out] + list(args)
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # its own process group: a hang is killed with Xvfb
     try:
-        proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=180)
+        stdout, stderr = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
-        pytest.fail("Blender under Xvfb did not finish within 180 s (a hang)")
-    with open(os.path.join(OUT, "blender.log"), "w") as f:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        pytest.fail("Blender under Xvfb did not finish within %d s (a hang)" % timeout)
+    proc = subprocess.CompletedProcess(cmd, proc.returncode, stdout, stderr)
+    with open(os.path.join(out, "blender.log"), "w") as f:
         f.write(proc.stdout + proc.stderr)
-    path = os.path.join(OUT, "tour.json")
+    path = os.path.join(out, result_name)
     if not os.path.exists(path):
         if "xvfb-run: error" in proc.stderr or "cannot open display" in (proc.stdout + proc.stderr):
             pytest.skip("no X server could start: %s" % proc.stderr[-300:])
         pytest.fail("the viewport tour wrote no result (rc %d, a crash?): %s" % (proc.returncode,
                                                                                   proc.stderr[-2000:]))
-    print("screenshots and log in", OUT, file=sys.stderr)
+    print("screenshots and log in", out, file=sys.stderr)
     with open(path) as f:
         result = json.load(f)
     result["returncode"] = proc.returncode
     result["log"] = proc.stdout + proc.stderr
     return result
+
+
+@pytest.fixture(scope="module")
+def tour(tmp_path_factory):
+    return _run_tour(tmp_path_factory, "viewport_tour.py", OUT, "tour.json", 180)
 
 
 def test_no_errors(tour):
@@ -133,3 +145,87 @@ def test_switching_engine_stops_the_render_thread(tour):
 
 def test_blender_quits(tour):
     assert tour["returncode"] == 0, tour["log"][-2000:]
+
+
+# ---------------------------------------------------------------------------------------------------------
+# viewport_checks_tour.py: transform edits, the render border against F12, the edit storm
+# ---------------------------------------------------------------------------------------------------------
+
+CHECKS_OUT = os.path.join(lib.ROOT, "build", "viewport_checks")
+
+
+@pytest.fixture(scope="module")
+def checks(tmp_path_factory):
+    return _run_tour(tmp_path_factory, "viewport_checks_tour.py", CHECKS_OUT, "checks.json", 900)
+
+
+def test_checks_no_errors(checks):
+    assert not checks["errors"], checks["errors"]
+    assert "Traceback" not in checks["log"], checks["log"][-3000:]
+    assert "did not stop" not in checks["log"], checks["log"][-3000:]
+    assert checks["returncode"] == 0, checks["log"][-2000:]
+
+
+def test_transform_edit_restarts_within_one_redraw_without_an_export(checks):
+    before, after = checks["before_move"], checks["after_move"]
+    assert len(before) == len(after) == 1, (before, after)
+    assert after[0]["thread"] != before[0]["thread"], (before, after)  # restarted by the one redraw
+    assert after[0]["syncs"] == before[0]["syncs"], (before, after)  # no export of the scene
+    assert after[0]["edits"]["transform"] == before[0]["edits"]["transform"] + 1, (before, after)
+    assert after[0]["last_sync"] == "transform", after
+    build = checks["after_move_build"][0]
+    assert build["error"] is None and build["built"] == build["prototypes"] >= 2, build  # prototypes kept
+
+
+def _png(path):
+    """float RGB [H, W, 3] (0..1) of a PNG, via ImageMagick (PPM)."""
+    import numpy as np
+    out = subprocess.run(["convert", path, "-depth", "8", "ppm:-"], capture_output=True, check=True).stdout
+    parts = out.split(maxsplit=4)
+    w, h = int(parts[1]), int(parts[2])
+    return np.frombuffer(parts[4][:w * h * 3], np.uint8).reshape(h, w, 3) / 255.0
+
+
+def _cells(img, n=(8, 6)):
+    """Mean colour of n[0] x n[1] cells."""
+    import numpy as np
+    h, w = img.shape[:2]
+    ys = np.linspace(0, h, n[1] + 1).astype(int)
+    xs = np.linspace(0, w, n[0] + 1).astype(int)
+    return np.array([[img[ys[j]:ys[j + 1], xs[i]:xs[i + 1]].reshape(-1, 3).mean(0) for i in range(n[0])]
+                     for j in range(n[1])])
+
+
+def test_render_border_matches_f12(checks):
+    """The viewport's image over the border rectangle against an F12 render with the same border: 8 x 6 cell
+    means within 0.06 (0..1 display values; both 64 samples, Standard view transform), and nothing drawn
+    outside the border."""
+    import numpy as np
+    rect = checks["border_rect"][0]
+    assert rect is not None, checks["border_rect"]
+    reg = checks["region"]
+    assert rect[2] < reg["w"] and rect[3] < reg["h"], (rect, reg)
+    shot = _png(checks["border_screenshot"])
+    x0 = reg["x"] + rect[0]
+    y0 = reg["win_h"] - (reg["y"] + rect[1] + rect[3])  # screenshot rows top-down
+    view = shot[y0 + 2:y0 + rect[3] - 2, x0 + 2:x0 + rect[2] - 2]
+    f12 = _png(checks["border_f12"])
+    H, W = f12.shape[:2]
+    bx0, by0, bx1, by1 = 0.3, 0.2, 0.75, 0.7
+    crop = f12[int(round((1 - by1) * H)) + 1:int(round((1 - by0) * H)) - 1,
+               int(round(bx0 * W)) + 1:int(round(bx1 * W)) - 1]
+    a, b = _cells(view), _cells(crop)
+    diff = np.abs(a - b)
+    print("border: viewport vs F12 cell means, max |diff| %.3f, mean %.3f" % (diff.max(), diff.mean()))
+    assert diff.max() < 0.06 and diff.mean() < 0.025, (a.round(3).tolist(), b.round(3).tolist())
+
+
+def test_edit_storm_no_crash_memory_back(checks):
+    storm = checks["storm"]
+    print("storm: %s; RSS before %.0f MB, peak %.0f MB, after closing the file %.0f MB"
+          % (storm["kinds"], storm["rss_before_mb"], storm["rss_peak_mb"], storm["rss_after_mb"]))
+    assert sum(storm["kinds"].values()) == 200, storm["kinds"]
+    assert all(s["error"] is None for s in storm["states_at_end"]), storm["states_at_end"]
+    assert storm["render_threads"] == [], storm
+    assert storm["counts"]["started"] == storm["counts"]["ended"], storm
+    assert storm["rss_after_mb"] <= 1.05 * storm["rss_before_mb"], storm

@@ -133,6 +133,9 @@ def build_scene():
     sc.world.use_nodes = False
     sc.world.color = (0.0, 0.0, 0.0)
     sc.stbvh.viewport_samples = 64
+    # Viewport Denoise (off by default) has its own tests (test_viewport_denoise.py); on here, it would spend the
+    # shared cores on OIDN while the steps below time redraws and screenshots.
+    sc.stbvh.use_preview_denoising = False
     sc.render.engine = "STBVH"
     area, region, space = view3d()
     space.region_3d.view_perspective = "CAMERA"

@@ -164,7 +164,7 @@ def sync_track(ex, tr, mats, report, key, shared, prototype_of, instance_rigid=T
             "vertex_steps": vertex_steps,
             "time_range": (0.0, 1.0), "mode": tr.plan.mode, "auto_error": tr.auto_error,
             "dense": tr.plan.sample_count, "num_vertices": len(mesh.verts), "visibility": tr.visibility,
-            "instance": {"prototype": pid, "matrices": np.array(matrices, np.float32)}}))
+            "key": tr.key, "instance": {"prototype": pid, "matrices": np.array(matrices, np.float32)}}))
         ex.steps[tr.name] = vertex_steps if tr.split is not None else len(matrices)
         return
     pos = tr.bake()
@@ -185,17 +185,23 @@ def sync_track(ex, tr, mats, report, key, shared, prototype_of, instance_rigid=T
         "uvs": uvs, "attributes": attributes, "materials": tri_materials, "steps": pos.shape[0],
         "time_range": (0.0, 1.0), "mode": tr.plan.mode, "auto_error": tr.auto_error,
         "dense": tr.plan.sample_count, "num_vertices": pos.shape[1],
+        "key": tr.key, "centre_matrix": np.array(tr.centre_matrix, np.float64),
     })
     ex.steps[tr.name] = pos.shape[0]
 
 
-def sync_tracks(ex, tracks, mats, report, instance_rigid=True):
+def sync_tracks(ex, tracks, mats, report, instance_rigid=True, instance_all=False):
     """Append the geometries (and the prototypes they instance) of a frame's sampled tracks to ``ex``.
 
     Rigid moving tracks become instances of a prototype of their mesh (when ``instance_rigid``), deforming
     ones instances of a deforming prototype, static ones only when several share a mesh; the rest are
     baked in world space. Instances follow the baked geometries, grouped by prototype and sample count
     (batched native calls); geometry ids follow this order (corner normals, corner UVs).
+
+    ``instance_all`` makes every rigid track an instance, shared or not: the Rendered viewport's layout (as
+    Cycles' viewport builds one BVH per object, its dynamic BVH), where moving an object re-places its
+    instance and rebuilds only the top level. Each geometry records its track's ``key`` (and a baked one its
+    ``centre_matrix``), which the viewport matches moved objects with.
     """
     prototype_of = {}  # prototype key -> index in ex.prototypes: one prototype per distinct (deforming) mesh
     meshes = {id(tr.mesh): tr.mesh for tr in tracks}  # distinct meshes: the checks below once each
@@ -206,7 +212,7 @@ def sync_tracks(ex, tracks, mats, report, instance_rigid=True):
         users[keys[id(tr)]] = users.get(keys[id(tr)], 0) + 1
     for tr in tracks:
         key = keys[id(tr)]
-        sync_track(ex, tr, mats, report, key, users[key] > 1, prototype_of, instance_rigid)
+        sync_track(ex, tr, mats, report, key, instance_all or users[key] > 1, prototype_of, instance_rigid)
     # Instances after the baked geometries, grouped by prototype and sample count (batched native calls);
     # geometry ids follow this order (corner_normals, corner_uvs).
     instances = sorted((g for g in ex.geometries if "instance" in g),

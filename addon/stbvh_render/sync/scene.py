@@ -76,7 +76,7 @@ def no_cyclic_gc():
 
 def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
                  is_cancelled=None, stats=None, progress=None, write_exr=None, on_cleanup=None, view=None,
-                 motion_blur=True):
+                 motion_blur=True, instance_all=False):
     """Sample and export the current frame of ``depsgraph``: an :class:`ExportedScene`.
 
     frame_set(frame, subframe) re-evaluates the depsgraph (RenderEngine.frame_set
@@ -89,22 +89,24 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
     files (the native module's ``write_image``; the sync does not import it).
 
     ``view`` (a :func:`sync.camera.view_camera` dict) renders a viewport's view instead of the scene
-    camera (which then need not exist); ``motion_blur=False`` samples the shutter centre only.
+    camera (which then need not exist); ``motion_blur=False`` samples the shutter centre only;
+    ``instance_all`` makes every rigid mesh an instance of its own prototype (the viewport's layout,
+    :func:`sync.objects.sync_tracks`).
     """
     with no_cyclic_gc():
         return _export_with_temp_images(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats,
                                         progress, write_exr, on_cleanup or (lambda directory: None), view,
-                                        motion_blur)
+                                        motion_blur, instance_all)
 
 
 def _export_with_temp_images(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats, progress,
-                             write_exr, on_cleanup, view, motion_blur):
+                             write_exr, on_cleanup, view, motion_blur, instance_all=False):
     """:func:`_export_frame` with the material table whose temporary image files are removed on failure."""
     report = report or (lambda level, msg: print("STBVH %s: %s" % (level, msg)))
     mats = material.MaterialTable(report, write_exr=write_exr)
     try:
         ex = _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats, progress, mats,
-                           view, motion_blur)
+                           view, motion_blur, instance_all)
     except BaseException:
         on_cleanup(mats.cleanup())
         raise
@@ -116,7 +118,7 @@ def _export_with_temp_images(depsgraph, frame_set, report, camera_model_matrix, 
 
 
 def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats, progress, mats,
-                  view=None, motion_blur=True):
+                  view=None, motion_blur=True, instance_all=False):
     scene = depsgraph.scene
     cam_ob = scene.camera
     if view is not None:
@@ -187,7 +189,7 @@ def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelle
     ex.frames = list(res.frames)
     ex.settings["shadow_terminator_geometry_offset"] = objects.terminator_offset(depsgraph, report)
 
-    objects.sync_tracks(ex, res.tracks, mats, report, instance_rigid)
+    objects.sync_tracks(ex, res.tracks, mats, report, instance_rigid, instance_all)
     ex.materials = mats.params
     ex.textures = mats.textures
     ex.material_table = mats  # the viewport re-translates one edited material through it

@@ -64,6 +64,10 @@ class STBVH_PT_render(STBVHPanel, bpy.types.Panel):
         col = layout.column()
         col.prop(s, "use_denoising")
         col.prop(s, "viewport_samples")
+        col.prop(s, "use_preview_denoising")
+        sub = col.column()
+        sub.active = s.use_preview_denoising
+        sub.prop(s, "preview_denoising_start_sample")
         col.prop(s, "seed")
         col.prop(s, "texture_differentials")
         col.prop(s, "threads")
