@@ -42,30 +42,19 @@ def memory_limit_bytes(percent):
     return int(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") * percent / 100)
 
 
-def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, memory_limit=None,
-                prototype_accels=None):
-    """The native scene of an ExportedScene, built; ``progress(fraction)`` returning False cancels
-    (raises ``stbvh.Cancelled``); ``memory_limit`` as Scene.build's (None = its default).
+def build_requests(stbvh, ex, prototype_accels=None):
+    """The builds an exported scene needs, as a generator: it yields (native ``stbvh.Scene``, primitives) and
+    is sent each one's built Accel (the first ``send`` is None); its return value is the top-level Accel.
 
     ``prototype_accels``: a list with one entry per ``ex.prototypes`` (None or the prototype's built Accel),
-    reused and filled in place. A second build with the same list and new instance matrices builds only the
-    top level of the two-level STBVH (the viewport's transform edits); the prototypes' BVHs are kept."""
-    sc = stbvh.Scene()
-    kw = {} if memory_limit is None else {"memory_limit": memory_limit}
+    reused and filled in place: only the prototypes not built yet are requested, then the top level. A second
+    run with the same list and new instance matrices requests only the top level of the two-level STBVH (the
+    viewport's transform edits). :func:`build_accel` builds each request here; the viewport starts each one on
+    a native thread (``Scene.build_async``) and sends its result between redraws."""
     prototypes = prototype_accels if prototype_accels is not None else [None] * len(ex.prototypes)
     if len(prototypes) != len(ex.prototypes):
         raise ValueError("prototype_accels has %d entries for %d prototypes" % (len(prototypes), len(ex.prototypes)))
-    # each built once, on first use, shared by its instances
-    # Progress over all builds, weighted by primitives: the prototypes first, then the top level.
-    total = max(1, sum(len(p["triangles"]) for p, a in zip(ex.prototypes, prototypes) if a is None)
-                + len(ex.geometries))
-    done = [0]
-
-    def part(size):
-        if progress is None:
-            return None
-        return lambda f: progress(min(1.0, (done[0] + float(f) * size) / total))
-
+    sc = stbvh.Scene()
     geoms = ex.geometries
     i = 0
     while i < len(geoms):
@@ -74,7 +63,7 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, me
         inst = g.get("instance")
         if inst is not None:
             pid = inst["prototype"]
-            if prototypes[pid] is None:
+            if prototypes[pid] is None:  # each built once, on first use, shared by its instances
                 p = ex.prototypes[pid]
                 ps = stbvh.Scene()
                 if p.get("type") == "curves":
@@ -84,9 +73,7 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, me
                     ps.add_triangles(p["positions"], p["triangles"], materials=p["materials"],
                                      normals=p["normals"], uvs=p.get("uvs"), attributes=p.get("attributes"),
                                      visibility=p.get("visibility", stbvh.VISIBLE_ALL))
-                prototypes[pid] = ps.build(method=method, width=width, threads=threads,
-                                           progress=part(len(p["triangles"])), **kw)
-                done[0] += len(p["triangles"])
+                prototypes[pid] = yield ps, len(p["triangles"])
             # A run of instances of this prototype with as many samples over the same range: one native call.
             run = [inst["matrices"]]
             while i < len(geoms) and "instance" in geoms[i] and geoms[i]["instance"]["prototype"] == pid \
@@ -104,7 +91,33 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, me
         else:
             sc.add_triangles(g["positions"], g["triangles"], time_range=g["time_range"],
                              materials=g["materials"], visibility=g.get("visibility", stbvh.VISIBLE_ALL))
-    return sc.build(method=method, width=width, threads=threads, progress=part(total - done[0]), **kw)
+    return (yield sc, len(geoms))
+
+
+def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, memory_limit=None,
+                prototype_accels=None):
+    """The native scene of an ExportedScene, built here (:func:`build_requests`, each request in turn);
+    ``progress(fraction)`` returning False cancels (raises ``stbvh.Cancelled``); ``memory_limit`` as
+    Scene.build's (None = its default); ``prototype_accels`` as :func:`build_requests`'."""
+    kw = {} if memory_limit is None else {"memory_limit": memory_limit}
+    prototypes = prototype_accels if prototype_accels is not None else [None] * len(ex.prototypes)
+    # Progress over all builds, weighted by primitives: the prototypes first, then the top level.
+    total = max(1, sum(len(p["triangles"]) for p, a in zip(ex.prototypes, prototypes) if a is None)
+                + len(ex.geometries))
+    done = 0
+    steps = build_requests(stbvh, ex, prototypes)
+    accel = None
+    try:
+        while True:
+            scene, size = steps.send(accel)
+            part = None
+            if progress is not None:
+                def part(f, base=done, size=size):
+                    return progress(min(1.0, (base + float(f) * size) / total))
+            accel = scene.build(method=method, width=width, threads=threads, progress=part, **kw)
+            done += size
+    except StopIteration as stop:
+        return stop.value
 
 
 def corner_uvs(ex):

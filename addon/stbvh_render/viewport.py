@@ -1,18 +1,19 @@
-"""The Rendered viewport: ``view_update`` syncs on the main thread, a render thread refines the image
-progressively, ``view_draw`` only uploads and draws the latest image.
+"""The Rendered viewport: ``view_update`` syncs on the main thread, native threads build and refine the image
+progressively, ``view_draw`` advances the render and draws the latest image.
 
 As Cycles' ``BlenderSession`` serves viewport renders with the same ``BlenderSync`` as final ones, the
 viewport syncs through ``sync.scene.export_frame`` with the view's own camera
-(``sync.camera.view_camera``). The :class:`RenderThread` holds no Blender data: the exported scene is numpy
-arrays and dicts, so deleting objects, undo or a new file never leave it reading freed memory; it builds the
-native scene and calls ``stbvh.rendering.render_full``, whose passes release the GIL, and keeps every
-partial image. ``view_draw`` compares the view (view and window matrices, perspective, region size) and
-restarts the render with the new camera on the same native scene (no re-sync, no rebuild); it draws the
-scene-linear float image (RGBA32F, no clamp to half float) with ``gpu_extras.presets.draw_texture_2d``;
-Blender applies the display transform. While a render runs, ``view_draw`` tags the next redraw.
+(``sync.camera.view_camera``). The render (:class:`viewport_render.ViewportRender`) holds no Blender data: the
+exported scene is numpy arrays and dicts, so deleting objects, undo or a new file never leave it reading
+freed memory. Its builds and samples run on native threads that never run Python; ``view_draw`` pumps it
+(the next step when one is done, the newest image) on the main thread. ``view_draw`` compares the view (view
+and window matrices, perspective, region size, render border) and restarts the render with the new camera
+on the same native scene (no re-sync, no rebuild); it draws the scene-linear float image (RGBA32F, no clamp
+to half float) with ``gpu_extras.presets.draw_texture_2d``; Blender applies the display transform. While a
+render runs, ``view_draw`` tags the next redraw.
 
-The render thread is stopped and joined before a new sync replaces its scene, when the engine is freed
-(``free``, from ``RenderEngine.__del__``) and when the add-on is unregistered. Nothing here raises into
+The render is stopped (its native threads joined) before a new sync replaces its scene, when the engine is
+freed (``free``, from ``RenderEngine.__del__``) and when the add-on is unregistered. Nothing here raises into
 Blender: errors are printed and shown as the viewport's status.
 
 Viewport Motion Blur samples the shutter as a final render does. Sampling sets the scene's frame, which
@@ -22,7 +23,6 @@ with it; the depsgraph update its own frame changes cause is skipped.
 """
 
 import atexit
-import threading
 import time
 import traceback
 import weakref
@@ -31,206 +31,33 @@ import numpy as np
 
 from . import native
 from . import viewport_border
-from . import viewport_denoise
 from . import viewport_edits
+from . import viewport_render
 from .sync import camera as camera_sync
 from .sync import light as light_sync
 from .sync import scene as scene_sync
 from .sync import world as world_sync
 
-#: Seconds a render pass may take before the thread looks at its stop flag (the restart latency).
-PASS_SECONDS = 0.1
-#: Seconds ``stop`` waits for the thread; a thread still in a native call after that is left to finish on its
-#: own (it holds no Blender data) rather than hang Blender.
-JOIN_SECONDS = 10.0
-
 #: Edits that cost what they change (a material re-translated alone, transforms re-placing instances); False
 #: syncs the whole scene on every edit instead (the measurements' "before").
 FAST_EDITS = True
 
-#: Every live viewport state, so that unregistering the add-on stops their threads.
+#: Every live viewport state, so that unregistering the add-on stops their renders.
 _STATES = weakref.WeakSet()
-#: Every render thread not yet ended (a state collected without ``free`` still stops its own; at exit all are
-#: joined).
-_THREADS = weakref.WeakSet()
 #: id(engine) -> its ViewState. Kept here, not on the engine: in ``__del__`` Blender has already invalidated
 #: the engine's RNA pointer, so its attributes raise ReferenceError; ``id()`` still works.
 _BY_ENGINE = {}
+#: Renders started and ended (viewport_render.COUNTS; tests compare them).
+COUNTS = viewport_render.COUNTS
 
 
 def _report(level, message):
     print("STBVH viewport %s: %s" % (level, message))
 
 
-#: Render threads started and ended (tests compare them: none may be left running).
-COUNTS = {"started": 0, "ended": 0}
-
-
-class RenderThread:
-    """One progressive render of one exported scene and camera on a Python thread.
-
-    ``accel`` reuses a native scene already built for the same exported scene (a camera change);
-    None builds it on the thread, reusing the prototypes' BVHs in ``prototypes`` (a list filled in place,
-    see ``native.build_accel``): after a transform edit only the top level is built. :meth:`latest` returns
-    the newest image (float32 [H, W, 4], rows bottom-up as ``gpu`` textures want them), its version and the
-    fraction of the samples done.
-
-    ``coarse``: the first passes at a lower resolution (Cycles' start resolution divider, :func:`coarse_sizes`),
-    one sample each, then the full one. ``denoise`` (None or {"start_sample", "prefilter"}): the viewport
-    denoised with OIDN after the start sample (:mod:`viewport_denoise` runs the samples in chunks whose
-    ends carry the albedo and normal guides, and denoises on this thread at most every few seconds).
-    """
-
-    def __init__(self, ex, camera, settings, accel=None, prototypes=None, coarse=True, denoise=None):
-        self.ex = ex
-        self.camera = camera
-        self.settings = settings
-        self.accel = accel
-        self.prototypes = prototypes
-        self.coarse = coarse
-        self.denoise = denoise
-        self.error = None
-        self.denoise_error = None
-        self.finished = False
-        self.build_seconds = None   # the BVH build of this thread (0 when the accel was reused)
-        self.first_image_seconds = None
-        self.denoised = 0           # images shown denoised
-        self.denoise_seconds = []   # each OIDN call
-        self.samples = 0            # samples done at full resolution
-        self.in_denoise = False     # inside an OIDN call (stop does not wait for it)
-        self._t0 = None
-        self._stop = threading.Event()
-        self._lock = threading.Lock()
-        self._image = None
-        self._version = 0
-        self._fraction = 0.0
-        self._thread = threading.Thread(target=self._run, name="STBVH viewport render", daemon=True)
-
-    def start(self):
-        COUNTS["started"] += 1
-        _THREADS.add(self)
-        self._t0 = time.perf_counter()
-        self._thread.start()
-        return self
-
-    @property
-    def running(self):
-        return self._thread.is_alive()
-
-    @property
-    def stopped(self):
-        return self._stop.is_set()
-
-    def stop(self, wait_denoise=False):
-        """Ask the thread to stop and join it (at most :data:`JOIN_SECONDS`); True if it ended. A thread
-        inside an OIDN call (seconds, not interruptible) is not waited for unless ``wait_denoise``: it holds
-        no Blender data and no scene state (it only reads its own arrays) and ends right after the call, so an
-        edit or a navigation never waits for a denoise."""
-        self._stop.set()
-        if self.in_denoise and not wait_denoise:
-            return True
-        if self._thread.is_alive() and self._thread is not threading.current_thread():
-            self._thread.join(JOIN_SECONDS)
-        return not self._thread.is_alive()
-
-    def latest(self):
-        """(version, image or None, fraction of the samples done)."""
-        with self._lock:
-            return self._version, self._image, self._fraction
-
-    def keep(self, fraction, image):
-        """Publish a top-down float image (any size: ``view_draw`` stretches it over the view)."""
-        img = np.ascontiguousarray(np.asarray(image, dtype=np.float32)[::-1])  # top-down -> bottom-up
-        with self._lock:
-            self._image = img
-            self._version += 1
-            self._fraction = float(fraction)
-            if self.first_image_seconds is None:
-                self.first_image_seconds = time.perf_counter() - self._t0
-
-    def _progress(self, fraction, partial=None):
-        if partial is not None:
-            self.keep(fraction, partial)
-        return not self._stop.is_set()
-
-    def _coarse_passes(self, stbvh, camera, materials, lights, settings, normals, uvs, attributes):
-        """Cycles' start resolution divider: one sample at each coarse size, smallest first."""
-        for w, h in coarse_sizes(camera["width"], camera["height"]) if self.coarse else ():
-            if self._stop.is_set():
-                return
-            out = stbvh.rendering.render_full(
-                self.accel, dict(camera, width=w, height=h), materials, lights,
-                dict(settings, samples=1, aovs=False, denoising_features=False), progress=None,
-                normals=normals, uvs=uvs, attributes=attributes)
-            if not self._stop.is_set():
-                self.keep(0.0, out["combined"])
-
-    def _run(self):
-        try:
-            stbvh = native.import_stbvh()
-            try:
-                if self.accel is None:
-                    t0 = time.perf_counter()
-                    self.accel = native.build_accel(stbvh, self.ex, progress=lambda f: not self._stop.is_set(),
-                                                    prototype_accels=self.prototypes)
-                    self.build_seconds = time.perf_counter() - t0
-                else:
-                    self.build_seconds = 0.0
-                if self._stop.is_set():
-                    return
-                camera, materials, lights, settings = native.renderer_inputs(self.ex)
-                camera = dict(camera, **self.camera)
-                settings.update(self.settings)
-                normals, uvs = native.corner_normals(self.ex), native.corner_uvs(self.ex)
-                attributes = native.corner_attributes(self.ex)
-                self._coarse_passes(stbvh, camera, materials, lights, settings, normals, uvs, attributes)
-                if self._stop.is_set():
-                    return
-                if self.denoise is not None:
-                    viewport_denoise.render_denoised(self, stbvh, camera, materials, lights, settings,
-                                                     normals, uvs, attributes)
-                    return
-                out = stbvh.rendering.render_full(
-                    self.accel, camera, materials, lights, settings, progress=self._progress,
-                    normals=normals, uvs=uvs, attributes=attributes)
-                self.samples = int(out["stats"]["samples"])
-                if not self._stop.is_set():
-                    self.keep(1.0, out["combined"])
-            except stbvh.Cancelled:
-                pass
-        except Exception as e:  # noqa: BLE001 - shown as the viewport's status, never raised into Blender
-            self.error = "%s: %s" % (type(e).__name__, e)
-            traceback.print_exc()
-        finally:
-            self.finished = True
-            COUNTS["ended"] += 1
-            _THREADS.discard(self)
-
-
-#: Cycles' start resolution divider (``RenderScheduler``'s ``default_start_resolution_divider_``, 8 x the
-#: pixel size; the pixel size is applied to the view already).
-START_DIVIDER = 8
-#: A coarse pass keeps at least this many pixels along its longer side.
-MIN_COARSE_SIDE = 16
-
-
-def coarse_sizes(width, height, start=START_DIVIDER):
-    """The coarse passes before the full resolution, as Cycles' resolution divider: ``start`` (8), then halved
-    down to 2 (the full size follows), skipping dividers that leave fewer than :data:`MIN_COARSE_SIDE` pixels
-    along the longer side."""
-    longest = max(int(width), int(height))
-    out = []
-    divider = int(start)
-    while divider >= 2:
-        if longest // divider >= MIN_COARSE_SIDE:
-            out.append((max(1, int(width) // divider), max(1, int(height) // divider)))
-        divider //= 2
-    return out
-
-
 class ViewState:
-    """What one viewport engine instance keeps: the exported scene, its render thread, the view it renders,
-    the uploaded texture. Pure Python (the render thread and timers may hold it, never the engine)."""
+    """What one viewport engine instance keeps: the exported scene, its render, the view it renders,
+    the uploaded texture. Pure Python (timers may hold it, never the engine)."""
 
     def __init__(self):
         self.ex = None
@@ -251,24 +78,24 @@ class ViewState:
         self.prototypes = None      # the prototypes' built BVHs (native.build_accel), kept across edits
         self.index = None           # viewport_edits.geometry_index of ex
         self.rect = None            # the rendered rectangle of the region (x, y, w, h): the render border
-        self.denoise = None         # RenderThread's denoise argument (None: Viewport Denoise off)
+        self.denoise = None         # ViewportRender's denoise argument (None: Viewport Denoise off)
         self.started_at = None      # time.perf_counter() of the last (re)start (the timing tours read it)
         _STATES.add(self)
 
     def stop(self):
-        """Stop and join the render thread (the scene it renders may go away after this)."""
+        """Stop the render (its native threads joined: the scene it renders may go away after this)."""
         t, self.thread = self.thread, None
-        if t is not None and not t.stop():
-            _report("WARNING", "the render thread did not stop within %.0f s; left to finish" % JOIN_SECONDS)
+        if t is not None:
+            t.stop()
         return t
 
     def __del__(self):
         t = self.thread
         if t is not None:
-            t._stop.set()  # collected without free(): the thread ends at its next pass
+            t.stop()  # collected without free()
 
     def free(self):
-        """Stop the thread, remove the exported scene's temporary files, drop the texture."""
+        """Stop the render, remove the exported scene's temporary files, drop the texture."""
         self.stop()
         if self.ex is not None:
             try:
@@ -287,8 +114,8 @@ class ViewState:
         if self.ex is None or self.view is None:
             return
         cam = {k: v for k, v in native.renderer_inputs(_camera_only(self.ex, self.view))[0].items()}
-        self.thread = RenderThread(self.ex, cam, self.settings, accel, prototypes=self.prototypes,
-                                   denoise=self.denoise).start()
+        self.thread = viewport_render.ViewportRender(self.ex, cam, self.settings, accel, prototypes=self.prototypes,
+                                                     denoise=self.denoise).start()
         self.started_at = time.perf_counter()
 
 
@@ -349,7 +176,7 @@ def view_of(engine, context, scene):
 
 
 def denoise_of(scene):
-    """RenderThread's ``denoise`` argument: Viewport Denoise and its Start Sample, or None when off."""
+    """ViewportRender's ``denoise`` argument: Viewport Denoise and its Start Sample, or None when off."""
     s = scene.stbvh
     if not getattr(s, "use_preview_denoising", False):
         return None
@@ -360,7 +187,7 @@ def viewport_settings(scene):
     """The renderer settings of a viewport render: the scene's, Viewport Samples, short passes, no AOVs."""
     s = scene_sync.render_settings(scene, None)
     s["samples"] = int(scene.stbvh.viewport_samples)
-    s["pass_seconds"] = PASS_SECONDS
+    s["pass_seconds"] = viewport_render.PASS_SECONDS
     s["aovs"] = False
     s["memory_limit"] = native.memory_limit_bytes(int(scene.stbvh.memory_limit))
     return s
@@ -470,7 +297,7 @@ def replace_transforms(state, depsgraph):
         return True
     state.last_sync = "transform"
     state.edits["transform"] += 1
-    state.start()  # the top level is built again on the thread, the prototypes are kept
+    state.start()  # the top level is built again (natively), the prototypes are kept
     return True
 
 
@@ -479,7 +306,7 @@ def _no_frame_set(frame, subframe=0.0):
 
 
 def sync(state, depsgraph, motion_blur=False, frame_set=_no_frame_set):
-    """Export the depsgraph with the state's view (the thread stopped first) and start the render."""
+    """Export the depsgraph with the state's view (the render stopped first) and start the render."""
     old = state.stop()
     scene = depsgraph.scene
     state.busy = True
@@ -625,6 +452,8 @@ def view_draw(engine, context, depsgraph):
             state.view_key = key
             state.start(accel=t.accel if t is not None else None)  # same scene: no rebuild
         t = state.thread
+        if t is not None:
+            t.pump()
         version, image = (None, None) if t is None else t.latest()[:2]
         _draw(state, context, (id(t), version), image)  # the previous image until the new render has one
         if t is not None:
@@ -656,7 +485,7 @@ def _draw(state, context, version, image):
 
 
 def free(engine):
-    """RenderEngine.__del__: stop and join the render thread, drop the scene (by ``id``: the engine's own
+    """RenderEngine.__del__: stop the render (its native threads joined), drop the scene (by ``id``: the engine's own
     attributes raise ReferenceError by now)."""
     state = _BY_ENGINE.pop(id(engine), None)
     if state is not None:
@@ -664,13 +493,13 @@ def free(engine):
 
 
 def free_all():
-    """Stop every viewport render (unregistering the add-on, and at exit: a render thread still inside the
+    """Stop every viewport render (unregistering the add-on, and at exit: a native thread still inside the
     native renderer when Python finalizes would abort Blender)."""
     for state in list(_STATES):
         state.free()
     _BY_ENGINE.clear()
-    for t in list(_THREADS):
-        t.stop(wait_denoise=True)
+    for t in list(viewport_render.RUNNING):
+        t.stop()
 
 
 atexit.register(free_all)

@@ -41,5 +41,7 @@ void check_render_memory(const Accel& accel, int width, int height, bool aovs, b
 void bind_accel(pybind11::module_& m);
 /// Renderer, camera, film, image output (render_binding.cpp).
 void bind_render(pybind11::module_& m);
+/// A progressive render on a native thread that Python polls (render_session.cpp).
+void bind_render_session(pybind11::module_& m);
 
 }  // namespace stbvh::python

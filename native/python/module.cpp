@@ -326,6 +326,22 @@ py::dict stats_dict(const Accel& a, const BuildConfig& c) {
     return d;
 }
 
+/// The Python stbvh.Accel of a finished build, with its `stats`.
+py::object accel_object(std::unique_ptr<Accel> accel, const BuildConfig& c, const Scene& scene, int threads) {
+    AccelHandle h{std::shared_ptr<const Accel>(std::move(accel)), threads};
+    py::object obj = py::cast(std::move(h));
+    obj.attr("stats") = stats_dict(*obj.cast<AccelHandle&>().accel, c);
+    obj.attr("stats")["estimated_build_bytes"] = estimate_build_bytes(scene, c);
+    obj.attr("stats")["estimated_scene_bytes"] = estimate_scene_bytes(scene);
+    return obj;
+}
+
+/// Scene.build_async's job as Python holds it: the native job and the accel's default thread count.
+struct PyBuildJob {
+    std::unique_ptr<BuildJob> job;
+    int threads = 0;
+};
+
 /// Checked ray batch.
 struct RayBatch {
     std::vector<Ray> rays;
@@ -510,12 +526,7 @@ void bind_accel(py::module_& m) {
                 } catch (const std::bad_alloc&) {
                     raise_out_of_memory("Scene.build");
                 }
-                AccelHandle h{std::shared_ptr<const Accel>(std::move(accel)), threads};
-                py::object obj = py::cast(std::move(h));
-                obj.attr("stats") = stats_dict(*obj.cast<AccelHandle&>().accel, c);
-                obj.attr("stats")["estimated_build_bytes"] = estimate_build_bytes(*scene, c);
-                obj.attr("stats")["estimated_scene_bytes"] = estimate_scene_bytes(*scene);
-                return obj;
+                return accel_object(std::move(accel), c, *scene, threads);
             },
             py::arg("method") = "stbvh", py::arg("width") = 8, py::arg("threads") = 0,
             py::arg("progress") = py::none(),
@@ -527,7 +538,51 @@ void bind_accel(py::module_& m) {
             "spatial_node_overlap, spatial_min_refs, sequential_temporal, sequential_min_refs, parallel_threshold).\n"
             "memory_limit: bytes (0 = none; default half of physical memory): a\n"
             "scene whose own arrays plus estimated build bytes exceed it is refused with MemoryError; running out of memory while building\n"
-            "raises MemoryError too.");
+            "raises MemoryError too.")
+        .def(
+            "build_async",
+            [](PyScene& s, const std::string& method, int width, int threads, const py::kwargs& kw) {
+                py::dict settings = py::reinterpret_steal<py::dict>(PyDict_Copy(kw.ptr()));
+                const size_t memory_limit = read_memory_limit(settings.attr("pop")("memory_limit", py::none()));
+                const BuildConfig c = read_config(settings, method, width, threads);
+                std::shared_ptr<const Scene> scene = s.scene_;
+                check_build_memory(*scene, c, memory_limit);
+                return PyBuildJob{std::make_unique<BuildJob>(scene, c), threads};
+            },
+            py::arg("method") = "stbvh", py::arg("width") = 8, py::arg("threads") = 0,
+            "Start build() on a native thread and return a BuildJob at once (same arguments but progress). No\n"
+            "Python runs on that thread: poll job.done (e.g. from Blender's main thread) and take job.result().");
+
+    py::class_<PyBuildJob>(m, "BuildJob", py::module_local(),
+                           "A build running on a native thread (Scene.build_async); dropping it cancels the build.")
+        .def_property_readonly("done", [](const PyBuildJob& j) { return j.job->done(); },
+                               "Whether the build has ended (built, failed or cancelled).")
+        .def_property_readonly("fraction", [](const PyBuildJob& j) { return j.job->fraction(); },
+                               "About how much of the build is done, in [0, 1).")
+        .def(
+            "cancel",
+            [](PyBuildJob& j) {
+                py::gil_scoped_release release;
+                j.job->cancel();
+            },
+            "Stop the build and wait for its thread; result() then raises stbvh.Cancelled.")
+        .def(
+            "result",
+            [](PyBuildJob& j) {
+                std::unique_ptr<Accel> accel;
+                try {
+                    py::gil_scoped_release release;
+                    accel = j.job->take();
+                } catch (const std::invalid_argument& e) {
+                    fail(e.what());
+                } catch (const BuildCancelled&) {
+                    throw Cancelled("build cancelled");
+                } catch (const std::bad_alloc&) {
+                    raise_out_of_memory("Scene.build_async");
+                }
+                return accel_object(std::move(accel), j.job->config(), *j.job->scene(), j.threads);
+            },
+            "Wait for the build (GIL released) and return its stbvh.Accel, once; raises as build() does.");
 
     py::class_<AccelHandle>(m, "Accel", py::module_local(), py::dynamic_attr(), "A built acceleration structure; `stats` holds its figures.")
         .def(
@@ -593,4 +648,5 @@ PYBIND11_MODULE(STBVH_MODULE_NAME, m) {
     m.doc() = "Native core of stbvh: spatial-temporal BVH build, traversal and rendering.";
     stbvh::python::bind_accel(m);
     stbvh::python::bind_render(m);
+    stbvh::python::bind_render_session(m);
 }

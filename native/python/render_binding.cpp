@@ -9,6 +9,7 @@
 #include <string>
 
 #include "bindings.h"
+#include "render_setup.h"
 #include "stbvh/render/image_io.h"
 #include "stbvh/render/linear_texture_copy.h"
 #include "stbvh/render/renderer.h"
@@ -178,9 +179,9 @@ void read_closures(const py::object& obj, render::MaterialTable& t) {
 }
 
 /// Textures (checked by rendering.normalize_materials): dicts path, srgb, interpolation, extension.
-render::TextureSet read_textures(const py::object& obj, bool linear_mips) {
+std::vector<render::TextureDesc> read_textures(const py::object& obj) {
     std::vector<render::TextureDesc> descs;
-    if (obj.is_none()) return {};
+    if (obj.is_none()) return descs;
     for (const py::handle h : obj.cast<py::list>()) {
         const py::dict d = h.cast<py::dict>();
         render::TextureDesc t;
@@ -190,13 +191,7 @@ render::TextureSet read_textures(const py::object& obj, bool linear_mips) {
         t.extension = render::TextureExtension(get<int>(d, "extension"));
         descs.push_back(t);
     }
-    try {
-        // off: no linear copies and point lookups only (as Cycles); the renderer still carries the camera rays'
-        // differentials, which Bump nodes need for Cycles' offsets
-        return render::TextureSet(std::move(descs), 256.0f, linear_mips, linear_mips);
-    } catch (const std::invalid_argument& e) {
-        fail(std::string("materials ") + e.what());
-    }
+    return descs;
 }
 
 /// Corner UVs {geometry id: float [P, 3, 2]}.
@@ -325,19 +320,15 @@ std::vector<render::CornerNormals> read_normals(const py::object& obj, const Sce
     return out;
 }
 
-py::array_t<float> to_array(const std::vector<float>& v, int h, int w, int c) {
-    std::vector<py::ssize_t> shape{h, w};
-    if (c > 1) shape.push_back(c);
-    py::array_t<float> a(shape);
-    std::copy(v.begin(), v.end(), a.mutable_data());
-    return a;
-}
 
-py::dict render_native(const py::object& accel_obj, const py::dict& cam, const py::object& transforms,
-                       const py::object& base_color, const py::object& emission, const py::object& light_rows,
-                       const py::dict& settings, const py::object& shutter_curve, const py::object& progress,
-                       const py::object& normals_obj, const py::object& closures, const py::object& textures_obj,
-                       const py::object& uvs_obj, const py::object& env_obj, const py::object& attributes_obj) {
+}  // namespace
+
+RenderSetup setup_render(const py::object& accel_obj, const py::dict& cam, const py::object& transforms,
+                         const py::object& base_color, const py::object& emission, const py::object& light_rows,
+                         const py::dict& settings, const py::object& shutter_curve, const py::object& normals_obj,
+                         const py::object& closures, const py::object& textures_obj, const py::object& uvs_obj,
+                         const py::object& env_obj, const py::object& attributes_obj) {
+    RenderSetup out;
     AccelHandle* handle = nullptr;
     try {
         handle = &accel_obj.cast<AccelHandle&>();
@@ -345,19 +336,18 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
         fail("accel must be an stbvh.Accel (from Scene.build)");
     }
     if (!handle->accel) fail("accel is empty");
-    render::Camera camera = read_camera(cam, FloatArray::ensure(transforms));
-    render::MaterialTable materials = read_materials(FloatArray::ensure(base_color), FloatArray::ensure(emission));
-    read_closures(closures, materials);
-    std::vector<render::Light> lights = read_lights(FloatArray::ensure(light_rows));
-    std::vector<render::CornerNormals> normals = read_normals(normals_obj, handle->accel->scene());
-    const auto textures_t0 = std::chrono::steady_clock::now();
-    const render::LinearCopyTimes copies_before = render::linear_texture_copy_times();
-    render::TextureSet textures = read_textures(textures_obj, get<bool>(settings, "texture_differentials"));
-    const double texture_seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - textures_t0).count();
-    std::vector<render::CornerAttributes> uvs = read_uvs(uvs_obj, handle->accel->scene());
-    read_attributes(attributes_obj, handle->accel->scene(), uvs);
-    std::shared_ptr<const render::EnvironmentMap> environment;
+    out.accel = handle->accel;
+    out.camera = read_camera(cam, FloatArray::ensure(transforms));
+    out.materials = read_materials(FloatArray::ensure(base_color), FloatArray::ensure(emission));
+    read_closures(closures, out.materials);
+    out.lights = read_lights(FloatArray::ensure(light_rows));
+    out.normals = read_normals(normals_obj, handle->accel->scene());
+    out.textures = read_textures(textures_obj);
+    // off: no linear copies and point lookups only (as Cycles); the renderer still carries the camera rays'
+    // differentials, which Bump nodes need for Cycles' offsets
+    out.linear_mips = get<bool>(settings, "texture_differentials");
+    out.uvs = read_uvs(uvs_obj, handle->accel->scene());
+    read_attributes(attributes_obj, handle->accel->scene(), out.uvs);
     if (!env_obj.is_none()) {
         const py::dict d = env_obj.cast<py::dict>();
         render::TextureDesc t;
@@ -367,14 +357,11 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
         t.extension = render::TextureExtension::Repeat;
         const std::vector<float> R = get<std::vector<float>>(d, "rotation");
         if (R.size() != 9) fail("environment rotation must be 3x3");
-        try {
-            environment = std::make_shared<render::EnvironmentMap>(t, R.data(), Vec3f(1.0f));
-        } catch (const std::invalid_argument& e) {
-            fail(std::string("lights: world ") + e.what());
-        }
+        out.environment = t;
+        std::copy(R.begin(), R.end(), out.environment_rotation.begin());
     }
 
-    render::RenderSettings s;
+    render::RenderSettings& s = out.settings;
     s.samples = get<int>(settings, "samples");
     s.adaptive_threshold = get<float>(settings, "adaptive_threshold");
     s.adaptive_min_samples = get<int>(settings, "adaptive_min_samples");
@@ -404,7 +391,7 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
     s.integrator.tilt_diffuse_normals = get<bool>(settings, "tilt_diffuse_normals");
     s.integrator.microfacet_bump_shadowing = get<bool>(settings, "microfacet_bump_shadowing");
     s.integrator.terminator_offset = get<float>(settings, "shadow_terminator_geometry_offset");
-    const double pass_seconds = get<double>(settings, "pass_seconds");
+    out.pass_seconds = get<double>(settings, "pass_seconds");
     s.rolling_shutter = get<bool>(settings, "rolling_shutter");
     s.rolling_shutter_duration = get<float>(settings, "rolling_shutter_duration");
     if (!shutter_curve.is_none()) {
@@ -415,23 +402,77 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
     const py::object memory_limit = settings.contains("memory_limit") ? py::object(settings["memory_limit"]) : py::none();
     check_render_memory(*handle->accel, get<int>(cam, "width"), get<int>(cam, "height"), s.aovs,
                         s.integrator.denoising_features, read_memory_limit(memory_limit));
-    std::unique_ptr<render::Renderer> r;
+    out.width = get<int>(cam, "width");
+    out.height = get<int>(cam, "height");
+    return out;
+}
+
+std::unique_ptr<render::Renderer> RenderSetup::make_renderer() {
+    const auto t0 = std::chrono::steady_clock::now();
+    copies_before = render::linear_texture_copy_times();
+    render::TextureSet texture_set;
     try {
-        r = std::make_unique<render::Renderer>(handle->accel, std::move(camera), std::move(materials),
-                                               std::move(lights), s, std::move(normals), std::move(textures),
-                                               std::move(uvs), environment);
+        texture_set = render::TextureSet(std::move(textures), 256.0f, linear_mips, linear_mips);
+    } catch (const std::invalid_argument& e) {
+        throw std::invalid_argument(std::string("materials ") + e.what());
+    }
+    std::shared_ptr<const render::EnvironmentMap> world;
+    if (environment) {
+        try {
+            world = std::make_shared<render::EnvironmentMap>(*environment, environment_rotation.data(), Vec3f(1.0f));
+        } catch (const std::invalid_argument& e) {
+            throw std::invalid_argument(std::string("lights: world ") + e.what());
+        }
+    }
+    texture_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return std::make_unique<render::Renderer>(accel, std::move(*camera), std::move(materials), std::move(lights),
+                                              settings, std::move(normals), std::move(texture_set), std::move(uvs),
+                                              world);
+}
+
+int samples_per_pass(const render::Renderer& r, double pass_seconds) {
+    const double done = r.progress() * r.samples_target();
+    if (done > 0.0 && r.seconds() > 0.0) return int(std::clamp(pass_seconds * done / r.seconds(), 1.0, 1024.0));
+    return 1;
+}
+
+py::array_t<float> to_array(const std::vector<float>& v, int h, int w, int c) {
+    if (v.size() != size_t(h) * size_t(w) * size_t(c))
+        fail("image of " + std::to_string(v.size()) + " values is not " + std::to_string(h) + " x " +
+             std::to_string(w) + " x " + std::to_string(c));
+    std::vector<py::ssize_t> shape{h, w};
+    if (c > 1) shape.push_back(c);
+    py::array_t<float> a(shape);
+    std::copy(v.begin(), v.end(), a.mutable_data());
+    return a;
+}
+
+namespace {
+
+py::dict render_native(const py::object& accel_obj, const py::dict& cam, const py::object& transforms,
+                       const py::object& base_color, const py::object& emission, const py::object& light_rows,
+                       const py::dict& settings, const py::object& shutter_curve, const py::object& progress,
+                       const py::object& normals_obj, const py::object& closures, const py::object& textures_obj,
+                       const py::object& uvs_obj, const py::object& env_obj, const py::object& attributes_obj) {
+    RenderSetup setup = setup_render(accel_obj, cam, transforms, base_color, emission, light_rows, settings,
+                                     shutter_curve, normals_obj, closures, textures_obj, uvs_obj, env_obj,
+                                     attributes_obj);
+    std::unique_ptr<render::Renderer> renderer;
+    try {
+        renderer = setup.make_renderer();
     } catch (const std::invalid_argument& e) {
         fail(e.what());
     } catch (const std::bad_alloc&) {
         raise_out_of_memory("render setup (film and light tables)");
     }
+    render::Renderer* r = renderer.get();
+    const double pass_seconds = setup.pass_seconds, texture_seconds = setup.texture_seconds;
+    const render::LinearCopyTimes copies_before = setup.copies_before;
+    const bool aovs = setup.settings.aovs, denoising_features = setup.settings.integrator.denoising_features;
     const int W = get<int>(cam, "width"), H = get<int>(cam, "height");
     bool cancelled = false;
     while (!r->finished()) {
-        // Samples per round from the throughput so far; each call also stops after pass_seconds.
-        int count = 1;
-        const double done = r->progress() * s.samples;
-        if (done > 0.0 && r->seconds() > 0.0) count = int(std::clamp(pass_seconds * done / r->seconds(), 1.0, 1024.0));
+        const int count = samples_per_pass(*r, pass_seconds);  // each call also stops after pass_seconds
         bool out_of_memory = false;
         {
             py::gil_scoped_release release;
@@ -452,16 +493,16 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
             }
         }
     }
-    const render::RenderImages img = r->resolve(s.aovs || s.integrator.denoising_features);
+    const render::RenderImages img = r->resolve(aovs || denoising_features);
     py::dict out;
     out["combined"] = to_array(img.combined, H, W, 4);
     out["sample_count"] = to_array(img.sample_count, H, W, 1);
-    if (s.aovs) {
+    if (aovs) {
         out["depth"] = to_array(img.depth, H, W, 1);
         out["normal"] = to_array(img.normal, H, W, 3);
         out["albedo"] = to_array(img.albedo, H, W, 3);
     }
-    if (s.integrator.denoising_features) {
+    if (denoising_features) {
         out["denoising_albedo"] = to_array(img.denoising_albedo, H, W, 3);
         out["denoising_normal"] = to_array(img.denoising_normal, H, W, 3);
     }

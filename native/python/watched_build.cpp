@@ -1,10 +1,13 @@
 // A build that a Python callback can watch and cancel: the build runs on a worker thread with the GIL
-// released; the calling thread wakes every 50 ms, takes the GIL and asks progress(fraction).
+// released; the calling thread wakes every 50 ms, takes the GIL and asks progress(fraction). And a build job
+// on its own thread that Python polls instead (no Python runs on that thread).
 
 #include "watched_build.h"
 
+#include <algorithm>
 #include <chrono>
 #include <future>
+#include <utility>
 
 #include "stbvh/builder/build_accel.h"
 
@@ -12,16 +15,24 @@ namespace py = pybind11;
 
 namespace stbvh::python {
 
+namespace {
+
+/// The references a build places in leaves, about (per_segment builds one tree per segment; temporal splits
+/// duplicate references, hence the callers' clamp below 1).
+double expected_refs(const Scene& scene, const BuildConfig& config) {
+    return double(std::max<size_t>(1, scene.num_prims())) *
+           (config.method == BuildMethod::PerSegment ? scene.max_segments() : 1);
+}
+
+}  // namespace
+
 std::unique_ptr<Accel> build_watched(std::shared_ptr<const Scene> scene, BuildConfig config,
                                      const py::object& progress) {
     if (progress.is_none()) {
         py::gil_scoped_release release;
         return build_accel(std::move(scene), config);
     }
-    // References placed in leaves over the expected total (per_segment builds one tree per segment;
-    // temporal splits duplicate references, hence the clamp).
-    const double total = double(std::max<size_t>(1, scene->num_prims())) *
-                         (config.method == BuildMethod::PerSegment ? scene->max_segments() : 1);
+    const double total = expected_refs(*scene, config);
     BuildProgress watch;
     config.progress = &watch;
     std::future<std::unique_ptr<Accel>> done;
@@ -55,6 +66,37 @@ std::unique_ptr<Accel> build_watched(std::shared_ptr<const Scene> scene, BuildCo
         }
     }
     return done.get();  // rethrows BuildCancelled, std::invalid_argument, std::bad_alloc from the build
+}
+
+BuildJob::BuildJob(std::shared_ptr<const Scene> scene, BuildConfig config)
+    : scene_(std::move(scene)), config_(std::move(config)) {
+    config_.progress = &watch_;
+    thread_ = std::thread([this] {
+        try {
+            result_ = build_accel(scene_, config_);
+        } catch (...) {
+            error_ = std::current_exception();
+        }
+        done_.store(true);
+    });
+}
+
+BuildJob::~BuildJob() { cancel(); }
+
+double BuildJob::fraction() const {
+    return std::min(0.99, double(watch_.prims_done.load()) / expected_refs(*scene_, config_));
+}
+
+void BuildJob::cancel() {
+    watch_.cancel = true;
+    if (thread_.joinable()) thread_.join();
+}
+
+std::unique_ptr<Accel> BuildJob::take() {
+    if (thread_.joinable()) thread_.join();
+    if (error_) std::rethrow_exception(std::exchange(error_, nullptr));
+    if (!result_) throw std::invalid_argument("the build's result was taken already");
+    return std::move(result_);
 }
 
 }  // namespace stbvh::python

@@ -1,6 +1,7 @@
-"""Viewport Denoise (issue 20): the Rendered viewport's render thread, denoising with OIDN after the start
-sample, against its undenoised image and a high-sample reference. Runs in blender -b: the render thread
-(viewport.RenderThread) is what the viewport runs; the scene camera stands in for the view.
+"""Viewport Denoise (issue 20): the Rendered viewport's render, denoising with OIDN after the start
+sample, against its undenoised image and a high-sample reference. Runs in blender -b: the render
+(viewport_render.ViewportRender, pumped here as view_draw pumps it) is what the viewport runs; the scene
+camera stands in for the view.
 """
 
 import time
@@ -29,13 +30,10 @@ def _scene():
 
 
 def _render(ex, settings, samples, denoise, seed=0):
-    from stbvh_render import viewport
+    from stbvh_render import viewport_render
     s = dict(settings, samples=samples, seed=seed)
-    t = viewport.RenderThread(ex, {}, s, coarse=False, denoise=denoise).start()
-    t0 = time.time()
-    while not t.finished and time.time() - t0 < 600:
-        time.sleep(0.05)
-    assert t.finished and t.error is None, t.error
+    t = viewport_render.ViewportRender(ex, {}, s, coarse=False, denoise=denoise).start()
+    assert t.wait(600) and t.error is None, t.error
     return t
 
 
@@ -70,17 +68,14 @@ def test_denoised_viewport_is_closer_to_the_reference():
         ex.cleanup()
 
 
-def test_chunks_end_at_the_start_sample_then_follow_the_interval():
+def test_denoised_images_are_spaced_by_the_interval():
     from stbvh_render import viewport_denoise as vd
-    assert vd.next_chunk(0, 1024, 4, 0.0, 0.0) == 4          # up to the start sample
-    assert vd.next_chunk(4, 1024, 4, 10.0, 0.0) == 10        # 1 s at 10 samples/s
-    assert vd.next_chunk(4, 1024, 4, 10.0, 2.0) == 60        # 3 x the last OIDN call
-    assert vd.next_chunk(1020, 1024, 4, 100.0, 0.0) == 4     # no more than is left
-    assert vd.next_chunk(1024, 1024, 4, 100.0, 0.0) == 0
+    assert vd.interval(0.0) == vd.MIN_INTERVAL == 1.0   # at least a second apart
+    assert vd.interval(2.0) == 6.0                       # 3 x the last OIDN call (OIDN runs on the main thread)
 
 
 def test_coarse_sizes_follow_cycles_start_resolution_divider():
-    from stbvh_render import viewport
-    assert viewport.coarse_sizes(1024, 600) == [(128, 75), (256, 150), (512, 300)]  # dividers 8, 4, 2
-    assert viewport.coarse_sizes(100, 60) == [(25, 15), (50, 30)]
-    assert viewport.coarse_sizes(20, 12) == []
+    from stbvh_render import viewport_render
+    assert viewport_render.coarse_sizes(1024, 600) == [(128, 75), (256, 150), (512, 300)]  # dividers 8, 4, 2
+    assert viewport_render.coarse_sizes(100, 60) == [(25, 15), (50, 30)]
+    assert viewport_render.coarse_sizes(20, 12) == []

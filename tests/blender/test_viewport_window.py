@@ -25,9 +25,12 @@ def _blender():
     return os.environ.get("BLENDER") or shutil.which("blender") or "/usr/bin/blender"
 
 
-def _run_tour(tmp_path_factory, script, out, result_name, timeout, args=()):
+def _run_tour(tmp_path_factory, script, out, result_name, timeout, args=(), python_debug=False):
     """Run ``script`` in a real Blender window under Xvfb (a fresh start file, the add-on linked into user
-    scripts); the JSON it writes to ``out``/``result_name``, plus "returncode" and "log"."""
+    scripts); the JSON it writes to ``out``/``result_name``, plus "returncode" and "log". ``python_debug``:
+    Python's debug allocator (``PYTHONMALLOC=debug``), which stops Blender with "Python memory allocator
+    called without holding the GIL" where Python runs on another thread while Blender's main thread runs
+    Python inside an operator without the GIL (undo does; it corrupts the interpreter's heap otherwise)."""
     for tool in ("xvfb-run", "xauth", "import", "convert"):
         if shutil.which(tool) is None:
             pytest.skip("%s is not installed (Debian packages xvfb, xauth, imagemagick)" % tool)
@@ -42,7 +45,11 @@ def _run_tour(tmp_path_factory, script, out, result_name, timeout, args=()):
     shutil.rmtree(out, ignore_errors=True)
     os.makedirs(out)
     env = dict(os.environ, BLENDER_USER_SCRIPTS=str(work / "scripts"))
-    cmd = ["xvfb-run", "-a", "-s", "-screen 0 1280x800x24", _blender(), "--factory-startup", "-noaudio",
+    debug = []
+    if python_debug:
+        env["PYTHONMALLOC"] = "debug"
+        debug = ["--python-use-system-env"]  # else Blender's Python ignores PYTHONMALLOC
+    cmd = ["xvfb-run", "-a", "-s", "-screen 0 1280x800x24", _blender(), "--factory-startup", "-noaudio"] + debug + [
            str(start), "--python", os.path.join(HERE, script), "--", out] + list(args)
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)  # its own process group: a hang is killed with Xvfb
@@ -136,10 +143,10 @@ def test_deleting_the_emitter_while_rendering(tour):
     assert g < 0.5 * green, (step, green)  # the (green by now) light is gone from the image
 
 
-def test_switching_engine_stops_the_render_thread(tour):
+def test_switching_engine_stops_the_render(tour):
     step = tour["steps"]["eevee"]
     assert step["engine"] == "BLENDER_EEVEE"
-    assert step["threads"] == [], step  # joined when the viewport engine was freed
+    assert step["threads"] == [], step  # stopped (native threads joined) when the viewport engine was freed; no Python thread
     assert step["counts"]["started"] == step["counts"]["ended"] > 0, step
 
 
@@ -156,7 +163,7 @@ CHECKS_OUT = os.path.join(lib.ROOT, "build", "viewport_checks")
 
 @pytest.fixture(scope="module")
 def checks(tmp_path_factory):
-    return _run_tour(tmp_path_factory, "viewport_checks_tour.py", CHECKS_OUT, "checks.json", 900)
+    return _run_tour(tmp_path_factory, "viewport_checks_tour.py", CHECKS_OUT, "checks.json", 900, python_debug=True)
 
 
 def test_checks_no_errors(checks):

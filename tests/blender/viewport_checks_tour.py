@@ -218,7 +218,9 @@ def storm_after():
     gc.collect()
     from stbvh_render import viewport
     RESULT["storm"]["rss_after_mb"] = rss_mb()
-    RESULT["storm"]["render_threads"] = [t.name for t in threading.enumerate() if t.name == "STBVH viewport render"]
+    from stbvh_render import viewport_render
+    RESULT["storm"]["render_threads"] = ["render %d" % id(r) for r in viewport_render.RUNNING] + \
+        [t.name for t in threading.enumerate() if t is not threading.main_thread()]  # the viewport runs no Python thread
     RESULT["storm"]["counts"] = dict(viewport.COUNTS)
     RESULT["storm"]["states_left"] = len(viewport._STATES)
 

@@ -8,7 +8,7 @@ solid shading first (grey), Rendered (must turn red), a camera-view zoom (naviga
 with the new view), the emitter's material turned green (re-translated alone), Viewport Motion Blur on with
 the emitter moving, the emitter deleted while it renders, a new object added, the engine switched to
 EEVEE while it renders (the viewport engine freed: its thread joined), then quit. Writes OUT_DIR/tour.json
-with the 3D view's mean screenshot colour per step, the render threads alive, the samples reached and
+with the 3D view's mean screenshot colour per step, the renders and Python threads still running, the samples reached and
 every exception.
 """
 
@@ -53,7 +53,11 @@ def region_mean(path, region):
 
 
 def render_threads():
-    return [t.name for t in threading.enumerate() if t.name == "STBVH viewport render"]
+    """What is left running: viewport renders not ended, and any Python thread besides the main one (the
+    viewport runs none: no Python may run beside Blender's main thread)."""
+    from stbvh_render import viewport_render
+    return ["render %d" % id(r) for r in viewport_render.RUNNING] + \
+        [t.name for t in threading.enumerate() if t is not threading.main_thread()]
 
 
 def states():

@@ -709,8 +709,8 @@ def normalize_settings(settings):
     return s
 
 
-def render_full(accel, camera, materials, lights, settings, progress=None, normals=None, uvs=None, attributes=None):
-    """Render and return the dict described in the module docstring (combined, AOVs, stats)."""
+def _native_arguments(accel, camera, materials, lights, settings, normals, uvs, attributes):
+    """The checked, converted arguments of ``_native.render_native`` and ``_native.render_start`` (keywords)."""
     if not isinstance(accel, _native.Accel):
         _fail(f"accel must be an stbvh.Accel (from Scene.build), got {type(accel).__name__}")
     cam, transforms = normalize_camera(camera)
@@ -719,8 +719,6 @@ def render_full(accel, camera, materials, lights, settings, progress=None, norma
     rows = pack_lights(norm_lights)
     environment = next((d["environment"] for d in norm_lights if d.get("environment") is not None), None)
     s = normalize_settings(settings)
-    if progress is not None and not callable(progress):
-        _fail("progress must be callable or None")
     if uvs is not None and not isinstance(uvs, dict):
         _fail("uvs must be None or a dict {geometry id: float [P, 3, 2]}")
     if attributes is not None and not isinstance(attributes, dict):
@@ -728,9 +726,30 @@ def render_full(accel, camera, materials, lights, settings, progress=None, norma
     if normals is not None and not isinstance(normals, dict):
         _fail("normals must be None or a dict {geometry id: float [P, 3, 3] or [steps, P, 3, 3]}")
     native_settings = {k: v for k, v in s.items() if k != "shutter_curve"}
-    return _native.render_native(accel, cam, transforms, base, emission, rows, native_settings,
-                                 s["shutter_curve"], progress, normals, closures, textures or None, uvs, environment,
-                                 attributes)
+    return dict(accel=accel, camera=cam, transforms=transforms, base_color=base, emission=emission, lights=rows,
+                settings=native_settings, shutter_curve=s["shutter_curve"], normals=normals, closures=closures,
+                textures=textures or None, uvs=uvs, environment=environment, attributes=attributes)
+
+
+def render_full(accel, camera, materials, lights, settings, progress=None, normals=None, uvs=None, attributes=None):
+    """Render and return the dict described in the module docstring (combined, AOVs, stats)."""
+    args = _native_arguments(accel, camera, materials, lights, settings, normals, uvs, attributes)
+    if progress is not None and not callable(progress):
+        _fail("progress must be callable or None")
+    return _native.render_native(progress=progress, **args)
+
+
+def render_start(accel, camera, materials, lights, settings, normals=None, uvs=None, attributes=None):
+    """Start a progressive render on a native thread and return its ``RenderSession`` at once.
+
+    The arguments are :func:`render_full`'s (no progress: the caller polls). No Python runs on the render
+    thread, so it is safe beside Blender's main thread (Blender's viewport polls it between redraws):
+    ``session.latest()`` gives (version, combined float32 [H, W, 4] rows top-down or None, fraction done),
+    ``session.features()`` the denoising guides {albedo, normal} when ``settings["denoising_features"]``,
+    ``session.done``, ``session.samples``, ``session.error``; ``session.stop()`` stops and joins it (dropping
+    the session does too)."""
+    return _native.render_start(**_native_arguments(accel, camera, materials, lights, settings, normals, uvs,
+                                                    attributes))
 
 
 def render(accel, camera, materials, lights, settings, progress=None, normals=None, uvs=None, attributes=None):
