@@ -1,5 +1,15 @@
 """Auto steps: the fewest equidistant samples whose piecewise-linear path stays within a tolerance of a
-dense sampling, and the memory bound on the dense samples of deforming Auto tracks.
+dense sampling, the probe grids that let Auto decide from fewer samples than the dense count, and the memory
+bound on the dense samples of deforming Auto tracks.
+
+Probing: every frame change evaluates the whole scene, so an Auto object does not sample all ``dense`` times
+first. It samples a coarse probe grid (:func:`first_probe`: 9 of 33), chooses the fewest steps within the
+tolerance there, and accepts them when the probe grid holds at least :data:`PROBE_SAMPLES_PER_SEGMENT`
+samples per segment of that choice; otherwise it refines the grid (:func:`refined_probe`) where the choice
+demands it, up to the full dense grid, where the choice is the one of every dense sample. Every probe grid
+nests in the dense grid and in the finer probes, so refining never drops a sample. Counts rejected on a probe
+grid are rejected on the dense grid too (a probe is a subset of it); a count accepted on a probe may miss an
+error between its samples that the dense grid would have seen.
 """
 
 import numpy as np
@@ -8,6 +18,40 @@ import numpy as np
 #: Most bytes of object-space vertices that Auto's dense samples of deforming objects may hold at once;
 #: above it the dense sample counts are lowered (with a warning) so that sampling memory stays bounded.
 AUTO_DENSE_BUDGET = 2 << 30
+
+
+#: Samples per segment of a chosen step count that a probe grid must hold for Auto to accept the count
+#: without refining (4: the fit is checked at each segment's quarter points, where a smooth path's chord
+#: error is at least 3/4 of its largest).
+PROBE_SAMPLES_PER_SEGMENT = 4
+
+
+def probe_grids(dense):
+    """Sample counts g whose equidistant times are a subset of ``dense`` samples (g - 1 divides dense - 1),
+    ascending; ``dense`` itself is the last."""
+    segs = dense - 1
+    return [g for g in range(2, dense + 1) if segs % (g - 1) == 0]
+
+
+def first_probe(dense):
+    """The grid Auto samples first: the coarsest nesting grid holding PROBE_SAMPLES_PER_SEGMENT samples
+    per segment of 3 steps (9 of 33 or 65), or ``dense`` where none does."""
+    want = 2 * PROBE_SAMPLES_PER_SEGMENT
+    return next((g for g in probe_grids(dense) if g - 1 >= want), dense)
+
+
+def probe_verifies(dense, grid, steps):
+    """Whether a choice of ``steps`` made on ``grid`` samples stands: the grid is the dense one, or holds
+    PROBE_SAMPLES_PER_SEGMENT samples per segment of the choice (one step: as for two)."""
+    return grid >= dense or grid - 1 >= PROBE_SAMPLES_PER_SEGMENT * max(steps - 1, 1)
+
+
+def refined_probe(dense, grid, steps):
+    """The next grid after ``grid`` for a choice of ``steps`` it cannot verify: the coarsest nesting grid
+    that holds ``grid`` and PROBE_SAMPLES_PER_SEGMENT samples per segment of ``steps``, else ``dense``."""
+    want = PROBE_SAMPLES_PER_SEGMENT * max(steps - 1, 1)
+    return next((g for g in probe_grids(dense) if g > grid and (g - 1) % (grid - 1) == 0 and g - 1 >= want),
+                dense)
 
 
 def auto_candidates(dense):

@@ -208,6 +208,83 @@ def record_hair(owned, inst):
         tr.record(i, matrix, verts)
 
 
+def time_owners(tracks, only_missing=False):
+    """{time key: [(track, step index)]} of the tracks' grids (``only_missing``: the steps not recorded yet)."""
+    owners = {}
+    for tr in tracks:
+        if tr.plan.sample_count <= 1:
+            continue
+        for i, k in enumerate(tr.time_keys()):
+            if not only_missing or tr.matrices[i] is None:
+                owners.setdefault(k, []).append((tr, i))
+    return owners
+
+
+def record_time(depsgraph, names, owned):
+    """Record one evaluated time for the tracks that own it, ``owned`` [(track, step index)]: the matrices
+    of objects of their own without vertex steps from one ``foreach_get``, the rest (instances, vertex
+    steps, hair) through the depsgraph's instances."""
+    by_matrix = [(tr, i) for tr, i in owned
+                 if tr.object_index is not None and not (tr.deform and not tr.topology_changed)]
+    matrices = object_matrices(depsgraph, names) if by_matrix else None
+    if matrices is not None:
+        for tr, i in by_matrix:
+            tr.record(i, matrices[tr.object_index])
+        done = {tr.key for tr, _ in by_matrix}
+        wanted = {tr.key: (tr, i) for tr, i in owned if tr.key not in done}
+    else:
+        wanted = {tr.key: (tr, i) for tr, i in owned}
+    hair_wanted = hair_owners(wanted)
+    step_meshes = {}
+    if not wanted:
+        return
+    for inst in depsgraph.object_instances:
+        ob = inst.object
+        if hair_wanted and inst.show_particles:
+            record_hair(hair_wanted.get(instance_key(inst), ()), inst)
+        if ob.type not in GEOMETRY_TYPES or not inst.show_self:
+            continue
+        key = instance_key(inst)
+        hit = wanted.get(key)
+        if hit is None:
+            continue
+        tr, i = hit
+        step = (None, None)
+        if tr.deform and not tr.topology_changed:
+            ck = (ob.name_full, ob.data.as_pointer() if ob.data is not None else 0)
+            step = step_meshes.get(ck)
+            if step is None:
+                step = mesh_sync.mesh_step(ob, depsgraph, normals=tr.wants_normals) or (None, None)
+                step_meshes[ck] = step
+        tr.record(i, _matrix(inst.matrix_world), *step)
+
+
+def track_tolerance(tr, pixel_size):
+    """An Auto track's tolerance in world units (None: its own, in world units already); PIXELS tolerances
+    through ``pixel_size`` at the centre of its box."""
+    if tr.plan.mode != "AUTO" or tr.plan.unit != "PIXELS" or pixel_size is None:
+        return None
+    centre = motion_tracks._apply(tr.centre_matrix, motion_tracks._box_corners(tr.mesh.verts)).mean(0) \
+        if tr.mesh.verts.shape[0] else tr.centre_matrix[:3, 3]
+    return tr.plan.tolerance * pixel_size(centre)
+
+
+def refine_probe(tr, tolerance_world, instanced):
+    """Whether an Auto track sampled at a probe grid needs a finer one (motion/auto.py); if so it is regridded
+    to it (its recorded samples kept), and its new times are those with no matrix."""
+    dense, grid = tr.plan.sample_count, len(tr.times)
+    if grid >= dense:
+        return False
+    tr._fill()
+    tr.invertible, tr.constant_matrices = motion_tracks.matrix_facts([tr.matrices])[0]
+    tr.instanced = instanced
+    choice = tr.auto_choice(tolerance_world, {})
+    if choice is None or all(motion_auto.probe_verifies(dense, grid, steps) for steps, _ in choice):
+        return False
+    tr.regrid(motion_auto.refined_probe(dense, grid, max(steps for steps, _ in choice)))
+    return True
+
+
 def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=None,
                  camera_model_matrix=None, is_cancelled=None, pixel_size=None, progress=None, instanced=None):
     """Sample every geometry instance and the camera over the shutter.
@@ -303,13 +380,13 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
 
         res.warnings.extend(motion_auto.bound_auto_samples(tracks.values(), motion_auto.AUTO_DENSE_BUDGET))
 
+        # -- Auto's probes: a coarse grid first (motion/auto.py) -----------------
+        probing = [tr for tr in tracks.values() if tr.plan.mode == "AUTO" and tr.plan.sample_count > 2]
+        for tr in probing:
+            tr.regrid(motion_auto.first_probe(tr.plan.sample_count))
+
         # -- the union of all sample times ----------------------------------
-        owners = {}
-        for tr in tracks.values():
-            if tr.plan.sample_count <= 1:
-                continue
-            for i, k in enumerate(tr.time_keys()):
-                owners.setdefault(k, []).append((tr, i))
+        owners = time_owners(tracks.values())
         cam_owned = {}
         if cam_track is not None and cam_track.plan.sample_count > 1:
             for i, k in enumerate(cam_track.time_keys()):
@@ -318,62 +395,45 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
         res.times = sorted(owners)
 
         # -- one evaluation per time ----------------------------------------
-        for n_done, k in enumerate(res.times):
-            if cancelled():
+        def visit(keys, owners, cam_owned):
+            """Evaluate each time of ``keys`` once and record its owners; False when cancelled."""
+            for n_done, k in enumerate(keys):
+                if cancelled():
+                    return False
+                report(n_done / len(keys), "Sampling motion: time %d of %d, %d objects" % (
+                    n_done + 1, len(keys), len(owners[k])))
+                if k == motion_times.time_key(0.5):
+                    # the centre was evaluated first: reuse it
+                    for tr, i in owners[k]:
+                        if tr.deform:
+                            tr.record(i, tr.centre_matrix, tr.mesh.verts, tr.mesh.corner_normals)
+                        else:
+                            tr.record(i, tr.centre_matrix)
+                    if k in cam_owned:
+                        cam_track.matrices[cam_owned[k]] = cam_track.centre_matrix
+                    continue
+                frame = shutter.frame_of(k)
+                frame_set(*motion_times.split_frame(frame))
+                moved[0] = True
+                res.frames.append(frame)
+                record_time(depsgraph, names, owners[k])
+                if k in cam_owned:
+                    cam_eval = cam_orig.evaluated_get(depsgraph)
+                    cam_track.matrices[cam_owned[k]] = camera_matrix(cam_eval, camera_model_matrix)
+            return True
+
+        if not visit(res.times, owners, cam_owned):
+            res.cancelled = True
+            return res
+
+        # -- Auto's refinements: finer probe grids where a choice needs them -------
+        while probing:
+            probing = [tr for tr in probing if refine_probe(tr, track_tolerance(tr, pixel_size), instanced)]
+            owners = time_owners(probing, only_missing=True)
+            if not visit(sorted(owners), owners, {}):
                 res.cancelled = True
                 return res
-            report(n_done / len(res.times), "Sampling motion: time %d of %d, %d objects" % (
-                n_done + 1, len(res.times), len(owners[k])))
-            if k == motion_times.time_key(0.5):
-                # the centre was evaluated first: reuse it
-                for tr, i in owners[k]:
-                    if tr.deform:
-                        tr.record(i, tr.centre_matrix, tr.mesh.verts, tr.mesh.corner_normals)
-                    else:
-                        tr.record(i, tr.centre_matrix)
-                if k in cam_owned:
-                    cam_track.matrices[cam_owned[k]] = cam_track.centre_matrix
-                continue
-            frame = shutter.frame_of(k)
-            frame_set(*motion_times.split_frame(frame))
-            moved[0] = True
-            res.frames.append(frame)
-            # Objects of their own without vertex steps: all matrices at once; the rest through the instances.
-            by_matrix = [(tr, i) for tr, i in owners[k]
-                         if tr.object_index is not None and not (tr.deform and not tr.topology_changed)]
-            matrices = object_matrices(depsgraph, names) if by_matrix else None
-            if matrices is not None:
-                for tr, i in by_matrix:
-                    tr.record(i, matrices[tr.object_index])
-                done = {tr.key for tr, _ in by_matrix}
-                wanted = {tr.key: (tr, i) for tr, i in owners[k] if tr.key not in done}
-            else:
-                wanted = {tr.key: (tr, i) for tr, i in owners[k]}
-            hair_wanted = hair_owners(wanted)
-            step_meshes = {}
-            if wanted:
-                for inst in depsgraph.object_instances:
-                    ob = inst.object
-                    if hair_wanted and inst.show_particles:
-                        record_hair(hair_wanted.get(instance_key(inst), ()), inst)
-                    if ob.type not in GEOMETRY_TYPES or not inst.show_self:
-                        continue
-                    key = instance_key(inst)
-                    hit = wanted.get(key)
-                    if hit is None:
-                        continue
-                    tr, i = hit
-                    step = (None, None)
-                    if tr.deform and not tr.topology_changed:
-                        ck = (ob.name_full, ob.data.as_pointer() if ob.data is not None else 0)
-                        step = step_meshes.get(ck)
-                        if step is None:
-                            step = mesh_sync.mesh_step(ob, depsgraph, normals=tr.wants_normals) or (None, None)
-                            step_meshes[ck] = step
-                    tr.record(i, _matrix(inst.matrix_world), *step)
-            if k in cam_owned:
-                cam_eval = cam_orig.evaluated_get(depsgraph)
-                cam_track.matrices[cam_owned[k]] = camera_matrix(cam_eval, camera_model_matrix)
+            res.times = sorted(set(res.times) | set(owners))
     finally:
         if moved[0]:
             frame_set(int(restore[0]), float(restore[1]))
@@ -385,13 +445,8 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
     for tr, facts in zip(tracks.values(), motion_tracks.matrix_facts([tr.matrices for tr in tracks.values()])):
         tr.invertible, tr.constant_matrices = facts
     for tr in tracks.values():
-        tol = None
-        if tr.plan.mode == "AUTO" and tr.plan.unit == "PIXELS" and pixel_size is not None:
-            centre = motion_tracks._apply(tr.centre_matrix, motion_tracks._box_corners(tr.mesh.verts)).mean(0) \
-                if tr.mesh.verts.shape[0] else tr.centre_matrix[:3, 3]
-            tol = tr.plan.tolerance * pixel_size(centre)
         tr.instanced = instanced
-        tr.finish(tol, finish_cache)
+        tr.finish(track_tolerance(tr, pixel_size), finish_cache)
         res.warnings.extend(tr.warnings)
         res.tracks.append(tr)
     if cam_track is not None:

@@ -99,6 +99,24 @@ class Track:
         """The keys of the times it samples (before finish: the grid of its plan)."""
         return motion_times.step_time_keys(len(self.times))
 
+    def regrid(self, samples):
+        """Sample at ``samples`` equidistant times, keeping what was recorded at the times of the old grid
+        (which must nest in the new one, or hold it: Auto's probe grids, motion/auto.py)."""
+        old = len(self.times)
+        if samples == old:
+            return
+        fields = (self.matrices, self.verts, self.normals)
+        self.times = motion_times.step_times(samples)
+        self.matrices, self.verts, self.normals = [None] * samples, [None] * samples, [None] * samples
+        if samples > old:  # finer: the old samples land every `stride` slots
+            stride = (samples - 1) // (old - 1) if old > 1 else 0
+            pairs = [(i * stride, i) for i in range(old)] if old > 1 else [(samples // 2, 0)]
+        else:  # coarser: every `stride`-th old sample
+            stride = (old - 1) // (samples - 1)
+            pairs = [(i, i * stride) for i in range(samples)]
+        for new, src in pairs:
+            self.matrices[new], self.verts[new], self.normals[new] = (f[src] for f in fields)
+
     def resize(self, samples):
         """Sample at `samples` equidistant times instead (before anything was recorded)."""
         self.plan.steps_requested = getattr(self.plan, "steps_requested", self.plan.steps)
@@ -222,18 +240,45 @@ class Track:
             return float((per_n[n] * stretch).max())
         return motion_auto.fewest_steps(len(self.verts), error, tol)
 
-    def _finish_split(self, tolerance_world, cache):
-        """Object-space vertex steps and transform samples, each with its own count (Auto: each the fewest
-        within the tolerance); the aligned lists keep the finest grid holding both, for :meth:`bake`."""
+    def auto_choice(self, tolerance_world=None, cache=None):
+        """Auto's choice on the samples recorded so far, without changing the track: [(steps, error)] per
+        level (a split mesh: transform samples, then vertex steps; else one level), error None where only
+        every sample is within the tolerance; None when the track is no Auto track with samples to choose
+        from. Call after :meth:`_fill` and with ``invertible``/``constant_matrices`` known (as
+        :meth:`finish` and the sampler's probes do)."""
         n = len(self.matrices)
-        if self.plan.mode == "AUTO" and n > 1:
+        if self.plan.mode != "AUTO" or n <= 1:
+            return None
+        cache = {} if cache is None else cache
+        tol = self.plan.tolerance if tolerance_world is None else tolerance_world
+        if self._can_split():
+            return [self._auto_transform_steps(tol, cache), self._auto_vertex_steps(tol, cache)]
+        if self._transform_interpolated() and self.mesh.verts.shape[0]:
+            return [self._auto_decomposed_steps(_box_corners(self.mesh.verts), tol)]
+        dense = self._dense_world()
+        if dense.shape[1] == 0:
+            return [(1, 0.0)]
+        if any(v is not None for v in self.verts):
+            centre = _apply(self.centre_matrix, self.mesh.verts)
+        else:
+            centre = _apply(self.centre_matrix, _box_corners(self.mesh.verts))
+        return [motion_auto.choose_auto_steps(dense, tol, centre)]
+
+    def _warn_unverified(self, choice, tolerance_world):
+        """The warning when Auto kept every dense sample (the tolerance was not met below them)."""
+        if any(err is None for _, err in choice):
             tol = self.plan.tolerance if tolerance_world is None else tolerance_world
-            t_steps, t_err = self._auto_transform_steps(tol, cache)
-            v_steps, v_err = self._auto_vertex_steps(tol, cache)
-            if t_err is None or v_err is None:
-                self.warnings.append(
-                    "%s: Auto steps kept all %d dense samples; the tolerance %g may not hold "
-                    "between them (raise Dense Samples)" % (self.name, n, tol))
+            self.warnings.append(
+                "%s: Auto steps kept all %d dense samples; the tolerance %g may not hold "
+                "between them (raise Dense Samples)" % (self.name, len(self.matrices), tol))
+
+    def _finish_split(self, choice):
+        """Object-space vertex steps and transform samples, each with its own count (Auto: each the fewest
+        within the tolerance, ``choice`` of :meth:`auto_choice`); the aligned lists keep the finest grid
+        holding both, for :meth:`bake`."""
+        n = len(self.matrices)
+        if choice is not None:
+            (t_steps, t_err), (v_steps, v_err) = choice
             self.auto_error = None if t_err is None or v_err is None else max(t_err, v_err)
         else:
             t_steps, v_steps = (1 if self.constant_matrices else n), n
@@ -261,45 +306,19 @@ class Track:
         if self.invertible is None:  # sample_scene finds it for all tracks at once
             self.invertible, self.constant_matrices = matrix_facts([self.matrices])[0]
         n = len(self.matrices)
+        choice = self.auto_choice(tolerance_world, cache)
+        if choice is not None:
+            self._warn_unverified(choice, tolerance_world)
         if self._can_split():
-            self._finish_split(tolerance_world, {} if cache is None else cache)
+            self._finish_split(choice)
             return
-        if self.plan.mode == "AUTO" and n > 1 and self._transform_interpolated() and self.mesh.verts.shape[0]:
-            tol = self.plan.tolerance if tolerance_world is None else tolerance_world
-            steps, self.auto_error = self._auto_decomposed_steps(_box_corners(self.mesh.verts), tol)
-            if self.auto_error is None:
-                self.warnings.append(
-                    "%s: Auto steps kept all %d dense samples; the tolerance %g may not hold "
-                    "between them (raise Dense Samples)" % (self.name, n, tol))
+        if choice is not None:
+            steps, self.auto_error = choice[0]
             if steps == 1:
                 self.times, self.matrices, self.verts, self.normals = (
                     np.array([0.5]), [self.centre_matrix], [None], [None])
             else:
                 self._subset(list(range(0, n, (n - 1) // (steps - 1))))
-        elif self.plan.mode == "AUTO" and n > 1:
-            dense = self._dense_world()
-            if dense.shape[1] == 0:
-                steps = 1
-                self.auto_error = 0.0
-            else:
-                tol = self.plan.tolerance if tolerance_world is None else tolerance_world
-                if any(v is not None for v in self.verts):
-                    centre = _apply(self.centre_matrix, self.mesh.verts)
-                else:
-                    centre = _apply(self.centre_matrix, _box_corners(self.mesh.verts))
-                steps, self.auto_error = motion_auto.choose_auto_steps(dense, tol, centre)
-                if self.auto_error is None:
-                    self.warnings.append(
-                        "%s: Auto steps kept all %d dense samples; the tolerance %g may not hold "
-                        "between them (raise Dense Samples)" % (self.name, n, tol))
-            if steps == 1:
-                self.times = np.array([0.5])
-                self.matrices = [self.centre_matrix]
-                self.verts = [None]
-                self.normals = [None]
-            else:
-                stride = (n - 1) // (steps - 1)
-                self._subset(list(range(0, n, stride)))
         elif n > 1 and self._is_static():
             mid = n // 2
             self._subset([mid])
