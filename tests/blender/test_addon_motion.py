@@ -257,6 +257,40 @@ def test_auto_two_turn_rotation_stays_within_tolerance(scene, tol):
     assert 8 <= n < 97
 
 
+def test_auto_decides_on_a_coarse_probe_grid(scene):
+    """Linear motion at 33 dense samples: the 9-sample probe verifies 2 steps, so only 9 times are evaluated
+    (the centre and 8 frame changes) instead of 33."""
+    cube = lib.add_cube(scene)
+    lib.key_linear(cube, "location", [(1, (0, 0, 0)), (11, (10, 3, 1))])
+    lib.auto(cube, 1e-3, dense=33)
+    scene.frame_set(FRAME)
+    res, tracks = lib.sample(scene)
+    assert tracks["Cube"].chosen_steps == 2
+    assert len(res.times) == 9 and len(res.frames) == 9
+
+
+@pytest.mark.parametrize("tol, dense", [(0.3, 65), (0.1, 65), (0.05, 65), (0.005, 65), (0.05, 33)])
+def test_auto_probes_refine_to_the_dense_choice(scene, tol, dense):
+    """One turn within the shutter: the probes refine until the choice has 4 samples per segment, and give
+    the count the dense grid gives (the chord error of a uniform rotation peaks at each segment's middle,
+    which every refined grid holds); fewer times are evaluated when that count is small."""
+    scene.render.motion_blur_shutter = 1.0
+    cube = lib.add_cube(scene, size=2.0)
+    lib.key_linear(cube, "rotation_euler", [(0, 0.0), (1, 2 * math.pi)], index=2)
+    lib.auto(cube, tol, dense=dense)
+    scene.frame_set(FRAME)
+    res, tracks = lib.sample(scene)
+    angles = 2 * math.pi * (np.linspace(0, 1, dense) - 0.5 + FRAME)
+    pts = [(math.sqrt(2), math.pi / 4 + k * math.pi / 2) for k in range(4)]
+    want = next((n for n in range(2, dense + 1) if (dense - 1) % (n - 1) == 0 and _chord_error(pts, angles, n) <= tol),
+                dense)
+    n = tracks["Cube"].chosen_steps
+    assert n == want
+    assert len(res.times) >= min(dense, 4 * (n - 1) + 1)  # 4 samples per segment of the choice
+    if 4 * (n - 1) <= (dense - 1) // 2:
+        assert len(res.times) < dense
+
+
 def test_auto_warns_when_dense_samples_are_not_enough(scene):
     scene.render.motion_blur_shutter = 1.0
     cube = lib.add_cube(scene, size=2.0)
