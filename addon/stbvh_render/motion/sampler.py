@@ -24,10 +24,12 @@ object-space vertex steps (its prototype) and transform samples on top, each
 level with its own count; :meth:`Track.bake` combines both into world-space
 positions [steps, V, 3] where a mesh is baked instead.
 
-Auto steps: the object is sampled at ``auto_max_steps`` dense times; the
-chosen count is the fewest n whose n equidistant samples (a subset of the
-dense grid) give a piecewise-linear path within the tolerance of every dense
-sample, for every vertex (for rigid motion the corners of the object-space
+Auto steps: the object is sampled on a probe grid of its ``auto_max_steps``
+dense times (9 of 33 first, refined where the choice needs it, up to every
+dense time: motion/auto.py, in extra passes over the times the refined
+objects alone own); the chosen count is the fewest n whose n equidistant
+samples (a subset of the probe grid) give a piecewise-linear path within the
+tolerance of every probe sample, for every vertex (for rigid motion the corners of the object-space
 bounding box bound every vertex, since the error is affine in the point).
 Where the renderer interpolates transforms instead (instances: decomposed,
 slerped rotation; motion/transform_fit.py), the fit measured is that interpolation
