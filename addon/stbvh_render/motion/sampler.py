@@ -397,13 +397,14 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
         res.times = sorted(owners)
 
         # -- one evaluation per time ----------------------------------------
-        def visit(keys, owners, cam_owned):
-            """Evaluate each time of ``keys`` once and record its owners; False when cancelled."""
+        def visit(keys, owners, cam_owned, span=(0.0, 1.0)):
+            """Evaluate each time of ``keys`` once and record its owners (progress within ``span``); False
+            when cancelled."""
             for n_done, k in enumerate(keys):
                 if cancelled():
                     return False
-                report(n_done / len(keys), "Sampling motion: time %d of %d, %d objects" % (
-                    n_done + 1, len(keys), len(owners[k])))
+                report(span[0] + (span[1] - span[0]) * n_done / len(keys),
+                       "Sampling motion: time %d of %d, %d objects" % (n_done + 1, len(keys), len(owners[k])))
                 if k == motion_times.time_key(0.5):
                     # the centre was evaluated first: reuse it
                     for tr, i in owners[k]:
@@ -424,7 +425,9 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
                     cam_track.matrices[cam_owned[k]] = camera_matrix(cam_eval, camera_model_matrix)
             return True
 
-        if not visit(res.times, owners, cam_owned):
+        # (with probes, each pass reports within the next half of what is left: progress never goes back)
+        span = (0.0, 0.5 if probing else 1.0)
+        if not visit(res.times, owners, cam_owned, span):
             res.cancelled = True
             return res
 
@@ -432,7 +435,8 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
         while probing:
             probing = [tr for tr in probing if refine_probe(tr, track_tolerance(tr, pixel_size), instanced)]
             owners = time_owners(probing, only_missing=True)
-            if not visit(sorted(owners), owners, {}):
+            span = (span[1], (span[1] + 1.0) / 2)
+            if not visit(sorted(owners), owners, {}, span):
                 res.cancelled = True
                 return res
             res.times = sorted(set(res.times) | set(owners))
