@@ -11,6 +11,8 @@
 
 #include "stbvh/builder/build_config.h"
 #include "stbvh/builder/object_split.h"
+#include "stbvh/builder/parallel_partition.h"
+#include "stbvh/builder/root_refs.h"
 #include "stbvh/builder/kway_temporal_split.h"
 #include "stbvh/builder/spatial_split.h"
 #include "stbvh/builder/temporal_split.h"
@@ -31,16 +33,7 @@ class MbsahBuilder {
         BuildSet root;
         root.range = range;
         root.refs = std::make_shared<PrimRefVector>(CountingAllocator<PrimRef>(&counter_));
-        root.refs->reserve(scene_.num_prims());
-        PrimRef p;
-        TimeRange alive(1.0f, 0.0f);
-        for (uint32_t g = 0; g < scene_.geometries.size(); ++g) {
-            const MotionGeometry& geom = scene_.geometries[g];
-            bool any = false;
-            for (uint32_t i = 0; i < geom.num_prims; ++i)
-                if (make_prim_ref(scene_, g, i, range, p, config_.count_linear_motion_once)) root.refs->push_back(p), any = true;
-            if (any) alive = merge(alive, intersect(geom.time_range, range));
-        }
+        const TimeRange alive = make_root_refs(scene_, range, config_.count_linear_motion_once, *root.refs);
         root.end = root.refs->size();
         root.info = compute_set_info(scene_, root.data(), root.size());
         if (config_.spatial_splits) root.spare = size_t(double(std::max(config_.spatial_budget - 1.0f, 0.0f)) * double(root.size()));
@@ -151,8 +144,8 @@ class MbsahBuilder {
         return s;
     }
 
-    /// Sets smaller than this partition and take their sides' figures in one serial pass; larger ones partition,
-    /// then compute the figures in parallel.
+    /// Sets smaller than this partition and take their sides' figures in one serial pass; larger ones in one
+    /// parallel stable pass (parallel_partition.h).
     static constexpr size_t kSerialPartition = 8192;
 
     /// Split a child into two (either side may be empty after a temporal split).
@@ -167,19 +160,24 @@ class MbsahBuilder {
         PrimRef* begin = set.data();
         PrimRef* end = begin + set.size();
         PrimRef* mid;
-        const bool object = c.split.kind == Split::Object, fused = object && set.size() < kSerialPartition;
+        const bool object = c.split.kind == Split::Object;
         const ObjectSplit& os = c.split.object;
         auto left = [&](const PrimRef& p) { return os.bin_of(p) < os.pos; };
-        if (fused) mid = partition_with_info(scene_, begin, end, left, a.info, b.info);  // one pass: sides and figures
-        else if (object) mid = std::partition(begin, end, left);
-        else mid = begin + set.size() / 2;  // median split of the list (all centres coincide, or too many for a leaf)
+        if (object && set.size() < kSerialPartition) {
+            mid = partition_with_info(scene_, begin, end, left, a.info, b.info);  // one pass: sides and figures
+        } else if (object) {  // parallel and stable, figures in the same pass
+            PrimRefVector scratch{CountingAllocator<PrimRef>(&counter_)};
+            mid = begin + parallel_partition_with_info(scene_, begin, set.size(), left, scratch, a.info, b.info);
+        } else {
+            mid = begin + set.size() / 2;  // median split of the list (all centres coincide, or too many for a leaf)
+        }
         const size_t nl = size_t(mid - begin);
         a.refs = b.refs = set.refs;
         a.range = b.range = set.range;
         a.begin = set.begin, a.end = set.begin + nl;
         b.begin = set.begin + nl, b.end = set.end;
         share_spare(set.spare, a, b);
-        if (fused) return;
+        if (object) return;  // the partition took the figures
         a.info = compute_set_info(scene_, a.data(), a.size());
         b.info = compute_set_info(scene_, b.data(), b.size());
     }

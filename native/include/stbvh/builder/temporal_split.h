@@ -8,6 +8,7 @@
 #include <cmath>
 
 #include "stbvh/builder/build_set.h"
+#include "stbvh/builder/rebound_copy.h"
 
 namespace stbvh {
 
@@ -109,17 +110,11 @@ inline void perform_temporal_split(const Scene& scene, BuildSet& set, float time
                                    BuildSet& left, BuildSet& right) {
     const TimeRange lr(set.range.lower, time), rr(time, set.range.upper);
     auto lrefs = std::make_shared<PrimRefVector>(CountingAllocator<PrimRef>(counter));
-    lrefs->reserve(set.size());
-    const PrimRef* refs = set.data();
-    PrimRef p;
-    SetInfoAccumulator acc;
-    for (size_t i = 0; i < set.size(); ++i)
-        if (make_prim_ref(scene, refs[i].geom_id, refs[i].prim_id, lr, p, linear_once)) lrefs->push_back(p), acc.add(scene, p);
+    left.info = rebound_copy(scene, set.data(), set.size(), lr, linear_once, *lrefs);
     left.refs = std::move(lrefs);
     left.begin = 0;
     left.end = left.refs->size();
     left.range = lr;
-    left.info = acc.get();
     right = set;
     right.range = rr;
     rebound_in_place(scene, right, linear_once);

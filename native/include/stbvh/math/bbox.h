@@ -4,6 +4,7 @@
 #include <limits>
 
 #include "stbvh/math/vec.h"
+#include "stbvh/util/inline.h"
 
 namespace stbvh {
 
@@ -18,9 +19,9 @@ struct BBox3f {
     explicit BBox3f(Vec3f p) : lower(p), upper(p) {}
 
     /// Grow to contain p.
-    void extend(Vec3f p) { lower = min(lower, p); upper = max(upper, p); }
+    STBVH_INLINE void extend(Vec3f p) { lower = min(lower, p); upper = max(upper, p); }
     /// Grow to contain b.
-    void extend(const BBox3f& b) { lower = min(lower, b.lower); upper = max(upper, b.upper); }
+    STBVH_INLINE void extend(const BBox3f& b) { lower = min(lower, b.lower); upper = max(upper, b.upper); }
     /// True if lower <= upper on every axis.
     bool is_empty() const { return !(lower.x <= upper.x && lower.y <= upper.y && lower.z <= upper.z); }
     /// Extent per axis.
@@ -45,7 +46,7 @@ struct BBox3f {
 /// Union of two boxes.
 inline BBox3f merge(const BBox3f& a, const BBox3f& b) { return {min(a.lower, b.lower), max(a.upper, b.upper)}; }
 /// Interpolate both corners: the box of linear bounds at fraction f.
-inline BBox3f lerp(const BBox3f& a, const BBox3f& b, float f) {
+STBVH_INLINE BBox3f lerp(const BBox3f& a, const BBox3f& b, float f) {
     return {lerp(a.lower, b.lower, f), lerp(a.upper, b.upper, f)};
 }
 

@@ -95,7 +95,7 @@ struct MotionGeometry {
     uint32_t vertex(uint32_t prim, uint32_t corner) const { return indices[size_t(prim) * verts_per_prim() + corner]; }
 
     /// Bounds of a primitive at a time step.
-    BBox3f prim_bounds_at_step(uint32_t prim, uint32_t k) const {
+    STBVH_INLINE BBox3f prim_bounds_at_step(uint32_t prim, uint32_t k) const {
         BBox3f b;
         if (type == GeometryType::Triangles) {
             for (uint32_t c = 0; c < 3; ++c) b.extend(position(k, vertex(prim, c)));

@@ -1,0 +1,135 @@
+// The builder's parallel paths (root references, stable parallel partition of large sets, the temporal split's
+// re-bounded copy) give what their serial forms give: the same order and figures for the pieces, and for a whole
+// build the same tree, byte for byte, at one, two and four threads; its hits equal brute force's bit for bit.
+
+#include <gtest/gtest.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <cstring>
+
+#include "random_scene.h"
+#include "stbvh/builder/build_accel.h"
+#include "stbvh/builder/parallel_partition.h"
+#include "stbvh/builder/rebound_copy.h"
+#include "stbvh/builder/root_refs.h"
+#include "tree_walk.h"
+
+namespace stbvh {
+namespace {
+
+/// A random scene large enough for the parallel paths (sets above 8192 references, temporal splits of large sets).
+Scene large_scene(uint32_t seed, bool curves) {
+    test::RandomSceneOptions opt;
+    opt.geometries = 21;
+    opt.prims_per_geometry = 1500;
+    opt.curves = curves;
+    return test::make_random_scene(seed, opt);
+}
+
+PrimRefVector root_refs(const Scene& scene) {
+    PrimRefVector refs{CountingAllocator<PrimRef>(nullptr)};
+    make_root_refs(scene, {0.0f, 1.0f}, true, refs);
+    return refs;
+}
+
+void expect_same_info(const SetInfo& a, const SetInfo& b) {
+    EXPECT_EQ(std::memcmp(&a.lbounds, &b.lbounds, sizeof(LBBox3f)), 0);
+    EXPECT_EQ(std::memcmp(&a.centers, &b.centers, sizeof(BBox3f)), 0);
+    EXPECT_EQ(a.segments, b.segments);
+    EXPECT_EQ(a.min_segment_size, b.min_segment_size);
+    EXPECT_EQ(a.max_segments, b.max_segments);
+    EXPECT_EQ(a.max_segments_geom, b.max_segments_geom);
+    EXPECT_EQ(a.static_bounds, b.static_bounds);
+    EXPECT_EQ(a.static_triangles, b.static_triangles);
+}
+
+bool same_ref(const PrimRef& a, const PrimRef& b) { return std::memcmp(&a, &b, sizeof(PrimRef)) == 0; }
+
+TEST(ParallelBuild, RootReferencesAreTheSerialLoopsInOrder) {
+    const Scene scene = large_scene(11, true);
+    const PrimRefVector refs = root_refs(scene);
+    size_t k = 0;
+    PrimRef p;
+    for (uint32_t g = 0; g < scene.geometries.size(); ++g)
+        for (uint32_t i = 0; i < scene.geometries[g].num_prims; ++i)
+            if (make_prim_ref(scene, g, i, {0.0f, 1.0f}, p, true)) {
+                ASSERT_LT(k, refs.size());
+                ASSERT_TRUE(same_ref(refs[k++], p)) << "geometry " << g << " primitive " << i;
+            }
+    EXPECT_EQ(k, refs.size());
+}
+
+TEST(ParallelBuild, PartitionIsStableWithTheSerialFigures) {
+    const Scene scene = large_scene(12, true);
+    const PrimRefVector refs = root_refs(scene);
+    auto left = [](const PrimRef& p) { return (p.prim_id * 2654435761u >> 7) % 3 == 0; };  // scattered sides
+    for (size_t block : {size_t(7), size_t(4096), size_t(1) << 20}) {
+        PrimRefVector got = refs, scratch{CountingAllocator<PrimRef>(nullptr)};
+        SetInfo li, ri;
+        const size_t nl = parallel_partition_with_info(scene, got.data(), got.size(), left, scratch, li, ri, block);
+        PrimRefVector want = refs;
+        const size_t wl = size_t(std::stable_partition(want.begin(), want.end(), left) - want.begin());
+        ASSERT_EQ(nl, wl) << "block " << block;
+        for (size_t i = 0; i < want.size(); ++i) ASSERT_TRUE(same_ref(got[i], want[i])) << "block " << block << " ref " << i;
+        expect_same_info(li, compute_set_info(scene, want.data(), wl));
+        expect_same_info(ri, compute_set_info(scene, want.data() + wl, want.size() - wl));
+    }
+}
+
+TEST(ParallelBuild, ReboundCopyIsTheSerialCopy) {
+    const Scene scene = large_scene(13, true);  // partial lifetimes: some references are dead in the range
+    const PrimRefVector refs = root_refs(scene);
+    const TimeRange range(0.0f, 0.375f);
+    PrimRefVector want{CountingAllocator<PrimRef>(nullptr)};
+    const SetInfo wi = rebound_copy(scene, refs.data(), refs.size(), range, true, want, refs.size() + 1);  // serial path
+    ASSERT_LT(want.size(), refs.size());
+    ASSERT_GT(want.size(), 0u);
+    for (size_t block : {size_t(5), size_t(4096)}) {
+        PrimRefVector got{CountingAllocator<PrimRef>(nullptr)};
+        const SetInfo gi = rebound_copy(scene, refs.data(), refs.size(), range, true, got, block);
+        ASSERT_EQ(got.size(), want.size());
+        for (size_t i = 0; i < want.size(); ++i) ASSERT_TRUE(same_ref(got[i], want[i])) << "block " << block << " ref " << i;
+        expect_same_info(gi, wi);
+    }
+}
+
+template <int N>
+Bvh<N> build_with_threads(const Scene& scene, int threads) {
+    BuildConfig cfg;
+    cfg.width = N;
+    tbb::task_arena arena(threads);
+    return arena.execute([&] { return test::build_tree<N>(scene, cfg); });
+}
+
+template <int N>
+void same_tree_at_any_thread_count(uint32_t seed, bool curves) {
+    auto scene = std::make_shared<Scene>(large_scene(seed, curves));
+    const Bvh<N> one = build_with_threads<N>(*scene, 1);
+    ASSERT_GT(one.counts.temporal_nodes, 0u) << "the scene should make temporal splits";
+    for (int threads : {2, 4}) {
+        const Bvh<N> many = build_with_threads<N>(*scene, threads);
+        EXPECT_EQ(many.root.bits, one.root.bits) << threads << " threads";
+        ASSERT_EQ(many.memory.size(), one.memory.size()) << threads << " threads";
+        EXPECT_EQ(std::memcmp(many.memory.data(), one.memory.data(), one.memory.size() * sizeof(TreeLine)), 0) << threads << " threads";
+    }
+    auto brute = build_accel(scene, BuildConfig{BuildMethod::Brute});
+    const std::vector<Ray> rays = test::make_random_rays(*scene, seed + 100, 3000);
+    for (size_t i = 0; i < rays.size(); ++i) {
+        Hit a, b;
+        test::tree_intersect(*scene, one, rays[i], a);
+        brute->intersect(rays[i], b);
+        ASSERT_EQ(a.geom_id, b.geom_id) << "ray " << i;
+        ASSERT_EQ(a.prim_id, b.prim_id) << "ray " << i;
+        if (!a.valid()) continue;
+        ASSERT_EQ(a.t, b.t) << "ray " << i;
+        ASSERT_EQ(a.u, b.u) << "ray " << i;
+        ASSERT_EQ(a.v, b.v) << "ray " << i;
+    }
+}
+
+TEST(ParallelBuild, SameTreeAtOneTwoFourThreadsWidth8) { same_tree_at_any_thread_count<8>(21, false); }
+TEST(ParallelBuild, SameTreeAtOneTwoFourThreadsWidth4Curves) { same_tree_at_any_thread_count<4>(22, true); }
+
+}  // namespace
+}  // namespace stbvh
