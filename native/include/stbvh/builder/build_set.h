@@ -62,15 +62,21 @@ struct SetInfoAccumulator {
     SimdLBBox lb;
     SetInfo info;
     bool empty = true;
+    /// The geometry whose figures (segment duration, static triangles) were last merged: references come in runs of
+    /// one geometry, and merging its figures again changes nothing (min and and are idempotent).
+    uint32_t last_geom = 0xFFFFFFFFu;  // none yet
     SetInfoAccumulator() { lb.clear(); }
     void add(const Scene& scene, const PrimRef& p) {
         lb.extend(p);
         empty = false;
         info.centers.extend(p.center());
         info.segments += p.active_segments;
-        const MotionGeometry& g = scene.geometries[p.geom_id];
-        info.min_segment_size = std::min(info.min_segment_size, segment_duration(g));
-        info.static_triangles &= g.type == GeometryType::Triangles && g.steps == 1;
+        if (p.geom_id != last_geom) {
+            last_geom = p.geom_id;
+            const MotionGeometry& g = scene.geometries[p.geom_id];
+            info.min_segment_size = std::min(info.min_segment_size, segment_duration(g));
+            info.static_triangles &= g.type == GeometryType::Triangles && g.steps == 1;
+        }
         if (p.total_segments > info.max_segments) info.max_segments = p.total_segments, info.max_segments_geom = p.geom_id;
         info.static_bounds &= std::memcmp(&p.lbounds.bounds0, &p.lbounds.bounds1, sizeof(BBox3f)) == 0;
     }

@@ -4,7 +4,9 @@
 /// neighbours across memory and traversal is bound by node and leaf fetches. The build arrays are freed once
 /// copied, so the extra memory is one more copy of the tree for a moment.
 
+#include <tbb/blocked_range.h>
 #include <tbb/concurrent_vector.h>
+#include <tbb/parallel_for.h>
 
 #include <cstring>
 #include <vector>
@@ -63,19 +65,23 @@ class DepthFirstLayout {
         out.memory.assign((units_ * kTreeUnit + sizeof(TreeLine) - 1) / sizeof(TreeLine), TreeLine{});
         out.counts = counts_;
         unsigned char* base = out.memory.data()->bytes;
-        for (const Item& it : items_) {
-            const NodeRef r = it.build_ref;
-            void* to = base + it.unit * kTreeUnit;
-            const uint64_t blocks = (r.leaf_count() + 3) / 4;
-            switch (r.kind()) {
-                case NodeRef::Static: std::memcpy(to, &in_.static_nodes[r.index()], sizeof(StaticNode<N>)); break;
-                case NodeRef::Spatial: std::memcpy(to, &in_.spatial_nodes[r.index()], sizeof(SpatialNode<N>)); break;
-                case NodeRef::Temporal: std::memcpy(to, &in_.temporal_nodes[r.index()], sizeof(TemporalNode<N>)); break;
-                case NodeRef::Leaf: copy_run(in_.prims, r.leaf_first(), r.leaf_count(), to); break;
-                case NodeRef::LeafTriangles: copy_run(in_.triangle_blocks, r.leaf_first(), blocks, to); break;
-                default: copy_run(in_.two_step_blocks, r.leaf_first(), blocks, to); break;
+        // Every item has its own place: copied in parallel (each block of items touches its own part of memory).
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, items_.size(), 1024), [&](const tbb::blocked_range<size_t>& range) {
+            for (size_t k = range.begin(); k != range.end(); ++k) {
+                const Item& it = items_[k];
+                const NodeRef r = it.build_ref;
+                void* to = base + it.unit * kTreeUnit;
+                const uint64_t blocks = (r.leaf_count() + 3) / 4;
+                switch (r.kind()) {
+                    case NodeRef::Static: std::memcpy(to, &in_.static_nodes[r.index()], sizeof(StaticNode<N>)); break;
+                    case NodeRef::Spatial: std::memcpy(to, &in_.spatial_nodes[r.index()], sizeof(SpatialNode<N>)); break;
+                    case NodeRef::Temporal: std::memcpy(to, &in_.temporal_nodes[r.index()], sizeof(TemporalNode<N>)); break;
+                    case NodeRef::Leaf: copy_run(in_.prims, r.leaf_first(), r.leaf_count(), to); break;
+                    case NodeRef::LeafTriangles: copy_run(in_.triangle_blocks, r.leaf_first(), blocks, to); break;
+                    default: copy_run(in_.two_step_blocks, r.leaf_first(), blocks, to); break;
+                }
             }
-        }
+        });
         const size_t held = in_.bytes();
         in_ = BuildArrays<N>();
         return held;

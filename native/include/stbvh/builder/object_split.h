@@ -20,7 +20,7 @@ struct ObjectSplit {
     int bins = 0;
     BBox3f left_box, right_box;  ///< the halves' bounds at the centre time (the spatial split's overlap test)
     bool valid() const { return axis >= 0; }
-    int bin_of(const PrimRef& p) const {
+    STBVH_INLINE int bin_of(const PrimRef& p) const {
         const int b = int((p.center()[axis] - offset) * scale);
         return std::min(std::max(b, 0), bins - 1);
     }

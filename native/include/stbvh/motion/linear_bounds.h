@@ -11,7 +11,7 @@ namespace stbvh {
 
 /// Motion segments [first, last) of `geom` that overlap `range` with positive length.
 /// Static geometry has one segment. Returns an empty pair when the geometry is not alive in range.
-inline std::pair<uint32_t, uint32_t> active_segments(const MotionGeometry& geom, TimeRange range) {
+STBVH_INLINE std::pair<uint32_t, uint32_t> active_segments(const MotionGeometry& geom, TimeRange range) {
     const TimeRange r = intersect(range, geom.time_range);
     if (r.is_empty()) return {0, 0};
     if (geom.steps == 1) return {0, 1};
@@ -32,7 +32,7 @@ inline uint32_t active_segment_count(const MotionGeometry& geom, TimeRange range
 
 /// Widen both boxes by a few ulps of the largest magnitude on each axis: vertices interpolated to a ray
 /// time, and the interpolated line itself, are computed in float.
-inline LBBox3f round_outward(LBBox3f lb) {
+STBVH_INLINE LBBox3f round_outward(LBBox3f lb) {
     BBox3f& b0 = lb.bounds0;
     BBox3f& b1 = lb.bounds1;
     for (int a = 0; a < 3; ++a) {

@@ -109,7 +109,7 @@ struct MotionGeometry {
         return b;
     }
     /// Bounds of a primitive at fractional step s in [0, segments] (interpolated vertices).
-    BBox3f prim_bounds_at_local(uint32_t prim, float s) const {
+    STBVH_INLINE BBox3f prim_bounds_at_local(uint32_t prim, float s) const {
         if (steps == 1) return prim_bounds_at_step(prim, 0);
         const float maxi = float(segments() - 1);
         float i = std::floor(s);
