@@ -1,6 +1,7 @@
-// The builder's parallel paths (root references, stable parallel partition of large sets, the temporal split's
-// re-bounded copy) give what their serial forms give: the same order and figures for the pieces, and for a whole
-// build the same tree, byte for byte, at one, two and four threads; its hits equal brute force's bit for bit.
+// The builder's parallel paths give what their serial forms give: the root references and the temporal split's
+// re-bounded copy the serial loops' references in order; the in-place partition of large sets every reference on
+// its side, the serial figures and, at any thread count, the same order. A whole build makes the same tree, byte
+// for byte, at one, two and four threads, and its hits equal brute force's bit for bit.
 
 #include <gtest/gtest.h>
 #include <tbb/task_arena.h>
@@ -60,20 +61,41 @@ TEST(ParallelBuild, RootReferencesAreTheSerialLoopsInOrder) {
     EXPECT_EQ(k, refs.size());
 }
 
-TEST(ParallelBuild, PartitionIsStableWithTheSerialFigures) {
+/// References ordered by (geometry, primitive): the multiset a partition must keep.
+std::vector<std::pair<uint32_t, uint32_t>> ids(const PrimRef* refs, size_t n) {
+    std::vector<std::pair<uint32_t, uint32_t>> v;
+    for (size_t i = 0; i < n; ++i) v.emplace_back(refs[i].geom_id, refs[i].prim_id);
+    std::sort(v.begin(), v.end());
+    return v;
+}
+
+TEST(ParallelBuild, PartitionInPlaceKeepsEveryReferenceWithTheSerialFigures) {
     const Scene scene = large_scene(12, true);
     const PrimRefVector refs = root_refs(scene);
     auto left = [](const PrimRef& p) { return (p.prim_id * 2654435761u >> 7) % 3 == 0; };  // scattered sides
+    const size_t want_left = size_t(std::count_if(refs.begin(), refs.end(), left));
     for (size_t block : {size_t(7), size_t(4096), size_t(1) << 20}) {
-        PrimRefVector got = refs, scratch{CountingAllocator<PrimRef>(nullptr)};
+        PrimRefVector got = refs;
         SetInfo li, ri;
-        const size_t nl = parallel_partition_with_info(scene, got.data(), got.size(), left, scratch, li, ri, block);
-        PrimRefVector want = refs;
-        const size_t wl = size_t(std::stable_partition(want.begin(), want.end(), left) - want.begin());
-        ASSERT_EQ(nl, wl) << "block " << block;
-        for (size_t i = 0; i < want.size(); ++i) ASSERT_TRUE(same_ref(got[i], want[i])) << "block " << block << " ref " << i;
-        expect_same_info(li, compute_set_info(scene, want.data(), wl));
-        expect_same_info(ri, compute_set_info(scene, want.data() + wl, want.size() - wl));
+        const size_t nl = parallel_partition_with_info(scene, got.data(), got.size(), left, li, ri, block);
+        ASSERT_EQ(nl, want_left) << "block " << block;
+        for (size_t i = 0; i < got.size(); ++i) ASSERT_EQ(left(got[i]), i < nl) << "block " << block << " ref " << i;
+        EXPECT_EQ(ids(got.data(), got.size()), ids(refs.data(), refs.size())) << "block " << block;
+        for (const PrimRef& p : got) {  // references move whole
+            const auto q = std::find_if(refs.begin(), refs.end(), [&](const PrimRef& r) {
+                return r.geom_id == p.geom_id && r.prim_id == p.prim_id;
+            });
+            ASSERT_TRUE(q != refs.end() && same_ref(*q, p));
+            if (&p - got.data() > 500) break;  // a sample: the search is quadratic
+        }
+        expect_same_info(li, compute_set_info(scene, got.data(), nl));
+        expect_same_info(ri, compute_set_info(scene, got.data() + nl, got.size() - nl));
+        // The same order at one thread and at four.
+        PrimRefVector one = refs, four = refs;
+        SetInfo a, b;
+        tbb::task_arena(1).execute([&] { parallel_partition_with_info(scene, one.data(), one.size(), left, a, b, block); });
+        tbb::task_arena(4).execute([&] { parallel_partition_with_info(scene, four.data(), four.size(), left, a, b, block); });
+        for (size_t i = 0; i < refs.size(); ++i) ASSERT_TRUE(same_ref(one[i], four[i])) << "block " << block << " ref " << i;
     }
 }
 

@@ -145,7 +145,7 @@ class MbsahBuilder {
     }
 
     /// Sets smaller than this partition and take their sides' figures in one serial pass; larger ones in one
-    /// parallel stable pass (parallel_partition.h).
+    /// parallel in-place pass (parallel_partition.h).
     static constexpr size_t kSerialPartition = 8192;
 
     /// Split a child into two (either side may be empty after a temporal split).
@@ -165,9 +165,8 @@ class MbsahBuilder {
         auto left = [&](const PrimRef& p) { return os.bin_of(p) < os.pos; };
         if (object && set.size() < kSerialPartition) {
             mid = partition_with_info(scene_, begin, end, left, a.info, b.info);  // one pass: sides and figures
-        } else if (object) {  // parallel and stable, figures in the same pass
-            PrimRefVector scratch{CountingAllocator<PrimRef>(&counter_)};
-            mid = begin + parallel_partition_with_info(scene_, begin, set.size(), left, scratch, a.info, b.info);
+        } else if (object) {  // in parallel and in place, figures in the same pass
+            mid = begin + parallel_partition_with_info(scene_, begin, set.size(), left, a.info, b.info);
         } else {
             mid = begin + set.size() / 2;  // median split of the list (all centres coincide, or too many for a leaf)
         }
