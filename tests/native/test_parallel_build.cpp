@@ -34,13 +34,16 @@ PrimRefVector root_refs(const Scene& scene) {
     return refs;
 }
 
-void expect_same_info(const SetInfo& a, const SetInfo& b) {
+/// `any_max_geom`: the geometry with the most segments may be any of the tied ones (partitions accumulate the
+/// figures in their own visiting order, as partition_with_info does).
+void expect_same_info(const SetInfo& a, const SetInfo& b, const Scene* any_max_geom = nullptr) {
     EXPECT_EQ(std::memcmp(&a.lbounds, &b.lbounds, sizeof(LBBox3f)), 0);
     EXPECT_EQ(std::memcmp(&a.centers, &b.centers, sizeof(BBox3f)), 0);
     EXPECT_EQ(a.segments, b.segments);
     EXPECT_EQ(a.min_segment_size, b.min_segment_size);
     EXPECT_EQ(a.max_segments, b.max_segments);
-    EXPECT_EQ(a.max_segments_geom, b.max_segments_geom);
+    if (any_max_geom) EXPECT_EQ(std::max(any_max_geom->geometries[a.max_segments_geom].segments(), 1u), b.max_segments);
+    else EXPECT_EQ(a.max_segments_geom, b.max_segments_geom);
     EXPECT_EQ(a.static_bounds, b.static_bounds);
     EXPECT_EQ(a.static_triangles, b.static_triangles);
 }
@@ -88,8 +91,8 @@ TEST(ParallelBuild, PartitionInPlaceKeepsEveryReferenceWithTheSerialFigures) {
             ASSERT_TRUE(q != refs.end() && same_ref(*q, p));
             if (&p - got.data() > 500) break;  // a sample: the search is quadratic
         }
-        expect_same_info(li, compute_set_info(scene, got.data(), nl));
-        expect_same_info(ri, compute_set_info(scene, got.data() + nl, got.size() - nl));
+        expect_same_info(li, compute_set_info(scene, got.data(), nl), &scene);
+        expect_same_info(ri, compute_set_info(scene, got.data() + nl, got.size() - nl), &scene);
         // The same order at one thread and at four.
         PrimRefVector one = refs, four = refs;
         SetInfo a, b;
