@@ -6,7 +6,7 @@ export PYTHONPATH := $(CURDIR)/$(BUILD)/python:$(PYTHONPATH)
 
 DEBS := g++ cmake make libtbb-dev pybind11-dev libopenimageio-dev openimageio-tools libgtest-dev \
         libbenchmark-dev python3-dev python3-pip python3-numpy python3-pytest python3-matplotlib blender libembree-dev \
-        xvfb xauth imagemagick clang-14 libclang-rt-14-dev dpkg-dev
+        xvfb xauth imagemagick clang-14 libclang-rt-14-dev dpkg-dev libxxhash-dev
 
 .PHONY: deps pydeps build test test-native test-python test-blender demo bench quick addon-zip extension build-ext \
         test-clean-system clean \

@@ -24,7 +24,7 @@ namespace stbvh::render {
 namespace {
 
 /// Bumped whenever the copy's texels or file layout change: older entries of the disk cache are then not found.
-constexpr int kFormatVersion = 1;
+constexpr int kFormatVersion = 2;  // 2: keys and entry checks hashed with XXH3-128
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -17,7 +17,7 @@ struct Hash128 {
     std::string hex() const;
 };
 
-/// The hash of `n` bytes at `data` (four independent lanes of 64-bit multiply-rotate, several GB/s).
+/// The hash of `n` bytes at `data` (xxHash XXH3-128, tens of GB/s).
 Hash128 content_hash(const void* data, size_t n);
 
 /// The hash of the bytes of the file at `path`; false if it cannot be read. `size` receives its size.
