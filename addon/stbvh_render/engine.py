@@ -220,6 +220,7 @@ def _render_exported(engine, depsgraph, ex, stats):
         LAST["status"] = "cancelled"
         stats("Cancelled", summary)
         return
+    native.release_built(ex)  # the native scene holds its own copies: not twice while rendering
     st = dict(accel.stats)
     LAST["stats"]["accel"] = st
     bvh_info = "BVH %.2f MB, %s nodes (%s temporal), built in %.2fs" % (

@@ -98,6 +98,28 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, me
     return sc.build(method=method, width=width, threads=threads, progress=part(total - done[0]), **kw)
 
 
+#: What the native scene copies of a prototype (Scene.add_triangles / add_curves of its own scene).
+_PROTOTYPE_COPIED = ("positions", "normals", "uvs", "attributes", "radii")
+
+
+def release_built(ex):
+    """Drop the arrays of ``ex`` that the built native scene holds its own copies of, so that they are not held
+    twice while the image renders (issue 21): the prototypes' positions, corner normals, UVs, attributes and
+    radii, the baked geometries' positions, and the sampled tracks kept by instances for a world-space bake.
+    What the render still reads stays: the baked geometries' corner normals, UVs and attributes
+    (:func:`corner_normals`, :func:`corner_uvs`, :func:`corner_attributes`), triangles, materials and
+    instance matrices. Call after :func:`build_accel`, and only when ``ex`` is not built again."""
+    for p in ex.prototypes:
+        for key in _PROTOTYPE_COPIED:
+            if key in p:
+                p[key] = None
+    for g in ex.geometries:
+        if "instance" in g:
+            g.release_track()
+        elif "positions" in g:
+            g["positions"] = None
+
+
 def corner_uvs(ex):
     """The renderer's ``uvs`` argument: {geometry id: corner UVs} of meshes with a UV map."""
     return {gid: g["uvs"] for gid, g in enumerate(ex.geometries) if g.get("uvs") is not None}

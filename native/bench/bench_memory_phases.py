@@ -111,7 +111,16 @@ def array_bytes(ex):
         if tr is not None:
             walk("instance tracks (kept for bake)", tr)
     return out
+if os.environ.get("STBVH_MEM_TRACEMALLOC"):  # experiment: Python's and numpy's live allocations at the build
+    import tracemalloc
+    tracemalloc.start(1)
 def build_accel(*a, **k):
+    if os.environ.get("STBVH_MEM_TRACEMALLOC"):
+        snap = tracemalloc.take_snapshot()
+        total = sum(st.size for st in snap.statistics("filename"))
+        print("TRACEMALLOC total %%.1f MB" %% (total / 2**20))
+        for st in snap.statistics("lineno")[:25]:
+            print("TRACEMALLOC %%.1f MB %%s" %% (st.size / 2**20, st.traceback))
     for kind, mb in sorted(array_bytes(a[1]).items(), key=lambda kv: -kv[1]):
         print("EXARRAY %%.1f %%s" %% (mb, kind))
     mark("native scene + build")
@@ -180,6 +189,8 @@ def main():
         sys.exit("frame failed:\n%s\n%s" % (res.stdout[-3000:], res.stderr[-3000:]))
     marks, samples = eval(out["MEMMARKS"]), eval(out["MEMSAMPLES"])  # noqa: S307 - our own repr
     for ln in res.stdout.splitlines():
+        if ln.startswith("TRACEMALLOC"):
+            print(ln)
         if ln.startswith("EXARRAY"):
             print("exported arrays: %7s MB  %s" % tuple(ln.split(" ", 2)[1:]))
     print("%8s %9s %9s  %s" % ("t (s)", "RSS MB", "peak MB", "phase (peak = highest RSS until the next mark)"))

@@ -10,6 +10,7 @@ default value is used; a material is reported once per render. Kept apart from t
 :class:`MaterialTable` is the render's table of them, with the image table they share.
 """
 
+import hashlib
 import os
 import shutil
 import tempfile
@@ -200,7 +201,7 @@ class _Translator:
 
 class ImageTable:
     """The images a render reads, deduplicated, as the renderer's texture dicts. Packed images are
-    written to a temporary file once; generated images are read through ``image.pixels`` once and
+    written to a temporary file once (one file for packed images with the same bytes); generated images are read through ``image.pixels`` once and
     written with ``write_exr(path, pixels [H, W, 4] top-down)``. An image file that does not exist is
     :meth:`missing` (rendered magenta, as Cycles)."""
 
@@ -208,6 +209,7 @@ class ImageTable:
         self.textures = []
         self._index = {}
         self._files = {}
+        self._packed = {}  # (BLAKE2 digest of a packed image's bytes, file format) -> its temporary file
         self._missing = set()  # name_full of images whose file does not exist
         self._write_exr = write_exr
         self._tmp = None
@@ -221,6 +223,7 @@ class ImageTable:
             shutil.rmtree(removed, ignore_errors=True)
             self._tmp = None
             self._files = {k: v for k, v in self._files.items() if v is None or not v.startswith(removed)}
+            self._packed = {}
         return removed
 
     def _tmpdir(self):
@@ -235,9 +238,16 @@ class ImageTable:
         path = None
         safe = "".join(ch if ch.isalnum() else "_" for ch in image.name)
         if image.packed_file is not None:
-            path = os.path.join(self._tmpdir(), safe + _FILE_EXT.get(image.file_format, ".png"))
-            with open(path, "wb") as f:
-                f.write(bytes(image.packed_file.data))
+            data = bytes(image.packed_file.data)
+            # Packed copies of one file (a model imported several times) share one temporary file, so the
+            # renderer decodes and holds those texels once (issue 21: 15 packed images, 4 distinct, on the parade)
+            digest = (hashlib.blake2b(data, digest_size=16).digest(), image.file_format)
+            path = self._packed.get(digest)
+            if path is None:
+                path = self._packed[digest] = os.path.join(self._tmpdir(), safe + _FILE_EXT.get(image.file_format, ".png"))
+                with open(path, "wb") as f:
+                    f.write(data)
+            del data
         elif image.source == "FILE":
             import bpy
             path = bpy.path.abspath(image.filepath, library=image.library)

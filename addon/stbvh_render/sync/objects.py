@@ -121,7 +121,14 @@ class InstanceGeometry(dict):
         super().__init__(fields)
         self._track = track
 
+    def release_track(self):
+        """Forget the track (its sampled arrays): ``positions`` and ``normals`` can no longer be baked."""
+        self._track = None
+
     def __missing__(self, key):
+        if key in ("positions", "normals") and self._track is None:
+            raise KeyError("%s: the instance's world-space %s are not kept after the native build "
+                           "(native.release_built)" % (self.get("name"), key))
         if key == "positions":
             value = self._track.bake()
         elif key == "normals":

@@ -1,7 +1,7 @@
 // An image's finest level in memory for point lookups (Closest and Linear, every extension).
 #include "stbvh/render/texel_image.h"
 
-#include <OpenImageIO/imagebuf.h>
+#include <OpenImageIO/imageio.h>
 
 #include <algorithm>
 #include <cmath>
@@ -35,30 +35,34 @@ inline int wrap(int i, int n, TextureExtension e) {
 }  // namespace
 
 TexelImage TexelImage::read(const std::string& path, size_t max_bytes) {
+    // Straight from the file (ImageInput), not through an ImageBuf: that would be backed by the process's shared
+    // ImageCache, which keeps its own copy of an untiled image's pixels (one whole-image tile) beside these texels
+    // until the cache is invalidated (issue 21: tens of MB at the render's start on a textured scene).
     TexelImage im;
-    OIIO::ImageBuf buf(path);
-    if (!buf.init_spec(path, 0, 0)) {
-        (void)buf.geterror();
+    auto in = OIIO::ImageInput::open(path);
+    if (!in) {
+        (void)OIIO::geterror();
         return im;
     }
-    const OIIO::ImageSpec& spec = buf.spec();
+    const OIIO::ImageSpec spec = in->spec();
     const bool bytes = spec.format == OIIO::TypeDesc::UINT8;
-    const size_t n = size_t(spec.width) * size_t(spec.height) * size_t(spec.nchannels);
+    const size_t n = size_t(std::max(spec.width, 0)) * size_t(std::max(spec.height, 0)) * size_t(std::max(spec.nchannels, 0));
     if (spec.width < 1 || spec.height < 1 || spec.nchannels < 1 || spec.depth > 1 ||
         n * (bytes ? 1 : sizeof(float)) > max_bytes)
         return im;
     bool ok;
     if (bytes) {
         im.bytes_.resize(n);
-        ok = buf.get_pixels(buf.roi(), OIIO::TypeDesc::UINT8, im.bytes_.data());
+        ok = in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::UINT8, im.bytes_.data());
     } else {
         im.floats_.resize(n);
-        ok = buf.get_pixels(buf.roi(), OIIO::TypeDesc::FLOAT, im.floats_.data());
+        ok = in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, im.floats_.data());
     }
     if (!ok) {
-        (void)buf.geterror();
+        (void)in->geterror();
         return TexelImage();
     }
+    in->close();
     im.width_ = spec.width, im.height_ = spec.height, im.channels_ = spec.nchannels;
     return im;
 }
