@@ -215,12 +215,11 @@ def _render_exported(engine, depsgraph, ex, stats):
     memory_limit = native.memory_limit_bytes(int(getattr(s, "memory_limit", 50)))
     try:
         accel = native.build_accel(stbvh, ex, method=s.bvh_method, width=int(s.bvh_width), threads=int(s.threads),
-                                   progress=build_progress, memory_limit=memory_limit)
+                                   progress=build_progress, memory_limit=memory_limit, release=True)
     except stbvh.Cancelled:
         LAST["status"] = "cancelled"
         stats("Cancelled", summary)
         return
-    native.release_built(ex)  # the native scene holds its own copies: not twice while rendering
     st = dict(accel.stats)
     LAST["stats"]["accel"] = st
     bvh_info = "BVH %.2f MB, %s nodes (%s temporal), built in %.2fs" % (

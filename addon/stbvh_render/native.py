@@ -42,9 +42,20 @@ def memory_limit_bytes(percent):
     return int(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") * percent / 100)
 
 
-def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, memory_limit=None):
+def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, memory_limit=None, release=False):
     """The native scene of an ExportedScene, built; ``progress(fraction)`` returning False cancels
-    (raises ``stbvh.Cancelled``); ``memory_limit`` as Scene.build's (None = its default)."""
+    (raises ``stbvh.Cancelled``); ``memory_limit`` as Scene.build's (None = its default).
+
+    ``release`` (a final render, which does not build ``ex`` again): the arrays of ``ex`` that the native scene
+    holds its own copies of are dropped as soon as it has them, so they are not held twice (issue 21): the
+    sampled tracks kept by instances for a world-space bake (before the first build), each prototype's
+    positions, corner normals, UVs, attributes and radii, and the baked geometries' positions. What the
+    render still reads stays: the baked geometries' corner normals, UVs and attributes (:func:`corner_normals`,
+    :func:`corner_uvs`, :func:`corner_attributes`), triangles, materials and instance matrices."""
+    if release:
+        for g in ex.geometries:
+            if "instance" in g:
+                g.release_track()
     sc = stbvh.Scene()
     kw = {} if memory_limit is None else {"memory_limit": memory_limit}
     prototypes = [None] * len(ex.prototypes)  # each built once, on first use, shared by its instances
@@ -75,6 +86,8 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, me
                     ps.add_triangles(p["positions"], p["triangles"], materials=p["materials"],
                                      normals=p["normals"], uvs=p.get("uvs"), attributes=p.get("attributes"),
                                      visibility=p.get("visibility", stbvh.VISIBLE_ALL))
+                if release:
+                    _release_prototype(p)
                 prototypes[pid] = ps.build(method=method, width=width, threads=threads,
                                            progress=part(len(p["triangles"])), **kw)
                 done[0] += len(p["triangles"])
@@ -95,6 +108,8 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, me
         else:
             sc.add_triangles(g["positions"], g["triangles"], time_range=g["time_range"],
                              materials=g["materials"], visibility=g.get("visibility", stbvh.VISIBLE_ALL))
+        if release and inst is None:
+            g["positions"] = None
     return sc.build(method=method, width=width, threads=threads, progress=part(total - done[0]), **kw)
 
 
@@ -102,22 +117,11 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, me
 _PROTOTYPE_COPIED = ("positions", "normals", "uvs", "attributes", "radii")
 
 
-def release_built(ex):
-    """Drop the arrays of ``ex`` that the built native scene holds its own copies of, so that they are not held
-    twice while the image renders (issue 21): the prototypes' positions, corner normals, UVs, attributes and
-    radii, the baked geometries' positions, and the sampled tracks kept by instances for a world-space bake.
-    What the render still reads stays: the baked geometries' corner normals, UVs and attributes
-    (:func:`corner_normals`, :func:`corner_uvs`, :func:`corner_attributes`), triangles, materials and
-    instance matrices. Call after :func:`build_accel`, and only when ``ex`` is not built again."""
-    for p in ex.prototypes:
-        for key in _PROTOTYPE_COPIED:
-            if key in p:
-                p[key] = None
-    for g in ex.geometries:
-        if "instance" in g:
-            g.release_track()
-        elif "positions" in g:
-            g["positions"] = None
+def _release_prototype(p):
+    """Drop a prototype's arrays that its native scene copied (_PROTOTYPE_COPIED; build_accel's release)."""
+    for key in _PROTOTYPE_COPIED:
+        if key in p:
+            p[key] = None
 
 
 def corner_uvs(ex):

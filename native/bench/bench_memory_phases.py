@@ -118,9 +118,9 @@ def build_accel(*a, **k):
     if os.environ.get("STBVH_MEM_TRACEMALLOC"):
         snap = tracemalloc.take_snapshot()
         total = sum(st.size for st in snap.statistics("filename"))
-        print("TRACEMALLOC total %%.1f MB" %% (total / 2**20))
-        for st in snap.statistics("lineno")[:25]:
-            print("TRACEMALLOC %%.1f MB %%s" %% (st.size / 2**20, st.traceback))
+        print("TRACEMALLOC total %%.1f MB, peak so far %%.1f MB" %% (total / 2**20, tracemalloc.get_traced_memory()[1] / 2**20))
+        for stat in snap.statistics("lineno")[:25]:
+            print("TRACEMALLOC %%.1f MB %%s" %% (stat.size / 2**20, stat.traceback))
     for kind, mb in sorted(array_bytes(a[1]).items(), key=lambda kv: -kv[1]):
         print("EXARRAY %%.1f %%s" %% (mb, kind))
     mark("native scene + build")

@@ -128,7 +128,7 @@ class InstanceGeometry(dict):
     def __missing__(self, key):
         if key in ("positions", "normals") and self._track is None:
             raise KeyError("%s: the instance's world-space %s are not kept after the native build "
-                           "(native.release_built)" % (self.get("name"), key))
+                           "(native.build_accel's release)" % (self.get("name"), key))
         if key == "positions":
             value = self._track.bake()
         elif key == "normals":
