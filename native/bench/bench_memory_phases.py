@@ -1,11 +1,17 @@
-"""Peak memory of one STBVH frame in a fresh process, by phase: RSS over time (VmRSS of /proc/self/status,
-sampled every 5 ms by a child process) with the render's phases marked, so the peak can be placed.
+"""Peak memory of one frame in a fresh process, by phase: RSS over time (VmRSS of /proc/<pid>/status, sampled
+every 5 ms by a child process, which no long native call holding the GIL can stall) with the render's phases
+marked, so the peak can be placed (issue 21 item 6).
 
-    python3 native/bench/bench_memory_phases.py BLEND [--spp 16] [--bounces 8] [--frame 30] [--python PATH] [--module DIR]
+    python3 native/bench/bench_memory_phases.py BLEND [--spp 16] [--bounces 8] [--frame 30] [--engine STBVH]
+        [--trace FILE] [--module DIR] [--python PATH]
 
-BLEND is a .blend (e.g. one of bench_fresh_frames.py's parades: blend_scenes/make_parade.py). Printed: RSS at
-each phase change (the addon's update_stats phases, plus native build/render entry and exit), the peak of each
-phase, and the process peak (VmHWM). Diagnostics only, nothing asserted.
+BLEND is a .blend (e.g. a parade of blend_scenes/make_parade.py, as bench_fresh_frames.py builds). Printed: the
+exported scene's numpy arrays by kind at the build (MB, each array once), RSS at each phase change (the add-on's
+update_stats phases, plus entry and exit of the native build and of render_full), the peak within each phase,
+and the process peak (VmHWM). ``--engine CYCLES`` renders with Cycles instead (no phases marked); ``--trace``
+writes every sample; ``--module`` picks the folder holding the ``stbvh`` package (default: this checkout's
+build/python). ``STBVH_MEM_TRACEMALLOC=1`` also prints Python's live allocations at the build (tracemalloc, by
+line, and its peak so far). Diagnostics only, nothing asserted.
 """
 import argparse
 import os
@@ -61,18 +67,6 @@ def _stats(engine, phase, info=""):
         mark(phase)
     return orig_stats(engine, phase, info)
 E._stats = _stats
-if os.environ.get("STBVH_MEM_TRIM"):  # experiment: glibc's malloc_trim after the export and after the build
-    import ctypes
-    libc = ctypes.CDLL("libc.so.6")
-    orig_export = E.export_frame
-    def export_frame(*a, **k):
-        r = orig_export(*a, **k)
-        mark("exported")
-        libc = ctypes.CDLL(None)
-        print("PURGE", libc.mallctl(b"arena.4096.purge", None, None, None, ctypes.c_size_t(0)))
-        mark("trimmed")
-        return r
-    E.export_frame = export_frame
 orig_build = N.build_accel
 def array_bytes(ex):
     """MB of the exported scene's numpy arrays by kind (each array counted once), and of the tracks kept."""
