@@ -11,7 +11,6 @@ import traceback
 
 import numpy as np
 
-from . import allocator
 from . import compat
 from .errors import RenderError  # noqa: F401 - raised by the sync, caught here; tests use engine.RenderError
 from . import native
@@ -221,7 +220,6 @@ def _render_exported(engine, depsgraph, ex, stats):
         LAST["status"] = "cancelled"
         stats("Cancelled", summary)
         return
-    LAST["stats"]["allocator"] = allocator.return_freed_memory()  # the sync's and the build's freed pages
     st = dict(accel.stats)
     LAST["stats"]["accel"] = st
     bvh_info = "BVH %.2f MB, %s nodes (%s temporal), built in %.2fs" % (

@@ -2,7 +2,6 @@
 
 - Packed images with the same bytes (a model imported several times) are written to one temporary file and
   become one texture, so the renderer decodes and holds their texels once.
-- Freed pages go back to the system after the build (``allocator.return_freed_memory``).
 - ``native.build_accel(release=True)`` (the final render's build) drops each exported array once the native
   scene holds its copy: the instances' tracks, the prototypes' arrays and the baked positions; what the render
   still reads stays. Without ``release`` (the viewport, dumps) nothing is dropped.
@@ -72,9 +71,3 @@ def test_build_with_release_drops_what_the_native_scene_copied():
     assert floor["triangles"] is not None and wheel["instance"]["matrices"].shape == (3, 4, 4)
     for key in ("instances", "transform_samples", "prototypes"):
         assert dict(released.stats)[key] == dict(kept.stats)[key]
-
-
-def test_freed_memory_goes_back_to_the_system_through_blenders_allocator():
-    from stbvh_render import allocator
-    # Debian's Blender 3.4 runs on jemalloc, the bpy module on glibc's malloc: one of them is found and called
-    assert allocator.return_freed_memory() in ("jemalloc", "glibc")
