@@ -42,7 +42,7 @@ def memory_limit_bytes(percent):
     return int(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") * percent / 100)
 
 
-def build_requests(stbvh, ex, prototype_accels=None):
+def build_requests(stbvh, ex, prototype_accels=None, release=False):
     """The builds an exported scene needs, as a generator: it yields (native ``stbvh.Scene``, primitives) and
     is sent each one's built Accel (the first ``send`` is None); its return value is the top-level Accel.
 
@@ -50,7 +50,18 @@ def build_requests(stbvh, ex, prototype_accels=None):
     reused and filled in place: only the prototypes not built yet are requested, then the top level. A second
     run with the same list and new instance matrices requests only the top level of the two-level STBVH (the
     viewport's transform edits). :func:`build_accel` builds each request here; the viewport starts each one on
-    a native thread (``Scene.build_async``) and sends its result between redraws."""
+    a native thread (``Scene.build_async``) and sends its result between redraws.
+
+    ``release`` (a final render, which does not build ``ex`` again): the arrays of ``ex`` that the native scene
+    holds its own copies of are dropped as soon as it has them, so they are not held twice (issue 21): the
+    sampled tracks kept by instances for a world-space bake (before the first build), each prototype's
+    positions, corner normals, UVs, attributes and radii, and the baked geometries' positions. What the
+    render still reads stays: the baked geometries' corner normals, UVs and attributes (:func:`corner_normals`,
+    :func:`corner_uvs`, :func:`corner_attributes`), triangles, materials and instance matrices."""
+    if release:
+        for g in ex.geometries:
+            if "instance" in g:
+                g.release_track()
     prototypes = prototype_accels if prototype_accels is not None else [None] * len(ex.prototypes)
     if len(prototypes) != len(ex.prototypes):
         raise ValueError("prototype_accels has %d entries for %d prototypes" % (len(prototypes), len(ex.prototypes)))
@@ -73,7 +84,10 @@ def build_requests(stbvh, ex, prototype_accels=None):
                     ps.add_triangles(p["positions"], p["triangles"], materials=p["materials"],
                                      normals=p["normals"], uvs=p.get("uvs"), attributes=p.get("attributes"),
                                      visibility=p.get("visibility", stbvh.VISIBLE_ALL))
-                prototypes[pid] = yield ps, len(p["triangles"])
+                size = len(p["triangles"])
+                if release:
+                    _release_prototype(p)
+                prototypes[pid] = yield ps, size
             # A run of instances of this prototype with as many samples over the same range: one native call.
             run = [inst["matrices"]]
             while i < len(geoms) and "instance" in geoms[i] and geoms[i]["instance"]["prototype"] == pid \
@@ -91,21 +105,23 @@ def build_requests(stbvh, ex, prototype_accels=None):
         else:
             sc.add_triangles(g["positions"], g["triangles"], time_range=g["time_range"],
                              materials=g["materials"], visibility=g.get("visibility", stbvh.VISIBLE_ALL))
+        if release and inst is None:
+            g["positions"] = None
     return (yield sc, len(geoms))
 
 
 def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, memory_limit=None,
-                prototype_accels=None):
+                prototype_accels=None, release=False):
     """The native scene of an ExportedScene, built here (:func:`build_requests`, each request in turn);
     ``progress(fraction)`` returning False cancels (raises ``stbvh.Cancelled``); ``memory_limit`` as
-    Scene.build's (None = its default); ``prototype_accels`` as :func:`build_requests`'."""
+    Scene.build's (None = its default); ``prototype_accels`` and ``release`` as :func:`build_requests`'."""
     kw = {} if memory_limit is None else {"memory_limit": memory_limit}
     prototypes = prototype_accels if prototype_accels is not None else [None] * len(ex.prototypes)
     # Progress over all builds, weighted by primitives: the prototypes first, then the top level.
     total = max(1, sum(len(p["triangles"]) for p, a in zip(ex.prototypes, prototypes) if a is None)
                 + len(ex.geometries))
     done = 0
-    steps = build_requests(stbvh, ex, prototypes)
+    steps = build_requests(stbvh, ex, prototypes, release=release)
     accel = None
     try:
         while True:
@@ -118,6 +134,17 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, me
             done += size
     except StopIteration as stop:
         return stop.value
+
+
+#: What the native scene copies of a prototype (Scene.add_triangles / add_curves of its own scene).
+_PROTOTYPE_COPIED = ("positions", "normals", "uvs", "attributes", "radii")
+
+
+def _release_prototype(p):
+    """Drop a prototype's arrays that its native scene copied (_PROTOTYPE_COPIED; build_requests' release)."""
+    for key in _PROTOTYPE_COPIED:
+        if key in p:
+            p[key] = None
 
 
 def corner_uvs(ex):
