@@ -13,8 +13,8 @@ from bpy.props import (BoolProperty, EnumProperty, FloatProperty, IntProperty,
 STEPS_MODES = [
     ("DEFAULT", "Scene Default", "Use the scene's default motion steps"),
     ("FIXED", "Fixed", "A fixed number of equidistant motion steps over the shutter"),
-    ("AUTO", "Auto", "Sample densely, keep the fewest equidistant steps whose "
-                     "piecewise-linear path stays within the tolerance"),
+    ("AUTO", "Auto", "Sample a coarse probe of the dense samples, refined where needed; keep the fewest "
+                     "equidistant steps whose piecewise-linear path stays within the tolerance"),
 ]
 
 TOLERANCE_UNITS = [
@@ -130,12 +130,13 @@ class STBVHObjectSettings(bpy.types.PropertyGroup):
                        default=3, min=1, soft_max=257)
     auto_tolerance: FloatProperty(name="Tolerance",
                                   description="Largest allowed distance between the piecewise-linear "
-                                              "path and the true path at any dense sample",
+                                              "path and the true path at the sampled times (a probe of "
+                                              "the dense samples, refined up to all of them where needed)",
                                   default=0.01, min=1e-6, soft_max=10.0, precision=4)
     auto_tolerance_unit: EnumProperty(name="Unit", items=TOLERANCE_UNITS, default="WORLD")
     auto_max_steps: IntProperty(name="Dense Samples",
-                                description="Dense samples over the shutter that Auto checks against "
-                                            "(the upper bound of the chosen steps)",
+                                description="The finest grid over the shutter that Auto samples (it starts "
+                                            "from a coarse probe of it; the upper bound of the chosen steps)",
                                 default=49, min=2, soft_max=257)
     use_deform_blur: BoolProperty(name="Deformation Blur",
                                   description="Sample the mesh itself at every step (armatures, "
