@@ -21,6 +21,11 @@ from . import viewport_denoise
 
 #: Seconds a render pass may take before the render thread looks at its stop flag (the restart latency).
 PASS_SECONDS = 0.1
+#: Seconds one pump (one redraw) may wait for native steps that finish quickly: the prototype builds, the
+#: coarse passes.
+PUMP_SECONDS = 0.05
+#: Seconds between looks at a native step inside a pump.
+WAIT_SECONDS = 0.0005
 #: Cycles' start resolution divider (``RenderScheduler``'s ``default_start_resolution_divider_``, 8 x the
 #: pixel size; the pixel size is applied to the view already).
 START_DIVIDER = 8
@@ -130,15 +135,24 @@ class ViewportRender:
         if self.first_image_seconds is None:
             self.first_image_seconds = time.perf_counter() - self._t0
 
-    def pump(self):
+    def pump(self, budget=PUMP_SECONDS):
         """Advance the render (``view_draw`` calls this on every redraw): take a finished build's result and
-        start the next step, publish the newest image. True while work is left."""
+        start the next step, publish the newest image. A step that is not done yet is waited for up to
+        ``budget`` seconds of this call in all (a scene of hundreds of objects makes as many small prototype
+        builds, each done in a millisecond: one per redraw would take minutes), except the full-resolution
+        render, which refines on its own. True while work is left."""
         if self.finished:
             return False
+        deadline = time.perf_counter() + budget
         try:
-            while self._waiting is None or self._waiting.done:
-                self._publish()
-                self._waiting = next(self._steps)
+            while True:
+                if self._waiting is None or self._waiting.done:
+                    self._publish()
+                    self._waiting = next(self._steps)
+                elif self._waiting is self._full or time.perf_counter() >= deadline:
+                    break
+                else:
+                    time.sleep(WAIT_SECONDS)  # a native thread is working; no Python runs meanwhile
             self._publish()
         except StopIteration:
             self._end()
