@@ -43,14 +43,16 @@ def memory_limit_bytes(percent):
 
 
 def build_requests(stbvh, ex, prototype_accels=None, release=False):
-    """The builds an exported scene needs, as a generator: it yields (native ``stbvh.Scene``, primitives) and
-    is sent each one's built Accel (the first ``send`` is None); its return value is the top-level Accel.
+    """The builds an exported scene needs, as a generator of two batches: it yields a list of (native
+    ``stbvh.Scene``, primitives) and is sent the list of their built Accels, first for every prototype not
+    built yet (skipped when there is none), then for the top level (a list of one); its return value is the
+    top-level Accel.
 
     ``prototype_accels``: a list with one entry per ``ex.prototypes`` (None or the prototype's built Accel),
-    reused and filled in place: only the prototypes not built yet are requested, then the top level. A second
-    run with the same list and new instance matrices requests only the top level of the two-level STBVH (the
-    viewport's transform edits). :func:`build_accel` builds each request here; the viewport starts each one on
-    a native thread (``Scene.build_async``) and sends its result between redraws.
+    reused and filled in place: only the prototypes not built yet are requested. A second run with the same
+    list and new instance matrices requests only the top level of the two-level STBVH (the viewport's
+    transform edits). :func:`build_accel` builds each request here; the viewport builds each batch on a
+    native thread (``stbvh.build_batch_async``) and sends its result between redraws.
 
     ``release`` (a final render, which does not build ``ex`` again): the arrays of ``ex`` that the native scene
     holds its own copies of are dropped as soon as it has them, so they are not held twice (issue 21): the
@@ -58,15 +60,37 @@ def build_requests(stbvh, ex, prototype_accels=None, release=False):
     positions, corner normals, UVs, attributes and radii, and the baked geometries' positions. What the
     render still reads stays: the baked geometries' corner normals, UVs and attributes (:func:`corner_normals`,
     :func:`corner_uvs`, :func:`corner_attributes`), triangles, materials and instance matrices."""
+    prototypes = prototype_accels if prototype_accels is not None else [None] * len(ex.prototypes)
+    if len(prototypes) != len(ex.prototypes):
+        raise ValueError("prototype_accels has %d entries for %d prototypes" % (len(prototypes), len(ex.prototypes)))
     if release:
         for g in ex.geometries:
             if "instance" in g:
                 g.release_track()
-    prototypes = prototype_accels if prototype_accels is not None else [None] * len(ex.prototypes)
-    if len(prototypes) != len(ex.prototypes):
-        raise ValueError("prototype_accels has %d entries for %d prototypes" % (len(prototypes), len(ex.prototypes)))
-    sc = stbvh.Scene()
     geoms = ex.geometries
+    needed = []  # the prototypes not built yet, in the order of their first instance (each built once)
+    for g in geoms:
+        pid = g["instance"]["prototype"] if "instance" in g else None
+        if pid is not None and prototypes[pid] is None and pid not in needed:
+            needed.append(pid)
+    batch = []
+    for pid in needed:
+        p = ex.prototypes[pid]
+        ps = stbvh.Scene()
+        if p.get("type") == "curves":
+            ps.add_curves(p["positions"], p["triangles"], p["radii"], materials=p["materials"],
+                          visibility=p.get("visibility", stbvh.VISIBLE_ALL))
+        else:
+            ps.add_triangles(p["positions"], p["triangles"], materials=p["materials"],
+                             normals=p["normals"], uvs=p.get("uvs"), attributes=p.get("attributes"),
+                             visibility=p.get("visibility", stbvh.VISIBLE_ALL))
+        batch.append((ps, len(p["triangles"])))
+        if release:
+            _release_prototype(p)
+    if batch:
+        for pid, accel in zip(needed, (yield batch)):
+            prototypes[pid] = accel
+    sc = stbvh.Scene()
     i = 0
     while i < len(geoms):
         g = geoms[i]
@@ -74,20 +98,6 @@ def build_requests(stbvh, ex, prototype_accels=None, release=False):
         inst = g.get("instance")
         if inst is not None:
             pid = inst["prototype"]
-            if prototypes[pid] is None:  # each built once, on first use, shared by its instances
-                p = ex.prototypes[pid]
-                ps = stbvh.Scene()
-                if p.get("type") == "curves":
-                    ps.add_curves(p["positions"], p["triangles"], p["radii"], materials=p["materials"],
-                                  visibility=p.get("visibility", stbvh.VISIBLE_ALL))
-                else:
-                    ps.add_triangles(p["positions"], p["triangles"], materials=p["materials"],
-                                     normals=p["normals"], uvs=p.get("uvs"), attributes=p.get("attributes"),
-                                     visibility=p.get("visibility", stbvh.VISIBLE_ALL))
-                size = len(p["triangles"])
-                if release:
-                    _release_prototype(p)
-                prototypes[pid] = yield ps, size
             # A run of instances of this prototype with as many samples over the same range: one native call.
             run = [inst["matrices"]]
             while i < len(geoms) and "instance" in geoms[i] and geoms[i]["instance"]["prototype"] == pid \
@@ -107,7 +117,8 @@ def build_requests(stbvh, ex, prototype_accels=None, release=False):
                              materials=g["materials"], visibility=g.get("visibility", stbvh.VISIBLE_ALL))
         if release and inst is None:
             g["positions"] = None
-    return (yield sc, len(geoms))
+    (top,) = yield [(sc, len(geoms))]
+    return top
 
 
 def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, memory_limit=None,
@@ -122,16 +133,18 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, me
                 + len(ex.geometries))
     done = 0
     steps = build_requests(stbvh, ex, prototypes, release=release)
-    accel = None
+    accels = None
     try:
         while True:
-            scene, size = steps.send(accel)
-            part = None
-            if progress is not None:
-                def part(f, base=done, size=size):
-                    return progress(min(1.0, (base + float(f) * size) / total))
-            accel = scene.build(method=method, width=width, threads=threads, progress=part, **kw)
-            done += size
+            batch = steps.send(accels)
+            accels = []
+            for scene, size in batch:
+                part = None
+                if progress is not None:
+                    def part(f, base=done, size=size):
+                        return progress(min(1.0, (base + float(f) * size) / total))
+                accels.append(scene.build(method=method, width=width, threads=threads, progress=part, **kw))
+                done += size
     except StopIteration as stop:
         return stop.value
 

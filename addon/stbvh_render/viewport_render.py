@@ -21,8 +21,8 @@ from . import viewport_denoise
 
 #: Seconds a render pass may take before the render thread looks at its stop flag (the restart latency).
 PASS_SECONDS = 0.1
-#: Seconds one pump (one redraw) may wait for native steps that finish quickly: the prototype builds, the
-#: coarse passes.
+#: Seconds one pump (one redraw) may wait for a native build that finishes quickly (the top level after a
+#: transform edit).
 PUMP_SECONDS = 0.05
 #: Seconds between looks at a native step inside a pump.
 WAIT_SECONDS = 0.0005
@@ -58,7 +58,8 @@ class ViewportRender:
     ``accel`` reuses a native scene already built for the same exported scene (a camera change); None builds
     it, reusing the prototypes' BVHs in ``prototypes`` (a list filled in place, see ``native.build_requests``):
     after a transform edit only the top level is built. ``coarse``: the first passes at a lower resolution
-    (Cycles' start resolution divider, :func:`coarse_sizes`), one sample each, then the full one. ``denoise``
+    (Cycles' start resolution divider, :func:`coarse_sizes`), one sample each, then the full one, all on the
+    session's native thread. ``denoise``
     (None or {"start_sample", "prefilter"}): the image denoised with OIDN from the start sample on.
 
     :meth:`latest` returns the newest image (float32 [H, W, 4], rows bottom-up as ``gpu`` textures want them),
@@ -82,7 +83,6 @@ class ViewportRender:
         self.denoise_seconds = []   # each OIDN call
         self.samples = 0            # samples done at full resolution
         self.session = None         # the native render of the current step (stbvh RenderSession)
-        self._full = None           # the full-resolution session (the coarse ones come before it)
         self._waiting = None        # the native job or session the steps wait for
         self._steps = None
         self._t0 = None
@@ -140,7 +140,7 @@ class ViewportRender:
         start the next step, publish the newest image. A step that is not done yet is waited for up to
         ``budget`` seconds of this call in all (a scene of hundreds of objects makes as many small prototype
         builds, each done in a millisecond: one per redraw would take minutes), except the full-resolution
-        render, which refines on its own. True while work is left."""
+        render, which refines on its own (its coarse passes first). True while work is left."""
         if self.finished:
             return False
         deadline = time.perf_counter() + budget
@@ -149,7 +149,7 @@ class ViewportRender:
                 if self._waiting is None or self._waiting.done:
                     self._publish()
                     self._waiting = next(self._steps)
-                elif self._waiting is self._full or time.perf_counter() >= deadline:
+                elif self._waiting is self.session or time.perf_counter() >= deadline:
                     break
                 else:
                     time.sleep(WAIT_SECONDS)  # a native thread is working; no Python runs meanwhile
@@ -188,7 +188,7 @@ class ViewportRender:
         if image is None or version == self._shown:
             return
         self._shown = version
-        if s is self._full:
+        if fraction > 0.0 or s.samples > 0:  # the full image (the coarse passes come first, with fraction 0)
             self.samples = s.samples
             if self.denoise is not None and viewport_denoise.due(self, s):
                 clean = viewport_denoise.denoise(self, s, image)
@@ -205,13 +205,13 @@ class ViewportRender:
         if self.accel is None:
             t0 = time.perf_counter()
             requests = native.build_requests(stbvh, self.ex, self.prototypes)
-            accel = None
+            accels = None
             try:
-                while True:
-                    scene, _ = requests.send(accel)
-                    job = scene.build_async(method="stbvh", width=8)
+                while True:  # the prototypes not built yet (one native job for all), then the top level
+                    batch = requests.send(accels)
+                    job = stbvh.build_batch_async([scene for scene, _ in batch], method="stbvh", width=8)
                     yield job
-                    accel = job.result()
+                    accels = job.result()
             except StopIteration as built:
                 self.accel = built.value
             self.build_seconds = time.perf_counter() - t0
@@ -223,14 +223,11 @@ class ViewportRender:
         settings["pass_seconds"] = PASS_SECONDS
         inputs = dict(normals=native.corner_normals(self.ex), uvs=native.corner_uvs(self.ex),
                       attributes=native.corner_attributes(self.ex))
-        for w, h in coarse_sizes(camera["width"], camera["height"]) if self.coarse else ():
-            self.session = stbvh.rendering.render_start(
-                self.accel, dict(camera, width=w, height=h), materials, lights,
-                dict(settings, samples=1, aovs=False, denoising_features=False), **inputs)
-            yield self.session
         denoising = self.denoise is not None
-        self.session = self._full = stbvh.rendering.render_start(
-            self.accel, camera, materials, lights, dict(settings, aovs=False, denoising_features=denoising), **inputs)
+        coarse = coarse_sizes(camera["width"], camera["height"]) if self.coarse else ()
+        self.session = stbvh.rendering.render_start(
+            self.accel, camera, materials, lights, dict(settings, aovs=False, denoising_features=denoising),
+            coarse=coarse, **inputs)
         yield self.session
         if self.session.error is not None:
             self.error = "render: %s" % self.session.error

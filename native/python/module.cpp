@@ -336,11 +336,23 @@ py::object accel_object(std::unique_ptr<Accel> accel, const BuildConfig& c, cons
     return obj;
 }
 
-/// Scene.build_async's job as Python holds it: the native job and the accel's default thread count.
+/// Scene.build_async's and build_batch_async's job as Python holds it: the native job, the accels' default
+/// thread count, and whether result() is one Accel (Scene.build_async) or a list.
 struct PyBuildJob {
     std::unique_ptr<BuildJob> job;
     int threads = 0;
+    bool single = true;
 };
+
+/// Start the builds of `scenes` (each checked against the memory limit first) on a native thread.
+PyBuildJob start_builds(std::vector<std::shared_ptr<const Scene>> scenes, const std::string& method, int width,
+                        int threads, const py::kwargs& kw, bool single) {
+    py::dict settings = py::reinterpret_steal<py::dict>(PyDict_Copy(kw.ptr()));
+    const size_t memory_limit = read_memory_limit(settings.attr("pop")("memory_limit", py::none()));
+    const BuildConfig c = read_config(settings, method, width, threads);
+    for (const auto& scene : scenes) check_build_memory(*scene, c, memory_limit);
+    return PyBuildJob{std::make_unique<BuildJob>(std::move(scenes), c), threads, single};
+}
 
 /// Checked ray batch.
 struct RayBatch {
@@ -542,16 +554,26 @@ void bind_accel(py::module_& m) {
         .def(
             "build_async",
             [](PyScene& s, const std::string& method, int width, int threads, const py::kwargs& kw) {
-                py::dict settings = py::reinterpret_steal<py::dict>(PyDict_Copy(kw.ptr()));
-                const size_t memory_limit = read_memory_limit(settings.attr("pop")("memory_limit", py::none()));
-                const BuildConfig c = read_config(settings, method, width, threads);
-                std::shared_ptr<const Scene> scene = s.scene_;
-                check_build_memory(*scene, c, memory_limit);
-                return PyBuildJob{std::make_unique<BuildJob>(scene, c), threads};
+                return start_builds({s.scene_}, method, width, threads, kw, true);
             },
             py::arg("method") = "stbvh", py::arg("width") = 8, py::arg("threads") = 0,
             "Start build() on a native thread and return a BuildJob at once (same arguments but progress). No\n"
             "Python runs on that thread: poll job.done (e.g. from Blender's main thread) and take job.result().");
+
+    m.def(
+        "build_batch_async",
+        [](const std::vector<PyScene*>& scenes, const std::string& method, int width, int threads,
+           const py::kwargs& kw) {
+            std::vector<std::shared_ptr<const Scene>> shared;
+            for (const PyScene* s : scenes) {
+                if (s == nullptr) fail("scenes must be stbvh.Scene objects");
+                shared.push_back(s->scene_);
+            }
+            return start_builds(std::move(shared), method, width, threads, kw, false);
+        },
+        py::arg("scenes"), py::arg("method") = "stbvh", py::arg("width") = 8, py::arg("threads") = 0,
+        "Build a list of Scenes one after another on one native thread (Scene.build's arguments but progress);\n"
+        "returns a BuildJob at once whose result() is the list of Accels, in order.");
 
     py::class_<PyBuildJob>(m, "BuildJob", py::module_local(),
                            "A build running on a native thread (Scene.build_async); dropping it cancels the build.")
@@ -568,11 +590,11 @@ void bind_accel(py::module_& m) {
             "Stop the build and wait for its thread; result() then raises stbvh.Cancelled.")
         .def(
             "result",
-            [](PyBuildJob& j) {
-                std::unique_ptr<Accel> accel;
+            [](PyBuildJob& j) -> py::object {
+                std::vector<std::unique_ptr<Accel>> accels;
                 try {
                     py::gil_scoped_release release;
-                    accel = j.job->take();
+                    accels = j.job->take();
                 } catch (const std::invalid_argument& e) {
                     fail(e.what());
                 } catch (const BuildCancelled&) {
@@ -580,9 +602,14 @@ void bind_accel(py::module_& m) {
                 } catch (const std::bad_alloc&) {
                     raise_out_of_memory("Scene.build_async");
                 }
-                return accel_object(std::move(accel), j.job->config(), *j.job->scene(), j.threads);
+                py::list out;
+                for (size_t i = 0; i < accels.size(); ++i)
+                    out.append(accel_object(std::move(accels[i]), j.job->config(), *j.job->scenes()[i], j.threads));
+                if (j.single) return out[0];
+                return out;
             },
-            "Wait for the build (GIL released) and return its stbvh.Accel, once; raises as build() does.");
+            "Wait for the builds (GIL released) and return the stbvh.Accel (Scene.build_async) or the list of them\n"
+            "(build_batch_async), once; raises as build() does.");
 
     py::class_<AccelHandle>(m, "Accel", py::module_local(), py::dynamic_attr(), "A built acceleration structure; `stats` holds its figures.")
         .def(

@@ -7,6 +7,8 @@
 #include <chrono>
 #include <cmath>
 #include <string>
+#include <tuple>
+#include <utility>
 
 #include "bindings.h"
 #include "render_setup.h"
@@ -36,7 +38,8 @@ T get(const py::dict& d, const char* key) {
     }
 }
 
-render::Camera read_camera(const py::dict& cam, const FloatArray& tf) {
+/// The camera's parameters and transforms (checked: render::Camera(params, transforms) makes it).
+std::pair<render::CameraParams, std::vector<render::Affine>> read_camera(const py::dict& cam, const FloatArray& tf) {
     if (tf.ndim() != 3 || tf.shape(1) != 4 || tf.shape(2) != 4 || tf.shape(0) < 1)
         fail("camera transforms must have shape [steps, 4, 4]");
     render::CameraParams p;
@@ -71,7 +74,8 @@ render::Camera read_camera(const py::dict& cam, const FloatArray& tf) {
     for (size_t s = 0; s < steps.size(); ++s)
         for (int r = 0; r < 3; ++r)
             for (int c = 0; c < 4; ++c) steps[s].m[r][c] = d[s * 16 + r * 4 + c];
-    return render::Camera(p, steps);
+    render::Camera check(p, steps);  // throws std::invalid_argument on what it cannot use
+    return {p, steps};
 }
 
 render::MaterialTable read_materials(const FloatArray& base, const FloatArray& emission) {
@@ -337,7 +341,11 @@ RenderSetup setup_render(const py::object& accel_obj, const py::dict& cam, const
     }
     if (!handle->accel) fail("accel is empty");
     out.accel = handle->accel;
-    out.camera = read_camera(cam, FloatArray::ensure(transforms));
+    try {
+        std::tie(out.camera, out.camera_transforms) = read_camera(cam, FloatArray::ensure(transforms));
+    } catch (const std::invalid_argument& e) {
+        fail(e.what());
+    }
     out.materials = read_materials(FloatArray::ensure(base_color), FloatArray::ensure(emission));
     read_closures(closures, out.materials);
     out.lights = read_lights(FloatArray::ensure(light_rows));
@@ -407,27 +415,55 @@ RenderSetup setup_render(const py::object& accel_obj, const py::dict& cam, const
     return out;
 }
 
-std::unique_ptr<render::Renderer> RenderSetup::make_renderer() {
+namespace {
+
+/// The renderer of `setup`'s parts (copied or moved by the caller) with `camera`, `settings` and its images read.
+template <typename Parts>
+std::unique_ptr<render::Renderer> make_from(const RenderSetup& setup, Parts&& parts, const render::CameraParams& camera,
+                                            const render::RenderSettings& settings, double& texture_seconds) {
     const auto t0 = std::chrono::steady_clock::now();
-    copies_before = render::linear_texture_copy_times();
     render::TextureSet texture_set;
     try {
-        texture_set = render::TextureSet(std::move(textures), 256.0f, linear_mips, linear_mips);
+        texture_set = render::TextureSet(std::forward<Parts>(parts).textures, 256.0f, setup.linear_mips,
+                                         setup.linear_mips);
     } catch (const std::invalid_argument& e) {
         throw std::invalid_argument(std::string("materials ") + e.what());
     }
     std::shared_ptr<const render::EnvironmentMap> world;
-    if (environment) {
+    if (setup.environment) {
         try {
-            world = std::make_shared<render::EnvironmentMap>(*environment, environment_rotation.data(), Vec3f(1.0f));
+            world = std::make_shared<render::EnvironmentMap>(*setup.environment, setup.environment_rotation.data(),
+                                                             Vec3f(1.0f));
         } catch (const std::invalid_argument& e) {
             throw std::invalid_argument(std::string("lights: world ") + e.what());
         }
     }
     texture_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    return std::make_unique<render::Renderer>(accel, std::move(*camera), std::move(materials), std::move(lights),
-                                              settings, std::move(normals), std::move(texture_set), std::move(uvs),
-                                              world);
+    return std::make_unique<render::Renderer>(setup.accel, render::Camera(camera, setup.camera_transforms),
+                                              std::forward<Parts>(parts).materials, std::forward<Parts>(parts).lights,
+                                              settings, std::forward<Parts>(parts).normals, std::move(texture_set),
+                                              std::forward<Parts>(parts).uvs, world);
+}
+
+}  // namespace
+
+std::unique_ptr<render::Renderer> RenderSetup::make_renderer() {
+    copies_before = render::linear_texture_copy_times();
+    return make_from(*this, std::move(*this), camera, settings, texture_seconds);
+}
+
+std::unique_ptr<render::Renderer> RenderSetup::make_preview_renderer(int width, int height) const {
+    render::CameraParams small = camera;
+    small.width = width;
+    small.height = height;
+    render::RenderSettings one = settings;
+    one.samples = 1;
+    one.adaptive_threshold = 0.0f;
+    one.time_limit = 0.0;
+    one.aovs = false;
+    one.integrator.denoising_features = false;
+    double seconds = 0.0;
+    return make_from(*this, *this, small, one, seconds);
 }
 
 int samples_per_pass(const render::Renderer& r, double pass_seconds) {

@@ -22,7 +22,8 @@ namespace {
 /// One renderer, refined pass by pass on a native thread until it finishes or is stopped.
 class RenderSession {
    public:
-    explicit RenderSession(RenderSetup setup) : setup_(std::move(setup)) {
+    RenderSession(RenderSetup setup, std::vector<std::pair<int, int>> coarse)
+        : setup_(std::move(setup)), coarse_(std::move(coarse)) {
         thread_ = std::thread([this] { run(); });
     }
     ~RenderSession() { stop(); }
@@ -36,11 +37,12 @@ class RenderSession {
     }
     bool done() const { return done_.load(); }
 
-    /// (version, combined float32 [H, W, 4] rows top-down or None before the first pass, fraction done).
+    /// (version, combined float32 [h, w, 4] rows top-down or None before the first pass, fraction of the full
+    /// image's samples done); a coarse pass's image is smaller, with fraction 0.
     py::tuple latest() const {
         std::lock_guard<std::mutex> lock(mutex_);
         py::object image = py::none();
-        if (version_ > 0) image = to_array(images_.combined, setup_.height, setup_.width, 4);
+        if (version_ > 0) image = to_array(images_.combined, images_.height, images_.width, 4);
         return py::make_tuple(version_, image, fraction_);
     }
     /// The denoising guides of the latest image ({"albedo", "normal"} float32 [H, W, 3]), None without them.
@@ -48,8 +50,8 @@ class RenderSession {
         std::lock_guard<std::mutex> lock(mutex_);
         if (version_ == 0 || images_.denoising_albedo.empty()) return py::none();
         py::dict d;
-        d["albedo"] = to_array(images_.denoising_albedo, setup_.height, setup_.width, 3);
-        d["normal"] = to_array(images_.denoising_normal, setup_.height, setup_.width, 3);
+        d["albedo"] = to_array(images_.denoising_albedo, images_.height, images_.width, 3);
+        d["normal"] = to_array(images_.denoising_normal, images_.height, images_.width, 3);
         return d;
     }
     int samples() const {
@@ -63,18 +65,31 @@ class RenderSession {
     }
 
    private:
-    void run() {
-        try {
-            renderer_ = setup_.make_renderer();  // reads the images: here, off the caller's thread
-            render::Renderer& r = *renderer_;
-            while (!stop_ && !r.finished()) {
-                r.render_pass(samples_per_pass(r, setup_.pass_seconds), setup_.pass_seconds);
-                render::RenderImages img = r.resolve(setup_.settings.integrator.denoising_features);
-                std::lock_guard<std::mutex> lock(mutex_);
-                images_ = std::move(img);
-                ++version_;
+    /// Render `r` in passes until it finishes or stop(), publishing each pass; `full`: the final image (its
+    /// samples and fraction are reported), else a coarse pass.
+    void refine(render::Renderer& r, bool full) {
+        while (!stop_ && !r.finished()) {
+            r.render_pass(samples_per_pass(r, setup_.pass_seconds), setup_.pass_seconds);
+            render::RenderImages img = r.resolve(full && setup_.settings.integrator.denoising_features);
+            std::lock_guard<std::mutex> lock(mutex_);
+            images_ = std::move(img);
+            ++version_;
+            if (full) {
                 fraction_ = r.progress();
                 samples_ = r.samples_done();
+            }
+        }
+    }
+
+    void run() {
+        try {
+            for (const auto& [w, h] : coarse_) {  // one sample each, smallest first (Cycles' resolution divider)
+                if (stop_) break;
+                refine(*setup_.make_preview_renderer(w, h), false);
+            }
+            if (!stop_) {
+                renderer_ = setup_.make_renderer();  // reads the images: here, off the caller's thread
+                refine(*renderer_, true);
             }
         } catch (const std::bad_alloc&) {
             std::lock_guard<std::mutex> lock(mutex_);
@@ -87,6 +102,7 @@ class RenderSession {
     }
 
     RenderSetup setup_;
+    std::vector<std::pair<int, int>> coarse_;  ///< (width, height) of the coarse passes before the full image
     std::unique_ptr<render::Renderer> renderer_;
     std::atomic<bool> stop_{false}, done_{false};
     mutable std::mutex mutex_;
@@ -119,17 +135,24 @@ void bind_render_session(py::module_& m) {
            const py::object& emission, const py::object& lights, const py::dict& settings,
            const py::object& shutter_curve, const py::object& normals, const py::object& closures,
            const py::object& textures, const py::object& uvs, const py::object& environment,
-           const py::object& attributes) {
+           const py::object& attributes, const std::vector<std::pair<int, int>>& coarse) {
+            for (const auto& [w, h] : coarse)
+                if (w < 1 || h < 1 || w > 65536 || h > 65536)
+                    throw py::value_error("coarse sizes must be 1 to 65536 pixels a side, got " + std::to_string(w) +
+                                          " x " + std::to_string(h));
             return std::make_unique<RenderSession>(setup_render(accel, camera, transforms, base_color, emission, lights,
                                                                 settings, shutter_curve, normals, closures, textures,
-                                                                uvs, environment, attributes));
+                                                                uvs, environment, attributes),
+                                                   coarse);
         },
         py::arg("accel"), py::arg("camera"), py::arg("transforms"), py::arg("base_color"), py::arg("emission"),
         py::arg("lights"), py::arg("settings"), py::arg("shutter_curve") = py::none(), py::arg("normals") = py::none(),
         py::arg("closures") = py::none(), py::arg("textures") = py::none(), py::arg("uvs") = py::none(),
         py::arg("environment") = py::none(), py::arg("attributes") = py::none(),
+        py::arg("coarse") = std::vector<std::pair<int, int>>{},
         "render_native's arguments but progress: start the render on a native thread and return its RenderSession\n"
-        "(use stbvh.rendering.render_start, which checks its arguments).");
+        "(use stbvh.rendering.render_start, which checks its arguments). coarse: (width, height) of one-sample\n"
+        "passes rendered first (the viewport's start resolution divider).");
 }
 
 }  // namespace stbvh::python

@@ -22,7 +22,8 @@ namespace stbvh::python {
 /// never blocks Blender's main thread).
 struct RenderSetup {
     std::shared_ptr<const Accel> accel;
-    std::optional<render::Camera> camera;  ///< set by setup_render (Camera has no default)
+    render::CameraParams camera;  ///< width and height: the full image's
+    std::vector<render::Affine> camera_transforms;
     render::MaterialTable materials;
     std::vector<render::Light> lights;
     std::vector<render::CornerNormals> normals;
@@ -40,6 +41,9 @@ struct RenderSetup {
     /// Read the images and make the renderer (once: the parts are moved into it). Throws std::invalid_argument
     /// naming a bad image or setting, std::bad_alloc when out of memory.
     std::unique_ptr<render::Renderer> make_renderer();
+    /// A renderer of one sample at `width` x `height` without AOVs (the viewport's coarse first passes, Cycles'
+    /// start resolution divider); the parts are copied, so make_renderer() can follow. Throws as it does.
+    std::unique_ptr<render::Renderer> make_preview_renderer(int width, int height) const;
 };
 
 /// Convert render_native's arguments (checked by stbvh/rendering.py); ValueError or MemoryError (the

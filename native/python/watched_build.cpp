@@ -68,12 +68,15 @@ std::unique_ptr<Accel> build_watched(std::shared_ptr<const Scene> scene, BuildCo
     return done.get();  // rethrows BuildCancelled, std::invalid_argument, std::bad_alloc from the build
 }
 
-BuildJob::BuildJob(std::shared_ptr<const Scene> scene, BuildConfig config)
-    : scene_(std::move(scene)), config_(std::move(config)) {
+BuildJob::BuildJob(std::vector<std::shared_ptr<const Scene>> scenes, BuildConfig config)
+    : scenes_(std::move(scenes)), config_(std::move(config)) {
     config_.progress = &watch_;
+    expected_ = 0.0;
+    for (const auto& scene : scenes_) expected_ += expected_refs(*scene, config_);
+    expected_ = std::max(1.0, expected_);
     thread_ = std::thread([this] {
         try {
-            result_ = build_accel(scene_, config_);
+            for (const auto& scene : scenes_) results_.push_back(build_accel(scene, config_));
         } catch (...) {
             error_ = std::current_exception();
         }
@@ -83,20 +86,19 @@ BuildJob::BuildJob(std::shared_ptr<const Scene> scene, BuildConfig config)
 
 BuildJob::~BuildJob() { cancel(); }
 
-double BuildJob::fraction() const {
-    return std::min(0.99, double(watch_.prims_done.load()) / expected_refs(*scene_, config_));
-}
+double BuildJob::fraction() const { return std::min(0.99, double(watch_.prims_done.load()) / expected_); }
 
 void BuildJob::cancel() {
     watch_.cancel = true;
     if (thread_.joinable()) thread_.join();
 }
 
-std::unique_ptr<Accel> BuildJob::take() {
+std::vector<std::unique_ptr<Accel>> BuildJob::take() {
     if (thread_.joinable()) thread_.join();
     if (error_) std::rethrow_exception(std::exchange(error_, nullptr));
-    if (!result_) throw std::invalid_argument("the build's result was taken already");
-    return std::move(result_);
+    if (taken_) throw std::invalid_argument("the build's result was taken already");
+    taken_ = true;
+    return std::move(results_);
 }
 
 }  // namespace stbvh::python

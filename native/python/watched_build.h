@@ -8,6 +8,7 @@
 #include <exception>
 #include <memory>
 #include <thread>
+#include <vector>
 
 #include "stbvh/builder/build_config.h"
 #include "stbvh/builder/build_progress.h"
@@ -26,33 +27,36 @@ std::unique_ptr<Accel> build_watched(std::shared_ptr<const Scene> scene, BuildCo
 
 namespace stbvh::python {
 
-/// A build running on its own native thread, never touching Python: Scene.build_async's job. The
-/// caller polls `done()` (Blender's main thread, between redraws) and takes `take()` once done; `cancel()`
-/// stops it. The destructor cancels and joins, so a job dropped early never outlives what it builds.
+/// Builds running one after another on their own native thread, never touching Python: Scene.build_async's
+/// and build_batch_async's job. The caller polls `done()` (Blender's main thread, between redraws) and takes
+/// `take()` once done; `cancel()` stops it. The destructor cancels and joins, so a job dropped early never
+/// outlives what it builds.
 class BuildJob {
    public:
-    BuildJob(std::shared_ptr<const Scene> scene, BuildConfig config);
+    BuildJob(std::vector<std::shared_ptr<const Scene>> scenes, BuildConfig config);
     ~BuildJob();
     BuildJob(const BuildJob&) = delete;
     BuildJob& operator=(const BuildJob&) = delete;
-    /// Whether the build has ended (built, failed or cancelled).
+    /// Whether every build has ended (built, failed or cancelled).
     bool done() const { return done_.load(); }
     /// References placed in leaves over the expected total, in [0, 1).
     double fraction() const;
-    /// Ask the build to stop and wait for it (call without the GIL).
+    /// Ask the builds to stop and wait for them (call without the GIL).
     void cancel();
-    /// Wait for the end (call without the GIL) and return the result once; rethrows the build's exception
-    /// (BuildCancelled, std::invalid_argument, std::bad_alloc).
-    std::unique_ptr<Accel> take();
-    const std::shared_ptr<const Scene>& scene() const { return scene_; }
+    /// Wait for the end (call without the GIL) and return the results once, in the scenes' order; rethrows
+    /// the first build's exception (BuildCancelled, std::invalid_argument, std::bad_alloc).
+    std::vector<std::unique_ptr<Accel>> take();
+    const std::vector<std::shared_ptr<const Scene>>& scenes() const { return scenes_; }
     const BuildConfig& config() const { return config_; }
 
    private:
-    std::shared_ptr<const Scene> scene_;
+    std::vector<std::shared_ptr<const Scene>> scenes_;
     BuildConfig config_;
     BuildProgress watch_;
+    double expected_ = 1.0;
     std::atomic<bool> done_{false};
-    std::unique_ptr<Accel> result_;
+    std::vector<std::unique_ptr<Accel>> results_;
+    bool taken_ = false;
     std::exception_ptr error_;
     std::thread thread_;
 };

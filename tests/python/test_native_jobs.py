@@ -99,3 +99,29 @@ def test_render_start_refuses_bad_input_as_render_does():
         stbvh.rendering.render_start(accel, camera(), MATS, LIGHTS, dict(SETTINGS, samples=0))
     with pytest.raises(ValueError, match="accel"):
         stbvh.rendering.render_start("not an accel", camera(), MATS, LIGHTS, SETTINGS)
+
+
+def test_build_batch_async_builds_each_scene_as_build_does():
+    scenes = [small_scene(), _big_scene(n=2000, seed=3), small_scene()]
+    job = stbvh.build_batch_async(scenes, method="stbvh", width=8)
+    assert _wait(job)
+    accels = job.result()
+    assert len(accels) == 3
+    for scene, accel in zip(scenes, accels):
+        ref = scene.build(method="stbvh", width=8)
+        assert accel.stats["nodes"] == ref.stats["nodes"] and accel.stats["sah_cost"] == ref.stats["sah_cost"]
+    with pytest.raises(TypeError):
+        stbvh.build_batch_async([small_scene(), "not a scene"])
+
+
+def test_render_session_renders_the_coarse_passes_first():
+    accel = small_scene().build()
+    cam = camera()
+    ref = stbvh.render(accel, cam, MATS, LIGHTS, SETTINGS)
+    session = stbvh.rendering.render_start(accel, cam, MATS, LIGHTS, SETTINGS,
+                                           coarse=[(cam["width"] // 4, cam["height"] // 4)])
+    assert _wait(session)
+    version, image, fraction = session.latest()
+    assert version >= 2 and fraction == 1.0 and np.array_equal(image, ref)  # the coarse pass came before it
+    with pytest.raises(ValueError, match="coarse"):
+        stbvh.rendering.render_start(accel, cam, MATS, LIGHTS, SETTINGS, coarse=[(0, 4)])

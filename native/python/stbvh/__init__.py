@@ -48,9 +48,9 @@ _native, kernels = _kernels.load()
 _sys.modules[__name__ + "._native"] = _native
 
 from ._native import (VISIBLE_ALL, VISIBLE_CAMERA, VISIBLE_INDIRECT, VISIBLE_SHADOW,  # noqa: E402,F401
-                      Accel, Cancelled, Scene)
+                      Accel, Cancelled, Scene, build_batch_async)
 from .rendering import render, write_image  # noqa: E402,F401
 from . import denoise  # noqa: E402,F401  (OIDN itself loads on first use)
 
-__all__ = ["Scene", "Accel", "Cancelled", "render", "write_image", "denoise", "kernels", "VISIBLE_ALL", "VISIBLE_CAMERA",
+__all__ = ["Scene", "Accel", "Cancelled", "build_batch_async", "render", "write_image", "denoise", "kernels", "VISIBLE_ALL", "VISIBLE_CAMERA",
            "VISIBLE_SHADOW", "VISIBLE_INDIRECT"]

@@ -739,7 +739,7 @@ def render_full(accel, camera, materials, lights, settings, progress=None, norma
     return _native.render_native(progress=progress, **args)
 
 
-def render_start(accel, camera, materials, lights, settings, normals=None, uvs=None, attributes=None):
+def render_start(accel, camera, materials, lights, settings, normals=None, uvs=None, attributes=None, coarse=()):
     """Start a progressive render on a native thread and return its ``RenderSession`` at once.
 
     The arguments are :func:`render_full`'s (no progress: the caller polls). No Python runs on the render
@@ -747,9 +747,12 @@ def render_start(accel, camera, materials, lights, settings, normals=None, uvs=N
     ``session.latest()`` gives (version, combined float32 [H, W, 4] rows top-down or None, fraction done),
     ``session.features()`` the denoising guides {albedo, normal} when ``settings["denoising_features"]``,
     ``session.done``, ``session.samples``, ``session.error``; ``session.stop()`` stops and joins it (dropping
-    the session does too)."""
-    return _native.render_start(**_native_arguments(accel, camera, materials, lights, settings, normals, uvs,
-                                                    attributes))
+    the session does too). ``coarse``: (width, height) pairs of one-sample passes rendered first, on the same
+    thread (the viewport's start resolution divider); their images come out of ``latest()`` at their size,
+    with fraction 0."""
+    pairs = [(int(w), int(h)) for w, h in coarse]
+    return _native.render_start(coarse=pairs, **_native_arguments(accel, camera, materials, lights, settings, normals,
+                                                                  uvs, attributes))
 
 
 def render(accel, camera, materials, lights, settings, progress=None, normals=None, uvs=None, attributes=None):
