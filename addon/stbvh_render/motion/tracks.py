@@ -333,18 +333,23 @@ class Track:
         return (self.mesh.radii * scale).astype(np.float32)
 
     def bake(self):
-        """World-space positions float32 [steps, V, 3]."""
-        return np.stack([_apply(self.matrices[i], self._verts_at(i)).astype(np.float32)
-                         for i in range(len(self.matrices))])
+        """World-space positions float32 [steps, V, 3], each step written into the one array (no per-step
+        list held beside a stacked copy)."""
+        out = np.empty((len(self.matrices),) + self.mesh.verts.shape, np.float32)
+        for i in range(len(self.matrices)):
+            out[i] = _apply(self.matrices[i], self._verts_at(i))
+        return out
 
     def bake_normals(self):
         """World-space corner normals float32 [steps, T, 3, 3] (the steps of :meth:`bake`), or None
-        for a flat-shaded mesh."""
+        for a flat-shaded mesh; each step written into the one array."""
         if self.mesh.corner_normals is None:
             return None
-        return np.stack([_apply_normals(self.matrices[i], self.normals[i] if self.normals[i] is not None
-                                        else self.mesh.corner_normals)
-                         for i in range(len(self.matrices))])
+        out = np.empty((len(self.matrices),) + self.mesh.corner_normals.shape, np.float32)
+        for i in range(len(self.matrices)):
+            out[i] = _apply_normals(self.matrices[i], self.normals[i] if self.normals[i] is not None
+                                    else self.mesh.corner_normals)
+        return out
 
     def __repr__(self):
         return "Track(%r, plan=%r, steps=%s)" % (self.name, self.plan, self.chosen_steps)

@@ -199,6 +199,27 @@ class _Translator:
             self.warn(node, "input '%s' = %g: %s" % (sock.name, v, what))
 
 
+#: File signatures of the formats a packed image is written as (its first bytes -> the file's extension).
+_MAGIC = ((b"\xff\xd8\xff", ".jpg"), (b"\x89PNG\r\n\x1a\n", ".png"), (b"\x76\x2f\x31\x01", ".exr"),
+          (b"#?RADIANCE", ".hdr"), (b"#?RGBE", ".hdr"), (b"II*\x00", ".tif"), (b"MM\x00*", ".tif"), (b"BM", ".bmp"))
+
+
+def packed_extension(data, image):
+    """The extension of a packed image's temporary file, from its bytes' signature (WebP: RIFF....WEBP), else
+    from its file path, else from ``image.file_format`` (whose getter makes Blender decode the whole image
+    into its cache, held for the rest of the render: 16 MB for a 2048x2048 texture, 100 MB on the parade,
+    issue 21; so only for formats without a signature, e.g. Targa)."""
+    for magic, ext in _MAGIC:
+        if data.startswith(magic):
+            return ext
+    if data[:4] == b"RIFF" and data[8:12] == b"WEBP":
+        return ".webp"
+    ext = os.path.splitext(image.filepath)[1].lower()
+    if ext in set(_FILE_EXT.values()) | {".jpeg", ".tiff"}:
+        return ext
+    return _FILE_EXT.get(image.file_format, ".png")
+
+
 class ImageTable:
     """The images a render reads, deduplicated, as the renderer's texture dicts. Packed images are
     written to a temporary file once (one file for packed images with the same bytes); generated images are read through ``image.pixels`` once and
@@ -241,10 +262,11 @@ class ImageTable:
             data = bytes(image.packed_file.data)
             # Packed copies of one file (a model imported several times) share one temporary file, so the
             # renderer decodes and holds those texels once (issue 21: 15 packed images, 4 distinct, on the parade)
-            digest = (hashlib.blake2b(data, digest_size=16).digest(), image.file_format)
+            ext = packed_extension(data, image)
+            digest = (hashlib.blake2b(data, digest_size=16).digest(), ext)
             path = self._packed.get(digest)
             if path is None:
-                path = self._packed[digest] = os.path.join(self._tmpdir(), safe + _FILE_EXT.get(image.file_format, ".png"))
+                path = self._packed[digest] = os.path.join(self._tmpdir(), safe + ext)
                 with open(path, "wb") as f:
                     f.write(data)
             del data

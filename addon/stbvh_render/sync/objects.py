@@ -76,6 +76,19 @@ def prototype_key(tr, content_key):
             tuple(id(v) for v in tr.split.verts))
 
 
+def stacked_steps(arrays):
+    """float32 [S, ...] of S per-step arrays of one shape: for one float32 array a view of it (no copy: a
+    rigid prototype's positions and corner normals are its mesh's own), else one new array each step is
+    written into (no stacked copy beside a float32 copy)."""
+    first = arrays[0]
+    if len(arrays) == 1 and first.dtype == np.float32 and first.flags.c_contiguous:
+        return first[None]
+    out = np.empty((len(arrays),) + first.shape, np.float32)
+    for i, a in enumerate(arrays):
+        out[i] = a
+    return out
+
+
 def prototype(tr, mats, uvs=None, attributes=None):
     """The object-space prototype of a track: positions float32 [S, V, 3] (S = 1 for rigid meshes and
     curves, the vertex steps of a deforming mesh), corner normals [S, T, 3, 3] or None, corner UVs [T, 3, 2]
@@ -84,11 +97,12 @@ def prototype(tr, mats, uvs=None, attributes=None):
     mesh = tr.mesh
     steps = tr.split.verts if tr.split is not None else [None]
     normals = tr.split.normals if tr.split is not None else [None]
-    positions = np.stack([mesh.verts if v is None else v for v in steps]).astype(np.float32)
+    positions = stacked_steps([mesh.verts if v is None else v for v in steps])
     corner = None
     if mesh.corner_normals is not None:
-        corner = np.stack([mesh.corner_normals if n is None else n for n in normals]).astype(np.float32)
-        np.nan_to_num(corner, copy=False, nan=0.0, posinf=0.0, neginf=0.0)  # 0 = geometric normal
+        corner = stacked_steps([mesh.corner_normals if n is None else n for n in normals])
+        if not np.isfinite(corner).all():  # 0 = geometric normal; a copy where corner views the mesh's
+            corner = np.nan_to_num(corner, copy=corner.base is not None, nan=0.0, posinf=0.0, neginf=0.0)
     return {"name": tr.name, "positions": positions, "triangles": mesh.triangles, "normals": corner,
             "uvs": uvs, "attributes": attributes, "materials": mats.triangle_materials(mesh), "visibility": tr.visibility,
             "type": mesh.kind, "radii": mesh.radii}  # curves: object-space radii
@@ -108,7 +122,7 @@ def mesh_key(mesh, mats):
     for a in [mesh.verts, mesh.triangles, mesh.corner_normals, mesh.radii, mats.triangle_materials(mesh)] + per_corner:
         a = np.zeros(0) if a is None else np.ascontiguousarray(a)
         h.update(repr((a.dtype.str, a.shape)).encode())
-        h.update(a.tobytes())
+        h.update(a)  # the array's own buffer (tobytes would copy it)
     return h.digest()
 
 
