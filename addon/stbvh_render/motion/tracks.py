@@ -325,6 +325,22 @@ class Track:
             self.times = np.array([0.5])
         self.chosen_steps = len(self.matrices)
 
+    def share_steps(self, pairs):
+        """Hold the views in ``pairs`` [(step array, equal view)] instead of those very step arrays (its
+        deforming prototype's: the sync writes a mesh's vertex steps and normals into one array and points
+        the tracks at it, so they are not held twice). Values are unchanged, so :meth:`bake` is too."""
+        swap = {id(a): (a, v) for a, v in pairs}
+
+        def swapped(items):
+            out = []
+            for x in items:
+                hit = swap.get(id(x)) if x is not None else None
+                out.append(hit[1] if hit is not None and hit[0] is x else x)
+            return out
+        self.verts, self.normals = swapped(self.verts), swapped(self.normals)
+        if self.split is not None:
+            self.split.verts, self.split.normals = swapped(self.split.verts), swapped(self.split.normals)
+
     def world_radii(self):
         """Curve radii in world units: object-space radii times the centre matrix's mean scale."""
         if self.mesh.radii is None:

@@ -153,11 +153,29 @@ class InstanceGeometry(dict):
         return value
 
 
-def sync_track(ex, tr, mats, report, key, shared, prototype_of, instance_rigid=True):
+def step_views(tr, proto):
+    """[(step array, view)]: a deforming track's vertex steps and corner normals (``tr.split``) paired with the
+    equal steps of its prototype ``proto`` (:func:`prototype`), for :meth:`Track.share_steps`: float32 steps
+    only, and normals only where the prototype kept them as they are (no non-finite values zeroed)."""
+    pairs = [(v, proto["positions"][i]) for i, v in enumerate(tr.split.verts)
+             if v is not None and v.dtype == np.float32]  # float32 steps: the prototype's are equal
+    corner = proto["normals"]
+    if corner is not None:
+        for i, n in enumerate(tr.split.normals):
+            if n is not None and n.dtype == np.float32 and np.array_equal(n, corner[i]):
+                pairs.append((n, corner[i]))
+    return pairs
+
+
+def sync_track(ex, tr, mats, report, key, shared, prototype_of, instance_rigid=True, shared_steps=None):
     """Append ONE sampled track (one object instance) to ``ex``: an instance of the prototype of ``key``
     (made on first use; ``prototype_of`` maps keys to indices in ``ex.prototypes``) when its motion or
     ``shared`` (other tracks use the same key) asks for one, else its geometry baked in world space.
-    Empty and non-finite meshes are reported and skipped."""
+    Empty and non-finite meshes are reported and skipped.
+
+    ``shared_steps`` ({key: [step_views pairs, tracks left]}, given by :func:`sync_tracks` with the number of
+    tracks of each key): a deforming instance then holds views of its prototype's steps instead of its own
+    step arrays (:meth:`Track.share_steps`), so those are freed once the key's last track is synced."""
     mesh = tr.mesh
     if len(mesh.triangles) == 0:
         report("INFO", "%s: no %s, skipped" % (
@@ -178,6 +196,14 @@ def sync_track(ex, tr, mats, report, key, shared, prototype_of, instance_rigid=T
         if pid is None:
             pid = prototype_of[key] = len(ex.prototypes)
             ex.prototypes.append(prototype(tr, mats, *textured_corners(tr, mats, attr_keys, report)))
+            if shared_steps is not None and tr.split is not None and key in shared_steps:
+                shared_steps[key][0] = step_views(tr, ex.prototypes[pid])
+        if shared_steps is not None and tr.split is not None and key in shared_steps:
+            entry = shared_steps[key]
+            tr.share_steps(entry[0])
+            entry[1] -= 1
+            if entry[1] <= 0:  # the key's last track: the step arrays are no longer held here
+                del shared_steps[key]
         vertex_steps = ex.prototypes[pid]["positions"].shape[0]
         ex.geometries.append(InstanceGeometry(tr, {
             "name": tr.name, "type": mesh.kind, "radii": mesh.radii, "triangles": mesh.triangles,
@@ -231,9 +257,12 @@ def sync_tracks(ex, tracks, mats, report, instance_rigid=True, instance_all=Fals
     users = {}
     for tr in tracks:
         users[keys[id(tr)]] = users.get(keys[id(tr)], 0) + 1
+    # deforming prototypes' keys -> [step views, tracks left]: their tracks hold the prototype's steps
+    shared_steps = {keys[id(tr)]: [[], users[keys[id(tr)]]] for tr in tracks if tr.split is not None}
     for tr in tracks:
         key = keys[id(tr)]
-        sync_track(ex, tr, mats, report, key, instance_all or users[key] > 1, prototype_of, instance_rigid)
+        sync_track(ex, tr, mats, report, key, instance_all or users[key] > 1, prototype_of, instance_rigid,
+                   shared_steps)
     # Instances after the baked geometries, grouped by prototype and sample count (batched native calls);
     # geometry ids follow this order (corner_normals, corner_uvs).
     instances = sorted((g for g in ex.geometries if "instance" in g),
