@@ -45,6 +45,43 @@ def test_packed_copies_of_one_image_share_one_file_and_one_texture():
         table.cleanup()
 
 
+@pytest.mark.parametrize("fmt, ext", [("PNG", ".png"), ("JPEG", ".jpg"), ("OPEN_EXR", ".exr")])
+def test_a_packed_image_is_written_without_blender_decoding_it(fmt, ext):
+    """The temporary file's type comes from the packed bytes: ``image.file_format`` would make Blender decode
+    the whole image into its cache for the rest of the render (16 MB for a 2048x2048 texture)."""
+    from stbvh_render.sync import material
+    lib.fresh_scene()
+    src = checker_image("mr_fmt", n=8)
+    src.file_format = fmt
+    src.filepath_raw = os.path.splitext(src.filepath_raw)[0] + ext
+    src.save()
+    img = bpy.data.images.load(src.filepath_raw, check_existing=False)
+    img.pack()
+    img.filepath_raw = ""  # as the glTF importer leaves embedded images: no name to go by
+    assert img.packed_file is not None and not img.has_data  # nothing decoded yet
+    table = material.ImageTable()
+    try:
+        table.add(_node(img), lambda what: pytest.fail(what))
+        path = table.textures[0]["path"]
+        assert path.endswith(ext) and os.path.isfile(path)
+        with open(path, "rb") as f:
+            assert f.read() == bytes(img.packed_file.data)
+        assert not img.has_data  # the sync did not make Blender decode it
+    finally:
+        table.cleanup()
+
+
+def test_packed_extension_reads_the_signature_then_the_path():
+    from stbvh_render.sync import material
+    none = SimpleNamespace(filepath="", file_format="TARGA")
+    assert material.packed_extension(b"\xff\xd8\xff\xe0rest", none) == ".jpg"
+    assert material.packed_extension(b"\x89PNG\r\n\x1a\nrest", none) == ".png"
+    assert material.packed_extension(b"RIFF\0\0\0\0WEBPVP8 ", none) == ".webp"
+    assert material.packed_extension(b"#?RADIANCE\n", none) == ".hdr"
+    assert material.packed_extension(b"\0\0\2\0", SimpleNamespace(filepath="//t/a.TGA", file_format="PNG")) == ".tga"
+    assert material.packed_extension(b"\0\0\2\0", none) == ".tga"  # no signature, no path: file_format
+
+
 @needs_renderer
 def test_build_with_release_drops_what_the_native_scene_copied():
     from stbvh_render import native
