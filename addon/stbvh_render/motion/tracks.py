@@ -325,6 +325,22 @@ class Track:
             self.times = np.array([0.5])
         self.chosen_steps = len(self.matrices)
 
+    def share_steps(self, pairs):
+        """Hold the views in ``pairs`` [(step array, equal view)] instead of those very step arrays (its
+        deforming prototype's: the sync writes a mesh's vertex steps and normals into one array and points
+        the tracks at it, so they are not held twice). Values are unchanged, so :meth:`bake` is too."""
+        swap = {id(a): (a, v) for a, v in pairs}
+
+        def swapped(items):
+            out = []
+            for x in items:
+                hit = swap.get(id(x)) if x is not None else None
+                out.append(hit[1] if hit is not None and hit[0] is x else x)
+            return out
+        self.verts, self.normals = swapped(self.verts), swapped(self.normals)
+        if self.split is not None:
+            self.split.verts, self.split.normals = swapped(self.split.verts), swapped(self.split.normals)
+
     def world_radii(self):
         """Curve radii in world units: object-space radii times the centre matrix's mean scale."""
         if self.mesh.radii is None:
@@ -333,18 +349,23 @@ class Track:
         return (self.mesh.radii * scale).astype(np.float32)
 
     def bake(self):
-        """World-space positions float32 [steps, V, 3]."""
-        return np.stack([_apply(self.matrices[i], self._verts_at(i)).astype(np.float32)
-                         for i in range(len(self.matrices))])
+        """World-space positions float32 [steps, V, 3], each step written into the one array (no per-step
+        list held beside a stacked copy)."""
+        out = np.empty((len(self.matrices),) + self.mesh.verts.shape, np.float32)
+        for i in range(len(self.matrices)):
+            out[i] = _apply(self.matrices[i], self._verts_at(i))
+        return out
 
     def bake_normals(self):
         """World-space corner normals float32 [steps, T, 3, 3] (the steps of :meth:`bake`), or None
-        for a flat-shaded mesh."""
+        for a flat-shaded mesh; each step written into the one array."""
         if self.mesh.corner_normals is None:
             return None
-        return np.stack([_apply_normals(self.matrices[i], self.normals[i] if self.normals[i] is not None
-                                        else self.mesh.corner_normals)
-                         for i in range(len(self.matrices))])
+        out = np.empty((len(self.matrices),) + self.mesh.corner_normals.shape, np.float32)
+        for i in range(len(self.matrices)):
+            out[i] = _apply_normals(self.matrices[i], self.normals[i] if self.normals[i] is not None
+                                    else self.mesh.corner_normals)
+        return out
 
     def __repr__(self):
         return "Track(%r, plan=%r, steps=%s)" % (self.name, self.plan, self.chosen_steps)
