@@ -29,12 +29,16 @@ def runs(tmp_path_factory):
 
 
 def test_timings(runs):
-    print("\n%-12s %12s %12s %12s %10s" % ("", "first image", "transform", "material", "RSS MB"))
+    print("\n%-12s %12s %14s %12s %12s %12s" % ("", "first image", "viewport spp/s", "transform", "material",
+                                                "idle RSS MB"))
     for tag, r in runs.items():
         ev = r["events"]
         cell = lambda k: "%.2f s" % ev[k]["seconds"] if k in ev else "-"  # noqa: E731
-        print("%-12s %12s %12s %12s %10.0f" % (tag, cell("first_image"), cell("transform"), cell("material"),
-                                               r.get("rss_rendered_mb") or 0))
+        rate = "-"
+        if "settled" in ev and "first_image" in ev and ev["settled"]["seconds"] > ev["first_image"]["seconds"]:
+            rate = "%.1f" % (r["view_samples"] / (ev["settled"]["seconds"] - ev["first_image"]["seconds"]))
+        print("%-12s %12s %14s %12s %12s %12.0f" % (tag, cell("first_image"), rate, cell("transform"),
+                                                    cell("material"), r.get("rss_rendered_mb") or 0))
     for tag, r in runs.items():
         assert not r["errors"], (tag, r["errors"])
         assert not r["pending"], (tag, r["pending"])

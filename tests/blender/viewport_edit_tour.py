@@ -9,7 +9,9 @@ ENGINE STBVH or CYCLES, as an artist sees it: a watcher thread grabs probe patch
 
 - ``first_image``: seconds from switching to Rendered until the world's blue shows at a background probe;
 - ``transform``: from moving one copy onto a background probe until the probe is no longer blue;
-- ``material``: from turning the floor's material green until a floor probe is green.
+- ``material``: from turning the floor's material green until a floor probe is green;
+- ``settled``: from the first image until a floor probe stops changing (:data:`SETTLE_GRABS` grabs alike), the
+  engine's Viewport Samples (:data:`VIEW_SAMPLES`, both engines) done: samples per second in the viewport.
 
 ``slow`` (STBVH only) sets ``viewport.FAST_EDITS = False``: every edit syncs the whole scene (the "before").
 Also records STBVH's own counts (full exports, edits, build seconds of the thread after each edit), the RSS
@@ -41,6 +43,11 @@ import shared_scenes  # noqa: E402
 MODELS = ("CesiumMan.glb", "CesiumMilkTruck.glb", "RobotExpressive.glb")
 COPIES = 12
 PROBE = 6  # half size of the probe patch in pixels
+#: Viewport samples of both engines (the ``settled`` event times them).
+VIEW_SAMPLES = 64
+RESULT["view_samples"] = VIEW_SAMPLES
+#: Consecutive probe grabs alike that say the viewport has stopped refining.
+SETTLE_GRABS = 4
 #: Probes as fractions of the region: the background (sky above the grid) and the floor in front.
 SKY, FLOOR = (0.5, 0.9), (0.5, 0.12)
 
@@ -131,11 +138,12 @@ def build_scene():
     sc.view_settings.view_transform = "Standard"  # the probes compare display colours
     sc.render.engine = ENGINE if ENGINE != "CYCLES" else "CYCLES"
     if ENGINE == "STBVH":
-        sc.stbvh.viewport_samples = 1024
+        sc.stbvh.viewport_samples = VIEW_SAMPLES
         from stbvh_render import viewport
         viewport.FAST_EDITS = not SLOW
     else:
         sc.cycles.device = "CPU"
+        sc.cycles.preview_samples = VIEW_SAMPLES
     area, region, space = view3d()
     space.region_3d.view_perspective = "CAMERA"
     space.shading.type = "SOLID"
@@ -218,8 +226,20 @@ def stbvh_state():
 
 def rendered():
     area, region, space = view3d()
-    WATCH["first_image"] = (time.perf_counter(), _screen_point(SKY), blue)
+    RESULT["rendered_at"] = time.perf_counter()
+    WATCH["first_image"] = (RESULT["rendered_at"], _screen_point(SKY), blue)
     space.shading.type = "RENDERED"
+
+
+def settled_watch():
+    """Arms ``settled``: the floor probe alike over SETTLE_GRABS grabs (the viewport's samples done), timed
+    from the first image's switch to Rendered."""
+    seen = []
+
+    def alike(rgb):
+        seen.append(tuple(float(c) for c in rgb))
+        return len(seen) >= SETTLE_GRABS and len(set(seen[-SETTLE_GRABS:])) == 1
+    WATCH["settled"] = (RESULT["rendered_at"], _screen_point(FLOOR), alike)
 
 
 def before_transform():
@@ -292,7 +312,7 @@ DONE = threading.Event()
 threading.Thread(target=watcher, daemon=True).start()
 # (step, then wait until this WATCH entry fired (None: a fixed delay), at most seconds)
 plan = [(guarded(build_scene), None, 3.0), (guarded(rendered), "first_image", 120.0),
-        (lambda: None, None, 6.0), (guarded(before_transform), None, 0.5),
+        (guarded(settled_watch), "settled", 300.0), (guarded(before_transform), None, 0.5),
         (guarded(move), "transform", 120.0), (guarded(after_transform), None, 4.0),
         (guarded(recolour), "material", 120.0), (guarded(after_material), None, 1.0), (finish, None, 0.0)]
 _wait = {"name": None, "until": 0.0}
