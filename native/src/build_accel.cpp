@@ -69,14 +69,12 @@ class TreeAccel final : public Accel {
         };
         for (uint32_t k = 0; k < trees; ++k) {
             const TimeRange range = tree_range(k);
-            MemoryCounter counter;  // this tree's temporary references
+            MemoryCounter total;             // this tree's references and the tree as it is written
+            MemoryCounter counter(&total);   // this tree's temporary references
             MbsahBuilder<N> builder(s, cfg, counter);
             trees_.push_back(builder.build(range));
-            // Peak while building tree k: the trees before it, plus either its references at their largest with
-            // the tree growing beside them, or the tree and its largest array while it moves to depth-first order.
-            const size_t tree = builder.tree_bytes();
-            stats_.peak_build_bytes = std::max(stats_.peak_build_bytes,
-                                               stats_.bytes + std::max(counter.peak() + tree, tree + builder.layout_extra_bytes()));
+            // Peak while building tree k: the trees before it, plus the most this build held at once.
+            stats_.peak_build_bytes = std::max(stats_.peak_build_bytes, stats_.bytes + builder.peak_bytes());
             stats_.peak_reference_bytes = std::max(stats_.peak_reference_bytes, counter.peak());
             stats_.bytes += trees_.back().bytes();
         }

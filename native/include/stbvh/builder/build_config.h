@@ -53,6 +53,10 @@ struct BuildConfig {
                                    ///< to fill their parent node)
     int sequential_min_refs = 4096;///< ... smaller sets copy their halves (small arrays) and fill their node with them
     int parallel_threshold = 4096; ///< sets at least this large build their children as parallel tasks
+    bool write_in_final_order = true;  ///< subtrees are written in the tree's final order into buffers, copied once
+                                   ///< into its memory (tree_pieces.h); false: per-kind arrays moved into that order
+                                   ///< afterwards (depth_first_layout.h: the same tree, twice the memory; for tests;
+                                   ///< sequential_temporal builds always take that path)
     int threads = 0;               ///< 0 = all hardware threads
     BuildProgress* progress = nullptr; ///< if set: counts leaf references and lets a watcher cancel the build
 };

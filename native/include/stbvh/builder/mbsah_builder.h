@@ -2,7 +2,11 @@
 /// \file The STBVH builder (paper, algorithm 1) producing N-wide nodes directly: a node starts with one
 /// child holding the whole set, and the child of largest area is split (object, temporal or, for static
 /// triangles, spatial split, by the MBSAH) until N children exist. Children that used a temporal split, or
-/// whose range shrank, make the node spatial-temporal. Subtrees are built in parallel with TBB.
+/// whose range shrank, make the node spatial-temporal. Subtrees are built in parallel with TBB, each written in the
+/// tree's final depth-first order into its own buffer (tree_pieces.h), which the end of the build copies into the
+/// tree's memory once. With BuildConfig::sequential_temporal (lazy intervals, whose leaf or node kind is known only
+/// after their siblings are built) the tree is built into per-kind arrays and moved into that order afterwards
+/// (depth_first_layout.h).
 
 #include <tbb/concurrent_vector.h>
 #include <tbb/task_group.h>
@@ -18,6 +22,7 @@
 #include "stbvh/builder/temporal_split.h"
 #include "stbvh/bvh/bvh.h"
 #include "stbvh/builder/depth_first_layout.h"
+#include "stbvh/builder/tree_pieces.h"
 
 namespace stbvh {
 
@@ -44,19 +49,31 @@ class MbsahBuilder {
         if (root.size() == 0) return bvh;
         bvh.root_bounds = root.info.lbounds.global(range);
         const Split split = find_split(root, 0);
+        if (!arrays_then_layout()) {
+            std::unique_ptr<Piece> piece = split.kind == Split::Leaf ? leaf_piece(root) : node_piece(std::move(root), split, 0);
+            root.refs.reset();
+            bvh.root = assemble_pieces(std::move(piece), bvh, assembly_peak_);
+            return bvh;
+        }
         bvh.root = split.kind == Split::Leaf ? make_large_leaf(root) : build_node(std::move(root), split, 0);
-
         tree_bytes_ = arrays_.bytes();
         bvh.root = depth_first_layout(arrays_, bvh.root, bvh, layout_extra_bytes_);
         return bvh;
     }
 
-    /// Bytes of the built tree's arrays (what the build held at its end).
-    size_t tree_bytes() const { return tree_bytes_; }
-    /// Memory beyond one tree held while moving it into depth-first order (the build arrays, one more tree).
-    size_t layout_extra_bytes() const { return layout_extra_bytes_; }
+    /// Most bytes the build held at once: references, the tree as written so far (its buffers), and, while the
+    /// tree is copied into its memory, the copied part and the buffers not yet copied. (With sequential_temporal:
+    /// the references' peak plus the whole tree, or two copies of the tree while it moves to depth-first order.)
+    size_t peak_bytes() const {
+        if (!arrays_then_layout()) return std::max(tree_counter().peak(), assembly_peak_);
+        return std::max(counter_.peak() + tree_bytes_, tree_bytes_ + layout_extra_bytes_);
+    }
 
    private:
+    /// True if the tree is built into per-kind arrays and moved into depth-first order afterwards (lazy intervals,
+    /// or BuildConfig::write_in_final_order off), not written in final order.
+    bool arrays_then_layout() const { return config_.sequential_temporal || !config_.write_in_final_order; }
+
     /// How a set is to be handled.
     struct Split {
         enum Kind { Leaf, Object, Temporal, KWay, Spatial, Median } kind = Leaf;
@@ -323,39 +340,22 @@ class MbsahBuilder {
     /// `set_lane(block, lane, geometry, prim)` copies one triangle's vertices, unused lanes get invalid ids.
     template <class Blocks, class SetLane>
     size_t copy_into_blocks(Blocks& blocks, const PrimRef* refs, size_t n, SetLane set_lane) {
-        using Block = typename Blocks::value_type;
-        const size_t count = (n + 3) / 4;
-        auto it = blocks.grow_by(count);
+        auto it = blocks.grow_by((n + 3) / 4);
         const size_t first = size_t(it - blocks.begin());
-        for (size_t b = 0; b < count; ++b, ++it) {
-            Block& block = *it;
-            block = Block{};
-            for (int lane = 0; lane < 4; ++lane) {
-                const size_t i = 4 * b + size_t(lane);
-                if (i >= n) {
-                    block.geom_id[lane] = block.prim_id[lane] = kInvalidId;
-                    continue;
-                }
-                set_lane(block, lane, scene_.geometries[refs[i].geom_id], refs[i].prim_id);
-                block.geom_id[lane] = refs[i].geom_id;
-                block.prim_id[lane] = refs[i].prim_id;
-            }
-        }
+        fill_blocks(it, refs, n, set_lane);
         return first;
     }
 
-    /// Build the node for a set that is to be split (algorithm 1, lines 14-25, N-wide). Free slots are
-    /// filled as Embree does: the child of largest area is split even if it would be a cheap leaf, since
-    /// a slot of an existing node costs nothing; each child then decides leaf or node for itself. With
-    /// sequential_temporal, the intervals of a large set's temporal split after the first are lazy children, not
-    /// split again in this node.
-    NodeRef build_node(BuildSet&& set, const Split& split, int depth) {
+    /// The children of the node for a set that is to be split (algorithm 1, lines 14-25, N-wide): fills `children`
+    /// and returns their count; `temporal` is set if the node is spatial-temporal. Free slots are filled as Embree
+    /// does: the child of largest area is split even if it would be a cheap leaf, since a slot of an existing node
+    /// costs nothing; each child then decides leaf or node for itself.
+    int make_children(BuildSet&& set, const Split& split, int depth, Child* children, bool& temporal) {
         if (config_.progress && config_.progress->cancel.load(std::memory_order_relaxed)) throw BuildCancelled();
         const TimeRange range = set.range;
-        Child children[N];
         int count = 1;
         children[0] = {std::move(set), split};
-        bool temporal = false;
+        temporal = false;
         while (count < N) {
             int pick = -1;
             float best_area = -1.0f;
@@ -395,7 +395,15 @@ class MbsahBuilder {
         // A child the depth limit keeps from splitting is a leaf (else the node's own unsplit set would recurse).
         for (int i = 0; i < count; ++i)
             if (!children[i].lazy && !splittable(children[i].set, depth + 1)) children[i].split.kind = Split::Leaf;
+        return count;
+    }
 
+    /// Build the node for a set that is to be split into the per-kind arrays (sequential_temporal builds: the
+    /// intervals of a large set's temporal split after the first are lazy children, not split again in this node).
+    NodeRef build_node(BuildSet&& set, const Split& split, int depth) {
+        Child children[N];
+        bool temporal = false;
+        const int count = make_children(std::move(set), split, depth, children, temporal);
         // Child bounds come from the sets (tight: re-bounded after temporal splits, paper line 25), taken as each
         // child is built (a lazy child's set exists only then).
         LBBox3f globals[N];
@@ -438,13 +446,7 @@ class MbsahBuilder {
     /// Allocate and fill an inner node: spatial-temporal if `temporal` (a child covers less time), else spatial if
     /// a child moves, else static.
     NodeRef make_node(const NodeRef* refs, const LBBox3f* globals, const TimeRange* ranges, int count, bool temporal) {
-        bool moving = false;
-        for (int i = 0; i < count; ++i) {
-            const LBBox3f& g = globals[i];
-            moving |= !(g.bounds0.lower.x == g.bounds1.lower.x && g.bounds0.lower.y == g.bounds1.lower.y &&
-                        g.bounds0.lower.z == g.bounds1.lower.z && g.bounds0.upper.x == g.bounds1.upper.x &&
-                        g.bounds0.upper.y == g.bounds1.upper.y && g.bounds0.upper.z == g.bounds1.upper.z);
-        }
+        const bool moving = any_moving(globals, count);
         if (temporal) {
             auto it = arrays_.temporal_nodes.grow_by(1);
             it->clear();
@@ -463,11 +465,261 @@ class MbsahBuilder {
         return NodeRef::static_node(size_t(it - arrays_.static_nodes.begin()));
     }
 
+    /// True if any of the global bounds differs between t = 0 and t = 1.
+    static bool any_moving(const LBBox3f* globals, int count) {
+        bool moving = false;
+        for (int i = 0; i < count; ++i) {
+            const LBBox3f& g = globals[i];
+            moving |= !(g.bounds0.lower.x == g.bounds1.lower.x && g.bounds0.lower.y == g.bounds1.lower.y &&
+                        g.bounds0.lower.z == g.bounds1.lower.z && g.bounds0.upper.x == g.bounds1.upper.x &&
+                        g.bounds0.upper.y == g.bounds1.upper.y && g.bounds0.upper.z == g.bounds1.upper.z);
+        }
+        return moving;
+    }
+
+    // ---- Writing in final order (every build without sequential_temporal; tree_pieces.h) ----
+    // Without lazy children no child is empty (empty halves and intervals are dropped when the children are made),
+    // and whether a child is a leaf list or a subtree, and its bounds, are known before any child is built: the
+    // node's kind and size are known first, so it is reserved first, its leaf children's lists follow it, then its
+    // inner children's subtrees, which is the order depth_first_layout.h gives.
+
+    /// Most primitives one leaf reference counts.
+    size_t leaf_limit() const { return std::min<size_t>(config_.leaf_count_limit, NodeRef::kMaxLeafCount); }
+    /// True if child `c` is a leaf whose list follows its parent node (not a large leaf, which is a node).
+    bool is_list(const Child& c) const { return c.split.kind == Split::Leaf && c.set.size() <= leaf_limit(); }
+    /// First buffer size for a subtree over `n` references (grown as needed, trimmed when done).
+    static size_t expected_bytes(size_t n) { return n * 48 + 4096; }
+    /// Where the Pieces' buffers are counted: the joint counter of references and tree (the references' counter's
+    /// parent) if there is one.
+    MemoryCounter& tree_counter() const { return counter_.parent() ? *counter_.parent() : counter_; }
+
+    /// Node kind for children with these bounds: spatial-temporal if `temporal`, else spatial if a child moves.
+    static NodeRef::Kind node_kind(const LBBox3f* globals, int count, bool temporal) {
+        if (temporal) return NodeRef::Temporal;
+        return any_moving(globals, count) ? NodeRef::Spatial : NodeRef::Static;
+    }
+    static size_t kind_bytes(NodeRef::Kind kind) {
+        return kind == NodeRef::Temporal ? sizeof(TemporalNode<N>) : kind == NodeRef::Spatial ? sizeof(SpatialNode<N>) : sizeof(StaticNode<N>);
+    }
+
+    /// Fill the node reserved at `unit` of `out` (as make_node fills one: cleared, then each child set).
+    NodeRef write_node(TreeBuffer& out, uint64_t unit, NodeRef::Kind kind, const NodeRef* refs, const LBBox3f* globals,
+                       const TimeRange* ranges, int count) {
+        if (kind == NodeRef::Temporal) {
+            TemporalNode<N>* node = out.at<TemporalNode<N>>(unit);
+            node->clear();
+            for (int i = 0; i < count; ++i) node->set(i, refs[i], globals[i], ranges[i]);
+            ++out.counts.temporal_nodes;
+            return NodeRef::temporal(unit);
+        }
+        if (kind == NodeRef::Spatial) {
+            SpatialNode<N>* node = out.at<SpatialNode<N>>(unit);
+            node->clear();
+            for (int i = 0; i < count; ++i) node->set(i, refs[i], globals[i]);
+            ++out.counts.spatial_nodes;
+            return NodeRef::spatial(unit);
+        }
+        StaticNode<N>* node = out.at<StaticNode<N>>(unit);
+        node->clear();
+        for (int i = 0; i < count; ++i) node->set(i, refs[i], globals[i].bounds0);
+        ++out.counts.static_nodes;
+        return NodeRef::static_node(unit);
+    }
+
+    /// The leaf list of `set` written at the end of `out` (make_leaf's list, in place).
+    NodeRef write_leaf(const BuildSet& set, TreeBuffer& out) {
+        const size_t n = set.size();
+        if (n == 0) return NodeRef::empty();
+        if (config_.progress) config_.progress->prims_done.fetch_add(n, std::memory_order_relaxed);
+        const PrimRef* refs = set.data();
+        const size_t blocks = (n + 3) / 4;
+        if (config_.inline_static_triangles && inline_static_triangles(refs, n)) {
+            const uint64_t unit = out.reserve(blocks * sizeof(Triangle4Block), kTreeUnit);
+            fill_blocks(out.at<Triangle4Block>(unit), refs, n, [](Triangle4Block& block, int lane, const MotionGeometry& g, uint32_t p) {
+                block.tri.set(lane, g.position(0, g.vertex(p, 0)), g.position(0, g.vertex(p, 1)), g.position(0, g.vertex(p, 2)));
+            });
+            out.counts.triangle_blocks += blocks;
+            return NodeRef::leaf_triangles(unit, n);
+        }
+        if (config_.inline_two_step_triangles && all_triangles_with_steps(refs, n, 2)) {
+            const uint64_t unit = out.reserve(blocks * sizeof(Triangle4TwoStepBlock), kTreeUnit);
+            fill_blocks(out.at<Triangle4TwoStepBlock>(unit), refs, n,
+                        [](Triangle4TwoStepBlock& block, int lane, const MotionGeometry& g, uint32_t p) {
+                            for (uint32_t k = 0; k < 2; ++k)
+                                block.step[k].set(lane, g.position(k, g.vertex(p, 0)), g.position(k, g.vertex(p, 1)),
+                                                  g.position(k, g.vertex(p, 2)));
+                        });
+            out.counts.two_step_blocks += blocks;
+            return NodeRef::leaf_two_step_triangles(unit, n);
+        }
+        const uint64_t unit = out.reserve(n * sizeof(PrimEntry), kTreeUnit);
+        PrimEntry* e = out.at<PrimEntry>(unit);
+        for (size_t i = 0; i < n; ++i) {
+            const MotionGeometry& g = scene_.geometries[refs[i].geom_id];
+            PrimEntry entry{refs[i].geom_id, refs[i].prim_id};
+            for (uint32_t c = 0; c < g.verts_per_prim(); ++c) entry.v[c] = g.vertex(refs[i].prim_id, c);
+            e[i] = entry;
+        }
+        out.counts.prims += n;
+        return NodeRef::leaf(unit, n);
+    }
+
+    /// make_large_leaf written at the end of `out`: a leaf list, or a node over N slices (its leaf slices' lists
+    /// after it, then its larger slices).
+    NodeRef write_large_leaf(const BuildSet& set, TreeBuffer& out) {
+        const size_t n = set.size();
+        if (n <= leaf_limit()) return write_leaf(set, out);
+        const LBBox3f global = set.info.lbounds.global(set.range);
+        const NodeRef::Kind kind = any_moving(&global, 1) ? NodeRef::Spatial : NodeRef::Static;
+        const uint64_t unit = out.reserve(kind_bytes(kind), sizeof(TreeLine));
+        NodeRef refs[N];
+        BuildSet subs[N];
+        const size_t slice = (n + N - 1) / N;
+        for (int i = 0; i < N; ++i) {
+            subs[i] = set;
+            subs[i].begin = std::min(set.end, set.begin + size_t(i) * slice);
+            subs[i].end = std::min(set.end, subs[i].begin + slice);
+        }
+        for (int i = 0; i < N; ++i)
+            if (subs[i].size() <= leaf_limit()) refs[i] = write_leaf(subs[i], out);
+        for (int i = 0; i < N; ++i)
+            if (subs[i].size() > leaf_limit()) refs[i] = write_large_leaf(subs[i], out);
+        // As make_large_leaf: the non-empty slices at their own slots, every one with the whole set's bounds.
+        if (kind == NodeRef::Spatial) {
+            SpatialNode<N>* node = out.at<SpatialNode<N>>(unit);
+            node->clear();
+            for (int i = 0; i < N; ++i) if (!refs[i].is_empty()) node->set(i, refs[i], global);
+            ++out.counts.spatial_nodes;
+            return NodeRef::spatial(unit);
+        }
+        StaticNode<N>* node = out.at<StaticNode<N>>(unit);
+        node->clear();
+        for (int i = 0; i < N; ++i) if (!refs[i].is_empty()) node->set(i, refs[i], global.bounds0);
+        ++out.counts.static_nodes;
+        return NodeRef::static_node(unit);
+    }
+
+    /// Bounds and ranges of the children (their sets') and the kind of their node.
+    NodeRef::Kind child_bounds(const Child* children, int count, bool temporal, LBBox3f* globals, TimeRange* ranges) const {
+        for (int i = 0; i < count; ++i) ranges[i] = children[i].set.range, globals[i] = children[i].set.info.lbounds.global(ranges[i]);
+        return node_kind(globals, count, temporal);
+    }
+
+    /// Write the node over `children` and its whole subtree at the end of `out`, in final order (one task).
+    NodeRef write_children(Child* children, int count, bool temporal, int depth, TreeBuffer& out) {
+        LBBox3f globals[N];
+        TimeRange ranges[N];
+        NodeRef refs[N];
+        const NodeRef::Kind kind = child_bounds(children, count, temporal, globals, ranges);
+        const uint64_t unit = out.reserve(kind_bytes(kind), sizeof(TreeLine));
+        for (int i = 0; i < count; ++i)
+            if (is_list(children[i])) refs[i] = write_leaf(children[i].set, out), children[i].set.refs.reset();
+        for (int i = 0; i < count; ++i) {
+            Child& c = children[i];
+            if (is_list(c)) continue;
+            refs[i] = c.split.kind == Split::Leaf ? write_large_leaf(c.set, out) : write_subtree(std::move(c.set), c.split, depth + 1, out);
+            c.set.refs.reset();  // release temporal-split arrays as soon as the subtree is done
+        }
+        return write_node(out, unit, kind, refs, globals, ranges, compact(refs, globals, ranges, count));
+    }
+
+    /// Drop empty children (none are expected without lazy children; kept for safety), returning the count.
+    static int compact(NodeRef* refs, LBBox3f* globals, TimeRange* ranges, int count) {
+        int used = 0;
+        for (int i = 0; i < count; ++i)
+            if (!refs[i].is_empty()) refs[used] = refs[i], globals[used] = globals[i], ranges[used++] = ranges[i];
+        return used;
+    }
+
+    /// The subtree of a set that is to be split, written at the end of `out` (one task).
+    NodeRef write_subtree(BuildSet&& set, const Split& split, int depth, TreeBuffer& out) {
+        Child children[N];
+        bool temporal = false;
+        const int count = make_children(std::move(set), split, depth, children, temporal);
+        return write_children(children, count, temporal, depth, out);
+    }
+
+    /// A Piece holding the leaf (or large leaf) of `set`.
+    std::unique_ptr<Piece> leaf_piece(const BuildSet& set) {
+        auto piece = std::make_unique<Piece>(&tree_counter(), expected_bytes(set.size()));
+        piece->root = write_large_leaf(set, piece->buffer);
+        piece->buffer.shrink_to_fit();
+        return piece;
+    }
+
+    /// The subtree of a set that is to be split, as Pieces: one Piece written by this task if the children hold
+    /// fewer than parallel_threshold references, else a split Piece (this node and its leaf children's lists)
+    /// whose inner children are built as parallel tasks, each its own Piece.
+    std::unique_ptr<Piece> node_piece(BuildSet&& set, const Split& split, int depth) {
+        Child children[N];
+        bool temporal = false;
+        const int count = make_children(std::move(set), split, depth, children, temporal);
+        size_t total = 0;
+        for (int i = 0; i < count; ++i) total += children[i].set.size();
+        if (total < size_t(config_.parallel_threshold)) {
+            auto piece = std::make_unique<Piece>(&tree_counter(), expected_bytes(total));
+            piece->root = write_children(children, count, temporal, depth, piece->buffer);
+            piece->buffer.shrink_to_fit();
+            return piece;
+        }
+        LBBox3f globals[N];
+        TimeRange ranges[N];
+        NodeRef refs[N];
+        const NodeRef::Kind kind = child_bounds(children, count, temporal, globals, ranges);
+        size_t list_refs = 0;
+        for (int i = 0; i < count; ++i) list_refs += is_list(children[i]) ? children[i].set.size() : 0;
+        auto piece = std::make_unique<Piece>(&tree_counter(), expected_bytes(list_refs));
+        piece->split = true;
+        const uint64_t unit = piece->buffer.reserve(kind_bytes(kind), sizeof(TreeLine));
+        for (int i = 0; i < count; ++i)
+            if (is_list(children[i])) refs[i] = write_leaf(children[i].set, piece->buffer), children[i].set.refs.reset();
+        std::unique_ptr<Piece> sub[N];
+        tbb::task_group tg;
+        for (int i = 0; i < count; ++i) {
+            if (is_list(children[i])) continue;
+            tg.run([&, i] {
+                Child& c = children[i];
+                sub[i] = c.split.kind == Split::Leaf ? leaf_piece(c.set) : node_piece(std::move(c.set), c.split, depth + 1);
+                refs[i] = sub[i]->root;  // an inner node of the child's Piece (assemble_pieces links it)
+                c.set.refs.reset();
+            });
+        }
+        tg.wait();
+        for (int i = 0; i < count; ++i)
+            if (sub[i] && sub[i]->root.is_inner()) piece->children.push_back(std::move(sub[i]));
+        write_node(piece->buffer, unit, kind, refs, globals, ranges, compact(refs, globals, ranges, count));
+        piece->buffer.shrink_to_fit();
+        return piece;
+    }
+
+    /// Fill `count` consecutive blocks of four lanes from `it` for `n` triangle references; `set_lane(block, lane,
+    /// geometry, prim)` copies one triangle's vertices, unused lanes get invalid ids.
+    template <class It, class SetLane>
+    void fill_blocks(It it, const PrimRef* refs, size_t n, SetLane set_lane) {
+        using Block = std::remove_reference_t<decltype(*it)>;
+        const size_t count = (n + 3) / 4;
+        for (size_t b = 0; b < count; ++b, ++it) {
+            Block& block = *it;
+            block = Block{};
+            for (int lane = 0; lane < 4; ++lane) {
+                const size_t i = 4 * b + size_t(lane);
+                if (i >= n) {
+                    block.geom_id[lane] = block.prim_id[lane] = kInvalidId;
+                    continue;
+                }
+                set_lane(block, lane, scene_.geometries[refs[i].geom_id], refs[i].prim_id);
+                block.geom_id[lane] = refs[i].geom_id;
+                block.prim_id[lane] = refs[i].prim_id;
+            }
+        }
+    }
+
     const Scene& scene_;
     const BuildConfig& config_;
     MemoryCounter& counter_;
     BuildArrays<N> arrays_;  ///< nodes and leaf lists in allocation order, until depth_first_layout
-    size_t tree_bytes_ = 0, layout_extra_bytes_ = 0;
+    size_t tree_bytes_ = 0, layout_extra_bytes_ = 0;  ///< sequential_temporal builds: arrays' bytes, copy's extra
+    size_t assembly_peak_ = 0;  ///< other builds: most bytes held while the Pieces are copied (assemble_pieces)
     float min_overlap_ = 0.0f;  ///< half area the object split's halves must overlap by for a spatial split to be tried
 };
 

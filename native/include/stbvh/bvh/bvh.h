@@ -38,7 +38,8 @@ struct TreeCounts {
 /// The root covers `root_range`; rays outside it miss without traversal.
 template <int N>
 struct Bvh {
-    HugeVector<TreeLine> memory;  ///< nodes and leaf lists, addressed by NodeRef in units of kTreeUnit bytes
+    /// Nodes and leaf lists, addressed by NodeRef in units of kTreeUnit bytes (resize leaves new lines uninitialised).
+    std::vector<TreeLine, UninitHugePageAllocator<TreeLine>> memory;
     TreeCounts counts;
     NodeRef root = NodeRef::empty();
     LBBox3f root_bounds;          ///< global linear bounds of the root

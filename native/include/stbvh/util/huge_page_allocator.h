@@ -7,6 +7,8 @@
 
 #include <cstdlib>
 #include <new>
+#include <utility>
+#include <vector>
 
 namespace stbvh {
 
@@ -37,6 +39,24 @@ struct HugePageAllocator {
     }
     template <class U>
     bool operator==(const HugePageAllocator<U>&) const { return true; }
+};
+
+/// HugePageAllocator whose value construction (vector::resize) leaves trivial elements uninitialised, for arrays
+/// every byte of which is written right after (a tree's memory: tree_pieces.h).
+template <class T>
+struct UninitHugePageAllocator : HugePageAllocator<T> {
+    template <class U>
+    struct rebind {
+        using other = UninitHugePageAllocator<U>;
+    };
+    UninitHugePageAllocator() = default;
+    template <class U>
+    UninitHugePageAllocator(const UninitHugePageAllocator<U>&) {}
+    template <class U, class... Args>
+    void construct(U* p, Args&&... args) {
+        if constexpr (sizeof...(Args) == 0) ::new (static_cast<void*>(p)) U;
+        else ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+    }
 };
 
 /// A vector whose large buffers live on huge pages.
