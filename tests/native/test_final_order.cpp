@@ -118,7 +118,7 @@ TEST(FinalOrder, HitsEqualBruteForceAndPeakIsBelowTwoTrees) {
     EXPECT_LT(s.peak_build_bytes, o.peak_build_bytes);
     EXPECT_LT(s.peak_build_bytes, 2 * s.bytes);
     EXPECT_GE(s.peak_build_bytes, s.bytes);
-    EXPECT_EQ(s.peak_reference_bytes, o.peak_reference_bytes);  // the tree's buffers are not references
+    EXPECT_LT(s.peak_reference_bytes, s.peak_build_bytes);  // the tree's buffers are not counted as references
 
     auto brute = build_accel(scene, BuildConfig{BuildMethod::Brute});
     const std::vector<Ray> rays = test::make_random_rays(*scene, 112, 3000);

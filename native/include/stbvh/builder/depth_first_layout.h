@@ -2,7 +2,9 @@
 /// \file Moves a finished build out of its concurrent (task-order) arrays into the Bvh's one memory array in
 /// depth-first order, each node followed by its leaf children's lists (bvh.h). Parallel builds scatter
 /// neighbours across memory and traversal is bound by node and leaf fetches. The build arrays are freed once
-/// copied, so the extra memory is one more copy of the tree for a moment.
+/// copied, so the extra memory is one more copy of the tree for a moment. Only sequential_temporal builds (and
+/// BuildConfig::write_in_final_order off, the tests' reference) take this path; the others write the tree in this
+/// order as they build it (tree_pieces.h).
 
 #include <tbb/blocked_range.h>
 #include <tbb/concurrent_vector.h>

@@ -620,7 +620,8 @@ class MbsahBuilder {
             refs[i] = c.split.kind == Split::Leaf ? write_large_leaf(c.set, out) : write_subtree(std::move(c.set), c.split, depth + 1, out);
             c.set.refs.reset();  // release temporal-split arrays as soon as the subtree is done
         }
-        return write_node(out, unit, kind, refs, globals, ranges, compact(refs, globals, ranges, count));
+        const int used = compact(refs, globals, ranges, count);
+        return write_node(out, unit, kind, refs, globals, ranges, used);
     }
 
     /// Drop empty children (none are expected without lazy children; kept for safety), returning the count.
@@ -687,7 +688,8 @@ class MbsahBuilder {
         tg.wait();
         for (int i = 0; i < count; ++i)
             if (sub[i] && sub[i]->root.is_inner()) piece->children.push_back(std::move(sub[i]));
-        write_node(piece->buffer, unit, kind, refs, globals, ranges, compact(refs, globals, ranges, count));
+        const int used = compact(refs, globals, ranges, count);
+        piece->root = write_node(piece->buffer, unit, kind, refs, globals, ranges, used);
         piece->buffer.shrink_to_fit();
         return piece;
     }

@@ -8,8 +8,10 @@
 
 namespace stbvh {
 
-/// Upper estimate of AccelStats::peak_build_bytes for `config` over `scene` (references, the tree and its
-/// depth-first copy; the scene's own vertex data is not included):
+/// Upper estimate of AccelStats::peak_build_bytes for `config` over `scene` (references and the tree; the scene's
+/// own vertex data is not included). It was fitted when the tree was held twice while it moved to depth-first order
+/// (depth_first_layout.h, now only sequential_temporal builds); builds that write the tree in final order
+/// (tree_pieces.h) hold it once, so it is a looser bound for them:
 ///   references = sum over geometries of primitives * max(segments, 1) (every motion segment its own reference:
 ///                the worst temporal duplication), or primitives * global segments for per_segment (every tree
 ///                holds every primitive), plus (spatial_budget - 1) * primitives per tree with spatial splits on

@@ -9,7 +9,8 @@ namespace stbvh {
 /// in units of 16 bytes). Leaves: bits 3..24 primitive count, bits 25.. offset of the leaf's list in the same
 /// memory: the primitive entries (`Leaf`: any geometry, indexed), the inline static-triangle blocks
 /// (`LeafTriangles`: 4 triangles a block) or the inline two-step triangle blocks (`LeafTwoStepTriangles`: 4 linearly
-/// moving triangles a block). While a tree is being built, both are indices into the builder's array of the kind
+/// moving triangles a block). While a tree is being built, both are offsets in the buffer of the part being written
+/// (tree_pieces.h relocates them), or, in sequential_temporal builds, indices into the builder's array of the kind
 /// (depth_first_layout.h turns them into offsets).
 struct NodeRef {
     enum Kind : uint64_t { Spatial = 0, Temporal = 1, Static = 2, Leaf = 3, Empty = 4, LeafTriangles = 5, LeafTwoStepTriangles = 6 };
