@@ -11,6 +11,7 @@
 #include <sys/mman.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <cstring>
 #include <memory>
 #include <new>
@@ -21,8 +22,9 @@
 
 namespace stbvh {
 
-/// A growable, page-aligned byte buffer in units of kTreeUnit, backed by its own mapping (mremap grows and shrinks it
-/// without copying; unmapping returns its pages at once). Its capacity is reported to a MemoryCounter.
+/// A growable byte buffer in units of kTreeUnit, aligned to a cache line: small ones (below kMapBytes) on the heap,
+/// larger ones in their own mapping (mremap grows and shrinks it without copying; unmapping returns its pages at
+/// once). Its capacity is reported to a MemoryCounter.
 class TreeBuffer {
    public:
     TreeBuffer(MemoryCounter* counter, size_t expected_bytes) : counter_(counter) { grow(std::max<size_t>(expected_bytes, 1)); }
@@ -50,27 +52,49 @@ class TreeBuffer {
     uint64_t units() const { return units_; }
     /// Bytes mapped.
     size_t capacity() const { return capacity_; }
-    /// Give back the mapped pages beyond what is written.
+    /// Give back the capacity beyond what is written (a small buffer is moved into one of its size).
     void shrink_to_fit() {
-        const size_t want = page_round(std::max<size_t>(units_ * kTreeUnit, 1));
-        if (want < capacity_) remap(want);
+        const size_t want = round(std::max<size_t>(units_ * kTreeUnit, 1));
+        if (want < capacity_) resize(want);
     }
-    /// Unmap the buffer.
+    /// Free the buffer.
     void release() {
         if (!data_) return;
-        munmap(data_, capacity_);
+        free_storage(data_, capacity_);
         if (counter_) counter_->sub(capacity_);
         data_ = nullptr, capacity_ = 0, units_ = 0;
     }
 
+    /// Buffers of this many bytes or more have their own mapping.
+    static constexpr size_t kMapBytes = size_t(64) << 10;
+
     TreeCounts counts;  ///< items written (nodes by kind, entries, blocks)
 
    private:
-    static size_t page_round(size_t bytes) { return (bytes + 4095) / 4096 * 4096; }
-    void grow(size_t need) { remap(page_round(std::max(need, capacity_ + capacity_ / 2))); }
-    void remap(size_t bytes) {
-        void* p = data_ ? mremap(data_, capacity_, bytes, MREMAP_MAYMOVE)
-                        : mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    /// Capacity for `bytes`: whole lines on the heap, whole pages mapped.
+    static size_t round(size_t bytes) {
+        const size_t step = bytes < kMapBytes ? sizeof(TreeLine) : 4096;
+        return (bytes + step - 1) / step * step;
+    }
+    void grow(size_t need) { resize(round(std::max(need, capacity_ + capacity_ / 2))); }
+    static void free_storage(unsigned char* p, size_t bytes) {
+        if (bytes >= kMapBytes) munmap(p, bytes);
+        else std::free(p);
+    }
+    /// Move to a capacity of `bytes` (a result of round), keeping what is written.
+    void resize(size_t bytes) {
+        void* p;
+        if (data_ && capacity_ >= kMapBytes && bytes >= kMapBytes) {
+            p = mremap(data_, capacity_, bytes, MREMAP_MAYMOVE);
+        } else {
+            p = bytes >= kMapBytes ? mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0)
+                                   : std::aligned_alloc(sizeof(TreeLine), bytes);
+            if (!p) p = MAP_FAILED;
+            if (p != MAP_FAILED && data_) {
+                std::memcpy(p, data_, units_ * kTreeUnit);
+                free_storage(data_, capacity_);
+            }
+        }
         if (p == MAP_FAILED) throw std::bad_alloc();
         if (counter_) counter_->add(bytes), counter_->sub(capacity_);
         data_ = static_cast<unsigned char*>(p), capacity_ = bytes;
