@@ -488,7 +488,7 @@ class MbsahBuilder {
     /// True if child `c` is a leaf whose list follows its parent node (not a large leaf, which is a node).
     bool is_list(const Child& c) const { return c.split.kind == Split::Leaf && c.set.size() <= leaf_limit(); }
     /// First buffer size for a subtree over `n` references (grown as needed, trimmed when done).
-    static size_t expected_bytes(size_t n) { return n * 48 + 1024; }
+    static size_t expected_bytes(size_t n) { return n * 16 + 1024; }
     /// Where the Pieces' buffers are counted: the joint counter of references and tree (the references' counter's
     /// parent) if there is one.
     MemoryCounter& tree_counter() const { return counter_.parent() ? *counter_.parent() : counter_; }
