@@ -206,8 +206,9 @@ def test_denoised_beats_four_times_the_samples(stbvh_images):
     assert s["tile_rmse_dn"] < s["tile_rmse_noisy"], s
     if not s["rmse_dn"] < s["rmse_4x_noisy"]:  # the issue's bar: 16 denoised beats 64 noisy (not met here)
         pytest.xfail("16 spp denoised (RMSE %.4f) does not beat 64 spp noisy (%.4f) on this 64x48 scene: the "
-                     "shiny sphere's highlights and caustics are fireflies OIDN keeps (no Filter Glossy or "
-                     "clamping in STBVH)" % (s["rmse_dn"], s["rmse_4x_noisy"]))
+                     "shiny sphere's highlights and caustics look like fireflies OIDN keeps; Filter Glossy "
+                     "(on, as Cycles' default) did not change that, cause not found (issue 20)"
+                     % (s["rmse_dn"], s["rmse_4x_noisy"]))
 
 
 @needs_oidn
