@@ -229,7 +229,7 @@ def test_denoised_against_cycles_oidn(scene, stbvh_images, tmp_path):
     assert s["tile_rmse_dn"] < 1.5 * c["tile_rmse_dn"] + 0.002, (s, c)
     if not s["rmse_dn"] < 1.5 * c["rmse_dn"] + 0.002:  # 4.5, 2026-12-23: 0.120 against Cycles' 0.055
         pytest.xfail("pixel RMSE %.4f against Cycles' %.4f: STBVH's fireflies (the shiny sphere's highlights "
-                     "and caustics; no Filter Glossy or clamping) stay after OIDN" % (s["rmse_dn"], c["rmse_dn"]))
+                     "and caustics; cause not found since Filter Glossy landed, issue 20) stay after OIDN" % (s["rmse_dn"], c["rmse_dn"]))
 
 
 def cycles_pass(sc, path, pass_name, samples):
