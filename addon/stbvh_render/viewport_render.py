@@ -104,13 +104,9 @@ class ViewportRender:
     def running(self):
         return not self.finished
 
-    @property
-    def stopped(self):
-        return self.finished
-
-    def stop(self, wait_denoise=True):
+    def stop(self):
         """Stop the native build or render now (a render ends within a pass, a build at its next check) and
-        end; True (nothing is left running). ``wait_denoise`` is accepted for the callers of the thread era."""
+        end; True (nothing is left running)."""
         if self.finished:
             return True
         waiting, self._waiting = self._waiting, None
