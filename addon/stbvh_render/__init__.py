@@ -73,11 +73,14 @@ def register():
     bpy.utils.register_class(STBVHRenderEngine)
     ui.register()
     operators.register()
+    from . import viewport
+    viewport.register()
 
 
 def unregister():
     from . import viewport
     viewport.free_all()
+    viewport.unregister()
     operators.unregister()
     ui.unregister()
     bpy.utils.unregister_class(STBVHRenderEngine)

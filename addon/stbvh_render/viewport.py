@@ -31,6 +31,7 @@ import numpy as np
 
 from . import native
 from . import viewport_border
+from . import viewport_cache
 from . import viewport_edits
 from . import viewport_render
 from .sync import camera as camera_sync
@@ -76,6 +77,7 @@ class ViewState:
         self.syncs = 0              # full exports of the scene
         self.edits = {"transform": 0, "materials": 0, "lights": 0}  # updates applied without a full export
         self.prototypes = None      # the prototypes' built BVHs (native.build_accel), kept across edits
+        self.kept = viewport_cache.KeptMeshes()  # unchanged objects' meshes, kept across full syncs
         self.index = None           # viewport_edits.geometry_index of ex
         self.rect = None            # the rendered rectangle of the region (x, y, w, h): the render border
         self.denoise = None         # ViewportRender's denoise argument (None: Viewport Denoise off)
@@ -106,6 +108,7 @@ class ViewState:
         self.prototypes = None
         self.index = None
         self.texture = None
+        self.kept.clear()
 
     def start(self, accel=None):
         """(Re)start the render of the exported scene with the current view (a running one stopped first);
@@ -306,20 +309,34 @@ def _no_frame_set(frame, subframe=0.0):
 
 
 def sync(state, depsgraph, motion_blur=False, frame_set=_no_frame_set):
-    """Export the depsgraph with the state's view (the render stopped first) and start the render."""
+    """Export the depsgraph with the state's view (the render stopped first) and start the render.
+
+    Without motion blur, the objects the updates leave unchanged keep their mesh arrays from the last sync and
+    their prototypes' built BVHs (:mod:`viewport_cache`): an added object is read and built alone, a deleted
+    one costs a top-level build."""
     old = state.stop()
     scene = depsgraph.scene
+    kept = None
+    if motion_blur or not FAST_EDITS:
+        state.kept.clear()
+    else:
+        state.kept.invalidate(depsgraph)
+        kept = state.kept
     state.busy = True
     try:
         ex = scene_sync.export_frame(depsgraph, frame_set, report=_report, write_exr=native.write_exr,
-                                     view=state.view, motion_blur=motion_blur, instance_all=not motion_blur)
+                                     view=state.view, motion_blur=motion_blur, instance_all=not motion_blur,
+                                     kept=kept)
     finally:
         state.busy = False
+    if kept is not None:
+        kept.prune()
+    old_keys = state.ex.prototype_keys if state.ex is not None and kept is not None else None
     if state.ex is not None:
         state.ex.cleanup()
     del old
+    state.prototypes = viewport_cache.reused_prototypes(old_keys, state.prototypes, ex.prototype_keys)
     state.ex = ex
-    state.prototypes = [None] * len(ex.prototypes)
     state.index = viewport_edits.geometry_index(ex)
     state.settings = viewport_settings(scene)
     state.denoise = denoise_of(scene)
@@ -500,6 +517,23 @@ def free_all():
     _BY_ENGINE.clear()
     for t in list(viewport_render.RUNNING):
         t.stop()
+
+
+def register():
+    """Watch undo and redo (:func:`viewport_cache.on_undo`: the kept meshes are stale after them), in every
+    file (a persistent handler)."""
+    import bpy
+    bpy.app.handlers.persistent(viewport_cache.on_undo)
+    for handlers in (bpy.app.handlers.undo_post, bpy.app.handlers.redo_post):
+        if viewport_cache.on_undo not in handlers:
+            handlers.append(viewport_cache.on_undo)
+
+
+def unregister():
+    import bpy
+    for handlers in (bpy.app.handlers.undo_post, bpy.app.handlers.redo_post):
+        while viewport_cache.on_undo in handlers:
+            handlers.remove(viewport_cache.on_undo)
 
 
 atexit.register(free_all)

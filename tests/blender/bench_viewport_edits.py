@@ -44,11 +44,20 @@ for copy in range(12):
 for meshes in sources:
     for o in meshes: bpy.data.objects.remove(o)
 bpy.context.view_layer.update()
-from stbvh_render import native, viewport_edits
+from stbvh_render import native, viewport_cache, viewport_edits
 from stbvh_render.sync import scene as scene_sync
 stbvh = native.import_stbvh()
 dg = bpy.context.evaluated_depsgraph_get()
-T = {"export": [], "full_build": [], "replace": [], "top_build": [], "material": []}
+T = {"export": [], "full_build": [], "replace": [], "top_build": [], "material": [], "add_export": [],
+     "add_build": []}
+kept = viewport_cache.KeptMeshes()
+
+
+def invalidate(scene, depsgraph):
+    kept.invalidate(depsgraph)
+
+
+bpy.app.handlers.depsgraph_update_post.append(invalidate)
 for rep in range(3):
     t0 = time.perf_counter(); ex = scene_sync.export_frame(dg, lambda f, s=0.0: None, motion_blur=False, instance_all=True); T["export"].append(time.perf_counter() - t0)
     protos = [None] * len(ex.prototypes)
@@ -60,6 +69,15 @@ for rep in range(3):
     m = ex.material_table; mat = next(iter(bpy.data.materials))
     t0 = time.perf_counter(); m.update(mat); T["material"].append(time.perf_counter() - t0)
     ex.cleanup()
+    ex = scene_sync.export_frame(dg, lambda f, s=0.0: None, motion_blur=False, instance_all=True, kept=kept)
+    protos = [None] * len(ex.prototypes)
+    native.build_accel(stbvh, ex, prototype_accels=protos)
+    bpy.ops.mesh.primitive_monkey_add(location=(0.0, -3.0, 1.0)); bpy.context.view_layer.update()
+    dg = bpy.context.evaluated_depsgraph_get()
+    t0 = time.perf_counter(); added = scene_sync.export_frame(dg, lambda f, s=0.0: None, motion_blur=False, instance_all=True, kept=kept); T["add_export"].append(time.perf_counter() - t0)
+    t0 = time.perf_counter(); reused = viewport_cache.reused_prototypes(ex.prototype_keys, protos, added.prototype_keys); native.build_accel(stbvh, added, prototype_accels=reused); T["add_build"].append(time.perf_counter() - t0)
+    print("BENCH add: %d of %d prototypes reused, %d meshes kept" % (sum(a is not None for a in reused) - 1, len(reused), kept.hits))
+    ex.cleanup(); added.cleanup()
 tris = sum(len(p["triangles"]) for p in ex.prototypes)
 print("BENCH %d prototypes, %d instances, %d triangles, moved %s" % (len(ex.prototypes), len(ex.geometries), tris, moved))
 for k, v in T.items(): print("BENCH %-10s min %.3f s  all %s" % (k, min(v), ["%.3f" % x for x in v]))

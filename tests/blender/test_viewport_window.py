@@ -229,8 +229,9 @@ def test_render_border_matches_f12(checks):
 
 def test_edit_storm_no_crash_memory_back(checks):
     storm = checks["storm"]
-    print("storm: %s; RSS before %.0f MB, peak %.0f MB, after closing the file %.0f MB"
-          % (storm["kinds"], storm["rss_before_mb"], storm["rss_peak_mb"], storm["rss_after_mb"]))
+    print("storm: %s; RSS before %.0f MB, peak %.0f MB, after closing the file %.0f MB; states at the end %s"
+          % (storm["kinds"], storm["rss_before_mb"], storm["rss_peak_mb"], storm["rss_after_mb"],
+             storm["states_at_end"]))
     assert sum(storm["kinds"].values()) == 200, storm["kinds"]
     assert all(s["error"] is None for s in storm["states_at_end"]), storm["states_at_end"]
     assert storm["render_threads"] == [], storm

@@ -206,8 +206,8 @@ def storm_edit(i):
 
 
 def storm_end():
-    RESULT["storm"]["states_at_end"] = [{"syncs": s.syncs, "edits": dict(s.edits), "error": s.error}
-                                        for s in states()]
+    RESULT["storm"]["states_at_end"] = [{"syncs": s.syncs, "edits": dict(s.edits), "error": s.error,
+                                         "kept_meshes": [s.kept.hits, s.kept.misses]} for s in states()]
     RESULT["storm"]["rss_peak_mb"] = rss_mb()
     shot("storm_end")
     bpy.ops.wm.read_homefile()  # closes the file: the viewport engine is freed

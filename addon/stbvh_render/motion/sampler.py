@@ -288,7 +288,8 @@ def refine_probe(tr, tolerance_world, instanced):
 
 
 def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=None,
-                 camera_model_matrix=None, is_cancelled=None, pixel_size=None, progress=None, instanced=None):
+                 camera_model_matrix=None, is_cancelled=None, pixel_size=None, progress=None, instanced=None,
+                 kept=None):
     """Sample every geometry instance and the camera over the shutter.
 
     depsgraph: the (render) depsgraph; frame_set(frame:int, subframe:float)
@@ -300,6 +301,9 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
     time sample after it); ``is_cancelled()`` is asked every 64 objects and between time samples.
     ``instanced(track)`` says whether a rigid track will be an instance with interpolated transforms
     (Auto then measures that interpolation; None: every rigid track is baked along chords).
+    ``kept`` (the Rendered viewport's viewport_cache.KeptMeshes): ``kept.get(inst)`` gives an object's
+    MeshArrays from an earlier sync if it is still valid (else None: it is read), ``kept.put(inst, arrays)``
+    keeps what was read; without motion blur only (one evaluation, the current frame).
     The original frame is restored before returning.
     """
     scene = depsgraph.scene
@@ -357,10 +361,14 @@ def sample_scene(depsgraph, frame_set, shutter, camera_object=None, on_centre=No
             cache_key = mesh_cache_key(ob, scene, deforming)
             mesh = mesh_cache.get(cache_key)
             if mesh is None:
-                mesh = mesh_sync.mesh_arrays(ob, depsgraph)
+                mesh = kept.get(inst) if kept is not None else None
+                if mesh is None:
+                    mesh = mesh_sync.mesh_arrays(ob, depsgraph)
                 mesh_cache[cache_key] = mesh
             if mesh is None:
                 continue
+            if kept is not None:
+                kept.put(inst, mesh)
             settings = getattr(original, "stbvh", None)
             deform = (plan.sample_count > 1 and (settings is None or settings.use_deform_blur) and deforming)
             name = key[2] if not key[0] else "%s/%s" % (key[0], key[2])

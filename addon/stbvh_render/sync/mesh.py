@@ -6,6 +6,8 @@ loop triangles, material indices, corner normals, UV maps, colour attributes and
 normals) at another sample time. Cycles' counterpart: intern/cycles/blender/mesh.cpp.
 """
 
+import copy
+
 import numpy as np
 
 from .. import compat
@@ -31,7 +33,8 @@ class MeshArrays:
     (linear RGBA; '' = the render colour attribute too); corner_tangents: {UV map
     name: float32 [T,3,4]} object-space MikkTSpace tangent and bitangent sign, for
     the maps Normal Map nodes read; texspace: (location, size) of the mesh's
-    texture space (Generated coordinates).
+    texture space (Generated coordinates). The arrays are not changed once read (the
+    Rendered viewport keeps them between syncs).
     """
 
     def __init__(self, verts, triangles, material_index, slots, kind="triangles", radii=None,
@@ -49,10 +52,19 @@ class MeshArrays:
         self.corner_colors = corner_colors or {}
         self.corner_tangents = corner_tangents or {}
         self.texspace = texspace
+        self.geometry_digest = None         # sync.objects.geometry_digest, once computed
 
     def __repr__(self):
         return "MeshArrays(%s, V=%d, P=%d, slots=%r)" % (self.kind, len(self.verts), len(self.triangles),
                                                          self.slots)
+
+
+def with_slots(arrays, ob):
+    """A shallow copy of a MeshArrays kept from an earlier sync, with ``ob``'s material slots read now (the
+    kept copy holds no datablocks: they may be gone since)."""
+    out = copy.copy(arrays)
+    out.slots = _slots(ob)
+    return out
 
 
 def _slots(ob):

@@ -76,6 +76,17 @@ def prototype_key(tr, content_key):
             tuple(id(v) for v in tr.split.verts))
 
 
+def prototype_content_key(key, attr_keys, layout):
+    """What a prototype's native arrays are made of, for the Rendered viewport's reuse of built BVHs between
+    syncs (viewport_cache.py): its key (:func:`prototype_key`, visibility), the corner attributes its materials
+    read and the attribute layout when it was exported. None for a deforming prototype (keyed by identities
+    of arrays, which a later sync may reuse)."""
+    content = key[0]
+    if not isinstance(content, bytes):
+        return None
+    return content, key[1], tuple(sorted(attr_keys)), tuple(sorted(layout.offsets.items())), layout.channels
+
+
 def stacked_steps(arrays):
     """float32 [S, ...] of S per-step arrays of one shape: for one float32 array a view of it (no copy: a
     rigid prototype's positions and corner normals are its mesh's own), else one new array each step is
@@ -108,21 +119,34 @@ def prototype(tr, mats, uvs=None, attributes=None):
             "type": mesh.kind, "radii": mesh.radii}  # curves: object-space radii
 
 
-def mesh_key(mesh, mats):
-    """What makes two exported meshes one prototype: the same kind, object-space vertices, triangles (curve
-    segments), corner normals, curve radii, UV maps, colour attributes, tangents and materials (objects linked to one mesh, collection,
-    particle and geometry-nodes instances, copies of one furry emitter). The key is a 128-bit BLAKE2 digest of
-    the kind, the UV map names and the arrays' shapes and bytes."""
+def geometry_digest(mesh):
+    """128-bit BLAKE2 digest of a MeshArrays' kind, UV map names and arrays (everything :func:`mesh_key` hashes
+    but the materials), computed once per MeshArrays: the Rendered viewport keeps unchanged objects' arrays
+    between syncs (viewport_cache.py), and their digest with them."""
+    digest = getattr(mesh, "geometry_digest", None)  # (duck-typed meshes of tests have none)
+    if digest is not None:
+        return digest
     h = hashlib.blake2b(digest_size=16)
     h.update(mesh.kind.encode())
     colors = getattr(mesh, "corner_colors", None) or {}
     tangents = getattr(mesh, "corner_tangents", None) or {}
     h.update(repr((mesh.render_uv, sorted(mesh.corner_uvs), sorted(colors), sorted(tangents))).encode())
     per_corner = [d[name] for d in (mesh.corner_uvs, colors, tangents) for name in sorted(d)]
-    for a in [mesh.verts, mesh.triangles, mesh.corner_normals, mesh.radii, mats.triangle_materials(mesh)] + per_corner:
+    for a in [mesh.verts, mesh.triangles, mesh.corner_normals, mesh.radii] + per_corner:
         a = np.zeros(0) if a is None else np.ascontiguousarray(a)
         h.update(repr((a.dtype.str, a.shape)).encode())
         h.update(a)  # the array's own buffer (tobytes would copy it)
+    mesh.geometry_digest = h.digest()
+    return mesh.geometry_digest
+
+
+def mesh_key(mesh, mats):
+    """What makes two exported meshes one prototype: the same kind, object-space vertices, triangles (curve
+    segments), corner normals, curve radii, UV maps, colour attributes, tangents (:func:`geometry_digest`)
+    and materials (objects linked to one mesh, collection, particle and geometry-nodes instances, copies of
+    one furry emitter). The key is a 128-bit BLAKE2 digest."""
+    h = hashlib.blake2b(geometry_digest(mesh), digest_size=16)
+    h.update(np.ascontiguousarray(mats.triangle_materials(mesh), np.int32))
     return h.digest()
 
 
@@ -196,6 +220,7 @@ def sync_track(ex, tr, mats, report, key, shared, prototype_of, instance_rigid=T
         if pid is None:
             pid = prototype_of[key] = len(ex.prototypes)
             ex.prototypes.append(prototype(tr, mats, *textured_corners(tr, mats, attr_keys, report)))
+            ex.prototype_keys.append(prototype_content_key(key, attr_keys, mats.layout))
             if shared_steps is not None and tr.split is not None and key in shared_steps:
                 shared_steps[key][0] = step_views(tr, ex.prototypes[pid])
         if shared_steps is not None and tr.split is not None and key in shared_steps:

@@ -31,6 +31,7 @@ class ExportedScene:
         #                        (rigid meshes: objects.InstanceGeometry with "instance": prototype, matrices)
         self.prototypes = []   # object-space meshes shared by instances: positions [1,V,3], triangles, normals,
         #                        materials
+        self.prototype_keys = []  # each prototype's key (sync.objects.sync_tracks): what makes meshes one
         self.materials = []    # material.MaterialTable entries (name, closures, base_color, emission),
         #                        index = global id
         self.lights = []
@@ -76,7 +77,7 @@ def no_cyclic_gc():
 
 def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
                  is_cancelled=None, stats=None, progress=None, write_exr=None, on_cleanup=None, view=None,
-                 motion_blur=True, instance_all=False):
+                 motion_blur=True, instance_all=False, kept=None):
     """Sample and export the current frame of ``depsgraph``: an :class:`ExportedScene`.
 
     frame_set(frame, subframe) re-evaluates the depsgraph (RenderEngine.frame_set
@@ -91,22 +92,25 @@ def export_frame(depsgraph, frame_set, report=None, camera_model_matrix=None,
     ``view`` (a :func:`sync.camera.view_camera` dict) renders a viewport's view instead of the scene
     camera (which then need not exist); ``motion_blur=False`` samples the shutter centre only;
     ``instance_all`` makes every rigid mesh an instance of its own prototype (the viewport's layout,
-    :func:`sync.objects.sync_tracks`).
+    :func:`sync.objects.sync_tracks`); ``kept``: the viewport's meshes kept between syncs
+    (:func:`motion.sampler.sample_scene`; with ``motion_blur=False`` only).
     """
+    if kept is not None and motion_blur:
+        raise ValueError("kept meshes are for exports without motion blur (one evaluation)")
     with no_cyclic_gc():
         return _export_with_temp_images(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats,
                                         progress, write_exr, on_cleanup or (lambda directory: None), view,
-                                        motion_blur, instance_all)
+                                        motion_blur, instance_all, kept)
 
 
 def _export_with_temp_images(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats, progress,
-                             write_exr, on_cleanup, view, motion_blur, instance_all=False):
+                             write_exr, on_cleanup, view, motion_blur, instance_all=False, kept=None):
     """:func:`_export_frame` with the material table whose temporary image files are removed on failure."""
     report = report or (lambda level, msg: print("STBVH %s: %s" % (level, msg)))
     mats = material.MaterialTable(report, write_exr=write_exr)
     try:
         ex = _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats, progress, mats,
-                           view, motion_blur, instance_all)
+                           view, motion_blur, instance_all, kept)
     except BaseException:
         on_cleanup(mats.cleanup())
         raise
@@ -118,7 +122,7 @@ def _export_with_temp_images(depsgraph, frame_set, report, camera_model_matrix, 
 
 
 def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelled, stats, progress, mats,
-                  view=None, motion_blur=True, instance_all=False):
+                  view=None, motion_blur=True, instance_all=False, kept=None):
     scene = depsgraph.scene
     cam_ob = scene.camera
     if view is not None:
@@ -175,7 +179,7 @@ def _export_frame(depsgraph, frame_set, report, camera_model_matrix, is_cancelle
     res = motion_sampler.sample_scene(depsgraph, frame_set, shutter, camera_object=cam_ob,
                                       on_centre=on_centre, camera_model_matrix=camera_model_matrix,
                                       is_cancelled=is_cancelled, pixel_size=pixel_size,
-                                      progress=sampling_progress, instanced=instanced)
+                                      progress=sampling_progress, instanced=instanced, kept=kept)
     if res.cancelled:
         return None
     for w in res.warnings:
