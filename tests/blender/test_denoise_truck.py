@@ -13,7 +13,7 @@ both spaces. Whether the bar itself is met is printed for both engines; STBVH mu
 OIDN meets it (on this scene, at this size, neither did in the runs of 2026-12-24: 0.0068 against 0.0051 for
 STBVH, 0.0072 against 0.0055 for Cycles 4.5, display-referred).
 
-Samples: STBVH_DENOISE_REF (1024).
+Samples: STBVH_DENOISE_REF (1024); size: STBVH_DENOISE_RES (240x135).
 """
 
 import math
@@ -28,7 +28,7 @@ import scene_lib
 from test_addon_gltf import import_gltf
 from test_denoise_cycles import cycles_render, display_referred, needs_cycles_oidn, needs_oidn, rmse, stbvh_render
 
-RES = (240, 135)
+RES = tuple(int(v) for v in os.environ.get("STBVH_DENOISE_RES", "240x135").split("x"))
 REF = int(os.environ.get("STBVH_DENOISE_REF", "1024"))
 
 
