@@ -65,6 +65,22 @@ def cycles_recipe(scene, samples, seed=0):
     return c
 
 
+def comparison_settings(scene):
+    """What both engines render the Cycles comparisons with: the Blackman-Harris filter of width 1.5, no
+    dither, the Standard view transform, Cycles' bounce limits (12 in all; diffuse 4, glossy 4, transmission
+    12, transparent 8; STBVH reads them from ``scene.cycles``) and STBVH's Max Bounces 12. Returns
+    ``scene.cycles``."""
+    scene.render.filter_size = 1.5
+    scene.render.dither_intensity = 0.0
+    scene.view_settings.view_transform = "Standard"
+    scene.view_settings.look = "None"
+    c = scene.cycles
+    c.max_bounces, c.diffuse_bounces, c.glossy_bounces = 12, 4, 4
+    c.transmission_bounces, c.transparent_max_bounces = 12, 8
+    scene.stbvh.max_bounces = 12
+    return c
+
+
 def set_position(scene, position):
     if hasattr(scene.render, "motion_blur_position"):
         scene.render.motion_blur_position = position

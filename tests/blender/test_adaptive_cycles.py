@@ -54,14 +54,7 @@ def diffuse(name, color):
 def make_scene():
     sc = lib.fresh_scene(RES)
     sc.render.use_motion_blur = False
-    sc.render.filter_size = 1.5
-    sc.render.dither_intensity = 0.0
-    sc.view_settings.view_transform = "Standard"
-    sc.view_settings.look = "None"
-    c = sc.cycles
-    c.max_bounces, c.diffuse_bounces, c.glossy_bounces = 12, 4, 4
-    c.transmission_bounces, c.transparent_max_bounces = 12, 8
-    sc.stbvh.max_bounces = 12
+    c = lib.comparison_settings(sc)
     lib.add_camera(sc, location=(0.0, -6.0, 1.4), look_at=(0.0, 0.0, 0.35), lens=35)
     floor = lib.add_grid(sc, "Floor", x=2, y=2, size=10.0)
     floor.data.materials.append(diffuse("Grey", (0.6, 0.6, 0.6)))

@@ -86,14 +86,7 @@ def glossy(name, color, roughness):
 def make_scene():
     sc = lib.fresh_scene(RES)
     sc.render.use_motion_blur = False
-    sc.render.filter_size = 1.5
-    sc.render.dither_intensity = 0.0
-    sc.view_settings.view_transform = "Standard"
-    sc.view_settings.look = "None"
-    c = sc.cycles
-    c.max_bounces, c.diffuse_bounces, c.glossy_bounces = 12, 4, 4
-    c.transmission_bounces, c.transparent_max_bounces = 12, 8
-    sc.stbvh.max_bounces = 12
+    c = lib.comparison_settings(sc)
     lib.add_camera(sc, location=(0.0, -5.0, 2.2), look_at=(0.0, 0.0, 0.5), lens=40)
     floor = lib.add_grid(sc, "Floor", x=2, y=2, size=8.0)
     floor.data.materials.append(scene_lib.diffuse_material("Grey", (0.6, 0.6, 0.6)))

@@ -35,14 +35,7 @@ REF = int(os.environ.get("STBVH_DENOISE_REF", "1024"))
 def truck_scene():
     sc = import_gltf("CesiumMilkTruck.glb")
     sc.render.resolution_x, sc.render.resolution_y = RES
-    sc.render.filter_size = 1.5
-    sc.render.dither_intensity = 0.0
-    sc.view_settings.view_transform = "Standard"
-    sc.view_settings.look = "None"
-    c = sc.cycles
-    c.max_bounces, c.diffuse_bounces, c.glossy_bounces = 12, 4, 4
-    c.transmission_bounces, c.transparent_max_bounces = 12, 8
-    sc.stbvh.max_bounces = 12
+    c = lib.comparison_settings(sc)
     for ob in list(sc.objects):
         if ob.type == "CAMERA":
             bpy.data.objects.remove(ob, do_unlink=True)

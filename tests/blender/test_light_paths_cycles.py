@@ -68,13 +68,7 @@ def _checker(name, n=32):
 def _scene():
     sc = lib.fresh_scene(RES)
     sc.render.use_motion_blur = False
-    sc.render.filter_size = 1.5
-    sc.view_settings.view_transform = "Standard"
-    sc.view_settings.look = "None"
-    c = sc.cycles
-    c.max_bounces, c.diffuse_bounces, c.glossy_bounces = 12, 4, 4
-    c.transmission_bounces, c.transparent_max_bounces = 12, 8
-    sc.stbvh.max_bounces = 12
+    c = lib.comparison_settings(sc)
     sc.stbvh.samples = SAMPLES
     world = bpy.data.worlds.new("World")
     world.use_nodes = True

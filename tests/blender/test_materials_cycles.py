@@ -48,14 +48,8 @@ def _cycles(sc, seed, path):
 def _configure(sc):
     """Resolution, view transform, bounce limits and samples of both engines."""
     sc.render.resolution_x, sc.render.resolution_y = RES
-    sc.render.filter_size = 1.5
-    sc.view_settings.view_transform = "Standard"
-    sc.view_settings.look = "None"
-    c = sc.cycles
+    c = lib.comparison_settings(sc)
     c.blur_glossy = 0.0  # both engines (STBVH reads scene.cycles): the recipe's Filter Glossy off
-    c.max_bounces, c.diffuse_bounces, c.glossy_bounces = 12, 4, 4
-    c.transmission_bounces, c.transparent_max_bounces = 12, 8
-    sc.stbvh.max_bounces = 12
     sc.stbvh.samples = SAMPLES
     world = bpy.data.worlds.new("World")
     world.use_nodes = True
