@@ -19,7 +19,6 @@ Writes OUT_DIR/checks.json and screenshots.
 import json
 import os
 import random
-import subprocess
 import sys
 import threading
 import time
@@ -27,40 +26,17 @@ import traceback
 
 import bpy
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import tour_lib  # noqa: E402
+from tour_lib import redraw, rss_mb, states, view3d  # noqa: E402
+
 OUT = sys.argv[sys.argv.index("--") + 1]
 RESULT = {"errors": [], "storm": {"kinds": {}}}
 BORDER = (0.3, 0.2, 0.75, 0.7)  # min x, min y, max x, max y of the camera frame
 
 
-def rss_mb():
-    with open("/proc/self/status") as f:
-        for line in f:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024.0
-    return None
-
-
-def view3d():
-    area = max((a for a in bpy.context.screen.areas if a.type == "VIEW_3D"), key=lambda a: a.width * a.height)
-    region = next(r for r in area.regions if r.type == "WINDOW")
-    return area, region, area.spaces.active
-
-
 def shot(name):
-    path = os.path.join(OUT, name + ".png")
-    subprocess.run(["import", "-window", "root", path], check=False)
-    return path
-
-
-def redraw():
-    for a in bpy.context.screen.areas:
-        a.tag_redraw()
-    bpy.ops.wm.redraw_timer(type="DRAW_WIN_SWAP", iterations=1)
-
-
-def states():
-    from stbvh_render import viewport
-    return list(viewport._STATES)
+    return tour_lib.screenshot(os.path.join(OUT, name + ".png"))
 
 
 def material(name, color):

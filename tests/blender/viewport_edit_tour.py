@@ -39,6 +39,9 @@ RESULT = {"engine": ENGINE, "slow": SLOW, "errors": [], "events": {}}
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(HERE)), "blend_scenes"))
 import shared_scenes  # noqa: E402
+sys.path.insert(0, HERE)
+import tour_lib  # noqa: E402
+from tour_lib import rss_mb, view3d  # noqa: E402
 
 MODELS = ("CesiumMan.glb", "CesiumMilkTruck.glb", "RobotExpressive.glb")
 COPIES = 12
@@ -52,22 +55,8 @@ SETTLE_GRABS = 4
 SKY, FLOOR = (0.5, 0.9), (0.5, 0.12)
 
 
-def rss_mb():
-    with open("/proc/self/status") as f:
-        for line in f:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024.0
-    return None
-
-
-def view3d():
-    area = max((a for a in bpy.context.screen.areas if a.type == "VIEW_3D"), key=lambda a: a.width * a.height)
-    region = next(r for r in area.regions if r.type == "WINDOW")
-    return area, region, area.spaces.active
-
-
 def shot(name):
-    subprocess.run(["import", "-window", "root", os.path.join(OUT, "%s_%s.png" % (TAG, name))], check=False)
+    tour_lib.screenshot(os.path.join(OUT, "%s_%s.png" % (TAG, name)))
 
 
 def build_scene():

@@ -22,20 +22,16 @@ import traceback
 
 import bpy
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import tour_lib  # noqa: E402
+from tour_lib import redraw, states, view3d  # noqa: E402
+
 OUT = sys.argv[sys.argv.index("--") + 1]
 RESULT = {"errors": [], "steps": {}}
 
 
 def shot(name):
-    path = os.path.join(OUT, name + ".png")
-    subprocess.run(["import", "-window", "root", path], check=False)
-    return path
-
-
-def view3d():
-    area = max((a for a in bpy.context.screen.areas if a.type == "VIEW_3D"), key=lambda a: a.width * a.height)
-    region = next(r for r in area.regions if r.type == "WINDOW")
-    return area, region, area.spaces.active
+    return tour_lib.screenshot(os.path.join(OUT, name + ".png"))
 
 
 def region_mean(path, region):
@@ -58,17 +54,6 @@ def render_threads():
     from stbvh_render import viewport_render
     return ["render %d" % id(r) for r in viewport_render.RUNNING] + \
         [t.name for t in threading.enumerate() if t is not threading.main_thread()]
-
-
-def states():
-    from stbvh_render import viewport
-    return list(viewport._STATES)
-
-
-def redraw():
-    for a in bpy.context.screen.areas:
-        a.tag_redraw()
-    bpy.ops.wm.redraw_timer(type="DRAW_WIN_SWAP", iterations=1)
 
 
 def record(name):
