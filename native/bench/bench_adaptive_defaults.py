@@ -14,7 +14,9 @@ world; 12 bounces), 160x120 by default. Rows, one after the other in one process
 - both engines adaptive 0.01, Max 4096, no denoiser (equal quality: the noise threshold; Cycles' mean
   samples per pixel from its Debug Sample Count pass, one more render).
 Each against its own engine's 1024-spp undenoised reference (another seed): seconds (the whole F12 as the
-caller sees it), mean samples per pixel where known, RMSE of pixels and of 8x8 tiles. Writes
+caller sees it), mean samples per pixel where known, RMSE of pixels, of 8x8 tiles and of display-referred
+pixels (the Standard view's sRGB encoding of [0, 1]-clipped values: what the artist sees; the scene-linear
+pixel RMSE is set by a few pixels of the light's reflection in the chrome sphere). Writes
 build/bench_adaptive_defaults.json. STBVH_BENCH_REUSE=1 reuses the references of an earlier run.
 """
 
@@ -106,7 +108,8 @@ def main():
 
     def row(engine, setting, img, sec, ref, spp=None):
         rows.append({"engine": engine, "setting": setting, "seconds": sec, "mean_spp": spp,
-                     "rmse": t.rmse(img, ref), "tile_rmse": t.tile_rmse(img, ref)})
+                     "rmse": t.rmse(img, ref), "tile_rmse": t.tile_rmse(img, ref),
+                     "display_rmse": t.rmse(t.display_referred(img), t.display_referred(ref))})
         print(rows[-1], flush=True)
 
     refs = {}
@@ -135,11 +138,12 @@ def main():
     result = {"blender": bpy.app.version_string, "resolution": RES, "reference_spp": REF, "rows": rows}
     with open(os.path.join(ROOT, "build", "bench_adaptive_defaults.json"), "w") as f:
         json.dump(result, f, indent=1)
-    print("\n%-8s %-44s %8s %8s %8s %10s" % ("engine", "setting", "seconds", "spp", "RMSE", "tile RMSE"))
+    print("\n%-8s %-44s %8s %8s %8s %10s %13s" % ("engine", "setting", "seconds", "spp", "RMSE", "tile RMSE",
+                                                  "display RMSE"))
     for r in rows:
-        print("%-8s %-44s %8.2f %8s %8.5f %10.5f" % (r["engine"], r["setting"], r["seconds"],
-                                                    "%.0f" % r["mean_spp"] if r["mean_spp"] else "-", r["rmse"],
-                                                    r["tile_rmse"]))
+        print("%-8s %-44s %8.2f %8s %8.5f %10.5f %13.5f" % (r["engine"], r["setting"], r["seconds"],
+                                                           "%.0f" % r["mean_spp"] if r["mean_spp"] else "-",
+                                                           r["rmse"], r["tile_rmse"], r["display_rmse"]))
 
 
 main()
