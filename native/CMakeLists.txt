@@ -21,7 +21,7 @@ add_custom_target(stbvh_python ALL
 function(stbvh_add_module variant core)
   pybind11_add_module(_native_${variant} ${STBVH_BINDINGS})
   target_compile_definitions(_native_${variant} PRIVATE STBVH_MODULE_NAME=_native_${variant})
-  target_link_libraries(_native_${variant} PRIVATE ${core})
+  target_link_libraries(_native_${variant} PRIVATE ${core} ${CMAKE_DL_LIBS})  # dlopen: oidn_library.cpp
   set_target_properties(_native_${variant} PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${STBVH_PY_DIR})
   add_dependencies(_native_${variant} stbvh_python)
   if(STBVH_SELF_CONTAINED)

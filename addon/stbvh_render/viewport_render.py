@@ -7,7 +7,8 @@ called without holding the GIL", and without it the interpreter's heap is corrup
 So no Python runs on another thread while the viewport renders. The BVH builds run on native threads
 (``Scene.build_async``), the samples too (``stbvh.rendering.render_start``); :meth:`ViewportRender.pump`,
 called from ``view_draw`` on the main thread, starts the next step when one is done and publishes the newest
-image. Viewport Denoise runs OIDN in the pump (:mod:`viewport_denoise`), on the main thread.
+image. Viewport Denoise runs OIDN on the session's native thread too (:mod:`viewport_denoise`): the pump
+only uploads.
 """
 
 import time
@@ -60,7 +61,8 @@ class ViewportRender:
     after a transform edit only the top level is built. ``coarse``: the first passes at a lower resolution
     (Cycles' start resolution divider, :func:`coarse_sizes`), one sample each, then the full one, all on the
     session's native thread. ``denoise``
-    (None or {"start_sample", "prefilter"}): the image denoised with OIDN from the start sample on.
+    (None or {"start_sample", "prefilter"}): the image denoised with OIDN from the start sample on, by the
+    session's thread (:mod:`viewport_denoise`); ``denoise_error`` says why not where OIDN does not load.
 
     :meth:`latest` returns the newest image (float32 [H, W, 4], rows bottom-up as ``gpu`` textures want them),
     its version and the fraction of the samples done. Every method is for the main thread.
@@ -79,8 +81,8 @@ class ViewportRender:
         self.finished = False
         self.build_seconds = None   # the BVH builds of this render (0 when the accel was reused)
         self.first_image_seconds = None
-        self.denoised = 0           # images shown denoised
-        self.denoise_seconds = []   # each OIDN call
+        self.denoised = 0           # denoised images the session made
+        self.denoise_seconds = []   # each OIDN call of the session
         self.samples = 0            # samples done at full resolution
         self.session = None         # the native render of the current step (stbvh RenderSession)
         self._waiting = None        # the native job or session the steps wait for
@@ -90,7 +92,6 @@ class ViewportRender:
         self._version = 0
         self._fraction = 0.0
         self._shown = None          # the session version last published
-        self.last_denoise = None   # (perf_counter, samples) of the last denoised image
 
     def start(self):
         COUNTS["started"] += 1
@@ -176,23 +177,22 @@ class ViewportRender:
             self.session.stop()
 
     def _publish(self):
-        """The current session's newest image, when it has a new one (denoised from the start sample on)."""
+        """The current session's newest image, when it has a new one (its newest denoised one once there is
+        one: the session's thread denoises)."""
         s = self.session
         if s is None:
             return
         version, image, fraction = s.latest()
+        if self.denoise is not None:
+            self.denoise_seconds = s.denoise_seconds
+            self.denoised = len(self.denoise_seconds)
+            if self.denoise_error is None and s.denoise_error is not None:
+                self.denoise_error = viewport_denoise.report(s.denoise_error)
         if image is None or version == self._shown:
             return
         self._shown = version
         if fraction > 0.0 or s.samples > 0:  # the full image (the coarse passes come first, with fraction 0)
             self.samples = s.samples
-            if self.denoise is not None and viewport_denoise.due(self, s):
-                clean = viewport_denoise.denoise(self, s, image)
-                if clean is not None:
-                    self.keep(fraction, clean)
-                    return
-            if self.denoised:
-                return  # denoised images only, once there is one
         self.keep(fraction, image)
 
     def _run(self):
@@ -219,16 +219,17 @@ class ViewportRender:
         settings["pass_seconds"] = PASS_SECONDS
         inputs = dict(normals=native.corner_normals(self.ex), uvs=native.corner_uvs(self.ex),
                       attributes=native.corner_attributes(self.ex))
-        denoising = self.denoise is not None
+        options = None
+        if self.denoise is not None:
+            try:
+                options = viewport_denoise.session_options(self.denoise)
+            except stbvh.denoise.DenoiserUnavailable as e:
+                self.denoise_error = viewport_denoise.report(e)
         coarse = coarse_sizes(camera["width"], camera["height"]) if self.coarse else ()
         self.session = stbvh.rendering.render_start(
-            self.accel, camera, materials, lights, dict(settings, aovs=False, denoising_features=denoising),
-            coarse=coarse, **inputs)
+            self.accel, camera, materials, lights, dict(settings, aovs=False, denoising_features=False),
+            coarse=coarse, denoise=options, **inputs)
         yield self.session
         if self.session.error is not None:
             self.error = "render: %s" % self.session.error
         self.samples = self.session.samples
-        if denoising:  # the last image, denoised whatever the interval
-            self.last_denoise = None
-            self._shown = None
-            self._publish()

@@ -43,5 +43,7 @@ void bind_accel(pybind11::module_& m);
 void bind_render(pybind11::module_& m);
 /// A progressive render on a native thread that Python polls (render_session.cpp).
 void bind_render_session(pybind11::module_& m);
+/// OpenImageDenoise's C API on one image, as the render session denoises (oidn_binding.cpp).
+void bind_oidn(pybind11::module_& m);
 
 }  // namespace stbvh::python

@@ -676,4 +676,5 @@ PYBIND11_MODULE(STBVH_MODULE_NAME, m) {
     stbvh::python::bind_accel(m);
     stbvh::python::bind_render(m);
     stbvh::python::bind_render_session(m);
+    stbvh::python::bind_oidn(m);
 }

@@ -236,3 +236,12 @@ def test_edit_storm_no_crash_memory_back(checks):
     assert storm["render_threads"] == [], storm
     assert storm["counts"]["started"] == storm["counts"]["ended"], storm
     assert storm["rss_after_mb"] <= 1.05 * storm["rss_before_mb"], storm
+
+
+def test_storm_runs_with_viewport_denoise(checks):
+    """The storm's scene has Viewport Denoise on: OIDN ran on the session's thread before the storm, and
+    every restart of the storm stopped a session that may have been in OIDN."""
+    before = checks["storm"]["denoised_before"]
+    print("storm: denoised before it %s" % before)
+    assert len(before) == 1 and before[0]["denoise_error"] is None, before
+    assert before[0]["denoised"] >= 1, before

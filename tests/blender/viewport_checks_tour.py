@@ -9,9 +9,11 @@ a grey world, in camera view with STBVH (Viewport Denoise off: the border check 
    (``syncs`` unchanged, ``edits["transform"]`` + 1) and the thread rebuilt only the top level;
 2. **border**: a render border in the camera frame; the viewport image over the border's rectangle and an
    F12 render with the same border (saved with ``save_render``) are written as PNGs for the test to compare;
-3. **storm**: the file closed and the scene built again (the home file's first load paid), then 200 random
-   edits while it renders (move, add, delete objects, material values, undo), then the file closed
-   (``wm.read_homefile``); the RSS before the storm (rendering) and after the close.
+3. **storm**: the file closed and the scene built again (the home file's first load paid), now with Viewport
+   Denoise on (OIDN on the render sessions' native threads, each restart stopping the last one, often while
+   OIDN runs), then 200 random edits while it renders (move, add, delete objects, material values, undo),
+   then the file closed (``wm.read_homefile``); the RSS before the storm (rendering) and after the close, and
+   the denoised images made before the storm.
 
 Writes OUT_DIR/checks.json and screenshots.
 """
@@ -159,9 +161,19 @@ def window_override():
     return {"window": win, "screen": win.screen, "area": area, "region": region}
 
 
+def build_storm_scene():
+    """The scene again, with Viewport Denoise on (Cycles' Start Sample 1)."""
+    build_scene()
+    bpy.context.scene.stbvh.use_preview_denoising = True
+
+
 def storm_start():
     import gc
     gc.collect()
+    RESULT["storm"]["denoised_before"] = [{"denoised": s.thread.denoised if s.thread else None,
+                                           "denoise_seconds": s.thread.denoise_seconds if s.thread else None,
+                                           "denoise_error": s.thread.denoise_error if s.thread else None}
+                                          for s in states()]
     RESULT["storm"]["rss_before_mb"] = rss_mb()
     RESULT["storm"]["threads_before"] = threading.active_count()
     shot("storm_before")
@@ -249,7 +261,8 @@ def close_file():
 
 
 plan = [(2.0, build_scene), (10.0, before_move), (0.5, move), (3.0, after_move), (0.5, border),
-        (20.0, border_shot), (0.5, f12), (3.0, close_file), (3.0, build_scene), (10.0, storm_start)]
+        (20.0, border_shot), (0.5, f12), (3.0, close_file), (3.0, build_storm_scene),
+        (10.0, storm_start)]
 plan += [(0.15, (lambda i=i: storm_edit(i))) for i in range(200)]
 plan += [(3.0, storm_end), (3.0, storm_after), (1.0, finish)]
 

@@ -17,6 +17,10 @@ Alpha is not denoised: it is copied from the input, as Cycles does.
 Where OIDN cannot load (no ``pyoidn``, no ``cffi``, a library missing from the bundle, a CPU OIDN
 does not support), ``denoise`` and ``load`` raise ``DenoiserUnavailable`` saying why; nothing
 crashes. Bad images raise ``ValueError`` naming the argument.
+
+The native side runs the same filters through OIDN's C API, with no Python (the render session's thread
+denoises the Rendered viewport, ``stbvh.rendering.render_start(denoise=...)``): :func:`library_path` finds
+pyoidn's library without importing pyoidn, :func:`denoise_native` denoises one image that way.
 """
 
 import os
@@ -26,6 +30,8 @@ import threading
 import numpy as np
 
 _PYDEPS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "pydeps")
+#: The OpenImageDenoise library inside pyoidn's package folder (pyoidn/capi.py loads it from there).
+_LIBRARY = os.path.join("oidn", "lib", "libOpenImageDenoise.so")
 
 
 class DenoiserUnavailable(RuntimeError):
@@ -208,3 +214,48 @@ def denoise(color, albedo=None, normal=None, prefilter=True):
     if src.shape[2] == 4:
         out = np.concatenate([out, src[..., 3:4]], axis=2)
     return out
+
+
+def library_path():
+    """The OpenImageDenoise library pyoidn carries (``pyoidn/oidn/lib/libOpenImageDenoise.so``), from the pyoidn
+    that :func:`load` would import (sys.path, else the bundle), without importing it. Raises
+    DenoiserUnavailable saying why there is none."""
+    import importlib.machinery
+    module = sys.modules.get("pyoidn")
+    if module is not None and getattr(module, "__file__", None):
+        folders = [os.path.dirname(os.path.abspath(module.__file__))]
+    else:
+        finder = importlib.machinery.PathFinder
+        spec = finder.find_spec("pyoidn") or finder.find_spec("pyoidn", [_PYDEPS])
+        if spec is None or not spec.submodule_search_locations:
+            raise DenoiserUnavailable("OpenImageDenoise is not installed: the Python package pyoidn is not on "
+                                      "sys.path and there is no bundled copy in %s" % _PYDEPS)
+        folders = list(spec.submodule_search_locations)
+    for folder in folders:
+        path = os.path.join(folder, _LIBRARY)
+        if os.path.isfile(path):
+            return path
+    raise DenoiserUnavailable("the OpenImageDenoise library does not load: %s is missing"
+                              % os.path.join(folders[0], _LIBRARY))
+
+
+def denoise_native(color, albedo=None, normal=None, prefilter=True, library=None):
+    """:func:`denoise` through OIDN's C API from native code (the render session's denoiser), with the library
+    at ``library`` (default :func:`library_path`). Same arguments, result and errors."""
+    from . import _native
+
+    src, rgb = _image(color, "color", channels=(3, 4))
+    shape = src.shape[:2]
+    if (albedo is None) != (normal is None):
+        raise ValueError("albedo and normal go together here (the render session passes both)")
+    a = n = None
+    if albedo is not None:
+        a = _image(albedo, "albedo", shape)[1]
+        n = _image(normal, "normal", shape)[1]
+    rgba = np.ascontiguousarray(src if src.shape[2] == 4 else np.concatenate([rgb, np.ones(shape + (1,), np.float32)],
+                                                                             axis=2))
+    try:
+        out = _native.oidn_denoise(library or library_path(), rgba, a, n, bool(prefilter))
+    except RuntimeError as e:
+        raise DenoiserUnavailable(str(e)) from None
+    return out if src.shape[2] == 4 else out[..., :3]

@@ -739,7 +739,28 @@ def render_full(accel, camera, materials, lights, settings, progress=None, norma
     return _native.render_native(progress=progress, **args)
 
 
-def render_start(accel, camera, materials, lights, settings, normals=None, uvs=None, attributes=None, coarse=()):
+#: The keys of render_start's ``denoise`` and their defaults (None: required).
+DENOISE_OPTIONS = {"library": None, "start_sample": 1, "prefilter": False, "min_interval": 0.0, "interval_factor": 0.0}
+
+
+def normalize_denoise(denoise):
+    """Check render_start's ``denoise`` (None or a dict, see :func:`render_start`) and fill its defaults."""
+    if denoise is None:
+        return None
+    _check_keys(denoise, DENOISE_OPTIONS, "denoise")
+    library = denoise.get("library")
+    if not isinstance(library, str) or not library:
+        _fail(f"denoise library must be the path of the OpenImageDenoise library, got {library!r}")
+    out = dict(DENOISE_OPTIONS, **denoise)
+    out["start_sample"] = int(_number(out["start_sample"], "denoise start_sample", minimum=1, integer=True))
+    out["prefilter"] = _bool(out["prefilter"], "denoise prefilter")
+    out["min_interval"] = _number(out["min_interval"], "denoise min_interval", minimum=0.0)
+    out["interval_factor"] = _number(out["interval_factor"], "denoise interval_factor", minimum=0.0)
+    return out
+
+
+def render_start(accel, camera, materials, lights, settings, normals=None, uvs=None, attributes=None, coarse=(),
+                 denoise=None):
     """Start a progressive render on a native thread and return its ``RenderSession`` at once.
 
     The arguments are :func:`render_full`'s (no progress: the caller polls). No Python runs on the render
@@ -749,10 +770,23 @@ def render_start(accel, camera, materials, lights, settings, normals=None, uvs=N
     ``session.done``, ``session.samples``, ``session.error``; ``session.stop()`` stops and joins it (dropping
     the session does too). ``coarse``: (width, height) pairs of one-sample passes rendered first, on the same
     thread (the viewport's start resolution divider); their images come out of ``latest()`` at their size,
-    with fraction 0."""
+    with fraction 0.
+
+    ``denoise``: None, or {"library": path of libOpenImageDenoise (:func:`stbvh.denoise.library_path`),
+    "start_sample": 1, "prefilter": False, "min_interval": 0.0, "interval_factor": 0.0}: the session's thread
+    denoises the full image with OIDN (stbvh.denoise's filters; the guides are rendered, as with
+    ``denoising_features``) once it has ``start_sample`` samples, then again when ``min_interval`` seconds and
+    ``interval_factor`` times the last OIDN call have passed, and at the last sample. ``latest()`` then returns
+    the newest denoised image (``latest(denoised=False)`` the newest pass), ``session.denoise_seconds`` each
+    OIDN call, ``session.denoised_samples`` the samples of the denoised image, and ``session.denoise_error``
+    why there is none (the library does not load, OIDN failed; the noisy image goes on)."""
     pairs = [(int(w), int(h)) for w, h in coarse]
-    return _native.render_start(coarse=pairs, **_native_arguments(accel, camera, materials, lights, settings, normals,
-                                                                  uvs, attributes))
+    options = normalize_denoise(denoise)
+    if options is not None and (settings is None or isinstance(settings, dict)):
+        settings = dict(settings or {}, denoising_features=True)
+    return _native.render_start(coarse=pairs, denoise=options,
+                                **_native_arguments(accel, camera, materials, lights, settings, normals, uvs,
+                                                    attributes))
 
 
 def render(accel, camera, materials, lights, settings, progress=None, normals=None, uvs=None, attributes=None):
