@@ -161,11 +161,16 @@ class RenderSession {
         }
     }
 
+    /// Report `why` and end denoising: latest() returns the passes as rendered again (not a stale denoised one).
     void fail_denoise(const std::string& why) {
         denoise_failed_ = true;
         denoiser_.reset();
         std::lock_guard<std::mutex> lock(mutex_);
         denoise_error_ = why;
+        if (!denoised_.empty()) {
+            denoised_.clear();
+            ++version_;
+        }
     }
 
     void run() {

@@ -149,6 +149,15 @@ def denoise_session(scene, out_dir, seed, engine):
     out["denoised"] = engine.LAST.get("stats", {}).get("denoised")
     out["denoise_seconds"] = engine.LAST.get("stats", {}).get("denoise_seconds")
     out["denoise_warnings"] = [m for lv, m in engine.LAST.get("reports", []) if lv == "WARNING"]
+    # Viewport Denoise's path: the render session's native code loads pyoidn's library itself (OIDN's C API)
+    import numpy as np
+    try:
+        out["oidn_library"] = stbvh.denoise.library_path()
+        noisy = np.load(os.path.join(out_dir, "render.npy"))
+        out["native_denoise_diff"] = float(np.abs(stbvh.denoise.denoise_native(noisy) -
+                                                  stbvh.denoise.denoise(noisy)).max())
+    except stbvh.denoise.DenoiserUnavailable as e:
+        out["native_denoise_error"] = str(e)
     return out
 
 

@@ -124,6 +124,10 @@ def test_extension_denoises_with_its_own_oidn(extension_run):
     assert info["denoised"] is True, info["denoise_warnings"]
     assert not info["denoise_warnings"], info["denoise_warnings"]
     assert info["pyoidn_file"].startswith(extension_run["user"]), info["pyoidn_file"]
+    # Viewport Denoise's native path finds the same install's library and denoises as pyoidn does
+    assert info.get("native_denoise_error") is None, info["native_denoise_error"]
+    assert info["oidn_library"].startswith(extension_run["user"]), info["oidn_library"]
+    assert info["native_denoise_diff"] <= 1e-5, info["native_denoise_diff"]
     noisy = np.load(os.path.join(extension_run["out"], "render.npy"))
     clean = np.load(os.path.join(extension_run["out"], "denoised.npy"))
     assert clean.shape == noisy.shape and np.isfinite(clean).all()
