@@ -242,6 +242,7 @@ def test_storm_runs_with_viewport_denoise(checks):
     """The storm's scene has Viewport Denoise on: OIDN ran on the session's thread before the storm, and
     every restart of the storm stopped a session that may have been in OIDN."""
     before = checks["storm"]["denoised_before"]
-    print("storm: denoised before it %s" % before)
+    print("storm: the first denoised image %.1f s after the scene was built; before the storm %s"
+          % (checks["storm"]["denoise_wait_seconds"], before))
     assert len(before) == 1 and before[0]["denoise_error"] is None, before
     assert before[0]["denoised"] >= 1, before

@@ -12,8 +12,8 @@ a grey world, in camera view with STBVH (Viewport Denoise off: the border check 
 3. **storm**: the file closed and the scene built again (the home file's first load paid), now with Viewport
    Denoise on (OIDN on the render sessions' native threads, each restart stopping the last one, often while
    OIDN runs), then 200 random edits while it renders (move, add, delete objects, material values, undo),
-   then the file closed (``wm.read_homefile``); the RSS before the storm (rendering) and after the close, and
-   the denoised images made before the storm.
+   then the file closed (``wm.read_homefile``); the RSS before the storm (rendering, once the first denoised
+   image is there) and after the close, and the denoised images made before the storm.
 
 Writes OUT_DIR/checks.json and screenshots.
 """
@@ -165,12 +165,25 @@ def build_storm_scene():
     """The scene again, with Viewport Denoise on (Cycles' Start Sample 1)."""
     build_scene()
     bpy.context.scene.stbvh.use_preview_denoising = True
+    RESULT["storm"]["built_at"] = time.time()
+
+
+def wait_denoised():
+    """Wait (up to 120 s: on a loaded machine the first full-resolution sample and OIDN take seconds each) for
+    the storm scene's first denoised image, so that the storm restarts renders that denoise."""
+    waited = time.time() - RESULT["storm"]["built_at"]
+    if not any(s.thread is not None and s.thread.denoised for s in states()) and waited < 120:
+        plan.insert(0, (1.0, wait_denoised))
+    else:
+        RESULT["storm"]["denoise_wait_seconds"] = waited
 
 
 def storm_start():
     import gc
     gc.collect()
-    RESULT["storm"]["denoised_before"] = [{"denoised": s.thread.denoised if s.thread else None,
+    RESULT["storm"]["denoised_before"] = [{"denoise": s.denoise, "syncs": s.syncs, "edits": dict(s.edits),
+                                           "samples": s.thread.samples if s.thread else None,
+                                           "denoised": s.thread.denoised if s.thread else None,
                                            "denoise_seconds": s.thread.denoise_seconds if s.thread else None,
                                            "denoise_error": s.thread.denoise_error if s.thread else None}
                                           for s in states()]
@@ -262,7 +275,7 @@ def close_file():
 
 plan = [(2.0, build_scene), (10.0, before_move), (0.5, move), (3.0, after_move), (0.5, border),
         (20.0, border_shot), (0.5, f12), (3.0, close_file), (3.0, build_storm_scene),
-        (10.0, storm_start)]
+        (10.0, wait_denoised), (1.0, storm_start)]
 plan += [(0.15, (lambda i=i: storm_edit(i))) for i in range(200)]
 plan += [(3.0, storm_end), (3.0, storm_after), (1.0, finish)]
 
