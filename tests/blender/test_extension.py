@@ -118,7 +118,7 @@ def test_extension_denoises_with_its_own_oidn(extension_run):
     sys.__stderr__.write("test_extension: zip %d bytes, wheels %s; denoise: %s\n" % (
         os.path.getsize(extension_run["zip"]), [w[7:] for w in wheels],
         {k: info.get(k) for k in ("denoised", "denoise_seconds", "pyoidn_file", "denoise_unavailable",
-                                  "denoise_warnings")}))
+                                  "denoise_warnings", "oidn_library", "native_denoise_diff")}))
     assert any(w.startswith("wheels/pyoidn-") for w in wheels), wheels
     assert info["denoise_unavailable"] is None, info["denoise_unavailable"]
     assert info["denoised"] is True, info["denoise_warnings"]
