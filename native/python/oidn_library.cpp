@@ -131,7 +131,8 @@ struct OidnDenoiser::Impl {
         const int code = lib->oidnGetDeviceError(device, &message);
         if (code == kErrorNone) return true;
         if (code == kErrorCancelled) return false;
-        throw OidnError("OpenImageDenoise failed (" + what + "): " + (message ? message : "error " + std::to_string(code)));
+        throw OidnError("OpenImageDenoise failed (" + what +
+                        "): " + (message ? message : "error " + std::to_string(code)));
     }
 
     Filter filter(Filter& slot) {

@@ -28,7 +28,8 @@ def accel():
 
 @pytest.fixture(scope="module")
 def noisy(accel):
-    return stbvh.render(accel, tilted_camera(96, 64), MATS, LIGHTS, {"samples": 4, "seed": 2, "denoising_features": True})
+    return stbvh.render(accel, tilted_camera(96, 64), MATS, LIGHTS,
+                        {"samples": 4, "seed": 2, "denoising_features": True})
 
 
 def _wait(session, timeout=120.0):
