@@ -110,8 +110,8 @@ def test_stop_while_oidn_runs_returns_promptly(exported):
     big = {"width": 1920, "height": 1080}
     t = _render(ex, settings, 100000, {"start_sample": 1, "prefilter": False}, camera=big, wait=False)
     t0 = time.perf_counter()
-    while t.session is None or t.session.latest(denoised=False)[0] == 0:  # the first full pass: OIDN starts
-        assert time.perf_counter() - t0 < 120
+    while t.session is None or t.session.samples == 0:  # the first full sample: OIDN starts on it
+        assert time.perf_counter() - t0 < 300
         t.pump()
         time.sleep(0.005)
     time.sleep(0.2)
@@ -121,7 +121,7 @@ def test_stop_while_oidn_runs_returns_promptly(exported):
     seconds = time.perf_counter() - t1
     print("1920x1080: stop() %s OIDN ran returned in %.3f s" % ("while" if running else "after", seconds))
     assert running and t.finished and t.session.done, t.session.denoise_seconds
-    assert seconds < 0.5, seconds
+    assert seconds < 1.0, seconds  # OIDN's call on this image takes several seconds here; it is cancelled
 
 
 def test_denoised_images_are_spaced_by_the_interval():

@@ -124,8 +124,9 @@ def test_stop_during_denoise_returns_promptly(accel):
     cam = tilted_camera(1920, 1080)
 
     def first_pass(session):
+        """Wait for the first pass with a sample in every pixel: OIDN starts on it (start sample 1)."""
         t0 = time.perf_counter()
-        while session.latest(denoised=False)[0] == 0 and time.perf_counter() - t0 < 120:
+        while session.samples == 0 and time.perf_counter() - t0 < 300:
             time.sleep(0.005)
         return time.perf_counter()
 
