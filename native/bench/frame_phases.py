@@ -7,7 +7,7 @@ ENGINE is STBVH or CYCLES; ROOT is the checkout whose add-on is used, MODULE_DIR
 (default ROOT/build/python). Prints "PHASES" (file load, frame set, the render operator's seconds) and for STBVH the
 add-on's engine.LAST stats (render seconds, native render seconds, texture set-up, rays). Cycles' own phases are
 in Blender's "Fra:" status lines of the same output (sync ends at "Sample 0/N", the render at "Finished").
-The frame is written to $TMPDIR/frame_ENGINE.png.
+The frame is written to $TMPDIR/frame_ENGINE.exr (32-bit float).
 """
 import os, sys, time, json
 T0 = time.time()
@@ -30,6 +30,8 @@ sc.stbvh.samples, sc.stbvh.max_bounces, sc.stbvh.use_denoising = spp, bounces, F
 if hasattr(sc.stbvh, "use_adaptive_sampling"): sc.stbvh.use_adaptive_sampling = False
 sc.frame_set(frame)
 t_fs = time.time()
+sc.render.image_settings.file_format = "OPEN_EXR"  # float, so that two builds' frames can be compared exactly
+sc.render.image_settings.color_depth = "32"
 sc.render.filepath = os.path.join(os.environ.get("TMPDIR", "/tmp"), "frame_%s" % engine)
 bpy.ops.render.render(write_still=True)
 t_r = time.time()

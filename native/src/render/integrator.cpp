@@ -60,7 +60,7 @@ SurfaceHit instance_surface_at(const Scene& scene, const Ray& ray, const Hit& hi
     Hit local = hit;
     local.inst_id = kInvalidId;
     SurfaceHit s = surface_at(inst.prototype->scene(), ir.ray, local, nullptr);
-    const AffineTransform to_world = inst.transform_at(ig.segment_at(ray.time));
+    const AffineTransform to_world = instance_transforms_at(inst, ig, ray.time).to_world;
     // World area: cross(M u, M v) = det(M) M^-T cross(u, v), and M^-T = world_to_instance^T.
     const float area = s.area * std::fabs(to_world.determinant()) * length(ir.world_to_instance.transposed_vector(s.Ng));
     s.P = to_world.point(s.P);
@@ -203,7 +203,7 @@ ShadedPoint Integrator::shade_hit(const SurfaceHit& sh, const ShadingContext* ct
                                   bool drop_reflection, bool drop_refraction) const {
     const Material& m = materials_.get(sh.material);
     if (!textures_ || !ctx || !m.textured()) return shade(m, cos_no, backfacing, drop_reflection, drop_refraction);
-    return shade(with_textures(m, *textures_, *ctx), cos_no, backfacing, drop_reflection, drop_refraction);
+    return shade_textured(m, *textures_, *ctx, cos_no, backfacing, drop_reflection, drop_refraction);
 }
 
 Vec3f Integrator::shadow_transmittance(Ray shadow, float offset) const {

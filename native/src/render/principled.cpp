@@ -10,7 +10,7 @@ inline float saturate(float x) { return std::clamp(x, 0.0f, 1.0f); }
 constexpr float kCutoff = 1e-5f;
 }  // namespace
 
-void add_principled(const ClosureDesc& c, float cos_no, bool backfacing, ShadedPoint& sp) {
+void add_principled(const ClosureParams& c, float cos_no, bool backfacing, ShadedPoint& sp) {
     Vec3f w = c.weight;
     // Alpha: Mix(alpha, Transparent, Principled + Emission).
     const float alpha = saturate(c.alpha);

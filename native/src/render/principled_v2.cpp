@@ -38,11 +38,11 @@ void finish(Lobe& l, Vec3f albedo_estimate, bool preserve, float mu, Vec3f Fss) 
 }
 }  // namespace
 
-bool principled_v2_layered(const ClosureDesc& c) {
+bool principled_v2_layered(const ClosureParams& c) {
     return std::max(c.sheen, 0.0f) > kCutoff || std::max(c.clearcoat, 0.0f) > kCutoff;
 }
 
-void add_principled_v2(const ClosureDesc& c, float cos_no, bool backfacing, ShadedPoint& sp) {
+void add_principled_v2(const ClosureParams& c, float cos_no, bool backfacing, ShadedPoint& sp) {
     const float mu = cos_no;
     const float metallic = saturate(c.metallic), subsurface = saturate(c.subsurface);
     const float specular_ior_level = std::max(c.specular, 0.0f), roughness = saturate(c.roughness);

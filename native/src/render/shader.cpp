@@ -131,29 +131,39 @@ bool ShadedPoint::sample(Vec3f wo, float u_pick, Sample2 u, BsdfSample& s, int& 
     return true;
 }
 
+namespace {
+/// A closure's parameters with its texture inputs and Mix factors computed at `ctx` (Normal inputs skipped).
+void textured_params(const ClosureDesc& c, const TextureSet& textures, const ShadingContext& ctx, ClosureParams& out) {
+    out = c;
+    for (const WeightFactor& f : c.factors) {
+        const float x = saturate(run_texture_program(f.program, ctx, textures).x);
+        out.weight *= f.invert ? 1.0f - x : x;
+    }
+    for (const TextureInput& in : c.inputs) {
+        if (in.param == ClosureParam::Normal) continue;
+        const Vec3f v = run_texture_program(in.program, ctx, textures);
+        switch (in.param) {
+            case ClosureParam::Color: out.color = v; break;
+            case ClosureParam::SubsurfaceColor: out.subsurface_color = v; break;
+            case ClosureParam::Emission: out.emission = v; break;
+            case ClosureParam::Roughness: out.roughness = v.x; break;
+            case ClosureParam::Metallic: out.metallic = v.x; break;
+            case ClosureParam::Specular: out.specular = v.x; break;
+            case ClosureParam::Alpha: out.alpha = v.x; break;
+            case ClosureParam::Transmission: out.transmission = v.x; break;
+            case ClosureParam::Strength: out.strength = v.x; break;
+            case ClosureParam::Normal: break;  // material_normal, before the shading frame is made
+        }
+    }
+}
+}  // namespace
+
 Material with_textures(const Material& m, const TextureSet& textures, const ShadingContext& ctx) {
     Material out = m;
-    for (ClosureDesc& c : out.closures) {
-        for (const WeightFactor& f : c.factors) {
-            const float x = saturate(run_texture_program(f.program, ctx, textures).x);
-            c.weight *= f.invert ? 1.0f - x : x;
-        }
-        for (const TextureInput& in : c.inputs) {
-            if (in.param == ClosureParam::Normal) continue;
-            const Vec3f v = run_texture_program(in.program, ctx, textures);
-            switch (in.param) {
-                case ClosureParam::Color: c.color = v; break;
-                case ClosureParam::SubsurfaceColor: c.subsurface_color = v; break;
-                case ClosureParam::Emission: c.emission = v; break;
-                case ClosureParam::Roughness: c.roughness = v.x; break;
-                case ClosureParam::Metallic: c.metallic = v.x; break;
-                case ClosureParam::Specular: c.specular = v.x; break;
-                case ClosureParam::Alpha: c.alpha = v.x; break;
-                case ClosureParam::Transmission: c.transmission = v.x; break;
-                case ClosureParam::Strength: c.strength = v.x; break;
-                case ClosureParam::Normal: break;  // material_normal, before the shading frame is made
-            }
-        }
+    for (size_t i = 0; i < out.closures.size(); ++i) {
+        textured_params(m.closures[i], textures, ctx, out.closures[i]);
+        out.closures[i].inputs.clear();
+        out.closures[i].factors.clear();
     }
     return out;
 }
@@ -169,6 +179,45 @@ Vec3f material_normal(const Material& m, const TextureSet& textures, const Shadi
     return ctx.N;
 }
 
+namespace {
+/// Add the lobes and emission of one closure to `sp`.
+void add_closure(const ClosureParams& c, float cos_no, bool backfacing, ShadedPoint& sp) {
+    const Vec3f col = max(c.color, Vec3f(0.0f));
+    switch (c.kind) {
+        case ClosureKind::Diffuse: {
+            Lobe d;
+            d.weight = c.weight * col;
+            sp.add(d);
+            break;
+        }
+        case ClosureKind::Glossy: sp.add(make_reflection(c.weight * col, c.roughness, c.sharp)); break;
+        case ClosureKind::Glass: {
+            const float ior = std::max(c.ior, 1e-5f);
+            const float eta = backfacing ? 1.0f / ior : ior;
+            const float F = fresnel_dielectric_cos(cos_no, eta);
+            sp.add(make_reflection(c.weight * col * F, c.roughness, c.sharp));
+            sp.add(make_refraction(c.weight * col * (1.0f - F), c.roughness, eta, c.sharp));
+            break;
+        }
+        case ClosureKind::Refraction: {
+            const float ior = std::max(c.ior, 1e-5f);
+            sp.add(make_refraction(c.weight * col, c.roughness, backfacing ? 1.0f / ior : ior, c.sharp));
+            break;
+        }
+        case ClosureKind::Transparent: {
+            Lobe t;
+            t.type = LobeType::Transparent;
+            t.weight = c.weight * col;
+            sp.add(t);
+            break;
+        }
+        case ClosureKind::Emission: sp.emission += c.weight * col * c.strength; break;
+        case ClosureKind::Principled: add_principled(c, cos_no, backfacing, sp); break;
+        case ClosureKind::PrincipledV2: add_principled_v2(c, cos_no, backfacing, sp); break;
+    }
+}
+}  // namespace
+
 ShadedPoint shade(const Material& m, float cos_no, bool backfacing, bool drop_reflection, bool drop_refraction) {
     ShadedPoint sp;
     sp.drop_reflection = drop_reflection;
@@ -181,40 +230,21 @@ ShadedPoint shade(const Material& m, float cos_no, bool backfacing, bool drop_re
         sp.albedo = m.base_color;
         return sp;
     }
+    for (const ClosureDesc& c : m.closures) add_closure(c, cos_no, backfacing, sp);
+    return sp;
+}
+
+ShadedPoint shade_textured(const Material& m, const TextureSet& textures, const ShadingContext& ctx, float cos_no,
+                           bool backfacing, bool drop_reflection, bool drop_refraction) {
+    if (m.closures.empty()) return shade(m, cos_no, backfacing, drop_reflection, drop_refraction);
+    ShadedPoint sp;
+    sp.drop_reflection = drop_reflection;
+    sp.drop_refraction = drop_refraction;
+    // Each closure's parameters are computed in turn into one scratch value: nothing is allocated per hit.
+    ClosureParams p;
     for (const ClosureDesc& c : m.closures) {
-        const Vec3f col = max(c.color, Vec3f(0.0f));
-        switch (c.kind) {
-            case ClosureKind::Diffuse: {
-                Lobe d;
-                d.weight = c.weight * col;
-                sp.add(d);
-                break;
-            }
-            case ClosureKind::Glossy: sp.add(make_reflection(c.weight * col, c.roughness, c.sharp)); break;
-            case ClosureKind::Glass: {
-                const float ior = std::max(c.ior, 1e-5f);
-                const float eta = backfacing ? 1.0f / ior : ior;
-                const float F = fresnel_dielectric_cos(cos_no, eta);
-                sp.add(make_reflection(c.weight * col * F, c.roughness, c.sharp));
-                sp.add(make_refraction(c.weight * col * (1.0f - F), c.roughness, eta, c.sharp));
-                break;
-            }
-            case ClosureKind::Refraction: {
-                const float ior = std::max(c.ior, 1e-5f);
-                sp.add(make_refraction(c.weight * col, c.roughness, backfacing ? 1.0f / ior : ior, c.sharp));
-                break;
-            }
-            case ClosureKind::Transparent: {
-                Lobe t;
-                t.type = LobeType::Transparent;
-                t.weight = c.weight * col;
-                sp.add(t);
-                break;
-            }
-            case ClosureKind::Emission: sp.emission += c.weight * col * c.strength; break;
-            case ClosureKind::Principled: add_principled(c, cos_no, backfacing, sp); break;
-            case ClosureKind::PrincipledV2: add_principled_v2(c, cos_no, backfacing, sp); break;
-        }
+        textured_params(c, textures, ctx, p);
+        add_closure(p, cos_no, backfacing, sp);
     }
     return sp;
 }

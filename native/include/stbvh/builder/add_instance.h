@@ -31,6 +31,7 @@ inline uint32_t add_instance(Scene& scene, std::shared_ptr<const Accel> prototyp
     inst.prototype_bounds = inst.prototype->bounds();
     inst.static_transform = compose(inst.samples[0]);
     inst.static_inverse = inst.static_transform.inverse();
+    inst.uid = next_instance_uid();
     MotionGeometry g;
     g.type = GeometryType::Instance;
     g.steps = uint32_t(samples.size());

@@ -35,9 +35,8 @@ struct InstanceRay {
 
 /// Transform `ray` into the space of instance geometry `g` at the ray time.
 inline InstanceRay instance_ray(const Scene& scene, const MotionGeometry& g, const Ray& ray) {
-    const Instance& inst = scene.instances[g.instance_id];
     InstanceRay ir;
-    ir.world_to_instance = g.steps == 1 ? inst.static_inverse : inst.transform_at(g.segment_at(ray.time)).inverse();
+    ir.world_to_instance = instance_transforms_at(scene.instances[g.instance_id], g, ray.time).to_instance;
     ir.ray = ray;
     ir.ray.org = ir.world_to_instance.point(ray.org);
     ir.ray.dir = ir.world_to_instance.vector(ray.dir);

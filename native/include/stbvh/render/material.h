@@ -34,8 +34,8 @@ struct WeightFactor {
     bool invert = false;  ///< the closure is on the Mix Shader's first input (weight 1 - f)
 };
 
-/// One closure with its mix weight and parameters (unused parameters are ignored by the kind).
-struct ClosureDesc {
+/// One closure's kind, mix weight and parameters (unused parameters are ignored by the kind): what shading reads.
+struct ClosureParams {
     ClosureKind kind = ClosureKind::Diffuse;
     Vec3f weight{1.0f};              ///< product of the Mix Shader factors above it (Add Shader: 1)
     Vec3f color{0.8f};               ///< Color / Base Color
@@ -65,6 +65,10 @@ struct ClosureDesc {
     /// Glossy / Glass / Refraction with Cycles 3.x's Sharp distribution: roughness 0 whatever the input, and
     /// Filter Glossy does not blur it (3.x's REFLECTION / REFRACTION closures have no bsdf_blur).
     bool sharp = false;
+};
+
+/// One closure: its parameters and the texture programs that compute some of them per shading point.
+struct ClosureDesc : ClosureParams {
     std::vector<TextureInput> inputs;    ///< parameters computed per shading point (replace the constants)
     std::vector<WeightFactor> factors;   ///< Mix Shader factors computed per shading point
 };

@@ -11,7 +11,7 @@
 namespace stbvh::render {
 
 /// Append the lobes and emission of a Principled closure to `sp`.
-void add_principled(const ClosureDesc& c, float cos_no, bool backfacing, ShadedPoint& sp);
+void add_principled(const ClosureParams& c, float cos_no, bool backfacing, ShadedPoint& sp);
 
 /// Cycles' `linear_rgb_to_gray` for the default (Rec. 709) scene linear space.
 inline float rgb_luminance(Vec3f c) { return 0.2126f * c.x + 0.7152f * c.y + 0.0722f * c.z; }

@@ -25,9 +25,9 @@ namespace stbvh::render {
 /// a reflection lobe with the specular Fresnel of the (1 / IOR when backfacing) interface and a
 /// single-scatter refraction lobe tinted by sqrt(base colour), weighted by 1 - F(cos θo) at the
 /// shading normal, instead of Cycles' energy-preserving glass closure.
-void add_principled_v2(const ClosureDesc& c, float cos_no, bool backfacing, ShadedPoint& sp);
+void add_principled_v2(const ClosureParams& c, float cos_no, bool backfacing, ShadedPoint& sp);
 
 /// True when a sheen or coat layer lies over the closure's emission (which then depends on the view).
-bool principled_v2_layered(const ClosureDesc& c);
+bool principled_v2_layered(const ClosureParams& c);
 
 }  // namespace stbvh::render

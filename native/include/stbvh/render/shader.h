@@ -69,8 +69,13 @@ ShadedPoint shade(const Material& m, float cos_no, bool backfacing, bool drop_re
                   bool drop_refraction = false);
 
 /// The material with its per-shading-point parameters and factors computed at `ctx` (Normal inputs
-/// are skipped; see material_normal).
+/// are skipped; see material_normal), its programs dropped.
 Material with_textures(const Material& m, const TextureSet& textures, const ShadingContext& ctx);
+
+/// shade(with_textures(m, textures, ctx), ...) without copying the material: the lobes of `m` with its
+/// texture inputs and factors computed at `ctx` (the same lobes, bit for bit).
+ShadedPoint shade_textured(const Material& m, const TextureSet& textures, const ShadingContext& ctx, float cos_no,
+                           bool backfacing, bool drop_reflection = false, bool drop_refraction = false);
 
 /// The shading normal of a material at `ctx`: its first Normal input (Normal Map, Bump), else ctx.N.
 /// One normal per material: the add-on reports closures whose Normal inputs differ.
