@@ -23,6 +23,8 @@ class Accel;
 struct Instance {
     std::shared_ptr<const Accel> prototype;     ///< built once, shared by every instance of it
     std::vector<DecomposedTransform> samples;   ///< M samples, equidistant over the geometry's time range
+    /// quat_arc of each segment's rotations (M - 1; set with the samples by add_instance, or empty: computed per call)
+    std::vector<QuatArc> arcs;
     AffineTransform static_transform;           ///< samples[0] composed (used when M == 1)
     AffineTransform static_inverse;             ///< its inverse
     BBox3f prototype_bounds;                    ///< prototype-space box containing the prototype at all times
@@ -33,7 +35,9 @@ struct Instance {
     /// Instance-to-world transform at a segment lookup of the owning geometry.
     AffineTransform transform_at(const SegmentLookup& s) const {
         if (samples.size() == 1) return static_transform;
-        return compose(interpolate(samples[s.index], samples[s.index + 1], s.fraction));
+        const DecomposedTransform &a = samples[s.index], &b = samples[s.index + 1];
+        if (s.index < arcs.size()) return compose(interpolate(a, b, arcs[s.index], s.fraction));
+        return compose(interpolate(a, b, s.fraction));
     }
 };
 

@@ -67,16 +67,39 @@ inline Quaternion normalized(const Quaternion& q) {
     return {q.w / n, q.x / n, q.y / n, q.z / n};
 }
 
+/// The parts of Cycles' quat_interpolate(a, b, t) that do not depend on t (what a moving instance keeps per
+/// segment, so that a ray pays no acos and no normalisation).
+struct QuatArc {
+    float c = 1.0f;       ///< dot(a, b)
+    bool nlerp = true;    ///< nearly equal: normalised lerp instead of the arc
+    float theta = 0.0f;   ///< the arc's angle
+    Quaternion perp;      ///< the unit quaternion perpendicular to a towards b
+};
+
+/// quat_interpolate's t-independent part for a -> b.
+inline QuatArc quat_arc(const Quaternion& a, const Quaternion& b) {
+    QuatArc arc;
+    arc.c = dot(a, b);
+    arc.nlerp = arc.c > 0.9995f;
+    if (arc.nlerp) return arc;
+    arc.theta = std::acos(std::fmax(-1.0f, std::fmin(1.0f, arc.c)));
+    arc.perp = normalized({b.w - a.w * arc.c, b.x - a.x * arc.c, b.y - a.y * arc.c, b.z - a.z * arc.c});
+    return arc;
+}
+
+/// quat_interpolate(a, b, t) from its arc (the same bits).
+inline Quaternion quat_at(const QuatArc& arc, const Quaternion& a, const Quaternion& b, float t) {
+    if (arc.nlerp)
+        return normalized({(1 - t) * a.w + t * b.w, (1 - t) * a.x + t * b.x, (1 - t) * a.y + t * b.y, (1 - t) * a.z + t * b.z});
+    const Quaternion& perp = arc.perp;
+    const float ct = std::cos(arc.theta * t), st = std::sin(arc.theta * t);
+    return {a.w * ct + perp.w * st, a.x * ct + perp.x * st, a.y * ct + perp.y * st, a.z * ct + perp.z * st};
+}
+
 /// Cycles' quat_interpolate: nlerp when nearly equal, else the great arc (no flip here: transform_motion_decompose
 /// already put consecutive samples on the same hemisphere).
 inline Quaternion quat_interpolate(const Quaternion& a, const Quaternion& b, float t) {
-    const float c = dot(a, b);
-    if (c > 0.9995f)
-        return normalized({(1 - t) * a.w + t * b.w, (1 - t) * a.x + t * b.x, (1 - t) * a.y + t * b.y, (1 - t) * a.z + t * b.z});
-    const float theta = std::acos(std::fmax(-1.0f, std::fmin(1.0f, c)));
-    const Quaternion perp = normalized({b.w - a.w * c, b.x - a.x * c, b.y - a.y * c, b.z - a.z * c});
-    const float ct = std::cos(theta * t), st = std::sin(theta * t);
-    return {a.w * ct + perp.w * st, a.x * ct + perp.x * st, a.y * ct + perp.y * st, a.z * ct + perp.z * st};
+    return quat_at(quat_arc(a, b), a, b, t);
 }
 
 /// Rotation angle (radians, in [0, pi]) of the relative rotation between two unit quaternions as interpolated
@@ -188,14 +211,20 @@ inline AffineTransform compose(const DecomposedTransform& d) {
     return a;
 }
 
-/// Cycles' transform_interpolate between two decomposed samples at fraction t.
-inline DecomposedTransform interpolate(const DecomposedTransform& a, const DecomposedTransform& b, float t) {
+/// interpolate(a, b, t) with the rotation's arc computed beforehand (quat_arc(a.rotation, b.rotation)).
+inline DecomposedTransform interpolate(const DecomposedTransform& a, const DecomposedTransform& b, const QuatArc& arc,
+                                       float t) {
     DecomposedTransform d;
-    d.rotation = quat_interpolate(a.rotation, b.rotation, t);
+    d.rotation = quat_at(arc, a.rotation, b.rotation, t);
     d.translation = lerp(a.translation, b.translation, t);
     for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j) d.scale[i][j] = (1 - t) * a.scale[i][j] + t * b.scale[i][j];
     return d;
+}
+
+/// Cycles' transform_interpolate between two decomposed samples at fraction t.
+inline DecomposedTransform interpolate(const DecomposedTransform& a, const DecomposedTransform& b, float t) {
+    return interpolate(a, b, quat_arc(a.rotation, b.rotation), t);
 }
 
 /// Cycles' transform_motion_decompose: decompose every sample and flip each quaternion onto the hemisphere of
