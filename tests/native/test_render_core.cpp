@@ -34,7 +34,7 @@ TEST(RenderSampler, PrefixesAreStratified) {
     }
 }
 
-// The table forms of the bit reversal and of the second Sobol' dimension against their bit-by-bit definitions.
+// The fast forms of the bit reversal and of the second Sobol' dimension against their bit-by-bit definitions.
 TEST(RenderSampler, TablesMatchTheBitwiseDefinitions) {
     uint32_t x = 0x12345678u;
     for (int k = 0; k < 200000; ++k) {

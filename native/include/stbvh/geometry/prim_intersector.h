@@ -3,6 +3,9 @@
 /// the segment rule, and runs the triangle or curve intersector. BVH and brute force both call this,
 /// so their hits are bit-identical.
 
+#include <algorithm>
+#include <cmath>
+
 #include "stbvh/bvh/accel.h"
 #include "stbvh/bvh/node.h"
 #include "stbvh/geometry/curve_intersector.h"
@@ -43,6 +46,29 @@ inline InstanceRay instance_ray(const Scene& scene, const MotionGeometry& g, con
     return ir;
 }
 
+/// False only if `ray` certainly misses box `b` within [ray.tnear, tfar]: a slab test on the box grown by a
+/// margin (1e-4 of the box's and the origin's magnitudes) far above the test's rounding, so that no hit inside the
+/// box is ever culled (NaNs never cull). Instances test their prototype's box in instance space with it before
+/// the prototype's traversal: an oriented box, tighter than the world box that led the ray there.
+inline bool may_hit_box(const Ray& ray, const BBox3f& b, float tfar) {
+    const float mag = std::max({reduce_max(b.upper - b.lower), reduce_max(abs(b.lower)), reduce_max(abs(b.upper)),
+                                reduce_max(abs(ray.org))});
+    const float pad = 1e-4f * mag;
+    float t0 = ray.tnear, t1 = tfar;
+    for (int a = 0; a < 3; ++a) {
+        const float lo = b.lower[a] - pad, hi = b.upper[a] + pad, o = ray.org[a], d = ray.dir[a];
+        if (d == 0.0f) {
+            if (o < lo || o > hi) return false;
+            continue;
+        }
+        float n = (lo - o) / d, f = (hi - o) / d;
+        if (n > f) std::swap(n, f);
+        t0 = std::max(t0, n);  // a NaN n or f leaves t0, t1 as they were
+        t1 = std::min(t1, f);
+    }
+    return !(t0 > t1 + 1e-4f * std::fabs(t1));
+}
+
 /// Closest hit of an instance: the prototype traversed with the ray in instance space; the hit keeps the
 /// prototype's geom_id and prim_id, gets inst_id = the instance's geometry id and a world-space Ng.
 inline bool intersect_instance(const Scene& scene, PrimEntry e, const Ray& ray, Hit& hit) {
@@ -51,6 +77,7 @@ inline bool intersect_instance(const Scene& scene, PrimEntry e, const Ray& ray, 
     InstanceRay ir = instance_ray(scene, g, ray);
     ir.ray.tfar = std::min(ray.tfar, hit.t);
     if (!(ir.ray.tfar >= ir.ray.tnear) || !is_finite(ir.ray.dir)) return false;
+    if (!may_hit_box(ir.ray, scene.instances[g.instance_id].prototype_bounds, ir.ray.tfar)) return false;
     Hit h;
     if (!scene.instances[g.instance_id].prototype->intersect(ir.ray, h)) return false;
     if (!closer(h.t, h.geom_id, h.prim_id, hit, e.geom_id)) return false;
@@ -100,7 +127,9 @@ inline bool occluded_prim(const Scene& scene, PrimEntry e, const LeafRay& lr) {
     if (g.type == GeometryType::Instance) {
         if (!g.alive(lr.ray.time)) return false;
         const InstanceRay ir = instance_ray(scene, g, lr.ray);
-        return is_finite(ir.ray.dir) && scene.instances[g.instance_id].prototype->occluded(ir.ray);
+        const Instance& inst = scene.instances[g.instance_id];
+        return is_finite(ir.ray.dir) && may_hit_box(ir.ray, inst.prototype_bounds, ir.ray.tfar) &&
+               inst.prototype->occluded(ir.ray);
     }
     Hit h;
     return intersect_prim(scene, e, lr, h);

@@ -23,24 +23,12 @@ inline uint32_t hash_combine(uint32_t seed, uint32_t v) {
     return hash_u32(seed ^ (v + 0x9e3779b9u + (seed << 6) + (seed >> 2)));
 }
 
-/// Each byte value with its 8 bits reversed.
-struct ReversedBytes {
-    uint8_t r[256];
-    constexpr ReversedBytes() : r{} {
-        for (uint32_t x = 0; x < 256; ++x) {
-            uint32_t y = 0;
-            for (int b = 0; b < 8; ++b) y |= ((x >> b) & 1u) << (7 - b);
-            r[x] = uint8_t(y);
-        }
-    }
-};
-inline constexpr ReversedBytes kReversedBytes{};
-
-/// Reverse the 32 bits of x (bytes reversed by table, in reversed order).
+/// Reverse the 32 bits of x: swap bit pairs, nibble halves, nibbles, then the bytes (no table loads).
 inline uint32_t reverse_bits(uint32_t x) {
-    const uint8_t* r = kReversedBytes.r;
-    return (uint32_t(r[x & 255u]) << 24) | (uint32_t(r[(x >> 8) & 255u]) << 16) |
-           (uint32_t(r[(x >> 16) & 255u]) << 8) | uint32_t(r[x >> 24]);
+    x = ((x >> 1) & 0x55555555u) | ((x & 0x55555555u) << 1);
+    x = ((x >> 2) & 0x33333333u) | ((x & 0x33333333u) << 2);
+    x = ((x >> 4) & 0x0F0F0F0Fu) | ((x & 0x0F0F0F0Fu) << 4);
+    return __builtin_bswap32(x);
 }
 
 /// Laine–Karras style permutation: an Owen scramble of the bit-reversed value (Burley 2020, listing 2).
@@ -112,7 +100,8 @@ class PixelSampler {
     Sample2 get2(uint32_t index, uint32_t dim) const {
         const uint32_t s = hash_combine(pixel_hash_, dim);
         const uint32_t i = nested_uniform_scramble(index, s);
-        const uint32_t x = nested_uniform_scramble(sobol_dim0(i), hash_combine(s, 0xa511e9b3u));
+        // nested_uniform_scramble(sobol_dim0(i), .): the scramble's first bit reversal undoes sobol_dim0's
+        const uint32_t x = reverse_bits(laine_karras_permutation(i, hash_combine(s, 0xa511e9b3u)));
         const uint32_t y = nested_uniform_scramble(sobol_dim1(i), hash_combine(s, 0x63d83595u));
         return {u32_to_unit_float(x), u32_to_unit_float(y)};
     }
