@@ -357,11 +357,18 @@ RenderImages Renderer::resolve(bool with_aovs) const {
         return t > 0 ? 1.0f / float(t) : 0.0f;
     };
     out.sample_count.resize(n);
-    for (size_t i = 0; i < n; ++i) out.sample_count[i] = float(samples_of(i));
-    for (size_t i = 0; i < n; ++i) {
-        const float inv = inv_samples(i);
-        for (int c = 0; c < 4; ++c) out.combined[i * 4 + c] = im.rgba[i * 4 + c] * inv;
-    }
+    // Every progress call resolves the film while the render threads wait: spread it over them (rows of pixels;
+    // each pixel's values are the same whichever thread writes them).
+    impl_->arena.execute([&] {  // (impl_ is const here, its Impl is not: the arena's execute is non-const)
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 16384), [&](const tbb::blocked_range<size_t>& r) {
+            for (size_t i = r.begin(); i != r.end(); ++i) {
+                const int t = samples_of(i);
+                const float inv = t > 0 ? 1.0f / float(t) : 0.0f;
+                out.sample_count[i] = float(t);
+                for (int c = 0; c < 4; ++c) out.combined[i * 4 + c] = im.rgba[i * 4 + c] * inv;
+            }
+        });
+    });
     if (with_aovs && settings_.aovs) {
         out.depth.resize(n);
         out.normal.resize(n * 3);

@@ -58,7 +58,7 @@ void ShadedPoint::add(const Lobe& l) {
         x.sample_weight = std::fabs(average(x.weight));
     if (!(x.sample_weight >= kCutoff) || count >= kMaxLobes || !keeps(x.type)) return;
     if (x.type != LobeType::Transparent) albedo += x.weight;
-    lobes[size_t(count++)] = x;
+    lobes.emplace(size_t(count++), x);
     sample_weight_sum += x.sample_weight;
 }
 

@@ -4,7 +4,9 @@
 /// `shader_bsdf_sample_closure` / `_shader_bsdf_multi_eval`: a lobe is picked by its sample
 /// weight, and value and pdf are summed over all non-delta lobes for MIS).
 
-#include <array>
+#include <cstddef>
+#include <new>
+#include <type_traits>
 
 #include "stbvh/render/lobe.h"
 #include "stbvh/render/material.h"
@@ -13,10 +15,24 @@
 
 namespace stbvh::render {
 
+/// Room for N lobes that a shading point leaves uninitialised until it adds them: a default-constructed Lobe array
+/// of 16 cost about 100 ns of stores per shading point (every hit makes one). Only the first `count` are read.
+template <int N>
+struct LobeStorage {
+    static_assert(std::is_trivially_copyable_v<Lobe> && std::is_trivially_destructible_v<Lobe>);
+    alignas(Lobe) unsigned char raw[N * sizeof(Lobe)];
+    /// Lobe i (constructed by emplace).
+    Lobe& operator[](size_t i) { return *std::launder(reinterpret_cast<Lobe*>(raw) + i); }
+    /// Lobe i (constructed by emplace).
+    const Lobe& operator[](size_t i) const { return *std::launder(reinterpret_cast<const Lobe*>(raw) + i); }
+    /// Construct lobe i as a copy of l.
+    void emplace(size_t i, const Lobe& l) { ::new (static_cast<void*>(raw + i * sizeof(Lobe))) Lobe(l); }
+};
+
 /// Lobes of one shading point.
 struct ShadedPoint {
     static constexpr int kMaxLobes = 16;
-    std::array<Lobe, kMaxLobes> lobes;
+    LobeStorage<kMaxLobes> lobes;  ///< the first `count` are set
     int count = 0;
     Vec3f emission;  ///< emitted radiance towards the viewer
     Vec3f albedo;    ///< sum of the non-transparent closure weights (albedo AOV)
