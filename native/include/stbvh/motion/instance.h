@@ -29,7 +29,8 @@ struct Instance {
     AffineTransform static_inverse;             ///< its inverse
     BBox3f prototype_bounds;                    ///< prototype-space box containing the prototype at all times
     /// Identity of the sample track for instance_transforms_at's memo: unique per add_instance (copies keep it
-    /// with the same samples); 0 = never memoised.
+    /// with the same samples; neither the samples nor the owning geometry's time range change after); 0 = never
+    /// memoised.
     uint64_t uid = 0;
 
     /// Instance-to-world transform at a segment lookup of the owning geometry.
