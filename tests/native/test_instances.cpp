@@ -181,10 +181,8 @@ std::shared_ptr<Scene> flatten(const Scene& top, float t, std::vector<std::pair<
     return out;
 }
 
-// The per-thread memo of moving instances' transforms and the per-segment arcs give the same bits as interpolating,
-// composing and inverting afresh, whatever the order of (instance, time) lookups (more instances than memo slots,
-// times revisited, slot collisions), and every add_instance gets its own memo identity.
-TEST(InstanceTransforms, MemoAndArcsGiveTheFreshBits) {
+// The per-segment arcs that add_instance keeps give the same bits as interpolating the quaternions afresh.
+TEST(InstanceTransforms, ArcsGiveTheFreshBits) {
     std::mt19937 rng(7);
     auto proto = build(make_prototype(rng, 1, 4, {1, 0, 0}));
     Scene top;
@@ -193,12 +191,7 @@ TEST(InstanceTransforms, MemoAndArcsGiveTheFreshBits) {
     std::vector<float> times;
     for (int k = 0; k < 7; ++k) times.push_back(uniform(rng, 0.0f, 1.0f));
     times.push_back(0.0f), times.push_back(1.0f);
-    uint64_t last_uid = 0;
-    for (const Instance& inst : top.instances) {
-        EXPECT_GT(inst.uid, last_uid);  // one identity per add_instance
-        last_uid = inst.uid;
-        EXPECT_EQ(inst.arcs.size(), inst.samples.size() - 1);
-    }
+    for (const Instance& inst : top.instances) EXPECT_EQ(inst.arcs.size(), inst.samples.size() - 1);
     for (int round = 0; round < 4000; ++round) {
         const uint32_t g = uint32_t(rng() % top.geometries.size());
         const float t = times[rng() % times.size()];
@@ -206,7 +199,7 @@ TEST(InstanceTransforms, MemoAndArcsGiveTheFreshBits) {
         const Instance& inst = top.instances[geom.instance_id];
         const SegmentLookup seg = geom.segment_at(t);
         const DecomposedTransform &a = inst.samples[seg.index], &b = inst.samples[seg.index + 1];
-        const AffineTransform fresh = compose(interpolate(a, b, seg.fraction));  // no arcs, no memo
+        const AffineTransform fresh = compose(interpolate(a, b, seg.fraction));  // arcs computed here
         const AffineTransform fresh_inv = fresh.inverse();
         const InstanceTransforms m = instance_transforms_at(inst, geom, t);
         for (int r = 0; r < 3; ++r)

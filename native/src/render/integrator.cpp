@@ -56,11 +56,12 @@ Vec3f Integrator::terminator_lift(const SurfaceHit& sh, Vec3f L, bool below) con
 SurfaceHit instance_surface_at(const Scene& scene, const Ray& ray, const Hit& hit) {
     const MotionGeometry& ig = scene.geometries[hit.inst_id];
     const Instance& inst = scene.instances[ig.instance_id];
-    const InstanceRay ir = instance_ray(scene, ig, ray);
+    const InstanceTransforms tr = instance_transforms_at(inst, ig, ray.time);  // once for the ray and the surface
+    const InstanceRay ir = instance_ray(tr.to_instance, ray);
     Hit local = hit;
     local.inst_id = kInvalidId;
     SurfaceHit s = surface_at(inst.prototype->scene(), ir.ray, local, nullptr);
-    const AffineTransform to_world = instance_transforms_at(inst, ig, ray.time).to_world;
+    const AffineTransform& to_world = tr.to_world;
     // World area: cross(M u, M v) = det(M) M^-T cross(u, v), and M^-T = world_to_instance^T.
     const float area = s.area * std::fabs(to_world.determinant()) * length(ir.world_to_instance.transposed_vector(s.Ng));
     s.P = to_world.point(s.P);

@@ -31,7 +31,6 @@ inline uint32_t add_instance(Scene& scene, std::shared_ptr<const Accel> prototyp
     inst.prototype_bounds = inst.prototype->bounds();
     inst.static_transform = compose(inst.samples[0]);
     inst.static_inverse = inst.static_transform.inverse();
-    inst.uid = next_instance_uid();
     for (size_t i = 0; i + 1 < inst.samples.size(); ++i)
         inst.arcs.push_back(quat_arc(inst.samples[i].rotation, inst.samples[i + 1].rotation));
     MotionGeometry g;

@@ -36,14 +36,19 @@ struct InstanceRay {
     AffineTransform world_to_instance;
 };
 
+/// `ray` in the space that `world_to_instance` maps to.
+inline InstanceRay instance_ray(const AffineTransform& world_to_instance, const Ray& ray) {
+    InstanceRay ir;
+    ir.world_to_instance = world_to_instance;
+    ir.ray = ray;
+    ir.ray.org = world_to_instance.point(ray.org);
+    ir.ray.dir = world_to_instance.vector(ray.dir);
+    return ir;
+}
+
 /// Transform `ray` into the space of instance geometry `g` at the ray time.
 inline InstanceRay instance_ray(const Scene& scene, const MotionGeometry& g, const Ray& ray) {
-    InstanceRay ir;
-    ir.world_to_instance = instance_transforms_at(scene.instances[g.instance_id], g, ray.time).to_instance;
-    ir.ray = ray;
-    ir.ray.org = ir.world_to_instance.point(ray.org);
-    ir.ray.dir = ir.world_to_instance.vector(ray.dir);
-    return ir;
+    return instance_ray(instance_transforms_at(scene.instances[g.instance_id], g, ray.time).to_instance, ray);
 }
 
 /// False only if `ray` certainly misses box `b` within [ray.tnear, tfar]: a slab test on the box grown by a

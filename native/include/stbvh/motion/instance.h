@@ -4,9 +4,6 @@
 /// In the top-level scene an instance is a geometry of type Instance with one primitive and `steps` = M, so
 /// the same MBSAH builder, segment lookup, temporal-split alignment and traversal serve both levels.
 
-#include <atomic>
-#include <cstdint>
-#include <cstring>
 #include <memory>
 #include <vector>
 
@@ -28,10 +25,6 @@ struct Instance {
     AffineTransform static_transform;           ///< samples[0] composed (used when M == 1)
     AffineTransform static_inverse;             ///< its inverse
     BBox3f prototype_bounds;                    ///< prototype-space box containing the prototype at all times
-    /// Identity of the sample track for instance_transforms_at's memo: unique per add_instance (copies keep it
-    /// with the same samples; neither the samples nor the owning geometry's time range change after); 0 = never
-    /// memoised.
-    uint64_t uid = 0;
 
     /// Instance-to-world transform at a segment lookup of the owning geometry.
     AffineTransform transform_at(const SegmentLookup& s) const {
@@ -48,38 +41,14 @@ struct InstanceTransforms {
     AffineTransform to_instance;  ///< world to instance
 };
 
-/// A fresh Instance::uid (never 0).
-inline uint64_t next_instance_uid() {
-    static std::atomic<uint64_t> counter{0};
-    return counter.fetch_add(1, std::memory_order_relaxed) + 1;
-}
-
-/// The transforms of instance `inst` (owned by geometry `g`) at time `t`. A moving instance's slerp, compose and
-/// inverse are memoised per thread (a small direct-mapped table keyed by the instance's uid and t's bits): every
-/// ray of a path has the path's time, so a path pays them once per instance it meets instead of once per ray that
-/// enters the instance. The values are the same bits as computing them afresh.
+/// The transforms of instance `inst` (owned by geometry `g`) at time `t`: the one place rays and surfaces get them.
+/// (A per-thread memo keyed by instance and time was tried: every ray of a path shares its time, but the lookups
+/// cost what the hits saved on the parade, RESULTS.md.)
 inline InstanceTransforms instance_transforms_at(const Instance& inst, const MotionGeometry& g, float t) {
     if (g.steps == 1) return {inst.static_transform, inst.static_inverse};
-    struct Entry {
-        uint64_t uid = 0;
-        uint32_t time_bits = 0;
-        InstanceTransforms tr;
-    };
-    constexpr uint32_t kEntries = 64;
-    static thread_local Entry memo[kEntries];
-    uint32_t bits;
-    std::memcpy(&bits, &t, sizeof bits);
-    const uint64_t h = (inst.uid * 0x9E3779B97F4A7C15ull) ^ (uint64_t(bits) * 0xC2B2AE3D27D4EB4Full);
-    Entry& e = memo[uint32_t(h >> 58) & (kEntries - 1)];
-    if (inst.uid != 0 && e.uid == inst.uid && e.time_bits == bits) return e.tr;
     InstanceTransforms tr;
     tr.to_world = inst.transform_at(g.segment_at(t));
     tr.to_instance = tr.to_world.inverse();
-    if (inst.uid != 0) {
-        e.uid = inst.uid;
-        e.time_bits = bits;
-        e.tr = tr;
-    }
     return tr;
 }
 
