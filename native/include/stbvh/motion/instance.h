@@ -20,6 +20,8 @@ class Accel;
 struct Instance {
     std::shared_ptr<const Accel> prototype;     ///< built once, shared by every instance of it
     std::vector<DecomposedTransform> samples;   ///< M samples, equidistant over the geometry's time range
+    /// quat_arc of each segment's rotations (M - 1; set with the samples by add_instance, or empty: computed per call)
+    std::vector<QuatArc> arcs;
     AffineTransform static_transform;           ///< samples[0] composed (used when M == 1)
     AffineTransform static_inverse;             ///< its inverse
     BBox3f prototype_bounds;                    ///< prototype-space box containing the prototype at all times
@@ -27,9 +29,28 @@ struct Instance {
     /// Instance-to-world transform at a segment lookup of the owning geometry.
     AffineTransform transform_at(const SegmentLookup& s) const {
         if (samples.size() == 1) return static_transform;
-        return compose(interpolate(samples[s.index], samples[s.index + 1], s.fraction));
+        const DecomposedTransform &a = samples[s.index], &b = samples[s.index + 1];
+        if (s.index < arcs.size()) return compose(interpolate(a, b, arcs[s.index], s.fraction));
+        return compose(interpolate(a, b, s.fraction));
     }
 };
+
+/// An instance's transform at one time and its inverse, exactly as transform_at(...) and .inverse() give them.
+struct InstanceTransforms {
+    AffineTransform to_world;     ///< instance to world
+    AffineTransform to_instance;  ///< world to instance
+};
+
+/// The transforms of instance `inst` (owned by geometry `g`) at time `t`: the one place rays and surfaces get them.
+/// (A per-thread memo keyed by instance and time was tried: every ray of a path shares its time, but the lookups
+/// cost what the hits saved on the parade, RESULTS.md.)
+inline InstanceTransforms instance_transforms_at(const Instance& inst, const MotionGeometry& g, float t) {
+    if (g.steps == 1) return {inst.static_transform, inst.static_inverse};
+    InstanceTransforms tr;
+    tr.to_world = inst.transform_at(g.segment_at(t));
+    tr.to_instance = tr.to_world.inverse();
+    return tr;
+}
 
 /// Bounding box of `b` under an affine transform (its eight corners transformed).
 inline BBox3f transformed_box(const AffineTransform& a, const BBox3f& b) {
