@@ -10,6 +10,8 @@ kept, never instances (collection, particle and geometry-nodes instances: keyed 
 Nothing here reads mesh data or imports ``stbvh``.
 """
 
+import copy
+
 from .sync import mesh as mesh_sync
 from .sync import objects as objects_sync
 
@@ -91,7 +93,7 @@ class KeptMeshes:
             return
         data = inst.object.original.data
         objects_sync.geometry_digest(arrays)  # hashed once, kept with the arrays
-        kept = mesh_sync.with_slots(arrays, inst.object)
+        kept = copy.copy(arrays)
         kept.slots = None  # no datablocks held between syncs
         self.meshes[key] = (data.name_full if data is not None else "", kept)
 

@@ -81,14 +81,28 @@ def test_kept_meshes_give_the_fresh_export():
         ex.cleanup()
 
 
+def _built_export(kept):
+    """The scene exported with ``kept`` and every prototype built (by a render): (export, built BVHs)."""
+    ex = _export(kept)
+    protos = [None] * len(ex.prototypes)
+    _image(ex, protos)
+    assert all(a is not None for a in protos)
+    return ex, protos
+
+
+def _equals_fresh(new, protos):
+    """A fresh export (nothing kept) has ``new``'s arrays, and renders ``new`` with ``protos`` bit for bit."""
+    fresh = _export()
+    _same_arrays(new, fresh)
+    assert np.array_equal(_image(new, protos), _image(fresh, [None] * len(fresh.prototypes)))
+    return fresh
+
+
 def test_an_added_object_is_read_and_built_alone():
     from stbvh_render import viewport_cache
     _scene()
     kept = viewport_cache.KeptMeshes()
-    old = _export(kept)
-    old_protos = [None] * len(old.prototypes)
-    _image(old, old_protos)  # builds every prototype
-    assert all(a is not None for a in old_protos)
+    old, old_protos = _built_export(kept)
     with Updates(kept) as updates:
         bpy.ops.mesh.primitive_monkey_add(size=0.8, location=(0.0, 1.0, 0.6))
         bpy.context.view_layer.update()
@@ -97,10 +111,7 @@ def test_an_added_object_is_read_and_built_alone():
     assert kept.hits == 3, (kept.hits, kept.misses, updates.kinds)  # the plane, cube and ball were not read again
     protos = viewport_cache.reused_prototypes(old.prototype_keys, old_protos, new.prototype_keys)
     assert sum(a is not None for a in protos) == 3 and len(protos) == 4
-    reused = _image(new, protos)
-    fresh = _export()
-    _same_arrays(new, fresh)
-    assert np.array_equal(reused, _image(fresh, [None] * len(fresh.prototypes)))  # bit for bit
+    fresh = _equals_fresh(new, protos)
     for ex in (old, new, fresh):
         ex.cleanup()
 
@@ -109,9 +120,7 @@ def test_a_deleted_object_reuses_every_other_build():
     from stbvh_render import viewport_cache
     _scene()
     kept = viewport_cache.KeptMeshes()
-    old = _export(kept)
-    old_protos = [None] * len(old.prototypes)
-    _image(old, old_protos)
+    old, old_protos = _built_export(kept)
     with Updates(kept):
         bpy.data.objects.remove(bpy.data.objects["Cube"], do_unlink=True)
         bpy.context.view_layer.update()
@@ -120,9 +129,7 @@ def test_a_deleted_object_reuses_every_other_build():
     assert sorted(kept.meshes) == ["Ball", "Plane"]  # the deleted cube's arrays are not held
     protos = viewport_cache.reused_prototypes(old.prototype_keys, old_protos, new.prototype_keys)
     assert len(protos) == 2 and all(a is not None for a in protos)
-    fresh = _export()
-    _same_arrays(new, fresh)
-    assert np.array_equal(_image(new, protos), _image(fresh, [None] * len(fresh.prototypes)))
+    fresh = _equals_fresh(new, protos)
     for ex in (old, new, fresh):
         ex.cleanup()
 
