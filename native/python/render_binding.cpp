@@ -4,9 +4,12 @@
 
 #include <pybind11/stl.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <string>
+#include <thread>
 #include <tuple>
 #include <utility>
 
@@ -485,6 +488,63 @@ py::array_t<float> to_array(const std::vector<float>& v, int h, int w, int c) {
 
 namespace {
 
+/// One render pass, on this thread without the GIL or on its own thread (no Python on it). rethrow() passes on
+/// what it threw; out of memory becomes Python's MemoryError.
+class RenderPass {
+   public:
+    /// Runs the pass here and now, the GIL released meanwhile.
+    static void run(render::Renderer& r, int count, double seconds) {
+        RenderPass pass;
+        {
+            py::gil_scoped_release release;
+            pass.render(r, count, seconds);
+        }
+        pass.rethrow();
+    }
+    /// Starts the pass on a thread of its own; join() waits for it.
+    void start(render::Renderer& r, int count, double seconds) {
+        thread_ = std::thread([this, &r, count, seconds] { render(r, count, seconds); });
+    }
+    RenderPass() = default;
+    RenderPass(const RenderPass&) = delete;
+    RenderPass& operator=(const RenderPass&) = delete;
+    /// Stops and joins a pass still running, so the thread never outlives the renderer.
+    ~RenderPass() {
+        stop();
+        join();
+    }
+
+    /// Ends the pass after the tiles it has started.
+    void stop() { stop_ = true; }
+    /// Waits for the pass (without the GIL).
+    void join() {
+        if (!thread_.joinable()) return;
+        py::gil_scoped_release release;
+        thread_.join();
+    }
+    /// Throws what the pass threw (with the GIL).
+    void rethrow() {
+        if (!error_) return;
+        try {
+            std::rethrow_exception(std::exchange(error_, nullptr));
+        } catch (const std::bad_alloc&) {
+            raise_out_of_memory("render pass");
+        }
+    }
+
+   private:
+    void render(render::Renderer& r, int count, double seconds) {
+        try {
+            r.render_pass(count, seconds, &stop_);
+        } catch (...) {
+            error_ = std::current_exception();
+        }
+    }
+    std::atomic<bool> stop_{false};
+    std::exception_ptr error_;
+    std::thread thread_;
+};
+
 py::dict render_native(const py::object& accel_obj, const py::dict& cam, const py::object& transforms,
                        const py::object& base_color, const py::object& emission, const py::object& light_rows,
                        const py::dict& settings, const py::object& shutter_curve, const py::object& progress,
@@ -507,26 +567,32 @@ py::dict render_native(const py::object& accel_obj, const py::dict& cam, const p
     const bool aovs = setup.settings.aovs, denoising_features = setup.settings.integrator.denoising_features;
     const int W = get<int>(cam, "width"), H = get<int>(cam, "height");
     bool cancelled = false;
-    while (!r->finished()) {
-        const int count = samples_per_pass(*r, pass_seconds);  // each call also stops after pass_seconds
-        bool out_of_memory = false;
-        {
-            py::gil_scoped_release release;
-            try {
-                r->render_pass(count, pass_seconds);
-            } catch (const std::bad_alloc&) {
-                out_of_memory = true;
-            }
+    const auto stops = [](const py::object& ret) { return !ret.is_none() && !py::bool_(ret); };
+    if (progress.is_none()) {
+        while (!r->finished()) {
+            RenderPass::run(*r, samples_per_pass(*r, pass_seconds), pass_seconds);
+            if (PyErr_CheckSignals() != 0) throw py::error_already_set();  // Ctrl-C in scripts and the CLI
         }
-        if (out_of_memory) raise_out_of_memory("render pass");
-        if (PyErr_CheckSignals() != 0) throw py::error_already_set();  // Ctrl-C in scripts and the CLI
-        if (!progress.is_none()) {
+    } else if (!r->finished()) {
+        // Each pass's callback runs while the next pass renders, so the render threads do not wait for Python
+        // and Blender's image updates. Only the last pass's callback (fraction 1) runs alone.
+        RenderPass::run(*r, samples_per_pass(*r, pass_seconds), pass_seconds);
+        while (true) {
+            if (PyErr_CheckSignals() != 0) throw py::error_already_set();
             const render::RenderImages img = r->resolve(false);
-            py::object ret = progress(float(r->progress()), to_array(img.combined, H, W, 4));
-            if (!ret.is_none() && !py::bool_(ret)) {
+            const float fraction = float(r->progress());
+            const bool more = !r->finished();
+            RenderPass next;
+            if (more) next.start(*r, samples_per_pass(*r, pass_seconds), pass_seconds);
+            const py::object ret = progress(fraction, to_array(img.combined, H, W, 4));  // raising: ~RenderPass stops it
+            if (stops(ret)) next.stop();
+            next.join();
+            next.rethrow();
+            if (stops(ret)) {
                 cancelled = r->progress() < 1.0;
                 break;
             }
+            if (!more) break;
         }
     }
     const render::RenderImages img = r->resolve(aovs || denoising_features);

@@ -47,7 +47,7 @@ class RenderSession {
     RenderSession(const RenderSession&) = delete;
     RenderSession& operator=(const RenderSession&) = delete;
 
-    /// Ask the thread to stop after its current pass (at most pass_seconds) or OIDN's next progress step, and
+    /// Ask the thread to stop after the tiles its current pass has started or OIDN's next progress step, and
     /// join it.
     void stop() {
         stop_ = true;
@@ -106,7 +106,7 @@ class RenderSession {
     /// samples and fraction are reported, and it is denoised), else a coarse pass.
     void refine(render::Renderer& r, bool full) {
         while (!stop_ && !r.finished()) {
-            r.render_pass(samples_per_pass(r, setup_.pass_seconds), setup_.pass_seconds);
+            r.render_pass(samples_per_pass(r, setup_.pass_seconds), setup_.pass_seconds, &stop_);
             render::RenderImages img = r.resolve(full && setup_.settings.integrator.denoising_features);
             {
                 std::lock_guard<std::mutex> lock(mutex_);

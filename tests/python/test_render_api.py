@@ -87,6 +87,48 @@ def test_progress_and_cancel(accel):
         stbvh.render(accel, camera(), MATS, LIGHTS, {"samples": 4}, progress=boom)
 
 
+def test_progress_runs_beside_the_next_pass(accel):
+    """The callback of one pass and the next pass run at the same time: with a callback that sleeps, the
+    render's pass time and the sleeps overlap in the wall time; the image does not depend on it."""
+    import time
+    sleeps = []
+
+    def slow(fraction, image):
+        if len(sleeps) == 5:
+            return False
+        time.sleep(0.2)
+        sleeps.append(0.2)
+        return True
+
+    settings = {"samples": 100000, "pass_seconds": 0.2, "seed": 3}
+    t0 = time.perf_counter()
+    out = rendering.render_full(accel, camera(128, 96), MATS, LIGHTS, settings, progress=slow)
+    wall = time.perf_counter() - t0
+    overlap = out["stats"]["seconds"] + sum(sleeps) - wall
+    assert out["stats"]["cancelled"] and len(sleeps) == 5
+    assert overlap > 0.5 * sum(sleeps), (wall, out["stats"]["seconds"], sum(sleeps))
+
+    quick = {"samples": 6, "pass_seconds": 1e-4, "seed": 3}
+    plain = stbvh.render(accel, camera(), MATS, LIGHTS, quick)
+    beside = stbvh.render(accel, camera(), MATS, LIGHTS, quick, progress=lambda f, im: time.sleep(0.002))
+    assert np.array_equal(plain, beside)
+
+
+def test_progress_error_stops_the_pass_beside_it(accel):
+    calls = []
+
+    def boom(fraction, image):
+        calls.append(fraction)
+        if len(calls) == 3:
+            raise KeyError("from progress")
+
+    with pytest.raises(KeyError):
+        stbvh.render(accel, camera(64, 48), MATS, LIGHTS, {"samples": 100000, "pass_seconds": 1e-3}, progress=boom)
+    assert len(calls) == 3 and calls[-1] < 1.0
+    # the renderer is usable afterwards: nothing was left running on it
+    assert stbvh.render(accel, camera(), MATS, LIGHTS, {"samples": 2}).shape == (24, 32, 4)
+
+
 def test_aovs(accel):
     cam = {"type": "orthographic", "transforms": np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 4], [0, 0, 0, 1]]),
            "width": 16, "height": 16, "ortho_scale": 2.0}

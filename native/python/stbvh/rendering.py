@@ -228,13 +228,15 @@ instances are shaded with their prototype's ``add_triangles`` normals, transform
 
 progress
 --------
-``progress(fraction, image)`` is called after every pass with the GIL held (the passes themselves
-run with the GIL released). A pass brings tiles of 16x16 pixels to the next sample count and stops
-between tiles after ``pass_seconds``, so calls come about that often even when one sample of the
+``progress(fraction, image)`` is called after every pass with the GIL held, while the next pass
+renders on a native thread (the passes run with the GIL released; only the last pass's call, with
+``fraction`` 1, has no pass beside it). A pass brings tiles of 16x16 pixels to the next sample
+count and stops between tiles after ``pass_seconds``, so calls come about that often even when one sample of the
 whole image takes longer; ``fraction`` is the share of all pixel samples done and ``image`` the
 current mean (same layout as the result; tiles may differ by one round of samples). Returning
-``False`` (any false value except ``None``) stops the render; the partial image is returned
-(``stats["cancelled"]``). Exceptions raised by ``progress`` propagate; Ctrl-C interrupts.
+``False`` (any false value except ``None``) stops the render after the tiles the pass beside the
+call has started; the partial image is returned (``stats["cancelled"]``). Exceptions raised by
+``progress`` propagate (the pass beside the call is stopped first); Ctrl-C interrupts.
 The image for a given seed does not depend on threads, pass sizes or timing (unless a time_limit stops it).
 """
 

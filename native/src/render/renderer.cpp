@@ -156,7 +156,7 @@ Renderer::Renderer(std::shared_ptr<const Accel> accel, Camera camera, MaterialTa
 
 Renderer::~Renderer() = default;
 
-bool Renderer::render_pass(int count, double max_seconds) {
+bool Renderer::render_pass(int count, double max_seconds, const std::atomic<bool>* stop) {
     Impl& im = *impl_;
     if (settings_.time_limit > 0.0 && seconds_ >= settings_.time_limit) time_up_ = true;
     if (finished()) return true;
@@ -187,8 +187,10 @@ bool Renderer::render_pass(int count, double max_seconds) {
             for (int tile = r.begin(); tile != r.end(); ++tile) {
                 const int s0 = im.tile_samples[tile];
                 if (s0 >= s1) continue;
-                // Out of time: leave the tile for the next call (but always make some progress).
-                if (started.exchange(true) && std::chrono::steady_clock::now() > deadline) continue;
+                // Out of time or stopped: leave the tile for the next call (but always make some progress).
+                if (started.exchange(true) &&
+                    ((stop && stop->load(std::memory_order_relaxed)) || std::chrono::steady_clock::now() > deadline))
+                    continue;
                 const int x0 = (tile % tx) * ts, y0 = (tile / tx) * ts;
                 const int x1 = std::min(W, x0 + ts), y1 = std::min(H, y0 + ts);
                 for (int y = y0; y < y1; ++y) {      // y: row from the top

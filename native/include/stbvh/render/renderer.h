@@ -73,8 +73,10 @@ class Renderer {
     /// Bring every tile to `samples_done() + count` samples per pixel (capped at the target), tile
     /// by tile in parallel. Once `max_seconds` have passed, tiles not yet started are left for the
     /// next call (at least one tile is always rendered), so a call returns promptly even when one
-    /// sample of the whole image takes long. Returns true when that sample count is complete.
-    bool render_pass(int count, double max_seconds = std::numeric_limits<double>::infinity());
+    /// sample of the whole image takes long. `stop`, when given and set (from any thread), ends the
+    /// call the same way: tiles not yet started are left. Returns true when that sample count is complete.
+    bool render_pass(int count, double max_seconds = std::numeric_limits<double>::infinity(),
+                     const std::atomic<bool>* stop = nullptr);
     /// Samples per pixel that every pixel has (the minimum over tiles; a tile whose pixels have all
     /// converged counts as done: the target).
     int samples_done() const { return samples_done_; }
