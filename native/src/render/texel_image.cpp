@@ -119,6 +119,22 @@ bool TexelImage::lookup(float s, float t, TextureInterpolation interpolation, Te
     const float ws = fs - x0f, wt = ft - y0f;
     const int x0 = wrap(int(x0f), width_, extension), x1 = wrap(int(x0f) + 1, width_, extension);
     const int y0 = wrap(int(y0f), height_, extension), y1 = wrap(int(y0f) + 1, height_, extension);
+    if (!bytes_.empty() && x0 >= 0 && x1 >= 0 && y0 >= 0 && y1 >= 0) {
+        // 8-bit texels inside the image (or wrapped into it): the four texels' rows addressed once, the same
+        // arithmetic as below
+        const size_t row = size_t(width_) * size_t(channels_), ch = size_t(channels_);
+        const uint8_t* r0 = bytes_.data() + size_t(y0) * row;
+        const uint8_t* r1 = bytes_.data() + size_t(y1) * row;
+        const uint8_t *p00 = r0 + size_t(x0) * ch, *p10 = r0 + size_t(x1) * ch;
+        const uint8_t *p01 = r1 + size_t(x0) * ch, *p11 = r1 + size_t(x1) * ch;
+        constexpr float k = 1.0f / 255.0f;
+        for (int c = 0; c < m; ++c) {
+            const float top = (1.0f - ws) * (float(p00[c]) * k) + ws * (float(p10[c]) * k);
+            const float bottom = (1.0f - ws) * (float(p01[c]) * k) + ws * (float(p11[c]) * k);
+            out[c] = (1.0f - wt) * top + wt * bottom;
+        }
+        return true;
+    }
     auto at = [&](int x, int y, int c) { return x < 0 || y < 0 ? 0.0f : texel(x, y, c); };
     for (int c = 0; c < m; ++c) {
         const float top = (1.0f - ws) * at(x0, y0, c) + ws * at(x1, y0, c);
