@@ -25,7 +25,8 @@ from test_shading_vs_cycles import bound, compare_with_cycles, grey_everything
 
 def mean_bound(ours, ref, tmp_path, name):
     """(|mean difference| per channel, MEAN_SIGMAS standard deviations of it) from the four renders
-    compare_with_cycles wrote."""
+    compare_with_cycles wrote: each engine's two seeds averaged (one seed alone put a correct render at
+    3.0 sigmas: 6 seeds of each engine gave means 0.40053 and 0.40053, where seed 0 of STBVH was 0.40022)."""
     from test_addon_engine import load_pixels
     a1 = load_pixels(str(tmp_path / ("%s_stbvh1.exr" % name)))
     r1 = load_pixels(str(tmp_path / ("%s_cycles1.exr" % name)))
@@ -35,8 +36,12 @@ def mean_bound(ours, ref, tmp_path, name):
         h, w = x.shape[0] // 8, x.shape[1] // 8
         return x[:h * 8, :w * 8].reshape(h, 8, w, 8, 3).mean(axis=(1, 3)).reshape(-1, 3)
     d, do = tiles(ref) - tiles(r1), tiles(ours) - tiles(a1)
+    # the standard error of (ours - Cycles) with one render each (a seed-to-seed difference has the variance of
+    # such a difference), then with two renders each averaged
     se = np.sqrt((d.std(axis=0, ddof=1) ** 2 + do.std(axis=0, ddof=1) ** 2) / 2.0) / math.sqrt(len(d))
-    diff = np.abs(ours[..., :3].reshape(-1, 3).mean(0) - ref[..., :3].reshape(-1, 3).mean(0))
+    se /= math.sqrt(2.0)
+    mean = lambda x: x[..., :3].reshape(-1, 3).astype(np.float64).mean(0)  # noqa: E731
+    diff = np.abs((mean(ours) + mean(a1)) / 2.0 - (mean(ref) + mean(r1)) / 2.0)
     print("%s: |mean difference| %s, bound %s" % (name, diff, MEAN_SIGMAS * se))
     return diff, MEAN_SIGMAS * se
 
