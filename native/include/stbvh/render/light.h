@@ -247,55 +247,57 @@ inline bool spread_clamp_rect(const Light& l, Vec3f p, float& a0, float& a1, flo
 }
 
 /// A rectangle as seen from a point, for solid-angle sampling (Ureña, Fajardo, King, "An
-/// Area-Preserving Parametrization for Spherical Rectangles", EGSR 2013; Cycles' rect_light_sample).
+/// Area-Preserving Parametrization for Spherical Rectangles", EGSR 2013), in single precision as Cycles'
+/// rect_light_sample computes it.
 struct SphericalRect {
-    Vec3f o, x, y, z;                  ///< the point and the local frame (z points away from the rectangle)
-    double x0, x1, y0, y1, z0;         ///< rectangle bounds in that frame (z0 < 0)
-    double b0, b1, k, solid_angle;     ///< constants of the parametrization
+    Vec3f o, x, y, z;               ///< the point and the local frame (z points away from the rectangle)
+    float x0, x1, y0, y1, z0;       ///< rectangle bounds in that frame (z0 < 0)
+    float b0, b1, k, solid_angle;   ///< constants of the parametrization
 
     /// Set up for point o and the rectangle corner + [0, lu]·ex + [0, lv]·ey (ex, ey unit, orthogonal).
     bool init(Vec3f p, Vec3f corner, Vec3f ex, float lu, Vec3f ey, float lv) {
         o = p; x = ex; y = ey; z = cross(ex, ey);
         const Vec3f d = corner - p;
         z0 = dot(d, z);
-        if (z0 > 0.0) { z = -z; z0 = -z0; }
+        if (z0 > 0.0f) { z = -z; z0 = -z0; }
         x0 = dot(d, x); y0 = dot(d, y);
         x1 = x0 + lu; y1 = y0 + lv;
-        if (!(z0 < 0.0)) return false;
-        const double diff[4] = {x0 - x1, y1 - y0, x1 - x0, y0 - y1};
-        const double base[4] = {y0, x1, y1, x0};
-        double nz[4];
+        if (!(z0 < 0.0f)) return false;
+        const float diff[4] = {x0 - x1, y1 - y0, x1 - x0, y0 - y1};
+        const float base[4] = {y0, x1, y1, x0};
+        float nz[4];
         for (int i = 0; i < 4; ++i) {
             nz[i] = base[i] * diff[i];
             nz[i] /= std::sqrt(z0 * z0 * diff[i] * diff[i] + nz[i] * nz[i]);
         }
-        auto sacos = [](double v) { return std::acos(std::clamp(v, -1.0, 1.0)); };
-        const double g0 = sacos(-nz[0] * nz[1]), g1 = sacos(-nz[1] * nz[2]);
-        const double g2 = sacos(-nz[2] * nz[3]), g3 = sacos(-nz[3] * nz[0]);
+        auto sacos = [](float v) { return std::acos(std::clamp(v, -1.0f, 1.0f)); };
+        const float g0 = sacos(-nz[0] * nz[1]), g1 = sacos(-nz[1] * nz[2]);
+        const float g2 = sacos(-nz[2] * nz[3]), g3 = sacos(-nz[3] * nz[0]);
         b0 = nz[0]; b1 = nz[2];
-        k = 2.0 * M_PI - g2 - g3;
+        k = 2.0f * float(M_PI) - g2 - g3;
         solid_angle = g0 + g1 - k;
-        return solid_angle > 0.0 && std::isfinite(solid_angle);
+        return solid_angle > 0.0f && std::isfinite(solid_angle);
     }
     /// Point on the rectangle for uniform (u, v): uniformly distributed in solid angle.
     Vec3f sample(Sample2 u) const {
-        const double au = double(u.x) * solid_angle + k;
-        const double fu = (std::cos(au) * b0 - b1) / std::sin(au);
-        double cu = std::copysign(1.0 / std::sqrt(fu * fu + b0 * b0), fu);
-        cu = std::clamp(cu, -1.0, 1.0);
-        double xu = -(cu * z0) / std::max(std::sqrt(1.0 - cu * cu), 1e-12);
+        const float au = u.x * solid_angle + k;
+        const float fu = (std::cos(au) * b0 - b1) / std::sin(au);
+        float cu = std::copysign(1.0f / std::sqrt(fu * fu + b0 * b0), fu);
+        cu = std::clamp(cu, -1.0f, 1.0f);
+        float xu = -(cu * z0) / std::max(std::sqrt(1.0f - cu * cu), 1e-7f);
         xu = std::clamp(xu, x0, x1);
-        const double dd = std::sqrt(xu * xu + z0 * z0);
-        const double h0 = y0 / std::sqrt(dd * dd + y0 * y0), h1 = y1 / std::sqrt(dd * dd + y1 * y1);
-        const double hv = h0 + double(u.y) * (h1 - h0), hv2 = hv * hv;
-        const double yv = hv2 < 1.0 - 1e-12 ? std::clamp(hv * dd / std::sqrt(1.0 - hv2), y0, y1) : y1;
-        return o + x * float(xu) + y * float(yv) + z * float(z0);
+        const float dd = std::sqrt(xu * xu + z0 * z0);
+        const float h0 = y0 / std::sqrt(dd * dd + y0 * y0), h1 = y1 / std::sqrt(dd * dd + y1 * y1);
+        const float hv = h0 + u.y * (h1 - h0), hv2 = hv * hv;
+        const float yv = hv2 < 1.0f - 1e-6f ? std::clamp(hv * dd / std::sqrt(1.0f - hv2), y0, y1) : y1;
+        return o + x * xu + y * yv + z * z0;
     }
 };
 
-/// Below this solid angle (sr) rectangles are sampled by area: the spherical parametrization
-/// loses precision for tiny or distant lights, where area sampling is as good.
-inline constexpr double kMinSphericalRect = 1e-4;
+/// Below this solid angle (sr) rectangles are sampled by area: the solid angle is a difference of angles near
+/// pi, which single precision resolves to about 1e-6 sr (0.1% here), and for a light this small the area
+/// sampling's pdf varies little over it.
+inline constexpr float kMinSphericalRect = 1e-3f;
 
 /// Set up sampling of a rectangle light (after the spread clamp) from p: fills the clamp bounds,
 /// and `sr` when solid-angle sampling applies (returns 1), or 0 for area sampling, -1 for nothing.
@@ -378,7 +380,7 @@ inline bool sample_light(const Light& l, Vec3f p, Sample2 u, LightSample& s) {
         case LightType::AreaEllipse: {
             float a, b, area = l.area;
             Vec3f q;
-            double solid_angle = 0.0;
+            float solid_angle = 0.0f;
             if (l.type == LightType::AreaRect) {
                 float a0, a1, b0, b1;
                 SphericalRect sr;
@@ -405,7 +407,7 @@ inline bool sample_light(const Light& l, Vec3f p, Sample2 u, LightSample& s) {
             const float cos_l = dot(l.direction, -s.wi);
             if (!(cos_l > 0.0f)) return false;
             s.Li = l.radiance * l.spread_factor(cos_l);
-            s.pdf = solid_angle > 0.0 ? float(1.0 / solid_angle) : dist * dist / (area * cos_l);
+            s.pdf = solid_angle > 0.0f ? 1.0f / solid_angle : dist * dist / (area * cos_l);
             s.delta = false;
             return true;
         }
@@ -489,7 +491,7 @@ inline bool intersect_light(const Light& l, const Ray& ray, float tmin, float tm
         const float a = dot(r, l.axis_u) / dot(l.axis_u, l.axis_u);
         const float b = dot(r, l.axis_v) / dot(l.axis_v, l.axis_v);
         float area = l.area;
-        double solid_angle = 0.0;
+        float solid_angle = 0.0f;
         if (l.type == LightType::AreaRect) {
             float a0, a1, b0, b1;
             SphericalRect sr;
@@ -503,7 +505,7 @@ inline bool intersect_light(const Light& l, const Ray& ray, float tmin, float tm
         }
         h.t = t;
         h.Le = l.radiance * l.spread_factor(-denom);
-        h.pdf = solid_angle > 0.0 ? float(1.0 / solid_angle) : t * t / (area * -denom);
+        h.pdf = solid_angle > 0.0f ? 1.0f / solid_angle : t * t / (area * -denom);
         return true;
     }
     return false;
