@@ -7,6 +7,7 @@ the one function that knows the dict layout ``stbvh.render`` takes (native/pytho
 
 import math
 import os
+import time
 
 import numpy as np
 
@@ -137,6 +138,14 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, me
     try:
         while True:
             batch = steps.send(accels)
+            workers = build_workers(threads, len(batch))
+            if workers > 1:
+                def part(f, base=done, size=sum(n for _, n in batch)):
+                    return progress is None or progress(min(1.0, (base + float(f) * size) / total))
+                accels = build_in_parallel(stbvh, batch, workers, part, method=method, width=width, threads=threads,
+                                           **kw)
+                done += sum(n for _, n in batch)
+                continue
             accels = []
             for scene, size in batch:
                 part = None
@@ -147,6 +156,55 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, me
                 done += size
     except StopIteration as stop:
         return stop.value
+
+
+#: How often build_in_parallel polls its jobs (seconds): progress and Esc.
+BUILD_POLL_SECONDS = 0.02
+
+
+def build_workers(threads, n_builds):
+    """How many builds of a batch run at once: one per core (``threads`` when set: Render > Threads), at most one
+    per build. The builder gains little from a second thread on a small scene (a prototype of 28k triangles
+    builds in the same time on one thread as on two, RESULTS.md "Parade sync"), so separate prototypes are built
+    side by side instead."""
+    cores = int(threads) if threads and threads > 0 else (os.cpu_count() or 1)
+    return max(1, min(cores, n_builds))
+
+
+def build_in_parallel(stbvh, batch, workers, progress, **build_args):
+    """The Accels of ``batch`` [(native Scene, primitives)], in its order, built by ``workers`` native threads
+    at once (``stbvh.build_batch_async``, each a share of the primitives: the largest builds first, each to the
+    least loaded thread). ``progress(fraction)`` is called every BUILD_POLL_SECONDS; returning False cancels
+    every job and raises ``stbvh.Cancelled``. Each Scene is built as ``Scene.build`` builds it (the same
+    arguments), so the trees are those of one build after another."""
+    order = sorted(range(len(batch)), key=lambda i: -batch[i][1])
+    shares = [[] for _ in range(workers)]
+    loads = [0] * workers
+    for i in order:
+        w = loads.index(min(loads))
+        shares[w].append(i)
+        loads[w] += max(1, batch[i][1])
+    loads = [load for sh, load in zip(shares, loads) if sh]
+    shares = [sh for sh in shares if sh]
+    jobs = []
+    try:
+        for sh in shares:
+            jobs.append(stbvh.build_batch_async([batch[i][0] for i in sh], **build_args))
+        total = float(sum(loads))
+        while not all(job.done for job in jobs):
+            fraction = sum(job.fraction * load for job, load in zip(jobs, loads)) / total
+            if progress(fraction) is False:
+                raise stbvh.Cancelled("build cancelled")
+            time.sleep(BUILD_POLL_SECONDS)
+        out = [None] * len(batch)
+        for sh, job in zip(shares, jobs):
+            for i, accel in zip(sh, job.result()):
+                out[i] = accel
+        jobs = []
+        return out
+    finally:
+        for job in jobs:  # cancelled or failed: stop the others before returning
+            job.cancel()
 
 
 #: What the native scene copies of a prototype (Scene.add_triangles / add_curves of its own scene).

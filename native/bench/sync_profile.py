@@ -2,7 +2,7 @@
 timed by parts and optionally profiled, inside ``blender -b`` or bpy (issue 21).
 
     blender -b --factory-startup -noaudio --python native/bench/sync_profile.py -- FILE FRAME ROOT [MODULE_DIR]
-        [--profile N] [--spp S] [--dump PATH]
+        [--profile N] [--spp S] [--dump PATH] [--engine STBVH|CYCLES]
 
 Opens FILE, sets FRAME, and renders it with STBVH at S samples (default 1: the render is not what is measured)
 through the real render operator, with the add-on of ROOT (MODULE_DIR: the `stbvh` package's parent, default
@@ -12,7 +12,9 @@ export; its ``sampling_seconds`` part), ``native.build_accel`` (native adds and 
 depsgraph evaluation). Prints one "SYNC" line of JSON. ``--profile N`` runs cProfile over export and build and
 prints the top N functions by cumulative and by own time. ``--dump PATH`` saves the export's arrays (every numpy
 array and plain value reachable from the ExportedScene, before the build releases any) as an .npz, for comparing
-two add-ons' exports.
+two add-ons' exports. Motion blur is switched on (the parade's file, saved by 3.4, loads in 4.2+ with it off).
+``--engine CYCLES`` renders with Cycles instead (S samples, no adaptive sampling or denoising) and prints only the
+operator's time: Cycles' own phases are its "Fra:" status lines.
 """
 import cProfile
 import io
@@ -26,7 +28,7 @@ argv = sys.argv[sys.argv.index("--") + 1:]
 path, frame, root = argv[0], int(argv[1]), argv[2]
 rest = argv[3:]
 mod = rest.pop(0) if rest and not rest[0].startswith("--") else os.path.join(root, "build", "python")
-opts = {"--profile": 0, "--spp": 1, "--dump": ""}
+opts = {"--profile": 0, "--spp": 1, "--dump": "", "--engine": "STBVH"}
 while rest:
     k = rest.pop(0)
     opts[k] = type(opts[k])(rest.pop(0))
@@ -43,11 +45,19 @@ from stbvh_render import native as N  # noqa: E402
 
 bpy.ops.wm.open_mainfile(filepath=path)
 sc = bpy.context.scene
-sc.render.engine = "STBVH"
+sc.render.engine = opts["--engine"]
+sc.render.use_motion_blur = True  # Blender 4.2+ loads 3.4's files with it off (EEVEE's motion blur became this)
 sc.stbvh.samples, sc.stbvh.use_denoising = opts["--spp"], False
 if hasattr(sc.stbvh, "use_adaptive_sampling"):
     sc.stbvh.use_adaptive_sampling = False
+c = sc.cycles
+c.device, c.samples, c.use_adaptive_sampling, c.use_denoising = "CPU", opts["--spp"], False, False
 sc.frame_set(frame)
+if opts["--engine"] == "CYCLES":  # Cycles' phases are its "Fra:" status lines (sync: to "Sample 0/N")
+    t0 = time.perf_counter()
+    bpy.ops.render.render(write_still=False)
+    print("SYNC " + json.dumps({"render_op": time.perf_counter() - t0, "status": "finished"}), flush=True)
+    os._exit(0)
 
 T = {}
 prof = cProfile.Profile() if opts["--profile"] else None

@@ -114,6 +114,21 @@ def _with_mesh(ob, depsgraph, read):
         ob.to_mesh_clear()
 
 
+def index_array(collection, prop, n):
+    """int32 [n] of an unsigned index property (``loop_triangles`` "loops", ``loops`` "vertex_index"), read with
+    ``foreach_get`` into a uint32 buffer: Blender copies its unsigned fields raw only into a buffer of their own
+    type, and takes the per-item path for any other (int32: 10x slower in 3.4, 100x in 4.5 for "loops"). The
+    bits are viewed as int32 (indices are below 2**31), the values those of an int32 read."""
+    out = np.empty(n, dtype=np.uint32)
+    collection.foreach_get(prop, out)
+    return out.view(np.int32)
+
+
+def triangle_loops(me):
+    """int32 [T*3]: the loop (face corner) of each loop triangle's corner."""
+    return index_array(me.loop_triangles, "loops", len(me.loop_triangles) * 3)
+
+
 def _vertex_array(me):
     nv = len(me.vertices)
     verts = np.empty(nv * 3, dtype=np.float32)
@@ -133,29 +148,29 @@ def _is_smooth(me):
     return bool(smooth.any())
 
 
-def _corner_normals(me):
+def _corner_normals(me, loops=None):
     """Object-space split normals per triangle corner float32 [T,3,3], or None if every face is flat.
+    ``loops``: :func:`triangle_loops` of ``me``, if read already.
 
     (:func:`compat.corner_normals`: ``mesh.corner_normals`` in 4.1+, ``calc_normals_split`` before.)
     """
     if not _is_smooth(me):
         return None
     nt, nl = len(me.loop_triangles), len(me.loops)
-    loops = np.empty(nt * 3, dtype=np.int32)
-    me.loop_triangles.foreach_get("loops", loops)
+    if loops is None:
+        loops = triangle_loops(me)
     normals = np.empty(nl * 3, dtype=np.float32)
     compat.corner_normals(me, normals)
     return normals.reshape(nl, 3)[loops].reshape(nt, 3, 3)
 
 
-def _corner_uvs(me):
-    """({UV map name: float32 [T,3,2] per triangle corner}, active render map name)."""
+def _corner_uvs(me, loops):
+    """({UV map name: float32 [T,3,2] per triangle corner}, active render map name); ``loops``:
+    :func:`triangle_loops` of ``me``."""
     out, active = {}, ""
     nt = len(me.loop_triangles)
     if nt == 0 or not me.uv_layers:
         return out, active
-    loops = np.empty(nt * 3, dtype=np.int32)
-    me.loop_triangles.foreach_get("loops", loops)
     for layer in me.uv_layers:
         uv = np.empty(len(me.loops) * 2, dtype=np.float32)
         layer.data.foreach_get("uv", uv)
@@ -165,8 +180,9 @@ def _corner_uvs(me):
     return out, active or next(iter(out))
 
 
-def _corner_colors(me, loops, nt):
-    """{colour attribute name: float32 [T,3,4]} (linear), '' = the render colour attribute."""
+def _corner_colors(me, loops, nt, tris):
+    """{colour attribute name: float32 [T,3,4]} (linear), '' = the render colour attribute; ``loops``
+    (:func:`triangle_loops`) and ``tris`` (int32 [T*3], each corner's vertex) of ``me``."""
     out = {}
     layers, render = compat.color_layers(me)
     for name, domain, data in layers:
@@ -177,9 +193,7 @@ def _corner_colors(me, loops, nt):
         if domain == "CORNER":
             out[name] = px[loops].reshape(nt, 3, 4)
         elif domain == "POINT":
-            tri = np.empty(nt * 3, dtype=np.int32)
-            me.loop_triangles.foreach_get("vertices", tri)
-            out[name] = px[tri].reshape(nt, 3, 4)
+            out[name] = px[tris].reshape(nt, 3, 4)
     if render is not None and render in out:
         out[""] = out[render]
     elif out:
@@ -264,21 +278,20 @@ def mesh_arrays(ob, depsgraph):
     def read(me):
         compat.ensure_loop_triangles(me)
         nt = len(me.loop_triangles)
-        tris = np.empty(nt * 3, dtype=np.int32)
-        me.loop_triangles.foreach_get("vertices", tris)
+        loops = triangle_loops(me)
+        # each corner's vertex: what loop_triangles' "vertices" gives (loops[].vertex_index of its loops)
+        tris = index_array(me.loops, "vertex_index", len(me.loops))[loops]
         mat = np.empty(nt, dtype=np.int32)
         me.loop_triangles.foreach_get("material_index", mat)
-        uvs, render_uv = _corner_uvs(me)
-        loops = np.empty(nt * 3, dtype=np.int32)
-        me.loop_triangles.foreach_get("loops", loops)
-        normals = _corner_normals(me)
+        uvs, render_uv = _corner_uvs(me, loops)
+        normals = _corner_normals(me, loops)
         tangents, errors = _corner_tangents(me, material.tangent_uv_maps(_slots(ob)), loops, nt, render_uv)
         for e in errors:
             print("STBVH WARNING: %s: %s; Normal Map nodes use the shading normal" % (ob.name, e))
         texspace = compat.texture_space(me)
         return MeshArrays(_vertex_array(me), tris.reshape(nt, 3), mat, _slots(ob),
                           corner_normals=normals, corner_uvs=uvs, render_uv=render_uv,
-                          corner_colors=_corner_colors(me, loops, nt), corner_tangents=tangents, texspace=texspace)
+                          corner_colors=_corner_colors(me, loops, nt, tris), corner_tangents=tangents, texspace=texspace)
 
     return _with_mesh(ob, depsgraph, read)
 
