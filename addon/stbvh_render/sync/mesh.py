@@ -118,7 +118,8 @@ def index_array(collection, prop, n):
     """int32 [n] of an unsigned index property (``loop_triangles`` "loops", ``loops`` "vertex_index"), read with
     ``foreach_get`` into a uint32 buffer: Blender copies its unsigned fields raw only into a buffer of their own
     type, and takes the per-item path for any other (int32: 10x slower in 3.4, 100x in 4.5 for "loops"). The
-    bits are viewed as int32 (indices are below 2**31), the values those of an int32 read."""
+    bits are viewed as int32 (indices are below 2**31), the values those of an int32 read. (Gathers by these
+    indices use ``np.take``, half the time of fancy indexing, the same values.)"""
     out = np.empty(n, dtype=np.uint32)
     collection.foreach_get(prop, out)
     return out.view(np.int32)
@@ -161,7 +162,7 @@ def _corner_normals(me, loops=None):
         loops = triangle_loops(me)
     normals = np.empty(nl * 3, dtype=np.float32)
     compat.corner_normals(me, normals)
-    return normals.reshape(nl, 3)[loops].reshape(nt, 3, 3)
+    return np.take(normals.reshape(nl, 3), loops, axis=0).reshape(nt, 3, 3)
 
 
 def _corner_uvs(me, loops):
@@ -174,7 +175,7 @@ def _corner_uvs(me, loops):
     for layer in me.uv_layers:
         uv = np.empty(len(me.loops) * 2, dtype=np.float32)
         layer.data.foreach_get("uv", uv)
-        out[layer.name] = uv.reshape(-1, 2)[loops].reshape(nt, 3, 2)
+        out[layer.name] = np.take(uv.reshape(-1, 2), loops, axis=0).reshape(nt, 3, 2)
         if layer.active_render:
             active = layer.name
     return out, active or next(iter(out))
@@ -191,9 +192,9 @@ def _corner_colors(me, loops, nt, tris):
         data.foreach_get("color", px)
         px = px.reshape(n, 4)
         if domain == "CORNER":
-            out[name] = px[loops].reshape(nt, 3, 4)
+            out[name] = np.take(px, loops, axis=0).reshape(nt, 3, 4)
         elif domain == "POINT":
-            out[name] = px[tris].reshape(nt, 3, 4)
+            out[name] = np.take(px, tris, axis=0).reshape(nt, 3, 4)
     if render is not None and render in out:
         out[""] = out[render]
     elif out:
@@ -218,7 +219,7 @@ def _corner_tangents(me, names, loops, nt, render_uv):
         me.loops.foreach_get("tangent", t)
         sign = np.empty(len(me.loops), dtype=np.float32)
         me.loops.foreach_get("bitangent_sign", sign)
-        out[name] = np.concatenate([t.reshape(-1, 3), sign[:, None]], axis=1)[loops].reshape(nt, 3, 4)
+        out[name] = np.take(np.concatenate([t.reshape(-1, 3), sign[:, None]], axis=1), loops, axis=0).reshape(nt, 3, 4)
     if names:
         me.free_tangents()
     return out, errors
@@ -280,7 +281,7 @@ def mesh_arrays(ob, depsgraph):
         nt = len(me.loop_triangles)
         loops = triangle_loops(me)
         # each corner's vertex: what loop_triangles' "vertices" gives (loops[].vertex_index of its loops)
-        tris = index_array(me.loops, "vertex_index", len(me.loops))[loops]
+        tris = np.take(index_array(me.loops, "vertex_index", len(me.loops)), loops)
         mat = np.empty(nt, dtype=np.int32)
         me.loop_triangles.foreach_get("material_index", mat)
         uvs, render_uv = _corner_uvs(me, loops)
