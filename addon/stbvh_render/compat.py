@@ -56,6 +56,38 @@ def ensure_loop_triangles(mesh):
         mesh.calc_loop_triangles()
 
 
+def vertex_positions(mesh, out):
+    """Fill ``out`` (float32 [vertices * 3]) with the mesh's vertex positions. 3.5+ keep them in the built-in
+    "position" point attribute, whose ``foreach_get`` is a raw copy (4.5: 0.04 ms for 16k vertices, where
+    ``vertices``' "co" goes through a getter per vertex, 1.5 ms; the same bytes); 3.4 has ``MVert.co``, copied raw
+    by ``vertices.foreach_get("co")`` (and no built-in "position": an attribute of that name would be the user's)."""
+    if blender_version() >= (3, 5, 0):
+        attr = mesh.attributes.get("position")
+        if attr is not None and attr.domain == "POINT" and attr.data_type == "FLOAT_VECTOR":
+            attr.data.foreach_get("vector", out)
+            return
+    mesh.vertices.foreach_get("co", out)
+
+
+def face_material_indices(mesh):
+    """int32 [faces]: each face's material slot index from the built-in "material_index" face attribute (3.4+
+    store it so; no attribute means slot 0 everywhere, as Blender reads it), copied raw; None before 3.4
+    (``MPoly.mat_nr``) or for an attribute of another domain or type: the caller then reads
+    ``loop_triangles``' "material_index" (a getter per triangle: 3-8 ms for 28k triangles)."""
+    import numpy as np
+    if blender_version() < (3, 4, 0):
+        return None
+    n = len(mesh.polygons)
+    attr = mesh.attributes.get("material_index")
+    if attr is None:
+        return np.zeros(n, dtype=np.int32)
+    if attr.domain != "FACE" or attr.data_type != "INT":
+        return None
+    out = np.empty(n, dtype=np.int32)
+    attr.data.foreach_get("value", out)
+    return out
+
+
 def has_custom_normals(mesh):
     """Whether a mesh has custom split normals (both versions; the attribute is absent before 2.8x)."""
     return bool(getattr(mesh, "has_custom_normals", False))

@@ -2,15 +2,18 @@
 timed by parts and optionally profiled, inside ``blender -b`` or bpy (issue 21).
 
     blender -b --factory-startup -noaudio --python native/bench/sync_profile.py -- FILE FRAME ROOT [MODULE_DIR]
-        [--profile N] [--spp S] [--dump PATH] [--engine STBVH|CYCLES]
+        [--profile N [--callers NAME]] [--spp S] [--dump PATH] [--engine STBVH|CYCLES]
 
 Opens FILE, sets FRAME, and renders it with STBVH at S samples (default 1: the render is not what is measured)
 through the real render operator, with the add-on of ROOT (MODULE_DIR: the `stbvh` package's parent, default
-ROOT/build/python). The engine's own calls are wrapped with timers: ``engine.export_frame`` (motion sampling and
+ROOT/build/python). The engine's own calls are wrapped with timers (wall seconds, and ``_cpu``: the process's CPU
+seconds, all its threads, which a loaded machine disturbs less; ``sync_cpu``: the operator's start to the native
+render's): ``engine.export_frame`` (motion sampling and
 export; its ``sampling_seconds`` part), ``native.build_accel`` (native adds and builds),
 ``native.renderer_inputs``; "before_export" is the render operator's start to the export's (Blender's render
 depsgraph evaluation). Prints one "SYNC" line of JSON. ``--profile N`` runs cProfile over export and build and
-prints the top N functions by cumulative and by own time. ``--dump PATH`` saves the export's arrays (every numpy
+prints the top N functions by cumulative and by own time (``--callers NAME``: and who calls the functions
+matching NAME, with their times). ``--dump PATH`` saves the export's arrays (every numpy
 array and plain value reachable from the ExportedScene, before the build releases any) as an .npz, for comparing
 two add-ons' exports. Motion blur is switched on (the parade's file, saved by 3.4, loads in 4.2+ with it off).
 ``--engine CYCLES`` renders with Cycles instead (S samples, no adaptive sampling or denoising) and prints only the
@@ -28,7 +31,7 @@ argv = sys.argv[sys.argv.index("--") + 1:]
 path, frame, root = argv[0], int(argv[1]), argv[2]
 rest = argv[3:]
 mod = rest.pop(0) if rest and not rest[0].startswith("--") else os.path.join(root, "build", "python")
-opts = {"--profile": 0, "--spp": 1, "--dump": "", "--engine": "STBVH"}
+opts = {"--profile": 0, "--spp": 1, "--dump": "", "--engine": "STBVH", "--callers": ""}
 while rest:
     k = rest.pop(0)
     opts[k] = type(opts[k])(rest.pop(0))
@@ -83,28 +86,32 @@ def flatten(obj, prefix, out):
 def frame_set_timed(frame_set):
     """The engine's frame_set (a Blender function cProfile does not see) as a Python function, timed."""
     def frame_set_call(frame, subframe=0.0):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         try:
             return frame_set(frame, subframe)
         finally:
             T["frame_set"] = T.get("frame_set", 0.0) + time.perf_counter() - t0
+            T["frame_set_cpu"] = T.get("frame_set_cpu", 0.0) + time.process_time() - c0
             T["frame_sets"] = T.get("frame_sets", 0) + 1
     return frame_set_call
 
 
 def timed(name, fn, profiled=False):
     def wrapper(*a, **kw):
+        if name == "renderer_inputs" and "sync_cpu" not in T:  # the native render starts right after it
+            T["sync_cpu"] = time.process_time() - T["op_cpu"]
         if name == "export":
             a = (a[0], frame_set_timed(a[1])) + tuple(a[2:])
         if "before_export" not in T and name == "export":
             T["before_export"] = time.perf_counter() - T["op_start"]
         if profiled and prof is not None:
             prof.enable()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         try:
             out = fn(*a, **kw)
         finally:
             T[name] = T.get(name, 0.0) + time.perf_counter() - t0
+            T[name + "_cpu"] = T.get(name + "_cpu", 0.0) + time.process_time() - c0
             if profiled and prof is not None:
                 prof.disable()
         if name == "export" and out is not None:
@@ -125,8 +132,9 @@ def timed(name, fn, profiled=False):
 E.export_frame = timed("export", E.export_frame, True)
 N.build_accel = timed("build", N.build_accel, True)
 N.renderer_inputs = timed("renderer_inputs", N.renderer_inputs)
-T["op_start"] = time.perf_counter()
+T["op_start"], T["op_cpu"] = time.perf_counter(), time.process_time()
 bpy.ops.render.render(write_still=False)
+T.pop("op_cpu")
 T["render_op"] = time.perf_counter() - T.pop("op_start")
 st = E.LAST.get("stats", {})
 render = st.get("render", {})
@@ -143,4 +151,8 @@ if prof is not None:
         s = io.StringIO()
         pstats.Stats(prof, stream=s).sort_stats(key).print_stats(opts["--profile"])
         print("PROFILE by %s\n%s" % (key, s.getvalue()), flush=True)
+    if opts["--callers"]:
+        s = io.StringIO()
+        pstats.Stats(prof, stream=s).sort_stats("tottime").print_callers(opts["--callers"])
+        print("CALLERS of %s\n%s" % (opts["--callers"], s.getvalue()), flush=True)
 os._exit(0)

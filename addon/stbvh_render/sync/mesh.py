@@ -133,8 +133,21 @@ def triangle_loops(me):
 def _vertex_array(me):
     nv = len(me.vertices)
     verts = np.empty(nv * 3, dtype=np.float32)
-    me.vertices.foreach_get("co", verts)
+    compat.vertex_positions(me, verts)
     return verts.reshape(nv, 3)
+
+
+def _triangle_materials(me, nt):
+    """int32 [T]: each loop triangle's material slot index, what ``loop_triangles``' "material_index" gives
+    (its face's), from the face attribute gathered by the triangles' faces (:func:`compat.face_material_indices`)."""
+    faces = compat.face_material_indices(me)
+    if faces is None:
+        mat = np.empty(nt, dtype=np.int32)
+        me.loop_triangles.foreach_get("material_index", mat)
+        return mat
+    if not faces.any():
+        return np.zeros(nt, dtype=np.int32)
+    return np.take(faces, index_array(me.loop_triangles, "polygon_index", nt))
 
 
 def _is_smooth(me):
@@ -282,8 +295,7 @@ def mesh_arrays(ob, depsgraph):
         loops = triangle_loops(me)
         # each corner's vertex: what loop_triangles' "vertices" gives (loops[].vertex_index of its loops)
         tris = np.take(index_array(me.loops, "vertex_index", len(me.loops)), loops)
-        mat = np.empty(nt, dtype=np.int32)
-        me.loop_triangles.foreach_get("material_index", mat)
+        mat = _triangle_materials(me, nt)
         uvs, render_uv = _corner_uvs(me, loops)
         normals = _corner_normals(me, loops)
         tangents, errors = _corner_tangents(me, material.tangent_uv_maps(_slots(ob)), loops, nt, render_uv)
