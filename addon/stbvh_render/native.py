@@ -138,21 +138,28 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, me
     try:
         while True:
             batch = steps.send(accels)
-            workers = build_workers(threads, len(batch))
-            if workers > 1:
-                def part(f, base=done, size=sum(n for _, n in batch)):
-                    return progress is None or progress(min(1.0, (base + float(f) * size) / total))
-                accels = build_in_parallel(stbvh, batch, workers, part, method=method, width=width, threads=threads,
-                                           **kw)
-                done += sum(n for _, n in batch)
-                continue
-            accels = []
-            for scene, size in batch:
+            accels = [None] * len(batch)
+            small = [i for i, (_, size) in enumerate(batch) if size <= PARALLEL_MAX_PRIMITIVES]
+            workers = build_workers(threads, len(small))
+            side_by_side = set(small) if workers > 1 else set()
+            for i, (scene, size) in enumerate(batch):  # the large builds alone, with all threads
+                if i in side_by_side:
+                    continue
                 part = None
                 if progress is not None:
                     def part(f, base=done, size=size):
                         return progress(min(1.0, (base + float(f) * size) / total))
-                accels.append(scene.build(method=method, width=width, threads=threads, progress=part, **kw))
+                accels[i] = scene.build(method=method, width=width, threads=threads, progress=part, **kw)
+                done += size
+            if side_by_side:
+                size = sum(batch[i][1] for i in small)
+
+                def part(f, base=done, size=size):
+                    return progress is None or progress(min(1.0, (base + float(f) * size) / total))
+                built = build_in_parallel(stbvh, [batch[i] for i in small], workers, part, method=method, width=width,
+                                          threads=threads, **kw)
+                for i, accel in zip(small, built):
+                    accels[i] = accel
                 done += size
     except StopIteration as stop:
         return stop.value
@@ -160,13 +167,16 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, me
 
 #: How often build_in_parallel polls its jobs (seconds): progress and Esc.
 BUILD_POLL_SECONDS = 0.02
+#: Prototypes of more primitives are built alone (Scene.build with all threads), so that two large builds never
+#: hold their build memory at once; the smaller ones of a batch are built side by side (build_in_parallel).
+PARALLEL_MAX_PRIMITIVES = 250_000
 
 
 def build_workers(threads, n_builds):
     """How many builds of a batch run at once: one per core (``threads`` when set: Render > Threads), at most one
-    per build. The builder gains little from a second thread on a small scene (a prototype of 28k triangles
-    builds in the same time on one thread as on two, RESULTS.md "Parade sync"), so separate prototypes are built
-    side by side instead."""
+    per build. The builder runs the top of a tree on one thread and only subtrees of 4096 references and more as
+    tasks, so prototypes of a few thousand triangles gain little from a second thread: separate prototypes are
+    built side by side instead (RESULTS.md "Parade sync")."""
     cores = int(threads) if threads and threads > 0 else (os.cpu_count() or 1)
     return max(1, min(cores, n_builds))
 

@@ -111,3 +111,22 @@ def test_a_failed_build_side_by_side_raises_as_scene_build_does():
             hit = accel.intersect(np.array([[k + 0.2, k + 0.2, k + 1.0]], np.float32),
                                   np.array([[0, 0, -1]], np.float32), np.zeros(1, np.float32))
             assert (hit["geom_id"][0] == 0) == (j == k), (k, j)
+
+
+@needs_renderer
+def test_large_prototypes_are_built_alone(monkeypatch):
+    """Prototypes above PARALLEL_MAX_PRIMITIVES are built one at a time with all threads (two large builds never
+    hold their build memory at once); the others side by side; the trees are the same either way."""
+    from stbvh_render import native
+    stbvh = native.import_stbvh()
+    sc = deforming_balls()
+    ex = export(sc)
+    sizes = sorted(len(p["triangles"]) for p in ex.prototypes)
+    monkeypatch.setattr(native, "PARALLEL_MAX_PRIMITIVES", sizes[-2])  # the largest ball alone
+    batches = []
+    real = native.build_in_parallel
+    monkeypatch.setattr(native, "build_in_parallel",
+                        lambda stb, batch, *a, **kw: batches.append([n for _, n in batch]) or real(stb, batch, *a, **kw))
+    mixed = native.build_accel(stbvh, ex, threads=2)
+    assert len(batches) == 1 and sorted(batches[0]) == sizes[:-1]
+    assert figures(mixed) == figures(native.build_accel(stbvh, ex, threads=1))
