@@ -7,7 +7,6 @@ the one function that knows the dict layout ``stbvh.render`` takes (native/pytho
 
 import math
 import os
-import time
 
 import numpy as np
 
@@ -138,83 +137,16 @@ def build_accel(stbvh, ex, method="stbvh", width=8, threads=0, progress=None, me
     try:
         while True:
             batch = steps.send(accels)
-            accels = [None] * len(batch)
-            small = [i for i, (_, size) in enumerate(batch) if size <= PARALLEL_MAX_PRIMITIVES]
-            workers = build_workers(threads, len(small))
-            side_by_side = set(small) if workers > 1 else set()
-            for i, (scene, size) in enumerate(batch):  # the large builds alone, with all threads
-                if i in side_by_side:
-                    continue
+            accels = []
+            for scene, size in batch:
                 part = None
                 if progress is not None:
                     def part(f, base=done, size=size):
                         return progress(min(1.0, (base + float(f) * size) / total))
-                accels[i] = scene.build(method=method, width=width, threads=threads, progress=part, **kw)
-                done += size
-            if side_by_side:
-                size = sum(batch[i][1] for i in small)
-
-                def part(f, base=done, size=size):
-                    return progress is None or progress(min(1.0, (base + float(f) * size) / total))
-                built = build_in_parallel(stbvh, [batch[i] for i in small], workers, part, method=method, width=width,
-                                          threads=threads, **kw)
-                for i, accel in zip(small, built):
-                    accels[i] = accel
+                accels.append(scene.build(method=method, width=width, threads=threads, progress=part, **kw))
                 done += size
     except StopIteration as stop:
         return stop.value
-
-
-#: How often build_in_parallel polls its jobs (seconds): progress and Esc.
-BUILD_POLL_SECONDS = 0.02
-#: Prototypes of more primitives are built alone (Scene.build with all threads), so that two large builds never
-#: hold their build memory at once; the smaller ones of a batch are built side by side (build_in_parallel).
-PARALLEL_MAX_PRIMITIVES = 250_000
-
-
-def build_workers(threads, n_builds):
-    """How many builds of a batch run at once: one per core (``threads`` when set: Render > Threads), at most one
-    per build. The builder runs the top of a tree on one thread and only subtrees of 4096 references and more as
-    tasks, so prototypes of a few thousand triangles gain little from a second thread: separate prototypes are
-    built side by side instead (RESULTS.md "Parade sync")."""
-    cores = int(threads) if threads and threads > 0 else (os.cpu_count() or 1)
-    return max(1, min(cores, n_builds))
-
-
-def build_in_parallel(stbvh, batch, workers, progress, **build_args):
-    """The Accels of ``batch`` [(native Scene, primitives)], in its order, built by ``workers`` native threads
-    at once (``stbvh.build_batch_async``, each a share of the primitives: the largest builds first, each to the
-    least loaded thread). ``progress(fraction)`` is called every BUILD_POLL_SECONDS; returning False cancels
-    every job and raises ``stbvh.Cancelled``. Each Scene is built as ``Scene.build`` builds it (the same
-    arguments), so the trees are those of one build after another."""
-    order = sorted(range(len(batch)), key=lambda i: -batch[i][1])
-    shares = [[] for _ in range(workers)]
-    loads = [0] * workers
-    for i in order:
-        w = loads.index(min(loads))
-        shares[w].append(i)
-        loads[w] += max(1, batch[i][1])
-    loads = [load for sh, load in zip(shares, loads) if sh]
-    shares = [sh for sh in shares if sh]
-    jobs = []
-    try:
-        for sh in shares:
-            jobs.append(stbvh.build_batch_async([batch[i][0] for i in sh], **build_args))
-        total = float(sum(loads))
-        while not all(job.done for job in jobs):
-            fraction = sum(job.fraction * load for job, load in zip(jobs, loads)) / total
-            if progress(fraction) is False:
-                raise stbvh.Cancelled("build cancelled")
-            time.sleep(BUILD_POLL_SECONDS)
-        out = [None] * len(batch)
-        for sh, job in zip(shares, jobs):
-            for i, accel in zip(sh, job.result()):
-                out[i] = accel
-        jobs = []
-        return out
-    finally:
-        for job in jobs:  # cancelled or failed: stop the others before returning
-            job.cancel()
 
 
 #: What the native scene copies of a prototype (Scene.add_triangles / add_curves of its own scene).
