@@ -22,8 +22,8 @@ import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
-PARTS = ("sync_to_render", "sync_cpu", "before_export", "export", "export_cpu", "sampling", "frame_set", "frame_set_cpu", "build",
-         "build_cpu")
+PARTS = ("sync_to_render", "sync_cpu", "before_export", "export", "export_cpu", "sampling", "frame_set",
+         "frame_set_cpu", "build", "build_cpu")
 
 
 def load():

@@ -304,7 +304,8 @@ def mesh_arrays(ob, depsgraph):
         texspace = compat.texture_space(me)
         return MeshArrays(_vertex_array(me), tris.reshape(nt, 3), mat, _slots(ob),
                           corner_normals=normals, corner_uvs=uvs, render_uv=render_uv,
-                          corner_colors=_corner_colors(me, loops, nt, tris), corner_tangents=tangents, texspace=texspace)
+                          corner_colors=_corner_colors(me, loops, nt, tris), corner_tangents=tangents,
+                          texspace=texspace)
 
     return _with_mesh(ob, depsgraph, read)
 
