@@ -134,6 +134,7 @@ bpy.ops.wm.open_mainfile(filepath=path)
 mark("file loaded")
 sc = bpy.context.scene
 sc.render.engine = engine
+sc.render.use_motion_blur = True  # Blender 4.2+ opens a 3.x file with Motion Blur off
 c = sc.cycles
 c.device, c.samples, c.use_adaptive_sampling, c.use_denoising, c.max_bounces = "CPU", spp, False, False, bounces
 sc.stbvh.samples, sc.stbvh.max_bounces, sc.stbvh.use_denoising = spp, bounces, False

@@ -24,6 +24,8 @@ bpy.ops.wm.open_mainfile(filepath=path)
 t_load1 = time.time()
 sc = bpy.context.scene
 sc.render.engine = engine
+# Blender 4.2+ opens a 3.x file with Motion Blur off (its versioning merges EEVEE's switch into it): on again
+sc.render.use_motion_blur = True
 c = sc.cycles
 c.device, c.samples, c.use_adaptive_sampling, c.use_denoising, c.max_bounces = "CPU", spp, False, False, bounces
 sc.stbvh.samples, sc.stbvh.max_bounces, sc.stbvh.use_denoising = spp, bounces, False
