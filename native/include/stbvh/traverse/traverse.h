@@ -98,14 +98,96 @@ struct NoNodeVisit {
     void operator()(NodeRef) const {}
 };
 
+#if defined(__AVX2__) && defined(__FMA__)
+/// prefetch_stacked for a tree without moving nodes: an inner child is a StaticNode<8>, four whole lines.
+STBVH_INLINE void prefetch_static8(const unsigned char* base, NodeRef ref) {
+    static_assert(sizeof(StaticNode<8>) == 256 && alignof(StaticNode<8>) <= 64);
+    if (ref.kind() != NodeRef::Static) return prefetch_stacked<8>(base, ref);
+    const unsigned char* p = base + ref.index() * kTreeUnit;  // nodes start on cache lines
+#ifndef STBVH_STATIC_LINES
+#define STBVH_STATIC_LINES 4
+#endif
+    for (int l = 0; l < STBVH_STATIC_LINES; ++l) __builtin_prefetch(p + 64 * l, 0, 3);
+}
+
+/// traverse_closest's loop for an 8-wide tree without spatial or spatial-temporal nodes (Bvh::counts) and a ray
+/// without a zero direction component (NodeRay::exact_axis false): every inner node is static, so there is no
+/// node-kind switch, and the box test's broadcast constants are built once (StaticNodeRay8). Visits the same
+/// nodes in the same order as the general loop, with the same box arithmetic.
+template <class LeafFn, class NodeVisit>
+STBVH_INLINE void traverse_closest_static8(const Bvh<8>& bvh, const NodeRay<8>& nr8, float tfar, float margin, LeafFn& leaf,
+                                           NodeVisit& visit) {
+    const StaticNodeRay8 nr(nr8);
+    const unsigned char* const base = bvh.base();
+    float box_far = tfar * kRobustFar + margin;  // see traverse_closest
+    StackEntry stack[kStackSize<8>];
+    int sp = 0;
+    stack[sp++] = {bvh.root.bits, nr8.tnear};
+    alignas(32) float dist[8];
+    while (sp > 0) {
+        const StackEntry e = stack[--sp];
+        if (e.dist > box_far) continue;
+        NodeRef ref{e.bits};
+        while (ref.is_inner()) {
+            visit(ref);
+            const StaticNode<8>& node = *reinterpret_cast<const StaticNode<8>*>(base + ref.index() * kTreeUnit);
+            uint32_t mask = intersect_static_node8(&node.bounds[0][0], nr, box_far, dist);
+            if (!mask) { ref = NodeRef::empty(); break; }
+            const NodeRef* children = node.child;
+            const int first = __builtin_ctz(mask);
+            mask &= mask - 1;
+            if (!mask) { ref = children[first]; prefetch_static8(base, ref); continue; }
+            const int second = __builtin_ctz(mask);
+            mask &= mask - 1;
+            const StackEntry a{children[first].bits, dist[first]}, b{children[second].bits, dist[second]};
+            if (!mask) {
+                const bool swap = b.dist < a.dist;
+                const StackEntry& near = swap ? b : a;
+                const StackEntry& far = swap ? a : b;
+                stack[sp++] = far;
+                prefetch_static8(base, NodeRef{far.bits});
+                ref = NodeRef{near.bits};
+                prefetch_static8(base, ref);
+                continue;
+            }
+            const int bottom = sp;
+            stack[sp++] = a;
+            prefetch_static8(base, NodeRef{a.bits});
+            auto insert = [&](const StackEntry h) {
+                int j = sp++;
+                while (j > bottom && stack[j - 1].dist <= h.dist) { stack[j] = stack[j - 1]; --j; }
+                stack[j] = h;
+                prefetch_static8(base, NodeRef{h.bits});
+            };
+            insert(b);
+            while (mask) {
+                const int i = __builtin_ctz(mask);
+                mask &= mask - 1;
+                insert({children[i].bits, dist[i]});
+            }
+            ref = NodeRef{stack[--sp].bits};
+        }
+        if (ref.is_leaf()) {
+            tfar = leaf(ref, tfar);
+            box_far = tfar * kRobustFar + margin;
+        }
+    }
+}
+#endif
+
 /// Closest hit. `leaf(ref, tfar)` tests the primitives of leaf `ref` (any leaf kind) and returns the
 /// current closest distance (ray.tfar if none), which prunes the rest of the traversal. `visit(ref)` sees every
-/// inner node tested.
+/// inner node tested. Trees without moving nodes take traverse_closest_static8 where it applies.
 template <int N, class LeafFn, class NodeVisit = NoNodeVisit>
 inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf, NodeVisit&& visit = NodeVisit{}) {
     if (bvh.root.is_empty() || !bvh.root_range.contains_time(ray.time)) return;
     const NodeRay<N> nr(ray);
     const float margin = tie_margin(bvh, ray);
+#if defined(__AVX2__) && defined(__FMA__)
+    if constexpr (N == 8)
+        if (bvh.counts.spatial_nodes == 0 && bvh.counts.temporal_nodes == 0 && !nr.exact_axis)
+            return traverse_closest_static8(bvh, nr, ray.tfar, margin, leaf, visit);
+#endif
     const unsigned char* const base = bvh.base();
     float tfar = ray.tfar;
     // Boxes are tested against tfar rounded up: a hit at exactly tfar (tnear == tfar, or a tie with the closest
