@@ -49,23 +49,28 @@ int main(int argc, char** argv) {
             traverse_closest(bvh, ray, [&](NodeRef ref, float) { return leaf.closest(ref, hit); }); return hit.valid(); };
         auto f_old = [&](const Ray& ray, Hit& hit) { return traverse_ab_old_intersect(&scene, &bvh_old, &ray, &hit); };
         std::vector<std::function<bool(const Ray&, Hit&)>> fns = {[&](const Ray& r, Hit& h) { return embree.intersect(r, h); }, f_old, f_new};
-        const char* kinds[] = {"surface", "camera", "outside", "interior"};
+        // "away" (only with KIND=away): the camera rays reversed, so each tests the root and misses all of it: the
+        // per-ray fixed cost (setup, one node, the call).
+        const char* kinds[] = {"surface", "camera", "outside", "interior", "away"};
         const char* only = getenv("KIND");
-        for (int k = 0; k < 4; ++k) {
-            if (only && strcmp(only, kinds[k])) continue;
-            std::vector<Ray> rays = k == 0 ? bench::make_surface_rays(scene, 12345, n) : k == 1 ? bench::make_camera_rays(scene, 777, n)
+        for (int k = 0; k < 5; ++k) {
+            if (only ? strcmp(only, kinds[k]) != 0 : k == 4) continue;
+            std::vector<Ray> rays = k == 0 ? bench::make_surface_rays(scene, 12345, n) : k == 1 || k == 4 ? bench::make_camera_rays(scene, 777, n)
                                     : bench::make_volume_rays(scene, k == 2 ? bench::RayOrigin::Outside : bench::RayOrigin::Interior, 4242, n);
+            if (k == 4)
+                for (Ray& r : rays) r.dir = -r.dir;
             size_t diff = 0;
             for (const Ray& r : rays) { Hit a, b; f_old(r, a); f_new(r, b); diff += memcmp(&a, &b, sizeof a) != 0; }
-            std::vector<double> ro, rn, rno;
+            std::vector<double> ro, rn, rno, ns_e, ns_n;
             for (int run = 0; run < runs; ++run) {
                 double sec[3] = {0, 0, 0};
                 for (size_t b = 0; b < rays.size(); b += 2000)
                     for (int f = 0; f < 3; ++f) { const double t0 = ts(); for (size_t i = b; i < std::min(rays.size(), b + 2000); ++i) { Hit h; fns[f](rays[i], h); } sec[f] += ts() - t0; }
+                ns_e.push_back(1e9 * sec[0] / double(rays.size())), ns_n.push_back(1e9 * sec[2] / double(rays.size()));
                 ro.push_back(sec[0] / sec[1]); rn.push_back(sec[0] / sec[2]); rno.push_back(sec[1] / sec[2]);
             }
-            std::printf("%-14s %-9s old/E %.3f  new/E %.3f  new/old %.3f (%.3f..%.3f)  hits differ %zu\n", name.c_str(), kinds[k], med(ro), med(rn), med(rno),
-                        *std::min_element(rno.begin(), rno.end()), *std::max_element(rno.begin(), rno.end()), diff);
+            std::printf("%-14s %-9s old/E %.3f  new/E %.3f  new/old %.3f (%.3f..%.3f)  hits differ %zu  ns/ray E %.0f new %.0f\n", name.c_str(), kinds[k], med(ro), med(rn), med(rno),
+                        *std::min_element(rno.begin(), rno.end()), *std::max_element(rno.begin(), rno.end()), diff, med(ns_e), med(ns_n));
             std::fflush(stdout);
         }
     }

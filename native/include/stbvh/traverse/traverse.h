@@ -104,22 +104,23 @@ STBVH_INLINE void prefetch_static8(const unsigned char* base, NodeRef ref) {
     static_assert(sizeof(StaticNode<8>) == 256 && alignof(StaticNode<8>) <= 64);
     if (ref.kind() != NodeRef::Static) return prefetch_stacked<8>(base, ref);
     const unsigned char* p = base + ref.index() * kTreeUnit;  // nodes start on cache lines
-#ifndef STBVH_STATIC_LINES
-#define STBVH_STATIC_LINES 4
-#endif
-    for (int l = 0; l < STBVH_STATIC_LINES; ++l) __builtin_prefetch(p + 64 * l, 0, 3);
+    for (int l = 0; l < 4; ++l) __builtin_prefetch(p + 64 * l, 0, 3);
 }
 
 /// traverse_closest's loop for an 8-wide tree without spatial or spatial-temporal nodes (Bvh::counts) and a ray
 /// without a zero direction component (NodeRay::exact_axis false): every inner node is static, so there is no
 /// node-kind switch, and the box test's broadcast constants are built once (StaticNodeRay8). Visits the same
 /// nodes in the same order as the general loop, with the same box arithmetic.
+/// The tie margin is computed at the first leaf for a ray with tfar = inf (until then box_far is inf whatever it is).
 template <class LeafFn, class NodeVisit>
-STBVH_INLINE void traverse_closest_static8(const Bvh<8>& bvh, const NodeRay<8>& nr8, float tfar, float margin, LeafFn& leaf,
+STBVH_INLINE void traverse_closest_static8(const Bvh<8>& bvh, const Ray& ray, const NodeRay<8>& nr8, LeafFn& leaf,
                                            NodeVisit& visit) {
     const StaticNodeRay8 nr(nr8);
     const unsigned char* const base = bvh.base();
-    float box_far = tfar * kRobustFar + margin;  // see traverse_closest
+    float tfar = ray.tfar;
+    float margin = -1.0f;  // not computed yet
+    float box_far = INFINITY;
+    if (!(tfar == INFINITY)) margin = tie_margin(bvh, ray), box_far = tfar * kRobustFar + margin;  // see traverse_closest
     StackEntry stack[kStackSize<8>];
     int sp = 0;
     stack[sp++] = {bvh.root.bits, nr8.tnear};
@@ -141,12 +142,17 @@ STBVH_INLINE void traverse_closest_static8(const Bvh<8>& bvh, const NodeRay<8>& 
             mask &= mask - 1;
             const StackEntry a{children[first].bits, dist[first]}, b{children[second].bits, dist[second]};
             if (!mask) {
-                const bool swap = b.dist < a.dist;
-                const StackEntry& near = swap ? b : a;
-                const StackEntry& far = swap ? a : b;
-                stack[sp++] = far;
-                prefetch_static8(base, NodeRef{far.bits});
-                ref = NodeRef{near.bits};
+                // A branch, not a select: coherent rays take the same side in turn, and the predicted branch lets
+                // the next node's loads start before the distances are compared.
+                if (b.dist < a.dist) {
+                    stack[sp++] = a;
+                    prefetch_static8(base, NodeRef{a.bits});
+                    ref = NodeRef{b.bits};
+                } else {
+                    stack[sp++] = b;
+                    prefetch_static8(base, NodeRef{b.bits});
+                    ref = NodeRef{a.bits};
+                }
                 prefetch_static8(base, ref);
                 continue;
             }
@@ -169,6 +175,7 @@ STBVH_INLINE void traverse_closest_static8(const Bvh<8>& bvh, const NodeRay<8>& 
         }
         if (ref.is_leaf()) {
             tfar = leaf(ref, tfar);
+            if (margin < 0.0f) margin = tie_margin(bvh, ray);
             box_far = tfar * kRobustFar + margin;
         }
     }
@@ -182,12 +189,12 @@ template <int N, class LeafFn, class NodeVisit = NoNodeVisit>
 inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf, NodeVisit&& visit = NodeVisit{}) {
     if (bvh.root.is_empty() || !bvh.root_range.contains_time(ray.time)) return;
     const NodeRay<N> nr(ray);
-    const float margin = tie_margin(bvh, ray);
 #if defined(__AVX2__) && defined(__FMA__)
     if constexpr (N == 8)
         if (bvh.counts.spatial_nodes == 0 && bvh.counts.temporal_nodes == 0 && !nr.exact_axis)
-            return traverse_closest_static8(bvh, nr, ray.tfar, margin, leaf, visit);
+            return traverse_closest_static8(bvh, ray, nr, leaf, visit);
 #endif
+    const float margin = tie_margin(bvh, ray);
     const unsigned char* const base = bvh.base();
     float tfar = ray.tfar;
     // Boxes are tested against tfar rounded up: a hit at exactly tfar (tnear == tfar, or a tie with the closest
