@@ -1,6 +1,6 @@
 /// \file A/B of two traversal versions on the same trees, in one process (not part of the CMake build; run.sh
-/// builds it): "old" is the traversal, node, leaf and triangle tests of a git revision's headers (old_trace.cpp,
-/// compiled into namespace stbvh_old); "new" is the worktree's;
+/// builds it): "old" is the traversal, node, leaf and triangle tests of a git revision's headers (side_trace.cpp,
+/// compiled into namespace stbvh_old); "new" is the worktree's (side_trace.cpp again);
 /// Embree 3 (one thread) is the reference. Per scene and ray kind (surface, camera, outside aimed in, interior):
 /// throughput ratios old / Embree, new / Embree and new / old, each the median of `--runs` passes that trace the
 /// rays in 2,000-ray slices, the three methods taking turns, timed in thread CPU time; and how many rays' hits
@@ -17,6 +17,7 @@
 #include "stbvh/geometry/leaf_intersector.h"
 #include "stbvh/traverse/traverse.h"
 extern "C" bool traverse_ab_old_intersect(const void* scene, const void* bvh, const void* ray, void* hit);
+extern "C" bool traverse_ab_new_intersect(const void* scene, const void* bvh, const void* ray, void* hit);
 using namespace stbvh;
 static double ts() { timespec t; clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t); return t.tv_sec + 1e-9 * t.tv_nsec; }
 static double med(std::vector<double> v) { std::sort(v.begin(), v.end()); return v[v.size() / 2]; }
@@ -45,8 +46,7 @@ int main(int argc, char** argv) {
         bvh_old.counts = bvh.counts, bvh_old.root = bvh.root, bvh_old.root_bounds = bvh.root_bounds, bvh_old.root_range = bvh.root_range;
         bench::EmbreePeerOptions eo; eo.device_config = "threads=1";
         const bench::EmbreePeer embree(bs.scene, eo);
-        auto f_new = [&](const Ray& ray, Hit& hit) { LeafIntersector leaf(scene, bvh.base(), ray); hit = Hit{};
-            traverse_closest(bvh, ray, [&](NodeRef ref, float) { return leaf.closest(ref, hit); }); return hit.valid(); };
+        auto f_new = [&](const Ray& ray, Hit& hit) { return traverse_ab_new_intersect(&scene, &bvh, &ray, &hit); };
         auto f_old = [&](const Ray& ray, Hit& hit) { return traverse_ab_old_intersect(&scene, &bvh_old, &ray, &hit); };
         std::vector<std::function<bool(const Ray&, Hit&)>> fns = {[&](const Ray& r, Hit& h) { return embree.intersect(r, h); }, f_old, f_new};
         // "away" (only with KIND=away): the camera rays reversed, so each tests the root and misses all of it: the

@@ -52,7 +52,7 @@ struct NodeRay {
     bool exact_axis = false;
 
     STBVH_INLINE explicit NodeRay(const Ray& r) : tnear(r.tnear), tfar(r.tfar), time(r.time) {
-#if defined(__SSE4_1__)
+#if defined(__SSE4_1__) && !defined(STBVH_SCALAR_INIT)
         init_sse(r);
 #else
         init_scalar(r);

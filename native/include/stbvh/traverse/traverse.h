@@ -98,6 +98,21 @@ struct NoNodeVisit {
     void operator()(NodeRef) const {}
 };
 
+#ifndef STBVH_BRANCHY
+#define STBVH_BRANCHY 1
+#endif
+#ifndef STBVH_LAZY_MARGIN
+#define STBVH_LAZY_MARGIN 1
+#endif
+#ifndef STBVH_GENERAL_LAZY
+#define STBVH_GENERAL_LAZY 0
+#endif
+#ifndef STBVH_GENERAL_BRANCHY
+#define STBVH_GENERAL_BRANCHY 0
+#endif
+#ifndef STBVH_USE_STATIC
+#define STBVH_USE_STATIC 1
+#endif
 #if defined(__AVX2__) && defined(__FMA__)
 /// prefetch_stacked for a tree without moving nodes: an inner child is a StaticNode<8>, four whole lines.
 STBVH_INLINE void prefetch_static8(const unsigned char* base, NodeRef ref) {
@@ -120,7 +135,7 @@ STBVH_INLINE void traverse_closest_static8(const Bvh<8>& bvh, const Ray& ray, co
     float tfar = ray.tfar;
     float margin = -1.0f;  // not computed yet
     float box_far = INFINITY;
-    if (!(tfar == INFINITY)) margin = tie_margin(bvh, ray), box_far = tfar * kRobustFar + margin;  // see traverse_closest
+    if (!STBVH_LAZY_MARGIN || !(tfar == INFINITY)) margin = tie_margin(bvh, ray), box_far = tfar * kRobustFar + margin;  // see traverse_closest
     StackEntry stack[kStackSize<8>];
     int sp = 0;
     stack[sp++] = {bvh.root.bits, nr8.tnear};
@@ -142,6 +157,7 @@ STBVH_INLINE void traverse_closest_static8(const Bvh<8>& bvh, const Ray& ray, co
             mask &= mask - 1;
             const StackEntry a{children[first].bits, dist[first]}, b{children[second].bits, dist[second]};
             if (!mask) {
+#if STBVH_BRANCHY
                 // A branch, not a select: coherent rays take the same side in turn, and the predicted branch lets
                 // the next node's loads start before the distances are compared.
                 if (b.dist < a.dist) {
@@ -154,6 +170,15 @@ STBVH_INLINE void traverse_closest_static8(const Bvh<8>& bvh, const Ray& ray, co
                     ref = NodeRef{a.bits};
                 }
                 prefetch_static8(base, ref);
+#else
+                const bool swap = b.dist < a.dist;
+                const StackEntry& near = swap ? b : a;
+                const StackEntry& far = swap ? a : b;
+                stack[sp++] = far;
+                prefetch_static8(base, NodeRef{far.bits});
+                ref = NodeRef{near.bits};
+                prefetch_static8(base, ref);
+#endif
                 continue;
             }
             const int bottom = sp;
@@ -191,16 +216,25 @@ inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf, N
     const NodeRay<N> nr(ray);
 #if defined(__AVX2__) && defined(__FMA__)
     if constexpr (N == 8)
-        if (bvh.counts.spatial_nodes == 0 && bvh.counts.temporal_nodes == 0 && !nr.exact_axis)
+        if (STBVH_USE_STATIC && bvh.counts.spatial_nodes == 0 && bvh.counts.temporal_nodes == 0 && !nr.exact_axis)
             return traverse_closest_static8(bvh, ray, nr, leaf, visit);
 #endif
-    const float margin = tie_margin(bvh, ray);
     const unsigned char* const base = bvh.base();
     float tfar = ray.tfar;
+#if STBVH_GENERAL_LAZY
+    float margin = -1.0f;
+    if (!(tfar == INFINITY)) margin = tie_margin(bvh, ray);
+#else
+    const float margin = tie_margin(bvh, ray);
+#endif
     // Boxes are tested against tfar rounded up: a hit at exactly tfar (tnear == tfar, or a tie with the closest
     // hit so far) may lie on a box face whose computed entry distance rounds above it; and the closest hit's t may
     // itself be short by its triangle's error (tie_margin). tfar = inf stays inf. Updated after every leaf.
+#if STBVH_GENERAL_LAZY
+    float box_far = margin < 0.0f ? INFINITY : tfar * kRobustFar + margin;
+#else
     float box_far = tfar * kRobustFar + margin;
+#endif
     StackEntry stack[kStackSize<N>];
     int sp = 0;
     stack[sp++] = {bvh.root.bits, ray.tnear};
@@ -222,6 +256,19 @@ inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf, N
             mask &= mask - 1;
             const StackEntry a{children[first].bits, dist[first]}, b{children[second].bits, dist[second]};
             if (!mask) {  // two hits, the common case: push the farther (ties: the lower slot is nearer), go down the nearer
+#if STBVH_GENERAL_BRANCHY
+                if (b.dist < a.dist) {
+                    stack[sp++] = a;
+                    prefetch_stacked<N>(base, NodeRef{a.bits});
+                    ref = NodeRef{b.bits};
+                } else {
+                    stack[sp++] = b;
+                    prefetch_stacked<N>(base, NodeRef{b.bits});
+                    ref = NodeRef{a.bits};
+                }
+                prefetch_stacked<N>(base, ref);
+                continue;
+#endif
                 const bool swap = b.dist < a.dist;
                 const StackEntry& near = swap ? b : a;
                 const StackEntry& far = swap ? a : b;
@@ -252,6 +299,9 @@ inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf, N
         }
         if (ref.is_leaf()) {
             tfar = leaf(ref, tfar);
+#if STBVH_GENERAL_LAZY
+            if (margin < 0.0f) margin = tie_margin(bvh, ray);
+#endif
             box_far = tfar * kRobustFar + margin;
         }
     }
