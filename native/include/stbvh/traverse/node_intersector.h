@@ -52,7 +52,7 @@ struct NodeRay {
     bool exact_axis = false;
 
     STBVH_INLINE explicit NodeRay(const Ray& r) : tnear(r.tnear), tfar(r.tfar), time(r.time) {
-#if defined(__SSE4_1__) && !defined(STBVH_SCALAR_INIT)
+#if defined(__SSE4_1__)
         init_sse(r);
 #else
         init_scalar(r);
@@ -167,34 +167,6 @@ inline uint32_t intersect_node_avx2(const float* base, const NodeRay<8>& r, floa
             tn = _mm256_max_ps(_mm256_mul_ps(_mm256_sub_ps(nb, o), rd), tn);
             tf = _mm256_min_ps(_mm256_mul_ps(_mm256_mul_ps(_mm256_sub_ps(fb, o), rd), _mm256_set1_ps(kRobustFar)), tf);
         }
-    }
-    _mm256_storeu_ps(dist, tn);
-    return uint32_t(_mm256_movemask_ps(_mm256_cmp_ps(tn, tf, _CMP_LE_OQ)));
-}
-/// The fused form's per-ray constants already broadcast to all eight lanes, for the static-only loop
-/// (traverse.h): built once per ray, so a node test is six loads and six FMAs with memory or register operands
-/// and no broadcasts. The values are NodeRay<8>'s, so the test is bit-identical to intersect_node_avx2<false, true>.
-struct StaticNodeRay8 {
-    __m256 rdir[3], org_rdir_near[3], rdir_far[3], org_rdir_far[3];
-    __m256 tnear;
-    int near_off[3], far_off[3];
-
-    STBVH_INLINE explicit StaticNodeRay8(const NodeRay<8>& r) : tnear(_mm256_set1_ps(r.tnear)) {
-        for (int a = 0; a < 3; ++a) {
-            rdir[a] = _mm256_set1_ps(r.rdir[a]), org_rdir_near[a] = _mm256_set1_ps(r.org_rdir_near[a]);
-            rdir_far[a] = _mm256_set1_ps(r.rdir_far[a]), org_rdir_far[a] = _mm256_set1_ps(r.org_rdir_far[a]);
-            near_off[a] = r.near_off[a], far_off[a] = r.far_off[a];
-        }
-    }
-};
-/// intersect_node_avx2<false, true> (static boxes, fused form) with the broadcast constants of StaticNodeRay8;
-/// `base` points at the node's bound planes.
-STBVH_INLINE uint32_t intersect_static_node8(const float* base, const StaticNodeRay8& r, float tfar, float* dist) {
-    __m256 tn = r.tnear, tf = _mm256_set1_ps(tfar);
-    for (int a = 0; a < 3; ++a) {
-        const __m256 nb = _mm256_load_ps(base + r.near_off[a]), fb = _mm256_load_ps(base + r.far_off[a]);
-        tn = _mm256_max_ps(_mm256_fmsub_ps(nb, r.rdir[a], r.org_rdir_near[a]), tn);
-        tf = _mm256_min_ps(_mm256_fmsub_ps(fb, r.rdir_far[a], r.org_rdir_far[a]), tf);
     }
     _mm256_storeu_ps(dist, tn);
     return uint32_t(_mm256_movemask_ps(_mm256_cmp_ps(tn, tf, _CMP_LE_OQ)));

@@ -98,143 +98,20 @@ struct NoNodeVisit {
     void operator()(NodeRef) const {}
 };
 
-#ifndef STBVH_BRANCHY
-#define STBVH_BRANCHY 1
-#endif
-#ifndef STBVH_LAZY_MARGIN
-#define STBVH_LAZY_MARGIN 1
-#endif
-#ifndef STBVH_GENERAL_LAZY
-#define STBVH_GENERAL_LAZY 0
-#endif
-#ifndef STBVH_GENERAL_BRANCHY
-#define STBVH_GENERAL_BRANCHY 0
-#endif
-#ifndef STBVH_USE_STATIC
-#define STBVH_USE_STATIC 1
-#endif
-#if defined(__AVX2__) && defined(__FMA__)
-/// prefetch_stacked for a tree without moving nodes: an inner child is a StaticNode<8>, four whole lines.
-STBVH_INLINE void prefetch_static8(const unsigned char* base, NodeRef ref) {
-    static_assert(sizeof(StaticNode<8>) == 256 && alignof(StaticNode<8>) <= 64);
-    if (ref.kind() != NodeRef::Static) return prefetch_stacked<8>(base, ref);
-    const unsigned char* p = base + ref.index() * kTreeUnit;  // nodes start on cache lines
-    for (int l = 0; l < 4; ++l) __builtin_prefetch(p + 64 * l, 0, 3);
-}
-
-/// traverse_closest's loop for an 8-wide tree without spatial or spatial-temporal nodes (Bvh::counts) and a ray
-/// without a zero direction component (NodeRay::exact_axis false): every inner node is static, so there is no
-/// node-kind switch, and the box test's broadcast constants are built once (StaticNodeRay8). Visits the same
-/// nodes in the same order as the general loop, with the same box arithmetic.
-/// The tie margin is computed at the first leaf for a ray with tfar = inf (until then box_far is inf whatever it is).
-template <class LeafFn, class NodeVisit>
-STBVH_INLINE void traverse_closest_static8(const Bvh<8>& bvh, const Ray& ray, const NodeRay<8>& nr8, LeafFn& leaf,
-                                           NodeVisit& visit) {
-    const StaticNodeRay8 nr(nr8);
-    const unsigned char* const base = bvh.base();
-    float tfar = ray.tfar;
-    float margin = -1.0f;  // not computed yet
-    float box_far = INFINITY;
-    if (!STBVH_LAZY_MARGIN || !(tfar == INFINITY)) margin = tie_margin(bvh, ray), box_far = tfar * kRobustFar + margin;  // see traverse_closest
-    StackEntry stack[kStackSize<8>];
-    int sp = 0;
-    stack[sp++] = {bvh.root.bits, nr8.tnear};
-    alignas(32) float dist[8];
-    while (sp > 0) {
-        const StackEntry e = stack[--sp];
-        if (e.dist > box_far) continue;
-        NodeRef ref{e.bits};
-        while (ref.is_inner()) {
-            visit(ref);
-            const StaticNode<8>& node = *reinterpret_cast<const StaticNode<8>*>(base + ref.index() * kTreeUnit);
-            uint32_t mask = intersect_static_node8(&node.bounds[0][0], nr, box_far, dist);
-            if (!mask) { ref = NodeRef::empty(); break; }
-            const NodeRef* children = node.child;
-            const int first = __builtin_ctz(mask);
-            mask &= mask - 1;
-            if (!mask) { ref = children[first]; prefetch_static8(base, ref); continue; }
-            const int second = __builtin_ctz(mask);
-            mask &= mask - 1;
-            const StackEntry a{children[first].bits, dist[first]}, b{children[second].bits, dist[second]};
-            if (!mask) {
-#if STBVH_BRANCHY
-                // A branch, not a select: coherent rays take the same side in turn, and the predicted branch lets
-                // the next node's loads start before the distances are compared.
-                if (b.dist < a.dist) {
-                    stack[sp++] = a;
-                    prefetch_static8(base, NodeRef{a.bits});
-                    ref = NodeRef{b.bits};
-                } else {
-                    stack[sp++] = b;
-                    prefetch_static8(base, NodeRef{b.bits});
-                    ref = NodeRef{a.bits};
-                }
-                prefetch_static8(base, ref);
-#else
-                const bool swap = b.dist < a.dist;
-                const StackEntry& near = swap ? b : a;
-                const StackEntry& far = swap ? a : b;
-                stack[sp++] = far;
-                prefetch_static8(base, NodeRef{far.bits});
-                ref = NodeRef{near.bits};
-                prefetch_static8(base, ref);
-#endif
-                continue;
-            }
-            const int bottom = sp;
-            stack[sp++] = a;
-            prefetch_static8(base, NodeRef{a.bits});
-            auto insert = [&](const StackEntry h) {
-                int j = sp++;
-                while (j > bottom && stack[j - 1].dist <= h.dist) { stack[j] = stack[j - 1]; --j; }
-                stack[j] = h;
-                prefetch_static8(base, NodeRef{h.bits});
-            };
-            insert(b);
-            while (mask) {
-                const int i = __builtin_ctz(mask);
-                mask &= mask - 1;
-                insert({children[i].bits, dist[i]});
-            }
-            ref = NodeRef{stack[--sp].bits};
-        }
-        if (ref.is_leaf()) {
-            tfar = leaf(ref, tfar);
-            if (margin < 0.0f) margin = tie_margin(bvh, ray);
-            box_far = tfar * kRobustFar + margin;
-        }
-    }
-}
-#endif
-
 /// Closest hit. `leaf(ref, tfar)` tests the primitives of leaf `ref` (any leaf kind) and returns the
 /// current closest distance (ray.tfar if none), which prunes the rest of the traversal. `visit(ref)` sees every
-/// inner node tested. Trees without moving nodes take traverse_closest_static8 where it applies.
+/// inner node tested.
 template <int N, class LeafFn, class NodeVisit = NoNodeVisit>
 inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf, NodeVisit&& visit = NodeVisit{}) {
     if (bvh.root.is_empty() || !bvh.root_range.contains_time(ray.time)) return;
     const NodeRay<N> nr(ray);
-#if defined(__AVX2__) && defined(__FMA__)
-    if constexpr (N == 8)
-        if (STBVH_USE_STATIC && bvh.counts.spatial_nodes == 0 && bvh.counts.temporal_nodes == 0 && !nr.exact_axis)
-            return traverse_closest_static8(bvh, ray, nr, leaf, visit);
-#endif
+    const float margin = tie_margin(bvh, ray);
     const unsigned char* const base = bvh.base();
     float tfar = ray.tfar;
-#if STBVH_GENERAL_LAZY
-    float margin = -1.0f;
-    if (!(tfar == INFINITY)) margin = tie_margin(bvh, ray);
-#else
-    const float margin = tie_margin(bvh, ray);
-#endif
     // Boxes are tested against tfar rounded up: a hit at exactly tfar (tnear == tfar, or a tie with the closest
     // hit so far) may lie on a box face whose computed entry distance rounds above it; and the closest hit's t may
     // itself be short by its triangle's error (tie_margin). tfar = inf stays inf. Updated after every leaf.
-#if STBVH_GENERAL_LAZY
-    float box_far = margin < 0.0f ? INFINITY : tfar * kRobustFar + margin;
-#else
     float box_far = tfar * kRobustFar + margin;
-#endif
     StackEntry stack[kStackSize<N>];
     int sp = 0;
     stack[sp++] = {bvh.root.bits, ray.tnear};
@@ -256,19 +133,6 @@ inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf, N
             mask &= mask - 1;
             const StackEntry a{children[first].bits, dist[first]}, b{children[second].bits, dist[second]};
             if (!mask) {  // two hits, the common case: push the farther (ties: the lower slot is nearer), go down the nearer
-#if STBVH_GENERAL_BRANCHY
-                if (b.dist < a.dist) {
-                    stack[sp++] = a;
-                    prefetch_stacked<N>(base, NodeRef{a.bits});
-                    ref = NodeRef{b.bits};
-                } else {
-                    stack[sp++] = b;
-                    prefetch_stacked<N>(base, NodeRef{b.bits});
-                    ref = NodeRef{a.bits};
-                }
-                prefetch_stacked<N>(base, ref);
-                continue;
-#endif
                 const bool swap = b.dist < a.dist;
                 const StackEntry& near = swap ? b : a;
                 const StackEntry& far = swap ? a : b;
@@ -299,9 +163,6 @@ inline void traverse_closest(const Bvh<N>& bvh, const Ray& ray, LeafFn&& leaf, N
         }
         if (ref.is_leaf()) {
             tfar = leaf(ref, tfar);
-#if STBVH_GENERAL_LAZY
-            if (margin < 0.0f) margin = tie_margin(bvh, ray);
-#endif
             box_far = tfar * kRobustFar + margin;
         }
     }
