@@ -7,7 +7,6 @@
 
 #include <cfloat>
 #include <cmath>
-#include <cstring>
 #include <random>
 
 #include "stbvh/traverse/node_intersector.h"
@@ -39,45 +38,6 @@ TEST(NodeIntersector, NextUpDownMatchNextafter) {
         EXPECT_EQ(next_down(x), std::nextafter(x, -INFINITY)) << x;
     }
 }
-
-#if defined(__SSE4_1__)
-/// Every member of a NodeRay built by init_sse equals the scalar loop's, bit for bit.
-template <int N>
-void expect_same_node_ray(const Ray& r) {
-    NodeRay<N> a(r), b(r);
-    a.exact_axis = b.exact_axis = false;
-    a.init_sse(r), b.init_scalar(r);
-    for (int k = 0; k < 3; ++k) {
-        const float va[] = {a.org[k], a.rdir[k], a.rdir_far[k], a.org_rdir_near[k], a.org_rdir_far[k]};
-        const float vb[] = {b.org[k], b.rdir[k], b.rdir_far[k], b.org_rdir_near[k], b.org_rdir_far[k]};
-        EXPECT_EQ(std::memcmp(va, vb, sizeof va), 0) << "axis " << k << " org " << r.org[k] << " dir " << r.dir[k];
-        EXPECT_EQ(a.near_off[k], b.near_off[k]);
-        EXPECT_EQ(a.far_off[k], b.far_off[k]);
-    }
-    EXPECT_EQ(a.exact_axis, b.exact_axis);
-}
-
-TEST(NodeIntersector, SseRaySetupMatchesScalar) {
-    // Zeros of both signs, tiny components (clamped), denormals, huge and infinite values, NaN, and products
-    // org * rdir that are 0, denormal or overflow.
-    const float vals[] = {0.0f, -0.0f, 1.0f, -1.0f, 1e-19f, -1e-19f, 1e-18f, -3e-18f, FLT_TRUE_MIN, -FLT_MIN, FLT_MAX,
-                          -FLT_MAX, INFINITY, -INFINITY, NAN, 3.5e-39f, 1e30f, -7.25e-12f, 0.3f, -123.5f};
-    for (float o : vals)
-        for (float d : vals) {
-            Ray r;
-            r.org = {o, -o, 0.5f}, r.dir = {d, 0.7f, -d};
-            expect_same_node_ray<8>(r);
-            expect_same_node_ray<4>(r);
-        }
-    std::mt19937 rng(11);
-    std::uniform_real_distribution<float> u(-1.0f, 1.0f);
-    for (int i = 0; i < 10000; ++i) {
-        Ray r;
-        r.org = {u(rng) * 1e4f, u(rng), u(rng) * 1e-3f}, r.dir = {u(rng), u(rng) * 1e-5f, u(rng) * 100.0f};
-        expect_same_node_ray<8>(r);
-    }
-}
-#endif
 
 TEST(NodeIntersector, NeverCullsABoxTheExactRayEnters) {
     std::mt19937 rng(5);

@@ -52,15 +52,6 @@ struct NodeRay {
     bool exact_axis = false;
 
     STBVH_INLINE explicit NodeRay(const Ray& r) : tnear(r.tnear), tfar(r.tfar), time(r.time) {
-#if defined(__SSE4_1__)
-        init_sse(r);
-#else
-        init_scalar(r);
-#endif
-    }
-
-    /// The constructor's values, one axis at a time (the reference for init_sse).
-    STBVH_INLINE void init_scalar(const Ray& r) {
         for (int a = 0; a < 3; ++a) {
             float d = r.dir[a];
             // Tiny components are clamped (as Embree does); an exact 0 keeps rdir = +-inf: a slab the ray runs
@@ -78,43 +69,6 @@ struct NodeRay {
             far_off[a] = (2 * a + (neg ? 0 : 1)) * N;
         }
     }
-
-#if defined(__SSE4_1__)
-    /// init_scalar's values with the three axes in SSE lanes: one division instead of three, next_up/next_down
-    /// without branches. IEEE operations are correctly rounded lane by lane, so every value is bit-identical
-    /// to the scalar loop's (tests/native checks it).
-    STBVH_INLINE void init_sse(const Ray& r) {
-        const __m128 sign_bit = _mm_set1_ps(-0.0f), zero = _mm_setzero_ps();
-        __m128 d = _mm_setr_ps(r.dir.x, r.dir.y, r.dir.z, 1.0f);
-        const __m128 tiny = _mm_and_ps(_mm_cmplt_ps(_mm_andnot_ps(sign_bit, d), _mm_set1_ps(1e-18f)), _mm_cmpneq_ps(d, zero));
-        d = _mm_blendv_ps(d, _mm_or_ps(_mm_and_ps(d, sign_bit), _mm_set1_ps(1e-18f)), tiny);
-        exact_axis = (_mm_movemask_ps(_mm_cmpeq_ps(d, zero)) & 7) != 0;
-        const __m128 o = _mm_setr_ps(r.org.x, r.org.y, r.org.z, 0.0f);
-        const __m128 rd = _mm_div_ps(_mm_set1_ps(1.0f), d);
-        const __m128 rdf = _mm_mul_ps(rd, _mm_set1_ps(kRobustFar));
-        // next_up(x): x for +inf and NaN, the smallest denormal for +-0, else the bits stepped away from or towards 0.
-        auto up = [&](__m128 x) {
-            const __m128i bits = _mm_castps_si128(x);
-            const __m128i plus = _mm_sub_epi32(bits, _mm_castps_si128(_mm_cmpgt_ps(x, zero)));   // bits + 1 where x > 0
-            const __m128i minus = _mm_add_epi32(plus, _mm_castps_si128(_mm_cmplt_ps(x, zero)));  // bits - 1 where x < 0
-            __m128 y = _mm_castsi128_ps(minus);
-            y = _mm_blendv_ps(y, _mm_set1_ps(FLT_TRUE_MIN), _mm_cmpeq_ps(x, zero));
-            return _mm_blendv_ps(y, x, _mm_cmpnlt_ps(x, _mm_set1_ps(INFINITY)));
-        };
-        const __m128 ord_near = up(_mm_mul_ps(o, rd));
-        const __m128 ord_far = _mm_xor_ps(up(_mm_xor_ps(_mm_mul_ps(o, rdf), sign_bit)), sign_bit);
-        alignas(16) float v[4][4];
-        _mm_store_ps(v[0], o), _mm_store_ps(v[1], rd), _mm_store_ps(v[2], rdf), _mm_store_ps(v[3], ord_near);
-        alignas(16) float f[4];
-        _mm_store_ps(f, ord_far);
-        const int neg = _mm_movemask_ps(_mm_cmplt_ps(rd, zero));
-        for (int a = 0; a < 3; ++a) {
-            org[a] = v[0][a], rdir[a] = v[1][a], rdir_far[a] = v[2][a], org_rdir_near[a] = v[3][a], org_rdir_far[a] = f[a];
-            near_off[a] = (2 * a + (neg >> a & 1)) * N;
-            far_off[a] = (2 * a + 1 - (neg >> a & 1)) * N;
-        }
-    }
-#endif
 };
 
 /// Offset (in floats) of the deltas after the six bound arrays.
