@@ -41,9 +41,7 @@ struct IntegratorSettings {
     /// Cycles' shadow terminator geometry offset (shadow_terminator.h; 0 = off, Cycles' object default is 0.1):
     /// shadow rays of triangles with corner normals start from the smooth surface near the terminator.
     float terminator_offset = 0.0f;
-    /// Russian roulette from this bounce on (transparent pass-throughs: from this many on, after one), survival
-    /// sqrt(max throughput): Cycles' rule with its default Min Light Bounces 0 (and Min Transparent Bounces 0)
-    int rr_min_bounce = 1;
+    int rr_min_bounce = 3;        ///< Russian roulette from this bounce on
     bool denoising_features = false;  ///< fill PathSample's Cycles Denoising Data (feature_albedo, feature_normal)
     /// Cycles 3.x tilts the shading normal of every closure where the view's mirror direction would go
     /// below the surface (`ensure_valid_reflection`); Cycles 4.x only the specular ones
