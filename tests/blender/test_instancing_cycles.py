@@ -26,7 +26,8 @@ from test_shading_vs_cycles import bound, compare_with_cycles, grey_everything
 def mean_bound(ours, ref, tmp_path, name):
     """(|mean difference| per channel, MEAN_SIGMAS standard deviations of it) from the four renders
     compare_with_cycles wrote: each engine's two seeds averaged (one seed alone put a correct render at
-    3.0 sigmas: 6 seeds of each engine gave means 0.40053 and 0.40053, where seed 0 of STBVH was 0.40022)."""
+    3.0 sigmas in 4.5 with a trial roulette: 6 seeds of each engine gave means 0.40053 and 0.40053, where seed 0
+    of STBVH was 0.40022)."""
     from test_addon_engine import load_pixels
     a1 = load_pixels(str(tmp_path / ("%s_stbvh1.exr" % name)))
     r1 = load_pixels(str(tmp_path / ("%s_cycles1.exr" % name)))
