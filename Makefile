@@ -129,10 +129,9 @@ ASAN_BUILD ?= build-asan
 TSAN_BUILD ?= build-tsan
 FUZZ_BUILD ?= build-fuzz
 FUZZ_SECONDS ?= 60
-# ./dev test fuzzes a fixed sequence (seed 2, FUZZ_RUNS inputs) so that CI is reproducible; ./dev fuzz explores
-# with a random seed. (Seed 1's sequence reached tests/fuzz/open_findings/scene_rays_huge_sliver_1e11 at run
-# ~27,000 on 2026-12-24, an open miss: see that folder's README. Seed 2's 30,000 runs pass.)
-FUZZ_SEED ?= 2
+# ./dev test fuzzes a fixed sequence (seed 1, FUZZ_RUNS inputs) so that CI is reproducible; ./dev fuzz explores
+# with a random seed.
+FUZZ_SEED ?= 1
 FUZZ_RUNS ?= 30000
 LONG_FUZZ_SECONDS ?= 600
 FUZZERS := fuzz_scene_rays

@@ -261,6 +261,76 @@ TEST(Robustness, HugeTriangleWithCancellingDepths) {
     EXPECT_EQ(hits, 200u);
 }
 
+TEST(Robustness, HugeSliverPassedBesideIt) {
+    // The fuzz finding tests/fuzz/regressions/scene_rays/huge_sliver_1e11_beside_it: a sliver moving over 3 steps from
+    // x = -3.4e10 to 5.4e11, within 1e-17 of the plane y = 0 and with z in [-0.5, 0]. The finding's ray crosses that
+    // plane at z = 14.3, so it misses the triangle's box, yet the float inside test accepted it (its sheared corners
+    // round by ~1e3 here): brute force "hit" it, the STBVH's boxes culled it. Now the plane point must lie in the
+    // triangle's box: a miss for both. Of 40 rays aimed at points inside the sliver from 20 units away, along its
+    // length as the finding's, 16 hit it at the plane's distance, with or without that check: the float inside test
+    // loses the others (the sliver is at most 0.03 wide, its sheared corners round by ~1e3), BVH and brute alike.
+    // The same with x and z swapped (the fuzz input decodes so when built by GCC: argument evaluation order).
+    const Vec3f steps[3][3] = {
+        {{-0x1.fd876cp+34f, -0x1.9190bp-63f, -0x1.61616p-64f}, {0x1.f9fap-62f, -0x1p-57f, -0x1.ff5p-23f}, {0x1.f9fap+38f, 0x1.fcp-61f, -0x1p-1f}},
+        {{-0x1.fd876cp+34f, -0x1.e9e908p-63f, -0x1.090908p-63f}, {0x1.cdcdd4p-62f, -0x1.016162p-57f, -0x1.ff5p-23f}, {0x1.f9fap+38f, 0x1.e5e9eap-61f, -0x1p-1f}},
+        {{-0x1.fd876cp+34f, -0x1.2120bp-62f, -0x1.61616p-63f}, {0x1.a1a1a8p-62f, -0x1.02c2c2p-57f, -0x1.ff5p-23f}, {0x1.f9fap+38f, 0x1.cfd3d4p-61f, -0x1p-1f}}};
+    for (const bool swap_xz : {false, true}) {
+        auto P = [&](Vec3f p) { return swap_xz ? Vec3f(p.z, p.y, p.x) : p; };
+        MotionGeometry filler;  // so that the sliver sits below a box test
+        for (uint32_t i = 0; i < 30; ++i) {
+            const float x = 100.0f + float(i) * 2.0f;
+            for (int k = 0; k < 3; ++k) filler.positions.push_back(Vec3f(x + float(k == 1), 100.0f + float(k == 2), 100.0f));
+            for (uint32_t k = 0; k < 3; ++k) filler.indices.push_back(3 * i + k);
+        }
+        filler.num_vertices = uint32_t(filler.positions.size());
+        filler.num_prims = 30;
+        filler.finalize();
+        MotionGeometry sliver;
+        sliver.steps = 3;
+        for (const auto& step : steps)
+            for (const Vec3f& p : step) sliver.positions.push_back(P(p));
+        sliver.indices = {0, 1, 2};
+        sliver.num_vertices = 3;
+        sliver.num_prims = 1;
+        sliver.finalize();
+        auto scene = std::make_shared<Scene>();
+        scene->geometries.push_back(std::move(filler));
+        scene->geometries.push_back(std::move(sliver));
+
+        const Vec3f dir(-0x1.fbf9fcp-1f, 0x1.f9f9fp-3f, 0x1.2cc5p-2f);
+        Ray finding;
+        finding.org = P(Vec3f(0x1.fbe5fcp+15f, -0x1.fa49fp+13f, -0x1.2cbb5p+14f));
+        finding.dir = P(dir);
+        finding.time = 0x1.b3f3ep-13f;
+        finding.tfar = 0x1.3f3f3cp+16f;
+        std::vector<Ray> rays{finding};
+        for (int i = 0; i < 40; ++i) {
+            // Step 0's sliver at x: z runs from the edge a-c to the edge b-c; aim at the middle, from 20 units back.
+            const float x = float(1e9 * (1 + 12 * i));
+            const double za = -0.5 * (x + 0x1.fd876cp+34) / (0x1.f9fap+38 + 0x1.fd876cp+34), zb = -0.5 * x / 0x1.f9fap+38;
+            Ray ray;
+            ray.dir = P(dir);
+            ray.time = float(i) / 40.0f;
+            ray.org = P(Vec3f(x, -20.0f * dir.y, float(0.5 * (za + zb)) - 20.0f * dir.z));
+            rays.push_back(ray);
+        }
+        const size_t hits = expect_agreement(scene, rays, swap_xz ? "huge sliver, x and z swapped" : "huge sliver");
+        auto brute = build_accel(scene, BuildConfig{BuildMethod::Brute});
+        Hit h;
+        EXPECT_FALSE(brute->intersect(finding, h)) << "t " << h.t << " u " << h.u << " v " << h.v << " swap " << swap_xz;
+        size_t aimed_hits = 0;
+        for (size_t i = 1; i < rays.size(); ++i) {
+            Hit hit;
+            if (!brute->intersect(rays[i], hit)) continue;
+            ++aimed_hits;
+            EXPECT_EQ(hit.geom_id, 1u);
+            EXPECT_NEAR(hit.t, 20.0f, 1e-4f) << "ray " << i;
+        }
+        EXPECT_EQ(hits, aimed_hits);
+        EXPECT_EQ(aimed_hits, 16u);
+    }
+}
+
 TEST(Robustness, TieAtASharedCornerFarFromTheOtherCorners) {
     // The fuzz finding tests/fuzz/regressions/scene_rays/tiny_triangles_tie, reduced: two triangles share the edge
     // from B, 4.9e-4 in front of the ray origin, to A, 130 away, and the ray passes through B. Both compute the same

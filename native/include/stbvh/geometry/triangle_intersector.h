@@ -51,9 +51,20 @@ inline bool depths_cancel(float U, float V, float W, float Az, float Bz, float C
     return std::fabs(U * Az) + std::fabs(V * Bz) + std::fabs(W * Cz) > kTriangleCancellation * std::fabs(T);
 }
 
+/// Relative tolerance of plane_distance's box check: far above the double rounding of the plane point, far below the
+/// float ulp by which the node test widens every box, so a point it keeps lies in every node box that holds the
+/// triangle.
+inline constexpr double kPlanePointTolerance = 0x1p-32;
+
 /// Distance along the ray (in units of its direction) to the plane of (a, b, c), in double from the float corners,
 /// rounded to float once: the corners relative to the origin, the normal and both dot products lose only double
 /// roundings. NaN or inf for a ray parallel to the plane (no hit).
+///
+/// NaN too when the plane point lies outside the triangle's box (widened by kPlanePointTolerance of the coordinates'
+/// scale): the float inside test (U, V, W) that let such a hit through is wrong. Its sheared corners round by ulps
+/// of the depths, which for a sliver 5e11 long were 1e3, so it accepted a ray passing 14 units beside the triangle
+/// (tests/fuzz/regressions/scene_rays/huge_sliver_1e11_beside_it): brute force "hit" it, while the STBVH's boxes
+/// (correctly) culled it.
 inline float plane_distance(const WatertightRay& r, Vec3f a, Vec3f b, Vec3f c) {
     double e1[3], e2[3], ao[3];
     for (int k = 0; k < 3; ++k)
@@ -61,7 +72,14 @@ inline float plane_distance(const WatertightRay& r, Vec3f a, Vec3f b, Vec3f c) {
     const double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
     const double num = n[0] * ao[0] + n[1] * ao[1] + n[2] * ao[2];
     const double den = n[0] * double(r.dir[0]) + n[1] * double(r.dir[1]) + n[2] * double(r.dir[2]);
-    return float(num / den);
+    const double t = num / den;
+    for (int k = 0; k < 3; ++k) {
+        const double p = double(r.org[k]) + t * double(r.dir[k]);
+        const double lo = std::fmin(std::fmin(a[k], b[k]), c[k]), hi = std::fmax(std::fmax(a[k], b[k]), c[k]);
+        const double slack = kPlanePointTolerance * (std::fabs(r.org[k]) + std::fabs(t * r.dir[k]) + (hi - lo));
+        if (p < lo - slack || p > hi + slack) return NAN;
+    }
+    return float(t);
 }
 
 /// Intersect triangle (a, b, c) with a ray whose distance must lie in [tnear, tfar].
