@@ -273,6 +273,7 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
     bool camera = true;       // camera ray, or seen through transparent surfaces only
     int bounce = 0;           // scattering events so far (transparent pass-throughs excluded)
     int diffuse = 0, glossy = 0, transmission = 0, transparent = 0;
+    bool through_transparent = false;  // `ray` continues a transparent pass-through (Cycles' PATH_RAY_TRANSPARENT)
     float camera_transparency = 0.0f;  // throughput of a camera path that escaped through transparent surfaces
     // Light Paths regularisation (light_paths.h): the smallest BSDF pdf of the path (Filter Glossy) and
     // whether the last non-transparent bounce was diffuse (the caustics switches).
@@ -420,8 +421,9 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
 
         const uint32_t dim = dims::kBounceBase + dims::kPerBounce * vertex;
         const Sample2 u_pick = sampler.get2(si, dim);  // x: lobe pick, y: Russian roulette
-        if (bounce >= st.rr_min_bounce) {
-            const float q = std::min(1.0f, reduce_max(beta));
+        // Russian roulette as Cycles' path_state_continuation_probability (IntegratorSettings::rr_min_bounce).
+        if ((through_transparent ? transparent : bounce) >= st.rr_min_bounce) {
+            const float q = std::min(1.0f, std::sqrt(reduce_max(beta)));
             if (!(u_pick.y < q)) break;
             beta = beta / q;
         }
@@ -520,7 +522,8 @@ PathSample Integrator::trace(const Ray& camera_ray, const PixelSampler& sampler,
         next.tfar = std::numeric_limits<float>::infinity();
         next.time = camera_ray.time;
         ray = next;
-        if (cls == BounceClass::Transparent) {  // straight on: not a bounce, MIS state kept
+        through_transparent = cls == BounceClass::Transparent;
+        if (through_transparent) {  // straight on: not a bounce, MIS state kept
             ++transparent;
             continue;
         }

@@ -41,7 +41,11 @@ struct IntegratorSettings {
     /// Cycles' shadow terminator geometry offset (shadow_terminator.h; 0 = off, Cycles' object default is 0.1):
     /// shadow rays of triangles with corner normals start from the smooth surface near the terminator.
     float terminator_offset = 0.0f;
-    int rr_min_bounce = 3;        ///< Russian roulette from this bounce on
+    /// Russian roulette at surfaces reached after this many bounces (after a transparent pass-through: this many
+    /// transparent ones), survival sqrt(max throughput): Cycles' path_state_continuation_probability with its
+    /// defaults, Min Light Bounces 0 and Min Transparent Bounces 0, which its kernel stores plus one (`bounce <=
+    /// min_bounce` keeps the path), so its roulette starts at the third surface.
+    int rr_min_bounce = 2;
     bool denoising_features = false;  ///< fill PathSample's Cycles Denoising Data (feature_albedo, feature_normal)
     /// Cycles 3.x tilts the shading normal of every closure where the view's mirror direction would go
     /// below the surface (`ensure_valid_reflection`); Cycles 4.x only the specular ones
