@@ -106,6 +106,10 @@ def mix_diffuse_glossy(name, fac):
         d = nodes.new("ShaderNodeBsdfDiffuse")
         d.inputs["Color"].default_value = (0.7, 0.3, 0.2, 1.0)
         g = nodes.new("ShaderNodeBsdfGlossy")
+        # GGX in every version: Blender 4's default, Multiscatter GGX, is rendered as GGX with a warning (the
+        # sync's approximation), which left this scene 0.5-0.6% darker than Cycles 4.5 (7-9 sigmas at 512 spp,
+        # 2026-12-24); this test is about the mix.
+        g.distribution = "GGX"
         g.inputs["Color"].default_value = (0.9, 0.9, 0.9, 1.0)
         g.inputs["Roughness"].default_value = 0.25
         m = nodes.new("ShaderNodeMixShader")
