@@ -135,7 +135,8 @@ def add_sphere(sc, mat, location=(0, 0, 0.8), radius=0.8):
     return ob
 
 
-def compare(name, sc, tmp_path):
+def compare(name, sc, tmp_path, check=True):
+    """Ours against Cycles (the bounds above); ``check=False`` returns the figures without asserting them."""
     from stbvh_render import engine
     sc.stbvh.seed = 1
     ours1 = render_exr(sc, str(tmp_path / f"{name}_stbvh1.exr"))
@@ -162,6 +163,8 @@ def compare(name, sc, tmp_path):
                "seed_mean_diff": (m0 - m1).tolist(), "rmse": rmse, "rmse_seeds": rmse_seeds,
                "rmse_seeds_stbvh": float(np.sqrt(((a - a1) ** 2).mean())), "rmse_ratio": rmse / rmse_seeds}
     print("materials vs cycles:", json.dumps(figures))
+    if not check:
+        return figures
     assert np.all(np.abs(m - m0) <= mean_bound), figures
     assert rmse <= 2.0 * rmse_seeds, figures
     return figures
@@ -204,6 +207,34 @@ def test_mix_diffuse_glossy(tmp_path):
     add_floor(sc, mix_diffuse_glossy("Mix", 0.4))
     add_sphere(sc, mix_diffuse_glossy("MixBall", 0.7))
     compare("mix_diffuse_glossy", sc, tmp_path)
+
+
+@needs_renderer
+def test_glossy_multiscatter_ggx(tmp_path):
+    """Blender 4's default Glossy BSDF, Multiscatter GGX, rough and tinted: rendered as Cycles 4 does (energy
+    preservation; no report). Before, it was single-scatter GGX with a warning: this scene's image mean was
+    2.8-3.6% below Cycles 4.5's (200-390 sigmas at 256 spp), now 0.01-0.03% (1.2-1.8 sigmas). In Blender 3.x,
+    whose Multiscatter GGX is a random walk, the same lobe is rendered, with a warning: 1.1-3.6% below Cycles
+    3.4 before, within 0.2% now (blue 0.19% above, 20 sigmas: the walk's colour differs), so there the bound
+    is that 0.5%."""
+    from stbvh_render import engine
+
+    def build(nodes, links, out):
+        g = nodes.new("ShaderNodeBsdfGlossy")
+        g.distribution = "MULTI_GGX"
+        g.inputs["Color"].default_value = (0.9, 0.75, 0.5, 1.0)
+        g.inputs["Roughness"].default_value = 0.6
+        links.new(g.outputs["BSDF"], out.inputs["Surface"])
+    sc = _scene()
+    add_floor(sc, mix_diffuse_glossy("Floor", 0.0))
+    add_sphere(sc, _material("RoughGold", build))
+    cycles4 = bpy.app.version >= (4, 0, 0)
+    figures = compare("glossy_multi_ggx", sc, tmp_path, check=cycles4)
+    if not cycles4:
+        assert max(figures["rel_mean_diff"]) <= 0.005, figures
+    reports = [m for level, m in engine.LAST["reports"] if level != "INFO"]
+    print("glossy multiscatter reports:", reports)
+    assert any("Multiscatter" in m for m in reports) == (bpy.app.version < (4, 0, 0)), reports
 
 
 def test_unsupported_and_linked_nodes_are_reported():

@@ -378,6 +378,7 @@ TEST(Bsdf, MixtureOfLobes) {
     g.color = Vec3f(1.0f);
     g.roughness = 0.3f;
     g.weight = Vec3f(0.7f);
+    g.multiscatter = false;  // single-scatter GGX, as the reflection(0.3) lobe it is compared with
     m.closures = {d, g};
     for (float a : {20.0f, 70.0f}) {
         const Vec3f wo = dir_from_angle(a);
@@ -388,6 +389,37 @@ TEST(Bsdf, MixtureOfLobes) {
         EXPECT_NEAR(mix.sampled, 0.3 + 0.7 * gl.sampled, 4 * (mix.sampled_err + gl.sampled_err) + 2e-3);
         EXPECT_LT(chi2_zscore(of_point(sp), wo, 200000, 14), 4.5);
     }
+}
+
+// Glossy BSDF with Cycles 4's Multiscatter GGX (Blender 4's default distribution): a white one keeps all its
+// energy, a coloured one c keeps c (E + Fms (1 - E)) <= c (Turquin's multi-bounce Fresnel darkening), the
+// single-scatter one E (c E); its samples follow its pdf.
+TEST(Bsdf, GlossyMultiscatterEnergy) {
+    auto glossy = [](float r, float col, bool ms) {
+        ClosureDesc c;
+        c.kind = ClosureKind::Glossy;
+        c.color = Vec3f(col);
+        c.roughness = r;
+        c.multiscatter = ms;
+        Material m;
+        m.closures.push_back(c);
+        return m;
+    };
+    for (float r : {0.3f, 0.6f, 1.0f})
+        for (float a : {0.0f, 60.0f}) {
+            const Vec3f wo = dir_from_angle(a);
+            const double E = ggx_albedo(r * r, wo.z);
+            const Furnace white = furnace(of_point(shade(glossy(r, 1.0f, true), wo.z, false)), wo, 100000, 31);
+            const Furnace tinted = furnace(of_point(shade(glossy(r, 0.7f, true), wo.z, false)), wo, 100000, 32);
+            const Furnace single = furnace(of_point(shade(glossy(r, 1.0f, false), wo.z, false)), wo, 100000, 33);
+            std::printf("glossy roughness %.1f theta %2.0f: multiscatter white %.4f, 0.7 %.4f; GGX %.4f (table E %.4f)\n",
+                        r, a, white.sampled, tinted.sampled, single.sampled, E);
+            EXPECT_NEAR(white.sampled, 1.0, 4 * white.sampled_err + 0.01) << r << " " << a;
+            EXPECT_GT(tinted.sampled, 0.7 * E + 4 * tinted.sampled_err) << r << " " << a;
+            EXPECT_LT(tinted.sampled, 0.7 - 4 * tinted.sampled_err) << r << " " << a;
+            EXPECT_LT(single.sampled, white.sampled - 4 * (single.sampled_err + white.sampled_err)) << r << " " << a;
+            EXPECT_LT(chi2_zscore(of_point(shade(glossy(r, 0.7f, true), wo.z, false)), wo, 200000, 34), 4.5);
+        }
 }
 
 // Principled BSDF v2 (Cycles 4.5): a white metal with Multiscatter GGX keeps all its energy (the

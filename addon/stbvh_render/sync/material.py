@@ -183,6 +183,11 @@ class _Translator:
         dist = getattr(node, "distribution", None)
         if typ == "principled_v2":
             c["distribution"] = dist  # GGX and Multiscatter GGX are both rendered as Cycles 4 does
+        elif typ == "glossy" and dist == "MULTI_GGX":
+            c["distribution"] = dist  # Cycles 4's energy-preserving Multiscatter GGX (Blender 4's default)
+            if compat.blender_version() < (4, 0, 0):
+                self.warn(node, "Cycles 3's Multiscatter GGX (a random walk) is rendered as Cycles 4's "
+                                "(single scattering with energy preservation)")
         elif dist is not None and dist not in _EXACT_DISTRIBUTIONS:
             what = ("Multiscatter GGX is approximated by single-scatter GGX (darker at high roughness: "
                     "about 0.3%% at roughness 0.2, 18-22%% at 0.6 for a white metal; tests/native/test_bsdf.cpp)" if dist.startswith("MULTI")

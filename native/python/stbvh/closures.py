@@ -251,6 +251,8 @@ def normalize_closure(c, name, textures=()):
         out["multiscatter"] = DISTRIBUTIONS_V2[dist]
     elif c.get("distribution") == "SHARP" and typ in ("glossy", "glass", "refraction"):
         out["sharp"] = True  # Cycles 3.x's Sharp: a perfect mirror / refraction that Filter Glossy leaves
+    if typ == "glossy":  # Cycles 4's Multiscatter GGX (energy preserving); any other distribution: GGX
+        out["multiscatter"] = c.get("distribution") == "MULTI_GGX"
     for j, f in enumerate(c.get("factors") or []):
         fname = f"{name}['factors'][{j}]"
         if not isinstance(f, dict) or ("texture" not in f and "program" not in f):

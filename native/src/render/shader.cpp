@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "stbvh/render/microfacet_energy.h"
 #include "stbvh/render/principled.h"
 #include "stbvh/render/principled_v2.h"
 
@@ -190,7 +191,19 @@ void add_closure(const ClosureParams& c, float cos_no, bool backfacing, ShadedPo
             sp.add(d);
             break;
         }
-        case ClosureKind::Glossy: sp.add(make_reflection(c.weight * col, c.roughness, c.sharp)); break;
+        case ClosureKind::Glossy: {
+            Lobe l = make_reflection(c.weight * col, c.roughness, c.sharp);
+            if (c.multiscatter && !c.sharp) {
+                // Cycles 4's Multiscatter GGX Glossy (bsdf_microfacet_setup_fresnel_constant): the Cycles 4 lobe
+                // with F = 1 and microfacet_ggx_preserve_energy for the average Fresnel `col`.
+                l.reflection.v2 = FresnelV2::Constant;
+                const EnergyPreservation e = ggx_preserve_energy(l.reflection.alpha, cos_no, col);
+                l.reflection.energy_scale = e.energy_scale;
+                l.weight *= e.darkening;
+            }
+            sp.add(l);
+            break;
+        }
         case ClosureKind::Glass: {
             const float ior = std::max(c.ior, 1e-5f);
             const float eta = backfacing ? 1.0f / ior : ior;

@@ -3,7 +3,7 @@
 /// lobes): f = D·G·F / (4 cos θo cos θi), visible-normal sampling. Two forms:
 /// - Cycles 3.4 (`v2 == FresnelV2::Off`): separable Smith G; the Fresnel is either 1 (Glossy: the
 ///   colour is the closure weight) or Cycles' principled blend from cspec0 to white.
-/// - Cycles 4.x (Principled v2 lobes, `bsdf_microfacet.h`): height-correlated Smith G
+/// - Cycles 4.x (Principled v2 lobes and the Multiscatter GGX Glossy BSDF, `bsdf_microfacet.h`): height-correlated Smith G
 ///   1 / (1 + Λo + Λi), one of Cycles 4's Fresnel models (dielectric, generalized Schlick on the
 ///   real Fresnel curve, F82 tint), and `energy_scale`, Multiscatter GGX's energy-preservation
 ///   factor 1 / E(roughness, cos θo) (microfacet_energy.h) applied to the value, not to the pdf.
@@ -18,6 +18,7 @@ namespace stbvh::render {
 /// Cycles 4's Fresnel models of a reflection lobe (`MicrofacetFresnel`); Off = the Cycles 3.4 lobe.
 enum class FresnelV2 : uint8_t {
     Off,         ///< Cycles 3.4: separable G, F = 1 or the principled v1 blend
+    Constant,    ///< F = 1, the colour in the closure weight (Cycles 4's Glossy BSDF, `MicrofacetFresnel::NONE`)
     Dielectric,  ///< real dielectric Fresnel of `ior` (Principled v2 coat)
     Schlick,     ///< generalized Schlick on the real curve: mix(f0, 1, remap of F(ior)) (Principled v2 specular)
     F82Tint,     ///< Schlick from f0 minus b·cos·(1 - cos)^6 (Principled v2 metal)
@@ -56,6 +57,7 @@ struct MicrofacetReflectionBsdf {
     Vec3f fresnel(float cos_lh) const {
         switch (v2) {
             case FresnelV2::Off: return principled ? principled_fresnel(cos_lh, ior, cspec0) : Vec3f(1.0f);
+            case FresnelV2::Constant: return Vec3f(1.0f);
             case FresnelV2::Dielectric: return Vec3f(fresnel_dielectric_cos(cos_lh, ior));
             case FresnelV2::Schlick: return fresnel_schlick_real(cos_lh, ior, f0);
             case FresnelV2::F82Tint: return fresnel_f82(cos_lh, f0, b);

@@ -61,7 +61,7 @@ struct ClosureParams {
     float sheen_roughness = 0.5f;     ///< v2 Sheen Roughness
     float coat_ior = 1.5f;            ///< v2 Coat IOR
     Vec3f coat_tint{1.0f};            ///< v2 Coat Tint
-    bool multiscatter = true;         ///< v2 distribution Multiscatter GGX (false: GGX)
+    bool multiscatter = true;         ///< Multiscatter GGX, Cycles 4's (Principled v2 and Glossy; false: GGX)
     /// Glossy / Glass / Refraction with Cycles 3.x's Sharp distribution: roughness 0 whatever the input, and
     /// Filter Glossy does not blur it (3.x's REFLECTION / REFRACTION closures have no bsdf_blur).
     bool sharp = false;
