@@ -213,7 +213,7 @@ def test_mix_diffuse_glossy(tmp_path):
 def test_glossy_multiscatter_ggx(tmp_path):
     """Blender 4's default Glossy BSDF, Multiscatter GGX, rough and tinted: rendered as Cycles 4 does (energy
     preservation; no report). Before, it was single-scatter GGX with a warning: this scene's image mean was
-    2.8-3.6% below Cycles 4.5's (200-390 sigmas at 256 spp), now 0.01-0.03% (1.2-1.8 sigmas). In Blender 3.x,
+    1.3-3.6% below Cycles 4.5's (210-390 sigmas at 256 spp), now 0.01-0.03% (1.2-1.8 sigmas). In Blender 3.x,
     whose Multiscatter GGX is a random walk, the same lobe is rendered, with a warning: 1.1-3.6% below Cycles
     3.4 before, within 0.2% now (blue 0.19% above, 20 sigmas: the walk's colour differs), so there the bound
     is that 0.5%."""
