@@ -15,6 +15,7 @@ import subprocess
 import sys
 import tempfile
 
+#: The child process: argv module_dir dump samples bounces threads out.npy [seed]; prints wall, CPU, rays.
 CHILD = r"""
 import sys, time
 sys.path.insert(0, sys.argv[1])
@@ -25,6 +26,8 @@ d = render_dump.load_dump(sys.argv[2])
 accel = render_dump.build_scene(d)
 s = dict(d["settings"])
 s.update(samples=int(sys.argv[3]), max_bounces=int(sys.argv[4]), threads=int(sys.argv[5]), adaptive_threshold=0.0)
+if len(sys.argv) > 7:  # a seed (noise_ab.py); else the dump's
+    s["seed"] = int(sys.argv[7])
 w0, c0 = time.perf_counter(), time.process_time()
 out = stbvh.rendering.render_full(accel, d["camera"], d["materials"], d["lights"], s,
                                   normals=render_dump.dump_normals(d), uvs=render_dump.dump_uvs(d))

@@ -13,20 +13,7 @@ import tempfile
 
 import numpy as np
 
-CHILD = r"""
-import sys
-sys.path.insert(0, sys.argv[1])
-import numpy as np
-import stbvh
-from stbvh import render_dump
-d = render_dump.load_dump(sys.argv[2])
-accel = render_dump.build_scene(d)
-s = dict(d["settings"])
-s.update(samples=int(sys.argv[3]), max_bounces=int(sys.argv[4]), seed=int(sys.argv[5]), adaptive_threshold=0.0)
-out = stbvh.rendering.render_full(accel, d["camera"], d["materials"], d["lights"], s,
-                                  normals=render_dump.dump_normals(d), uvs=render_dump.dump_uvs(d))
-np.save(sys.argv[6], out["combined"])
-"""
+from ab_render_dump import CHILD  # the same child process, given a seed
 
 
 def main():
@@ -44,7 +31,7 @@ def main():
         for seed in (0, 1):
             path = os.path.join(tmp, "%s%d.npy" % (name, seed))
             subprocess.run([sys.executable, "-c", CHILD, module, args.dump, str(args.samples), str(args.bounces),
-                            str(seed), path], check=True)
+                            "0", path, str(seed)], check=True, stdout=subprocess.DEVNULL)
             images.append(np.load(path)[..., :3].astype(np.float64))
         rmse = float(np.sqrt(((images[0] - images[1]) ** 2).mean()))
         means[name] = 0.5 * (images[0].mean() + images[1].mean())
