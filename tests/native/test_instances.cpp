@@ -9,6 +9,7 @@
 #include "stbvh/builder/add_instance.h"
 #include "stbvh/builder/build_accel.h"
 #include "stbvh/motion/instance_bounds.h"
+#include "tree_walk.h"
 
 namespace stbvh {
 namespace {
@@ -289,6 +290,52 @@ TEST(InstanceTraversal, MatchesBruteForceOverFlattenedInstances) {
     EXPECT_GT(hits, total / 2);
     // Edge grazes can flip in float; allow at most 0.5% of the rays (none are expected in practice).
     EXPECT_LE(mismatches, total / 200) << mismatches << " of " << total;
+}
+
+/// Instance entries in each leaf of `bvh` (the leaf's count of Instance primitives), appended to `counts`.
+template <int N>
+void instances_per_leaf(const Scene& scene, const Bvh<N>& bvh, NodeRef ref, std::vector<int>& counts) {
+    if (ref.is_empty()) return;
+    if (ref.is_leaf()) {
+        int n = 0;
+        for (uint64_t k = 0; k < ref.leaf_count(); ++k)
+            n += scene.geometries[bvh.leaf_entry(ref, k).geom_id].type == GeometryType::Instance;
+        counts.push_back(n);
+        return;
+    }
+    for (int i = 0; i < N; ++i) instances_per_leaf(scene, bvh, bvh.inner(ref).child[i], counts);
+}
+
+template <int N>
+void expect_one_instance_per_leaf() {
+    // 40 instances crowded into a small cube (static and moving, overlapping: the SAH alone would keep some of them
+    // together) beside a deforming mesh, which may still share a leaf with an instance.
+    std::mt19937 rng(8);
+    auto proto = build(make_prototype(rng, 1, 20, Vec3f(0)));
+    auto top = std::make_shared<Scene>();
+    top->geometries.push_back(make_prototype(rng, 3, 30, Vec3f(0))->geometries[0]);
+    for (int i = 0; i < 40; ++i) {
+        auto xs = spinning(rng, i % 2 ? 3 : 1, 0.5f);
+        for (auto& x : xs)
+            for (int r = 0; r < 3; ++r) x.m[r][3] *= 0.25f;
+        add_instance(*top, proto, xs, {0, 1});
+    }
+    BuildConfig c;
+    c.width = N;
+    const Bvh<N> bvh = test::build_tree<N>(*top, c);
+    std::vector<int> counts;
+    instances_per_leaf(*top, bvh, bvh.root, counts);
+    int total = 0;
+    for (int n : counts) {
+        EXPECT_LE(n, 1) << "a leaf holds " << n << " instances";
+        total += n;
+    }
+    EXPECT_GE(total, 40);  // every instance is in some leaf (temporal splits may put one in several)
+}
+
+TEST(InstanceTree, LeavesHoldOneInstanceEach) {
+    expect_one_instance_per_leaf<8>();
+    expect_one_instance_per_leaf<4>();
 }
 
 TEST(InstanceApi, BadInputThrows) {

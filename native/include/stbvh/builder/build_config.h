@@ -24,7 +24,8 @@ struct BuildConfig {
     int sah_block_size = 4;        ///< SAH counts segments in blocks of this many: leaves test 4 triangles at once (as Embree)
     int min_leaf_size = 4;         ///< never split a set of this many primitives or fewer (4, as Embree: one block;
                                    ///< 1-4 trace alike, 4 has up to 14% fewer bytes; RESULTS.md, issue 12)
-    int max_leaf_size = 16;        ///< never make a leaf of more (unless the depth limit forces it)
+    int max_leaf_size = 16;        ///< never make a leaf of more (unless the depth limit forces it); sets that hold
+                                   ///< an instance ignore both sizes: their leaves hold one primitive (as Embree's)
     int max_bins = 32;             ///< object-split bins: min(max_bins, 4 + 0.05 * n)
     int max_depth = 64;            ///< below this depth a set becomes a leaf
     uint32_t leaf_count_limit = (1u << 22) - 1;  ///< most primitives one leaf reference counts (NodeRef's 22-bit

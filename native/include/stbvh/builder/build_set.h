@@ -23,6 +23,7 @@ struct SetInfo {
     uint32_t max_segments_geom = 0;///< geometry of that primitive (its steps align temporal splits)
     bool static_bounds = true;     ///< every primitive's bounds are bit for bit the same at both ends of the range
     bool static_triangles = true;  ///< every primitive is a triangle of a one-step geometry (spatial splits clip those)
+    bool instances = false;        ///< some primitive is an instance (such a set makes leaves of one primitive)
 
     void merge(const SetInfo& o) {
         lbounds.extend(o.lbounds);
@@ -32,6 +33,7 @@ struct SetInfo {
         if (o.max_segments > max_segments) max_segments = o.max_segments, max_segments_geom = o.max_segments_geom;
         static_bounds &= o.static_bounds;
         static_triangles &= o.static_triangles;
+        instances |= o.instances;
     }
 };
 
@@ -76,6 +78,7 @@ struct SetInfoAccumulator {
             const MotionGeometry& g = scene.geometries[p.geom_id];
             info.min_segment_size = std::min(info.min_segment_size, segment_duration(g));
             info.static_triangles &= g.type == GeometryType::Triangles && g.steps == 1;
+            info.instances |= g.type == GeometryType::Instance;
         }
         if (p.total_segments > info.max_segments) info.max_segments = p.total_segments, info.max_segments_geom = p.geom_id;
         info.static_bounds &= std::memcmp(&p.lbounds.bounds0, &p.lbounds.bounds1, sizeof(BBox3f)) == 0;

@@ -96,9 +96,15 @@ class MbsahBuilder {
         bool lazy = false;
     };
 
-    /// True if a set may be split at all (more than min_leaf_size primitives, above the depth limit).
+    /// Fewest and most primitives of a leaf of `set`: the config's, or 1 and 1 where the set holds an instance
+    /// (a leaf's instances are each entered, transformed and box-tested by every ray that reaches the leaf; Embree's
+    /// instance builders use leaves of one instance too).
+    size_t min_leaf(const BuildSet& set) const { return set.info.instances ? 1 : size_t(config_.min_leaf_size); }
+    size_t max_leaf(const BuildSet& set) const { return set.info.instances ? 1 : size_t(config_.max_leaf_size); }
+
+    /// True if a set may be split at all (more than min_leaf primitives, above the depth limit).
     bool splittable(const BuildSet& set, int depth) const {
-        return set.size() > size_t(config_.min_leaf_size) && depth < config_.max_depth;
+        return set.size() > min_leaf(set) && depth < config_.max_depth;
     }
 
     /// True if a temporal split of `set` makes lazy intervals (BuildConfig::sequential_temporal), not arrays.
@@ -118,7 +124,7 @@ class MbsahBuilder {
         constexpr float kInf = std::numeric_limits<float>::infinity();
 
         // `best` includes the leaf (when allowed), `fill_best` does not; split data is shared (the leaf has none).
-        const float leaf = n <= size_t(config_.max_leaf_size) ? leaf_cost : kInf;
+        const float leaf = n <= max_leaf(set) ? leaf_cost : kInf;
         float best = leaf, fill_best = kInf;
         typename Split::Kind fill = Split::Median;
         auto offer = [&](typename Split::Kind kind, float cost) {
@@ -157,7 +163,7 @@ class MbsahBuilder {
         }
         s.fill = fill;
         s.kind = best < leaf ? fill : Split::Leaf;
-        if (s.kind == Split::Leaf && n > size_t(config_.max_leaf_size)) s.kind = Split::Median;
+        if (s.kind == Split::Leaf && n > max_leaf(set)) s.kind = Split::Median;
         return s;
     }
 
