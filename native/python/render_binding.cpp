@@ -164,6 +164,7 @@ void read_closures(const py::object& obj, render::MaterialTable& t) {
             c.coat_ior = get<float>(d, "coat_ior");
             c.coat_tint = vec3(d, "coat_tint");
             c.multiscatter = get<bool>(d, "multiscatter");
+            c.height_correlated = get<bool>(d, "height_correlated");
             c.sharp = get<bool>(d, "sharp");
             for (const auto& in : get<std::vector<std::vector<float>>>(d, "inputs")) {
                 if (in.size() < 2) fail("closure inputs must be [param, out register, ops...]");

@@ -237,6 +237,24 @@ def test_glossy_multiscatter_ggx(tmp_path):
     assert any("Multiscatter" in m for m in reports) == (bpy.app.version < (4, 0, 0)), reports
 
 
+@needs_renderer
+def test_rough_glossy_ggx(tmp_path):
+    """A very rough tinted GGX Glossy sphere (roughness 0.9): Cycles 3.4 masks with the separable Smith G, Cycles
+    4 with the height-correlated one, and the add-on asks for each in its Blender. Before it asked for the
+    separable form in Blender 4 too: this scene's image mean was 0.35-0.51% below Cycles 4.5's at 256 spp (12-40
+    sigmas) and the RMSE 2.26x Cycles' seed-to-seed; now 0.007-0.018% and 1.04x (3.4: 0.003-0.023%, 1.01x)."""
+    def build(nodes, links, out):
+        g = nodes.new("ShaderNodeBsdfGlossy")
+        g.distribution = "GGX"
+        g.inputs["Color"].default_value = (0.9, 0.75, 0.5, 1.0)
+        g.inputs["Roughness"].default_value = 0.9
+        links.new(g.outputs["BSDF"], out.inputs["Surface"])
+    sc = _scene()
+    add_floor(sc, mix_diffuse_glossy("Floor", 0.0))
+    add_sphere(sc, _material("RoughGlossy", build))
+    compare("rough_glossy_ggx", sc, tmp_path)
+
+
 def test_unsupported_and_linked_nodes_are_reported():
     from stbvh_render.sync import material as sync_material
     lib.fresh_scene()

@@ -106,6 +106,8 @@ def test_mix_weights_scale_closures():
     ({"type": "principled_v2", "distribution": "BECKMANN"}, r"\['distribution'\] must be one of \['GGX', 'MULTI_GGX'\]"),
     ({"type": "principled_v2", "sheen_roughness": 2.0}, r"\['sheen_roughness'\] must be in \[0, 1\]"),
     ({"type": "principled_v2", "specular": 0.5}, r"unknown keys \['specular'\] for a principled_v2"),
+    ({"type": "glossy", "masking": "smith"}, r"\['masking'\] must be one of \['height_correlated', 'separable'\]"),
+    ({"type": "glass", "masking": "separable"}, r"unknown keys \['masking'\] for a glass closure"),
 ])
 def test_bad_closures_raise_value_error(bad, match):
     acc = planes_accel([0.0])
@@ -229,6 +231,27 @@ def test_textured_scene_dump_round_trip(tmp_path):
     direct = stbvh.render(s.build(), cam, mats, WORLD, settings, uvs={0: uvs})
     assert np.array_equal(from_dump, direct)
     assert from_dump[..., 0].max() > 0.5  # the texture was read
+
+
+def test_glossy_masking_furnace():
+    # A white rough Glossy plane (roughness 0.8) in a uniform white world. Head-on, height-correlated masking
+    # (Cycles 4's GGX Glossy) gives the single-scatter albedo E(0.8, 1) = 0.5552 of Cycles 4's table_ggx_E (as the
+    # Principled v2 GGX metal below), and so does separable masking (Cycles 3.4's): the view's masking is 1
+    # there. Seen at 60 degrees from the normal, separable masking G1(o) G1(i) shadows more than the
+    # height-correlated 1 / (1 + Λo + Λi), so its plane is darker.
+    acc = planes_accel([0.0])
+    c, s = math.cos(math.radians(60.0)), math.sin(math.radians(60.0))
+    tilted = ortho_down(8, 1.0)
+    tilted["transforms"] = np.array([[1, 0, 0, 0], [0, c, -s, -5 * s], [0, s, c, 5 * c], [0, 0, 0, 1]], float)
+    means = {}
+    for masking in ("separable", "height_correlated"):
+        glossy = [[{"type": "glossy", "color": 1.0, "roughness": 0.8, "masking": masking}]]
+        means[masking, "head-on"] = render(acc, ortho_down(8, 1.0), WORLD, glossy, samples=256)[..., :3].mean()
+        means[masking, "60"] = render(acc, tilted, WORLD, glossy, samples=256)[..., :3].mean()
+    print(means)
+    for masking in ("separable", "height_correlated"):
+        assert abs(means[masking, "head-on"] - 0.5552) < 0.01, means
+    assert means["separable", "60"] < means["height_correlated", "60"] - 0.01, means
 
 
 @pytest.mark.parametrize("distribution, expected, tol", [("MULTI_GGX", 1.0, 0.01), ("GGX", 0.5552, 0.01)])

@@ -196,6 +196,8 @@ class _Translator:
             c["distribution"] = dist
         elif dist == "SHARP":
             c["distribution"] = dist  # 3.x: roughness 0, and Filter Glossy leaves it sharp
+        if typ == "glossy" and compat.blender_version() >= (4, 0, 0):
+            c["masking"] = "height_correlated"  # Cycles 4's GGX (3.x's is separable: the default)
         self.closures.append(c)
 
     def check_approximation(self, node, sock, v):

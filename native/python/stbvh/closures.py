@@ -49,7 +49,10 @@ _FIELDS = {"weight": (1.0, 1.0, 1.0), "color": (0.8, 0.8, 0.8), "roughness": 0.5
            "sheen_tint": 0.5, "clearcoat": 0.0, "clearcoat_roughness": 0.03, "subsurface": 0.0,
            "subsurface_color": (0.8, 0.8, 0.8), "specular_tint_color": (1.0, 1.0, 1.0),
            "sheen_tint_color": (1.0, 1.0, 1.0), "sheen_roughness": 0.5, "coat_ior": 1.5, "coat_tint": (1.0, 1.0, 1.0),
-           "multiscatter": True, "sharp": False}
+           "multiscatter": True, "sharp": False, "height_correlated": False}
+
+# Glossy masking-shadowing forms -> height_correlated: Cycles 3.4's separable Smith G, Cycles 4's height-correlated.
+MASKINGS = {"separable": False, "height_correlated": True}
 
 
 # Renderer fields a texture program may drive -> ClosureParam (material.h).
@@ -237,6 +240,8 @@ def normalize_closure(c, name, textures=()):
         _fail(f"{name}['type'] must be one of {sorted(PARAMS)}, got {typ!r}")
     params = PARAMS[typ]
     unknown = set(c) - set(params) - {"type", "weight", "name", "distribution", "factors", "normal"}
+    if typ == "glossy":
+        unknown.discard("masking")
     if unknown:
         _fail(f"{name}: unknown keys {sorted(unknown)} for a {typ} closure (allowed: {sorted(params)})")
     out = dict(_FIELDS)
@@ -253,6 +258,10 @@ def normalize_closure(c, name, textures=()):
         out["sharp"] = True  # Cycles 3.x's Sharp: a perfect mirror / refraction that Filter Glossy leaves
     if typ == "glossy":  # Cycles 4's Multiscatter GGX (energy preserving); any other distribution: GGX
         out["multiscatter"] = c.get("distribution") == "MULTI_GGX"
+        masking = c.get("masking", "separable")
+        if masking not in MASKINGS:
+            _fail(f"{name}['masking'] must be one of {sorted(MASKINGS)}, got {masking!r}")
+        out["height_correlated"] = MASKINGS[masking]
     for j, f in enumerate(c.get("factors") or []):
         fname = f"{name}['factors'][{j}]"
         if not isinstance(f, dict) or ("texture" not in f and "program" not in f):

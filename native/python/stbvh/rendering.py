@@ -54,9 +54,11 @@ Add Shader adds closures with weight 1), optional ``"name"`` and ``"distribution
 sharp by ``filter_glossy``; ``"MULTI_GGX"`` on glossy; and principled_v2's, below), and the inputs of its node (defaults shown; colours are 3 floats or one):
 
 * ``{"type": "diffuse", "color": 0.8, "roughness": 0}`` (Lambert; Oren-Nayar roughness is ignored)
-* ``{"type": "glossy", "color": 0.8, "roughness": 0.5}`` (GGX, single scattering, Cycles 3.4's lobe; with
-  ``"distribution": "MULTI_GGX"`` Cycles 4's Multiscatter GGX Glossy: its lobe, height-correlated masking, and
-  the energy preservation of ``microfacet_ggx_preserve_energy`` for the colour as average Fresnel)
+* ``{"type": "glossy", "color": 0.8, "roughness": 0.5, "masking": "separable"}`` (GGX, single scattering,
+  Cycles 3.4's lobe; ``"masking": "height_correlated"``: Cycles 4's GGX Glossy, whose Smith masking is
+  height-correlated, 1 / (1 + Λo + Λi); with ``"distribution": "MULTI_GGX"`` Cycles 4's Multiscatter GGX Glossy:
+  its lobe, height-correlated masking, and the energy preservation of ``microfacet_ggx_preserve_energy`` for the
+  colour as average Fresnel)
 * ``{"type": "glass", "color": 1, "roughness": 0, "ior": 1.45}`` (GGX reflection × F(N·I) plus GGX
   refraction × (1 - F), as Cycles 3.4's Glass BSDF), ``{"type": "refraction", ...same keys...}``
 * ``{"type": "transparent", "color": 1}``, ``{"type": "emission", "color": 1, "strength": 1}``

@@ -193,13 +193,16 @@ void add_closure(const ClosureParams& c, float cos_no, bool backfacing, ShadedPo
         }
         case ClosureKind::Glossy: {
             Lobe l = make_reflection(c.weight * col, c.roughness, c.sharp);
-            if (c.multiscatter && !c.sharp) {
-                // Cycles 4's Multiscatter GGX Glossy (bsdf_microfacet_setup_fresnel_constant): the Cycles 4 lobe
-                // with F = 1 and microfacet_ggx_preserve_energy for the average Fresnel `col`.
+            if ((c.multiscatter || c.height_correlated) && !c.sharp) {
+                // Cycles 4's Glossy: the Cycles 4 lobe (height-correlated masking) with F = 1 (GGX:
+                // bsdf_microfacet_ggx_setup), and for Multiscatter GGX (bsdf_microfacet_setup_fresnel_constant)
+                // microfacet_ggx_preserve_energy for the average Fresnel `col`.
                 l.reflection.v2 = FresnelV2::Constant;
-                const EnergyPreservation e = ggx_preserve_energy(l.reflection.alpha, cos_no, col);
-                l.reflection.energy_scale = e.energy_scale;
-                l.weight *= e.darkening;
+                if (c.multiscatter) {
+                    const EnergyPreservation e = ggx_preserve_energy(l.reflection.alpha, cos_no, col);
+                    l.reflection.energy_scale = e.energy_scale;
+                    l.weight *= e.darkening;
+                }
             }
             sp.add(l);
             break;

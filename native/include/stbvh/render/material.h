@@ -62,6 +62,9 @@ struct ClosureParams {
     float coat_ior = 1.5f;            ///< v2 Coat IOR
     Vec3f coat_tint{1.0f};            ///< v2 Coat Tint
     bool multiscatter = true;         ///< Multiscatter GGX, Cycles 4's (Principled v2 and Glossy; false: GGX)
+    /// Glossy GGX with Cycles 4's height-correlated masking (its Glossy BSDF's GGX); false: Cycles 3.4's separable
+    /// masking. Multiscatter GGX is always height-correlated.
+    bool height_correlated = false;
     /// Glossy / Glass / Refraction with Cycles 3.x's Sharp distribution: roughness 0 whatever the input, and
     /// Filter Glossy does not blur it (3.x's REFLECTION / REFRACTION closures have no bsdf_blur).
     bool sharp = false;
