@@ -5,7 +5,13 @@ CPU seconds (both render threads; steadier than the wall when other work shares 
 ratios B / A with their medians, the load average, and whether the two images are identical.
 
     /usr/bin/python3 native/bench/ab_render_dump.py DUMP.npz BUILD_A/python BUILD_B/python [--pairs 3]
-        [--samples 16] [--bounces 8] [--threads 0]
+        [--samples 16] [--bounces 8] [--threads 0] [--instructions]
+
+``--instructions`` counts instead of timing, for a machine whose run-to-run spread hides the difference: each
+build renders once under valgrind's callgrind (one thread; use few samples, it runs ~50x slower), which counts the
+instructions executed inside ``Renderer::render_pass`` (the render, not the build or Python); printed per side
+with B / A. Instructions are not time (a division is one instruction, a cache miss none), so a change of latency
+shows only in the timed mode.
 """
 
 import argparse
@@ -41,13 +47,25 @@ def load():
         return " ".join(f.read().split()[:3])
 
 
-def run(build, args, out):
-    r = subprocess.run([sys.executable, "-c", CHILD, build, args.dump, str(args.samples), str(args.bounces),
-                        str(args.threads), out], capture_output=True, text=True)
+def run(build, args, out, threads=None, wrapper=()):
+    r = subprocess.run([*wrapper, sys.executable, "-c", CHILD, build, args.dump, str(args.samples), str(args.bounces),
+                        str(args.threads if threads is None else threads), out], capture_output=True, text=True)
     if r.returncode != 0:
         sys.exit("render failed:\n" + r.stderr[-3000:])
     wall, cpu, rays = r.stdout.split()[-3:]
-    return float(wall), float(cpu), int(rays)
+    return float(wall), float(cpu), int(rays), r.stderr
+
+
+def instructions(build, args, out):
+    """Instructions executed in the render of `build` (callgrind, one thread) and the ray count."""
+    with tempfile.TemporaryDirectory() as tmp:
+        wrapper = ("valgrind", "--tool=callgrind", f"--callgrind-out-file={tmp}/cg.out", "--collect-atstart=no",
+                   "--toggle-collect=*Renderer::render_pass*")
+        _, _, rays, err = run(build, args, out, threads=1, wrapper=wrapper)
+    collected = [line.split(":")[-1] for line in err.splitlines() if "Collected :" in line]
+    if not collected:
+        sys.exit("callgrind printed no instruction count:\n" + err[-3000:])
+    return int(collected[-1].replace(",", "").strip()), rays
 
 
 def main():
@@ -59,11 +77,18 @@ def main():
     ap.add_argument("--samples", type=int, default=16)
     ap.add_argument("--bounces", type=int, default=8)
     ap.add_argument("--threads", type=int, default=0)
+    ap.add_argument("--instructions", action="store_true", help="count instructions under callgrind instead")
     args = ap.parse_args()
     import numpy as np
     print("load average at start:", load(), flush=True)
     with tempfile.TemporaryDirectory() as tmp:
         fa, fb = os.path.join(tmp, "a.npy"), os.path.join(tmp, "b.npy")
+        if args.instructions:
+            (ia, rays_a), (ib, rays_b) = instructions(args.a, args, fa), instructions(args.b, args, fb)
+            print(f"instructions in the render: A {ia:,} B {ib:,}, B/A {ib / ia:.4f}; rays A {rays_a} B {rays_b}")
+            diff = np.any(np.load(fa) != np.load(fb), axis=-1)
+            print(f"images: {int(diff.sum())} of {diff.size} pixels differ")
+            return
         ra, rb = [], []
         for i in range(args.pairs):
             ra.append(run(args.a, args, fa))
