@@ -10,14 +10,15 @@ namespace stbvh {
 size_t estimate_build_bytes(const Scene& scene, const BuildConfig& config) {
     if (config.method == BuildMethod::Brute) return 0;  // brute force keeps only the scene
     const size_t trees = config.method == BuildMethod::PerSegment ? scene.max_segments() : 1;
-    size_t refs = 0;
+    size_t bytes = 0;
     for (const MotionGeometry& g : scene.geometries) {
         const size_t per_prim = trees > 1 ? trees : std::max<size_t>(g.segments(), 1);
-        refs += size_t(g.num_prims) * per_prim;
+        size_t refs = size_t(g.num_prims) * per_prim;
         // Spatial splits add at most (spatial_budget - 1) references per primitive to each tree.
         if (config.spatial_splits) refs += size_t(double(std::max(config.spatial_budget - 1.0f, 0.0f)) * double(g.num_prims)) * trees;
+        bytes += refs * (g.type == GeometryType::Instance ? kEstimateBytesPerInstanceReference : kEstimateBytesPerReference);
     }
-    return refs * kEstimateBytesPerReference + kEstimateFixedBytes;
+    return bytes + kEstimateFixedBytes;
 }
 
 size_t estimate_scene_bytes(const Scene& scene) {

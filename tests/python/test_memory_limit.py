@@ -114,6 +114,31 @@ def test_estimate_is_above_the_measured_peak(name, method, width):
         assert st["estimated_build_bytes"] <= 8 * st["peak_build_bytes"], st
 
 
+@pytest.mark.parametrize("count,steps,turns", [(3000, 1, 0.0), (3000, 2, 0.0), (3000, 3, 0.0), (3000, 9, 1.0),
+                                               (300, 33, 2.0), (3000, 33, 2.0)])
+@pytest.mark.parametrize("width", [8, 4])
+def test_estimate_is_above_the_peak_of_instances(count, steps, turns, width):
+    # Instances take leaves of one primitive each: moving ones measured up to 425 bytes per instance segment (300
+    # instances turning twice in 33 steps), above the 160 of triangles; before the estimate counted them apart it
+    # was 0.85-0.98x the peak of such scenes at width 8.
+    rng = np.random.default_rng(steps)
+    p = stbvh.Scene()
+    p.add_triangles(*_soup(20))
+    proto = p.build()
+    s = stbvh.Scene()
+    for _ in range(count):
+        m = np.tile(np.eye(4, dtype=np.float32), (steps, 1, 1))
+        base, a0 = rng.uniform(-50, 50, 3), rng.uniform(0, 6)
+        for k in range(steps):
+            a = a0 + 2 * np.pi * turns * k / max(steps - 1, 1)
+            m[k, :2, :2] = [[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]
+            m[k, :3, 3] = base + (0.5 * k, 0, 0)
+        s.add_instance(proto, m, time_range=(0.0, 1.0))
+    st = s.build(width=width).stats
+    assert st["estimated_build_bytes"] >= st["peak_build_bytes"], st
+    assert st["estimated_build_bytes"] <= 8 * st["peak_build_bytes"], st
+
+
 def test_estimate_is_above_the_peak_of_straight_motion():
     # Straight motion is not split in time for its own sake (BuildConfig count_linear_motion_once): the peak is far
     # below the estimate's worst case (every segment its own reference), which must still bound it, and below the

@@ -16,9 +16,12 @@ namespace stbvh {
 ///                the worst temporal duplication), or primitives * global segments for per_segment (every tree
 ///                holds every primitive), plus (spatial_budget - 1) * primitives per tree with spatial splits on
 ///                (the most duplicates their budget allows);
-///   bytes      = references * kEstimateBytesPerReference + kEstimateFixedBytes.
+///   bytes      = references * kEstimateBytesPerReference (kEstimateBytesPerInstanceReference for instances)
+///                + kEstimateFixedBytes.
 /// The per-reference figure is the largest measured peak per primitive segment (110 bytes, static to 65 steps,
-/// widths 4 and 8) with a 45% margin; tests/python/test_memory_limit.py checks it stays above the measured peak.
+/// widths 4 and 8) with a 45% margin. Instances take leaves of one primitive (mbsah_builder.h), each with its own
+/// slot in a node: up to 425 bytes per instance segment were measured (300 to 10,000 instances, 1 to 33 steps, up
+/// to two turns, widths 4 and 8; the most where few instances turn fast), and their figure has a 50% margin. tests/python/test_memory_limit.py checks both stay above the measured peak.
 size_t estimate_build_bytes(const Scene& scene, const BuildConfig& config);
 
 /// Bytes of the scene's own arrays (positions, radii, indices, material ids, corner normals and UVs, instance data; a
@@ -38,6 +41,8 @@ size_t estimate_film_bytes(int width, int height, bool aovs, bool denoising_feat
 
 /// Bytes per reference of estimate_build_bytes.
 inline constexpr size_t kEstimateBytesPerReference = 160;
+/// Bytes per instance reference of estimate_build_bytes.
+inline constexpr size_t kEstimateBytesPerInstanceReference = 640;
 /// Bytes of estimate_build_bytes independent of the scene (node pools, the root's arrays).
 inline constexpr size_t kEstimateFixedBytes = 64 * 1024;
 
