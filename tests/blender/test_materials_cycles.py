@@ -241,7 +241,7 @@ def test_glossy_multiscatter_ggx(tmp_path):
 def test_rough_glossy_ggx(tmp_path):
     """A very rough tinted GGX Glossy sphere (roughness 0.9): Cycles 3.4 masks with the separable Smith G, Cycles
     4 with the height-correlated one, and the add-on asks for each in its Blender. Before it asked for the
-    separable form in Blender 4 too: this scene's image mean was 0.35-0.51% below Cycles 4.5's at 256 spp (12-40
+    separable form in Blender 4 too: this scene's image mean was 0.35-0.51% below Cycles 4.5's at 256 spp (35-64
     sigmas) and the RMSE 2.26x Cycles' seed-to-seed; now 0.007-0.018% and 1.04x (3.4: 0.003-0.023%, 1.01x)."""
     def build(nodes, links, out):
         g = nodes.new("ShaderNodeBsdfGlossy")
