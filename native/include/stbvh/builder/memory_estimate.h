@@ -21,7 +21,8 @@ namespace stbvh {
 /// The per-reference figure is the largest measured peak per primitive segment (110 bytes, static to 65 steps,
 /// widths 4 and 8) with a 45% margin. Instances take leaves of one primitive (mbsah_builder.h), each with its own
 /// slot in a node: up to 425 bytes per instance segment were measured (300 to 10,000 instances, 1 to 33 steps, up
-/// to two turns, widths 4 and 8; the most where few instances turn fast), and their figure has a 50% margin. tests/python/test_memory_limit.py checks both stay above the measured peak.
+/// to two turns, widths 4 and 8; the most where few instances turn fast), and their figure has a 50% margin.
+/// tests/python/test_memory_limit.py checks both stay above the measured peak.
 size_t estimate_build_bytes(const Scene& scene, const BuildConfig& config);
 
 /// Bytes of the scene's own arrays (positions, radii, indices, material ids, corner normals and UVs, instance data; a
