@@ -209,6 +209,20 @@ def test_mix_diffuse_glossy(tmp_path):
     compare("mix_diffuse_glossy", sc, tmp_path)
 
 
+def _glossy_sphere_scene(distribution, roughness):
+    """A tinted Glossy BSDF sphere (colour (0.9, 0.75, 0.5)) of `distribution` over a diffuse floor."""
+    def build(nodes, links, out):
+        g = nodes.new("ShaderNodeBsdfGlossy")
+        g.distribution = distribution
+        g.inputs["Color"].default_value = (0.9, 0.75, 0.5, 1.0)
+        g.inputs["Roughness"].default_value = roughness
+        links.new(g.outputs["BSDF"], out.inputs["Surface"])
+    sc = _scene()
+    add_floor(sc, mix_diffuse_glossy("Floor", 0.0))
+    add_sphere(sc, _material("TintedGlossy", build))
+    return sc
+
+
 @needs_renderer
 def test_glossy_multiscatter_ggx(tmp_path):
     """Blender 4's default Glossy BSDF, Multiscatter GGX, rough and tinted: rendered as Cycles 4 does (energy
@@ -218,16 +232,7 @@ def test_glossy_multiscatter_ggx(tmp_path):
     3.4 before, within 0.2% now (blue 0.19% above, 20 sigmas: the walk's colour differs), so there the bound
     is that 0.5%."""
     from stbvh_render import engine
-
-    def build(nodes, links, out):
-        g = nodes.new("ShaderNodeBsdfGlossy")
-        g.distribution = "MULTI_GGX"
-        g.inputs["Color"].default_value = (0.9, 0.75, 0.5, 1.0)
-        g.inputs["Roughness"].default_value = 0.6
-        links.new(g.outputs["BSDF"], out.inputs["Surface"])
-    sc = _scene()
-    add_floor(sc, mix_diffuse_glossy("Floor", 0.0))
-    add_sphere(sc, _material("RoughGold", build))
+    sc = _glossy_sphere_scene("MULTI_GGX", 0.6)
     cycles4 = bpy.app.version >= (4, 0, 0)
     figures = compare("glossy_multi_ggx", sc, tmp_path, check=cycles4)
     if not cycles4:
@@ -243,16 +248,7 @@ def test_rough_glossy_ggx(tmp_path):
     4 with the height-correlated one, and the add-on asks for each in its Blender. Before it asked for the
     separable form in Blender 4 too: this scene's image mean was 0.35-0.51% below Cycles 4.5's at 256 spp (35-64
     sigmas) and the RMSE 2.26x Cycles' seed-to-seed; now 0.007-0.018% and 1.04x (3.4: 0.003-0.023%, 1.01x)."""
-    def build(nodes, links, out):
-        g = nodes.new("ShaderNodeBsdfGlossy")
-        g.distribution = "GGX"
-        g.inputs["Color"].default_value = (0.9, 0.75, 0.5, 1.0)
-        g.inputs["Roughness"].default_value = 0.9
-        links.new(g.outputs["BSDF"], out.inputs["Surface"])
-    sc = _scene()
-    add_floor(sc, mix_diffuse_glossy("Floor", 0.0))
-    add_sphere(sc, _material("RoughGlossy", build))
-    compare("rough_glossy_ggx", sc, tmp_path)
+    compare("rough_glossy_ggx", _glossy_sphere_scene("GGX", 0.9), tmp_path)
 
 
 def test_unsupported_and_linked_nodes_are_reported():
