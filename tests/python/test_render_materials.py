@@ -248,7 +248,7 @@ def test_glossy_masking_furnace():
         glossy = [[{"type": "glossy", "color": 1.0, "roughness": 0.8, "masking": masking}]]
         means[masking, "head-on"] = render(acc, ortho_down(8, 1.0), WORLD, glossy, samples=256)[..., :3].mean()
         means[masking, "60"] = render(acc, tilted, WORLD, glossy, samples=256)[..., :3].mean()
-    print(means)
+    print("glossy masking furnace:", means)
     for masking in ("separable", "height_correlated"):
         assert abs(means[masking, "head-on"] - 0.5552) < 0.01, means
     assert means["separable", "60"] < means["height_correlated", "60"] - 0.01, means
