@@ -72,15 +72,28 @@ std::vector<std::pair<uint32_t, uint32_t>> ids(const PrimRef* refs, size_t n) {
     return v;
 }
 
-TEST(ParallelBuild, PartitionInPlaceKeepsEveryReferenceWithTheSerialFigures) {
-    const Scene scene = large_scene(12, true);
+/// A static scene of the same size: its root set has static bounds (the partition's kStaticBounds path).
+Scene large_static_scene(uint32_t seed) {
+    test::RandomSceneOptions opt;
+    opt.geometries = 21;
+    opt.prims_per_geometry = 1500;
+    opt.step_counts = {1};
+    opt.partial_lifetimes = false;
+    return test::make_random_scene(seed, opt);
+}
+
+/// The in-place partition of `scene`'s root references; kStaticBounds only for a static_bounds root set. The
+/// figures are checked against compute_set_info, which merges both ends of every reference.
+template <bool kStaticBounds>
+void partition_keeps_references_and_figures(const Scene& scene) {
     const PrimRefVector refs = root_refs(scene);
+    ASSERT_EQ(compute_set_info(scene, refs.data(), refs.size()).static_bounds, kStaticBounds);
     auto left = [](const PrimRef& p) { return (p.prim_id * 2654435761u >> 7) % 3 == 0; };  // scattered sides
     const size_t want_left = size_t(std::count_if(refs.begin(), refs.end(), left));
     for (size_t block : {size_t(7), size_t(4096), size_t(1) << 20}) {
         PrimRefVector got = refs;
         SetInfo li, ri;
-        const size_t nl = parallel_partition_with_info(scene, got.data(), got.size(), left, li, ri, block);
+        const size_t nl = parallel_partition_with_info<kStaticBounds>(scene, got.data(), got.size(), left, li, ri, block);
         ASSERT_EQ(nl, want_left) << "block " << block;
         for (size_t i = 0; i < got.size(); ++i) ASSERT_EQ(left(got[i]), i < nl) << "block " << block << " ref " << i;
         EXPECT_EQ(ids(got.data(), got.size()), ids(refs.data(), refs.size())) << "block " << block;
@@ -96,10 +109,15 @@ TEST(ParallelBuild, PartitionInPlaceKeepsEveryReferenceWithTheSerialFigures) {
         // The same order at one thread and at four.
         PrimRefVector one = refs, four = refs;
         SetInfo a, b;
-        tbb::task_arena(1).execute([&] { parallel_partition_with_info(scene, one.data(), one.size(), left, a, b, block); });
-        tbb::task_arena(4).execute([&] { parallel_partition_with_info(scene, four.data(), four.size(), left, a, b, block); });
+        tbb::task_arena(1).execute([&] { parallel_partition_with_info<kStaticBounds>(scene, one.data(), one.size(), left, a, b, block); });
+        tbb::task_arena(4).execute([&] { parallel_partition_with_info<kStaticBounds>(scene, four.data(), four.size(), left, a, b, block); });
         for (size_t i = 0; i < refs.size(); ++i) ASSERT_TRUE(same_ref(one[i], four[i])) << "block " << block << " ref " << i;
     }
+}
+
+TEST(ParallelBuild, PartitionInPlaceKeepsEveryReferenceWithTheSerialFigures) {
+    partition_keeps_references_and_figures<false>(large_scene(12, true));
+    partition_keeps_references_and_figures<true>(large_static_scene(14));
 }
 
 TEST(ParallelBuild, ReboundCopyIsTheSerialCopy) {

@@ -62,16 +62,24 @@ inline float segment_duration(const MotionGeometry& g) {
 /// Accumulates SetInfo one reference at a time, with the bounds merged in SSE registers.
 struct SetInfoAccumulator {
     SimdLBBox lb;
+    __m128 center_lo = _mm_set1_ps(std::numeric_limits<float>::infinity());  ///< info.centers, in SSE lanes
+    __m128 center_hi = _mm_set1_ps(-std::numeric_limits<float>::infinity());
     SetInfo info;
     bool empty = true;
     /// The geometry whose figures (segment duration, static triangles) were last merged: references come in runs of
     /// one geometry, and merging its figures again changes nothing (min and and are idempotent).
     uint32_t last_geom = 0xFFFFFFFFu;  // none yet
     SetInfoAccumulator() { lb.clear(); }
-    void add(const Scene& scene, const PrimRef& p) {
-        lb.extend(p);
+    /// Merge a reference. With `kStaticBounds` the caller knows its bounds are the same at both ends (it belongs to
+    /// a static_bounds set): only its start bounds are merged, and get() copies them to the end.
+    template <bool kStaticBounds = false>
+    STBVH_INLINE void add(const Scene& scene, const PrimRef& p) {
+        if constexpr (kStaticBounds) lb.extend_start(p);
+        else lb.extend(p);
         empty = false;
-        info.centers.extend(p.center());
+        // BBox3f::extend's std::min(lower, c) and std::max(upper, c), lane by lane.
+        const __m128 c = simd_center(p);
+        center_lo = _mm_min_ps(c, center_lo), center_hi = _mm_max_ps(c, center_hi);
         info.segments += p.active_segments;
         if (p.geom_id != last_geom) {
             last_geom = p.geom_id;
@@ -81,11 +89,20 @@ struct SetInfoAccumulator {
             info.instances |= g.type == GeometryType::Instance;
         }
         if (p.total_segments > info.max_segments) info.max_segments = p.total_segments, info.max_segments_geom = p.geom_id;
-        info.static_bounds &= std::memcmp(&p.lbounds.bounds0, &p.lbounds.bounds1, sizeof(BBox3f)) == 0;
+        if constexpr (!kStaticBounds)
+            info.static_bounds &= std::memcmp(&p.lbounds.bounds0, &p.lbounds.bounds1, sizeof(BBox3f)) == 0;
     }
     SetInfo get() const {
         SetInfo out = info;
-        if (!empty) out.lbounds.extend(lb.get());
+        if (!empty) {
+            // Static bounds: the end bounds are the start bounds bit for bit, whichever add merged them.
+            SimdLBBox b = lb;
+            if (info.static_bounds) b.static_to_end();
+            out.lbounds.extend(b.get());
+            alignas(16) float lo[4], hi[4];
+            _mm_store_ps(lo, center_lo), _mm_store_ps(hi, center_hi);
+            out.centers.extend(BBox3f({lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}));
+        }
         return out;
     }
 };
@@ -105,16 +122,20 @@ inline SetInfo compute_set_info(const Scene& scene, const PrimRef* refs, size_t 
 
 /// Partition [begin, end) by `left` (those for which it holds first) and compute both sides' aggregates in the same
 /// pass (the predicate is evaluated once per reference). Returns the first reference of the right side.
-template <class Left>
+/// `kStaticBounds`: the slice is (part of) a static_bounds set (SetInfoAccumulator::add).
+template <bool kStaticBounds, class Left>
 PrimRef* partition_with_info(const Scene& scene, PrimRef* begin, PrimRef* end, Left left, SetInfo& left_info, SetInfo& right_info) {
     SetInfoAccumulator l, r;
     while (true) {
-        while (begin < end && left(*begin)) l.add(scene, *begin++);
-        while (begin < end && !left(*(end - 1))) r.add(scene, *--end);
+        while (begin < end && left(*begin)) l.add<kStaticBounds>(scene, *begin++);
+        while (begin < end && !left(*(end - 1))) r.add<kStaticBounds>(scene, *--end);
         if (begin >= end) break;
-        std::swap(*begin, *--end);
-        l.add(scene, *begin++);
-        r.add(scene, *end);
+        // The pair that trades places is merged before the swap writes it: loads of the just-stored references
+        // (at other offsets than the stores) would wait for the stores to retire.
+        --end;
+        l.add<kStaticBounds>(scene, *end);
+        r.add<kStaticBounds>(scene, *begin);
+        std::swap(*begin++, *end);
     }
     left_info = l.get(), right_info = r.get();
     return begin;

@@ -186,10 +186,14 @@ class MbsahBuilder {
         const bool object = c.split.kind == Split::Object;
         const ObjectSplit& os = c.split.object;
         auto left = [&](const PrimRef& p) { return os.bin_of(p) < os.pos; };
-        if (object && set.size() < kSerialPartition) {
-            mid = partition_with_info(scene_, begin, end, left, a.info, b.info);  // one pass: sides and figures
-        } else if (object) {  // in parallel and in place, figures in the same pass
-            mid = begin + parallel_partition_with_info(scene_, begin, set.size(), left, a.info, b.info);
+        // One pass: sides and figures; large sets in parallel and in place.
+        auto partition = [&](auto static_bounds) {
+            constexpr bool kStatic = decltype(static_bounds)::value;
+            if (set.size() < kSerialPartition) return partition_with_info<kStatic>(scene_, begin, end, left, a.info, b.info);
+            return begin + parallel_partition_with_info<kStatic>(scene_, begin, set.size(), left, a.info, b.info);
+        };
+        if (object) {
+            mid = set.info.static_bounds ? partition(std::true_type{}) : partition(std::false_type{});
         } else {
             mid = begin + set.size() / 2;  // median split of the list (all centres coincide, or too many for a leaf)
         }

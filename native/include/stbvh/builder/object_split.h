@@ -21,7 +21,7 @@ struct ObjectSplit {
     BBox3f left_box, right_box;  ///< the halves' bounds at the centre time (the spatial split's overlap test)
     bool valid() const { return axis >= 0; }
     STBVH_INLINE int bin_of(const PrimRef& p) const {
-        const int b = int((p.center()[axis] - offset) * scale);
+        const int b = int((p.center(axis) - offset) * scale);
         return std::min(std::max(b, 0), bins - 1);
     }
 };
@@ -57,14 +57,20 @@ inline ObjectSplit find_object_split(const BuildSet& set, int max_bins, int bloc
     // Static bounds (every static mesh): bin the start bounds only and copy them to the end afterwards, the
     // same bins at half the merging work.
     const bool start_only = set.info.static_bounds;
+    // The bins of all three axes at once, as ObjectSplit::bin_of computes them one axis at a time.
+    const __m128 lower = _mm_setr_ps(cb.lower.x, cb.lower.y, cb.lower.z, 0.0f);
+    const __m128 scales = _mm_setr_ps(scale[0], scale[1], scale[2], 0.0f);
+    const __m128i last_bin = _mm_set1_epi32(bins - 1);
     auto accumulate = [&](ObjectBins& acc, size_t begin, size_t end) {
         for (size_t i = begin; i != end; ++i) {
-            const Vec3f c = refs[i].center();
+            const __m128 c = simd_center(refs[i]);
+            const __m128i bin = _mm_cvttps_epi32(_mm_mul_ps(_mm_sub_ps(c, lower), scales));
+            alignas(16) int b[4];
+            _mm_store_si128(reinterpret_cast<__m128i*>(b), _mm_min_epi32(_mm_max_epi32(bin, _mm_setzero_si128()), last_bin));
             for (int a = 0; a < 3; ++a) {
-                const int b = std::min(std::max(int((c[a] - cb.lower[a]) * scale[a]), 0), bins - 1);
-                if (start_only) acc.bounds[a][b].extend_start(refs[i]);
-                else acc.bounds[a][b].extend(refs[i]);
-                acc.segments[a][b] += refs[i].active_segments;
+                if (start_only) acc.bounds[a][b[a]].extend_start(refs[i]);
+                else acc.bounds[a][b[a]].extend(refs[i]);
+                acc.segments[a][b[a]] += refs[i].active_segments;
             }
         }
     };
@@ -85,9 +91,10 @@ inline ObjectSplit find_object_split(const BuildSet& set, int max_bins, int bloc
     ObjectSplit best;
     for (int a = 0; a < 3; ++a) {
         if (scale[a] == 0.0f) continue;
-        // Right-to-left sweep of areas and counts, then the left-to-right cost sweep.
-        std::array<float, kMaxBins> right_cost{};
-        std::array<size_t, kMaxBins> right_count{};
+        // Right-to-left sweep of areas and counts, then the left-to-right cost sweep. Entries 1 to bins - 1 are
+        // written before they are read; no zero fill (a `rep stos` that cost a fifth of the sweep).
+        std::array<float, kMaxBins> right_cost;
+        std::array<size_t, kMaxBins> right_count;
         std::array<SimdLBBox, kMaxBins> right_bounds;
         SimdLBBox acc;
         acc.clear();

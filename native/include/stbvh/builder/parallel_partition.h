@@ -38,8 +38,9 @@ struct Misplaced {
 }  // namespace detail
 
 /// Partition [refs, refs + n) in place by `left` (those for which it holds first), set both sides' figures, and
-/// return the number of left references. `block` is the fixed block size the result depends on.
-template <class Left>
+/// return the number of left references. `block` is the fixed block size the result depends on; `kStaticBounds`
+/// as for partition_with_info.
+template <bool kStaticBounds, class Left>
 size_t parallel_partition_with_info(const Scene& scene, PrimRef* refs, size_t n, Left left, SetInfo& left_info, SetInfo& right_info,
                                     size_t block = 4096) {
     const size_t blocks = (n + block - 1) / block;
@@ -48,7 +49,7 @@ size_t parallel_partition_with_info(const Scene& scene, PrimRef* refs, size_t n,
     tbb::parallel_for(size_t(0), blocks, [&](size_t b) {
         PrimRef* begin = refs + b * block;
         PrimRef* end = refs + std::min(n, (b + 1) * block);
-        lefts[b] = size_t(partition_with_info(scene, begin, end, left, linfo[b], rinfo[b]) - begin);
+        lefts[b] = size_t(partition_with_info<kStaticBounds>(scene, begin, end, left, linfo[b], rinfo[b]) - begin);
     });
     size_t nl = 0;
     SetInfo li, ri;

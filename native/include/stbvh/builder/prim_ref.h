@@ -21,6 +21,11 @@ struct PrimRef {
 
     /// Centre of the bounds at the centre of the range (what object splits bin).
     Vec3f center() const { return lbounds.center_box().center(); }
+    /// One coordinate of center(), bit for bit (the same products and sums on that axis alone).
+    float center(int axis) const {
+        const float* f = &lbounds.bounds0.lower.x;
+        return (f[axis] * 0.5f + f[6 + axis] * 0.5f + (f[3 + axis] * 0.5f + f[9 + axis] * 0.5f)) * 0.5f;
+    }
 };
 
 /// Primitive references of one build, with their bytes counted.

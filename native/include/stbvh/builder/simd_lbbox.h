@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "stbvh/builder/prim_ref.h"
+#include "stbvh/util/inline.h"
 
 namespace stbvh {
 
@@ -56,5 +57,17 @@ struct SimdLBBox {
         return {BBox3f({a[0], a[1], a[2]}, {b[0], b[1], b[2]}), BBox3f({c[0], c[1], c[2]}, {d[0], d[1], d[2]})};
     }
 };
+
+/// The reference's centre, PrimRef::center() bit for bit (the same products and sums, lane by lane), in lanes 0-2;
+/// lane 3 holds a finite value of no meaning. Binning and set figures take it in one register.
+STBVH_INLINE __m128 simd_center(const PrimRef& p) {
+    const float* f = &p.lbounds.bounds0.lower.x;
+    const __m128 h = _mm_set1_ps(0.5f);
+    // Lane 3 of the last row is the geometry id; zero it so that no lane computes with a denormal.
+    const __m128 hi1 = _mm_blend_ps(_mm_loadu_ps(f + 9), _mm_setzero_ps(), 8);
+    const __m128 lo = _mm_add_ps(_mm_mul_ps(_mm_loadu_ps(f + 0), h), _mm_mul_ps(_mm_loadu_ps(f + 6), h));
+    const __m128 hi = _mm_add_ps(_mm_mul_ps(_mm_loadu_ps(f + 3), h), _mm_mul_ps(hi1, h));
+    return _mm_mul_ps(_mm_add_ps(lo, hi), h);
+}
 
 }  // namespace stbvh
