@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
+#include <cstring>
+#include <iterator>
 #include <random>
 
 #include "random_scene.h"
@@ -163,6 +165,83 @@ TEST(LinearBounds, ExactLerpForOneSegmentAndTightAtStepTimes) {
     EXPECT_NEAR(c.bounds0.upper.x, 11.0f, 1e-4f);  // shifted up by the violation at t = 0.5
     EXPECT_NEAR(c.bounds1.upper.x, 11.0f, 1e-4f);
     EXPECT_NEAR(c.bounds0.lower.x, 0.0f, 1e-4f);
+}
+
+/// prim_linear_bounds as written before it moved into SSE lanes (paper figure 4, one axis at a time): the
+/// reference the SSE form must equal bit for bit.
+LBBox3f scalar_prim_linear_bounds(const MotionGeometry& geom, uint32_t prim, TimeRange range, bool* linear) {
+    if (linear) *linear = true;
+    if (geom.steps == 1) return round_outward(LBBox3f(geom.prim_bounds_at_step(prim, 0)));
+    const float r0 = range.lower, r1 = range.upper;
+    const float l0 = geom.local_time(r0), l1 = geom.local_time(r1);
+    BBox3f b0 = geom.prim_bounds_at_local(prim, l0);
+    BBox3f b1 = geom.prim_bounds_at_local(prim, l1);
+    if (r1 > r0) {
+        const float tb = geom.time_range.lower, step_dt = (geom.time_range.upper - tb) / float(geom.segments());
+        const uint32_t kmin = uint32_t(std::floor(l0));
+        const uint32_t kmax = std::min(uint32_t(std::ceil(l1)), geom.segments());
+        Vec3f lo_shift(0.0f), hi_shift(0.0f), deviation(0.0f);  // deviation: largest |step box - line| per axis
+        for (uint32_t k = kmin; k <= kmax; ++k) {
+            const float tk = tb + float(k) * step_dt;
+            if (!(tk > r0 && tk < r1)) continue;
+            const BBox3f bk = geom.prim_bounds_at_step(prim, k);
+            const BBox3f bt = lerp(b0, b1, (tk - r0) / (r1 - r0));
+            lo_shift = min(lo_shift, bk.lower - bt.lower);
+            hi_shift = max(hi_shift, bk.upper - bt.upper);
+            deviation = max(deviation, max(abs(bk.lower - bt.lower), abs(bk.upper - bt.upper)));
+        }
+        if (linear)
+            for (int a = 0; a < 3; ++a) {
+                const float m = std::max({std::fabs(b0.lower[a]), std::fabs(b0.upper[a]), std::fabs(b1.lower[a]),
+                                          std::fabs(b1.upper[a])});
+                *linear = *linear && deviation[a] <= 16.0f * FLT_EPSILON * m;
+            }
+        b0 = BBox3f(b0.lower + lo_shift, b0.upper + hi_shift);
+        b1 = BBox3f(b1.lower + lo_shift, b1.upper + hi_shift);
+    }
+    return round_outward({b0, b1});
+}
+
+/// Edge-case coordinates for the bitwise comparison: signed zeros, denormals, huge and tiny magnitudes, each on one
+/// axis of every fifth vertex at all its steps (so interpolated positions keep them, -0 included).
+void plant_edge_values(Scene& scene, std::mt19937& rng) {
+    const float values[] = {0.0f, -0.0f, 1e-40f, -1e-40f, FLT_MIN, -FLT_MIN, 1e30f, -1e30f, 3.0f, -3.0f};
+    std::uniform_int_distribution<int> pick(0, int(std::size(values)) - 1);
+    for (MotionGeometry& g : scene.geometries)
+        for (uint32_t v = 0; v < g.num_vertices; v += 5) {
+            const float x = values[pick(rng)];
+            for (uint32_t k = 0; k < g.steps; ++k) {
+                Vec3f& p = g.positions[size_t(k) * g.num_vertices + v];
+                (v % 3 == 0 ? p.x : v % 3 == 1 ? p.y : p.z) = x;
+            }
+        }
+}
+
+TEST(LinearBounds, SseFormEqualsTheScalarFormBitForBit) {
+    size_t compared = 0;
+    for (uint32_t seed : {11u, 12u, 13u}) {
+        test::RandomSceneOptions opt;
+        opt.curves = true;
+        opt.prims_per_geometry = 30;
+        Scene scene = test::make_random_scene(seed, opt);
+        std::mt19937 rng(seed);
+        if (seed == 13u) plant_edge_values(scene, rng);
+        for (const MotionGeometry& g : scene.geometries) {
+            if (g.steps < 2) continue;
+            for (uint32_t prim = 0; prim < g.num_prims; ++prim)
+                for (TimeRange range : test_ranges(rng, g)) {
+                    bool lin_sse = false, lin_scalar = false;
+                    const LBBox3f a = prim_linear_bounds(g, prim, range, &lin_sse);
+                    const LBBox3f b = scalar_prim_linear_bounds(g, prim, range, &lin_scalar);
+                    ASSERT_EQ(std::memcmp(&a, &b, sizeof(LBBox3f)), 0)
+                        << "seed " << seed << " steps " << g.steps << " prim " << prim << " range [" << range.lower << ", "
+                        << range.upper << "]";
+                    ASSERT_EQ(lin_sse, lin_scalar) << "seed " << seed << " prim " << prim;
+                    ++compared;
+                }
+        }
+    }
+    EXPECT_GT(compared, 5000u);
 }
 
 TEST(LinearBounds, ActiveSegmentsFollowTheSegmentRule) {

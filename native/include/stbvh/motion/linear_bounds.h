@@ -6,6 +6,7 @@
 
 #include "stbvh/math/lbbox.h"
 #include "stbvh/motion/motion_geometry.h"
+#include "stbvh/motion/simd_prim_box.h"
 
 namespace stbvh {
 
@@ -56,34 +57,50 @@ STBVH_INLINE LBBox3f round_outward(LBBox3f lb) {
 inline LBBox3f prim_linear_bounds(const MotionGeometry& geom, uint32_t prim, TimeRange range, bool* linear = nullptr) {
     if (linear) *linear = true;
     if (geom.steps == 1) return round_outward(LBBox3f(geom.prim_bounds_at_step(prim, 0)));
+    // In SSE lanes, each the scalar operations of its axis in the scalar order (simd_prim_box.h; the test keeps the
+    // scalar form as its reference): lerp is a * (1 - f) + b * f, std::min(x, y) is _mm_min_ps(y, x).
     const float r0 = range.lower, r1 = range.upper;
     const float l0 = geom.local_time(r0), l1 = geom.local_time(r1);
-    BBox3f b0 = geom.prim_bounds_at_local(prim, l0);
-    BBox3f b1 = geom.prim_bounds_at_local(prim, l1);
+    SseBox b0 = simd_prim_box_at_local(geom, prim, l0);
+    SseBox b1 = simd_prim_box_at_local(geom, prim, l1);
+    const __m128 abs_mask = _mm_castsi128_ps(_mm_set1_epi32(0x7FFFFFFF));
+    auto abs = [&](__m128 x) { return _mm_and_ps(x, abs_mask); };
+    // std::max({|b0.lower|, |b0.upper|, |b1.lower|, |b1.upper|}) per axis (non-negative: any order is exact).
+    auto magnitude = [&](const SseBox& a, const SseBox& b) {
+        return _mm_max_ps(_mm_max_ps(abs(a.lo), abs(a.hi)), _mm_max_ps(abs(b.lo), abs(b.hi)));
+    };
     if (r1 > r0) {
         const float tb = geom.time_range.lower, step_dt = (geom.time_range.upper - tb) / float(geom.segments());
         const uint32_t kmin = uint32_t(std::floor(l0));
         const uint32_t kmax = std::min(uint32_t(std::ceil(l1)), geom.segments());
-        Vec3f lo_shift(0.0f), hi_shift(0.0f), deviation(0.0f);  // deviation: largest |step box - line| per axis
+        __m128 lo_shift = _mm_setzero_ps(), hi_shift = _mm_setzero_ps(), deviation = _mm_setzero_ps();
         for (uint32_t k = kmin; k <= kmax; ++k) {
             const float tk = tb + float(k) * step_dt;
             if (!(tk > r0 && tk < r1)) continue;
-            const BBox3f bk = geom.prim_bounds_at_step(prim, k);
-            const BBox3f bt = lerp(b0, b1, (tk - r0) / (r1 - r0));
-            lo_shift = min(lo_shift, bk.lower - bt.lower);
-            hi_shift = max(hi_shift, bk.upper - bt.upper);
-            deviation = max(deviation, max(abs(bk.lower - bt.lower), abs(bk.upper - bt.upper)));
+            const SseBox bk = simd_prim_box_at_step(geom, prim, k);
+            const float f = (tk - r0) / (r1 - r0);
+            const __m128 wa = _mm_set1_ps(1.0f - f), wb = _mm_set1_ps(f);
+            const __m128 bt_lo = _mm_add_ps(_mm_mul_ps(b0.lo, wa), _mm_mul_ps(b1.lo, wb));
+            const __m128 bt_hi = _mm_add_ps(_mm_mul_ps(b0.hi, wa), _mm_mul_ps(b1.hi, wb));
+            const __m128 d_lo = _mm_sub_ps(bk.lo, bt_lo), d_hi = _mm_sub_ps(bk.hi, bt_hi);
+            lo_shift = _mm_min_ps(d_lo, lo_shift);
+            hi_shift = _mm_max_ps(d_hi, hi_shift);
+            deviation = _mm_max_ps(_mm_max_ps(abs(d_hi), abs(d_lo)), deviation);
         }
-        if (linear)
-            for (int a = 0; a < 3; ++a) {
-                const float m = std::max({std::fabs(b0.lower[a]), std::fabs(b0.upper[a]), std::fabs(b1.lower[a]),
-                                          std::fabs(b1.upper[a])});
-                *linear = *linear && deviation[a] <= 16.0f * FLT_EPSILON * m;
-            }
-        b0 = BBox3f(b0.lower + lo_shift, b0.upper + hi_shift);
-        b1 = BBox3f(b1.lower + lo_shift, b1.upper + hi_shift);
+        if (linear) {
+            const __m128 tolerance = _mm_mul_ps(_mm_set1_ps(16.0f * FLT_EPSILON), magnitude(b0, b1));
+            *linear = (_mm_movemask_ps(_mm_cmple_ps(deviation, tolerance)) & 7) == 7;
+        }
+        b0 = {_mm_add_ps(b0.lo, lo_shift), _mm_add_ps(b0.hi, hi_shift)};
+        b1 = {_mm_add_ps(b1.lo, lo_shift), _mm_add_ps(b1.hi, hi_shift)};
     }
-    return round_outward({b0, b1});
+    // round_outward
+    const __m128 e = _mm_add_ps(_mm_mul_ps(_mm_set1_ps(8.0f * FLT_EPSILON), magnitude(b0, b1)), _mm_set1_ps(FLT_MIN));
+    alignas(16) float out[4][4];
+    _mm_store_ps(out[0], _mm_sub_ps(b0.lo, e)), _mm_store_ps(out[1], _mm_add_ps(b0.hi, e));
+    _mm_store_ps(out[2], _mm_sub_ps(b1.lo, e)), _mm_store_ps(out[3], _mm_add_ps(b1.hi, e));
+    auto vec = [](const float* f) { return Vec3f(f[0], f[1], f[2]); };
+    return {BBox3f(vec(out[0]), vec(out[1])), BBox3f(vec(out[2]), vec(out[3]))};
 }
 
 }  // namespace stbvh
