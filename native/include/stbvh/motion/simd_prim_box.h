@@ -1,5 +1,5 @@
 #pragma once
-/// \file A primitive's box at a time step or a local time, in two SSE registers (lanes 0-2; lane 3 is 0): the
+/// \file A primitive's box at a time step or a local time, in two SSE registers (lanes 0-2; lane 3 unused): the
 /// builder's linear bounds (linear_bounds.h) take most of a moving build's time there. Every lane performs the
 /// scalar MotionGeometry::prim_bounds_at_step / prim_bounds_at_local operations in the same order (the project
 /// builds with -ffp-contract=off), so the boxes are those functions' bit for bit, signed zeros included.
